@@ -10,6 +10,7 @@ void bind_hodgkin_huxley(py::module_& m);    // excitation/hodgkin_huxley (bind_
 void bind_chemistry(py::module_& m);         // chemistry/calcium, motor_units (bind_chemistry.cpp)
 void bind_crossbridge(py::module_& m);       // crossbridge/huxley (bind_crossbridge.cpp)
 void bind_materials(py::module_& m);         // mechanics/materials (bind_materials.cpp)
+void bind_meshfree(py::module_& m);          // meshfree: kernels, RK shape functions, SCNI (bind_meshfree.cpp)
 }  // namespace myoscale::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -29,4 +30,5 @@ PYBIND11_MODULE(_core, m) {
     bind_chemistry(m);
     bind_crossbridge(m);
     bind_materials(m);
+    bind_meshfree(m);
 }

@@ -1,0 +1,1 @@
+"""Excitation: FitzHugh-Nagumo and Hodgkin-Huxley cables (SPEC.md §1)."""
