@@ -1,0 +1,307 @@
+// Huxley model: FTFS upwind (eq 4.5) and characteristic-line (eqs 4.6–4.9)
+// solvers, SPEC.md §5.2; see crossbridge/huxley.hpp.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/validate.hpp"
+#include "myoscale/crossbridge/huxley.hpp"
+
+namespace myoscale::crossbridge {
+
+namespace {
+
+void validate_drive(const Drive& d, Index steps, bool constant_v_only) {
+    if (d.v.empty()) throw InputError("v must have at least one entry");
+    if (constant_v_only && d.v.size() != 1)
+        throw InputError("the characteristic-line scheme needs a constant v (got " + std::to_string(d.v.size()) +
+                         " samples); use the FTFS solver for a time-varying v");
+    if (d.v.size() != 1 && static_cast<Index>(d.v.size()) != steps)
+        throw InputError("v must be a constant or one sample per step (" + std::to_string(steps) + "), got " +
+                         std::to_string(d.v.size()) + " samples");
+    if (d.alpha.size() != 1 && static_cast<Index>(d.alpha.size()) != steps + 1)
+        throw InputError("alpha must be a constant or one sample per time level (steps + 1 = " +
+                         std::to_string(steps + 1) + "), got " + std::to_string(d.alpha.size()) + " samples");
+    for (size_t i = 0; i < d.v.size(); ++i)
+        if (!std::isfinite(d.v[i]))
+            throw InputError("v has a non-finite entry at index " + std::to_string(i));
+    for (size_t i = 0; i < d.alpha.size(); ++i)
+        if (!(std::isfinite(d.alpha[i]) && d.alpha[i] >= 0.0 && d.alpha[i] <= 1.0))
+            throw InputError("alpha must lie in [0, 1]; entry " + std::to_string(i) + " is " +
+                             format_number(d.alpha[i]));
+    if (!(std::isfinite(d.overlap) && d.overlap >= 0.0 && d.overlap <= 1.0))
+        throw InputError("overlap p(l) must lie in [0, 1], got " + format_number(d.overlap));
+}
+
+void validate_steps(const StepOptions& o) {
+    require_positive("dt", o.dt);
+    require_at_least("steps", o.steps, 1);
+    require_at_least("record_every", o.record_every, 0);
+}
+
+double max_abs_v(const Drive& d) {
+    double m = 0.0;
+    for (double v : d.v) m = std::max(m, std::abs(v));
+    return m;
+}
+
+/// max b over the domain and over the α samples (b is linear in α).
+double max_rate_over_run(const HuxleyParameters& p, const Drive& d, double x_min, double x_max) {
+    const auto [lo, hi] = std::minmax_element(d.alpha.begin(), d.alpha.end());
+    return std::max(max_total_rate(p, *lo, x_min, x_max), max_total_rate(p, *hi, x_min, x_max));
+}
+
+void check_bound(const char* scheme, const char* formula, double dt, double bound, bool allow) {
+    if (dt > bound && !allow)
+        throw StabilityError(std::string(scheme) + ": dt = " + format_number(dt) +
+                             " exceeds the stability bound " + formula + " = " + format_number(bound) +
+                             " (SPEC.md §5.2); reduce dt or pass allow_unstable=True to run it anyway");
+}
+
+/// Per-level diagnostics, appended in time order.
+struct Recorder {
+    std::vector<double> t, max_abs, max_n, q0, q1, q2, force, stiffness;
+    void push(double time, double mabs, double mx, const Moments& m, double alpha, double C) {
+        t.push_back(time);
+        max_abs.push_back(mabs);
+        max_n.push_back(mx);
+        q0.push_back(m.q0);
+        q1.push_back(m.q1);
+        q2.push_back(m.q2);
+        force.push_back(C * alpha * m.q1);
+        stiffness.push_back(C * m.q0);
+    }
+    static VectorXd vec(const std::vector<double>& v) {
+        return Eigen::Map<const VectorXd>(v.data(), static_cast<Index>(v.size()));
+    }
+    void store(HuxleyRun& r) const {
+        r.t = vec(t);
+        r.max_abs_n = vec(max_abs);
+        r.max_n = vec(max_n);
+        r.q0 = vec(q0);
+        r.q1 = vec(q1);
+        r.q2 = vec(q2);
+        r.force = vec(force);
+        r.stiffness = vec(stiffness);
+    }
+};
+
+/// Trapezoid weights times x^0, x^1, x^2 on a uniform grid.
+struct MomentWeights {
+    VectorXd w0, w1, w2;
+    explicit MomentWeights(const VectorXd& x, double dx) : w0(x.size()), w1(x.size()), w2(x.size()) {
+        for (Index i = 0; i < x.size(); ++i) {
+            w0[i] = (i == 0 || i == x.size() - 1) ? 0.5 * dx : dx;
+            w1[i] = w0[i] * x[i];
+            w2[i] = w1[i] * x[i];
+        }
+    }
+};
+
+/// Max |n|, max n and moments of one state; finite = false if any entry is not.
+struct LevelStats {
+    double max_abs = 0.0, max_n = -std::numeric_limits<double>::infinity();
+    Moments m;
+    bool finite = true;
+};
+LevelStats level_stats(const double* n, Index size, const MomentWeights& w) {
+    LevelStats s;
+    double q0 = 0.0, q1 = 0.0, q2 = 0.0, mabs = 0.0, mx = -std::numeric_limits<double>::infinity();
+    bool ok = true;
+    for (Index i = 0; i < size; ++i) {
+        const double v = n[i];
+        ok &= std::isfinite(v);
+        mabs = std::max(mabs, std::abs(v));
+        mx = std::max(mx, v);
+        q0 += w.w0[i] * v;
+        q1 += w.w1[i] * v;
+        q2 += w.w2[i] * v;
+    }
+    s.finite = ok;
+    s.max_abs = mabs;
+    s.max_n = mx;
+    s.m = {q0, q1, q2};
+    return s;
+}
+
+/// One FTFS step (eq 4.5) from n to out; the upwind side follows the sign of v.
+void ftfs_step(const double* n, double* out, Index M, const double* F, const double* G, double v, double dt,
+               double dx, double alpha_overlap, double c) {
+    const double nu = std::abs(v) * dt / dx;
+    auto source = [&](Index m) { return dt * (alpha_overlap * F[m] - (c * F[m] + G[m]) * n[m]); };
+    if (v > 0.0) {  // information from the right: inflow n = 0 at x_max
+        for (Index m = 0; m + 1 < M; ++m) out[m] = n[m] + nu * (n[m + 1] - n[m]) + source(m);
+        out[M - 1] = 0.0;
+    } else if (v < 0.0) {  // lengthening: inflow n = 0 at x_min
+        out[0] = 0.0;
+        for (Index m = 1; m < M; ++m) out[m] = n[m] + nu * (n[m - 1] - n[m]) + source(m);
+    } else {  // isometric: node-wise forward Euler
+        for (Index m = 0; m < M; ++m) out[m] = n[m] + source(m);
+    }
+}
+
+}  // namespace
+
+HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
+                     const StepOptions& opt, const VectorXd& n0) {
+    validate(p);
+    validate_steps(opt);
+    validate_drive(drive, opt.steps, false);
+    const Index M = grid.size();
+    if (n0.size() != M)
+        throw InputError("n0 must have one value per node (" + std::to_string(M) + "), got " +
+                         std::to_string(n0.size()));
+    require_all_finite("n0", n0);
+
+    HuxleyRun run;
+    run.x = grid_nodes(grid);
+    const double x_min = run.x[0], x_max = run.x[M - 1];
+    run.stability_bound =
+        ftfs_stability_bound(grid.dx, max_abs_v(drive), max_rate_over_run(p, drive, x_min, x_max));
+    run.above_bound = opt.dt > run.stability_bound;
+    check_bound("FTFS", "2/(2|v|/dx + max(f+g))", opt.dt, run.stability_bound, opt.allow_unstable);
+
+    // F = f + g′ and G = f′ + g on the nodes, once: the coupling only scales them.
+    VectorXd F(M), G(M);
+    for (Index m = 0; m < M; ++m) {
+        F[m] = huxley_f(run.x[m], p) + p.g_prime;
+        G[m] = p.f_prime + huxley_g(run.x[m], p);
+    }
+    const MomentWeights w(run.x, grid.dx);
+    const bool strong = p.coupling == Coupling::Strong;
+    VectorXd a = n0, b(M);
+    std::vector<double> snaps;
+    std::vector<double> snap_t;
+    Recorder rec;
+    auto record = [&](Index level, const double* state, const LevelStats& s) {
+        const double t = static_cast<double>(level) * opt.dt;
+        rec.push(t, s.max_abs, s.max_n, s.m, drive.alpha_at(level), p.huxley_C);
+        if (opt.record_every > 0 && level % opt.record_every == 0) {
+            snaps.insert(snaps.end(), state, state + M);
+            snap_t.push_back(t);
+        }
+    };
+    record(0, a.data(), level_stats(a.data(), M, w));
+
+    double* cur = a.data();
+    double* nxt = b.data();
+    run.steps_requested = opt.steps;
+    for (Index j = 0; j < opt.steps; ++j) {
+        const double al = drive.alpha_at(j);
+        ftfs_step(cur, nxt, M, F.data(), G.data(), drive.v_at(j), opt.dt, grid.dx, al * drive.overlap,
+                  strong ? al : 1.0);
+        const LevelStats s = level_stats(nxt, M, w);
+        if (!s.finite) {  // keep the last finite state; never hand out NaNs
+            run.diverged = true;
+            run.divergence_step = j + 1;
+            break;
+        }
+        std::swap(cur, nxt);
+        run.steps_done = j + 1;
+        record(j + 1, cur, s);
+    }
+    run.n = Eigen::Map<const VectorXd>(cur, M);
+    rec.store(run);
+    const Index K = static_cast<Index>(snap_t.size());
+    run.snapshots = Eigen::Map<const RowMatrixXd>(snaps.data(), K, M);
+    run.snapshot_t = Recorder::vec(snap_t);
+    return run;
+}
+
+HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
+                               const StepOptions& opt) {
+    validate(p);
+    validate_steps(opt);
+    validate_drive(drive, opt.steps, true);
+    const double v = drive.v[0];
+    const double dx = grid.dx, dt = opt.dt;
+    const double x_min = grid.x(0), x_max = grid.x(grid.size() - 1);
+
+    HuxleyRun run;
+    run.stability_bound = characteristic_stability_bound(max_rate_over_run(p, drive, x_min, x_max));
+    run.above_bound = dt > run.stability_bound;
+    check_bound("characteristic line", "2/max(f+g)", dt, run.stability_bound, opt.allow_unstable);
+
+    // Feet x0_m = x_lo + (m + 1/4) dx up to x_hi (§5.2): the 1/4 offset keeps
+    // every position off the multiples of dx/2, hence off the rate jumps.
+    const double vT = v * (static_cast<double>(opt.steps) * dt);
+    const double x_lo = x_min + std::min(0.0, vT), x_hi = x_max + std::max(0.0, vT);
+    const Index n_feet = static_cast<Index>(std::floor((x_hi - x_lo) / dx - 0.25)) + 1;
+    if (n_feet < 2) throw InputError("characteristic line: fewer than two feet; reduce dx");
+    if (n_feet > 100000000) throw InputError("characteristic line: more than 1e8 feet; increase dx");
+    VectorXd x0(n_feet);
+    for (Index m = 0; m < n_feet; ++m) x0[m] = x_lo + (static_cast<double>(m) + 0.25) * dx;
+
+    VectorXd Z = VectorXd::Zero(n_feet), Znew(n_feet);
+    VectorXd pos(n_feet);
+    auto positions = [&](Index j) {
+        const double shift = v * (static_cast<double>(j) * dt);  // from the integer j, not accumulated
+        for (Index m = 0; m < n_feet; ++m) pos[m] = x0[m] - shift;
+    };
+    // The positions inside [x_min, x_max] at a level form one contiguous run of feet.
+    auto inside_range = [&](Index& lo, Index& hi) {
+        lo = n_feet;
+        hi = -1;
+        for (Index m = 0; m < n_feet; ++m)
+            if (pos[m] >= x_min && pos[m] <= x_max) {
+                lo = std::min(lo, m);
+                hi = m;
+            }
+    };
+    Recorder rec;
+    auto record = [&](Index level, const VectorXd& state) {
+        Index lo, hi;
+        inside_range(lo, hi);
+        double mabs = 0.0, mx = -std::numeric_limits<double>::infinity();
+        for (Index m = lo; m <= hi; ++m) {
+            mabs = std::max(mabs, std::abs(state[m]));
+            mx = std::max(mx, state[m]);
+        }
+        const Moments mo = hi >= lo ? trapezoid_moments(pos.data() + lo, state.data() + lo, hi - lo + 1)
+                                    : Moments{};
+        rec.push(static_cast<double>(level) * dt, mabs, mx, mo, drive.alpha_at(level), p.huxley_C);
+    };
+    // Trapezoid over positions needs them increasing: they are (x0 increasing in m).
+    positions(0);
+    record(0, Z);
+    run.steps_requested = opt.steps;
+    for (Index j = 0; j < opt.steps; ++j) {
+        const double al = drive.alpha_at(j);
+        bool ok = true;
+        for (Index m = 0; m < n_feet; ++m) {
+            const double y = pos[m];
+            double z = Z[m];
+            // Update only inside the domain: Z = 0 until entered, frozen after leaving.
+            if (y >= x_min && y <= x_max) {
+                const SourceCoefficients s = source_coefficients(y, p, al, drive.overlap);
+                z += dt * (s.a - s.b * z);
+            }
+            ok &= std::isfinite(z);
+            Znew[m] = z;
+        }
+        if (!ok) {
+            run.diverged = true;
+            run.divergence_step = j + 1;
+            break;
+        }
+        Z.swap(Znew);
+        positions(j + 1);
+        run.steps_done = j + 1;
+        record(j + 1, Z);
+    }
+    // Output at the last finite level: positions inside the domain.
+    positions(run.steps_done);
+    Index lo, hi;
+    inside_range(lo, hi);
+    const Index count = std::max<Index>(0, hi - lo + 1);
+    run.x = pos.segment(lo < n_feet ? lo : 0, count);
+    run.n = Z.segment(lo < n_feet ? lo : 0, count);
+    rec.store(run);
+    run.snapshots = RowMatrixXd(0, count);
+    run.snapshot_t = VectorXd(0);
+    return run;
+}
+
+}  // namespace myoscale::crossbridge
