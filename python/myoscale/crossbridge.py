@@ -391,13 +391,13 @@ def fibre_force(q1, alpha=1.0, params: Optional[HuxleyParameters] = None):
     if np.any((a < 0) | (a > 1)):
         raise InputError("alpha must lie in [0, 1]")
     out = p.huxley_C * a * _v.array("q1", q1)
-    return float(out) if out.ndim == 0 else out
+    return float(out[0]) if np.ndim(q1) == 0 and np.ndim(alpha) == 0 else out
 
 
 def fibre_stiffness(q0, params: Optional[HuxleyParameters] = None):
     """k = C Q0 (eq 3.17), C = params.huxley_C."""
     out = _params(params).huxley_C * _v.array("q0", q0)
-    return float(out) if out.ndim == 0 else out
+    return float(out[0]) if np.ndim(q0) == 0 else out
 
 
 # --------------------------------------------------------------------------- analytic
@@ -482,7 +482,7 @@ def hill_relation(v, v_max: float, a_h: float):
     a = _v.positive("a_h", a_h)
     va = _v.array("v", v)
     out = (1.0 - va / vm) / (1.0 + va / (a * vm))
-    return float(out) if np.ndim(v) == 0 else out
+    return float(out[0]) if np.ndim(v) == 0 else out.reshape(np.shape(v))
 
 
 @dataclass
