@@ -100,45 +100,61 @@ struct MomentWeights {
     }
 };
 
-/// Max |n|, max n and moments of one state; finite = false if any entry is not.
+/// Max |n|, max n and moments of one state. finite = false if any entry (or a
+/// moment) is not finite: the weights are > 0, so a NaN or Inf entry makes Q0
+/// non-finite, and one test per level replaces one per node.
 struct LevelStats {
-    double max_abs = 0.0, max_n = -std::numeric_limits<double>::infinity();
+    double max_abs = 0.0, max_n = 0.0;
     Moments m;
     bool finite = true;
 };
 LevelStats level_stats(const double* n, Index size, const MomentWeights& w) {
+    // Four independent accumulators per quantity break the add-latency chains
+    // and let the compiler pair them into SIMD lanes (no -ffast-math needed).
+    constexpr int L = 4;
+    const double* w0 = w.w0.data();
+    const double* w1 = w.w1.data();
+    const double* w2 = w.w2.data();
+    double q0[L] = {}, q1[L] = {}, q2[L] = {}, ma[L] = {}, mx[L];
+    for (int k = 0; k < L; ++k) mx[k] = -std::numeric_limits<double>::infinity();
+    auto add = [&](int k, Index i) {
+        const double v = n[i], a = std::fabs(v);
+        q0[k] += w0[i] * v;
+        q1[k] += w1[i] * v;
+        q2[k] += w2[i] * v;
+        ma[k] = a > ma[k] ? a : ma[k];
+        mx[k] = v > mx[k] ? v : mx[k];
+    };
+    Index i = 0;
+    for (; i + L <= size; i += L)
+        for (int k = 0; k < L; ++k) add(k, i + k);
+    for (int k = 0; i < size; ++i, ++k) add(k, i);
     LevelStats s;
-    double q0 = 0.0, q1 = 0.0, q2 = 0.0, mabs = 0.0, mx = -std::numeric_limits<double>::infinity();
-    bool ok = true;
-    for (Index i = 0; i < size; ++i) {
-        const double v = n[i];
-        ok &= std::isfinite(v);
-        mabs = std::max(mabs, std::abs(v));
-        mx = std::max(mx, v);
-        q0 += w.w0[i] * v;
-        q1 += w.w1[i] * v;
-        q2 += w.w2[i] * v;
-    }
-    s.finite = ok;
-    s.max_abs = mabs;
-    s.max_n = mx;
-    s.m = {q0, q1, q2};
+    s.m = {(q0[0] + q0[1]) + (q0[2] + q0[3]), (q1[0] + q1[1]) + (q1[2] + q1[3]),
+           (q2[0] + q2[1]) + (q2[2] + q2[3])};
+    s.max_abs = std::max(std::max(ma[0], ma[1]), std::max(ma[2], ma[3]));
+    s.max_n = std::max(std::max(mx[0], mx[1]), std::max(mx[2], mx[3]));
+    s.finite = std::isfinite(s.m.q0) && std::isfinite(s.m.q1) && std::isfinite(s.m.q2) &&
+               std::isfinite(s.max_abs);
     return s;
 }
 
 /// One FTFS step (eq 4.5) from n to out; the upwind side follows the sign of v.
-void ftfs_step(const double* n, double* out, Index M, const double* F, const double* G, double v, double dt,
-               double dx, double alpha_overlap, double c) {
+/// The buffers never alias (double buffering), hence __restrict.
+void ftfs_step(const double* __restrict n, double* __restrict out, Index M, const double* __restrict F,
+               const double* __restrict G, double v, double dt, double dx, double alpha_overlap, double c) {
     const double nu = std::abs(v) * dt / dx;
-    auto source = [&](Index m) { return dt * (alpha_overlap * F[m] - (c * F[m] + G[m]) * n[m]); };
+    const double ka = dt * alpha_overlap, kc = dt * c;
     if (v > 0.0) {  // information from the right: inflow n = 0 at x_max
-        for (Index m = 0; m + 1 < M; ++m) out[m] = n[m] + nu * (n[m + 1] - n[m]) + source(m);
+        for (Index m = 0; m < M - 1; ++m)
+            out[m] = n[m] + nu * (n[m + 1] - n[m]) + (ka * F[m] - (kc * F[m] + dt * G[m]) * n[m]);
         out[M - 1] = 0.0;
     } else if (v < 0.0) {  // lengthening: inflow n = 0 at x_min
         out[0] = 0.0;
-        for (Index m = 1; m < M; ++m) out[m] = n[m] + nu * (n[m - 1] - n[m]) + source(m);
+        for (Index m = 1; m < M; ++m)
+            out[m] = n[m] + nu * (n[m - 1] - n[m]) + (ka * F[m] - (kc * F[m] + dt * G[m]) * n[m]);
     } else {  // isometric: node-wise forward Euler
-        for (Index m = 0; m < M; ++m) out[m] = n[m] + source(m);
+        for (Index m = 0; m < M; ++m) out[m] = n[m] + (ka * F[m] - (kc * F[m] + dt * G[m]) * n[m]);
     }
 }
 
