@@ -93,13 +93,25 @@ def _numpy_ftfs(x, F, G, v, dt, dx, steps):
 
 
 def _numpy_cl(x0, v, dt, steps, x_min, x_max, params):
-    """Same algorithm as the C++ characteristic-line kernel (constant v, alpha = p = 1)."""
+    """Same algorithm as the C++ characteristic-line kernel (constant v, alpha = p = 1,
+    f' = g' = 0, linear g3 form): per level the feet inside the domain are split
+    into the rate regions x < 0, [0, r], x > r (contiguous, positions increase),
+    each with an affine source a - b Z; outside the domain Z is 0 or frozen."""
+    p = params
     Z = np.zeros_like(x0)
+    new = np.empty_like(x0)
     for j in range(steps):
         y = x0 - v * (j * dt)
-        inside = (y >= x_min) & (y <= x_max)
-        f, g = cb.rates(y, params)
-        Z = np.where(inside, Z + dt * (f - (f + g) * Z), Z)
+        lo, z0 = np.searchsorted(y, [x_min, 0.0], side="left")   # first y >= x_min, first y >= 0
+        zr, hi = np.searchsorted(y, [p.r, x_max], side="right")  # first y > r, first y > x_max
+        new[:] = Z
+        s = slice(lo, z0)
+        new[s] = Z[s] + dt * (0.0 - p.g2 * Z[s])
+        s = slice(z0, zr)
+        new[s] = Z[s] + dt * (p.f1 / p.r * y[s] - ((p.f1 + p.g1) / p.r * y[s]) * Z[s])
+        s = slice(zr, hi)
+        new[s] = Z[s] + dt * (0.0 - (-p.g3 + (p.g1 + p.g3) / p.r * y[s]) * Z[s])
+        Z, new = new, Z
     return Z
 
 
@@ -142,8 +154,8 @@ def cpp_vs_numpy(quick: bool) -> dict:
         },
         "ratios": {"ftfs_cpp_vs_numpy": t_np / t_cpp, "cl_cpp_vs_numpy": t_cl_np / t_cl_cpp},
         "notes": ("one thread; NumPy FTFS preallocated, in-place, same per-level diagnostics (max|n|, max n, "
-                  "Q0-Q2 by trapezoid); NumPy CL evaluates the rates through myoscale.crossbridge.rates per "
-                  "step (vectorised over feet). FTFS state 56 B/node."),
+                  "Q0-Q2 by trapezoid); NumPy CL splits the feet into rate-"
+                  "region slices (vectorised over feet) and, unlike the C++ kernel, skips the per-level diagnostics, so the CL ratio is conservative. FTFS state 56 B/node, CL 32 B/foot."),
     }
 
 

@@ -226,6 +226,59 @@ HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const D
     return run;
 }
 
+namespace {
+
+/// Feet whose positions lie in each rate region at one level. Positions are
+/// increasing in m, so each region is one contiguous range [begin, end).
+struct RegionRanges {
+    Index inside_begin, inside_end;  ///< x_min <= x <= x_max
+    Index zero, above_r;             ///< first x >= 0, first x > r
+};
+RegionRanges region_ranges(const VectorXd& pos, double x_min, double x_max, double r) {
+    const double* b = pos.data();
+    const double* e = b + pos.size();
+    auto first = [&](auto pred) { return static_cast<Index>(std::partition_point(b, e, pred) - b); };
+    return {first([&](double y) { return y < x_min; }), first([&](double y) { return y <= x_max; }),
+            first([&](double y) { return y < 0.0; }), first([&](double y) { return y <= r; })};
+}
+
+/// Trapezoid moments, max |n| and max n over increasing positions x[0..k).
+LevelStats trapezoid_stats(const double* x, const double* n, Index k) {
+    LevelStats s;
+    s.max_n = -std::numeric_limits<double>::infinity();
+    if (k <= 0) return s;
+    double q0 = 0.0, q1 = 0.0, q2 = 0.0, ma = 0.0, mx = -std::numeric_limits<double>::infinity();
+    for (Index i = 0; i < k; ++i) {
+        // Trapezoid weight of node i: half the span of its neighbours.
+        const double w = 0.5 * (x[std::min(i + 1, k - 1)] - x[std::max<Index>(i - 1, 0)]);
+        const double v = n[i], a = std::fabs(v), wv = w * v;
+        q0 += wv;
+        q1 += wv * x[i];
+        q2 += wv * x[i] * x[i];
+        ma = a > ma ? a : ma;
+        mx = v > mx ? v : mx;
+    }
+    s.m = {q0, q1, q2};
+    s.max_abs = ma;
+    s.max_n = mx;
+    // Non-finite entries make max|n| (Inf) or the moments (NaN) non-finite.
+    s.finite = std::isfinite(q0) && std::isfinite(q1) && std::isfinite(q2) && std::isfinite(ma) &&
+               !std::isnan(mx);
+    return s;
+}
+
+/// One explicit step of Z' = a − b Z over feet [begin, end) whose positions
+/// y = pos lie in one rate region, with a = a0 + a1 y, b = b0 + b1 y there.
+void characteristic_segment(const double* __restrict pos, const double* __restrict z, double* __restrict out,
+                            Index begin, Index end, double dt, double a0, double a1, double b0, double b1) {
+    for (Index m = begin; m < end; ++m) {
+        const double y = pos[m];
+        out[m] = z[m] + dt * ((a0 + a1 * y) - (b0 + b1 * y) * z[m]);
+    }
+}
+
+}  // namespace
+
 HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
                                const StepOptions& opt) {
     validate(p);
@@ -250,70 +303,66 @@ HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& gri
     VectorXd x0(n_feet);
     for (Index m = 0; m < n_feet; ++m) x0[m] = x_lo + (static_cast<double>(m) + 0.25) * dx;
 
-    VectorXd Z = VectorXd::Zero(n_feet), Znew(n_feet);
-    VectorXd pos(n_feet);
+    VectorXd Z = VectorXd::Zero(n_feet), Znew(n_feet), pos(n_feet);
     auto positions = [&](Index j) {
         const double shift = v * (static_cast<double>(j) * dt);  // from the integer j, not accumulated
         for (Index m = 0; m < n_feet; ++m) pos[m] = x0[m] - shift;
     };
-    // The positions inside [x_min, x_max] at a level form one contiguous run of feet.
-    auto inside_range = [&](Index& lo, Index& hi) {
-        lo = n_feet;
-        hi = -1;
-        for (Index m = 0; m < n_feet; ++m)
-            if (pos[m] >= x_min && pos[m] <= x_max) {
-                lo = std::min(lo, m);
-                hi = m;
-            }
-    };
+    const bool strong = p.coupling == Coupling::Strong;
+    const bool linear_g3 = p.g3_form == G3Form::Linear;
+    const double inv_r = 1.0 / p.r;
     Recorder rec;
-    auto record = [&](Index level, const VectorXd& state) {
-        Index lo, hi;
-        inside_range(lo, hi);
-        double mabs = 0.0, mx = -std::numeric_limits<double>::infinity();
-        for (Index m = lo; m <= hi; ++m) {
-            mabs = std::max(mabs, std::abs(state[m]));
-            mx = std::max(mx, state[m]);
-        }
-        const Moments mo = hi >= lo ? trapezoid_moments(pos.data() + lo, state.data() + lo, hi - lo + 1)
-                                    : Moments{};
-        rec.push(static_cast<double>(level) * dt, mabs, mx, mo, drive.alpha_at(level), p.huxley_C);
+    auto record = [&](Index level, const LevelStats& s) {
+        rec.push(static_cast<double>(level) * dt, s.max_abs, s.max_n, s.m, drive.alpha_at(level), p.huxley_C);
     };
-    // Trapezoid over positions needs them increasing: they are (x0 increasing in m).
+    auto stats = [&](const RegionRanges& rr, const VectorXd& state) {
+        const Index k = std::max<Index>(0, rr.inside_end - rr.inside_begin);
+        return trapezoid_stats(pos.data() + rr.inside_begin, state.data() + rr.inside_begin, k);
+    };
     positions(0);
-    record(0, Z);
+    RegionRanges rr = region_ranges(pos, x_min, x_max, p.r);
+    record(0, stats(rr, Z));
     run.steps_requested = opt.steps;
     for (Index j = 0; j < opt.steps; ++j) {
-        const double al = drive.alpha_at(j);
-        bool ok = true;
-        for (Index m = 0; m < n_feet; ++m) {
-            const double y = pos[m];
-            double z = Z[m];
-            // Update only inside the domain: Z = 0 until entered, frozen after leaving.
-            if (y >= x_min && y <= x_max) {
-                const SourceCoefficients s = source_coefficients(y, p, al, drive.overlap);
-                z += dt * (s.a - s.b * z);
-            }
-            ok &= std::isfinite(z);
-            Znew[m] = z;
-        }
-        if (!ok) {
+        // Source a − b Z per region (header comment of huxley.hpp), affine in y:
+        //   F = f + g′, G = f′ + g, a = α p F, b = c F + G.
+        const double al = drive.alpha_at(j), ap = al * drive.overlap, c = strong ? al : 1.0;
+        const double gp = p.g_prime, fp = p.f_prime;
+        const Index lo = rr.inside_begin, hi = std::max(rr.inside_begin, rr.inside_end);
+        const Index z0 = std::clamp(rr.zero, lo, hi), zr = std::clamp(rr.above_r, lo, hi);
+        // Outside the domain Z is 0 (not yet entered) or frozen (left): copy.
+        std::copy(Z.data(), Z.data() + lo, Znew.data());
+        std::copy(Z.data() + hi, Z.data() + n_feet, Znew.data() + hi);
+        // x < 0: f = 0, g = g2.
+        characteristic_segment(pos.data(), Z.data(), Znew.data(), lo, z0, dt, ap * gp, 0.0, c * gp + fp + p.g2, 0.0);
+        // 0 <= x <= r: f = f1 x/r, g = g1 x/r.
+        characteristic_segment(pos.data(), Z.data(), Znew.data(), z0, zr, dt, ap * gp, ap * p.f1 * inv_r,
+                               c * gp + fp, (c * p.f1 + p.g1) * inv_r);
+        // x > r: f = 0; g = g1 x/r + g3 (x/r − 1) (linear) or g3 x/r (proportional).
+        if (linear_g3)
+            characteristic_segment(pos.data(), Z.data(), Znew.data(), zr, hi, dt, ap * gp, 0.0,
+                                   c * gp + fp - p.g3, (p.g1 + p.g3) * inv_r);
+        else
+            characteristic_segment(pos.data(), Z.data(), Znew.data(), zr, hi, dt, ap * gp, 0.0, c * gp + fp,
+                                   p.g3 * inv_r);
+        positions(j + 1);
+        const RegionRanges next = region_ranges(pos, x_min, x_max, p.r);
+        const LevelStats s = stats(next, Znew);
+        if (!s.finite) {  // keep the last finite state; never hand out NaNs
             run.diverged = true;
             run.divergence_step = j + 1;
+            positions(j);
             break;
         }
         Z.swap(Znew);
-        positions(j + 1);
+        rr = next;
         run.steps_done = j + 1;
-        record(j + 1, Z);
+        record(j + 1, s);
     }
     // Output at the last finite level: positions inside the domain.
-    positions(run.steps_done);
-    Index lo, hi;
-    inside_range(lo, hi);
-    const Index count = std::max<Index>(0, hi - lo + 1);
-    run.x = pos.segment(lo < n_feet ? lo : 0, count);
-    run.n = Z.segment(lo < n_feet ? lo : 0, count);
+    const Index count = std::max<Index>(0, rr.inside_end - rr.inside_begin);
+    run.x = pos.segment(rr.inside_begin, count);
+    run.n = Z.segment(rr.inside_begin, count);
     rec.store(run);
     run.snapshots = RowMatrixXd(0, count);
     run.snapshot_t = VectorXd(0);
