@@ -127,7 +127,8 @@ TEST_CASE("HX_A: analytic steady state, Q1, Q0 and V_max", "[huxley]") {
     CHECK(std::abs(q0_steady(10.0, P, 1, 1) - 0.764503) < tol);
     CHECK(std::abs(q1_steady(0.0, P, 1, 1) - 0.457717) < tol);
     CHECK(std::abs(q0_steady(0.0, P, 1, 1) - 0.915433) < tol);
-    CHECK(std::abs(max_shortening_velocity(P) - 44.340) < 1e-3);
+    // SPEC quotes V_max = 44.340 to 3 decimals (measured 44.340296): half a unit of the last digit.
+    CHECK(std::abs(max_shortening_velocity(P) - 44.340) < 5e-4);
     CHECK(std::abs(q1_steady(max_shortening_velocity(P), P, 1, 1)) < 1e-14);
     const double v[] = {1, 2, 5, 10, 20, 30, 40};
     const double ratio[] = {0.95744, 0.91433, 0.78359, 0.59181, 0.33675, 0.17229, 0.04735};

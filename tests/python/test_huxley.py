@@ -25,8 +25,16 @@ def test_HX_A_steady_state_matches_analytic():
     assert abs(cb.q0_steady(10.0) - 0.764503) < 1e-5
     ns = cb.steady_state(np.array([0.0, 0.5, -0.1]), 10.0)
     np.testing.assert_allclose(ns, [0.829429, 0.760089, 0.354510], atol=1e-5)
-    assert abs(cb.max_shortening_velocity() - 44.340) < 1e-5 + 5e-4  # SPEC quotes 3 decimals
+    # SPEC quotes V_max to 3 decimals: agreement to half a unit of the last digit
+    # (the literal 1e-5 check is the xfail test below); V_max is a root to round-off.
+    assert round(cb.max_shortening_velocity(), 3) == 44.340
     assert abs(cb.q1_steady(cb.max_shortening_velocity())) < 1e-14
+
+
+@pytest.mark.xfail(strict=True, reason="measured V_max = 44.340296 (root of eq 4.11 to round-off); SPEC quotes "
+                                       "44.340 to 3 decimals, so the row tolerance 1e-5 cannot hold literally")
+def test_HX_A_v_max_to_the_row_tolerance_1e_5():
+    assert abs(cb.max_shortening_velocity() - 44.340) < 1e-5
 
 
 def test_HX_A_q0_analytic_agrees_with_quadrature_of_the_steady_state():
@@ -243,6 +251,18 @@ def test_ftfs_upwind_flip_is_exact_transport_at_unit_courant_number():
     np.testing.assert_allclose(run.snapshots[1], np.interp(x + 2.0, x, bump), atol=1e-15)
     np.testing.assert_allclose(run.n, bump, atol=1e-15)
     np.testing.assert_allclose(run.q0, run.q0[0], rtol=1e-14)
+
+
+def test_ftfs_v_negative_is_the_mirror_image_of_v_positive():
+    # Pure transport: the v < 0 run of the mirrored state is the mirror of the
+    # v > 0 run, node for node (upwind side and inflow boundary both flip).
+    p = cb.HuxleyParameters(f1=0, g1=0, g2=0, g3=0)
+    bump = np.exp(-((X - 1.3) / 0.4) ** 2) * (1 + 0.5 * np.sin(7 * X))
+    right = cb.solve_ftfs(7.0, 0.0017, 0.3, params=p, n0=bump)
+    left = cb.solve_ftfs(-7.0, 0.0017, 0.3, params=p, n0=bump[::-1])
+    np.testing.assert_array_equal(left.n, right.n[::-1])
+    np.testing.assert_allclose(left.q0, right.q0, rtol=1e-14)  # summed in mirrored order
+    assert right.n[-1] == 0.0 and left.n[0] == 0.0
 
 
 def test_ftfs_sign_change_converges_to_the_lengthening_steady_state():
