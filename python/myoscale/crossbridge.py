@@ -37,7 +37,7 @@ Example (SPEC.md §5.2 test problem)::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, Optional, Tuple, Union
 
 import numpy as np
@@ -106,7 +106,6 @@ class HuxleyParameters:
     g3_form: str = "linear"
     coupling: str = "strong"
     huxley_C: float = 1.0
-    _core_params: object = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self):
         vals = {}
@@ -121,6 +120,8 @@ class HuxleyParameters:
             f1=vals["f1"], g1=vals["g1"], g2=vals["g2"], g3=vals["g3"], r=vals["r"],
             f_prime=vals["f_prime"], g_prime=vals["g_prime"], g3_form=self.g3_form,
             coupling=self.coupling, huxley_C=vals["huxley_C"])
+        # The C++ struct travels with the parameters but is not a dataclass
+        # field, so asdict()/replace() see only the documented parameters.
         object.__setattr__(self, "_core_params", core)
 
     @property

@@ -13,10 +13,6 @@ from myoscale import crossbridge as cb
 X = np.arange(-250, 251) * 0.02  # SPEC.md §5.2 grid, x_m = (m - 250) dx
 
 
-def run_levels(run, t):
-    return run.level(t)
-
-
 # --------------------------------------------------------------------------- HX-A
 
 
@@ -105,6 +101,23 @@ def test_stability_bounds():
     assert cb.characteristic_stability_bound() == pytest.approx(2 / 85)
     assert cb.max_total_rate() == 85.0
     assert cb.ftfs_stability_bound(v=0.0) == pytest.approx(2 / 85)
+
+
+def test_parameters_round_trip_as_plain_data():
+    import dataclasses
+
+    p = cb.HuxleyParameters(g2=90.0, coupling="loose")
+    d = dataclasses.asdict(p)
+    assert d["g2"] == 90.0 and "_core_params" not in d
+    q = dataclasses.replace(p, g2=85.0)
+    assert q == cb.HuxleyParameters(coupling="loose")
+    assert cb.max_total_rate(q) == 85.0 and cb.max_total_rate(p) == 90.0
+
+
+def test_step_count_rounds_half_up():
+    assert cb.step_count(0.4, 0.0019) == 211
+    assert cb.step_count(0.2, 0.03) == 7
+    assert cb.step_count(0.2, 0.001) == 200
 
 
 def test_parameters_are_documented_data():
@@ -307,6 +320,24 @@ def test_HX_CL_characteristic_line_errors_and_stability():
     assert unstable.n.max() > 5
     assert unstable.n.max() == pytest.approx(5.44, abs=1e-2)
     assert np.abs(unstable.n).max() == pytest.approx(7.36, abs=1e-2)
+
+
+def test_characteristic_line_accepts_alpha_samples_and_plots():
+    a = cb.solve_characteristic(10.0, 0.001, 0.2, alpha=0.7)
+    b = cb.solve_characteristic(10.0, 0.001, 0.2, alpha=np.full(201, 0.7))
+    np.testing.assert_array_equal(a.n, b.n)
+    np.testing.assert_allclose(a.force, 0.7 * a.q1)
+    ax = a.plot(analytic_v=10.0)
+    assert len(ax.lines) == 2
+
+
+def test_isometric_solution_starts_at_n0_and_relaxes_to_the_fixed_point():
+    n0 = np.linspace(0, 1, X.size)
+    np.testing.assert_allclose(cb.isometric(X, 0.0, n0=n0), n0, rtol=0, atol=1e-15)
+    far = cb.isometric(X, 50.0, n0=n0)
+    np.testing.assert_allclose(far[X > 0.2], cb.isometric_fixed_point(X)[X > 0.2], atol=1e-12)
+    with pytest.raises(InputError, match="n0"):
+        cb.isometric(X, 1.0, n0=np.zeros(3))
 
 
 def test_HX_CL_table_at_dt_0_01():

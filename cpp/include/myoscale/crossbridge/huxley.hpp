@@ -129,7 +129,7 @@ struct StepOptions {
 };
 
 /// History of a run. Arrays per time level stop at the last finite state: if
-/// the state turned non-finite at step s, diverged = true, divergence_step = s,
+/// the state (inside the domain) or its moments turned non-finite at step s, diverged = true, divergence_step = s,
 /// steps_done = s − 1 and `n` is the state at t_{s−1}.
 struct HuxleyRun {
     VectorXd x;           ///< node positions (FTFS) or output positions at the last level (CL)
