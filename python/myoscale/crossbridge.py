@@ -209,8 +209,8 @@ def step_count(t_end: float, dt: float) -> int:
     n = int(math.floor(t_end / dt + 0.5))
     if n < 1:
         raise InputError(f"t_end ({t_end}) must be at least half a step dt ({dt})")
-    if n > 100_000_000:
-        raise InputError(f"t_end/dt = {n} steps is more than 1e8; increase dt")
+    if n > 10_000_000:  # the per-level history costs 64 B per level
+        raise InputError(f"t_end/dt = {n} steps is more than 1e7; increase dt")
     return n
 
 

@@ -471,6 +471,7 @@ def test_bad_parameters_are_refused(kwargs, match):
         (dict(dt=float("nan")), "dt"),
         (dict(dt=-0.001), "dt"),
         (dict(t_end=0.0), "t_end"),
+        (dict(t_end=1e5), "more than 1e7"),
         (dict(alpha=1.5), "alpha"),
         (dict(overlap=-0.1), "overlap"),
         (dict(n0=np.zeros(3)), "n0 must have one value per node"),
