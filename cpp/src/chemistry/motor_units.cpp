@@ -1,0 +1,147 @@
+// Motor units and recruitment; see motor_units.hpp, SPEC.md §4, Fuglevand et al. 1993.
+#include "myoscale/chemistry/motor_units.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/validate.hpp"
+
+namespace myoscale {
+
+std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExponentConvention convention) {
+    require_positive("a (fibres in the smallest unit)", a);
+    require_at_least("n (number of motor units)", n, 1);
+    require_finite("R (size ratio y_n/y_1)", R);
+    if (!(R >= 1.0)) throw InputError("R (size ratio y_n/y_1) must be >= 1, got " + format_number(R));
+    const double d = convention == MuExponentConvention::NMinus1 ? static_cast<double>(n - 1) : static_cast<double>(n);
+    if (n == 1 && convention == MuExponentConvention::NMinus1) return {a};  // ln R/0: a single unit has y_1 = a
+    const double b = std::log(R) / d;
+    std::vector<double> y(static_cast<size_t>(n));
+    for (Index i = 0; i < n; ++i) y[static_cast<size_t>(i)] = a * std::exp(b * static_cast<double>(i));
+    return y;
+}
+
+void validate(const RecruitmentParameters& p) {
+    require_finite("recruitment_range (RR)", p.recruitment_range);
+    if (!(p.recruitment_range >= 1.0))
+        throw InputError("recruitment_range (RR) must be >= 1, got " + format_number(p.recruitment_range));
+    require_positive("min_firing_rate (MFR, Hz)", p.min_firing_rate);
+    require_nonnegative("gain (g_e, Hz per unit drive)", p.gain);
+    require_positive("peak_rate_first (PFR1, Hz)", p.peak_rate_first);
+    require_nonnegative("peak_rate_difference (PFRD, Hz)", p.peak_rate_difference);
+    // The last unit (RTE_i/RTE_n = 1) has the lowest peak rate.
+    if (!(p.peak_rate_first - p.peak_rate_difference >= p.min_firing_rate))
+        throw InputError("peak rate of the last unit PFR1 - PFRD (" +
+                         format_number(p.peak_rate_first - p.peak_rate_difference) +
+                         " Hz) must be >= min_firing_rate (" + format_number(p.min_firing_rate) + " Hz)");
+}
+
+std::vector<double> recruitment_thresholds(Index n_units, double recruitment_range) {
+    require_at_least("n_units", n_units, 1);
+    require_finite("recruitment_range (RR)", recruitment_range);
+    if (!(recruitment_range >= 1.0))
+        throw InputError("recruitment_range (RR) must be >= 1, got " + format_number(recruitment_range));
+    const double b = std::log(recruitment_range) / static_cast<double>(n_units);
+    std::vector<double> rte(static_cast<size_t>(n_units));
+    for (Index i = 0; i < n_units; ++i) rte[static_cast<size_t>(i)] = std::exp(b * static_cast<double>(i + 1));
+    return rte;
+}
+
+namespace {
+
+/// Standard normal by Box-Muller on a standard-specified engine, so the stream
+/// is the same with every standard library (std::normal_distribution is not).
+class Normal {
+public:
+    explicit Normal(std::uint64_t seed, std::uint64_t unit) {
+        std::seed_seq sq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
+                         static_cast<std::uint32_t>(unit), static_cast<std::uint32_t>(unit >> 32)};
+        eng_.seed(sq);
+    }
+    double operator()() {
+        if (has_spare_) {
+            has_spare_ = false;
+            return spare_;
+        }
+        const double u1 = (static_cast<double>(eng_() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
+        const double u2 = static_cast<double>(eng_() >> 11) * 0x1.0p-53;          // [0, 1)
+        const double r = std::sqrt(-2.0 * std::log(u1));
+        const double th = 6.283185307179586 * u2;
+        spare_ = r * std::sin(th);
+        has_spare_ = true;
+        return r * std::cos(th);
+    }
+
+private:
+    std::mt19937_64 eng_;
+    bool has_spare_ = false;
+    double spare_ = 0.0;
+};
+
+/// E at time s by linear interpolation; k is a cursor with t[k] <= s (monotone use).
+double drive_at(const double* t, const double* e, Index n, double s, Index& k) {
+    while (k + 1 < n && t[k + 1] <= s) ++k;
+    if (k + 1 >= n) return e[n - 1];
+    const double f = (s - t[k]) / (t[k + 1] - t[k]);
+    return e[k] + f * (e[k + 1] - e[k]);
+}
+
+void unit_train(const double* t, const double* e, Index n, double rte, double rte_n, const RecruitmentParameters& p,
+                double cv, Normal& rng, std::vector<double>& out) {
+    const double t_last = t[n - 1];
+    Index k = 0;       // interpolation cursor
+    Index scan = 0;    // next sample to test for (re)recruitment
+    while (scan < n) {
+        while (scan < n && !(e[scan] >= rte)) ++scan;  // wait for recruitment
+        if (scan >= n) break;
+        double s = t[scan];
+        while (true) {
+            out.push_back(s);
+            const double rate = firing_rate(drive_at(t, e, n, s, k), rte, rte_n, p);
+            double z = cv > 0.0 ? rng() : 0.0;
+            z = std::max(-3.0, std::min(3.0, z));
+            const double next = s + (1.0 + cv * z) / rate;
+            if (next > t_last) return;
+            if (!(drive_at(t, e, n, next, k) >= rte)) {  // de-recruited: pause the train
+                scan = std::upper_bound(t, t + n, next) - t;
+                break;
+            }
+            s = next;
+        }
+    }
+}
+
+}  // namespace
+
+SpikeTrains motor_unit_spike_trains(const double* t, const double* drive, Index n_samples, Index n_units,
+                                    const RecruitmentParameters& p, double cv, std::uint64_t seed) {
+    validate(p);
+    require_at_least("number of drive samples", n_samples, 2);
+    require_at_least("n_units", n_units, 1);
+    require_nonnegative("cv (coefficient of variation of the inter-spike interval)", cv);
+    if (!(cv < 1.0 / 3.0))
+        throw InputError("cv must be < 1/3 (with z clipped to [-3, 3] this keeps every interval > 0), got " +
+                         format_number(cv));
+    for (Index k = 0; k < n_samples; ++k) {
+        require_finite("drive", drive[k]);
+        require_finite("drive times", t[k]);
+        if (k > 0 && !(t[k] > t[k - 1]))
+            throw InputError("drive times must be strictly increasing: " + format_number(t[k]) + " follows " +
+                             format_number(t[k - 1]));
+    }
+    const auto rte = recruitment_thresholds(n_units, p.recruitment_range);
+    const double rte_n = rte.back();
+    SpikeTrains st;
+    st.indptr.assign(static_cast<size_t>(n_units) + 1, 0);
+    for (Index i = 0; i < n_units; ++i) {
+        Normal rng(seed, static_cast<std::uint64_t>(i));
+        unit_train(t, drive, n_samples, rte[static_cast<size_t>(i)], rte_n, p, cv, rng, st.times);
+        st.indptr[static_cast<size_t>(i) + 1] = static_cast<std::int64_t>(st.times.size());
+    }
+    return st;
+}
+
+}  // namespace myoscale

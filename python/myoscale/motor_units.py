@@ -1,0 +1,246 @@
+"""Motor units: fibre counts, node assignment, recruitment and rate coding.
+
+Fibre counts (SPEC.md §4, dissertation §3.1.1 eq 3.1)::
+
+    y_i = a exp[(ln R / d)(i - 1)],  i = 1..n,   d = n - 1 ("n-1", default: y_n = aR)
+                                                  d = n     ("n", as printed: y_n = a R^((n-1)/n))
+
+Recruitment and rate coding after Fuglevand, Winter & Patla (1993), J.
+Neurophysiol. 70(6):2470-2488 (defaults :data:`FUGLEVAND_1993`)::
+
+    RTE_i  = exp(ln(RR) i / n)                          recruitment threshold (drive units)
+    r_i(E) = min(MFR + g_e (E - RTE_i), PFR_i)  for E >= RTE_i, else 0 (Hz)
+    PFR_i  = PFR1 - PFRD RTE_i / RTE_n                  (about 34.7 Hz first unit, 25 Hz last)
+
+Spike trains: a unit starts at the first drive sample at or above its
+threshold; after a spike at s the next is at s + (1 + cv z)/r_i(E(s)) with
+z ~ N(0, 1) clipped to [-3, 3] (Fuglevand's CV 0.2; cv = 0 is deterministic),
+the drive interpolated linearly between samples. The train pauses when E
+drops below threshold. The C++ kernel generates the trains
+(``myoscale._core.motor_unit_spike_trains``); units draw from independent
+streams seeded by (seed, unit).
+
+The spike trains can feed the calcium model directly
+(:func:`node_arrivals` maps each node to its unit's train).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Dict, Optional
+
+import numpy as np
+
+from . import _core
+from . import _validate as v
+from .chemistry import ArrivalLists
+from .errors import InputError
+
+__all__ = [
+    "MU_EXPONENT_CONVENTIONS",
+    "fibre_counts",
+    "assign_nodes_to_units",
+    "RecruitmentParameters",
+    "FUGLEVAND_1993",
+    "recruitment_thresholds",
+    "peak_firing_rates",
+    "firing_rates",
+    "active_units",
+    "SpikeTrains",
+    "spike_trains",
+    "node_arrivals",
+]
+
+MU_EXPONENT_CONVENTIONS = ("n-1", "n")
+
+
+def fibre_counts(
+    a: float = 10.0, n: int = 120, R: float = 100.0, mu_exponent_convention: str = "n-1", round_to_int: bool = False
+) -> np.ndarray:
+    """Fibres per motor unit y_1..y_n (SPEC.md §4); MU-1: a=10, n=120, R=100 gives y_n = 1000, sum 26090.31.
+
+    ``round_to_int`` rounds to the nearest integer (int64) -- only on request, as §4 says.
+    """
+    a = v.positive("a", a)
+    n = v.positive_int("n", n)
+    R = v.finite("R", R)
+    if R < 1.0:
+        raise InputError(f"R (size ratio y_n/y_1) must be >= 1, got {R!r}")
+    v.choice("mu_exponent_convention", mu_exponent_convention, MU_EXPONENT_CONVENTIONS)
+    y = _core.motor_unit_fibre_counts(a, n, R, mu_exponent_convention)
+    return np.rint(y).astype(np.int64) if round_to_int else y
+
+
+def assign_nodes_to_units(n_nodes: int, counts, seed: int = 0) -> np.ndarray:
+    """Unit index (0-based) of every node, deterministic for a seed.
+
+    Each unit receives a number of nodes proportional to its fibre count
+    (largest-remainder rounding, so the numbers sum to n_nodes); the nodes are
+    taken from ``numpy.random.default_rng(seed).permutation(n_nodes)`` in unit
+    order, so the units are spatially interleaved at random.
+    """
+    n_nodes = v.positive_int("n_nodes", n_nodes)
+    y = v.array("counts", counts, ndim=1, min_size=1)
+    if y.min() < 0 or y.sum() <= 0:
+        raise InputError("counts must be non-negative with a positive sum (fibres per unit)")
+    share = y / y.sum() * n_nodes
+    per_unit = np.floor(share).astype(np.int64)
+    rest = n_nodes - int(per_unit.sum())
+    if rest:
+        # Largest remainders first; ties go to the lower unit index (stable sort).
+        order = np.argsort(-(share - per_unit), kind="stable")
+        per_unit[order[:rest]] += 1
+    perm = np.random.default_rng(seed).permutation(n_nodes)
+    labels = np.empty(n_nodes, dtype=np.int64)
+    labels[perm] = np.repeat(np.arange(y.size, dtype=np.int64), per_unit)
+    return labels
+
+
+@dataclass(frozen=True)
+class RecruitmentParameters:
+    """Fuglevand et al. 1993 recruitment/rate-coding constants (drive E dimensionless, rates in Hz).
+
+    recruitment_range RR (thresholds span 1..RR), min_firing_rate MFR [Hz],
+    gain g_e [Hz per unit drive], peak_rate_first PFR1 [Hz] and
+    peak_rate_difference PFRD [Hz] (PFR_i = PFR1 - PFRD RTE_i/RTE_n).
+    """
+
+    recruitment_range: float = 30.0
+    min_firing_rate: float = 8.0
+    gain: float = 1.0
+    peak_rate_first: float = 35.0
+    peak_rate_difference: float = 10.0
+    source: str = (
+        "Fuglevand, Winter & Patla (1993) J. Neurophysiol. 70:2470-2488: RR = 30, MFR = 8 Hz, "
+        "g_e = 1 Hz/unit drive, PFR1 = 35 Hz, PFRD = 10 Hz; thresholds RTE_i = exp(ln(RR) i/n) as issue 6 states"
+    )
+
+    def __post_init__(self):
+        for f in ("recruitment_range", "min_firing_rate", "gain", "peak_rate_first", "peak_rate_difference"):
+            object.__setattr__(self, f, v.finite(f, getattr(self, f)))
+        _core.recruitment_validate_parameters(self.as_dict())
+
+    def as_dict(self) -> Dict[str, float]:
+        return {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "source"
+        }
+
+    def replace(self, **changes) -> "RecruitmentParameters":
+        return dataclasses.replace(self, **changes)
+
+
+#: The defaults of Fuglevand et al. (1993).
+FUGLEVAND_1993 = RecruitmentParameters()
+
+
+def _params(params: Optional[RecruitmentParameters]) -> RecruitmentParameters:
+    if params is None:
+        return FUGLEVAND_1993
+    if not isinstance(params, RecruitmentParameters):
+        raise InputError(f"params must be a RecruitmentParameters, got {type(params).__name__}")
+    return params
+
+
+def recruitment_thresholds(n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+    """RTE_i = exp(ln(RR) i/n), i = 1..n (drive units)."""
+    p = _params(params)
+    return _core.recruitment_thresholds(v.positive_int("n_units", n_units), p.recruitment_range)
+
+
+def peak_firing_rates(n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+    """PFR_i = PFR1 - PFRD RTE_i/RTE_n [Hz]."""
+    p = _params(params)
+    rte = recruitment_thresholds(n_units, p)
+    return p.peak_rate_first - p.peak_rate_difference * rte / rte[-1]
+
+
+def firing_rates(drive, n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+    """Rates r_i(E) [Hz] for each drive value: shape (len(drive), n_units); 0 below threshold."""
+    p = _params(params)
+    scalar = np.ndim(drive) == 0
+    d = np.atleast_1d(v.array("drive", drive))
+    if d.ndim != 1:
+        raise InputError(f"drive must be a scalar or 1D, got shape {d.shape}")
+    r = _core.motor_unit_firing_rates(d, v.positive_int("n_units", n_units), p.as_dict())
+    return r[0] if scalar else r
+
+
+def active_units(drive, n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+    """Number of recruited units (E >= RTE_i) for each drive value."""
+    rte = recruitment_thresholds(n_units, params)
+    d = v.array("drive", drive)
+    return np.searchsorted(rte, d, side="right")
+
+
+@dataclass
+class SpikeTrains:
+    """Per-unit spike times [s] in CSR form: unit i fires at ``times[indptr[i]:indptr[i+1]]``."""
+
+    indptr: np.ndarray
+    times: np.ndarray
+    cv: float
+    seed: int
+    params: RecruitmentParameters
+
+    @property
+    def n_units(self) -> int:
+        return int(self.indptr.size - 1)
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Spikes per unit."""
+        return np.diff(self.indptr)
+
+    def unit(self, i: int) -> np.ndarray:
+        return self.times[self.indptr[i] : self.indptr[i + 1]]
+
+    def as_arrivals(self) -> ArrivalLists:
+        """The trains as calcium pulse lists (one 'node' per unit)."""
+        return ArrivalLists(self.indptr, self.times)
+
+
+def spike_trains(
+    t,
+    drive,
+    n_units: int = 120,
+    params: Optional[RecruitmentParameters] = None,
+    cv: float = 0.2,
+    seed: int = 0,
+) -> SpikeTrains:
+    """Spike trains of every unit for a drive E(t) sampled at strictly increasing t [s].
+
+    cv: coefficient of variation of the inter-spike interval (Fuglevand 1993:
+    0.2; 0 gives deterministic trains; must be < 1/3). Deterministic for a seed.
+    """
+    p = _params(params)
+    t = v.increasing("t", v.array("t", t, ndim=1, min_size=2))
+    d = v.array("drive", drive, ndim=1)
+    if d.shape != t.shape:
+        raise InputError(f"drive must have one sample per time ({t.size}), got shape {d.shape}")
+    cv = v.nonnegative("cv", cv)
+    if cv >= 1.0 / 3.0:
+        raise InputError(f"cv must be < 1/3 (intervals stay positive with z clipped to [-3, 3]), got {cv!r}")
+    seed = v.positive_int("seed", seed, minimum=0)
+    indptr, times = _core.motor_unit_spike_trains(t, d, v.positive_int("n_units", n_units), p.as_dict(), cv, seed)
+    return SpikeTrains(indptr, times, cv, seed, p)
+
+
+def node_arrivals(labels, trains: SpikeTrains) -> ArrivalLists:
+    """Pulse times per node: every node receives the spike train of its unit (labels from
+    :func:`assign_nodes_to_units`). Vectorized gather, no loop over nodes."""
+    lab = np.asarray(labels)
+    if lab.dtype.kind not in "iu" or lab.ndim != 1:
+        raise InputError(f"labels must be a 1D integer array, got {lab.dtype} {lab.shape}")
+    if lab.size == 0:
+        raise InputError("labels must not be empty")
+    if lab.min() < 0 or lab.max() >= trains.n_units:
+        raise InputError(
+            f"labels must lie in [0, {trains.n_units - 1}] (the number of units in the trains), "
+            f"got [{lab.min()}, {lab.max()}]"
+        )
+    counts = trains.counts[lab]
+    indptr = np.zeros(lab.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    starts = trains.indptr[:-1][lab]
+    idx = np.repeat(starts - indptr[:-1], counts) + np.arange(indptr[-1], dtype=np.int64)
+    return ArrivalLists(indptr, trains.times[idx])
