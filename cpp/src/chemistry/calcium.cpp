@@ -141,6 +141,16 @@ struct Window {
 /// is made once at the end (a non-finite state stays non-finite: inf turns
 /// into NaN through inf/inf in the uptake and NaN propagates), so that the
 /// caller can re-run the block with checks to locate the step.
+// The block kernel is compiled twice on x86-64 with GCC: for AVX2 (4 doubles
+// per vector; chosen at load time when the CPU has it) and for the baseline
+// (SSE2). AVX2 without FMA, so both clones round identically (no contraction).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define MYOSCALE_CALCIUM_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define MYOSCALE_CALCIUM_CLONES
+#endif
+
+MYOSCALE_CALCIUM_CLONES
 std::pair<Index, Index> run_block(const CalciumParameters& p, const ArrivalLists& arr, const double* ca0,
                                   const CalciumRunOptions& opt, const CalciumOutputs& out, const StepConstants& k,
                                   const Window& win, Index j0, Index nb, Index n_steps, bool check_each_step) {
