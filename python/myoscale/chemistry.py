@@ -259,7 +259,7 @@ class ArrivalLists:
         """Validated lists from one array-like of times per node."""
         arrays = [v.array(f"arrival times of node {j}", a, ndim=1) for j, a in enumerate(lists)]
         if not arrays:
-            raise InputError("arrival times: need at least one node")
+            raise InputError("arrival times are empty: need at least one node (one list of pulse times per node)")
         ip = np.zeros(len(arrays) + 1, dtype=np.int64)
         ip[1:] = np.cumsum([a.size for a in arrays])
         t = np.concatenate(arrays) if ip[-1] else np.zeros(0)
