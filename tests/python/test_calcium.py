@@ -197,14 +197,23 @@ def test_above_stability_bound_peak_sampling_diverges_but_grid_pulses_stay_bound
 
 
 def test_unstable_run_that_overflows_returns_only_finite_history():
-    # a huge step drives x through -K_m: the state turns non-finite; the result stops before that
-    r = ch.simulate_calcium(ch.pulse_train_times(0.5, 10.0, 0.002), 10.0, dt=0.05, record_every=1,
-                            window=(0.0, 10.0), allow_unstable=True)
+    # pulses every 0.04 s sampled near their peak with dt = 0.02: node 0 grows until its state is
+    # non-finite (step 1087); node 1 (pulses on the grid) stays bounded. Every output stops at the last
+    # step whose state is finite for all nodes, and no NaN is returned.
+    T, dt = 60.0, 0.02
+    lists = [ch.pulse_train_times(0.04, T, dt - 0.002), ch.pulse_train_times(0.04, T, 0.0)]
+    r = ch.simulate_calcium(lists, T, dt=dt, record_every=1, window=(0.0, T), allow_unstable=True)
+    assert r.diverged and 0 < r.diverged_step < r.n_steps
+    assert r.steps_done == r.diverged_step - 1
+    assert r.calcium.shape == (r.steps_done + 1, 2)
     assert np.all(np.isfinite(r.calcium)) and np.all(np.isfinite(r.final_ca))
-    if r.diverged:
-        assert r.calcium.shape[0] == r.steps_done + 1
-        assert r.final_ca[0] == r.calcium[-1, 0]
-        assert r.stats is None or r.stats.n_samples == r.steps_done + 1
+    np.testing.assert_array_equal(r.final_ca, r.calcium[-1])
+    assert r.stats.n_samples == r.steps_done + 1
+    np.testing.assert_allclose(r.stats.mean_ca, r.calcium.mean(axis=0), rtol=1e-12)
+    assert np.abs(r.calcium[:, 0]).max() > 1e50
+    assert 0.0 <= r.calcium[:, 1].min() and r.calcium[:, 1].max() <= 0.2
+    with pytest.raises(StabilityError):
+        ch.simulate_calcium(lists, T, dt=dt)
 
 
 def test_stability_error_names_the_bound():

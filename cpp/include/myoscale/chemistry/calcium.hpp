@@ -125,6 +125,9 @@ struct CalciumRunInfo {
 /// the last step whose state is finite for all nodes (diverged_step says where)
 /// and every output describes x_0 .. x_{steps_done}: never NaN results. A
 /// non-finite state in a run within the bound throws NumericalError.
+/// (Inside the statistics window the uptake and alpha share one division by
+/// (K_m + x)(x^2 + mu^2), which overflows for |x| > ~1e102: a diverging state
+/// becomes non-finite there, far beyond any physical value.)
 CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists& arrivals,
                                  const double* ca0, const CalciumRunOptions& opt,
                                  const CalciumOutputs& out);
