@@ -168,8 +168,8 @@ def firing_rates(drive, n_units: int = 120, params: Optional[RecruitmentParamete
 def active_units(drive, n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
     """Number of recruited units (E >= RTE_i) for each drive value."""
     rte = recruitment_thresholds(n_units, params)
-    d = v.array("drive", drive)
-    return np.searchsorted(rte, d, side="right")
+    n = np.searchsorted(rte, v.array("drive", drive), side="right")
+    return int(n[0]) if np.ndim(drive) == 0 else n
 
 
 @dataclass
