@@ -31,7 +31,7 @@ std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExpon
 
 /// Fuglevand 1993 defaults (units: drive E dimensionless, rates in Hz).
 struct RecruitmentParameters {
-    double recruitment_range = 30.0;     ///< RR = RTE_n/RTE_1-ish range of thresholds
+    double recruitment_range = 30.0;     ///< RR: thresholds run from RR^{1/n} to RTE_n = RR
     double min_firing_rate = 8.0;        ///< MFR [Hz], rate at recruitment
     double gain = 1.0;                   ///< g_e [Hz per unit drive]
     double peak_rate_first = 35.0;       ///< PFR1 [Hz]
