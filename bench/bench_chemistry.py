@@ -131,8 +131,10 @@ def calcium_many_nodes(quick: bool) -> dict:
     names = ("mean_ca", "min_ca", "max_ca", "mean_alpha", "min_alpha", "max_alpha")
     max_diff = max(float(np.max(np.abs(st[k] - v))) for k, v in zip(names, ref["r"]))
     node_steps = n_nodes * n_steps
-    # State per node during the run: x, A, B, and 6 statistics accumulators
-    # (in the kernel's block buffers); plus the arrival lists (8 B/time + 8 B/node).
+    # Working state per node: x, A, B and 6 statistics accumulators (72 B); the
+    # kernel holds it in L1-resident blocks of 256 nodes, NumPy in 12 full-length
+    # float arrays (+ a bool mask). Main memory per node on the C++ side: the
+    # arrival lists (8 B/time + 8 B indptr) and the 7 output arrays (56 B).
     state_bytes = 9 * 8
     return {
         "figures": {
@@ -149,12 +151,16 @@ def calcium_many_nodes(quick: bool) -> dict:
             "max_abs_diff_cpp_vs_numpy": max_diff,
             "state_bytes_per_node": state_bytes,
             "output_bytes_per_node": 7 * 8,
+            "arrival_bytes_per_node": 8 * per_node + 8,
+            "numpy_working_bytes_per_node": 12 * 8 + 1,
             "has_openmp": bool(_core.has_openmp),
         },
         "ratios": {"cpp_vs_numpy_1thread_cpu": cpu_np / cpu_cpp1, "cpp_vs_numpy_1thread_wall": t_np / t_cpp1,
                    "cpp_threads_vs_numpy_wall": t_np / t_cppN},
-        "notes": "forward Euler (SPEC.md §3.2) + activation statistics every step; same algorithm both sides; "
-                 "state bytes per node: x, A, B + 6 accumulators (72 B), outputs 7 arrays (56 B)",
+        "notes": "forward Euler (SPEC.md §3.2) + activation statistics every step, same algorithm both sides; "
+                 "ratio from CPU time of this thread (robust on a shared machine), wall ratios alongside; "
+                 "state 72 B/node (x, A, B + 6 accumulators) kept in L1 blocks by C++; C++ main memory per node: "
+                 "arrivals 8 B/time + 8 B, outputs 56 B; the C++ block kernel has an AVX2 clone chosen at load time",
     }
 
 
