@@ -116,6 +116,16 @@ def test_CA_1b_exact_release_period_study_matches_converged_table(i):
     assert abs(s.mean_alpha[i] - al) < 2e-3
 
 
+@pytest.mark.parametrize("dt", [0.02, 0.025])
+def test_CA_1b_exact_release_stays_within_tolerance_at_larger_steps(dt):
+    s = ch.stimulation_period_study(PERIODS, dt=dt, scheme="exact_release")
+    table = np.array(CA_1B)
+    np.testing.assert_allclose(s.mean_ca, table[:, 0], atol=1e-3)
+    np.testing.assert_allclose(s.min_ca, table[:, 1], atol=2e-3)
+    np.testing.assert_allclose(s.max_ca, table[:, 2], atol=2e-3)
+    np.testing.assert_allclose(s.mean_alpha, table[:, 3], atol=2e-3)
+
+
 def test_CA_1b_exact_release_reproduces_the_issue_values_at_dt_0_01():
     s = ch.stimulation_period_study(PERIODS, dt=0.01, scheme="exact_release")
     np.testing.assert_allclose(s.mean_ca, [0.1876, 0.1654, 0.1472], atol=1e-4)
