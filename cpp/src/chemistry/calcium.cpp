@@ -86,6 +86,7 @@ double calcium_positivity_bound(const CalciumParameters& p) {
 
 void validate(const ArrivalLists& a, Index n_times) {
     require_at_least("number of nodes", a.n_nodes, 1);
+    if (!a.indptr || (n_times > 0 && !a.times)) throw InputError("arrival lists: indptr/times must not be null");
     if (a.indptr[0] != 0)
         throw InputError("arrival indptr must start at 0, got " + std::to_string(a.indptr[0]));
     for (Index j = 0; j < a.n_nodes; ++j)
@@ -337,7 +338,8 @@ std::pair<Index, Index> run_all(const CalciumParameters& p, const ArrivalLists& 
 CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists& arrivals, const double* ca0,
                                  const CalciumRunOptions& opt, const CalciumOutputs& out) {
     validate(p);
-    validate(arrivals, arrivals.indptr ? arrivals.indptr[arrivals.n_nodes] : 0);
+    if (!arrivals.indptr) throw InputError("arrival lists: indptr must not be null");
+    validate(arrivals, arrivals.indptr[std::max<Index>(arrivals.n_nodes, 0)]);
     require_finite("t_start", opt.t_start);
     require_positive("dt", opt.dt);
     require_at_least("n_steps", opt.n_steps, 1);
