@@ -246,7 +246,8 @@ def test_crossing_detector_output_feeds_the_calcium_model():
     t = np.linspace(0.0, 1.0, 1001)
     V = np.stack([np.cos(2 * np.pi * 3 * t), np.cos(2 * np.pi * 5 * t + 1.0)], axis=1) + 0.5
     lists = myoscale.detect_crossings(t, V, level=0.0)  # one array per node
-    indptr, values = myoscale.signals._detect(t, V, 0.0, "down", False, None, 0.0, None)
+    indptr = np.concatenate([[0], np.cumsum([c.size for c in lists])])  # the CSR form of the same events
+    values = np.concatenate(lists)
     a = ch.simulate_calcium(lists, 1.0, dt=0.001, record_every=10)
     b = ch.simulate_calcium(ch.ArrivalLists.from_csr(indptr, values), 1.0, dt=0.001, record_every=10)
     np.testing.assert_array_equal(a.calcium, b.calcium)
