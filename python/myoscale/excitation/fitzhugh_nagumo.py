@@ -33,10 +33,10 @@ from typing import Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from ... import _core
-from ... import _validate as v
-from ...errors import InputError
-from ...signals import detect_crossings, first_crossing
+from .. import _core
+from .. import _validate as v
+from ..errors import InputError
+from ..signals import detect_crossings, first_crossing
 
 __all__ = [
     "FhnParameters",
