@@ -161,7 +161,7 @@ void bind_fitzhugh_nagumo(py::module_& m) {
     m.def(
         "fhn_ftcs_advance",
         [](const ParamTuple& params, double dt, double dx, py::array_t<double> v, py::object w, Index n_steps,
-           py::object w_frozen) {
+           py::object w_frozen, py::object scratch_v, py::object scratch_w) {
             // In-place FTCS steps on preallocated arrays (benchmark kernel: no copies,
             // one fused pass per step). v (and w) are ping-ponged with internal scratch.
             const FhnParameters p = to_params(params);
@@ -181,11 +181,23 @@ void bind_fitzhugh_nagumo(py::module_& m) {
             }
             double* vp = v.mutable_data();
             double* wp = frozen ? nullptr : wa.mutable_data();
+            // Optional caller-owned scratch (the benchmark preallocates it, as the NumPy code does).
+            auto scratch = [&](py::object o, bool needed) -> py::array_t<double> {
+                if (!needed || o.is_none()) return py::array_t<double>();
+                auto a = o.cast<py::array_t<double>>();
+                if (a.ndim() != 1 || a.shape(0) != n || !(a.flags() & py::array::c_style))
+                    throw InputError("scratch arrays must be C-contiguous 1D float64 of the length of v");
+                return a;
+            };
+            py::array_t<double> sv = scratch(scratch_v, true), sw = scratch(scratch_w, !frozen);
+            double* svp = sv.size() ? sv.mutable_data() : nullptr;
+            double* swp = sw.size() ? sw.mutable_data() : nullptr;
             Index bad = -1, at = 0;
             {
                 py::gil_scoped_release nogil;
-                std::vector<double> vs(n), ws(frozen ? 0 : n);
-                double *a = vp, *b = vs.data(), *aw = wp, *bw = frozen ? nullptr : ws.data();
+                std::vector<double> vs(svp ? 0 : n), ws(frozen || swp ? 0 : n);
+                double *a = vp, *b = svp ? svp : vs.data(), *aw = wp;
+                double* bw = frozen ? nullptr : (swp ? swp : ws.data());
                 for (Index s = 0; s < n_steps && bad < 0; ++s) {
                     bad = fhn_ftcs_step(p, dt, dx, a, aw, b, bw, n, frozen ? &wf : nullptr, -1, 0.0);
                     at = s + 1;
@@ -202,7 +214,8 @@ void bind_fitzhugh_nagumo(py::module_& m) {
                                      std::to_string(bad));
         },
         py::arg("params"), py::arg("dt"), py::arg("dx"), py::arg("v"), py::arg("w"), py::arg("n_steps"),
-        py::arg("w_frozen") = py::none(), "n_steps fused FTCS steps in place (benchmark kernel).");
+        py::arg("w_frozen") = py::none(), py::arg("scratch_v") = py::none(), py::arg("scratch_w") = py::none(),
+        "n_steps fused FTCS steps in place (benchmark kernel; optional preallocated scratch).");
 
     m.def(
         "fhn_front_position",

@@ -379,3 +379,19 @@ def test_bad_input_non_finite_blow_up_in_a_normal_run_names_step_and_node():
 def test_errors_are_the_package_types():
     assert issubclass(StabilityError, myoscale.InputError)
     assert issubclass(SolverError, RuntimeError)
+
+
+def test_benchmark_kernel_is_the_ftcs_of_solve_cable():
+    # bench/bench_fhn.py times _core.fhn_ftcs_advance; it must be the same algorithm as solve_cable's FTCS.
+    from myoscale import _core
+
+    v, w = V0.copy(), np.full(V0.size, fhn.rest_state("S1")[1])
+    r = fhn.solve_cable("S1", length=L, dx=DX, dt=0.004, t_end=0.4, scheme="ftcs", v0=v, w0=w)
+    sv, sw = np.empty_like(v), np.empty_like(v)
+    _core.fhn_ftcs_advance(fhn.parameter_set("S1").as_tuple(), 0.004, DX, v, w, 100, None, sv, sw)
+    np.testing.assert_array_equal(v, r.v_final)
+    np.testing.assert_array_equal(w, r.w_final)
+    bad = np.full(V0.size, 1.2)
+    bad[7] = 1e200
+    with pytest.raises(NumericalError, match="node 7"):
+        _core.fhn_ftcs_advance(fhn.parameter_set("S1").as_tuple(), 0.004, DX, bad, None, 3, -0.6)

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "myoscale/core/crossings.hpp"
@@ -16,6 +18,16 @@ namespace {
 
 inline bool is_finite_fast(double x) { return std::fabs(x) <= DBL_MAX; }  // false for NaN and Inf
 
+/// Exponent bits of x plus one exponent step: the sign bit of the result is set
+/// iff x is Inf or NaN. OR-ing these is an integer reduction the compiler
+/// vectorizes (a bool/int flag mixed with doubles blocks GCC's vectorizer).
+inline std::uint64_t non_finite_bits(double x) {
+    std::uint64_t u;
+    std::memcpy(&u, &x, sizeof u);
+    return (u & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
+}
+constexpr std::uint64_t kSignBit = 0x8000000000000000ULL;
+
 /// c1 Lap_N V at node m with Neumann ghosts (V_{-1} = V_1, V_{M+1} = V_{M-1}); r = c1/dx^2.
 inline double neumann_laplacian(const double* v, Index m, Index n, double r) {
     if (m == 0) return r * 2.0 * (v[1] - v[0]);
@@ -28,12 +40,12 @@ template <bool Frozen>
 int ftcs_pass(const FhnParameters& p, double dt, double r, const double* __restrict v,
               const double* __restrict w, double* __restrict vo, double* __restrict wo, Index n, double wf) {
     const double c2 = p.c2, c3 = p.c3 / 3.0, c4 = p.c4, a = p.a, b = p.b, ic5 = 1.0 / p.c5;
-    int bad = 0;
+    std::uint64_t bad = 0;
     auto end_node = [&](Index m) {  // the two ghost rows
         const double vm = v[m], wm = Frozen ? wf : w[m];
         vo[m] = vm + dt * (neumann_laplacian(v, m, n, r) + c2 * vm - c3 * vm * vm * vm + c4 * wm);
         if (!Frozen) wo[m] = wm - dt * (vm - a + b * wm) * ic5;
-        bad |= !is_finite_fast(vo[m]);
+        bad |= non_finite_bits(vo[m]);
     };
     end_node(0);
     end_node(n - 1);
@@ -43,9 +55,9 @@ int ftcs_pass(const FhnParameters& p, double dt, double r, const double* __restr
         const double out = vm + dt * (lap + c2 * vm - c3 * vm * vm * vm + c4 * wm);
         vo[m] = out;
         if (!Frozen) wo[m] = wm - dt * (vm - a + b * wm) * ic5;
-        bad |= !is_finite_fast(out);
+        bad |= non_finite_bits(out);
     }
-    return bad;
+    return (bad & kSignBit) != 0;
 }
 
 Index first_non_finite(const double* v, Index n) {
