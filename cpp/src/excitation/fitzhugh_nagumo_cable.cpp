@@ -35,29 +35,52 @@ inline double neumann_laplacian(const double* v, Index m, Index n, double r) {
     return r * (v[m - 1] - 2.0 * v[m] + v[m + 1]);
 }
 
+// Compile the fused pass also for AVX2+FMA and pick at load time (GCC/Clang
+// function multiversioning): the pass is compute-heavy enough (cubic, W update)
+// that SSE2 alone does not keep up with memory on a loaded core.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__INTEL_COMPILER)
+#define MYOSCALE_FHN_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define MYOSCALE_FHN_CLONES
+#endif
+
 /// One fused pass: each node reads V (and W) once and writes V' (and W') once.
+/// Eq 4.36 with the coefficients folded (one multiply-add chain per node):
+///   V' = ks V + kn (V_{m-1} + V_{m+1}) + kc V^3 + kw W,   W' = ws W + wv V + w0
+/// with ks = 1 + dt (c2 - 2r), kn = dt r, kc = -dt c3/3, kw = dt c4, r = c1/dx^2,
+/// ws = 1 - dt b/c5, wv = -dt/c5, w0 = dt a/c5.
 template <bool Frozen>
-int ftcs_pass(const FhnParameters& p, double dt, double r, const double* __restrict v,
-              const double* __restrict w, double* __restrict vo, double* __restrict wo, Index n, double wf) {
-    const double c2 = p.c2, c3 = p.c3 / 3.0, c4 = p.c4, a = p.a, b = p.b, ic5 = 1.0 / p.c5;
+inline __attribute__((always_inline)) int ftcs_pass_body(const FhnParameters& p, double dt, double r,
+                                                         const double* __restrict v, const double* __restrict w,
+                                                         double* __restrict vo, double* __restrict wo, Index n,
+                                                         double wf) {
+    const double ks = 1.0 + dt * (p.c2 - 2.0 * r), kn = dt * r, kc = -dt * p.c3 / 3.0, kw = dt * p.c4;
+    const double ws = 1.0 - dt * p.b / p.c5, wv = -dt / p.c5, w0 = dt * p.a / p.c5;
+    const double kwf = kw * wf;  // frozen W: a constant source
     std::uint64_t bad = 0;
-    auto end_node = [&](Index m) {  // the two ghost rows
-        const double vm = v[m], wm = Frozen ? wf : w[m];
-        vo[m] = vm + dt * (neumann_laplacian(v, m, n, r) + c2 * vm - c3 * vm * vm * vm + c4 * wm);
-        if (!Frozen) wo[m] = wm - dt * (vm - a + b * wm) * ic5;
-        bad |= non_finite_bits(vo[m]);
-    };
-    end_node(0);
-    end_node(n - 1);
-    for (Index m = 1; m < n - 1; ++m) {
-        const double vm = v[m], wm = Frozen ? wf : w[m];
-        const double lap = r * (v[m - 1] - 2.0 * vm + v[m + 1]);
-        const double out = vm + dt * (lap + c2 * vm - c3 * vm * vm * vm + c4 * wm);
+    auto node = [&](Index m, double nb) {  // nb = V_{m-1} + V_{m+1} with the ghosts substituted
+        const double vm = v[m];
+        const double out = Frozen ? ks * vm + kn * nb + kc * (vm * vm * vm) + kwf
+                                  : ks * vm + kn * nb + kc * (vm * vm * vm) + kw * w[m];
         vo[m] = out;
-        if (!Frozen) wo[m] = wm - dt * (vm - a + b * wm) * ic5;
+        if (!Frozen) wo[m] = ws * w[m] + wv * vm + w0;
         bad |= non_finite_bits(out);
-    }
+    };
+    node(0, 2.0 * v[1]);          // ghost V_{-1} = V_1
+    node(n - 1, 2.0 * v[n - 2]);  // ghost V_{M+1} = V_{M-1}
+    for (Index m = 1; m < n - 1; ++m) node(m, v[m - 1] + v[m + 1]);
     return (bad & kSignBit) != 0;
+}
+
+MYOSCALE_FHN_CLONES
+int ftcs_pass_frozen(const FhnParameters& p, double dt, double r, const double* v, double* vo, Index n, double wf) {
+    return ftcs_pass_body<true>(p, dt, r, v, nullptr, vo, nullptr, n, wf);
+}
+
+MYOSCALE_FHN_CLONES
+int ftcs_pass_active(const FhnParameters& p, double dt, double r, const double* v, const double* w, double* vo,
+                     double* wo, Index n) {
+    return ftcs_pass_body<false>(p, dt, r, v, w, vo, wo, n, 0.0);
 }
 
 Index first_non_finite(const double* v, Index n) {
@@ -77,8 +100,8 @@ Index fhn_ftcs_step(const FhnParameters& p, double dt, double dx, const double* 
                     double source) {
     check_line(n, "fhn_ftcs_step");
     const double r = p.c1 / (dx * dx);
-    const int bad = w_frozen ? ftcs_pass<true>(p, dt, r, v, nullptr, v_out, nullptr, n, *w_frozen)
-                             : ftcs_pass<false>(p, dt, r, v, w, v_out, w_out, n, 0.0);
+    const int bad = w_frozen ? ftcs_pass_frozen(p, dt, r, v, v_out, n, *w_frozen)
+                             : ftcs_pass_active(p, dt, r, v, w, v_out, w_out, n);
     if (source_node >= 0 && source_node < n) v_out[source_node] += dt * source;
     if (bad || (source_node >= 0 && source_node < n && !is_finite_fast(v_out[source_node])))
         return first_non_finite(v_out, n);
