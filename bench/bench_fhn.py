@@ -97,8 +97,11 @@ def ftcs(quick: bool) -> dict:
     sv, sw = np.empty_like(v), np.empty_like(v)
     _core.fhn_ftcs_advance(p, DT, DX, v, w, 2, None, sv, sw)  # warm-up: touch the pages
     t_cpp = best_time(lambda: _core.fhn_ftcs_advance(p, DT, DX, v, w, steps_cpp, None, sv, sw), repeat)
-    del sv, sw
     cpp_rate = n * steps_cpp / t_cpp
+    # Frozen W (the travelling-front case): V only, 16 B per node-update; reported, not the headline.
+    t_frozen = best_time(lambda: _core.fhn_ftcs_advance(p, DT, DX, v, None, steps_cpp, -0.62426, sv, None), repeat)
+    cpp_frozen_rate = n * steps_cpp / t_frozen
+    del sv, sw
 
     v, w = _initial_state(n)
     ref = NumpyFtcs(v, w)
@@ -120,6 +123,8 @@ def ftcs(quick: bool) -> dict:
             "stream_copy_GBps": bw["copy_gbs"],
             "bandwidth_bound_node_updates_per_s": bound,
             "cpp_fraction_of_bound": cpp_rate / bound,
+            "cpp_frozen_w_node_updates_per_s": cpp_frozen_rate,
+            "cpp_frozen_w_fraction_of_bound_16B": cpp_frozen_rate * 16 / (bw["triad_gbs"] * 1e9),
             "numpy_fraction_of_bound": np_rate / bound,
             "bytes_per_node_update": BYTES_PER_NODE_UPDATE,
             "footprint_bytes": footprint,
@@ -130,9 +135,10 @@ def ftcs(quick: bool) -> dict:
         },
         "ratios": {"cpp_over_numpy": cpp_rate / np_rate, "cpp_over_bandwidth_bound": cpp_rate / bound},
         "notes": ("FHN FTCS, W active (forward Euler), S1, dx=0.1, dt=0.004, single thread both; C++ fused single "
-                  "pass (fhn_ftcs_step) vs NumPy with preallocated arrays, out= ufuncs, V*V*V; "
+                  "pass (fhn_ftcs_step, AVX2/FMA clone picked at load time where the CPU has it) vs NumPy with "
+                  "preallocated arrays, out= ufuncs, V*V*V (15 ufunc passes + 1 check pass per step); "
                   f"{BYTES_PER_NODE_UPDATE} B/node-update (read V,W; write V',W'; no write-allocate counted, as "
-                  "STREAM); bound = triad bandwidth / 32 B"),
+                  "STREAM); bound = triad bandwidth / 32 B. Frozen-W C++ rate reported separately (16 B/node-update)"),
     }
 
 

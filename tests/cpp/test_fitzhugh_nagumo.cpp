@@ -325,3 +325,24 @@ TEST_CASE("solve_cable: bad input", "[fhn][input]") {
     CHECK_THROWS_AS(solve_cable(S1, f, vbig, VectorXd()), NumericalError);
     CHECK_THROWS_WITH(solve_cable(S1, f, vbig, VectorXd()), Contains("node") && Contains("step"));
 }
+
+TEST_CASE("fhn_ftcs_interior updates only [begin, end) and matches the full step there", "[fhn][ftcs]") {
+    const Index n = 12;
+    std::vector<double> v(n), w(n), vo_full(n), wo_full(n), vo(n, 99.0), wo(n, 99.0);
+    for (Index m = 0; m < n; ++m) {
+        v[m] = std::cos(0.7 * m);
+        w[m] = -0.5 + 0.01 * m;
+    }
+    fhn_ftcs_step(S1, 0.004, 0.1, v.data(), w.data(), vo_full.data(), wo_full.data(), n, nullptr, -1, 0.0);
+    REQUIRE(fhn_ftcs_interior(S1, 0.004, 0.1, v.data(), w.data(), vo.data(), wo.data(), 3, 9, nullptr) == -1);
+    for (Index m = 0; m < n; ++m) {
+        if (m >= 3 && m < 9) {
+            CHECK(vo[m] == vo_full[m]);
+            CHECK(wo[m] == wo_full[m]);
+        } else {
+            CHECK(vo[m] == 99.0);  // untouched: ends and junctions belong to the caller
+        }
+    }
+    CHECK_THROWS_AS(fhn_ftcs_interior(S1, 0.004, 0.1, v.data(), w.data(), vo.data(), wo.data(), 0, 5, nullptr),
+                    InputError);
+}

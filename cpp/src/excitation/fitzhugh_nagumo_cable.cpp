@@ -52,8 +52,8 @@ inline double neumann_laplacian(const double* v, Index m, Index n, double r) {
 template <bool Frozen>
 inline __attribute__((always_inline)) int ftcs_pass_body(const FhnParameters& p, double dt, double r,
                                                          const double* __restrict v, const double* __restrict w,
-                                                         double* __restrict vo, double* __restrict wo, Index n,
-                                                         double wf) {
+                                                         double* __restrict vo, double* __restrict wo, Index begin,
+                                                         Index end, bool neumann_ends, Index n, double wf) {
     const double ks = 1.0 + dt * (p.c2 - 2.0 * r), kn = dt * r, kc = -dt * p.c3 / 3.0, kw = dt * p.c4;
     const double ws = 1.0 - dt * p.b / p.c5, wv = -dt / p.c5, w0 = dt * p.a / p.c5;
     const double kwf = kw * wf;  // frozen W: a constant source
@@ -66,21 +66,24 @@ inline __attribute__((always_inline)) int ftcs_pass_body(const FhnParameters& p,
         if (!Frozen) wo[m] = ws * w[m] + wv * vm + w0;
         bad |= non_finite_bits(out);
     };
-    node(0, 2.0 * v[1]);          // ghost V_{-1} = V_1
-    node(n - 1, 2.0 * v[n - 2]);  // ghost V_{M+1} = V_{M-1}
-    for (Index m = 1; m < n - 1; ++m) node(m, v[m - 1] + v[m + 1]);
+    if (neumann_ends) {
+        node(0, 2.0 * v[1]);          // ghost V_{-1} = V_1
+        node(n - 1, 2.0 * v[n - 2]);  // ghost V_{M+1} = V_{M-1}
+    }
+    for (Index m = begin; m < end; ++m) node(m, v[m - 1] + v[m + 1]);
     return (bad & kSignBit) != 0;
 }
 
 MYOSCALE_FHN_CLONES
-int ftcs_pass_frozen(const FhnParameters& p, double dt, double r, const double* v, double* vo, Index n, double wf) {
-    return ftcs_pass_body<true>(p, dt, r, v, nullptr, vo, nullptr, n, wf);
+int ftcs_pass_frozen(const FhnParameters& p, double dt, double r, const double* v, double* vo, Index begin,
+                     Index end, bool ends, Index n, double wf) {
+    return ftcs_pass_body<true>(p, dt, r, v, nullptr, vo, nullptr, begin, end, ends, n, wf);
 }
 
 MYOSCALE_FHN_CLONES
 int ftcs_pass_active(const FhnParameters& p, double dt, double r, const double* v, const double* w, double* vo,
-                     double* wo, Index n) {
-    return ftcs_pass_body<false>(p, dt, r, v, w, vo, wo, n, 0.0);
+                     double* wo, Index begin, Index end, bool ends, Index n) {
+    return ftcs_pass_body<false>(p, dt, r, v, w, vo, wo, begin, end, ends, n, 0.0);
 }
 
 Index first_non_finite(const double* v, Index n) {
@@ -100,11 +103,25 @@ Index fhn_ftcs_step(const FhnParameters& p, double dt, double dx, const double* 
                     double source) {
     check_line(n, "fhn_ftcs_step");
     const double r = p.c1 / (dx * dx);
-    const int bad = w_frozen ? ftcs_pass_frozen(p, dt, r, v, v_out, n, *w_frozen)
-                             : ftcs_pass_active(p, dt, r, v, w, v_out, w_out, n);
+    const int bad = w_frozen ? ftcs_pass_frozen(p, dt, r, v, v_out, 1, n - 1, true, n, *w_frozen)
+                             : ftcs_pass_active(p, dt, r, v, w, v_out, w_out, 1, n - 1, true, n);
     if (source_node >= 0 && source_node < n) v_out[source_node] += dt * source;
     if (bad || (source_node >= 0 && source_node < n && !is_finite_fast(v_out[source_node])))
         return first_non_finite(v_out, n);
+    return -1;
+}
+
+Index fhn_ftcs_interior(const FhnParameters& p, double dt, double dx, const double* v, const double* w,
+                        double* v_out, double* w_out, Index begin, Index end, const double* w_frozen) {
+    if (begin < 1 || end < begin)
+        throw InputError("fhn_ftcs_interior: need 1 <= begin <= end (nodes begin-1 .. end must exist), got [" +
+                         std::to_string(begin) + ", " + std::to_string(end) + ")");
+    const double r = p.c1 / (dx * dx);
+    const int bad = w_frozen ? ftcs_pass_frozen(p, dt, r, v, v_out, begin, end, false, 0, *w_frozen)
+                             : ftcs_pass_active(p, dt, r, v, w, v_out, w_out, begin, end, false, 0);
+    if (!bad) return -1;
+    for (Index m = begin; m < end; ++m)
+        if (!std::isfinite(v_out[m])) return m;
     return -1;
 }
 

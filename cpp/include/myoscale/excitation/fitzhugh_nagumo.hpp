@@ -137,6 +137,14 @@ Index fhn_ftcs_step(const FhnParameters& p, double dt, double dx, const double* 
                     double* v_out, double* w_out, Index n, const double* w_frozen,
                     Index source_node, double source);
 
+/// The same fused FTCS update for the nodes [begin, end) only, from their
+/// neighbours m - 1 and m + 1 (which must exist in v: begin >= 1, and node
+/// `end` must be readable). End and junction nodes are left to the caller, so
+/// branch interiors of the §1.4 tree reuse this kernel. Returns the first
+/// non-finite node in [begin, end) or -1.
+Index fhn_ftcs_interior(const FhnParameters& p, double dt, double dx, const double* v, const double* w,
+                        double* v_out, double* w_out, Index begin, Index end, const double* w_frozen);
+
 /// Settings of the implicit steps.
 struct ImplicitSettings {
     double tol = 1e-10;       ///< ||dV||_inf (and ||dW||_inf) below which the iteration stops
