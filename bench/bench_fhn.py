@@ -92,25 +92,30 @@ def ftcs(quick: bool) -> dict:
     repeat = 3
     p = fhn.parameter_set("S1").as_tuple()
     max_diff = _check_same_algorithm()
+    # STREAM before and after the stencil timings, best of both (the machine may be shared).
+    bw_before = stream_bandwidth(quick)
 
+    # C++ and NumPy timings are interleaved (best of `repeat` each) so that load
+    # from other processes on a shared machine hits both alike.
     v, w = _initial_state(n)
     sv, sw = np.empty_like(v), np.empty_like(v)
+    ref = NumpyFtcs(*_initial_state(n))
     _core.fhn_ftcs_advance(p, DT, DX, v, w, 2, None, sv, sw)  # warm-up: touch the pages
-    t_cpp = best_time(lambda: _core.fhn_ftcs_advance(p, DT, DX, v, w, steps_cpp, None, sv, sw), repeat)
-    cpp_rate = n * steps_cpp / t_cpp
-    # Frozen W (the travelling-front case): V only, 16 B per node-update; reported, not the headline.
-    t_frozen = best_time(lambda: _core.fhn_ftcs_advance(p, DT, DX, v, None, steps_cpp, -0.62426, sv, None), repeat)
-    cpp_frozen_rate = n * steps_cpp / t_frozen
-    del sv, sw
-
-    v, w = _initial_state(n)
-    ref = NumpyFtcs(v, w)
     ref.step(1)
-    t_np = best_time(lambda: ref.step(steps_np), repeat)
+    t_cpp = t_frozen = t_np = float("inf")
+    for _ in range(repeat):
+        t_cpp = min(t_cpp, best_time(lambda: _core.fhn_ftcs_advance(p, DT, DX, v, w, steps_cpp, None, sv, sw), 1))
+        t_np = min(t_np, best_time(lambda: ref.step(steps_np), 1))
+        # Frozen W (the travelling-front case): V only, 16 B per node-update; reported, not the headline.
+        t_frozen = min(t_frozen, best_time(
+            lambda: _core.fhn_ftcs_advance(p, DT, DX, v, None, steps_cpp, -0.62426, sv, None), 1))
+    del sv, sw, ref
+    cpp_rate = n * steps_cpp / t_cpp
+    cpp_frozen_rate = n * steps_cpp / t_frozen
     np_rate = n * steps_np / t_np
-    del ref
 
-    bw = stream_bandwidth(quick)
+    bw_after = stream_bandwidth(quick)
+    bw = max(bw_before, bw_after, key=lambda b: b["triad_gbs"])
     bound = bw["triad_gbs"] * 1e9 / BYTES_PER_NODE_UPDATE
     footprint = 4 * 8 * n  # V, W and their next-step buffers
     return {
