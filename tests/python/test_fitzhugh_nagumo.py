@@ -65,6 +65,14 @@ def test_FHN_B_bounds_on_S3_scale_with_the_coefficients():
     assert fhn.ftcs_stability_bound(0.1, "S3") == pytest.approx(2.0 / 4030.0, rel=1e-14)
 
 
+def test_reaction_and_derivative_match_finite_differences():
+    V = np.linspace(-2.5, 2.0, 11)
+    h = 1e-6
+    fd = (fhn.reaction(V + h, -0.6, "S3") - fhn.reaction(V - h, -0.6, "S3")) / (2 * h)
+    np.testing.assert_allclose(fhn.reaction_derivative(V, "S3"), fd, atol=1e-6)
+    np.testing.assert_allclose(fhn.reaction_derivative(V), 1 - V ** 2)
+
+
 def test_max_abs_reaction_derivative_includes_the_interior_extremum():
     # On [-0.5, 0.5] the extremum |f'| = c2 is at V = 0, not at the ends (0.75).
     assert fhn.max_abs_reaction_derivative("S1", (-0.5, 0.5)) == pytest.approx(1.0)

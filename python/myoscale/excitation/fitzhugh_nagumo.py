@@ -284,7 +284,8 @@ class CableResult:
         return np.atleast_1d(first_crossing(self.t, self.probe_v, level=v.finite("level", level), direction="down"))
 
 
-def _steps(name: str, time: float, dt: float) -> int:
+def _steps(time: float, dt: float) -> int:
+    """Step count of SPEC §0: N = round(T/dt)."""
     return int(round(time / dt))
 
 
@@ -347,8 +348,8 @@ def solve_cable(
     W0 = np.zeros(0) if frozen_w else _nodal("w0", wr if w0 is None else w0, n)
     stim_current = v.finite("stim_current", stim_current)
     stim_duration = v.nonnegative("stim_duration", stim_duration)
-    n_steps = _steps("t_end", t_end, dt)
-    stim_steps = _steps("stim_duration", stim_duration, dt)
+    n_steps = _steps(t_end, dt)
+    stim_steps = _steps(stim_duration, dt)
     snap_t = v.array("snapshot_times", np.atleast_1d(np.asarray(snapshot_times, dtype=float)), ndim=1)
     if np.any(snap_t < 0) or np.any(snap_t > t_end + 0.5 * dt):
         raise InputError(f"snapshot_times must lie in [0, t_end = {t_end}], got {snap_t.tolist()}")
