@@ -44,6 +44,24 @@ VectorXd to_vector(const ArrayD& a, const char* name) {
     return Eigen::Map<const VectorXd>(a.data(), n);
 }
 
+/// Length of an array that is updated in place: it must be exactly float64,
+/// 1D, C-contiguous and writeable (a converted copy would lose the update).
+Index inplace_length(const py::object& o, const char* name) {
+    if (!py::isinstance<py::array>(o))
+        throw InputError(std::string(name) + " must be a NumPy array (updated in place)");
+    const auto a = py::reinterpret_borrow<py::array>(o);
+    if (!a.dtype().is(py::dtype::of<double>()) || a.ndim() != 1 || !(a.flags() & py::array::c_style) ||
+        !a.writeable())
+        throw InputError(std::string(name) + " must be a writeable C-contiguous 1D float64 array (updated in place)");
+    return static_cast<Index>(a.shape(0));
+}
+
+double* inplace_data(const py::object& o, const char* name, Index n) {
+    if (inplace_length(o, name) != n)
+        throw InputError(std::string(name) + " must have length " + std::to_string(n));
+    return static_cast<double*>(py::reinterpret_borrow<py::array>(o).mutable_data());
+}
+
 OdeSettings ode_settings(double rtol, double atol, double max_step) {
     OdeSettings s;
     s.rtol = rtol;
@@ -160,38 +178,23 @@ void bind_fitzhugh_nagumo(py::module_& m) {
 
     m.def(
         "fhn_ftcs_advance",
-        [](const ParamTuple& params, double dt, double dx, py::array_t<double> v, py::object w, Index n_steps,
+        [](const ParamTuple& params, double dt, double dx, py::object v, py::object w, Index n_steps,
            py::object w_frozen, py::object scratch_v, py::object scratch_w) {
             // In-place FTCS steps on preallocated arrays (benchmark kernel: no copies,
-            // one fused pass per step). v (and w) are ping-ponged with internal scratch.
+            // one fused pass per step). v (and w) are ping-ponged with scratch buffers.
             const FhnParameters p = to_params(params);
             require_at_least("n_steps", n_steps, 0);
             require_positive("dt", dt);
             require_positive("dx", dx);
-            if (v.ndim() != 1 || !(v.flags() & py::array::c_style))
-                throw InputError("v must be a C-contiguous 1D float64 array");
-            const Index n = static_cast<Index>(v.shape(0));
+            const Index n = inplace_length(v, "v");
+            require_at_least("len(v)", n, 2);
             const bool frozen = !w_frozen.is_none();
             const double wf = frozen ? w_frozen.cast<double>() : 0.0;
-            py::array_t<double> wa;
-            if (!frozen) {
-                wa = w.cast<py::array_t<double>>();
-                if (wa.ndim() != 1 || wa.shape(0) != n || !(wa.flags() & py::array::c_style))
-                    throw InputError("w must be a C-contiguous 1D float64 array of the length of v");
-            }
-            double* vp = v.mutable_data();
-            double* wp = frozen ? nullptr : wa.mutable_data();
+            double* vp = inplace_data(v, "v", n);
+            double* wp = frozen ? nullptr : inplace_data(w, "w", n);
             // Optional caller-owned scratch (the benchmark preallocates it, as the NumPy code does).
-            auto scratch = [&](py::object o, bool needed) -> py::array_t<double> {
-                if (!needed || o.is_none()) return py::array_t<double>();
-                auto a = o.cast<py::array_t<double>>();
-                if (a.ndim() != 1 || a.shape(0) != n || !(a.flags() & py::array::c_style))
-                    throw InputError("scratch arrays must be C-contiguous 1D float64 of the length of v");
-                return a;
-            };
-            py::array_t<double> sv = scratch(scratch_v, true), sw = scratch(scratch_w, !frozen);
-            double* svp = sv.size() ? sv.mutable_data() : nullptr;
-            double* swp = sw.size() ? sw.mutable_data() : nullptr;
+            double* svp = scratch_v.is_none() ? nullptr : inplace_data(scratch_v, "scratch_v", n);
+            double* swp = frozen || scratch_w.is_none() ? nullptr : inplace_data(scratch_w, "scratch_w", n);
             Index bad = -1, at = 0;
             {
                 py::gil_scoped_release nogil;

@@ -403,3 +403,12 @@ def test_benchmark_kernel_is_the_ftcs_of_solve_cable():
     bad[7] = 1e200
     with pytest.raises(NumericalError, match="node 7"):
         _core.fhn_ftcs_advance(fhn.parameter_set("S1").as_tuple(), 0.004, DX, bad, None, 3, -0.6)
+
+
+def test_ftcs_without_diffusion_is_bounded_by_the_reaction_alone():
+    p = fhn.FhnParameters(0.0, 1.0, 1.0, 1.0, 12.5, name="no diffusion")
+    assert fhn.ftcs_stability_bound(0.1, p) == pytest.approx(2.0 / 3.0)
+    r = fhn.solve_cable(p, length=1.0, dx=0.1, dt=0.5, t_end=5.0, scheme="ftcs", v0=0.5)
+    assert np.all(np.isfinite(r.v_final)) and np.ptp(r.v_final) == 0.0  # every node is the same ODE
+    with pytest.raises(StabilityError, match="0.6666"):
+        fhn.solve_cable(p, length=1.0, dx=0.1, dt=0.7, t_end=5.0, scheme="ftcs")

@@ -124,11 +124,12 @@ double max_abs_reaction_derivative(const FhnParameters& p, double v_lo, double v
 }
 
 double ftcs_stability_bound(double c1, double dx, double max_abs_fprime) {
-    require_positive("c1", c1);
+    require_nonnegative("c1", c1);
     require_positive("dx", dx);
     require_nonnegative("max_abs_fprime", max_abs_fprime);
     // Most negative eigenvalue of I + dt(c1 Lap_N + diag f'): 1 - dt(4 c1/dx^2 + max|f'|) >= -1.
-    return 2.0 / (4.0 * c1 / (dx * dx) + max_abs_fprime);
+    const double rate = 4.0 * c1 / (dx * dx) + max_abs_fprime;
+    return rate > 0.0 ? 2.0 / rate : INFINITY;  // no diffusion and f' = 0: no bound
 }
 
 namespace {

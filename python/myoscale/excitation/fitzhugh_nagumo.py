@@ -188,7 +188,7 @@ def ftcs_stability_bound(dx: float, params: ParamsLike = "S1", v_range=DEFAULT_B
     """
     p = _params(params)
     fp = max_abs_reaction_derivative(p, v_range)
-    return float(_core.fhn_ftcs_stability_bound(v.positive("c1", p.c1), v.positive("dx", dx), fp))
+    return float(_core.fhn_ftcs_stability_bound(v.nonnegative("c1", p.c1), v.positive("dx", dx), fp))
 
 
 def btcs_min_eigenvalue(v_nodes, dt: float, dx: float, params: ParamsLike = "S1") -> float:

@@ -88,7 +88,8 @@ double max_abs_reaction_derivative(const FhnParameters& p, double v_lo, double v
 
 /// Refined FTCS bound (eq 4.44): all eigenvalues of I + dt(c1 Lap_N + diag f')
 /// >= -1 gives dt <= 2 / (4 c1/dx^2 + max|f'|). Using max|f'| (not only the
-/// most negative f') is conservative when f' > 0 dominates.
+/// most negative f') is conservative when f' > 0 dominates. c1 >= 0; +inf if
+/// c1 = 0 and max|f'| = 0.
 double ftcs_stability_bound(double c1, double dx, double max_abs_fprime);
 
 /// Minimum eigenvalue of a symmetric tridiagonal matrix (diag d, off-diagonal e,
@@ -241,7 +242,7 @@ struct ReactionTrajectory {
 };
 
 /// Reaction-only FHN dV/dt = f(V, W), dW/dt = g(V, W) from (v0, w0) to t_end by
-/// Dormand-Prince 5(4) with PI-free standard step control (§1.3 "Reaction-only
+/// Dormand-Prince 5(4) with the standard step controller h *= 0.9 err^(-1/5) (§1.3 "Reaction-only
 /// threshold"). The Dirac stimulus Is delta(t) is the initial shift v0 = V_R + Is.
 ReactionTrajectory fhn_reaction_only(const FhnParameters& p, double v0, double w0, double t_end,
                                      const OdeSettings& s = {});
