@@ -110,7 +110,7 @@ void bind_fitzhugh_nagumo(py::module_& m) {
         py::arg("c1"), py::arg("dx"), py::arg("dt"), py::arg("fprime"),
         "Minimum eigenvalue of I - dt c1 Lap_N - dt diag(fprime) (FHN-EIG).");
     m.def(
-        "solve_tridiagonal",
+        "fhn_solve_tridiagonal",
         [](ArrayD sub, ArrayD diag, ArrayD sup, ArrayD rhs) {
             const Index n = require_1d(diag, "diag");
             for (auto* a : {&sub, &sup, &rhs})

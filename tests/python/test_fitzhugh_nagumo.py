@@ -412,3 +412,18 @@ def test_ftcs_without_diffusion_is_bounded_by_the_reaction_alone():
     assert np.all(np.isfinite(r.v_final)) and np.ptp(r.v_final) == 0.0  # every node is the same ODE
     with pytest.raises(StabilityError, match="0.6666"):
         fhn.solve_cable(p, length=1.0, dx=0.1, dt=0.7, t_end=5.0, scheme="ftcs")
+
+
+def test_core_front_position_and_tridiagonal_bindings(rng):
+    from myoscale import _core
+
+    r = frozen_run("pc", 0.02, 2.0, snapshot_times=[2.0])
+    assert _core.fhn_front_position(r.snapshots_v[0], DX, 0.0) == pytest.approx(r.front_position(2.0), abs=1e-12)
+    n = 9
+    sub, sup = rng.uniform(-1, 0, n), rng.uniform(-1, 0, n)
+    diag = 3.0 + rng.uniform(0, 1, n)
+    A = np.diag(diag) + np.diag(sub[1:], -1) + np.diag(sup[:-1], 1)
+    b = rng.normal(size=n)
+    np.testing.assert_allclose(_core.fhn_solve_tridiagonal(sub, diag, sup, b), np.linalg.solve(A, b), atol=1e-13)
+    with pytest.raises(SolverError, match="pivot"):
+        _core.fhn_solve_tridiagonal(np.zeros(3), np.zeros(3), np.zeros(3), np.ones(3))
