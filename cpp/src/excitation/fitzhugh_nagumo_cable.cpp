@@ -38,7 +38,7 @@ inline double neumann_laplacian(const double* v, Index m, Index n, double r) {
 // Compile the fused pass also for AVX2+FMA and pick at load time (GCC/Clang
 // function multiversioning): the pass is compute-heavy enough (cubic, W update)
 // that SSE2 alone does not keep up with memory on a loaded core.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__INTEL_COMPILER)
+#if defined(__x86_64__) && defined(__GNUC__) && __GNUC__ >= 11 && !defined(__clang__) && !defined(__INTEL_COMPILER)
 #define MYOSCALE_FHN_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define MYOSCALE_FHN_CLONES
