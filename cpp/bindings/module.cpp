@@ -11,6 +11,7 @@ void bind_chemistry(py::module_& m);         // chemistry/calcium, motor_units (
 void bind_crossbridge(py::module_& m);       // crossbridge/huxley (bind_crossbridge.cpp)
 void bind_materials(py::module_& m);         // mechanics/materials (bind_materials.cpp)
 void bind_meshfree(py::module_& m);          // meshfree: kernels, RK shape functions, SCNI (bind_meshfree.cpp)
+void bind_linear_solvers(py::module_& m);    // mechanics/linear_solvers: CHOLMOD, UMFPACK, Krylov (bind_linear_solvers.cpp)
 }  // namespace myoscale::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -31,4 +32,5 @@ PYBIND11_MODULE(_core, m) {
     bind_crossbridge(m);
     bind_materials(m);
     bind_meshfree(m);
+    bind_linear_solvers(m);
 }
