@@ -1,0 +1,177 @@
+// Hodgkin-Huxley cable (SPEC.md §1.2, dissertation §4.2, eqs 4.13-4.30).
+//
+// Units (SPEC.md §0): V in mV (rest = 0, depolarisation positive), t in ms,
+// x in cm, C in uF/cm^2, g in mS/cm^2, membrane currents in uA/cm^2, the
+// injected stimulus Is in uA, fibre radius a in cm, axial resistance R as
+// printed ("ohm cm", see cable_unit_factor).
+//
+//   C dV/dt = kappa V_xx - I_ion,                       kappa = u a / (2 R)
+//   I_ion   = g_Na m^3 h (V - E_Na) + g_K n^4 (V - E_K) + g_L (V - E_L)
+//   dy/dt   = alpha_y(V) (1 - y) - beta_y(V) y,          y in {n, m, h}
+//
+// Scheme (eqs 4.20-4.29): backward Euler in time, central differences in
+// space, a Thomas solve for V per fixed-point (Mascagni) iteration on the
+// gates, until ||V^{nu+1} - V^nu||_inf < tol. Node 0 carries the injected
+// current through the ghost node V_{-1} = V_1 + 2 dx R Is/(pi a^2), which
+// turns into the source Is/(pi a dx) in uA/cm^2 (R cancels against kappa);
+// node M has the zero-flux ghost V_{M+1} = V_{M-1}.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "myoscale/core/progress.hpp"
+#include "myoscale/core/types.hpp"
+
+namespace myoscale::hh {
+
+/// Membrane and cable parameters, SPEC.md §1.2 table (dissertation §4.2).
+struct HodgkinHuxleyParameters {
+    double C = 1.0;       ///< membrane capacitance, uF/cm^2
+    double E_Na = 115.0;  ///< sodium reversal potential, mV (rest = 0)
+    double E_K = -12.0;   ///< potassium reversal potential, mV
+    /// Leak reversal potential, mV, as printed in §4.2. The value giving zero
+    /// resting current is 10.5989 (two digits transposed in print); the printed
+    /// value leaves 2.7e-3 uA/cm^2 at rest (SPEC.md §1.2).
+    double E_L = 10.5898;
+    double g_Na = 120.0;  ///< maximal sodium conductance, mS/cm^2
+    double g_K = 36.0;    ///< maximal potassium conductance, mS/cm^2
+    double g_L = 0.3;     ///< leak conductance, mS/cm^2
+    double a = 0.2;       ///< fibre radius, cm
+    double R = 10.2;      ///< specific axial resistance as printed ("ohm cm")
+    /// Unit factor u in kappa = u a/(2R) (SPEC.md §1.2 [A]). u = 1 reads R as
+    /// kOhm cm (kappa = 0.0098 mS: a travelling wave, the dissertation's
+    /// Figs 4-9/4-10); u = 1000 reads R literally in Ohm cm, the classic
+    /// squid-axon reading (kappa = 9.8 mS: the stimulus stays sub-threshold).
+    double cable_unit_factor = 1.0;
+};
+
+/// The leak reversal potential with zero resting current (SPEC.md §1.2).
+constexpr double kZeroRestE_L = 10.5989;
+
+/// Throws InputError unless C, a, R, u > 0, conductances >= 0, all finite.
+void validate(const HodgkinHuxleyParameters& p);
+
+/// Axial coupling kappa = u a/(2R), in mS (SPEC.md §1.2 "Units").
+double cable_kappa(const HodgkinHuxleyParameters& p);
+
+// --- rate functions (SPEC.md §1.2, classic HH 1952, shifted convention) ------
+// V in mV, rates in 1/ms. alpha_n and alpha_m have removable singularities at
+// V = 10 and V = 25; they are evaluated through x/(e^x - 1) with its Taylor
+// series near x = 0, so the limits 0.1 and 1.0 come out continuously.
+
+/// x / (exp(x) - 1), equal to 1 at x = 0, accurate for all finite x.
+double exprel_inverse(double x);
+
+double alpha_n(double V);
+double beta_n(double V);
+double alpha_m(double V);
+double beta_m(double V);
+double alpha_h(double V);
+double beta_h(double V);
+
+/// All six rates at one voltage.
+struct GateRates {
+    double alpha_n, beta_n, alpha_m, beta_m, alpha_h, beta_h;
+};
+GateRates gate_rates(double V);
+
+/// Gating variables of one node.
+struct Gates {
+    double n, m, h;
+};
+
+/// Equilibrium y_eq = alpha_y/(alpha_y + beta_y) at V (eq 4.30).
+Gates gate_equilibrium(double V);
+
+/// I_ion at one node, uA/cm^2 (SPEC.md §1.2).
+double ionic_current(const HodgkinHuxleyParameters& p, double V, const Gates& g);
+
+/// Backward-Euler gate update (eqs 4.28-4.29):
+///   y^{j+1} = (y^j + dt alpha) / (1 + dt (alpha + beta)), rates at V^{j+1}.
+inline double gate_backward_euler(double y_old, double dt, double alpha, double beta) {
+    return (y_old + dt * alpha) / (1.0 + dt * (alpha + beta));
+}
+
+// --- linear algebra ------------------------------------------------------------
+
+/// Thomas algorithm for a tridiagonal system of size n >= 1, without pivoting
+/// (the HH matrix is strictly diagonally dominant). sub[i] multiplies x[i-1]
+/// (sub[0] unused), sup[i] multiplies x[i+1] (sup[n-1] unused). `work` holds n
+/// doubles. x may alias rhs. Throws NumericalError on a zero or non-finite pivot.
+void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
+                  double* x, double* work);
+
+// --- the cable -------------------------------------------------------------------
+
+/// State of the cable on nodes x_m = m dx, m = 0..M.
+struct CableState {
+    VectorXd V, n, m, h;
+};
+
+/// Resting state of SPEC.md §1.2: V = 0, gates at their equilibria at V = 0.
+CableState resting_state(Index nodes);
+
+/// Scratch space for one backward-Euler step (reused across steps, no
+/// allocation inside the time loop).
+struct StepWorkspace {
+    VectorXd sub, sup, diag, rhs, V_iter, work, n_new, m_new, h_new;
+    void resize(Index nodes);
+};
+
+/// Settings of the fixed-point iteration.
+struct IterationControl {
+    double tol = 1e-8;        ///< on ||V^{nu+1} - V^nu||_inf, mV
+    int max_iterations = 100; ///< linear solves per step before SolverError
+};
+
+/// One backward-Euler step of the cable (SPEC.md §1.2 "Scheme"): advances
+/// `state` from t_j to t_j + dt. `source_current` is Is(t_j) in uA (SPEC.md §0:
+/// the source is evaluated at t_j also in this implicit step). The iterate
+/// V^0 is V^j. Returns the number of linear solves. Throws SolverError (naming
+/// `step_index`) if the iteration does not reach tol within max_iterations,
+/// NumericalError (naming step and node) if V turns non-finite.
+int cable_step(CableState& state, const HodgkinHuxleyParameters& p, double dx, double dt,
+               double source_current, const IterationControl& ctl, StepWorkspace& w, long step_index = 0);
+
+/// A run of the cable from the resting state (SPEC.md §1.2, HH-1/HH-2).
+struct CableRunOptions {
+    double length = 3.0;               ///< cable length L, cm; a multiple of dx
+    double dx = 0.01;                  ///< cm
+    double dt = 0.01;                  ///< ms
+    double t_end = 12.0;               ///< ms; N = round(t_end/dt) steps
+    double stimulus_current = 10.0;    ///< Is, uA
+    double stimulus_duration = 0.2;    ///< Ts, ms: on for steps n < round(Ts/dt)
+    IterationControl iteration;
+    std::vector<double> probe_x;        ///< history of V at the nearest nodes
+    std::vector<double> snapshot_times; ///< V over the cable at the nearest time levels
+    std::vector<double> arrival_x;      ///< first V >= arrival_level at the nearest nodes
+    double arrival_level = 50.0;        ///< mV
+    ProgressFn progress;                ///< called every 256 steps; false stops the run
+};
+
+struct CableRunResult {
+    VectorXd x;                        ///< node positions (M+1)
+    VectorXd t;                        ///< time levels 0..N actually computed
+    std::vector<Index> probe_nodes;
+    RowMatrixXd probe_V;               ///< (levels x probes)
+    std::vector<Index> snapshot_steps; ///< time level of each snapshot
+    RowMatrixXd snapshots;             ///< (snapshots x nodes); rows of unreached levels are NaN
+    std::vector<Index> arrival_nodes;
+    VectorXd arrival_times;            ///< linearly interpolated; NaN where V never reached the level
+    VectorXd peak_per_node;            ///< max over the run of V at each node
+    double peak_V = 0.0;               ///< max over cable and run
+    std::vector<std::int32_t> iterations; ///< linear solves per step
+    long steps_requested = 0;
+    long steps_done = 0;               ///< < steps_requested only if progress stopped the run
+    CableState final_state;
+};
+
+/// Node index of position x on a grid of spacing dx over [0, L] (nearest
+/// node); throws InputError if x lies outside [0, L].
+Index nearest_node(double x, double dx, double length, const char* what);
+
+/// Run the cable; validates every option (InputError naming the option).
+CableRunResult solve_cable(const HodgkinHuxleyParameters& p, const CableRunOptions& opt);
+
+}  // namespace myoscale::hh

@@ -1,0 +1,189 @@
+// Hodgkin-Huxley kernels: parameters, rates, gates, Thomas solve and one
+// backward-Euler cable step (SPEC.md §1.2, eqs 4.13-4.30).
+#include "myoscale/excitation/hodgkin_huxley.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/validate.hpp"
+
+namespace myoscale::hh {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
+void validate(const HodgkinHuxleyParameters& p) {
+    require_positive("C", p.C);
+    require_finite("E_Na", p.E_Na);
+    require_finite("E_K", p.E_K);
+    require_finite("E_L", p.E_L);
+    require_nonnegative("g_Na", p.g_Na);
+    require_nonnegative("g_K", p.g_K);
+    require_nonnegative("g_L", p.g_L);
+    require_positive("a", p.a);
+    require_positive("R", p.R);
+    require_positive("cable_unit_factor", p.cable_unit_factor);
+}
+
+double cable_kappa(const HodgkinHuxleyParameters& p) { return p.cable_unit_factor * p.a / (2.0 * p.R); }
+
+// --- rates ---------------------------------------------------------------------
+
+double exprel_inverse(double x) {
+    // Near 0, x/expm1(x) loses nothing either, but its value at exactly 0 is
+    // 0/0; the series 1 - x/2 + x^2/12 (next term x^4/720) is exact to
+    // rounding for |x| < 1e-4 and makes the removable singularity continuous.
+    if (std::abs(x) < 1e-4) return 1.0 - 0.5 * x + x * x / 12.0;
+    return x / std::expm1(x);
+}
+
+// alpha_n = 0.01(10 - V)/(exp((10 - V)/10) - 1) = 0.1 * x/(e^x - 1), x = (10 - V)/10.
+double alpha_n(double V) { return 0.1 * exprel_inverse((10.0 - V) / 10.0); }
+double beta_n(double V) { return 0.125 * std::exp(-V / 80.0); }
+// alpha_m = 0.1(25 - V)/(exp((25 - V)/10) - 1) = 1.0 * x/(e^x - 1), x = (25 - V)/10.
+double alpha_m(double V) { return exprel_inverse((25.0 - V) / 10.0); }
+double beta_m(double V) { return 4.0 * std::exp(-V / 18.0); }
+double alpha_h(double V) { return 0.07 * std::exp(-V / 20.0); }
+double beta_h(double V) { return 1.0 / (std::exp((30.0 - V) / 10.0) + 1.0); }
+
+GateRates gate_rates(double V) {
+    return {alpha_n(V), beta_n(V), alpha_m(V), beta_m(V), alpha_h(V), beta_h(V)};
+}
+
+Gates gate_equilibrium(double V) {
+    const GateRates r = gate_rates(V);
+    return {r.alpha_n / (r.alpha_n + r.beta_n), r.alpha_m / (r.alpha_m + r.beta_m),
+            r.alpha_h / (r.alpha_h + r.beta_h)};
+}
+
+double ionic_current(const HodgkinHuxleyParameters& p, double V, const Gates& g) {
+    const double n2 = g.n * g.n;
+    return p.g_Na * g.m * g.m * g.m * g.h * (V - p.E_Na) + p.g_K * n2 * n2 * (V - p.E_K) + p.g_L * (V - p.E_L);
+}
+
+// --- Thomas ----------------------------------------------------------------------
+
+void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
+                  double* x, double* work) {
+    if (n < 1) throw InputError("thomas_solve: system size must be >= 1, got " + std::to_string(n));
+    auto check = [](double pivot, Index i) {
+        if (!(std::isfinite(pivot) && pivot != 0.0))
+            throw NumericalError("thomas_solve: zero or non-finite pivot (" + format_number(pivot) + ") at row " +
+                                 std::to_string(i) + "; the matrix is not diagonally dominant");
+    };
+    check(diag[0], 0);
+    work[0] = n > 1 ? sup[0] / diag[0] : 0.0;
+    x[0] = rhs[0] / diag[0];
+    for (Index i = 1; i < n; ++i) {
+        const double denom = diag[i] - sub[i] * work[i - 1];
+        check(denom, i);
+        work[i] = i + 1 < n ? sup[i] / denom : 0.0;
+        x[i] = (rhs[i] - sub[i] * x[i - 1]) / denom;  // reads rhs[i] before writing x[i]: aliasing is safe
+    }
+    for (Index i = n - 2; i >= 0; --i) x[i] -= work[i] * x[i + 1];
+}
+
+// --- cable -----------------------------------------------------------------------
+
+CableState resting_state(Index nodes) {
+    require_at_least("nodes", nodes, 1);
+    const Gates g = gate_equilibrium(0.0);
+    CableState s;
+    s.V = VectorXd::Zero(nodes);
+    s.n = VectorXd::Constant(nodes, g.n);
+    s.m = VectorXd::Constant(nodes, g.m);
+    s.h = VectorXd::Constant(nodes, g.h);
+    return s;
+}
+
+void StepWorkspace::resize(Index nodes) {
+    for (VectorXd* v : {&sub, &sup, &diag, &rhs, &V_iter, &work, &n_new, &m_new, &h_new})
+        if (v->size() != nodes) v->resize(nodes);
+}
+
+namespace {
+
+// One row of the linear system for the gate iterate (n, m, h) (SPEC.md §1.2):
+//   diag = C/dt + 2 kappa/dx^2 + p,  rhs = C/dt V^j + q,
+//   p = g_Na m^3 h + g_K n^4 + g_L,  q = g_Na m^3 h E_Na + g_K n^4 E_K + g_L E_L.
+inline void assemble_row(const HodgkinHuxleyParameters& p, double c_dt, double two_k, double V_old, double n,
+                         double m, double h, double& diag, double& rhs) {
+    const double gna = p.g_Na * m * m * m * h;
+    const double n2 = n * n;
+    const double gk = p.g_K * n2 * n2;
+    diag = c_dt + two_k + gna + gk + p.g_L;
+    rhs = c_dt * V_old + gna * p.E_Na + gk * p.E_K + p.g_L * p.E_L;
+}
+
+}  // namespace
+
+int cable_step(CableState& s, const HodgkinHuxleyParameters& p, double dx, double dt, double source_current,
+               const IterationControl& ctl, StepWorkspace& w, long step_index) {
+    const Index N = s.V.size();
+    if (N < 2) throw InputError("cable_step: the cable needs at least 2 nodes, got " + std::to_string(N));
+    if (s.n.size() != N || s.m.size() != N || s.h.size() != N)
+        throw InputError("cable_step: V, n, m, h must have the same length (" + std::to_string(N) + ")");
+    w.resize(N);
+    const double k = cable_kappa(p) / (dx * dx);
+    const double c_dt = p.C / dt;
+    // Eq 4.26: the ghost node V_{-1} = V_1 + 2 dx R Is/(pi a^2) with
+    // kappa = a/(2R) leaves the source Is/(pi a dx) in uA/cm^2 at node 0.
+    const double source = source_current / (kPi * p.a * dx);
+
+    // Off-diagonals: -kappa/dx^2, doubled at the ends by the ghost nodes.
+    w.sub.setConstant(-k);
+    w.sup.setConstant(-k);
+    w.sup[0] = -2.0 * k;
+    w.sub[N - 1] = -2.0 * k;
+
+    const double* V_old = s.V.data();
+    const double *n_old = s.n.data(), *m_old = s.m.data(), *h_old = s.h.data();
+    double *diag = w.diag.data(), *rhs = w.rhs.data(), *V_it = w.V_iter.data();
+    double *n_new = w.n_new.data(), *m_new = w.m_new.data(), *h_new = w.h_new.data();
+
+    for (Index i = 0; i < N; ++i) {
+        assemble_row(p, c_dt, 2.0 * k, V_old[i], n_old[i], m_old[i], h_old[i], diag[i], rhs[i]);
+        V_it[i] = V_old[i];  // V^0 = V^j
+    }
+    rhs[0] += source;
+
+    double change = 0.0;
+    for (int it = 1; it <= ctl.max_iterations; ++it) {
+        thomas_solve(N, w.sub.data(), diag, w.sup.data(), rhs, rhs, w.work.data());  // rhs now holds V^{nu+1}
+        // One fused pass: the change, the gate update at V^{nu+1} (eqs
+        // 4.28-4.29, from the old gates y^j) and the next iteration's system.
+        change = 0.0;
+        for (Index i = 0; i < N; ++i) {
+            const double V = rhs[i];
+            if (!std::isfinite(V))
+                throw NumericalError("Hodgkin-Huxley cable: V turned non-finite (" + format_number(V) +
+                                     ") at step " + std::to_string(step_index) + " (t = " +
+                                     format_number(step_index * dt) + " ms), node " + std::to_string(i) +
+                                     " (x = " + format_number(i * dx) + " cm)");
+            change = std::max(change, std::abs(V - V_it[i]));
+            V_it[i] = V;
+            const GateRates r = gate_rates(V);
+            n_new[i] = gate_backward_euler(n_old[i], dt, r.alpha_n, r.beta_n);
+            m_new[i] = gate_backward_euler(m_old[i], dt, r.alpha_m, r.beta_m);
+            h_new[i] = gate_backward_euler(h_old[i], dt, r.alpha_h, r.beta_h);
+            assemble_row(p, c_dt, 2.0 * k, V_old[i], n_new[i], m_new[i], h_new[i], diag[i], rhs[i]);
+        }
+        rhs[0] += source;
+        if (change < ctl.tol) {
+            s.V.swap(w.V_iter);
+            s.n.swap(w.n_new);
+            s.m.swap(w.m_new);
+            s.h.swap(w.h_new);
+            return it;
+        }
+    }
+    throw SolverError("Hodgkin-Huxley fixed-point iteration did not converge at step " + std::to_string(step_index) +
+                      " (t = " + format_number(step_index * dt) + " ms): ||dV||_inf = " + format_number(change) +
+                      " mV after " + std::to_string(ctl.max_iterations) + " iterations (tol " +
+                      format_number(ctl.tol) + " mV); reduce dt or raise max_iterations");
+}
+
+}  // namespace myoscale::hh
