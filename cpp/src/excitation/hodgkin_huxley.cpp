@@ -49,8 +49,45 @@ double beta_m(double V) { return 4.0 * std::exp(-V / 18.0); }
 double alpha_h(double V) { return 0.07 * std::exp(-V / 20.0); }
 double beta_h(double V) { return 1.0 / (std::exp((30.0 - V) / 10.0) + 1.0); }
 
-GateRates gate_rates(double V) {
+GateRates gate_rates_reference(double V) {
     return {alpha_n(V), beta_n(V), alpha_m(V), beta_m(V), alpha_h(V), beta_h(V)};
+}
+
+namespace {
+// x/(e^x - 1) given e^x: the Taylor series near the removable singularity,
+// where e^x - 1 would cancel (the quotient form's relative error is about
+// 1e-15/|x|, <= 1e-13 outside |x| < 1e-2; the series' truncation error there
+// is below x^8/1209600 < 1e-22).
+inline double exprel_inverse_from_exp(double x, double ex) {
+    if (std::abs(x) < 1e-2) {
+        const double x2 = x * x;
+        return 1.0 - 0.5 * x + x2 * (1.0 / 12.0 - x2 * (1.0 / 720.0 - x2 / 30240.0));
+    }
+    return x / (ex - 1.0);
+}
+}  // namespace
+
+GateRates gate_rates(double V) {
+    // The six exponentials share bases: exp(-V/20) = exp(-V/80)^4 and
+    // exp(-V/10) = exp(-V/80)^8, so two exp calls serve all six rates. This is
+    // the hot kernel of the cable (once per node per fixed-point iteration);
+    // tests hold it to the one-rate-per-function reference to 1e-12.
+    const double e80 = std::exp(-V / 80.0);
+    const double e40 = e80 * e80;
+    const double e20 = e40 * e40;
+    const double e10 = e20 * e20;
+    const double e18 = std::exp(-V / 18.0);
+    constexpr double kE1 = 2.718281828459045235;    // e^1
+    constexpr double kE25 = 12.18249396070347343;   // e^2.5
+    constexpr double kE3 = 20.08553692318766774;    // e^3
+    GateRates r;
+    r.alpha_n = 0.1 * exprel_inverse_from_exp((10.0 - V) / 10.0, kE1 * e10);
+    r.beta_n = 0.125 * e80;
+    r.alpha_m = exprel_inverse_from_exp((25.0 - V) / 10.0, kE25 * e10);
+    r.beta_m = 4.0 * e18;
+    r.alpha_h = 0.07 * e20;
+    r.beta_h = 1.0 / (kE3 * e10 + 1.0);
+    return r;
 }
 
 Gates gate_equilibrium(double V) {

@@ -1,0 +1,334 @@
+// excitation/hodgkin_huxley: SPEC.md §1.2 kernels and HH-1/HH-2.
+#include <catch2/catch.hpp>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "myoscale/core/crossings.hpp"
+#include "myoscale/core/errors.hpp"
+#include "myoscale/excitation/hodgkin_huxley.hpp"
+
+using namespace myoscale;
+using namespace myoscale::hh;
+using Catch::Matchers::Contains;
+
+namespace {
+
+// The rate formulas exactly as SPEC.md §1.2 prints them (away from the singularities).
+double spec_alpha_n(double V) { return 0.01 * (10 - V) / (std::exp((10 - V) / 10) - 1); }
+double spec_alpha_m(double V) { return 0.1 * (25 - V) / (std::exp((25 - V) / 10) - 1); }
+double spec_beta_h(double V) { return 1 / (std::exp((30 - V) / 10) + 1); }
+
+double rel(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 1e-300); }
+
+// Independent reference for one step: dense matrix, Eigen LU, the same
+// fixed-point iteration written out plainly.
+CableState dense_reference_step(const CableState& s0, const HodgkinHuxleyParameters& p, double dx, double dt,
+                                double Is, double tol) {
+    const Index N = s0.V.size();
+    const double k = cable_kappa(p) / (dx * dx);
+    CableState it = s0;
+    VectorXd V_prev = s0.V;
+    for (int iter = 0; iter < 200; ++iter) {
+        MatrixXd A = MatrixXd::Zero(N, N);
+        VectorXd b(N);
+        for (Index i = 0; i < N; ++i) {
+            const double gna = p.g_Na * std::pow(it.m[i], 3) * it.h[i], gk = p.g_K * std::pow(it.n[i], 4);
+            A(i, i) = p.C / dt + 2 * k + gna + gk + p.g_L;
+            b[i] = p.C / dt * s0.V[i] + gna * p.E_Na + gk * p.E_K + p.g_L * p.E_L;
+            if (i == 0) {
+                A(0, 1) = -2 * k;
+            } else if (i == N - 1) {
+                A(i, i - 1) = -2 * k;
+            } else {
+                A(i, i - 1) = -k;
+                A(i, i + 1) = -k;
+            }
+        }
+        b[0] += Is / (M_PI * p.a * dx);
+        const VectorXd V = A.partialPivLu().solve(b);
+        for (Index i = 0; i < N; ++i) {
+            it.n[i] = (s0.n[i] + dt * alpha_n(V[i])) / (1 + dt * (alpha_n(V[i]) + beta_n(V[i])));
+            it.m[i] = (s0.m[i] + dt * alpha_m(V[i])) / (1 + dt * (alpha_m(V[i]) + beta_m(V[i])));
+            it.h[i] = (s0.h[i] + dt * alpha_h(V[i])) / (1 + dt * (alpha_h(V[i]) + beta_h(V[i])));
+        }
+        it.V = V;
+        if ((V - V_prev).cwiseAbs().maxCoeff() < tol) return it;
+        V_prev = V;
+    }
+    FAIL("dense reference did not converge");
+    return it;
+}
+
+CableRunOptions hh1_options(double dx, double dt) {
+    CableRunOptions o;
+    o.length = 3.0;
+    o.dx = dx;
+    o.dt = dt;
+    o.t_end = 12.0;
+    o.arrival_x = {0.0, 0.5, 1.0, 2.0};
+    return o;
+}
+
+}  // namespace
+
+TEST_CASE("HH rates: the SPEC.md §1.2 formulas", "[hh][rates]") {
+    for (double V : {-30.0, -5.0, 0.0, 7.0, 40.0, 100.0}) {
+        CHECK(rel(alpha_n(V), spec_alpha_n(V)) < 1e-13);
+        CHECK(rel(alpha_m(V), spec_alpha_m(V)) < 1e-13);
+        CHECK(rel(beta_h(V), spec_beta_h(V)) < 1e-14);
+        CHECK(rel(beta_n(V), 0.125 * std::exp(-V / 80)) < 1e-15);
+        CHECK(rel(beta_m(V), 4 * std::exp(-V / 18)) < 1e-15);
+        CHECK(rel(alpha_h(V), 0.07 * std::exp(-V / 20)) < 1e-15);
+    }
+}
+
+TEST_CASE("HH rates: removable singularities give the limits 0.1 and 1.0, continuously", "[hh][rates]") {
+    CHECK(alpha_n(10.0) == Approx(0.1).epsilon(1e-15));
+    CHECK(alpha_m(25.0) == Approx(1.0).epsilon(1e-15));
+    CHECK(gate_rates(10.0).alpha_n == Approx(0.1).epsilon(1e-15));
+    CHECK(gate_rates(25.0).alpha_m == Approx(1.0).epsilon(1e-15));
+    CHECK(std::isfinite(alpha_n(10.0)));
+    // Slopes at the singular points: d/dV [0.1 x/(e^x-1)] = 0.1 * (-1/2) * (-1/10) = 0.005 per mV.
+    for (double h : {1e-9, 1e-6, 1e-3, 0.1}) {
+        CHECK(alpha_n(10.0 + h) == Approx(0.1 + 0.005 * h).epsilon(1e-3 * h + 1e-14));
+        CHECK(alpha_m(25.0 - h) == Approx(1.0 - 0.05 * h).epsilon(1e-3 * h + 1e-14));
+    }
+    CHECK(exprel_inverse(0.0) == 1.0);
+    CHECK(exprel_inverse(800.0) == 0.0);       // e^x overflows: limit 0
+    CHECK(exprel_inverse(-800.0) == 800.0);    // e^x underflows: limit -x
+}
+
+TEST_CASE("HH rates: the fused kernel agrees with the one-function-per-rate reference", "[hh][rates]") {
+    double worst = 0.0;
+    for (double V = -120.0; V <= 220.0; V += 0.0137) {
+        for (double Vs : {V, 10.0 + (V - 10.0) * 1e-6, 25.0 + (V - 25.0) * 1e-6}) {
+            const GateRates a = gate_rates(Vs), b = gate_rates_reference(Vs);
+            for (auto pr : {std::make_pair(a.alpha_n, b.alpha_n), std::make_pair(a.beta_n, b.beta_n),
+                            std::make_pair(a.alpha_m, b.alpha_m), std::make_pair(a.beta_m, b.beta_m),
+                            std::make_pair(a.alpha_h, b.alpha_h), std::make_pair(a.beta_h, b.beta_h)})
+                worst = std::max(worst, rel(pr.first, pr.second));
+        }
+    }
+    CHECK(worst < 1e-12);
+}
+
+TEST_CASE("HH: gate equilibria at rest are SPEC.md's n0, m0, h0", "[hh][gates]") {
+    const Gates g = gate_equilibrium(0.0);
+    CHECK(g.n == Approx(0.317677).margin(1e-6));
+    CHECK(g.m == Approx(0.052932).margin(1e-6));
+    CHECK(g.h == Approx(0.596121).margin(1e-6));
+    // The equilibrium is a fixed point of the backward-Euler gate update.
+    const GateRates r = gate_rates(0.0);
+    CHECK(gate_backward_euler(g.n, 0.01, r.alpha_n, r.beta_n) == Approx(g.n).epsilon(1e-15));
+}
+
+TEST_CASE("HH: resting current is 2.7e-3 uA/cm^2 with the printed E_L and zero with 10.5989", "[hh][gates]") {
+    HodgkinHuxleyParameters p;
+    const Gates g = gate_equilibrium(0.0);
+    CHECK(ionic_current(p, 0.0, g) == Approx(2.7e-3).margin(5e-5));
+    p.E_L = kZeroRestE_L;
+    // 10.5989 is rounded to 4 decimals: g_L * 5e-5 mV bounds what is left.
+    CHECK(std::abs(ionic_current(p, 0.0, g)) < 0.3 * 5e-5);
+}
+
+TEST_CASE("HH: parameters are validated and kappa = u a/(2R)", "[hh][params]") {
+    HodgkinHuxleyParameters p;
+    CHECK(cable_kappa(p) == Approx(0.2 / 20.4));
+    p.cable_unit_factor = 1000.0;
+    CHECK(cable_kappa(p) == Approx(9.8039215686));
+    p.R = 0.0;
+    CHECK_THROWS_AS(validate(p), InputError);
+    p = {};
+    p.g_K = -1.0;
+    CHECK_THROWS_WITH(validate(p), Contains("g_K"));
+    p = {};
+    p.E_L = NAN;
+    CHECK_THROWS_WITH(validate(p), Contains("E_L"));
+}
+
+TEST_CASE("HH: Thomas solve agrees with a dense LU solve", "[hh][thomas]") {
+    std::mt19937 gen(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (Index n : {1, 2, 3, 50}) {
+        VectorXd sub(n), diag(n), sup(n), rhs(n), x(n), work(n);
+        MatrixXd A = MatrixXd::Zero(n, n);
+        for (Index i = 0; i < n; ++i) {
+            sub[i] = u(gen);
+            sup[i] = u(gen);
+            diag[i] = 2.5 + u(gen);
+            rhs[i] = u(gen);
+            A(i, i) = diag[i];
+            if (i > 0) A(i, i - 1) = sub[i];
+            if (i + 1 < n) A(i, i + 1) = sup[i];
+        }
+        const VectorXd ref = A.partialPivLu().solve(rhs);
+        thomas_solve(n, sub.data(), diag.data(), sup.data(), rhs.data(), x.data(), work.data());
+        CHECK((x - ref).cwiseAbs().maxCoeff() < 1e-13);
+        thomas_solve(n, sub.data(), diag.data(), sup.data(), rhs.data(), rhs.data(), work.data());  // in place
+        CHECK((rhs - ref).cwiseAbs().maxCoeff() < 1e-13);
+    }
+    std::vector<double> z = {0.0, 1.0}, o = {1.0, 1.0}, x(2), w(2);
+    CHECK_THROWS_AS(thomas_solve(2, o.data(), z.data(), o.data(), o.data(), x.data(), w.data()), NumericalError);
+    CHECK_THROWS_AS(thomas_solve(0, o.data(), o.data(), o.data(), o.data(), x.data(), w.data()), InputError);
+}
+
+TEST_CASE("HH: one backward-Euler step matches a dense fixed-point reference", "[hh][step]") {
+    HodgkinHuxleyParameters p;
+    CableState s = resting_state(41);
+    for (Index i = 0; i < 41; ++i) s.V[i] = 60.0 * std::exp(-0.01 * i * i);  // a depolarised bump
+    const double dx = 0.01, dt = 0.05, Is = 10.0;
+    const CableState ref = dense_reference_step(s, p, dx, dt, Is, 1e-12);
+    StepWorkspace w;
+    const int it = cable_step(s, p, dx, dt, Is, {1e-12, 100}, w, 0);
+    CHECK(it > 1);
+    CHECK((s.V - ref.V).cwiseAbs().maxCoeff() < 1e-9);
+    CHECK((s.n - ref.n).cwiseAbs().maxCoeff() < 1e-11);
+    CHECK((s.m - ref.m).cwiseAbs().maxCoeff() < 1e-11);
+    CHECK((s.h - ref.h).cwiseAbs().maxCoeff() < 1e-11);
+}
+
+TEST_CASE("HH: passive step conserves charge: the node-0 source Is/(pi a dx) injects exactly Is", "[hh][step]") {
+    HodgkinHuxleyParameters p;
+    p.g_Na = p.g_K = p.g_L = 0.0;
+    for (double u : {1.0, 1000.0}) {  // the source does not depend on the unit factor
+        p.cable_unit_factor = u;
+        CableState s = resting_state(101);
+        const CableState s0 = s;
+        StepWorkspace w;
+        const double dx = 0.01, dt = 0.01, Is = 10.0;
+        cable_step(s, p, dx, dt, Is, {1e-12, 10}, w, 0);
+        // Trapezoid-weighted capacitive current over the membrane area 2 pi a dx per node.
+        double q = 0.0;
+        for (Index i = 0; i < 101; ++i)
+            q += (i == 0 || i == 100 ? 0.5 : 1.0) * p.C * (s.V[i] - s0.V[i]) / dt * 2 * M_PI * p.a * dx;
+        CHECK(q == Approx(Is).epsilon(1e-10));
+    }
+}
+
+TEST_CASE("HH: the resting cable stays at rest with the zero-current E_L", "[hh][step]") {
+    HodgkinHuxleyParameters p;
+    p.E_L = kZeroRestE_L;
+    CableState s = resting_state(11);
+    StepWorkspace w;
+    for (int j = 0; j < 100; ++j) cable_step(s, p, 0.1, 0.1, 0.0, {1e-10, 20}, w, j);
+    CHECK(s.V.cwiseAbs().maxCoeff() < 1e-3);  // 6e-6 uA/cm^2 left over by rounding E_L
+}
+
+TEST_CASE("HH: non-convergence is a SolverError naming the step; non-finite V a NumericalError naming the node",
+          "[hh][errors]") {
+    HodgkinHuxleyParameters p;
+    CableState s = resting_state(11);
+    StepWorkspace w;
+    CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 10.0, {1e-8, 1}, w, 7), SolverError);
+    CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 10.0, {1e-8, 1}, w, 7), Contains("step 7"));
+    CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 1e306, {1e-8, 5}, w, 3), NumericalError);
+    CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 1e306, {1e-8, 5}, w, 3), Contains("node 0"));
+    CableState one = resting_state(1);
+    CHECK_THROWS_AS(cable_step(one, p, 0.01, 0.01, 0.0, {}, w, 0), InputError);
+}
+
+TEST_CASE("HH: solve_cable validates its options", "[hh][errors]") {
+    HodgkinHuxleyParameters p;
+    auto bad = [&](auto edit, const char* word) {
+        CableRunOptions o = hh1_options(0.1, 0.1);
+        o.t_end = 1.0;
+        edit(o);
+        CHECK_THROWS_AS(solve_cable(p, o), InputError);
+        CHECK_THROWS_WITH(solve_cable(p, o), Contains(word));
+    };
+    bad([](CableRunOptions& o) { o.dt = 0.0; }, "dt");
+    bad([](CableRunOptions& o) { o.dt = NAN; }, "dt");
+    bad([](CableRunOptions& o) { o.dx = -0.1; }, "dx");
+    bad([](CableRunOptions& o) { o.length = INFINITY; }, "length");
+    bad([](CableRunOptions& o) { o.length = 3.05; }, "multiple of dx");
+    bad([](CableRunOptions& o) { o.t_end = 0.0; }, "t_end");
+    bad([](CableRunOptions& o) { o.t_end = 0.04; }, "t_end");
+    bad([](CableRunOptions& o) { o.stimulus_duration = -0.2; }, "stimulus_duration");
+    bad([](CableRunOptions& o) { o.iteration.tol = 0.0; }, "tol");
+    bad([](CableRunOptions& o) { o.iteration.max_iterations = 0; }, "max_iterations");
+    bad([](CableRunOptions& o) { o.probe_x = {3.5}; }, "probe position");
+    bad([](CableRunOptions& o) { o.arrival_x = {-0.1}; }, "arrival position");
+    bad([](CableRunOptions& o) { o.snapshot_times = {2.0}; }, "snapshot_times");
+}
+
+TEST_CASE("HH_1: (a) dx = dt = 0.01: peak, arrival times and conduction speed", "[hh][HH-1]") {
+    const CableRunResult r = solve_cable({}, hh1_options(0.01, 0.01));
+    CHECK(r.peak_V == Approx(102.9).margin(1.0));
+    const double expected[4] = {0.763, 2.916, 5.248, 9.913};
+    for (int k = 0; k < 4; ++k) CHECK(r.arrival_times[k] == Approx(expected[k]).epsilon(0.03));
+    const double c = 1.0 / (r.arrival_times[3] - r.arrival_times[2]);
+    CHECK(c == Approx(0.2144).margin(0.005));
+}
+
+TEST_CASE("HH_1: first-order trend: c falls with dt towards the converged 0.2104", "[hh][HH-1]") {
+    auto speed = [](double dx, double dt) {
+        CableRunOptions o = hh1_options(dx, dt);
+        o.arrival_x = {1.0, 2.0};
+        const CableRunResult r = solve_cable({}, o);
+        return 1.0 / (r.arrival_times[1] - r.arrival_times[0]);
+    };
+    const double c1 = speed(0.01, 0.005), c2 = speed(0.005, 0.0025);
+    CHECK(c1 == Approx(0.2122).margin(0.0005));
+    CHECK(c2 == Approx(0.2113).margin(0.0005));
+    CHECK(c2 < c1);
+}
+
+TEST_CASE("HH_2: with u = 1000 (R literally in ohm cm) no wave forms", "[hh][HH-2]") {
+    HodgkinHuxleyParameters p;
+    p.cable_unit_factor = 1000.0;
+    CableRunOptions o = hh1_options(0.01, 0.01);
+    const CableRunResult r = solve_cable(p, o);
+    CHECK(r.peak_V < 5.0);
+    CHECK(r.peak_V == Approx(1.23).margin(0.01));  // SPEC.md §1.2: max V = 1.23 mV
+    for (Index k = 0; k < r.arrival_times.size(); ++k) CHECK(std::isnan(r.arrival_times[k]));
+}
+
+TEST_CASE("HH: outputs agree: arrivals vs the probe history, snapshots vs probes, stimulus schedule",
+          "[hh][outputs]") {
+    CableRunOptions o = hh1_options(0.02, 0.02);
+    o.t_end = 6.0;
+    o.probe_x = {0.0, 1.0};
+    o.arrival_x = {1.0};
+    o.snapshot_times = {0.0, 3.0, 6.0};
+    const CableRunResult r = solve_cable({}, o);
+    REQUIRE(r.t.size() == 301);
+    REQUIRE(r.probe_V.rows() == 301);
+    CrossingOptions co;
+    co.level = 50.0;
+    co.direction = CrossingDirection::Up;
+    co.interpolate = true;
+    std::vector<double> hist(301);
+    for (int n = 0; n < 301; ++n) hist[n] = r.probe_V(n, 1);
+    const auto ev = detect_crossings(r.t.data(), hist.data(), 301, co);
+    REQUIRE(!ev.empty());
+    CHECK(r.arrival_times[0] == ev[0]);
+    CHECK(r.snapshot_steps[1] == 150);
+    CHECK(r.snapshots(1, 50) == r.probe_V(150, 1));
+    CHECK(r.snapshots(0, 0) == 0.0);
+    CHECK(r.peak_V == r.peak_per_node.maxCoeff());
+    CHECK(r.peak_per_node[50] == *std::max_element(hist.begin(), hist.end()));
+    CHECK(r.iterations.size() == 300);
+    // The source is on for round(Ts/dt) = 10 steps: V(0) rises through all of them.
+    for (int n = 1; n <= 10; ++n) CHECK(r.probe_V(n, 0) > r.probe_V(n - 1, 0));
+}
+
+TEST_CASE("HH: a progress callback that returns false stops the run early", "[hh][outputs]") {
+    CableRunOptions o = hh1_options(0.05, 0.01);
+    o.t_end = 10.0;
+    o.probe_x = {0.0};
+    long calls = 0;
+    o.progress = [&](long done, long total) {
+        ++calls;
+        CHECK(total == 1000);
+        return done < 512;
+    };
+    const CableRunResult r = solve_cable({}, o);
+    CHECK(calls == 2);
+    CHECK(r.steps_done == 512);
+    CHECK(r.t.size() == 513);
+    CHECK(r.probe_V.rows() == 513);
+}
