@@ -218,15 +218,15 @@ TEST_CASE("HH: the resting cable stays at rest with the zero-current E_L", "[hh]
     CHECK(s.V.cwiseAbs().maxCoeff() < 1e-3);  // 6e-6 uA/cm^2 left over by rounding E_L
 }
 
-TEST_CASE("HH: non-convergence is a SolverError naming the step; non-finite V a NumericalError naming the node",
+TEST_CASE("HH: non-convergence is a SolverError naming the step, non-finite V a NumericalError naming the node",
           "[hh][errors]") {
     HodgkinHuxleyParameters p;
     CableState s = resting_state(11);
     StepWorkspace w;
     CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 10.0, {1e-8, 1}, w, 7), SolverError);
     CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 10.0, {1e-8, 1}, w, 7), Contains("step 7"));
-    CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 1e306, {1e-8, 5}, w, 3), NumericalError);
-    CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 1e306, {1e-8, 5}, w, 3), Contains("node 0"));
+    CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 1e308, {1e-8, 5}, w, 3), NumericalError);
+    CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 1e308, {1e-8, 5}, w, 3), Contains("node 0"));
     CableState one = resting_state(1);
     CHECK_THROWS_AS(cable_step(one, p, 0.01, 0.01, 0.0, {}, w, 0), InputError);
 }

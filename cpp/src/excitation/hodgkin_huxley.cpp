@@ -68,15 +68,18 @@ inline double exprel_inverse_from_exp(double x, double ex) {
 }  // namespace
 
 GateRates gate_rates(double V) {
-    // The six exponentials share bases: exp(-V/20) = exp(-V/80)^4 and
-    // exp(-V/10) = exp(-V/80)^8, so two exp calls serve all six rates. This is
+    // The six exponentials are powers of one: with b = exp(-V/720) (720 =
+    // lcm(80, 18)), exp(-V/80) = b^9, exp(-V/18) = b^40, exp(-V/20) = b^36,
+    // exp(-V/10) = b^72. One exp call serves all six rates; the repeated
+    // products cost ~40 ulp of relative accuracy at most (~1e-14). This is
     // the hot kernel of the cable (once per node per fixed-point iteration);
     // tests hold it to the one-rate-per-function reference to 1e-12.
-    const double e80 = std::exp(-V / 80.0);
-    const double e40 = e80 * e80;
-    const double e20 = e40 * e40;
-    const double e10 = e20 * e20;
-    const double e18 = std::exp(-V / 18.0);
+    const double b = std::exp(-V / 720.0);
+    const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
+    const double e80 = b8 * b;    // b^9
+    const double e18 = b32 * b8;  // b^40
+    const double e20 = b32 * b4;  // b^36
+    const double e10 = e20 * e20; // b^72
     constexpr double kE1 = 2.718281828459045235;    // e^1
     constexpr double kE25 = 12.18249396070347343;   // e^2.5
     constexpr double kE3 = 20.08553692318766774;    // e^3

@@ -1,0 +1,420 @@
+"""Hodgkin-Huxley cable (SPEC.md §1.2; dissertation §4.2, eqs 4.13-4.30).
+
+Units (SPEC.md §0): V in mV (rest = 0, depolarisation positive), t in ms, x in
+cm, C in µF/cm², g in mS/cm² (= mmho/cm²), membrane currents in µA/cm², the
+injected stimulus ``Is`` in µA::
+
+    C dV/dt = kappa V_xx - I_ion,          kappa = u a / (2 R)
+    I_ion   = g_Na m³h (V - E_Na) + g_K n⁴ (V - E_K) + g_L (V - E_L)
+    dy/dt   = alpha_y(V)(1 - y) - beta_y(V) y,   y in {n, m, h}
+
+Scheme: backward Euler in time, central differences in space, a tridiagonal
+(Thomas) solve for V per fixed-point iteration on the gates until
+``max|V^{nu+1} - V^nu| < tol`` (Mascagni). The stimulus enters at x = 0 through
+the ghost node of eq 4.24, which leaves the source ``Is/(pi a dx)`` µA/cm² at
+node 0; x = L is zero-flux. The source is on for the steps n < round(Ts/dt) and
+is evaluated at t_n (SPEC.md §0). All loops run in C++ (``myoscale._core``).
+
+Example (HH-1 (a))::
+
+    from myoscale.excitation.hodgkin_huxley import solve_cable
+    r = solve_cable(length=3.0, dx=0.01, dt=0.01, t_end=12.0, arrival_positions=[0, 0.5, 1, 2])
+    r.peak_V, r.arrival_times, r.conduction_speed(1.0, 2.0)   # 102.9 mV, [...], 0.2144 cm/ms
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Callable, Dict, NamedTuple, Optional, Tuple
+
+import numpy as np
+
+from .. import _core
+from .. import _validate as v
+from ..errors import InputError
+
+#: Leak reversal potential (mV) that gives zero resting current; §4.2 prints 10.5898.
+ZERO_REST_E_L: float = _core.hh_zero_rest_E_L()
+
+_SOURCE = "SPEC.md §1.2 (dissertation §4.2)"
+
+
+@dataclass(frozen=True)
+class HodgkinHuxleyParameters:
+    """Membrane and cable parameters of the HH cable (SPEC.md §1.2 table).
+
+    Attributes (units):
+
+    * ``C`` -- membrane capacitance, µF/cm² (1)
+    * ``E_Na``, ``E_K``, ``E_L`` -- reversal potentials, mV relative to rest
+      (115, -12, 10.5898). ``E_L`` is printed as 10.5898 and that is the
+      default; it leaves a resting current of 2.7e-3 µA/cm². Zero resting
+      current needs :data:`ZERO_REST_E_L` = 10.5989 (two digits transposed in
+      print); use :meth:`with_zero_rest_current`.
+    * ``g_Na``, ``g_K``, ``g_L`` -- maximal conductances, mS/cm² (120, 36, 0.3)
+    * ``a`` -- fibre radius, cm (0.2)
+    * ``R`` -- specific axial resistance as printed, "ohm cm" (10.2)
+    * ``cable_unit_factor`` -- u in kappa = u a/(2R), kappa in mS (SPEC.md §1.2
+      [A]). u = 1 (default) reads R as kOhm cm: kappa = 0.0098 mS and the
+      stimulus launches the travelling wave the dissertation shows (HH-1).
+      u = 1000 reads R literally in Ohm cm, the classic squid-axon reading:
+      kappa = 9.8 mS and the stimulus stays far below threshold (HH-2, peak
+      1.23 mV). See :meth:`literal_ohm_cm`.
+    """
+
+    C: float = 1.0
+    E_Na: float = 115.0
+    E_K: float = -12.0
+    E_L: float = 10.5898
+    g_Na: float = 120.0
+    g_K: float = 36.0
+    g_L: float = 0.3
+    a: float = 0.2
+    R: float = 10.2
+    cable_unit_factor: float = 1.0
+
+    def __post_init__(self):
+        for name in ("C", "a", "R", "cable_unit_factor"):
+            object.__setattr__(self, name, v.positive(name, getattr(self, name)))
+        for name in ("g_Na", "g_K", "g_L"):
+            object.__setattr__(self, name, v.nonnegative(name, getattr(self, name)))
+        for name in ("E_Na", "E_K", "E_L"):
+            object.__setattr__(self, name, v.finite(name, getattr(self, name)))
+
+    @property
+    def kappa(self) -> float:
+        """Axial coupling kappa = u a/(2R) in mS."""
+        return _core.hh_kappa(self)
+
+    def replace(self, **changes) -> "HodgkinHuxleyParameters":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_zero_rest_current(self) -> "HodgkinHuxleyParameters":
+        """A copy with E_L = 10.5989 mV, the value with zero resting current."""
+        return self.replace(E_L=ZERO_REST_E_L)
+
+    @classmethod
+    def literal_ohm_cm(cls, **changes) -> "HodgkinHuxleyParameters":
+        """Parameters with R read literally in Ohm cm (u = 1000; HH-2)."""
+        return cls(cable_unit_factor=1000.0, **changes)
+
+    @staticmethod
+    def units() -> Dict[str, Tuple[str, str]]:
+        """Each parameter's unit and source, by name."""
+        u = {"C": "uF/cm^2", "E_Na": "mV", "E_K": "mV", "E_L": "mV", "g_Na": "mS/cm^2", "g_K": "mS/cm^2",
+             "g_L": "mS/cm^2", "a": "cm", "R": "ohm cm (as printed)", "cable_unit_factor": "1"}
+        return {k: (unit, _SOURCE) for k, unit in u.items()}
+
+
+def _params(params: Optional[HodgkinHuxleyParameters]) -> HodgkinHuxleyParameters:
+    if params is None:
+        return HodgkinHuxleyParameters()
+    if not isinstance(params, HodgkinHuxleyParameters):
+        raise InputError(f"params must be a HodgkinHuxleyParameters, got {type(params).__name__}")
+    return params
+
+
+def _shape_out(flat: np.ndarray, shape: tuple):
+    """Restore the caller's shape; a scalar input gives a float."""
+    return float(flat[0]) if shape == () else flat.reshape(shape)
+
+
+# --- rate functions -------------------------------------------------------------
+
+
+class GateRates(NamedTuple):
+    """The six HH rates (1/ms), each with the shape of V."""
+
+    alpha_n: np.ndarray
+    beta_n: np.ndarray
+    alpha_m: np.ndarray
+    beta_m: np.ndarray
+    alpha_h: np.ndarray
+    beta_h: np.ndarray
+
+
+def rates(V) -> GateRates:
+    """All six rates at V (mV), evaluated in C++ (SPEC.md §1.2).
+
+    alpha_n and alpha_m take their removable-singularity limits 0.1 and 1.0 at
+    V = 10 and V = 25, continuously.
+    """
+    shape = np.shape(V)
+    out = _core.hh_rates(v.array("V", V))
+    return GateRates(*(_shape_out(out[k], shape) for k in range(6)))
+
+
+def alpha_n(V):
+    """alpha_n = 0.01(10 - V)/(exp((10 - V)/10) - 1), 1/ms; 0.1 at V = 10."""
+    return rates(V).alpha_n
+
+
+def beta_n(V):
+    """beta_n = 0.125 exp(-V/80), 1/ms."""
+    return rates(V).beta_n
+
+
+def alpha_m(V):
+    """alpha_m = 0.1(25 - V)/(exp((25 - V)/10) - 1), 1/ms; 1.0 at V = 25."""
+    return rates(V).alpha_m
+
+
+def beta_m(V):
+    """beta_m = 4 exp(-V/18), 1/ms."""
+    return rates(V).beta_m
+
+
+def alpha_h(V):
+    """alpha_h = 0.07 exp(-V/20), 1/ms."""
+    return rates(V).alpha_h
+
+
+def beta_h(V):
+    """beta_h = 1/(exp((30 - V)/10) + 1), 1/ms."""
+    return rates(V).beta_h
+
+
+def gate_equilibrium(V):
+    """(n, m, h) at equilibrium, y_eq = alpha_y/(alpha_y + beta_y) (eq 4.30).
+
+    At V = 0: n0 = 0.317677, m0 = 0.052932, h0 = 0.596121.
+    """
+    shape = np.shape(V)
+    out = _core.hh_gate_equilibrium(v.array("V", V))
+    return tuple(_shape_out(out[k], shape) for k in range(3))
+
+
+def ionic_current(V, n, m, h, params: Optional[HodgkinHuxleyParameters] = None):
+    """I_ion (µA/cm²) at V (mV) and gates n, m, h (arrays of one shape)."""
+    p = _params(params)
+    shape = np.shape(V)
+    arrs = [v.array(name, x) for name, x in (("V", V), ("n", n), ("m", m), ("h", h))]
+    for name, x in zip("nmh", (n, m, h)):
+        if np.shape(x) != shape:
+            raise InputError(f"{name} must have the shape of V {shape}, got {np.shape(x)}")
+    return _shape_out(_core.hh_ionic_current(p, *arrs), shape)
+
+
+def resting_current(params: Optional[HodgkinHuxleyParameters] = None) -> float:
+    """I_ion at V = 0 with the gates at rest: 2.7e-3 µA/cm² for the printed E_L."""
+    n0, m0, h0 = gate_equilibrium(0.0)
+    return ionic_current(0.0, n0, m0, h0, params)
+
+
+# --- the cable ------------------------------------------------------------------------
+
+
+class CableState(NamedTuple):
+    """V (mV) and gates n, m, h on the nodes x_m = m dx."""
+
+    V: np.ndarray
+    n: np.ndarray
+    m: np.ndarray
+    h: np.ndarray
+
+
+def resting_state(nodes: int) -> CableState:
+    """V = 0 and the gates at their V = 0 equilibria on ``nodes`` nodes."""
+    nodes = v.positive_int("nodes", nodes, minimum=2)
+    n0, m0, h0 = gate_equilibrium(0.0)
+    return CableState(np.zeros(nodes), np.full(nodes, n0), np.full(nodes, m0), np.full(nodes, h0))
+
+
+def cable_step(
+    state: CableState,
+    dx: float,
+    dt: float,
+    params: Optional[HodgkinHuxleyParameters] = None,
+    stimulus_current: float = 0.0,
+    tol: float = 1e-8,
+    max_iterations: int = 100,
+    step_index: int = 0,
+) -> Tuple[CableState, int]:
+    """One backward-Euler step of the cable from ``state`` (SPEC.md §1.2 "Scheme").
+
+    ``stimulus_current`` is Is(t_j) in µA (evaluated at the start of the
+    step). Returns the new state and the number of linear solves. Raises
+    SolverError (naming ``step_index``) if the fixed-point iteration does not
+    reach ``tol`` in ``max_iterations``, NumericalError if V turns non-finite.
+    """
+    p = _params(params)
+    V = v.array("V", state[0], ndim=1, min_size=2)
+    gates = []
+    for name, g in zip("nmh", state[1:]):
+        g = v.array(name, g, ndim=1)
+        if g.shape != V.shape:
+            raise InputError(f"{name} must have the shape of V {V.shape}, got {g.shape}")
+        if np.any((g < 0.0) | (g > 1.0)):
+            raise InputError(f"gate {name} must lie in [0, 1]")
+        gates.append(g)
+    dx, dt = v.positive("dx", dx), v.positive("dt", dt)
+    Is = v.finite("stimulus_current", stimulus_current)
+    tol = v.positive("tol", tol)
+    max_iterations = v.positive_int("max_iterations", max_iterations)
+    step_index = v.positive_int("step_index", step_index, minimum=0)
+    Vn, nn, mn, hn, it = _core.hh_cable_step(p, V, *gates, dx, dt, Is, tol, max_iterations, step_index)
+    return CableState(Vn, nn, mn, hn), int(it)
+
+
+@dataclass
+class HodgkinHuxleyCableResult:
+    """Output of :func:`solve_cable`. Times in ms, positions in cm, V in mV.
+
+    * ``x`` (nodes,), ``t`` (levels,) -- node positions and time levels t_n = n dt
+    * ``probe_x`` (P,), ``V_probes`` (levels, P) -- V history at the probe nodes
+    * ``snapshot_t`` (S,), ``V_snapshots`` (S, nodes) -- V over the cable
+    * ``arrival_x`` (A,), ``arrival_times`` (A,) -- first time V >= arrival_level,
+      linearly interpolated between time levels; NaN where it never did
+    * ``peak_V`` -- max of V over the cable and the run; ``peak_per_node`` (nodes,)
+    * ``iterations`` (steps,) -- linear solves per step (fixed-point iterations)
+    * ``final_state`` -- V, n, m, h at the last level (to continue a run)
+    * ``steps_requested``, ``steps_done`` -- differ only if ``progress`` stopped the run
+    """
+
+    x: np.ndarray
+    t: np.ndarray
+    probe_x: np.ndarray
+    V_probes: np.ndarray
+    snapshot_t: np.ndarray
+    V_snapshots: np.ndarray
+    arrival_x: np.ndarray
+    arrival_times: np.ndarray
+    arrival_level: float
+    peak_V: float
+    peak_per_node: np.ndarray
+    iterations: np.ndarray
+    steps_requested: int
+    steps_done: int
+    final_state: CableState
+    params: HodgkinHuxleyParameters = field(default_factory=HodgkinHuxleyParameters)
+
+    @property
+    def total_iterations(self) -> int:
+        return int(self.iterations.sum())
+
+    @property
+    def mean_iterations(self) -> float:
+        return float(self.iterations.mean()) if self.iterations.size else 0.0
+
+    @property
+    def max_iterations_used(self) -> int:
+        return int(self.iterations.max()) if self.iterations.size else 0
+
+    def arrival_time(self, x: float) -> float:
+        """Arrival time at a position given in ``arrival_positions`` (nearest node; NaN if none)."""
+        x = v.finite("x", x)
+        half_dx = 0.5 * (self.x[1] - self.x[0]) * (1 + 1e-9)
+        dist = np.abs(self.arrival_x - x)
+        if dist.size == 0 or dist.min() > half_dx:
+            raise InputError(f"x = {x} cm is not one of the arrival positions {self.arrival_x.tolist()}")
+        return float(self.arrival_times[int(np.argmin(dist))])
+
+    def conduction_speed(self, x1: float = 1.0, x2: float = 2.0) -> float:
+        """c = (x2 - x1)/(t(x2) - t(x1)) in cm/ms (SPEC.md §1.2: x1 = 1, x2 = 2 cm).
+
+        NaN if the wave did not reach both positions.
+        """
+        t1, t2 = self.arrival_time(x1), self.arrival_time(x2)
+        if not (np.isfinite(t1) and np.isfinite(t2)) or t2 == t1:
+            return float("nan")
+        return (x2 - x1) / (t2 - t1)
+
+
+def _positions(name: str, value, upper: float, what: str) -> np.ndarray:
+    a = v.array(name, np.atleast_1d(np.asarray(value)) if np.ndim(value) == 0 else value, ndim=1)
+    bad = np.flatnonzero((a < 0.0) | (a > upper))
+    if bad.size:
+        raise InputError(f"{name} must lie in [0, {what} = {upper}], got {a[bad[0]]}")
+    return a
+
+
+def solve_cable(
+    length: float = 3.0,
+    dx: float = 0.01,
+    dt: float = 0.01,
+    t_end: float = 12.0,
+    params: Optional[HodgkinHuxleyParameters] = None,
+    stimulus_current: float = 10.0,
+    stimulus_duration: float = 0.2,
+    probes=(),
+    snapshot_times=(),
+    arrival_positions=(),
+    arrival_level: float = 50.0,
+    tol: float = 1e-8,
+    max_iterations: int = 100,
+    progress: Optional[Callable[[int, int], Optional[bool]]] = None,
+) -> HodgkinHuxleyCableResult:
+    """Run the HH cable on [0, length] cm from rest to t_end ms (SPEC.md §1.2).
+
+    The defaults are HH-1 (a): L = 3 cm, dx = 0.01 cm, dt = 0.01 ms, 12 ms,
+    Is = 10 µA for 0 <= t < Ts = 0.2 ms. ``length`` must be an integer multiple
+    of ``dx``; the run takes N = round(t_end/dt) steps. ``probes``,
+    ``arrival_positions`` (cm) and ``snapshot_times`` (ms) use the nearest node
+    and time level. ``tol`` (mV) and ``max_iterations`` control the
+    fixed-point iteration on the gates. ``progress(done, total)`` is called
+    every 256 steps; returning False stops the run early (the result says so).
+    """
+    p = _params(params)
+    length = v.positive("length", length)
+    dx = v.positive("dx", dx)
+    dt = v.positive("dt", dt)
+    t_end = v.positive("t_end", t_end)
+    M = round(length / dx)
+    if M < 1 or abs(M * dx - length) > 1e-6 * dx:
+        raise InputError(f"length ({length} cm) must be a positive integer multiple of dx ({dx} cm)")
+    if round(t_end / dt) < 1:
+        raise InputError(f"t_end ({t_end} ms) must be at least dt/2 (dt = {dt} ms): no time step to take")
+    Is = v.finite("stimulus_current", stimulus_current)
+    Ts = v.nonnegative("stimulus_duration", stimulus_duration)
+    probe_x = _positions("probes", probes, length, "length")
+    arrival_x = _positions("arrival_positions", arrival_positions, length, "length")
+    snaps = _positions("snapshot_times", snapshot_times, t_end, "t_end")
+    level = v.finite("arrival_level", arrival_level)
+    tol = v.positive("tol", tol)
+    max_iterations = v.positive_int("max_iterations", max_iterations)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be callable or None, got {type(progress).__name__}")
+
+    d = _core.hh_solve_cable(p, length, dx, dt, t_end, Is, Ts, tol, max_iterations, probe_x, snaps, arrival_x,
+                             level, progress)
+    return HodgkinHuxleyCableResult(
+        x=d["x"],
+        t=d["t"],
+        probe_x=d["x"][d["probe_nodes"]],
+        V_probes=d["probe_V"],
+        snapshot_t=d["snapshot_steps"] * dt,
+        V_snapshots=d["snapshots"],
+        arrival_x=d["x"][d["arrival_nodes"]],
+        arrival_times=d["arrival_times"],
+        arrival_level=level,
+        peak_V=float(d["peak_V"]),
+        peak_per_node=d["peak_per_node"],
+        iterations=d["iterations"],
+        steps_requested=int(d["steps_requested"]),
+        steps_done=int(d["steps_done"]),
+        final_state=CableState(d["final_V"], d["final_n"], d["final_m"], d["final_h"]),
+        params=p,
+    )
+
+
+__all__ = [
+    "ZERO_REST_E_L",
+    "HodgkinHuxleyParameters",
+    "GateRates",
+    "rates",
+    "alpha_n",
+    "beta_n",
+    "alpha_m",
+    "beta_m",
+    "alpha_h",
+    "beta_h",
+    "gate_equilibrium",
+    "ionic_current",
+    "resting_current",
+    "CableState",
+    "resting_state",
+    "cable_step",
+    "HodgkinHuxleyCableResult",
+    "solve_cable",
+]
