@@ -104,7 +104,7 @@ TEST_CASE("HH rates: removable singularities give the limits 0.1 and 1.0, contin
 
 TEST_CASE("HH rates: the fused kernel agrees with the one-function-per-rate reference", "[hh][rates]") {
     double worst = 0.0;
-    for (double V = -120.0; V <= 220.0; V += 0.0137) {
+    for (double V = -500.0; V <= 500.0; V += 0.0137) {  // both sides of the Taylor range |V| <= 360
         for (double Vs : {V, 10.0 + (V - 10.0) * 1e-6, 25.0 + (V - 25.0) * 1e-6}) {
             const GateRates a = gate_rates(Vs), b = gate_rates_reference(Vs);
             for (auto pr : {std::make_pair(a.alpha_n, b.alpha_n), std::make_pair(a.beta_n, b.beta_n),
@@ -189,6 +189,22 @@ TEST_CASE("HH: one backward-Euler step matches a dense fixed-point reference", "
     CHECK((s.n - ref.n).cwiseAbs().maxCoeff() < 1e-11);
     CHECK((s.m - ref.m).cwiseAbs().maxCoeff() < 1e-11);
     CHECK((s.h - ref.h).cwiseAbs().maxCoeff() < 1e-11);
+}
+
+TEST_CASE("HH: the vectorized pass hands singular and extreme voltages to the exact path", "[hh][step]") {
+    HodgkinHuxleyParameters p;
+    p.C = 1e12;  // V barely moves in the step, so the iterate sits on the singular points...
+    CableState s = resting_state(12);
+    const double V0[12] = {10.0, 25.0, 10.0 + 1e-9, 25.0 - 1e-7, 3000.0, -2000.0, 10.05, 24.95, 0.0, 50.0, 100.0, 5.0};
+    for (Index i = 0; i < 12; ++i) s.V[i] = V0[i];
+    const double dx = 0.5, dt = 1.0;  // ...while a long step makes rate errors visible in the gates
+    const CableState ref = dense_reference_step(s, p, dx, dt, 0.0, 1e-12);
+    StepWorkspace w;
+    cable_step(s, p, dx, dt, 0.0, {1e-12, 100}, w, 0);
+    CHECK((s.V - ref.V).cwiseAbs().maxCoeff() < 1e-9);
+    CHECK((s.n - ref.n).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK((s.m - ref.m).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK((s.h - ref.h).cwiseAbs().maxCoeff() < 1e-12);
 }
 
 TEST_CASE("HH: passive step conserves charge: the node-0 source Is/(pi a dx) injects exactly Is", "[hh][step]") {

@@ -54,10 +54,43 @@ GateRates gate_rates_reference(double V) {
 }
 
 namespace {
-// x/(e^x - 1) given e^x: the Taylor series near the removable singularity,
-// where e^x - 1 would cancel (the quotient form's relative error is about
-// 1e-15/|x|, <= 1e-13 outside |x| < 1e-2; the series' truncation error there
-// is below x^8/1209600 < 1e-22).
+
+// The six exponentials of the rates are powers of one: with b = exp(-V/720)
+// (720 = lcm(80, 18)), exp(-V/80) = b^9, exp(-V/18) = b^40, exp(-V/20) = b^36
+// and exp(-V/10) = b^72. b comes from a Taylor polynomial (no libm call, so
+// array loops vectorize) on |V| <= kTaylorRange and from std::exp elsewhere;
+// the products cost at most ~40 ulp (~1e-14 relative). Tests hold the fused
+// rates to the one-function-per-rate reference to 1e-12.
+constexpr double kTaylorRange = 360.0;  // mV: |V/720| <= 0.5
+
+// exp(y) for |y| <= 0.5: Taylor to y^15 (truncation 0.5^16/16! < 1e-18).
+inline double exp_taylor(double y) {
+    double p = 1.0 / 1307674368000.0;  // 1/15!
+    p = p * y + 1.0 / 87178291200.0;
+    p = p * y + 1.0 / 6227020800.0;
+    p = p * y + 1.0 / 479001600.0;
+    p = p * y + 1.0 / 39916800.0;
+    p = p * y + 1.0 / 3628800.0;
+    p = p * y + 1.0 / 362880.0;
+    p = p * y + 1.0 / 40320.0;
+    p = p * y + 1.0 / 5040.0;
+    p = p * y + 1.0 / 720.0;
+    p = p * y + 1.0 / 120.0;
+    p = p * y + 1.0 / 24.0;
+    p = p * y + 1.0 / 6.0;
+    p = p * y + 0.5;
+    p = p * y + 1.0;
+    return p * y + 1.0;
+}
+
+inline double rate_base(double V) {
+    return std::abs(V) <= kTaylorRange ? exp_taylor(-V / 720.0) : std::exp(-V / 720.0);
+}
+
+// x/(e^x - 1) given e^x, with the Taylor series near the removable
+// singularity x = 0, where e^x - 1 cancels (the quotient's relative error is
+// about 1e-15/|x|, <= 1e-13 outside |x| < 1e-2; the series' truncation error
+// inside is below x^8/1209600 < 1e-22).
 inline double exprel_inverse_from_exp(double x, double ex) {
     if (std::abs(x) < 1e-2) {
         const double x2 = x * x;
@@ -65,24 +98,23 @@ inline double exprel_inverse_from_exp(double x, double ex) {
     }
     return x / (ex - 1.0);
 }
-}  // namespace
 
-GateRates gate_rates(double V) {
-    // The six exponentials are powers of one: with b = exp(-V/720) (720 =
-    // lcm(80, 18)), exp(-V/80) = b^9, exp(-V/18) = b^40, exp(-V/20) = b^36,
-    // exp(-V/10) = b^72. One exp call serves all six rates; the repeated
-    // products cost ~40 ulp of relative accuracy at most (~1e-14). This is
-    // the hot kernel of the cable (once per node per fixed-point iteration);
-    // tests hold it to the one-rate-per-function reference to 1e-12.
-    const double b = std::exp(-V / 720.0);
+constexpr double kE1 = 2.718281828459045235;   // e^1:   exp((10 - V)/10) = e     exp(-V/10)
+constexpr double kE25 = 12.18249396070347343;  // e^2.5: exp((25 - V)/10) = e^2.5 exp(-V/10)
+constexpr double kE3 = 20.08553692318766774;   // e^3:   exp((30 - V)/10) = e^3   exp(-V/10)
+
+/// Nodes where the vectorized pass is not accurate: near the singular points
+/// of alpha_n (V = 10) and alpha_m (V = 25), and outside the Taylor range.
+inline bool needs_exact_rates(double V) {
+    return !(std::abs(V) <= kTaylorRange) || std::abs(10.0 - V) < 0.1 || std::abs(25.0 - V) < 0.1;
+}
+
+inline GateRates rates_from_base(double V, double b) {
     const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
-    const double e80 = b8 * b;    // b^9
-    const double e18 = b32 * b8;  // b^40
-    const double e20 = b32 * b4;  // b^36
-    const double e10 = e20 * e20; // b^72
-    constexpr double kE1 = 2.718281828459045235;    // e^1
-    constexpr double kE25 = 12.18249396070347343;   // e^2.5
-    constexpr double kE3 = 20.08553692318766774;    // e^3
+    const double e80 = b8 * b;     // b^9  = exp(-V/80)
+    const double e18 = b32 * b8;   // b^40 = exp(-V/18)
+    const double e20 = b32 * b4;   // b^36 = exp(-V/20)
+    const double e10 = e20 * e20;  // b^72 = exp(-V/10)
     GateRates r;
     r.alpha_n = 0.1 * exprel_inverse_from_exp((10.0 - V) / 10.0, kE1 * e10);
     r.beta_n = 0.125 * e80;
@@ -92,6 +124,10 @@ GateRates gate_rates(double V) {
     r.beta_h = 1.0 / (kE3 * e10 + 1.0);
     return r;
 }
+
+}  // namespace
+
+GateRates gate_rates(double V) { return rates_from_base(V, rate_base(V)); }
 
 Gates gate_equilibrium(double V) {
     const GateRates r = gate_rates(V);
@@ -149,13 +185,83 @@ namespace {
 // One row of the linear system for the gate iterate (n, m, h) (SPEC.md §1.2):
 //   diag = C/dt + 2 kappa/dx^2 + p,  rhs = C/dt V^j + q,
 //   p = g_Na m^3 h + g_K n^4 + g_L,  q = g_Na m^3 h E_Na + g_K n^4 E_K + g_L E_L.
-inline void assemble_row(const HodgkinHuxleyParameters& p, double c_dt, double two_k, double V_old, double n,
-                         double m, double h, double& diag, double& rhs) {
+// Parameters by value: the loops below must not reload them through a
+// reference that could alias the output arrays.
+struct RowParams {
+    double g_Na, g_K, g_L, E_Na, E_K, E_L;
+};
+
+inline void assemble_row(const RowParams& p, double c_dt, double two_k, double V_old, double n, double m,
+                         double h, double& diag, double& rhs) {
     const double gna = p.g_Na * m * m * m * h;
     const double n2 = n * n;
     const double gk = p.g_K * n2 * n2;
     diag = c_dt + two_k + gna + gk + p.g_L;
     rhs = c_dt * V_old + gna * p.E_Na + gk * p.E_K + p.g_L * p.E_L;
+}
+
+// Backward-Euler gates at the iterate V (eqs 4.28-4.29, from the old gates
+// y^j) and the next iteration's row, for one node: the reference path.
+inline void update_node_exact(const RowParams& p, double dt, double c_dt, double two_k, double V_old, double V,
+                              double n_old, double m_old, double h_old, double& n_new, double& m_new,
+                              double& h_new, double& diag, double& rhs) {
+    const GateRates r = gate_rates(V);
+    const double n = gate_backward_euler(n_old, dt, r.alpha_n, r.beta_n);
+    const double m = gate_backward_euler(m_old, dt, r.alpha_m, r.beta_m);
+    const double h = gate_backward_euler(h_old, dt, r.alpha_h, r.beta_h);
+    n_new = n;
+    m_new = m;
+    h_new = h;
+    assemble_row(p, c_dt, two_k, V_old, n, m, h, diag, rhs);
+}
+
+// The same for |V| <= kTaylorRange away from V = 10 and 25 (needs_exact_rates
+// false), written to vectorize: b from exp_taylor (no libm call) and the
+// plain quotients x/(e^x - 1) (no branch). A node whose result is not finite
+// anyway (an extreme dt) is redone on the exact path.
+inline void update_node_fast(const RowParams& p, double dt, double c_dt, double two_k, double V_old, double V,
+                             double n_old, double m_old, double h_old, double& n_new, double& m_new,
+                             double& h_new, double& diag, double& rhs) {
+    const double b = exp_taylor(-V / 720.0);
+    const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
+    const double e80 = b8 * b, e18 = b32 * b8, e20 = b32 * b4, e10 = e20 * e20;
+    const double alpha_n = 0.1 * ((10.0 - V) / 10.0) / (kE1 * e10 - 1.0);
+    const double alpha_m = ((25.0 - V) / 10.0) / (kE25 * e10 - 1.0);
+    const double beta_h = 1.0 / (kE3 * e10 + 1.0);
+    const double beta_n = 0.125 * e80, beta_m = 4.0 * e18, alpha_h = 0.07 * e20;
+    const double n = gate_backward_euler(n_old, dt, alpha_n, beta_n);
+    const double m = gate_backward_euler(m_old, dt, alpha_m, beta_m);
+    const double h = gate_backward_euler(h_old, dt, alpha_h, beta_h);
+    n_new = n;
+    m_new = m;
+    h_new = h;
+    assemble_row(p, c_dt, two_k, V_old, n, m, h, diag, rhs);
+}
+
+// All nodes: the vectorized pass, then the exact path where it is needed.
+// noinline keeps the restrict contract of the arguments, which the
+// vectorizer needs, from dissolving into the caller.
+__attribute__((noinline)) void update_gates_and_assemble(
+    const RowParams prm, double dt, double c_dt, double two_k, Index N, const double* __restrict__ V_old,
+    const double* __restrict__ V, const double* __restrict__ n_old, const double* __restrict__ m_old,
+    const double* __restrict__ h_old, double* __restrict__ n_new, double* __restrict__ m_new,
+    double* __restrict__ h_new, double* __restrict__ diag, double* __restrict__ rhs) {
+    const RowParams p = prm;  // a local copy the compiler keeps in registers
+    for (Index i = 0; i < N; ++i)
+        update_node_fast(p, dt, c_dt, two_k, V_old[i], V[i], n_old[i], m_old[i], h_old[i], n_new[i], m_new[i],
+                         h_new[i], diag[i], rhs[i]);
+    for (Index i = 0; i < N; ++i)
+        if (needs_exact_rates(V[i]) || !std::isfinite(n_new[i] + m_new[i] + h_new[i]))
+            update_node_exact(p, dt, c_dt, two_k, V_old[i], V[i], n_old[i], m_old[i], h_old[i], n_new[i],
+                              m_new[i], h_new[i], diag[i], rhs[i]);
+}
+
+[[noreturn]] void throw_non_finite(const double* V, Index N, long step_index, double dx, double dt) {
+    Index i = 0;
+    while (i < N && std::isfinite(V[i])) ++i;
+    throw NumericalError("Hodgkin-Huxley cable: V turned non-finite (" + format_number(i < N ? V[i] : NAN) +
+                         ") at step " + std::to_string(step_index) + " (t = " + format_number(step_index * dt) +
+                         " ms), node " + std::to_string(i) + " (x = " + format_number(i * dx) + " cm)");
 }
 
 }  // namespace
@@ -184,8 +290,9 @@ int cable_step(CableState& s, const HodgkinHuxleyParameters& p, double dx, doubl
     double *diag = w.diag.data(), *rhs = w.rhs.data(), *V_it = w.V_iter.data();
     double *n_new = w.n_new.data(), *m_new = w.m_new.data(), *h_new = w.h_new.data();
 
+    const RowParams prm{p.g_Na, p.g_K, p.g_L, p.E_Na, p.E_K, p.E_L};
     for (Index i = 0; i < N; ++i) {
-        assemble_row(p, c_dt, 2.0 * k, V_old[i], n_old[i], m_old[i], h_old[i], diag[i], rhs[i]);
+        assemble_row(prm, c_dt, 2.0 * k, V_old[i], n_old[i], m_old[i], h_old[i], diag[i], rhs[i]);
         V_it[i] = V_old[i];  // V^0 = V^j
     }
     rhs[0] += source;
@@ -193,24 +300,19 @@ int cable_step(CableState& s, const HodgkinHuxleyParameters& p, double dx, doubl
     double change = 0.0;
     for (int it = 1; it <= ctl.max_iterations; ++it) {
         thomas_solve(N, w.sub.data(), diag, w.sup.data(), rhs, rhs, w.work.data());  // rhs now holds V^{nu+1}
-        // One fused pass: the change, the gate update at V^{nu+1} (eqs
-        // 4.28-4.29, from the old gates y^j) and the next iteration's system.
         change = 0.0;
+        bool finite = true;
         for (Index i = 0; i < N; ++i) {
-            const double V = rhs[i];
-            if (!std::isfinite(V))
-                throw NumericalError("Hodgkin-Huxley cable: V turned non-finite (" + format_number(V) +
-                                     ") at step " + std::to_string(step_index) + " (t = " +
-                                     format_number(step_index * dt) + " ms), node " + std::to_string(i) +
-                                     " (x = " + format_number(i * dx) + " cm)");
-            change = std::max(change, std::abs(V - V_it[i]));
+            const double V = rhs[i], d = std::abs(V - V_it[i]);
+            finite = finite && std::isfinite(V);
+            change = d > change ? d : change;
             V_it[i] = V;
-            const GateRates r = gate_rates(V);
-            n_new[i] = gate_backward_euler(n_old[i], dt, r.alpha_n, r.beta_n);
-            m_new[i] = gate_backward_euler(m_old[i], dt, r.alpha_m, r.beta_m);
-            h_new[i] = gate_backward_euler(h_old[i], dt, r.alpha_h, r.beta_h);
-            assemble_row(p, c_dt, 2.0 * k, V_old[i], n_new[i], m_new[i], h_new[i], diag[i], rhs[i]);
         }
+        if (!finite) throw_non_finite(V_it, N, step_index, dx, dt);
+        // Gate update at V^{nu+1} from the old gates y^j (eqs 4.28-4.29) and
+        // the next iteration's system, in array passes that vectorize.
+        update_gates_and_assemble(prm, dt, c_dt, 2.0 * k, N, V_old, V_it, n_old, m_old, h_old, n_new, m_new, h_new,
+                                  diag, rhs);
         rhs[0] += source;
         if (change < ctl.tol) {
             s.V.swap(w.V_iter);

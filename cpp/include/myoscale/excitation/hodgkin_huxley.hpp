@@ -74,8 +74,8 @@ double beta_h(double V);
 struct GateRates {
     double alpha_n, beta_n, alpha_m, beta_m, alpha_h, beta_h;
 };
-/// Fused evaluation (two exp calls; the cable's hot kernel). Agrees with
-/// gate_rates_reference to ~1e-13 relative.
+/// Fused evaluation from one exponential (the cable's hot kernel, see the
+/// .cpp). Agrees with gate_rates_reference to ~1e-13 relative.
 GateRates gate_rates(double V);
 /// One call of each rate function above (the readable reference).
 GateRates gate_rates_reference(double V);
