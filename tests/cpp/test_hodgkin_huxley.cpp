@@ -153,7 +153,7 @@ TEST_CASE("HH: parameters are validated and kappa = u a/(2R)", "[hh][params]") {
 TEST_CASE("HH: Thomas solve agrees with a dense LU solve", "[hh][thomas]") {
     std::mt19937 gen(7);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
-    for (Index n : {1, 2, 3, 50}) {
+    for (Index n : {1, 2, 3, 4, 5, 6, 7, 50, 51}) {  // one-sided below 4, twisted (even and odd) above
         VectorXd sub(n), diag(n), sup(n), rhs(n), x(n), work(n);
         MatrixXd A = MatrixXd::Zero(n, n);
         for (Index i = 0; i < n; ++i) {
@@ -174,6 +174,10 @@ TEST_CASE("HH: Thomas solve agrees with a dense LU solve", "[hh][thomas]") {
     std::vector<double> z = {0.0, 1.0}, o = {1.0, 1.0}, x(2), w(2);
     CHECK_THROWS_AS(thomas_solve(2, o.data(), z.data(), o.data(), o.data(), x.data(), w.data()), NumericalError);
     CHECK_THROWS_AS(thomas_solve(0, o.data(), o.data(), o.data(), o.data(), x.data(), w.data()), InputError);
+    // A singular middle pivot in the twisted sweep: rows [1 1 0 0; 1 2 1 0; 0 1 2 1; 0 0 1 1] have
+    // pivots 1, 1 from the top and 1, 1 from the bottom, leaving 2 - 1 - 1 = 0 in the middle row 2.
+    std::vector<double> s4 = {0, 1, 1, 1}, d4 = {1, 2, 2, 1}, u4 = {1, 1, 1, 0}, r4(4, 1.0), x4(4), w4(4);
+    CHECK_THROWS_AS(thomas_solve(4, s4.data(), d4.data(), u4.data(), r4.data(), x4.data(), w4.data()), NumericalError);
 }
 
 TEST_CASE("HH: one backward-Euler step matches a dense fixed-point reference", "[hh][step]") {

@@ -33,9 +33,9 @@ double cable_kappa(const HodgkinHuxleyParameters& p) { return p.cable_unit_facto
 // --- rates ---------------------------------------------------------------------
 
 double exprel_inverse(double x) {
-    // Near 0, x/expm1(x) loses nothing either, but its value at exactly 0 is
-    // 0/0; the series 1 - x/2 + x^2/12 (next term x^4/720) is exact to
-    // rounding for |x| < 1e-4 and makes the removable singularity continuous.
+    // x/expm1(x) stays accurate near 0 but is 0/0 at exactly 0; the series
+    // 1 - x/2 + x^2/12 (next term x^4/720) is exact to rounding for
+    // |x| < 1e-4 and makes the removable singularity continuous.
     if (std::abs(x) < 1e-4) return 1.0 - 0.5 * x + x * x / 12.0;
     return x / std::expm1(x);
 }
@@ -142,24 +142,71 @@ double ionic_current(const HodgkinHuxleyParameters& p, double V, const Gates& g)
 
 // --- Thomas ----------------------------------------------------------------------
 
-void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
-                  double* x, double* work) {
-    if (n < 1) throw InputError("thomas_solve: system size must be >= 1, got " + std::to_string(n));
-    auto check = [](double pivot, Index i) {
-        if (!(std::isfinite(pivot) && pivot != 0.0))
-            throw NumericalError("thomas_solve: zero or non-finite pivot (" + format_number(pivot) + ") at row " +
-                                 std::to_string(i) + "; the matrix is not diagonally dominant");
-    };
-    check(diag[0], 0);
+namespace {
+
+[[noreturn]] void throw_bad_pivot(double pivot, Index i) {
+    throw NumericalError("thomas_solve: zero or non-finite pivot (" + format_number(pivot) + ") at row " +
+                         std::to_string(i) + "; the matrix is not diagonally dominant");
+}
+
+inline void check_pivot(double pivot, Index i) {
+    if (!(std::isfinite(pivot) && pivot != 0.0)) throw_bad_pivot(pivot, i);
+}
+
+// The textbook sweep, for the smallest systems.
+void thomas_one_sided(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
+                      double* x, double* work) {
+    check_pivot(diag[0], 0);
     work[0] = n > 1 ? sup[0] / diag[0] : 0.0;
     x[0] = rhs[0] / diag[0];
     for (Index i = 1; i < n; ++i) {
         const double denom = diag[i] - sub[i] * work[i - 1];
-        check(denom, i);
+        check_pivot(denom, i);
         work[i] = i + 1 < n ? sup[i] / denom : 0.0;
         x[i] = (rhs[i] - sub[i] * x[i - 1]) / denom;  // reads rhs[i] before writing x[i]: aliasing is safe
     }
     for (Index i = n - 2; i >= 0; --i) x[i] -= work[i] * x[i + 1];
+}
+
+}  // namespace
+
+void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
+                  double* x, double* work) {
+    if (n < 1) throw InputError("thomas_solve: system size must be >= 1, got " + std::to_string(n));
+    if (n < 4) return thomas_one_sided(n, sub, diag, sup, rhs, x, work);
+    // Twisted (two-sided) elimination: one sweep down from row 0 and one up
+    // from row n-1 meet at the middle row p. The two recurrences are
+    // independent, so interleaving them halves the division-latency chain
+    // that bounds the one-sided sweep; the operation count is the same.
+    //   top rows i < p:     x_i = g_i - w_i x_{i+1}   (g in x, w in work)
+    //   bottom rows i > p:  x_i = h_i - u_i x_{i-1}   (h in x, u in work)
+    const Index p = n / 2, last = n - 1, n_bottom = n - 1 - p;  // n_bottom <= p
+    check_pivot(diag[0], 0);
+    check_pivot(diag[last], last);
+    work[0] = sup[0] / diag[0];
+    x[0] = rhs[0] / diag[0];
+    work[last] = sub[last] / diag[last];
+    x[last] = rhs[last] / diag[last];
+    for (Index t = 1; t < p; ++t) {
+        const double den = diag[t] - sub[t] * work[t - 1];
+        check_pivot(den, t);
+        work[t] = sup[t] / den;
+        x[t] = (rhs[t] - sub[t] * x[t - 1]) / den;
+        if (t < n_bottom) {
+            const Index j = last - t;
+            const double den2 = diag[j] - sup[j] * work[j + 1];
+            check_pivot(den2, j);
+            work[j] = sub[j] / den2;
+            x[j] = (rhs[j] - sup[j] * x[j + 1]) / den2;
+        }
+    }
+    const double den = diag[p] - sub[p] * work[p - 1] - sup[p] * work[p + 1];
+    check_pivot(den, p);
+    x[p] = (rhs[p] - sub[p] * x[p - 1] - sup[p] * x[p + 1]) / den;
+    for (Index t = 1; t <= p; ++t) {
+        x[p - t] -= work[p - t] * x[p - t + 1];
+        if (t <= n_bottom) x[p + t] -= work[p + t] * x[p + t - 1];
+    }
 }
 
 // --- cable -----------------------------------------------------------------------

@@ -100,7 +100,9 @@ inline double gate_backward_euler(double y_old, double dt, double alpha, double 
 // --- linear algebra ------------------------------------------------------------
 
 /// Thomas algorithm for a tridiagonal system of size n >= 1, without pivoting
-/// (the HH matrix is strictly diagonally dominant). sub[i] multiplies x[i-1]
+/// (the HH matrix is strictly diagonally dominant), in its twisted form: two
+/// sweeps from both ends meeting in the middle, for instruction-level
+/// parallelism. sub[i] multiplies x[i-1]
 /// (sub[0] unused), sup[i] multiplies x[i+1] (sup[n-1] unused). `work` holds n
 /// doubles. x may alias rhs. Throws NumericalError on a zero or non-finite pivot.
 void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
