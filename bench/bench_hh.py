@@ -10,7 +10,7 @@ the C++ run before any time is reported.
 
 * ``hh_cable_node_steps``: node-steps per second on a 10^4-node cable (quick: 10^3).
 * ``hh_converged_time_to_solution``: the HH-1 (b) converged case, dx = 0.0025 cm,
-  dt = 0.001 ms on [0, 3] cm to 12 ms (quick: HH-1 (a), dx = dt = 0.01).
+  dt = 0.001 ms on [0, 3] cm to 12 ms (quick: the same run at dx = dt = 0.02).
 """
 from __future__ import annotations
 
@@ -161,9 +161,9 @@ def node_steps(quick: bool) -> dict:
 
 
 def converged_time_to_solution(quick: bool) -> dict:
-    """HH-1 (b): dx = 0.0025, dt = 0.001 on [0, 3] cm to 12 ms (quick: HH-1 (a))."""
+    """HH-1 (b): dx = 0.0025, dt = 0.001 on [0, 3] cm to 12 ms (quick: dx = dt = 0.02)."""
     p = HodgkinHuxleyParameters()
-    dx, dt = (0.01, 0.01) if quick else (0.0025, 0.001)
+    dx, dt = (0.02, 0.02) if quick else (0.0025, 0.001)
     args = dict(length=3.0, dx=dx, dt=dt, t_end=12.0)
     xs = [1.0, 2.0]
     t0 = time.perf_counter()

@@ -268,6 +268,14 @@ def test_progress_callback_sees_the_run_and_can_stop_it():
     assert full.steps_done == 1000
 
 
+def test_an_exception_in_the_progress_callback_reaches_the_caller():
+    def progress(done, total):
+        raise KeyError("user abort")
+
+    with pytest.raises(KeyError, match="user abort"):
+        hh.solve_cable(length=1.0, dx=0.05, dt=0.01, t_end=10.0, progress=progress)
+
+
 def test_solver_errors_from_a_run_name_the_step():
     with pytest.raises(SolverError, match="step 0"):
         hh.solve_cable(length=1.0, dx=0.05, dt=0.01, t_end=1.0, max_iterations=1)
