@@ -116,6 +116,14 @@ def numpy_solve_cable(p: HodgkinHuxleyParameters, length, dx, dt, t_end, Is=10.0
     return V, peak, arrival, total_iterations
 
 
+def _timed(fn):
+    """(result, wall seconds, CPU seconds of this process): on a shared machine
+    the CPU time is the load-independent figure, the wall time what a user waits."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
 def _compare(cpp, ref, what):
     V_ref, peak_ref, arr_ref, _ = ref
     dV = float(np.max(np.abs(cpp.final_state.V - V_ref)))
@@ -135,25 +143,23 @@ def node_steps(quick: bool) -> dict:
     length, t_end = (nodes - 1) * dx, steps * dt
     args = dict(length=length, dx=dx, dt=dt, t_end=t_end)
 
-    cpp = solve_cable(**args, params=p, arrival_positions=[0.0])
+    cpp, _, cpu_cpp = _timed(lambda: solve_cable(**args, params=p, arrival_positions=[0.0]))
     t_cpp = best_time(lambda: solve_cable(**args, params=p), repeat=3)
-    t0 = time.perf_counter()
-    ref = numpy_solve_cable(p, length, dx, dt, t_end, arrival_x=[0.0])
-    t_np = time.perf_counter() - t0
+    ref, t_np, cpu_np = _timed(lambda: numpy_solve_cable(p, length, dx, dt, t_end, arrival_x=[0.0]))
     dV = _compare(cpp, ref, "node_steps")
     ns = nodes * steps
     iters = cpp.total_iterations
     return {
         "figures": {
             "nodes": nodes, "steps": steps, "mean_iterations_per_step": cpp.mean_iterations,
-            "cpp_s": t_cpp, "numpy_s": t_np,
+            "cpp_s": t_cpp, "numpy_s": t_np, "cpp_cpu_s": cpu_cpp, "numpy_cpu_s": cpu_np,
             "cpp_node_steps_per_s": ns / t_cpp, "numpy_node_steps_per_s": ns / t_np,
             "cpp_node_iterations_per_s": nodes * iters / t_cpp,
             "cpp_ns_per_node_iteration": t_cpp / (nodes * iters) * 1e9,
             "state_bytes_per_node": STATE_BYTES_PER_NODE, "workspace_bytes_per_node": WORK_BYTES_PER_NODE,
             "max_abs_dV_cpp_vs_numpy": dV,
         },
-        "ratios": {"cpp_vs_numpy_node_steps": t_np / t_cpp},
+        "ratios": {"cpp_vs_numpy_node_steps": t_np / t_cpp, "cpp_vs_numpy_cpu_time": cpu_np / cpu_cpp},
         "notes": "backward Euler + Mascagni fixed point (tol 1e-8 mV), dx = dt = 0.01, from rest with the "
                  "HH-1 stimulus; every fixed-point iteration is one Thomas solve plus one rate/gate pass over "
                  "all nodes. NumPy/SciPy: solve_banded + ufuncs, one exp per iteration. Single thread.",
@@ -166,25 +172,21 @@ def converged_time_to_solution(quick: bool) -> dict:
     dx, dt = (0.02, 0.02) if quick else (0.0025, 0.001)
     args = dict(length=3.0, dx=dx, dt=dt, t_end=12.0)
     xs = [1.0, 2.0]
-    t0 = time.perf_counter()
-    cpp = solve_cable(**args, params=p, arrival_positions=xs)
-    t_cpp = time.perf_counter() - t0
+    cpp, t_cpp, cpu_cpp = _timed(lambda: solve_cable(**args, params=p, arrival_positions=xs))
     if quick:
         t_cpp = min(t_cpp, best_time(lambda: solve_cable(**args, params=p, arrival_positions=xs), repeat=3))
-    t0 = time.perf_counter()
-    ref = numpy_solve_cable(p, args["length"], dx, dt, args["t_end"], arrival_x=xs)
-    t_np = time.perf_counter() - t0
+    ref, t_np, cpu_np = _timed(lambda: numpy_solve_cable(p, args["length"], dx, dt, args["t_end"], arrival_x=xs))
     dV = _compare(cpp, ref, "converged")
     return {
         "figures": {
             "dx_cm": dx, "dt_ms": dt, "nodes": cpp.x.size, "steps": cpp.steps_done,
             "mean_iterations_per_step": cpp.mean_iterations,
-            "cpp_s": t_cpp, "numpy_s": t_np,
+            "cpp_s": t_cpp, "numpy_s": t_np, "cpp_cpu_s": cpu_cpp, "numpy_cpu_s": cpu_np,
             "conduction_speed_cm_per_ms": cpp.conduction_speed(1.0, 2.0),
             "t_2cm_ms": cpp.arrival_time(2.0), "peak_mV": cpp.peak_V,
             "max_abs_dV_cpp_vs_numpy": dV,
         },
-        "ratios": {"cpp_vs_numpy_time_to_solution": t_np / t_cpp},
+        "ratios": {"cpp_vs_numpy_time_to_solution": t_np / t_cpp, "cpp_vs_numpy_cpu_time": cpu_np / cpu_cpp},
         "notes": "time to solution of the HH-1 converged case (SPEC.md §1.2: c = 0.2104 +- 0.001 cm/ms); "
                  "both codes measured once in the same run (full mode)",
     }

@@ -74,8 +74,9 @@ double beta_h(double V);
 struct GateRates {
     double alpha_n, beta_n, alpha_m, beta_m, alpha_h, beta_h;
 };
-/// Fused evaluation from one exponential (the cable's hot kernel, see the
-/// .cpp). Agrees with gate_rates_reference to ~1e-13 relative.
+/// Fused evaluation from one exponential, b = exp(-V/720), whose powers give
+/// all six (the form the cable's vectorized pass uses, see the .cpp). Agrees
+/// with gate_rates_reference to ~1e-13 relative.
 GateRates gate_rates(double V);
 /// One call of each rate function above (the readable reference).
 GateRates gate_rates_reference(double V);
@@ -100,11 +101,11 @@ inline double gate_backward_euler(double y_old, double dt, double alpha, double 
 // --- linear algebra ------------------------------------------------------------
 
 /// Thomas algorithm for a tridiagonal system of size n >= 1, without pivoting
-/// (the HH matrix is strictly diagonally dominant), in its twisted form: two
+/// (the HH matrix is strictly diagonally dominant), in its twisted form (two
 /// sweeps from both ends meeting in the middle, for instruction-level
-/// parallelism. sub[i] multiplies x[i-1]
-/// (sub[0] unused), sup[i] multiplies x[i+1] (sup[n-1] unused). `work` holds n
-/// doubles. x may alias rhs. Throws NumericalError on a zero or non-finite pivot.
+/// parallelism). sub[i] multiplies x[i-1] (sub[0] unused), sup[i] multiplies
+/// x[i+1] (sup[n-1] unused). `work` holds n doubles. x may alias rhs. Throws
+/// NumericalError on a zero or non-finite pivot.
 void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
                   double* x, double* work);
 
