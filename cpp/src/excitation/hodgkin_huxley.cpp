@@ -61,14 +61,11 @@ namespace {
 // array loops vectorize) on |V| <= kTaylorRange and from std::exp elsewhere;
 // the products cost at most ~40 ulp (~1e-14 relative). Tests hold the fused
 // rates to the one-function-per-rate reference to 1e-12.
-constexpr double kTaylorRange = 360.0;  // mV: |V/720| <= 0.5
+constexpr double kTaylorRange = 180.0;  // mV: |V/720| <= 0.25, beyond any physiological voltage
 
-// exp(y) for |y| <= 0.5: Taylor to y^15 (truncation 0.5^16/16! < 1e-18).
+// exp(y) for |y| <= 0.25: Taylor to y^12 (truncation 0.25^13/13! < 3e-18).
 inline double exp_taylor(double y) {
-    double p = 1.0 / 1307674368000.0;  // 1/15!
-    p = p * y + 1.0 / 87178291200.0;
-    p = p * y + 1.0 / 6227020800.0;
-    p = p * y + 1.0 / 479001600.0;
+    double p = 1.0 / 479001600.0;  // 1/12!
     p = p * y + 1.0 / 39916800.0;
     p = p * y + 1.0 / 3628800.0;
     p = p * y + 1.0 / 362880.0;
