@@ -104,7 +104,7 @@ TEST_CASE("HH rates: removable singularities give the limits 0.1 and 1.0, contin
 
 TEST_CASE("HH rates: the fused kernel agrees with the one-function-per-rate reference", "[hh][rates]") {
     double worst = 0.0;
-    for (double V = -500.0; V <= 500.0; V += 0.0137) {  // both sides of the Taylor range |V| <= 360
+    for (double V = -500.0; V <= 500.0; V += 0.0137) {  // both sides of the Taylor range |V| <= 180
         for (double Vs : {V, 10.0 + (V - 10.0) * 1e-6, 25.0 + (V - 25.0) * 1e-6}) {
             const GateRates a = gate_rates(Vs), b = gate_rates_reference(Vs);
             for (auto pr : {std::make_pair(a.alpha_n, b.alpha_n), std::make_pair(a.beta_n, b.beta_n),
