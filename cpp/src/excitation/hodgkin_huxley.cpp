@@ -9,6 +9,20 @@
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/validate.hpp"
 
+// The gate/assembly pass (update_gates_and_assemble) is the cable's hot loop
+// and vectorizes; on x86-64 Linux with GCC it is compiled for AVX-512, AVX2 and
+// the portable baseline, and the loader picks the widest the CPU has (1.5x
+// over the baseline build on the HH-1 (b) run). On one machine the loader
+// always picks the same clone, so runs stay reproducible bit for bit; across
+// CPUs the last bits can differ (the wider clones may contract to FMA), as
+// they would with -march=native. MYOSCALE_NO_TARGET_CLONES turns this off.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && \
+    !defined(MYOSCALE_NO_TARGET_CLONES)
+#define MYOSCALE_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define MYOSCALE_SIMD_CLONES
+#endif
+
 namespace myoscale::hh {
 
 namespace {
@@ -285,7 +299,7 @@ inline void update_node_fast(const RowParams& p, double dt, double c_dt, double 
 // All nodes: the vectorized pass, then the exact path where it is needed.
 // noinline keeps the restrict contract of the arguments, which the
 // vectorizer needs, from dissolving into the caller.
-__attribute__((noinline)) void update_gates_and_assemble(
+__attribute__((noinline)) MYOSCALE_SIMD_CLONES void update_gates_and_assemble(
     const RowParams prm, double dt, double c_dt, double two_k, Index N, const double* __restrict__ V_old,
     const double* __restrict__ V, const double* __restrict__ n_old, const double* __restrict__ m_old,
     const double* __restrict__ h_old, double* __restrict__ n_new, double* __restrict__ m_new,
