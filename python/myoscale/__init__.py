@@ -15,8 +15,13 @@ from .errors import (  # noqa: F401
     StabilityError,
 )
 from .signals import detect_crossings, first_crossing  # noqa: F401
+from . import chemistry, crossbridge, excitation, motor_units  # noqa: F401,E402
 
 __all__ = [
+    "chemistry",
+    "crossbridge",
+    "excitation",
+    "motor_units",
     "Error",
     "InputError",
     "InvertedConfigurationError",

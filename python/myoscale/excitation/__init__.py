@@ -1,1 +1,11 @@
-"""Excitation: FitzHugh-Nagumo and Hodgkin-Huxley cables (SPEC.md §1)."""
+"""Excitation: FitzHugh-Nagumo and Hodgkin-Huxley cables (SPEC.md §1).
+
+* :mod:`myoscale.excitation.fitzhugh_nagumo` -- FHN parameter sets S1-S3, rest
+  state, frozen-recovery front, stability bounds, FTCS / predictor-corrector /
+  BTCS-Newton cables, reaction-only phase-plane study (§1.3).
+* :mod:`myoscale.excitation.hodgkin_huxley` -- the HH cable with backward Euler
+  and the Mascagni fixed-point iteration on the gates (§1.2).
+"""
+from . import fitzhugh_nagumo, hodgkin_huxley  # noqa: F401
+
+__all__ = ["fitzhugh_nagumo", "hodgkin_huxley"]
