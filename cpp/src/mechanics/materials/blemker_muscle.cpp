@@ -1,0 +1,136 @@
+// Active muscle: quadratic matrix + Blemker-type fibre term, SPEC.md §6.3(d).
+#include "myoscale/mechanics/materials/blemker_muscle.hpp"
+
+#include <cmath>
+
+namespace myoscale::mechanics {
+
+CurveValue blemker_active_curve(double s) {
+    if (s <= 0.4 || s >= 1.6) return {0.0, 0.0};
+    if (s <= 0.6) return {9.0 * (s - 0.4) * (s - 0.4), 18.0 * (s - 0.4)};
+    if (s < 1.4) return {1.0 - 4.0 * (1.0 - s) * (1.0 - s), 8.0 * (1.0 - s)};
+    return {9.0 * (s - 1.6) * (s - 1.6), 18.0 * (s - 1.6)};
+}
+
+double blemker_active_integral(double s) {
+    // Pieces of ∫ f_active: 3(s-0.4)³ | 0.024 + (s-0.6) + (4/3)[(1-s)³ - 0.064] | ...
+    constexpr double a06 = 0.024;                                  // ∫_0.4^0.6
+    constexpr double a14 = a06 + 0.8 - (4.0 / 3.0) * 0.128;        // + ∫_0.6^1.4
+    if (s <= 0.4) return 0.0;
+    if (s <= 0.6) return 3.0 * std::pow(s - 0.4, 3);
+    if (s < 1.4) return a06 + (s - 0.6) + (4.0 / 3.0) * (std::pow(1.0 - s, 3) - 0.064);
+    if (s < 1.6) return a14 + 3.0 * std::pow(s - 1.6, 3) + 0.024;
+    return a14 + 0.024;
+}
+
+namespace {
+/// C¹ continuation coefficients P3, P4 of the linear branch.
+void linear_branch(const BlemkerFibreParameters& p, double& P3, double& P4) {
+    const double e = std::exp(p.P2 * (p.s_lin - 1.0));
+    P3 = p.P1 * p.P2 * e;
+    P4 = p.P1 * (e - 1.0) - P3 * p.s_lin;
+}
+}  // namespace
+
+CurveValue blemker_passive_curve(double s, const BlemkerFibreParameters& p) {
+    if (s <= 1.0) return {0.0, 0.0};
+    if (s < p.s_lin) {
+        const double e = std::exp(p.P2 * (s - 1.0));
+        return {p.P1 * (e - 1.0), p.P1 * p.P2 * e};
+    }
+    double P3, P4;
+    linear_branch(p, P3, P4);
+    return {P3 * s + P4, P3};
+}
+
+double blemker_passive_integral(double s, const BlemkerFibreParameters& p) {
+    auto exp_part = [&](double t) { return p.P1 * ((std::exp(p.P2 * (t - 1.0)) - 1.0) / p.P2 - (t - 1.0)); };
+    if (s <= 1.0) return 0.0;
+    if (s < p.s_lin) return exp_part(s);
+    double P3, P4;
+    linear_branch(p, P3, P4);
+    return exp_part(p.s_lin) + 0.5 * P3 * (s * s - p.s_lin * p.s_lin) + P4 * (s - p.s_lin);
+}
+
+double blemker_fibre_stress(double lambda_bar, double alpha, const BlemkerFibreParameters& p) {
+    const double ls = lambda_bar / p.lambda_ofl;
+    const double f = alpha * blemker_active_curve(ls).f + blemker_passive_curve(ls, p).f;
+    return p.sigma_max * f * ls;
+}
+
+BlemkerMuscle::BlemkerMuscle(const Parameters& p) : DecoupledMaterial(p.K), p_(p) {
+    require_positive_shear_modulus(law(), "2*(C10 + C01)", shear_modulus());
+}
+
+LawSpec BlemkerMuscle::spec() {
+    LawSpec s;
+    s.name = "blemker_muscle";
+    s.description = "Transversely isotropic active muscle: quadratic matrix + Blemker fibre term "
+                    "sigma_max (alpha f_active + f_passive)(lambda*) lambda* + (K/2)(J-1)^2";
+    s.source = "SPEC.md 6.3(c),(d); eqs 3.53-3.57";
+    s.uses_fibre = true;
+    s.uses_activation = true;
+    const char* st = "N/cm^2";
+    const std::string m = "SPEC.md 6.3(c)", d = "SPEC.md 6.3(d)";
+    s.parameters = {
+        required_parameter("C10", st, "matrix (I1b-3) coefficient", m),
+        required_parameter("C01", st, "matrix (I2b-3) coefficient (mu = 2(C10 + C01) > 0)", m),
+        parameter_with_default("C20", st, "matrix (I1b-3)^2 coefficient", m, 0.0),
+        parameter_with_default("C11", st, "matrix (I1b-3)(I2b-3) coefficient", m, 0.0),
+        parameter_with_default("C02", st, "matrix (I2b-3)^2 coefficient", m, 0.0),
+        bounded_below(parameter_with_default("sigma_max", st, "maximal isometric fibre stress", d, 30.0), 0.0,
+                      false),
+        bounded_below(parameter_with_default("lambda_ofl", "1", "optimal fibre stretch", d, 1.4), 0.0, true),
+        bounded_below(parameter_with_default("P1", "1", "passive curve scale", d, 0.05), 0.0, false),
+        bounded_below(parameter_with_default("P2", "1", "passive curve exponent", d, 6.6), 0.0, true),
+        bounded_below(parameter_with_default("s_lin", "1", "start of the linear passive branch (normalised) [A]",
+                                             d, 1.4),
+                      1.0, true),
+        bounded_below(required_parameter("K", st, "bulk modulus of U = (K/2)(J - 1)^2", "SPEC.md 6.3(c)"), 0.0,
+                      true)};
+    s.build = [](const ParameterValues& v) -> std::shared_ptr<const Material> {
+        Parameters p;
+        p.matrix = {v.at("C10"), v.at("C01"), v.at("C20"), v.at("C11"), v.at("C02")};
+        p.fibre = {v.at("sigma_max"), v.at("lambda_ofl"), v.at("P1"), v.at("P2"), v.at("s_lin")};
+        p.K = v.at("K");
+        return std::make_shared<BlemkerMuscle>(p);
+    };
+    return s;
+}
+
+ParameterValues BlemkerMuscle::parameters() const {
+    return {{"C10", p_.matrix.C10},       {"C01", p_.matrix.C01},         {"C20", p_.matrix.C20},
+            {"C11", p_.matrix.C11},       {"C02", p_.matrix.C02},         {"sigma_max", p_.fibre.sigma_max},
+            {"lambda_ofl", p_.fibre.lambda_ofl}, {"P1", p_.fibre.P1},     {"P2", p_.fibre.P2},
+            {"s_lin", p_.fibre.s_lin},    {"K", p_.K}};
+}
+
+IsochoricEnergy BlemkerMuscle::isochoric(const Kinematics& k, double alpha) const {
+    PolynomialCoefficients c;
+    c.C10 = p_.matrix.C10;
+    c.C01 = p_.matrix.C01;
+    c.C20 = p_.matrix.C20;
+    c.C11 = p_.matrix.C11;
+    c.C02 = p_.matrix.C02;
+    IsochoricEnergy w = polynomial_energy(c, k.Ib1, k.Ib2);
+
+    const BlemkerFibreParameters& fp = p_.fibre;
+    const double lb = std::sqrt(k.Ib4);
+    const double lo = fp.lambda_ofl;
+    const double ls = lb / lo;
+    const CurveValue fa = blemker_active_curve(ls);
+    const CurveValue fpas = blemker_passive_curve(ls, fp);
+    const double f = alpha * fa.f + fpas.f;
+    const double df = alpha * fa.df + fpas.df;
+    const double sm = fp.sigma_max;
+    // W̄_4 and W̄_44 of SPEC.md §6.3(d).
+    w.d[2] = sm * f / (2.0 * lo * lb);
+    w.dd[2][2] = (sm * df / (lo * lo) - sm * f / (lo * lb)) / (4.0 * lb * lb);
+    // W_fibre = ∫_1^λ̄ σ_max f_total(λ/λ_ofl)/λ_ofl dλ = σ_max ∫_{1/λ_ofl}^{λ*} f_total ds.
+    const double s0 = 1.0 / lo;
+    w.W += sm * (alpha * (blemker_active_integral(ls) - blemker_active_integral(s0)) +
+                 blemker_passive_integral(ls, fp) - blemker_passive_integral(s0, fp));
+    return w;
+}
+
+}  // namespace myoscale::mechanics
