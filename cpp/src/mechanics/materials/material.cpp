@@ -106,7 +106,7 @@ void MaterialAssignment::assign(std::int64_t label, std::shared_ptr<const Materi
     laws_[label] = std::move(law);
 }
 
-const Material& MaterialAssignment::material(std::int64_t label) const {
+const std::shared_ptr<const Material>& MaterialAssignment::shared_material(std::int64_t label) const {
     const auto it = laws_.find(label);
     if (it == laws_.end()) {
         std::string known;
@@ -114,7 +114,7 @@ const Material& MaterialAssignment::material(std::int64_t label) const {
         throw InputError("no material assigned to label " + std::to_string(label) + " (assigned labels: " +
                          (known.empty() ? "none" : known) + ")");
     }
-    return *it->second;
+    return it->second;
 }
 
 std::vector<std::int64_t> MaterialAssignment::labels() const {

@@ -94,7 +94,9 @@ public:
     /// Assign (or replace) the law of one label.
     void assign(std::int64_t label, std::shared_ptr<const Material> law);
     /// The law of a label; InputError if the label has none.
-    const Material& material(std::int64_t label) const;
+    const Material& material(std::int64_t label) const { return *shared_material(label); }
+    /// The same, sharing ownership.
+    const std::shared_ptr<const Material>& shared_material(std::int64_t label) const;
     bool has(std::int64_t label) const { return laws_.count(label) > 0; }
     /// Labels in increasing order.
     std::vector<std::int64_t> labels() const;
