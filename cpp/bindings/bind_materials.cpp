@@ -149,16 +149,16 @@ void bind_materials(py::module_& m) {
         .def_property_readonly("bulk_modulus", &Material::bulk_modulus)
         .def(
             "evaluate",
-            [](const Material& law, ArrayD F, py::object N, py::object alpha, bool tangent) {
+            [](const Material& law, ArrayD F, py::object N, py::object alpha, bool tangent, int threads) {
                 PointInput in = point_input(F, N, alpha);
                 PointOutput out = point_output(in.arrays.n, tangent);
                 {
                     py::gil_scoped_release nogil;
-                    mechanics::evaluate_points(law, in.arrays, out.arrays);
+                    mechanics::evaluate_points(law, in.arrays, out.arrays, threads);
                 }
                 return output_dict(out, tangent);
             },
-            py::arg("F"), py::arg("fibres"), py::arg("activation"), py::arg("tangent"),
+            py::arg("F"), py::arg("fibres"), py::arg("activation"), py::arg("tangent"), py::arg("threads") = 0,
             "P, S, sigma (n,3,3), W (n,) and A (n,9,9: row 3i+J, column 3k+L) at n points.");
 
     m.def(
@@ -190,7 +190,8 @@ void bind_materials(py::module_& m) {
         .def_property_readonly("max_bulk_modulus", &MaterialAssignment::max_bulk_modulus)
         .def(
             "evaluate",
-            [](const MaterialAssignment& a, ArrayI labels, ArrayD F, py::object N, py::object alpha, bool tangent) {
+            [](const MaterialAssignment& a, ArrayI labels, ArrayD F, py::object N, py::object alpha, bool tangent,
+               int threads) {
                 PointInput in = point_input(F, N, alpha);
                 if (labels.ndim() != 1 || static_cast<Index>(labels.shape(0)) != in.arrays.n)
                     throw InputError("labels must be a 1D array with one entry per point (" +
@@ -198,12 +199,12 @@ void bind_materials(py::module_& m) {
                 PointOutput out = point_output(in.arrays.n, tangent);
                 {
                     py::gil_scoped_release nogil;
-                    a.evaluate(labels.data(), in.arrays, out.arrays);
+                    a.evaluate(labels.data(), in.arrays, out.arrays, threads);
                 }
                 return output_dict(out, tangent);
             },
             py::arg("labels"), py::arg("F"), py::arg("fibres"), py::arg("activation"), py::arg("tangent"),
-            "Evaluate every point with the law of its label.");
+            py::arg("threads") = 0, "Evaluate every point with the law of its label.");
 }
 
 }  // namespace myoscale::bindings

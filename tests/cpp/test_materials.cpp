@@ -11,6 +11,7 @@
 #include "myoscale/core/errors.hpp"
 #include "myoscale/mechanics/kinematics.hpp"
 #include "myoscale/mechanics/materials/blemker_muscle.hpp"
+#include "myoscale/mechanics/materials/decoupled.hpp"
 #include "myoscale/mechanics/materials/guccione.hpp"
 #include "myoscale/mechanics/materials/material.hpp"
 #include "myoscale/mechanics/materials/registry.hpp"
@@ -401,5 +402,69 @@ TEST_CASE("Registry: unknown, missing and out-of-range parameters are clear erro
         const auto m = make_named_material(s.name);
         CHECK(m->law() == s.law);
         for (const auto& kv : s.values) CHECK(m->parameters().at(kv.first) == kv.second);
+    }
+}
+
+// ---------------------------------------------------------------- §6.2 literally --
+
+namespace {
+/// ℂ of SPEC.md §6.2 transcribed term by term with otimes/odot (the slow reference).
+Tensor4 spec62_material_tangent(const Kinematics& k, const IsochoricEnergy& w, double K) {
+    const Mat3 I = Mat3::Identity(), Ci = k.Cinv, M = k.N * k.N.transpose();
+    const Mat3 B2 = k.I1 * I - k.C;
+    const Mat3 d[3] = {k.J23 * I - k.Ib1 / 3 * Ci, k.J43 * B2 - 2 * k.Ib2 / 3 * Ci, k.J23 * M - k.Ib4 / 3 * Ci};
+    Tensor4 dd[3];
+    dd[0].m = -(k.J23 / 3) * (otimes(I, Ci).m + otimes(Ci, I).m) + k.Ib1 / 9 * otimes(Ci, Ci).m +
+              k.Ib1 / 3 * odot(Ci, Ci).m;
+    dd[1].m = -(2 * k.J43 / 3) * (otimes(B2, Ci).m + otimes(Ci, B2).m) + k.J43 * (otimes(I, I).m - odot(I, I).m) +
+              4 * k.Ib2 / 9 * otimes(Ci, Ci).m + 2 * k.Ib2 / 3 * odot(Ci, Ci).m;
+    dd[2].m = -(k.J23 / 3) * (otimes(M, Ci).m + otimes(Ci, M).m) + k.Ib4 / 9 * otimes(Ci, Ci).m +
+              k.Ib4 / 3 * odot(Ci, Ci).m;
+    const double p = K * (k.J - 1), pt = p + k.J * K;
+    Tensor4 C;
+    for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) C.m += 4 * w.dd[a][b] * otimes(d[a], d[b]).m;
+        C.m += 4 * w.d[a] * dd[a].m;
+    }
+    C.m += k.J * pt * otimes(Ci, Ci).m - 2 * k.J * p * odot(Ci, Ci).m;
+    return C;
+}
+}  // namespace
+
+TEST_CASE("HE_FD: fast tangent equals eq 5.20 push-forward of the literal SPEC 6.2 material tangent",
+          "[materials][HE-FD]") {
+    std::mt19937 gen(11);
+    for (const char* name : {"mooney_rivlin_beam", "muscle_matrix_sec6_3", "blemker_muscle", "asymmetric_ct", "tendon"}) {
+        INFO("set " << name);
+        const auto m = make_named_material(name);
+        const auto* dm = dynamic_cast<const DecoupledMaterial*>(m.get());
+        REQUIRE(dm != nullptr);
+        for (int t = 0; t < 3; ++t) {
+            const Mat3 F = t == 0 ? F0() : random_F(gen, 0.2);
+            const Kinematics k = compute_kinematics(F, kFibre);
+            const MaterialResponse r = eval(*m, F, kFibre, 0.8);
+            const Tensor4 A = first_elasticity_tensor(F, spec62_material_tangent(k, dm->isochoric(k, 0.8), m->bulk_modulus()), r.S);
+            CHECK((A.m - r.A.m).cwiseAbs().maxCoeff() <= 1e-12 * r.A.m.cwiseAbs().maxCoeff());
+        }
+    }
+}
+
+TEST_CASE("HE_FD: Guccione tangent equals eq 5.20 push-forward of its literal material tangent", "[materials][HE-FD]") {
+    const Guccione g({0.2, 8.0, 2.0, 4.0, 100.0});
+    std::mt19937 gen(13);
+    for (int t = 0; t < 3; ++t) {
+        const Mat3 F = t == 0 ? F0() : random_F(gen, 0.2);
+        const Kinematics k = compute_kinematics(F, kFibre);
+        const MaterialResponse r = eval(g, F, kFibre, 0.0);
+        const Mat3 I = Mat3::Identity(), M = kFibre * kFibre.transpose();
+        const Mat3 E = 0.5 * (k.C - I);
+        const double Eff = kFibre.dot(E * kFibre), c1 = 4.0 - 2.0, c2 = 8.0 - 8.0 + 2.0;
+        const Mat3 G = 2.0 * E + c1 * (kFibre * (E * kFibre).transpose() + (E * kFibre) * kFibre.transpose()) + c2 * Eff * M;
+        const double ce = 0.2 * std::exp(g.exponent_Q(E, kFibre)), p = 100.0 * (k.J - 1), pt = p + k.J * 100.0;
+        Tensor4 C;
+        C.m = ce * (2 * otimes(G, G).m + 2.0 * odot(I, I).m + c1 * (odot(M, I).m + odot(I, M).m) + c2 * otimes(M, M).m) +
+              k.J * pt * otimes(k.Cinv, k.Cinv).m - 2 * k.J * p * odot(k.Cinv, k.Cinv).m;
+        const Tensor4 A = first_elasticity_tensor(F, C, r.S);
+        CHECK((A.m - r.A.m).cwiseAbs().maxCoeff() <= 1e-12 * r.A.m.cwiseAbs().maxCoeff());
     }
 }

@@ -79,8 +79,9 @@ def uniaxial_sigma11(m, lam):
     """Cauchy σ11 under uniaxial stress along e1 (= N), lateral stretch solved so that σ22 = σ33 = 0."""
     N = np.array([1.0, 0.0, 0.0])
 
-    def sigma(t):
-        return m.evaluate(np.diag([lam, t, t]), N, 0.0, tangent=False).sigma
+    def sigma(t):  # Cauchy stress from the law's P: σ = P Fᵀ / J
+        F = np.diag([lam, t, t])
+        return m.stress(F, N, 0.0) @ F.T / np.linalg.det(F)
 
     t = brentq(lambda t: sigma(t)[1, 1], 0.5, 1.6, xtol=1e-14, rtol=1e-14)
     s = sigma(t)

@@ -31,7 +31,8 @@ Kinematics compute_kinematics(const Mat3& F, const Vec3& N) {
     k.I1 = k.C.trace();
     k.I2 = 0.5 * (k.I1 * k.I1 - (k.C * k.C).trace());
     k.I4 = N.dot(k.C * N);
-    k.J23 = std::pow(k.J, -2.0 / 3.0);
+    const double cr = std::cbrt(k.J);  // cbrt is much cheaper than pow(J, -2/3)
+    k.J23 = 1.0 / (cr * cr);
     k.J43 = k.J23 * k.J23;
     k.Ib1 = k.J23 * k.I1;
     k.Ib2 = k.J43 * k.I2;

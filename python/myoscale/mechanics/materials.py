@@ -284,17 +284,19 @@ class Material:
         """Small-strain bulk modulus K in N/cm²."""
         return self._core.bulk_modulus
 
-    def evaluate(self, F, fibres=None, activation=None, tangent: bool = True) -> MaterialResponse:
+    def evaluate(self, F, fibres=None, activation=None, tangent: bool = True,
+                 threads: Optional[int] = None) -> MaterialResponse:
         """P, S, σ, W and (if ``tangent``) A at each point.
 
         ``F``: (3, 3) or (n, 3, 3); ``fibres``: (3,) or (n, 3) reference fibre
         directions (normalised; required for laws with ``uses_fibre``);
-        ``activation``: scalar or (n,) in [0, 1] (default 0).
+        ``activation``: scalar or (n,) in [0, 1] (default 0); ``threads``:
+        OpenMP threads (default: all).
         """
         F, N, a, single = _points(F, fibres, activation)
         if self.uses_fibre and N is None:
             raise InputError(f"law {self.law!r} needs fibre directions: pass fibres of shape (3,) or (n, 3)")
-        return _response(self._core.evaluate(F, N, a, bool(tangent)), single)
+        return _response(self._core.evaluate(F, N, a, bool(tangent), _threads(threads)), single)
 
     def stress(self, F, fibres=None, activation=None) -> np.ndarray:
         """First Piola stress P only."""
@@ -358,7 +360,8 @@ class MaterialAssignment:
     def max_bulk_modulus(self) -> float:
         return self._core.max_bulk_modulus
 
-    def evaluate(self, labels, F, fibres=None, activation=None, tangent: bool = True) -> MaterialResponse:
+    def evaluate(self, labels, F, fibres=None, activation=None, tangent: bool = True,
+                 threads: Optional[int] = None) -> MaterialResponse:
         """Evaluate n points, each with the law of ``labels[p]`` (labels: (n,) integers)."""
         F, N, a, single = _points(F, fibres, activation)
         lab = np.asarray(labels)
@@ -376,10 +379,14 @@ class MaterialAssignment:
             needs = [lb for lb in np.unique(lab).tolist() if self._materials[lb].uses_fibre]
             if needs:
                 raise InputError(f"label {needs[0]} uses law {self._materials[needs[0]].law!r}, which needs fibres")
-        return _response(self._core.evaluate(lab, F, N, a, bool(tangent)), single)
+        return _response(self._core.evaluate(lab, F, N, a, bool(tangent), _threads(threads)), single)
 
 
 def _label(label) -> int:
     if isinstance(label, bool) or not isinstance(label, (int, np.integer)):
         raise InputError(f"labels must be integers, got {type(label).__name__} {label!r}")
     return int(label)
+
+
+def _threads(threads: Optional[int]) -> int:
+    return 0 if threads is None else v.positive_int("threads", threads)

@@ -9,6 +9,8 @@
 //    through Tensor4::operator()(i, J, k, L).
 #pragma once
 
+#include <cstddef>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -86,5 +88,39 @@ void add_pushed_odot(Mat9& A, double coef, const Mat3& FXFt, const Mat3& Y, cons
 
 /// A += δ_ik S_JL (the geometric term of eq 5.20).
 void add_geometric_term(Mat9& A, const Mat3& S);
+
+/// One pushed X⊙Y term of a tangent: coef · ½[(FXFᵀ)_ik Y_JL + (FX)_iL (FY)_kJ].
+struct PushedOdot {
+    double coef;
+    Mat3 FXFt, Y, FX, FY;
+};
+
+/// The whole first elasticity tensor in one pass (the hot path of every law):
+///   A = G a Gᵀ + Σ_d odot_d + δ_ik S_JL,
+/// where column x of G is vec(F X_x) and a (symmetric) holds the X⊗Y
+/// coefficients. A of a hyperelastic law has the major symmetry
+/// A_iJkL = A_kLiJ (it is ∂²W/∂F∂F), so only the upper triangle (45 of 81
+/// entries) is computed and then mirrored; this halves the cost per point.
+/// Requires each odot list to be symmetric as a whole (FX = FY, or pairs
+/// such as M⊙I + I⊙M), which holds for every tangent of SPEC.md §6.
+template <int M, std::size_t D>
+void assemble_symmetric_tangent(Mat9& A, const Eigen::Matrix<double, 9, M>& G, const Eigen::Matrix<double, M, M>& a,
+                                const PushedOdot (&odot)[D], const Mat3& S) {
+    const Eigen::Matrix<double, 9, M> H = G * a;
+    for (int i = 0; i < 3; ++i)
+        for (int J = 0; J < 3; ++J) {
+            const int r = 3 * i + J;
+            for (int k = i; k < 3; ++k)
+                for (int L = (k == i ? J : 0); L < 3; ++L) {
+                    const int c = 3 * k + L;
+                    double v = H.row(r).dot(G.row(c));
+                    for (std::size_t d = 0; d < D; ++d)
+                        v += odot[d].coef * (odot[d].FXFt(i, k) * odot[d].Y(J, L) + odot[d].FX(i, L) * odot[d].FY(k, J));
+                    if (i == k) v += S(J, L);
+                    A(r, c) = v;
+                    A(c, r) = v;
+                }
+        }
+}
 
 }  // namespace myoscale::mechanics

@@ -1,7 +1,7 @@
 // Tension/compression-asymmetric connective tissue, SPEC.md §6.3(e), eq 6.8.
 #include "myoscale/mechanics/materials/asymmetric_ct.hpp"
 
-#include "myoscale/mechanics/materials/polynomial_laws.hpp"
+#include "myoscale/mechanics/materials/polynomial.hpp"
 
 namespace myoscale::mechanics {
 

@@ -17,9 +17,10 @@ double blemker_active_integral(double s) {
     constexpr double a06 = 0.024;                                  // ∫_0.4^0.6
     constexpr double a14 = a06 + 0.8 - (4.0 / 3.0) * 0.128;        // + ∫_0.6^1.4
     if (s <= 0.4) return 0.0;
-    if (s <= 0.6) return 3.0 * std::pow(s - 0.4, 3);
-    if (s < 1.4) return a06 + (s - 0.6) + (4.0 / 3.0) * (std::pow(1.0 - s, 3) - 0.064);
-    if (s < 1.6) return a14 + 3.0 * std::pow(s - 1.6, 3) + 0.024;
+    auto cube = [](double x) { return x * x * x; };
+    if (s <= 0.6) return 3.0 * cube(s - 0.4);
+    if (s < 1.4) return a06 + (s - 0.6) + (4.0 / 3.0) * (cube(1.0 - s) - 0.064);
+    if (s < 1.6) return a14 + 3.0 * cube(s - 1.6) + 0.024;
     return a14 + 0.024;
 }
 
@@ -60,6 +61,10 @@ double blemker_fibre_stress(double lambda_bar, double alpha, const BlemkerFibreP
 
 BlemkerMuscle::BlemkerMuscle(const Parameters& p) : DecoupledMaterial(p.K), p_(p) {
     require_positive_shear_modulus(law(), "2*(C10 + C01)", shear_modulus());
+    // Energy is measured from λ̄ = 1, i.e. λ* = 1/λ_ofl: the curve integrals there are constants.
+    const double s0 = 1.0 / p.fibre.lambda_ofl;
+    active_at_rest_ = blemker_active_integral(s0);
+    passive_at_rest_ = blemker_passive_integral(s0, p.fibre);
 }
 
 LawSpec BlemkerMuscle::spec() {
@@ -127,9 +132,8 @@ IsochoricEnergy BlemkerMuscle::isochoric(const Kinematics& k, double alpha) cons
     w.d[2] = sm * f / (2.0 * lo * lb);
     w.dd[2][2] = (sm * df / (lo * lo) - sm * f / (lo * lb)) / (4.0 * lb * lb);
     // W_fibre = ∫_1^λ̄ σ_max f_total(λ/λ_ofl)/λ_ofl dλ = σ_max ∫_{1/λ_ofl}^{λ*} f_total ds.
-    const double s0 = 1.0 / lo;
-    w.W += sm * (alpha * (blemker_active_integral(ls) - blemker_active_integral(s0)) +
-                 blemker_passive_integral(ls, fp) - blemker_passive_integral(s0, fp));
+    w.W += sm * (alpha * (blemker_active_integral(ls) - active_at_rest_) + blemker_passive_integral(ls, fp) -
+                 passive_at_rest_);
     return w;
 }
 

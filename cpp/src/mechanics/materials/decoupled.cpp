@@ -86,15 +86,13 @@ void DecoupledMaterial::evaluate_kinematics(const Kinematics& k, double alpha, M
         b_CiCi += c4 * k.Ib4 / 3.0;
     }
 
-    // Push forward: X⊗Y -> vec(FX) vec(FY)ᵀ, so the ⊗ part is G a Gᵀ.
+    // Push forward: X⊗Y -> vec(FX) vec(FY)ᵀ (the G a Gᵀ part); C⁻¹⊙C⁻¹ with
+    // F C⁻¹ Fᵀ = I and F C⁻¹ = F⁻ᵀ; I⊙I with F I Fᵀ = b.
     Eigen::Matrix<double, 9, 4> G;
     for (int x = 0; x < 4; ++x) G.col(x) = flatten(FX[x]);
-    Mat9& A = out.A.m;
-    A.noalias() = G * a * G.transpose();
-    // C⁻¹⊙C⁻¹: F C⁻¹ Fᵀ = I, F C⁻¹ = F⁻ᵀ.
-    add_pushed_odot(A, b_CiCi, Mat3::Identity(), k.Cinv, k.Finv_t, k.Finv_t);
-    if (b_II != 0.0) add_pushed_odot(A, b_II, k.F * k.F.transpose(), Mat3::Identity(), k.F, k.F);
-    add_geometric_term(A, out.S);
+    const PushedOdot odot[2] = {{0.5 * b_CiCi, Mat3::Identity(), k.Cinv, k.Finv_t, k.Finv_t},
+                                {0.5 * b_II, k.F * k.F.transpose(), Mat3::Identity(), k.F, k.F}};
+    assemble_symmetric_tangent<4, 2>(out.A.m, G, a, odot, out.S);
 }
 
 }  // namespace myoscale::mechanics

@@ -67,20 +67,22 @@ void Guccione::evaluate_kinematics(const Kinematics& k, double, MaterialResponse
     out.W = 0.5 * p_.C_g * (std::exp(Q) - 1.0) + 0.5 * p_.K * (J - 1.0) * (J - 1.0);
     if (!tangent) return;
 
-    const Vec3 a = k.F * f;
-    const Mat3 FM = a * f.transpose();  // F (f⊗f)
+    const Vec3 aF = k.F * f;
+    const Mat3 FM = aF * f.transpose();  // F (f⊗f)
     const Mat3 b = k.F * k.F.transpose();
     const Mat3 I = Mat3::Identity();
-    Mat9& A = out.A.m;
-    A.setZero();
-    add_pushed_otimes(A, 2.0 * ce, k.F * G, k.F * G);             // 2 G⊗G
-    add_pushed_odot(A, ce * p_.b_t, b, I, k.F, k.F);              // b_t I⊙I
-    add_pushed_odot(A, ce * c1, a * a.transpose(), I, FM, k.F);   // c1 M⊙I
-    add_pushed_odot(A, ce * c1, b, M, k.F, FM);                   // c1 I⊙M
-    add_pushed_otimes(A, ce * c2, FM, FM);                        // c2 M⊗M
-    add_pushed_otimes(A, J * pt, k.Finv_t, k.Finv_t);             // J p̃ C⁻¹⊗C⁻¹
-    add_pushed_odot(A, -2.0 * J * p, I, k.Cinv, k.Finv_t, k.Finv_t);  // −2Jp C⁻¹⊙C⁻¹
-    add_geometric_term(A, out.S);
+    // ⊗ terms over the basis {FG, F M, F⁻ᵀ}: 2ce G⊗G + ce c2 M⊗M + J p̃ C⁻¹⊗C⁻¹.
+    Eigen::Matrix<double, 9, 3> Gb;
+    Gb.col(0) = flatten(k.F * G);
+    Gb.col(1) = flatten(FM);
+    Gb.col(2) = flatten(k.Finv_t);
+    const Eigen::Matrix3d a = Eigen::Vector3d(2.0 * ce, ce * c2, J * pt).asDiagonal();
+    // ⊙ terms (coefficients halved): b_t I⊙I, c1 (M⊙I + I⊙M), −2Jp C⁻¹⊙C⁻¹.
+    const PushedOdot odot[4] = {{0.5 * ce * p_.b_t, b, I, k.F, k.F},
+                                {0.5 * ce * c1, aF * aF.transpose(), I, FM, k.F},
+                                {0.5 * ce * c1, b, M, k.F, FM},
+                                {-J * p, I, k.Cinv, k.Finv_t, k.Finv_t}};
+    assemble_symmetric_tangent<3, 4>(out.A.m, Gb, a, odot, out.S);
 }
 
 }  // namespace myoscale::mechanics

@@ -49,4 +49,9 @@ ParameterSpec bounded_below(ParameterSpec p, double lo, bool strict) {
     return p;
 }
 
+ParameterSpec bulk_modulus_parameter(std::string source) {
+    return bounded_below(required_parameter("K", "N/cm^2", "bulk modulus of U = (K/2)(J - 1)^2", std::move(source)),
+                         0.0, true);
+}
+
 }  // namespace myoscale::mechanics

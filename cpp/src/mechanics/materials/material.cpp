@@ -7,6 +7,10 @@
 
 #include "myoscale/core/validate.hpp"
 
+#ifdef MYOSCALE_HAVE_OPENMP
+#include <omp.h>
+#endif
+
 namespace myoscale::mechanics {
 
 namespace {
@@ -33,12 +37,16 @@ void evaluate_one(const Material& law, const PointArrays& in, const ResponseArra
 }
 
 /// Run body(p) for p in [0, n) in parallel; rethrow the error of the lowest failing p.
+/// threads <= 0: the OpenMP default.
 template <class Body>
-void parallel_points(Index n, Body body) {
+void parallel_points(Index n, int threads, Body body) {
     std::exception_ptr error;
     Index error_point = std::numeric_limits<Index>::max();
 #ifdef MYOSCALE_HAVE_OPENMP
-#pragma omp parallel
+    const int nt = threads > 0 ? threads : omp_get_max_threads();
+#pragma omp parallel num_threads(nt)
+#else
+    (void)threads;
 #endif
     {
         MaterialResponse r;
@@ -91,12 +99,12 @@ void Material::evaluate(const Mat3& F, const Vec3& N, double alpha, MaterialResp
     evaluate_kinematics(compute_kinematics(F, n), alpha, out, tangent);
 }
 
-void evaluate_points(const Material& law, const PointArrays& in, const ResponseArrays& out) {
+void evaluate_points(const Material& law, const PointArrays& in, const ResponseArrays& out, int threads) {
     if (in.n < 0) throw InputError("number of points must be >= 0, got " + std::to_string(in.n));
     if (in.n > 0 && !in.F) throw InputError("F array is missing");
     if (in.n > 0 && law.uses_fibre() && !in.N)
         throw InputError("law '" + law.law() + "' needs a fibre direction per point (N x 3 array)");
-    parallel_points(in.n, [&](Index p, MaterialResponse& r) { evaluate_one(law, in, out, p, r); });
+    parallel_points(in.n, threads, [&](Index p, MaterialResponse& r) { evaluate_one(law, in, out, p, r); });
 }
 
 // --- MaterialAssignment ------------------------------------------------------
@@ -135,7 +143,8 @@ double MaterialAssignment::max_bulk_modulus() const {
     return m;
 }
 
-void MaterialAssignment::evaluate(const std::int64_t* labels, const PointArrays& in, const ResponseArrays& out) const {
+void MaterialAssignment::evaluate(const std::int64_t* labels, const PointArrays& in, const ResponseArrays& out,
+                                  int threads) const {
     if (in.n > 0 && (!labels || !in.F)) throw InputError("labels and F arrays are required");
     // Resolve every label first (serial, cheap), so a missing label is reported
     // before any work and the parallel loop only sees valid laws.
@@ -152,7 +161,7 @@ void MaterialAssignment::evaluate(const std::int64_t* labels, const PointArrays&
                              "', which needs a fibre direction per point (N x 3 array)");
         law[static_cast<std::size_t>(p)] = last;
     }
-    parallel_points(in.n, [&](Index p, MaterialResponse& r) {
+    parallel_points(in.n, threads, [&](Index p, MaterialResponse& r) {
         evaluate_one(*law[static_cast<std::size_t>(p)], in, out, p, r);
     });
 }

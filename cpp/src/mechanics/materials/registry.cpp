@@ -5,7 +5,9 @@
 #include "myoscale/mechanics/materials/asymmetric_ct.hpp"
 #include "myoscale/mechanics/materials/blemker_muscle.hpp"
 #include "myoscale/mechanics/materials/guccione.hpp"
-#include "myoscale/mechanics/materials/polynomial_laws.hpp"
+#include "myoscale/mechanics/materials/mooney_rivlin.hpp"
+#include "myoscale/mechanics/materials/muscle_matrix.hpp"
+#include "myoscale/mechanics/materials/reduced_polynomial.hpp"
 
 namespace myoscale::mechanics {
 

@@ -10,7 +10,7 @@
 
 #include "myoscale/mechanics/materials/decoupled.hpp"
 #include "myoscale/mechanics/materials/law_spec.hpp"
-#include "myoscale/mechanics/materials/polynomial_laws.hpp"
+#include "myoscale/mechanics/materials/polynomial.hpp"
 
 namespace myoscale::mechanics {
 
@@ -55,6 +55,7 @@ public:
 
 private:
     Parameters p_;
+    double active_at_rest_ = 0.0, passive_at_rest_ = 0.0;  // curve integrals at λ* = 1/λ_ofl
 };
 
 }  // namespace myoscale::mechanics

@@ -50,6 +50,8 @@ struct LawSpec {
 ParameterSpec required_parameter(std::string name, std::string unit, std::string description, std::string source);
 ParameterSpec parameter_with_default(std::string name, std::string unit, std::string description,
                                      std::string source, double default_value);
+/// The required bulk modulus K > 0 (N/cm²) of U = (K/2)(J − 1)², SPEC.md §6.2.
+ParameterSpec bulk_modulus_parameter(std::string source);
 /// Bounds: (lo, inf) if strict, [lo, inf) otherwise.
 ParameterSpec bounded_below(ParameterSpec p, double lo, bool strict);
 

@@ -86,7 +86,8 @@ struct ResponseArrays {
 
 /// Evaluate one law over all points (OpenMP parallel when available). On bad
 /// input nothing partial is trusted: the error of the lowest failing point is thrown.
-void evaluate_points(const Material& law, const PointArrays& in, const ResponseArrays& out);
+/// threads <= 0: the OpenMP default; 1: serial (per-core benchmarks).
+void evaluate_points(const Material& law, const PointArrays& in, const ResponseArrays& out, int threads = 0);
 
 /// Per-node material choice through labels (label -> law).
 class MaterialAssignment {
@@ -104,7 +105,7 @@ public:
     double max_shear_modulus() const;
     double max_bulk_modulus() const;
     /// Evaluate every point with the law of its label (labels has in.n entries).
-    void evaluate(const std::int64_t* labels, const PointArrays& in, const ResponseArrays& out) const;
+    void evaluate(const std::int64_t* labels, const PointArrays& in, const ResponseArrays& out, int threads = 0) const;
 
 private:
     std::map<std::int64_t, std::shared_ptr<const Material>> laws_;

@@ -1,0 +1,27 @@
+// SPEC.md §6.3(b): Mooney–Rivlin law W̄ = C10(Ī1−3) + C01(Ī2−3) (§5.3.3 beam). μ = 2(C10 + C01) > 0.
+#pragma once
+
+#include "myoscale/mechanics/materials/decoupled.hpp"
+#include "myoscale/mechanics/materials/law_spec.hpp"
+#include "myoscale/mechanics/materials/polynomial.hpp"
+
+namespace myoscale::mechanics {
+
+/// §6.3(b) Mooney–Rivlin law.
+class MooneyRivlin : public DecoupledMaterial {
+public:
+    struct Parameters {
+        double C10, C01, K;
+    };
+    explicit MooneyRivlin(const Parameters& p);
+    static LawSpec spec();
+    std::string law() const override { return "mooney_rivlin"; }
+    ParameterValues parameters() const override;
+    double shear_modulus() const override { return 2.0 * (p_.C10 + p_.C01); }
+    IsochoricEnergy isochoric(const Kinematics& k, double alpha) const override;
+
+private:
+    Parameters p_;
+};
+
+}  // namespace myoscale::mechanics
