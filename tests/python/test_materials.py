@@ -360,3 +360,36 @@ def test_material_assignment_evaluates_each_label_with_its_law(rng):
         assign[9]
     with pytest.raises(InputError, match="must be a Material"):
         assign.assign(3, 42)
+
+
+def test_material_properties_info_repr_and_threads(rng):
+    m = make_material("blemker_muscle", {"sigma_max": 20.0})
+    assert m.name == "blemker_muscle" and m.law == "blemker_muscle"
+    assert m.info is mat.law_info("blemker_muscle") and m.uses_fibre and m.uses_activation
+    assert m.parameters["sigma_max"] == 20.0 and "sigma_max=20" in repr(m)
+    assert not make_material("tendon").uses_fibre
+    F = np.stack([random_F(rng) for _ in range(50)])
+    a = rng.uniform(0, 1, 50)
+    np.testing.assert_array_equal(m.evaluate(F, FIBRE, a, threads=1).A, m.evaluate(F, FIBRE, a).A)
+    with pytest.raises(InputError, match="threads"):
+        m.evaluate(F, FIBRE, a, threads=0)
+    # sigma_max scales the active fibre stress linearly (α = 1, λ̄ on the plateau, passive part zero)
+    F1 = np.diag([1 / np.sqrt(1.2), 1 / np.sqrt(1.2), 1.2])
+    m30, matrix = make_material("blemker_muscle"), make_material("muscle_matrix_table3_1")
+    d20 = m.evaluate(F1, [0, 0, 1], 1.0).sigma - matrix.evaluate(F1).sigma
+    d30 = m30.evaluate(F1, [0, 0, 1], 1.0).sigma - matrix.evaluate(F1).sigma
+    np.testing.assert_allclose(d20 * 1.5, d30, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("end", [np.diag([0.7, 0.7, 2.6]), np.diag([1.2, 1.2, 0.45])])
+def test_energy_is_consistent_with_the_stress_along_a_path(end):
+    # W(F(1)) - W(F(0)) = ∫ P : dF along F(t) = I + t (Fend - I); the two paths sweep λ* = λ̄/λ_ofl from
+    # 1/1.4 up to 1.7 (every active branch, exponential and linear passive) and down to 0.4.
+    m = make_material("blemker_muscle")
+    t = np.linspace(0.0, 1.0, 4001)
+    Fend = end + 0.02 * F0
+    F = np.eye(3) + t[:, None, None] * (Fend - np.eye(3))
+    r = m.evaluate(F, [0, 0, 1], 1.0, tangent=False)
+    power = np.einsum("pij,ij->p", r.P, Fend - np.eye(3))
+    work = np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))
+    assert work == pytest.approx(r.W[-1] - r.W[0], rel=1e-6)
