@@ -166,7 +166,7 @@ def _throughput(name, quick):
     rng = np.random.default_rng(1)
     F, N, alpha = _points(n, rng)
     m = make_material(name)
-    repeat = 2 if quick else 5
+    repeat = 3 if quick else 7
 
     def cpp(threads):
         return _chunked(lambda s: m.evaluate(F[s], N[s], alpha[s], tangent=True, threads=threads), n)
@@ -175,10 +175,14 @@ def _throughput(name, quick):
         ref = lambda s: numpy_guccione(F[s], N[s], m.parameters)  # noqa: E731
     else:
         ref = lambda s: numpy_blemker(F[s], N[s], alpha[s], m.parameters)  # noqa: E731
-    t1 = best_time(cpp(1), repeat)
+    # The machine is shared: interleave the C++ and NumPy timings and keep the best
+    # of each, so a load change cannot favour one side of the ratio.
+    t1 = tnp = float("inf")
+    for _ in range(repeat):
+        t1 = min(t1, best_time(cpp(1), 1))
+        tnp = min(tnp, best_time(_chunked(ref, n_np), 1))
     tall = best_time(cpp(None), repeat)
     t_one_call = best_time(lambda: m.evaluate(F, N, alpha, tangent=True, threads=1), 2)
-    tnp = best_time(_chunked(ref, n_np), repeat)
 
     check = slice(0, 2000)
     Pn, An = ref(check)

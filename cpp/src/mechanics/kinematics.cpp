@@ -29,7 +29,7 @@ Kinematics compute_kinematics(const Mat3& F, const Vec3& N) {
     k.Cinv = k.C.inverse();
     k.Finv_t = F * k.Cinv;  // F C⁻¹ = F F⁻¹ F⁻ᵀ = F⁻ᵀ
     k.I1 = k.C.trace();
-    k.I2 = 0.5 * (k.I1 * k.I1 - (k.C * k.C).trace());
+    k.I2 = 0.5 * (k.I1 * k.I1 - k.C.squaredNorm());  // tr C² = C:C for symmetric C
     k.I4 = N.dot(k.C * N);
     const double cr = std::cbrt(k.J);  // cbrt is much cheaper than pow(J, -2/3)
     k.J23 = 1.0 / (cr * cr);

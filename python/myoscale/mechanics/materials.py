@@ -163,6 +163,8 @@ def make_material(name: str, parameters: Optional[Mapping[str, float]] = None) -
     * law name (``"reduced_polynomial"``, ...): ``parameters`` gives the values;
       parameters with a declared default may be left out, required ones not.
     * named set (``"ct_medium"``, ...): ``parameters`` optionally overrides values.
+      A name that is both a law and a set (``blemker_muscle``, ``asymmetric_ct``,
+      ``guccione``) means the set: its SPEC values, overridden by ``parameters``.
 
     Unknown, missing and out-of-range parameters raise :class:`InputError`
     naming the parameter, its unit and range (checks made in C++, so the same

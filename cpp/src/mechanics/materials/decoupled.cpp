@@ -22,16 +22,16 @@ void DecoupledMaterial::evaluate_kinematics(const Kinematics& k, double alpha, M
     const double p = K_ * (J - 1.0);   // U'
     const double pt = p + J * K_;      // p̃ = p + J U''
 
-    // ∂Ī_a/∂C = Σ_x d[a][x] X over the basis (SPEC.md §6.2).
-    double d[3][4] = {{k.J23, 0.0, -k.Ib1 / 3.0, 0.0},
-                      {k.J43 * k.I1, -k.J43, -2.0 * k.Ib2 / 3.0, 0.0},
-                      {0.0, 0.0, -k.Ib4 / 3.0, k.J23}};
+    // ∂Ī_a/∂C = Σ_x d(a, x) X over the basis (SPEC.md §6.2).
+    Eigen::Matrix<double, 3, 4> d;
+    d << k.J23, 0.0, -k.Ib1 / 3.0, 0.0,                    //
+        k.J43 * k.I1, -k.J43, -2.0 * k.Ib2 / 3.0, 0.0,      //
+        0.0, 0.0, -k.Ib4 / 3.0, k.J23;
+    const Eigen::Vector3d Wa(w.d[0], w.d[1], w.d[2]);
 
     // S = 2 Σ W̄_a ∂Ī_a/∂C + J p C⁻¹
-    double s[4] = {0.0, 0.0, 0.0, 0.0};
-    for (int a = 0; a < 3; ++a)
-        for (int x = 0; x < 4; ++x) s[x] += 2.0 * w.d[a] * d[a][x];
-    s[kCi] += J * p;
+    Eigen::Vector4d s = 2.0 * d.transpose() * Wa;
+    s(kCi) += J * p;
 
     const Mat3 M = k.N * k.N.transpose();
     const Vec3 aN = k.F * k.N;  // F N
@@ -41,20 +41,17 @@ void DecoupledMaterial::evaluate_kinematics(const Kinematics& k, double alpha, M
     FX[kCi] = k.Finv_t;
     FX[kM] = aN * k.N.transpose();
 
-    out.S = s[kI] * Mat3::Identity() + s[kC] * k.C + s[kCi] * k.Cinv + s[kM] * M;
-    out.P = s[kI] * FX[kI] + s[kC] * FX[kC] + s[kCi] * FX[kCi] + s[kM] * FX[kM];
+    out.S = s(kI) * Mat3::Identity() + s(kC) * k.C + s(kCi) * k.Cinv + s(kM) * M;
+    out.P = s(kI) * FX[kI] + s(kC) * FX[kC] + s(kCi) * FX[kCi] + s(kM) * FX[kM];
     out.sigma = out.P * k.F.transpose() / J;
     out.W = w.W + 0.5 * K_ * (J - 1.0) * (J - 1.0);
     if (!tangent) return;
 
-    // ℂ = Σ a[x][y] X⊗Y + b_CiCi C⁻¹⊙C⁻¹ + b_II I⊙I
-    Eigen::Matrix4d a = Eigen::Matrix4d::Zero();
+    // ℂ = Σ a(x, y) X⊗Y + b_CiCi C⁻¹⊙C⁻¹ + b_II I⊙I; first 4 Σ W̄_ab ∂Ī_a/∂C ⊗ ∂Ī_b/∂C = 4 dᵀ W̄'' d.
+    Eigen::Matrix3d Wab;
     for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) {
-            if (w.dd[i][j] == 0.0) continue;
-            for (int x = 0; x < 4; ++x)
-                for (int y = 0; y < 4; ++y) a(x, y) += 4.0 * w.dd[i][j] * d[i][x] * d[j][y];
-        }
+        for (int j = 0; j < 3; ++j) Wab(i, j) = w.dd[i][j];
+    Eigen::Matrix4d a = 4.0 * d.transpose() * Wab * d;
     double b_CiCi = -2.0 * J * p;
     double b_II = 0.0;
     a(kCi, kCi) += J * pt;
