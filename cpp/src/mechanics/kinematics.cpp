@@ -66,17 +66,4 @@ Tensor4 first_elasticity_tensor(const Mat3& F, const Tensor4& Cm, const Mat3& S)
     return A;
 }
 
-void add_pushed_odot(Mat9& A, double coef, const Mat3& FXFt, const Mat3& Y, const Mat3& FX, const Mat3& FY) {
-    const double h = 0.5 * coef;
-    for (int i = 0; i < 3; ++i)
-        for (int J = 0; J < 3; ++J)
-            for (int k = 0; k < 3; ++k)
-                for (int L = 0; L < 3; ++L)
-                    A(3 * i + J, 3 * k + L) += h * (FXFt(i, k) * Y(J, L) + FX(i, L) * FY(k, J));
-}
-
-void add_geometric_term(Mat9& A, const Mat3& S) {
-    for (int i = 0; i < 3; ++i) A.block<3, 3>(3 * i, 3 * i) += S;
-}
-
 }  // namespace myoscale::mechanics

@@ -78,17 +78,6 @@ Tensor4 first_elasticity_tensor(const Mat3& F, const Tensor4& Cmat, const Mat3& 
 // so A is assembled directly from a few 3x3 products, without forming ℂ;
 // this is where the per-point cost is saved.
 
-/// A += coef · vec(FX) vec(FY)ᵀ  (image of coef · X⊗Y).
-inline void add_pushed_otimes(Mat9& A, double coef, const Mat3& FX, const Mat3& FY) {
-    A.noalias() += coef * flatten(FX) * flatten(FY).transpose();
-}
-
-/// A += coef · ½[(FXFᵀ)_ik Y_JL + (FX)_iL (FY)_kJ]  (image of coef · X⊙Y).
-void add_pushed_odot(Mat9& A, double coef, const Mat3& FXFt, const Mat3& Y, const Mat3& FX, const Mat3& FY);
-
-/// A += δ_ik S_JL (the geometric term of eq 5.20).
-void add_geometric_term(Mat9& A, const Mat3& S);
-
 /// One pushed X⊙Y term of a tangent: coef · ½[(FXFᵀ)_ik Y_JL + (FX)_iL (FY)_kJ].
 struct PushedOdot {
     double coef;
