@@ -150,7 +150,7 @@ def _points(n, rng):
     return F, N, rng.uniform(0, 1, n)
 
 
-CHUNK = 4096  # points per call: outputs (~3.6 MB) stay in reused heap memory, as in an assembly loop
+CHUNK = 4096  # points per call: outputs (~3 MB) stay in reused heap memory, as in an assembly loop
 
 
 def _chunked(fn, n):
@@ -169,7 +169,7 @@ def _throughput(name, quick):
     repeat = 3 if quick else 7
 
     def cpp(threads):
-        return _chunked(lambda s: m.evaluate(F[s], N[s], alpha[s], tangent=True, threads=threads), n)
+        return _chunked(lambda s: m.evaluate(F[s], N[s], alpha[s], tangent=True, threads=threads, extras=False), n)
 
     if m.law == "guccione":
         ref = lambda s: numpy_guccione(F[s], N[s], m.parameters)  # noqa: E731
@@ -182,7 +182,7 @@ def _throughput(name, quick):
         t1 = min(t1, best_time(cpp(1), 1))
         tnp = min(tnp, best_time(_chunked(ref, n_np), 1))
     tall = best_time(cpp(None), repeat)
-    t_one_call = best_time(lambda: m.evaluate(F, N, alpha, tangent=True, threads=1), 2)
+    t_one_call = best_time(lambda: m.evaluate(F, N, alpha, tangent=True, threads=1, extras=False), 2)
 
     check = slice(0, 2000)
     Pn, An = ref(check)
@@ -203,13 +203,13 @@ def _throughput(name, quick):
             "numpy_points_per_s": np_rate,
             "max_rel_diff_P_cpp_vs_numpy": diff_P,
             "max_rel_diff_A_cpp_vs_numpy": diff_A,
-            "output_bytes_per_point": 8 * (9 + 9 + 9 + 1 + 81),
+            "output_bytes_per_point": 8 * (9 + 81),
             "input_bytes_per_point": 8 * (9 + 3 + 1),
         },
         "ratios": {"cpp_1thread_vs_numpy": cpp_rate / np_rate},
-        "notes": f"{name}: P + A (81 entries) + S, sigma, W per point, in calls of {CHUNK} points; C++ on 1 thread "
+        "notes": f"{name}: P + A (9 + 81 entries) per point, in calls of {CHUNK} points; C++ on 1 thread "
         "vs vectorised NumPy of the same SPEC.md 6.2/6.3 formulas (target ratio >= 10). The one-call figure "
-        "includes first-touch page faults of freshly allocated outputs (872 B/point).",
+        "includes first-touch page faults of freshly allocated outputs (720 B/point).",
     }
 
 

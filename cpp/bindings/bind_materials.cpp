@@ -83,14 +83,19 @@ struct PointOutput {
     mechanics::ResponseArrays arrays;
 };
 
-PointOutput point_output(Index n, bool tangent) {
+PointOutput point_output(Index n, bool tangent, bool extras) {
     PointOutput out;
     const auto sn = static_cast<py::ssize_t>(n);
     out.P = py::array_t<double>({sn, py::ssize_t(3), py::ssize_t(3)});
-    out.S = py::array_t<double>({sn, py::ssize_t(3), py::ssize_t(3)});
-    out.sigma = py::array_t<double>({sn, py::ssize_t(3), py::ssize_t(3)});
-    out.W = py::array_t<double>(sn);
-    out.arrays = {out.P.mutable_data(), out.S.mutable_data(), out.sigma.mutable_data(), out.W.mutable_data(), nullptr};
+    out.arrays.P = out.P.mutable_data();
+    if (extras) {
+        out.S = py::array_t<double>({sn, py::ssize_t(3), py::ssize_t(3)});
+        out.sigma = py::array_t<double>({sn, py::ssize_t(3), py::ssize_t(3)});
+        out.W = py::array_t<double>(sn);
+        out.arrays.S = out.S.mutable_data();
+        out.arrays.sigma = out.sigma.mutable_data();
+        out.arrays.W = out.W.mutable_data();
+    }
     if (tangent) {
         out.A = py::array_t<double>({sn, py::ssize_t(9), py::ssize_t(9)});
         out.arrays.A = out.A.mutable_data();
@@ -98,12 +103,12 @@ PointOutput point_output(Index n, bool tangent) {
     return out;
 }
 
-py::dict output_dict(const PointOutput& o, bool tangent) {
+py::dict output_dict(const PointOutput& o, bool tangent, bool extras) {
     py::dict d;
     d["P"] = o.P;
-    d["S"] = o.S;
-    d["sigma"] = o.sigma;
-    d["W"] = o.W;
+    d["S"] = extras ? py::object(o.S) : py::object(py::none());
+    d["sigma"] = extras ? py::object(o.sigma) : py::object(py::none());
+    d["W"] = extras ? py::object(o.W) : py::object(py::none());
     d["A"] = tangent ? py::object(o.A) : py::object(py::none());
     return d;
 }
@@ -149,17 +154,18 @@ void bind_materials(py::module_& m) {
         .def_property_readonly("bulk_modulus", &Material::bulk_modulus)
         .def(
             "evaluate",
-            [](const Material& law, ArrayD F, py::object N, py::object alpha, bool tangent, int threads) {
+            [](const Material& law, ArrayD F, py::object N, py::object alpha, bool tangent, int threads, bool extras) {
                 PointInput in = point_input(F, N, alpha);
-                PointOutput out = point_output(in.arrays.n, tangent);
+                PointOutput out = point_output(in.arrays.n, tangent, extras);
                 {
                     py::gil_scoped_release nogil;
                     mechanics::evaluate_points(law, in.arrays, out.arrays, threads);
                 }
-                return output_dict(out, tangent);
+                return output_dict(out, tangent, extras);
             },
             py::arg("F"), py::arg("fibres"), py::arg("activation"), py::arg("tangent"), py::arg("threads") = 0,
-            "P, S, sigma (n,3,3), W (n,) and A (n,9,9: row 3i+J, column 3k+L) at n points.");
+            py::arg("extras") = true,
+            "P (n,3,3), A (n,9,9: row 3i+J, column 3k+L) and, with extras, S, sigma (n,3,3), W (n,) at n points.");
 
     m.def(
         "make_material",
@@ -191,20 +197,20 @@ void bind_materials(py::module_& m) {
         .def(
             "evaluate",
             [](const MaterialAssignment& a, ArrayI labels, ArrayD F, py::object N, py::object alpha, bool tangent,
-               int threads) {
+               int threads, bool extras) {
                 PointInput in = point_input(F, N, alpha);
                 if (labels.ndim() != 1 || static_cast<Index>(labels.shape(0)) != in.arrays.n)
                     throw InputError("labels must be a 1D array with one entry per point (" +
                                      std::to_string(in.arrays.n) + ")");
-                PointOutput out = point_output(in.arrays.n, tangent);
+                PointOutput out = point_output(in.arrays.n, tangent, extras);
                 {
                     py::gil_scoped_release nogil;
                     a.evaluate(labels.data(), in.arrays, out.arrays, threads);
                 }
-                return output_dict(out, tangent);
+                return output_dict(out, tangent, extras);
             },
             py::arg("labels"), py::arg("F"), py::arg("fibres"), py::arg("activation"), py::arg("tangent"),
-            py::arg("threads") = 0, "Evaluate every point with the law of its label.");
+            py::arg("threads") = 0, py::arg("extras") = true, "Evaluate every point with the law of its label.");
 }
 
 }  // namespace myoscale::bindings

@@ -330,7 +330,12 @@ def test_single_point_and_batch_agree_and_tangent_optional(rng):
     assert r.A9.shape == (6, 9, 9) and r.A9[2, 3 * 1 + 2, 3 * 0 + 1] == r.A[2, 1, 2, 0, 1]
     np.testing.assert_allclose(r.sigma, r.P @ F.transpose(0, 2, 1) / np.linalg.det(F)[:, None, None], rtol=1e-12)
     rn = m.evaluate(F, FIBRE, a, tangent=False)
-    assert rn.A is None and np.array_equal(rn.P, r.P)
+    assert rn.A is None and np.array_equal(rn.P, r.P) and np.array_equal(rn.W, r.W)
+    rp = m.evaluate(F, FIBRE, a, extras=False)  # what an assembly loop needs: P and A only
+    assert rp.S is None and rp.sigma is None and rp.W is None
+    assert np.array_equal(rp.P, r.P) and np.array_equal(rp.A, r.A)
+    r1 = m.evaluate(F[0], FIBRE, a[0], extras=False)
+    assert r1.W is None and r1.P.shape == (3, 3) and r1.A.shape == (3, 3, 3, 3)
 
 
 def test_material_assignment_evaluates_each_label_with_its_law(rng):

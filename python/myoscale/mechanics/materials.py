@@ -190,13 +190,14 @@ class MaterialResponse:
     """Result of an evaluation at n points (or at one point, without the leading axis).
 
     ``P``, ``S``, ``sigma``: (n, 3, 3); ``W``: (n,); ``A``: (n, 3, 3, 3, 3) with
-    ``A[p, i, J, k, L] = dP_iJ/dF_kL``, or None if the tangent was not asked for.
+    ``A[p, i, J, k, L] = dP_iJ/dF_kL``. ``A`` is None if the tangent was not
+    asked for; ``S``, ``sigma``, ``W`` are None with ``extras=False``.
     """
 
     P: np.ndarray
-    S: np.ndarray
-    sigma: np.ndarray
-    W: np.ndarray
+    S: Optional[np.ndarray]
+    sigma: Optional[np.ndarray]
+    W: Optional[np.ndarray]
     A: Optional[np.ndarray]
 
     @property
@@ -243,7 +244,8 @@ def _response(d: dict, single: bool) -> MaterialResponse:
         A = A.reshape(A.shape[0], 3, 3, 3, 3)
     r = MaterialResponse(d["P"], d["S"], d["sigma"], d["W"], A)
     if single:
-        r = MaterialResponse(r.P[0], r.S[0], r.sigma[0], r.W[0], None if A is None else A[0])
+        first = [None if x is None else x[0] for x in (r.P, r.S, r.sigma, r.W, r.A)]
+        r = MaterialResponse(*first)
     return r
 
 
@@ -287,22 +289,23 @@ class Material:
         return self._core.bulk_modulus
 
     def evaluate(self, F, fibres=None, activation=None, tangent: bool = True,
-                 threads: Optional[int] = None) -> MaterialResponse:
-        """P, S, σ, W and (if ``tangent``) A at each point.
+                 threads: Optional[int] = None, extras: bool = True) -> MaterialResponse:
+        """P, (if ``tangent``) A and (if ``extras``) S, σ, W at each point.
 
         ``F``: (3, 3) or (n, 3, 3); ``fibres``: (3,) or (n, 3) reference fibre
         directions (normalised; required for laws with ``uses_fibre``);
         ``activation``: scalar or (n,) in [0, 1] (default 0); ``threads``:
-        OpenMP threads (default: all).
+        OpenMP threads (default: all); ``extras=False`` returns only P and A,
+        what an assembly loop needs.
         """
         F, N, a, single = _points(F, fibres, activation)
         if self.uses_fibre and N is None:
             raise InputError(f"law {self.law!r} needs fibre directions: pass fibres of shape (3,) or (n, 3)")
-        return _response(self._core.evaluate(F, N, a, bool(tangent), _threads(threads)), single)
+        return _response(self._core.evaluate(F, N, a, bool(tangent), _threads(threads), bool(extras)), single)
 
     def stress(self, F, fibres=None, activation=None) -> np.ndarray:
         """First Piola stress P only."""
-        return self.evaluate(F, fibres, activation, tangent=False).P
+        return self.evaluate(F, fibres, activation, tangent=False, extras=False).P
 
     def __repr__(self) -> str:
         vals = ", ".join(f"{k}={val:g}" for k, val in self.parameters.items())
@@ -363,7 +366,7 @@ class MaterialAssignment:
         return self._core.max_bulk_modulus
 
     def evaluate(self, labels, F, fibres=None, activation=None, tangent: bool = True,
-                 threads: Optional[int] = None) -> MaterialResponse:
+                 threads: Optional[int] = None, extras: bool = True) -> MaterialResponse:
         """Evaluate n points, each with the law of ``labels[p]`` (labels: (n,) integers)."""
         F, N, a, single = _points(F, fibres, activation)
         lab = np.asarray(labels)
@@ -381,7 +384,7 @@ class MaterialAssignment:
             needs = [lb for lb in np.unique(lab).tolist() if self._materials[lb].uses_fibre]
             if needs:
                 raise InputError(f"label {needs[0]} uses law {self._materials[needs[0]].law!r}, which needs fibres")
-        return _response(self._core.evaluate(lab, F, N, a, bool(tangent), _threads(threads)), single)
+        return _response(self._core.evaluate(lab, F, N, a, bool(tangent), _threads(threads), bool(extras)), single)
 
 
 def _label(label) -> int:
