@@ -97,7 +97,8 @@ def rate_coding(n_units, n_nodes, ramp_s, n_windows):
     rec = 10
     r = ch.simulate_calcium(arrivals, t_end=ramp_s, dt=CALCIUM_DT, params=params, scheme="exact_release",
                             record_every=rec, allow_empty=True)
-    mean_alpha_t = r.alpha.mean(axis=1)  # node average at each recorded time
+    alpha = r.alpha                     # (recorded times, nodes); a property computed on each access
+    mean_alpha_t = alpha.mean(axis=1)   # node average at each recorded time
     # 3e. Averages over equal windows of the ramp: drive, recruited units, mean rate, mean activation.
     #     Also the mean over the nodes whose unit was recruited before the window opened: with the
     #     rat uptake (V_m/K_m = 0.235 /s) their [Ca] sits near [Ca]* at any rate >= 8 Hz, so the rise
@@ -113,7 +114,7 @@ def rate_coding(n_units, n_nodes, ramp_s, n_windows):
                          active_units=int(mu.active_units(e_mid, n_units)),
                          mean_rate_active_hz=float(rates[rates > 0].mean()) if np.any(rates > 0) else 0.0,
                          mean_alpha=float(mean_alpha_t[sel].mean()),
-                         mean_alpha_recruited=_recruited_mean(r.alpha[sel], rte_node <= E_MAX * lo / ramp_s)))
+                         mean_alpha_recruited=_recruited_mean(alpha[sel], rte_node <= E_MAX * lo / ramp_s)))
     return dict(counts=counts, trains=trains, t=t, drive=drive, times=r.times, mean_alpha_t=mean_alpha_t,
                 rows=rows, n_spikes=int(trains.times.size))
 
