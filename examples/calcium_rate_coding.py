@@ -194,18 +194,19 @@ def _plot(path, hist, t_ms, alpha_p, rc):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axs = plt.subplots(3, 1, figsize=(8, 10), constrained_layout=True)
+    fig, axs = plt.subplots(3, 1, figsize=(8, 10))
+    fig.subplots_adjust(left=0.1, right=0.9, top=0.96, bottom=0.05, hspace=0.45)  # fixed layout: fast
     for j, P in enumerate(PERIODS):
         axs[0].plot(hist.times, hist.calcium[:, j], lw=1, label=f"P = {P:g} s")
     axs[0].axvspan(*WINDOW, color="0.92", zorder=0)
     axs[0].set(xlabel="t (s)", ylabel="[Ca] (umol/mg)",
                title="§3.3: [Ca](t), forward Euler dt = 0.01 s (CA-1a; shaded: averaging window)")
-    axs[0].legend(fontsize=8)
+    axs[0].legend(loc="upper right", fontsize=8)
     for j, T in enumerate(INTERVALS_MS):
         axs[1].plot(t_ms, alpha_p[:, j], lw=1, label=f"every {T:g} ms")
     axs[1].axvline(PULSES_BEFORE_MS, color="0.6", lw=0.8, ls="--")
     axs[1].set(xlabel="t (ms)", ylabel="alpha", title="§3.4: activation, pulses for t < 40 ms (s_c = 1e-3)")
-    axs[1].legend(fontsize=8)
+    axs[1].legend(loc="lower right", fontsize=8)
     ax = axs[2]
     ax.plot(rc["times"], rc["mean_alpha_t"], color="C3", label="node-averaged alpha")
     ax.set(xlabel="t (s)", ylabel="mean alpha", title="§4: ramped drive -> recruitment and rate coding")

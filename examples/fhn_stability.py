@@ -142,12 +142,13 @@ def _plot(path, x, runs, refined):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), constrained_layout=True)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7))
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.95, bottom=0.08, hspace=0.35)  # fixed layout: fast
     for dt, style in ((DT_BELOW, "-"), (DT_ABOVE, "-")):
         lab = f"dt = {dt:g} ({'below' if dt < refined else 'above'} 2/403), max|d2V| = {runs[dt]['sawtooth']:.3g}"
         ax1.plot(x, runs[dt]["v_final"], style, lw=1, label=lab)
     ax1.set(xlabel="x", ylabel="V", title=f"FTCS frozen-W front after floor(10/dt) steps (refined bound {refined:.5g})")
-    ax1.legend(fontsize=8)
+    ax1.legend(loc="lower right", fontsize=8)
     # Zoom where the saw-tooth sits: the largest second difference of the unstable run.
     v = runs[DT_ABOVE]["v_final"]
     m = int(np.argmax(np.abs(v[2:] - 2 * v[1:-1] + v[:-2]))) + 1
@@ -155,7 +156,7 @@ def _plot(path, x, runs, refined):
     for dt in (DT_BELOW, DT_ABOVE):
         ax2.plot(x[sl], runs[dt]["v_final"][sl], ".-", lw=0.8, ms=3, label=f"dt = {dt:g}")
     ax2.set(xlabel="x", ylabel="V", title="zoom: the odd-even saw-tooth above the refined bound")
-    ax2.legend(fontsize=8)
+    ax2.legend(loc="upper right", fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

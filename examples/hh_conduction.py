@@ -119,14 +119,15 @@ def _plot(path, ra, conv):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), constrained_layout=True)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7))
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.95, bottom=0.08, hspace=0.35)  # fixed layout: fast
     cmap = plt.get_cmap("viridis")
     for k, (t, V) in enumerate(zip(ra.snapshot_t, ra.V_snapshots)):
         ax1.plot(ra.x, V, color=cmap(k / max(1, len(ra.snapshot_t) - 1)), label=f"t = {t:g} ms")
     ax1.axhline(ra.arrival_level, color="0.6", lw=0.8, ls="--")
     ax1.set(xlabel="x (cm)", ylabel="V (mV)",
             title=f"HH cable, dx = dt = 0.01: c = {ra.conduction_speed(1, 2):.4f} cm/ms, peak {ra.peak_V:.1f} mV")
-    ax1.legend(fontsize=8)
+    ax1.legend(loc="upper right", fontsize=8)
     dts = np.array([c["dt"] for c in conv])
     cs = np.array([c["speed"] for c in conv])
     ax2.plot(dts, cs, "o-")
@@ -134,7 +135,7 @@ def _plot(path, ra, conv):
         ax2.annotate(f"dx {c['dx']:g}", (c["dt"], c["speed"]), fontsize=7, xytext=(4, 4), textcoords="offset points")
     ax2.axhline(0.2104, color="0.5", ls="--", lw=0.8, label="converged 0.2104 (SPEC HH-1 (b))")
     ax2.set(xscale="log", xlabel="dt (ms)", ylabel="c (cm/ms)", title="conduction speed against the step")
-    ax2.legend(fontsize=8)
+    ax2.legend(loc="upper left", fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
