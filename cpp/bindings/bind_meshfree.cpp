@@ -1,6 +1,198 @@
-// Bindings for the meshfree module (not yet implemented: registers nothing).
+// Bindings for meshfree/: B-spline kernels, RK shape functions (SPEC.md §7.1-7.2)
+// and SCNI cells and smoothed gradients (§7.3). Sparse results cross as CSR
+// triplets (indptr, indices, values with `width` columns); the Python layer
+// (myoscale.meshfree) wraps them in scipy.sparse.csr_matrix.
 #include "common.hpp"
+#include "myoscale/core/validate.hpp"
+#include "myoscale/meshfree/kernel.hpp"
+#include "myoscale/meshfree/scni.hpp"
+#include "myoscale/meshfree/shape_functions.hpp"
+#include "myoscale/meshfree/voronoi.hpp"
 
 namespace myoscale::bindings {
-void bind_meshfree(py::module_& /*m*/) {}
+
+namespace {
+
+using namespace myoscale::meshfree;
+
+KernelKind parse_kernel(const std::string& s) {
+    if (s == "cubic") return KernelKind::CubicBSpline;
+    if (s == "quintic") return KernelKind::QuinticBSpline;
+    throw InputError("kernel must be 'cubic' or 'quintic', got '" + s + "'");
+}
+
+SupportShape parse_support(const std::string& s) {
+    if (s == "box") return SupportShape::Box;
+    if (s == "radial") return SupportShape::Radial;
+    throw InputError("support must be 'box' or 'radial', got '" + s + "'");
+}
+
+BasisOrder parse_basis(const std::string& s) {
+    if (s == "linear") return BasisOrder::Linear;
+    if (s == "quadratic") return BasisOrder::Quadratic;
+    throw InputError("basis must be 'linear' or 'quadratic', got '" + s + "'");
+}
+
+py::tuple csr_to_python(const CsrRows& c) {
+    py::array_t<double> values({static_cast<py::ssize_t>(c.nnz()), static_cast<py::ssize_t>(c.width)});
+    std::copy(c.values.begin(), c.values.end(), values.mutable_data());
+    return py::make_tuple(to_numpy(c.indptr), to_numpy(c.indices), values);
+}
+
+CellFaces faces_from_python(int dim, ArrayD points, ArrayD normals, ArrayD weights, ArrayI owner, ArrayI neighbour,
+                            ArrayD volumes) {
+    const Index q = require_2d(points, "face points", dim);
+    if (require_2d(normals, "face normals", dim) != q || require_1d(weights, "face weights") != q ||
+        owner.ndim() != 1 || owner.shape(0) != q || neighbour.ndim() != 1 || neighbour.shape(0) != q)
+        throw InputError("face points, normals, weights, owner and neighbour must have one row per face point (" +
+                         std::to_string(q) + ")");
+    CellFaces f;
+    f.dim = dim;
+    f.n_cells = require_1d(volumes, "cell volumes");
+    f.points.assign(points.data(), points.data() + q * dim);
+    f.normals.assign(normals.data(), normals.data() + q * dim);
+    f.weights.assign(weights.data(), weights.data() + q);
+    f.owner.assign(owner.data(), owner.data() + q);
+    f.neighbour.assign(neighbour.data(), neighbour.data() + q);
+    f.volumes.assign(volumes.data(), volumes.data() + f.n_cells);
+    return f;
+}
+
+py::dict faces_to_python(const CellFaces& f) {
+    py::dict d;
+    const auto q = static_cast<py::ssize_t>(f.weights.size());
+    py::array_t<double> pts({q, static_cast<py::ssize_t>(f.dim)}), nrm({q, static_cast<py::ssize_t>(f.dim)});
+    std::copy(f.points.begin(), f.points.end(), pts.mutable_data());
+    std::copy(f.normals.begin(), f.normals.end(), nrm.mutable_data());
+    d["points"] = pts;
+    d["normals"] = nrm;
+    d["weights"] = to_numpy(f.weights);
+    d["owner"] = to_numpy(f.owner);
+    d["neighbour"] = to_numpy(f.neighbour);
+    d["volumes"] = to_numpy(f.volumes);
+    return d;
+}
+
+}  // namespace
+
+void bind_meshfree(py::module_& m) {
+    m.def(
+        "meshfree_kernel",
+        [](ArrayD z, const std::string& kind) {
+            const KernelKind k = parse_kernel(kind);
+            py::array_t<double> phi(z.request().shape), dphi(z.request().shape);
+            const double* zp = z.data();
+            double* p = phi.mutable_data();
+            double* d = dphi.mutable_data();
+            for (py::ssize_t i = 0; i < z.size(); ++i) {
+                if (!(zp[i] >= 0.0)) throw InputError("kernel argument z must be >= 0 and finite, got " + format_number(zp[i]));
+                const KernelValue v = bspline(k, zp[i]);
+                p[i] = v.phi;
+                d[i] = v.dphi;
+            }
+            return py::make_tuple(phi, dphi);
+        },
+        py::arg("z"), py::arg("kind"), "B-spline kernel phi(z) and dphi/dz (SPEC.md §7.1).");
+
+    py::class_<ReproducingKernel>(m, "ReproducingKernel",
+                                  "RK shape functions over fixed nodes and supports (SPEC.md §7.2).")
+        .def(py::init([](ArrayD nodes, ArrayD support, const std::string& kernel, const std::string& shape,
+                         const std::string& basis, double rcond_min) {
+                 const Index n = require_2d(nodes, "nodes");
+                 const int dim = static_cast<int>(nodes.shape(1));
+                 if (require_2d(support, "support", dim) != n)
+                     throw InputError("support must have one row per node (" + std::to_string(n) + ")");
+                 RKParameters p;
+                 p.kernel = parse_kernel(kernel);
+                 p.support = parse_support(shape);
+                 p.basis = parse_basis(basis);
+                 p.rcond_min = rcond_min;
+                 return ReproducingKernel(nodes.data(), support.data(), n, dim, p);
+             }),
+             py::arg("nodes"), py::arg("support"), py::arg("kernel"), py::arg("support_shape"), py::arg("basis"),
+             py::arg("rcond_min"))
+        .def_property_readonly("dim", &ReproducingKernel::dim)
+        .def_property_readonly("n_nodes", &ReproducingKernel::n_nodes)
+        .def(
+            "evaluate",
+            [](const ReproducingKernel& rk, ArrayD points, bool gradients, int threads) {
+                const Index n = require_2d(points, "points", rk.dim());
+                CsrRows c;
+                {
+                    py::gil_scoped_release nogil;
+                    c = rk.evaluate(points.data(), n, gradients, threads);
+                }
+                return csr_to_python(c);
+            },
+            py::arg("points"), py::arg("gradients"), py::arg("threads") = 1,
+            "CSR (indptr, indices, values[nnz, 1 or 1 + dim]) of Psi (and grad Psi) at the points.")
+        .def(
+            "smoothed_gradients",
+            [](const ReproducingKernel& rk, ArrayD points, ArrayD normals, ArrayD weights, ArrayI owner,
+               ArrayI neighbour, ArrayD volumes, int threads) {
+                const CellFaces f = faces_from_python(rk.dim(), points, normals, weights, owner, neighbour, volumes);
+                CsrRows c;
+                {
+                    py::gil_scoped_release nogil;
+                    c = smoothed_gradients(rk, f, threads);
+                }
+                return csr_to_python(c);
+            },
+            py::arg("points"), py::arg("normals"), py::arg("weights"), py::arg("owner"), py::arg("neighbour"),
+            py::arg("volumes"), py::arg("threads") = 1,
+            "SCNI smoothed gradients (SPEC.md §7.3): CSR (n_cells x n_nodes) with dim values per entry.");
+
+    m.def(
+        "meshfree_box_cell_faces",
+        [](std::vector<Index> shape, std::vector<double> spacing, std::vector<double> origin, int n_gauss) {
+            BoxGrid g;
+            g.dim = static_cast<int>(shape.size());
+            if (g.dim < 1 || g.dim > 3 || spacing.size() != shape.size() || origin.size() != shape.size())
+                throw InputError("shape, spacing and origin must have the same length 1, 2 or 3");
+            for (int i = 0; i < g.dim; ++i) {
+                g.shape[i] = shape[i];
+                g.spacing[i] = spacing[i];
+                g.origin[i] = origin[i];
+            }
+            CellFaces f;
+            {
+                py::gil_scoped_release nogil;
+                f = box_cell_faces(g, n_gauss);
+            }
+            return faces_to_python(f);
+        },
+        py::arg("shape"), py::arg("spacing"), py::arg("origin"), py::arg("n_gauss"),
+        "Face quadrature of the box integration cells of a node grid, clipped to its bounding box (SPEC.md §7.3).");
+
+    m.def(
+        "meshfree_voronoi_cell_faces",
+        [](ArrayD nodes, ArrayI nbr_indptr, ArrayI nbr_indices, ArrayD plane_normals, ArrayD plane_offsets,
+           ArrayI piece_indptr, int n_gauss, double min_volume_fraction) {
+            const Index n = require_2d(nodes, "nodes");
+            const int dim = static_cast<int>(nodes.shape(1));
+            VoronoiInput in;
+            in.dim = dim;
+            in.nodes.assign(nodes.data(), nodes.data() + n * dim);
+            in.nbr_indptr.assign(nbr_indptr.data(), nbr_indptr.data() + nbr_indptr.size());
+            in.nbr_indices.assign(nbr_indices.data(), nbr_indices.data() + nbr_indices.size());
+            const Index np = require_2d(plane_normals, "plane normals", dim);
+            if (require_1d(plane_offsets, "plane offsets") != np)
+                throw InputError("plane offsets must have one entry per plane normal");
+            in.plane_normals.assign(plane_normals.data(), plane_normals.data() + np * dim);
+            in.plane_offsets.assign(plane_offsets.data(), plane_offsets.data() + np);
+            in.piece_indptr.assign(piece_indptr.data(), piece_indptr.data() + piece_indptr.size());
+            in.n_gauss = n_gauss;
+            in.min_volume_fraction = min_volume_fraction;
+            CellFaces f;
+            {
+                py::gil_scoped_release nogil;
+                f = voronoi_cell_faces(in);
+            }
+            return faces_to_python(f);
+        },
+        py::arg("nodes"), py::arg("nbr_indptr"), py::arg("nbr_indices"), py::arg("plane_normals"),
+        py::arg("plane_offsets"), py::arg("piece_indptr"), py::arg("n_gauss"), py::arg("min_volume_fraction"),
+        "Face quadrature of Voronoi cells clipped to a union of convex pieces (SPEC.md §7.3).");
+}
+
 }  // namespace myoscale::bindings

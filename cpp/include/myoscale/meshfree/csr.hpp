@@ -1,0 +1,111 @@
+// Row-by-row parallel construction of CSR matrices (the format every sparse
+// meshfree operator crosses the C++/Python boundary in: indptr, indices and
+// `width` values per stored entry, e.g. Psi and its gradient, or the dim
+// components of a smoothed gradient).
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <exception>
+#include <limits>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "myoscale/core/types.hpp"
+
+namespace myoscale::meshfree {
+
+struct CsrRows {
+    Index n_rows = 0;
+    Index n_cols = 0;
+    int width = 1;                       ///< values per stored entry
+    std::vector<std::int64_t> indptr;    ///< n_rows + 1
+    std::vector<std::int64_t> indices;   ///< nnz, sorted within each row
+    std::vector<double> values;          ///< nnz x width, row-major
+    Index nnz() const { return static_cast<Index>(indices.size()); }
+};
+
+/// Append-only buffer one thread fills with its rows.
+struct RowSink {
+    int width = 1;
+    std::vector<std::int64_t> indices;
+    std::vector<double> values;
+    std::vector<std::int64_t> counts;  ///< entries per row, in row order
+    void push(std::int64_t col, const double* v) {
+        indices.push_back(col);
+        values.insert(values.end(), v, v + width);
+    }
+};
+
+inline int resolve_threads(int threads) {
+#ifdef _OPENMP
+    return threads > 0 ? threads : omp_get_max_threads();
+#else
+    (void)threads;
+    return 1;
+#endif
+}
+
+/// Build a CSR matrix row by row. make_worker() is called once per thread and
+/// returns a callable worker(row, sink) that appends the row's entries (sorted
+/// by column) to sink. Threads take contiguous row blocks, so the result is
+/// the same for any thread count. An exception in any row is rethrown (the
+/// one of the lowest row), never lost in a parallel region.
+template <class MakeWorker>
+CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeWorker&& make_worker) {
+    const int T = std::max(1, std::min<int>(resolve_threads(threads), static_cast<int>(std::max<Index>(1, n_rows / 64))));
+    std::vector<RowSink> sinks(T);
+    std::vector<std::exception_ptr> errors(T);
+    std::vector<Index> error_row(T, std::numeric_limits<Index>::max());
+#pragma omp parallel num_threads(T)
+    {
+#ifdef _OPENMP
+        const int t = omp_get_thread_num();
+#else
+        const int t = 0;
+#endif
+        const Index r0 = n_rows * t / T, r1 = n_rows * (t + 1) / T;
+        RowSink& sink = sinks[t];
+        sink.width = width;
+        sink.counts.reserve(r1 - r0);
+        try {
+            auto worker = make_worker();
+            for (Index r = r0; r < r1; ++r) {
+                const std::size_t before = sink.indices.size();
+                error_row[t] = r;
+                worker(r, sink);
+                sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
+            }
+            error_row[t] = std::numeric_limits<Index>::max();
+        } catch (...) {
+            errors[t] = std::current_exception();
+        }
+    }
+    for (int t = 0; t < T; ++t)  // blocks are in row order: the first error is the lowest row
+        if (errors[t]) std::rethrow_exception(errors[t]);
+    CsrRows out;
+    out.n_rows = n_rows;
+    out.n_cols = n_cols;
+    out.width = width;
+    out.indptr.assign(n_rows + 1, 0);
+    Index r = 0;
+    std::size_t nnz = 0;
+    for (const auto& s : sinks) {
+        for (auto c : s.counts) { out.indptr[r + 1] = out.indptr[r] + c; ++r; }
+        nnz += s.indices.size();
+    }
+    out.indices.reserve(nnz);
+    out.values.reserve(nnz * width);
+    for (auto& s : sinks) {
+        out.indices.insert(out.indices.end(), s.indices.begin(), s.indices.end());
+        out.values.insert(out.values.end(), s.values.begin(), s.values.end());
+        std::vector<std::int64_t>().swap(s.indices);
+        std::vector<double>().swap(s.values);
+    }
+    return out;
+}
+
+}  // namespace myoscale::meshfree

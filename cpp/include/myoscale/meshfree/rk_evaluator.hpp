@@ -1,0 +1,193 @@
+// Per-point RK evaluation kernel (SPEC.md §7.2), templated on the dimension
+// and the basis size so that the moment matrix is a fixed-size Eigen matrix
+// on the stack. Shared by ReproducingKernel::evaluate and the SCNI face
+// integration (scni.cpp). Internal header: use shape_functions.hpp.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/validate.hpp"
+#include "myoscale/meshfree/shape_functions.hpp"
+
+namespace myoscale::meshfree::detail {
+
+template <int Dim, int NB>
+class PointEvaluator {
+public:
+    using Vec = Eigen::Matrix<double, NB, 1>;
+    using Mat = Eigen::Matrix<double, NB, NB>;
+
+    static std::integral_constant<int, Dim> dim_tag();
+
+    explicit PointEvaluator(const ReproducingKernel& rk) : rk_(rk) {
+        for (int i = 0; i < Dim; ++i) inv_h_[i] = 1.0 / rk.basis_scale()[i];
+    }
+
+    /// Evaluate Psi (and, if Grad, dPsi/dx_i) at x. Results: ids() (sorted),
+    /// psi(), dpsi() (n x Dim). Throws InputError naming the point.
+    template <bool Grad>
+    void eval(const double* x, Index point_id, const char* what) {
+        gather<Grad>(x);
+        if (nbr_.empty())
+            throw InputError(describe_point(what, point_id, x, Dim) +
+                             " lies outside every nodal support: enlarge the supports (dilation d) "
+                             "or move the point into the nodes' region");
+        Mat M = Mat::Zero();
+        Mat Mk[Dim];
+        if constexpr (Grad)
+            for (int k = 0; k < Dim; ++k) Mk[k].setZero();
+        for (const auto& q : nbr_) {
+            const Vec H = basis(q.xi);
+            M.noalias() += (q.phi * H) * H.transpose();
+            if constexpr (Grad) {
+                for (int k = 0; k < Dim; ++k) {
+                    const Vec Hk = basis_derivative(q.xi, k);
+                    const Mat HHk = (q.phi * Hk) * H.transpose();
+                    Mk[k].noalias() += HHk + HHk.transpose() + (q.dphi[k] * H) * H.transpose();
+                }
+            }
+        }
+        Eigen::LLT<Mat> llt(M);
+        const double rc = llt.info() == Eigen::Success ? llt.rcond() : 0.0;
+        if (!(rc >= rk_.parameters().rcond_min)) throw_singular(x, point_id, what, rc);
+        Vec e0 = Vec::Zero();
+        e0[0] = 1.0;
+        // One step of iterative refinement per solve: the reproduction error
+        // sum_I Psi_I H(x_I - x) - H(0) equals the residual M b - e_0 of the
+        // solve, so refining it keeps RK-1 at round-off also on random nodes.
+        Vec b = llt.solve(e0);
+        b += llt.solve(e0 - M * b);
+        Vec bk[Dim];
+        if constexpr (Grad)
+            for (int k = 0; k < Dim; ++k) {
+                const Vec rhs = -(Mk[k] * b);
+                bk[k] = llt.solve(rhs);
+                bk[k] += llt.solve(rhs - M * bk[k]);
+            }
+        const std::size_t n = nbr_.size();
+        ids_.resize(n);
+        psi_.resize(n);
+        if constexpr (Grad) dpsi_.resize(n * Dim);
+        for (std::size_t j = 0; j < n; ++j) {
+            const auto& q = nbr_[j];
+            const Vec H = basis(q.xi);
+            const double bH = b.dot(H);
+            ids_[j] = q.id;
+            psi_[j] = bH * q.phi;
+            if constexpr (Grad)
+                for (int k = 0; k < Dim; ++k)
+                    dpsi_[j * Dim + k] = bk[k].dot(H) * q.phi + b.dot(basis_derivative(q.xi, k)) * q.phi +
+                                         bH * q.dphi[k];
+        }
+    }
+
+    const std::vector<Index>& ids() const { return ids_; }
+    const std::vector<double>& psi() const { return psi_; }
+    const std::vector<double>& dpsi() const { return dpsi_; }
+
+private:
+    struct Neighbour {
+        Index id;
+        double xi[Dim];
+        double phi;
+        double dphi[Dim];
+    };
+
+    template <bool Grad>
+    void gather(const double* x) {
+        nbr_.clear();
+        const double* nodes = rk_.nodes().data();
+        const double* sup = rk_.support().data();
+        const bool box = rk_.parameters().support == SupportShape::Box;
+        const KernelKind kind = rk_.parameters().kernel;
+        rk_.grid().for_each_candidate(x, [&](Index I) {
+            double dx[Dim];
+            for (int i = 0; i < Dim; ++i) dx[i] = x[i] - nodes[I * Dim + i];
+            const double* a = sup + I * Dim;
+            if (box) {
+                for (int i = 0; i < Dim; ++i)
+                    if (!(std::abs(dx[i]) < a[i])) return;
+            } else {
+                double r2 = 0.0;
+                for (int i = 0; i < Dim; ++i) r2 += dx[i] * dx[i];
+                if (!(r2 < a[0] * a[0])) return;
+            }
+            Neighbour q;
+            q.id = I;
+            for (int i = 0; i < Dim; ++i) q.xi[i] = dx[i] * inv_h_[i];
+            double* g = Grad ? q.dphi : nullptr;
+            q.phi = box ? box_kernel<Dim>(kind, dx, a, g) : radial_kernel<Dim>(kind, dx, a[0], g);
+            if (q.phi > 0.0) nbr_.push_back(q);
+        });
+        std::sort(nbr_.begin(), nbr_.end(), [](const Neighbour& u, const Neighbour& v) { return u.id < v.id; });
+    }
+
+    static Vec basis(const double* xi) {
+        Vec H;
+        H[0] = 1.0;
+        for (int i = 0; i < Dim; ++i) H[1 + i] = xi[i];
+        if constexpr (NB > Dim + 1) {
+            int m = 1 + Dim;
+            for (int i = 0; i < Dim; ++i)
+                for (int j = i; j < Dim; ++j) H[m++] = xi[i] * xi[j];
+        }
+        return H;
+    }
+
+    /// dH/dx_k in scaled coordinates: d xi_i / dx_k = delta_ik / h_k.
+    Vec basis_derivative(const double* xi, int k) const {
+        Vec Hk = Vec::Zero();
+        Hk[1 + k] = inv_h_[k];
+        if constexpr (NB > Dim + 1) {
+            int m = 1 + Dim;
+            for (int i = 0; i < Dim; ++i)
+                for (int j = i; j < Dim; ++j, ++m)
+                    Hk[m] = ((i == k ? xi[j] : 0.0) + (j == k ? xi[i] : 0.0)) * inv_h_[k];
+        }
+        return Hk;
+    }
+
+    [[noreturn]] void throw_singular(const double* x, Index point_id, const char* what, double rc) const {
+        const int need = NB;
+        const char* basis = NB > Dim + 1 ? "quadratic" : "linear";
+        throw InputError(describe_point(what, point_id, x, Dim) + ": the moment matrix is singular or "
+                         "ill-conditioned (reciprocal condition number " + format_number(rc) + " < rcond_min " +
+                         format_number(rk_.parameters().rcond_min) + "; " + std::to_string(nbr_.size()) +
+                         " nodes cover it, the " + basis + " basis in " + std::to_string(Dim) +
+                         "D needs at least " + std::to_string(need) +
+                         " in general position): use a larger support (dilation d)" +
+                         (NB > Dim + 1 ? ", d >= 2 for the quadratic basis on grids" : ""));
+    }
+
+    const ReproducingKernel& rk_;
+    double inv_h_[Dim];
+    std::vector<Neighbour> nbr_;
+    std::vector<Index> ids_;
+    std::vector<double> psi_, dpsi_;
+};
+
+template <class E>
+struct Tag {
+    using type = E;
+};
+
+/// Call f(Tag<PointEvaluator<Dim, NB>>{}) for the kernel's dimension and basis
+/// (each thread then constructs its own evaluator of that type).
+template <class F>
+void dispatch(const ReproducingKernel& rk, F&& f) {
+    const bool quad = rk.parameters().basis == BasisOrder::Quadratic;
+    switch (rk.dim()) {
+        case 1: if (quad) f(Tag<PointEvaluator<1, 3>>{}); else f(Tag<PointEvaluator<1, 2>>{}); break;
+        case 2: if (quad) f(Tag<PointEvaluator<2, 6>>{}); else f(Tag<PointEvaluator<2, 3>>{}); break;
+        case 3: if (quad) f(Tag<PointEvaluator<3, 10>>{}); else f(Tag<PointEvaluator<3, 4>>{}); break;
+        default: throw InputError("meshfree: dim must be 1, 2 or 3, got " + std::to_string(rk.dim()));
+    }
+}
+
+}  // namespace myoscale::meshfree::detail

@@ -1,0 +1,217 @@
+// SCNI box cells and smoothed gradients; see scni.hpp (SPEC.md §7.3).
+#include "myoscale/meshfree/scni.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/validate.hpp"
+#include "myoscale/meshfree/rk_evaluator.hpp"
+
+namespace myoscale::meshfree {
+
+void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
+    switch (n) {
+        case 1: x = {0.0}; w = {2.0}; break;
+        case 2: { const double a = 1.0 / std::sqrt(3.0); x = {-a, a}; w = {1.0, 1.0}; break; }
+        case 3: { const double a = std::sqrt(0.6); x = {-a, 0.0, a}; w = {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0}; break; }
+        case 4: {
+            const double a = std::sqrt(3.0 / 7.0 - 2.0 / 7.0 * std::sqrt(1.2)), b = std::sqrt(3.0 / 7.0 + 2.0 / 7.0 * std::sqrt(1.2));
+            const double wa = (18.0 + std::sqrt(30.0)) / 36.0, wb = (18.0 - std::sqrt(30.0)) / 36.0;
+            x = {-b, -a, a, b}; w = {wb, wa, wa, wb}; break;
+        }
+        case 5: {
+            const double a = std::sqrt(5.0 - 2.0 * std::sqrt(10.0 / 7.0)) / 3.0, b = std::sqrt(5.0 + 2.0 * std::sqrt(10.0 / 7.0)) / 3.0;
+            const double wa = (322.0 + 13.0 * std::sqrt(70.0)) / 900.0, wb = (322.0 - 13.0 * std::sqrt(70.0)) / 900.0;
+            x = {-b, -a, 0.0, a, b}; w = {wb, wa, 128.0 / 225.0, wa, wb}; break;
+        }
+        default: throw InputError("n_gauss must be 1..5, got " + std::to_string(n));
+    }
+}
+
+CellFaces box_cell_faces(const BoxGrid& g, int n_gauss) {
+    const int D = g.dim;
+    if (D < 1 || D > 3) throw InputError("box cells: dim must be 1, 2 or 3, got " + std::to_string(D));
+    for (int i = 0; i < D; ++i) {
+        if (g.shape[i] < 2)
+            throw InputError("box cells: the grid needs at least 2 nodes per direction, got " +
+                             std::to_string(g.shape[i]) + " in direction " + std::to_string(i));
+        require_positive("grid spacing", g.spacing[i]);
+        require_finite("grid origin", g.origin[i]);
+    }
+    std::vector<double> gx, gw;
+    gauss_legendre(n_gauss, gx, gw);
+    std::array<Index, 3> n{{1, 1, 1}};
+    for (int i = 0; i < D; ++i) n[i] = g.shape[i];
+    const Index n_nodes = n[0] * n[1] * n[2];
+    auto node_id = [&](const std::array<Index, 3>& c) { return (c[0] * n[1] + c[1]) * n[2] + c[2]; };
+    // Clipped cell extent of node index c in direction j: [lo, hi].
+    auto extent = [&](int j, Index c, double& lo, double& hi) {
+        const double x = g.origin[j] + c * g.spacing[j];
+        lo = c == 0 ? x : x - 0.5 * g.spacing[j];
+        hi = c == n[j] - 1 ? x : x + 0.5 * g.spacing[j];
+    };
+    CellFaces f;
+    f.dim = D;
+    f.n_cells = n_nodes;
+    f.volumes.assign(n_nodes, 1.0);
+    for (Index I = 0; I < n_nodes; ++I) {
+        const std::array<Index, 3> c{{I / (n[1] * n[2]), (I / n[2]) % n[1], I % n[2]}};
+        for (int j = 0; j < D; ++j) {
+            double lo, hi;
+            extent(j, c[j], lo, hi);
+            f.volumes[I] *= hi - lo;
+        }
+    }
+    const int per_face = D == 1 ? 1 : (D == 2 ? n_gauss : n_gauss * n_gauss);
+    Index total = 0;
+    for (int k = 0; k < D; ++k) total += (n[k] + 1) * (n_nodes / n[k]);
+    f.points.reserve(total * per_face * D);
+    f.normals.reserve(total * per_face * D);
+    f.weights.reserve(total * per_face);
+    f.owner.reserve(total * per_face);
+    f.neighbour.reserve(total * per_face);
+    for (int k = 0; k < D; ++k) {
+        const int t1 = (k + 1) % D, t2 = (k + 2) % D;  // tangential directions (3D)
+        for (Index I = 0; I < n_nodes; ++I) {
+            std::array<Index, 3> c{{I / (n[1] * n[2]), (I / n[2]) % n[1], I % n[2]}};
+            // Faces of node c on its +k side (interior or boundary), plus the -k boundary face at c_k = 0.
+            for (int side = (c[k] == 0 ? 0 : 1); side < 2; ++side) {
+                const bool low = side == 0;
+                const double xk = g.origin[k] + c[k] * g.spacing[k];
+                double pk;
+                Index nb = -1;
+                if (low) {
+                    pk = xk;  // clipped: the cell's -k face is the bounding box
+                } else if (c[k] == n[k] - 1) {
+                    pk = xk;
+                } else {
+                    pk = xk + 0.5 * g.spacing[k];
+                    std::array<Index, 3> cn = c;
+                    ++cn[k];
+                    nb = node_id(cn);
+                }
+                const double nk = low ? -1.0 : 1.0;
+                double lo1 = 0, hi1 = 0, lo2 = 0, hi2 = 0;
+                if (D >= 2) extent(t1, c[t1], lo1, hi1);
+                if (D >= 3) extent(t2, c[t2], lo2, hi2);
+                const int m1 = D >= 2 ? n_gauss : 1, m2 = D >= 3 ? n_gauss : 1;
+                for (int a = 0; a < m1; ++a)
+                    for (int b = 0; b < m2; ++b) {
+                        double x[3] = {0, 0, 0}, nrm[3] = {0, 0, 0};
+                        double w = 1.0;
+                        x[k] = pk;
+                        nrm[k] = nk;
+                        if (D >= 2) {
+                            x[t1] = 0.5 * (lo1 + hi1) + 0.5 * (hi1 - lo1) * gx[a];
+                            w *= 0.5 * (hi1 - lo1) * gw[a];
+                        }
+                        if (D >= 3) {
+                            x[t2] = 0.5 * (lo2 + hi2) + 0.5 * (hi2 - lo2) * gx[b];
+                            w *= 0.5 * (hi2 - lo2) * gw[b];
+                        }
+                        f.points.insert(f.points.end(), x, x + D);
+                        f.normals.insert(f.normals.end(), nrm, nrm + D);
+                        f.weights.push_back(w);
+                        f.owner.push_back(I);
+                        f.neighbour.push_back(nb);
+                    }
+            }
+        }
+    }
+    return f;
+}
+
+void validate(const CellFaces& f, Index n_nodes) {
+    const Index q = static_cast<Index>(f.weights.size());
+    if (static_cast<Index>(f.points.size()) != q * f.dim || static_cast<Index>(f.normals.size()) != q * f.dim ||
+        static_cast<Index>(f.owner.size()) != q || static_cast<Index>(f.neighbour.size()) != q)
+        throw InputError("cell faces: points, normals, weights, owner and neighbour must have one row per face point");
+    if (f.n_cells != n_nodes)
+        throw InputError("cell faces: SCNI needs one integration cell per node: " + std::to_string(f.n_cells) +
+                         " cells for " + std::to_string(n_nodes) + " nodes");
+    for (Index L = 0; L < f.n_cells; ++L)
+        if (!(std::isfinite(f.volumes[L]) && f.volumes[L] > 0.0))
+            throw InputError("cell faces: the integration cell of node " + std::to_string(L) +
+                             " has volume " + format_number(f.volumes[L]) + " (must be > 0)");
+    for (Index k = 0; k < q; ++k) {
+        if (f.owner[k] < 0 || f.owner[k] >= f.n_cells || f.neighbour[k] < -1 || f.neighbour[k] >= f.n_cells ||
+            f.neighbour[k] == f.owner[k])
+            throw InputError("cell faces: face point " + std::to_string(k) + " has owner " +
+                             std::to_string(f.owner[k]) + " and neighbour " + std::to_string(f.neighbour[k]) +
+                             " (owner in [0, n_cells), neighbour in [-1, n_cells), different)");
+        if (!std::isfinite(f.weights[k]))
+            throw InputError("cell faces: face point " + std::to_string(k) + " has a non-finite weight");
+        for (int i = 0; i < f.dim; ++i)
+            if (!std::isfinite(f.points[k * f.dim + i]) || !std::isfinite(f.normals[k * f.dim + i]))
+                throw InputError("cell faces: face point " + std::to_string(k) + " has a non-finite coordinate or normal");
+    }
+}
+
+CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int threads) {
+    if (f.dim != rk.dim())
+        throw InputError("cell faces are " + std::to_string(f.dim) + "D but the nodes are " + std::to_string(rk.dim()) + "D");
+    validate(f, rk.n_nodes());
+    // Cell -> (face point, sign) lists: +1 as owner, -1 as neighbour.
+    const Index Q = static_cast<Index>(f.weights.size());
+    std::vector<std::int64_t> start(f.n_cells + 1, 0);
+    for (Index k = 0; k < Q; ++k) {
+        ++start[f.owner[k] + 1];
+        if (f.neighbour[k] >= 0) ++start[f.neighbour[k] + 1];
+    }
+    for (Index L = 0; L < f.n_cells; ++L) start[L + 1] += start[L];
+    std::vector<std::int64_t> entry(start.back()), fill(start.begin(), start.end() - 1);
+    for (Index k = 0; k < Q; ++k) {
+        entry[fill[f.owner[k]]++] = k;                          // non-negative: owner
+        if (f.neighbour[k] >= 0) entry[fill[f.neighbour[k]]++] = -k - 1;  // negative: neighbour
+    }
+    CsrRows out;
+    detail::dispatch(rk, [&](auto tag) {
+        using E = typename decltype(tag)::type;
+        constexpr int D = decltype(E::dim_tag())::value;
+        auto make = [&] {
+            struct Worker {
+                E ev;
+                std::vector<std::int32_t> slot;
+                std::vector<Index> touched;
+                std::vector<double> acc;
+                const CellFaces* f;
+                const std::vector<std::int64_t>* start;
+                const std::vector<std::int64_t>* entry;
+                void operator()(Index L, RowSink& sink) {
+                    touched.clear();
+                    acc.clear();
+                    const double inv_v = 1.0 / f->volumes[L];
+                    for (std::int64_t e = (*start)[L]; e < (*start)[L + 1]; ++e) {
+                        const std::int64_t code = (*entry)[e];
+                        const Index q = code >= 0 ? code : -code - 1;
+                        const double s = (code >= 0 ? 1.0 : -1.0) * f->weights[q] * inv_v;
+                        ev.template eval<false>(&f->points[q * D], q, "face point");
+                        const double* nq = &f->normals[q * D];
+                        for (std::size_t j = 0; j < ev.ids().size(); ++j) {
+                            const Index I = ev.ids()[j];
+                            if (slot[I] < 0) {
+                                slot[I] = static_cast<std::int32_t>(touched.size());
+                                touched.push_back(I);
+                                acc.resize(acc.size() + D, 0.0);
+                            }
+                            const double c = s * ev.psi()[j];
+                            double* a = &acc[static_cast<std::size_t>(slot[I]) * D];
+                            for (int i = 0; i < D; ++i) a[i] += c * nq[i];
+                        }
+                    }
+                    std::vector<Index> order(touched);
+                    std::sort(order.begin(), order.end());
+                    for (Index I : order) sink.push(I, &acc[static_cast<std::size_t>(slot[I]) * D]);
+                    for (Index I : touched) slot[I] = -1;
+                }
+            };
+            return Worker{E(rk), std::vector<std::int32_t>(rk.n_nodes(), -1), {}, {}, &f, &start, &entry};
+        };
+        out = build_csr_rows(f.n_cells, rk.n_nodes(), D, threads, make);
+    });
+    return out;
+}
+
+}  // namespace myoscale::meshfree

@@ -1,0 +1,99 @@
+// RK shape functions at arbitrary points; see shape_functions.hpp (SPEC.md §7.2).
+#include "myoscale/meshfree/shape_functions.hpp"
+
+#include <sstream>
+
+#include "myoscale/core/validate.hpp"
+#include "myoscale/meshfree/rk_evaluator.hpp"
+
+namespace myoscale::meshfree {
+
+std::string describe_point(const char* what, Index id, const double* x, int dim) {
+    std::ostringstream os;
+    os.precision(10);
+    os << what << " " << id << " at (";
+    for (int i = 0; i < dim; ++i) os << (i ? ", " : "") << x[i];
+    os << ")";
+    return os.str();
+}
+
+namespace {
+
+std::array<double, 3> max_reach(const double* support, Index n, int dim, SupportShape shape) {
+    std::array<double, 3> r{{0.0, 0.0, 0.0}};
+    for (Index I = 0; I < n; ++I)
+        for (int i = 0; i < dim; ++i) {
+            const double a = support[I * dim + (shape == SupportShape::Box ? i : 0)];
+            r[i] = std::max(r[i], a);
+        }
+    return r;
+}
+
+const double* checked(const double* nodes, const double* support, Index n, int dim, SupportShape shape) {
+    if (dim < 1 || dim > 3) throw InputError("meshfree: dim must be 1, 2 or 3, got " + std::to_string(dim));
+    if (n < 1) throw InputError("meshfree: at least one node is required");
+    for (Index I = 0; I < n; ++I)
+        for (int i = 0; i < dim; ++i) {
+            if (!std::isfinite(nodes[I * dim + i]))
+                throw InputError(describe_point("node", I, nodes + I * dim, dim) + " has a non-finite coordinate");
+            const double a = support[I * dim + (shape == SupportShape::Box ? i : 0)];
+            if (!(std::isfinite(a) && a > 0.0))
+                throw InputError("support size of node " + std::to_string(I) + " must be finite and > 0, got " +
+                                 format_number(a));
+        }
+    return nodes;
+}
+
+}  // namespace
+
+ReproducingKernel::ReproducingKernel(const double* nodes, const double* support, Index n, int dim,
+                                     const RKParameters& p)
+    : dim_(dim),
+      n_(n),
+      p_(p),
+      nodes_(checked(nodes, support, n, dim, p.support), nodes + n * dim),
+      support_(support, support + n * dim),
+      reach_(max_reach(support, n, dim, p.support)),
+      grid_(nodes, n, dim, reach_) {
+    if (!(p.rcond_min >= 0.0 && p.rcond_min < 1.0))
+        throw InputError("rcond_min must lie in [0, 1), got " + format_number(p.rcond_min));
+    for (int i = 0; i < dim; ++i) {
+        double s = 0.0;
+        for (Index I = 0; I < n; ++I) s += support_[I * dim + (p.support == SupportShape::Box ? i : 0)];
+        scale_[i] = s / static_cast<double>(n);
+    }
+}
+
+CsrRows ReproducingKernel::evaluate(const double* points, Index n_points, bool gradients, int threads) const {
+    for (Index q = 0; q < n_points * dim_; ++q)
+        if (!std::isfinite(points[q]))
+            throw InputError(describe_point("point", q / dim_, points + (q / dim_) * dim_, dim_) +
+                             " has a non-finite coordinate");
+    const int width = gradients ? 1 + dim_ : 1;
+    CsrRows out;
+    detail::dispatch(*this, [&](auto tag) {
+        using E = typename decltype(tag)::type;
+        constexpr int D = decltype(E::dim_tag())::value;
+        auto make = [&] {
+            return [ev = E(*this), gradients, points](Index r, RowSink& sink) mutable {
+                const double* x = points + r * D;
+                double v[1 + D];
+                if (gradients) {
+                    ev.template eval<true>(x, r, "point");
+                    for (std::size_t j = 0; j < ev.ids().size(); ++j) {
+                        v[0] = ev.psi()[j];
+                        for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
+                        sink.push(ev.ids()[j], v);
+                    }
+                } else {
+                    ev.template eval<false>(x, r, "point");
+                    for (std::size_t j = 0; j < ev.ids().size(); ++j) sink.push(ev.ids()[j], &ev.psi()[j]);
+                }
+            };
+        };
+        out = build_csr_rows(n_points, n_, width, threads, make);
+    });
+    return out;
+}
+
+}  // namespace myoscale::meshfree

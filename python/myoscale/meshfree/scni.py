@@ -1,0 +1,205 @@
+"""SCNI integration cells and smoothed gradients (SPEC.md §7.3, dissertation eqs 5.13-5.15).
+
+    b~_iI(x_L) = (1/V_L) \\oint_{dOmega_L} Psi_I(x) n_i(x) dGamma
+
+Cells are described by their face quadrature (IntegrationCells): every face
+point has an owner cell (outward normal n) and, on interior faces, a
+neighbour cell (which sees -n), so neighbouring cells share their face points
+and conform. Box cells for pixel/voxel grids are built in C++ (clipped to the
+bounding box: half and quarter cells on its boundary). Voronoi cells for
+scattered nodes: Qhull (scipy.spatial.Delaunay) gives the Voronoi neighbours,
+C++ clips each cell against the convex pieces of the domain (a non-convex
+domain such as an L-shape is passed as its decomposition into convex pieces;
+no polygon library is needed). The face integration of Psi and the assembly
+of b~ are C++.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import Delaunay
+from scipy.spatial import QhullError
+
+from .. import _core, _validate
+from ..errors import InputError
+from .rk import NodeSet, RKApproximation, check_nodes
+
+
+@dataclass
+class IntegrationCells:
+    """Face quadrature of the nodal integration cells (one cell per node).
+
+    points (Q, dim), normals (Q, dim) outward from owner, weights (Q,) =
+    Gauss weight x face measure, owner (Q,), neighbour (Q,) (-1 on the domain
+    boundary), volumes (n_cells,).
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    weights: np.ndarray
+    owner: np.ndarray
+    neighbour: np.ndarray
+    volumes: np.ndarray
+
+    @property
+    def dim(self) -> int:
+        return self.points.shape[1]
+
+    @property
+    def n_cells(self) -> int:
+        return self.volumes.shape[0]
+
+    @property
+    def boundary(self) -> np.ndarray:
+        """Mask of the face points on the domain boundary."""
+        return self.neighbour < 0
+
+    @classmethod
+    def _from_core(cls, d: dict) -> "IntegrationCells":
+        return cls(d["points"], d["normals"], d["weights"], d["owner"], d["neighbour"], d["volumes"])
+
+
+@dataclass
+class SmoothedGradients:
+    """grad[i]: sparse n_cells x n_nodes matrix of b~_iI(x_L); volumes V_L."""
+
+    grad: List[sp.csr_matrix]
+    volumes: np.ndarray
+
+    def displacement_gradient(self, u: np.ndarray) -> np.ndarray:
+        """Smoothed grad u per cell, (n_cells, ncomp, dim), for nodal values u (N, ncomp)."""
+        u = np.asarray(u, dtype=float)
+        if u.ndim == 1:
+            u = u[:, None]
+        return np.stack([g @ u for g in self.grad], axis=2)
+
+
+def box_cells(nodeset: NodeSet, n_gauss: int = 2) -> IntegrationCells:
+    """Box cells [x_L - s/2, x_L + s/2] of a grid NodeSet, clipped to its bounding box."""
+    if nodeset.grid is None:
+        raise InputError("box cells need grid nodes (made by grid_nodes); use voronoi_cells for scattered nodes")
+    g = nodeset.grid
+    n_gauss = _validate.positive_int("n_gauss", n_gauss)
+    d = _core.meshfree_box_cell_faces(list(g.shape), list(g.spacing), list(g.origin), n_gauss)
+    return IntegrationCells._from_core(d)
+
+
+@dataclass
+class PolytopeDomain:
+    """A union of convex pieces {x : n . x <= c}, meeting face to face.
+
+    normals (P, dim), offsets (P,), piece_indptr (pieces + 1): planes of each
+    piece. volume: the domain's measure.
+    """
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    piece_indptr: np.ndarray
+    volume: float
+
+    @property
+    def dim(self) -> int:
+        return self.normals.shape[1]
+
+    @staticmethod
+    def union_of_boxes(boxes: Sequence) -> "PolytopeDomain":
+        """Boxes [(lo, hi), ...] that meet face to face (a conforming decomposition)."""
+        normals, offsets, ptr, vol = [], [], [0], 0.0
+        for lo, hi in boxes:
+            lo = np.asarray(lo, dtype=float)
+            hi = np.asarray(hi, dtype=float)
+            if lo.shape != hi.shape or lo.ndim != 1 or not np.all(hi > lo):
+                raise InputError(f"box ({lo.tolist()}, {hi.tolist()}) must have hi > lo in every direction")
+            dim = lo.size
+            for i in range(dim):
+                e = np.zeros(dim)
+                e[i] = 1.0
+                normals += [e, -e]
+                offsets += [hi[i], -lo[i]]
+            ptr.append(len(offsets))
+            vol += float(np.prod(hi - lo))
+        return PolytopeDomain(np.array(normals), np.array(offsets), np.array(ptr, dtype=np.int64), vol)
+
+    @staticmethod
+    def box(lo, hi) -> "PolytopeDomain":
+        return PolytopeDomain.union_of_boxes([(lo, hi)])
+
+    @staticmethod
+    def l_shape_2d(size: float = 1.0) -> "PolytopeDomain":
+        """[0, 2s]^2 minus [s, 2s]^2, as three s x s squares."""
+        s = float(size)
+        return PolytopeDomain.union_of_boxes([((0, 0), (s, s)), ((s, 0), (2 * s, s)), ((0, s), (s, 2 * s))])
+
+    @staticmethod
+    def l_shape_3d(size: float = 1.0, depth: float = 1.0) -> "PolytopeDomain":
+        """The 2D L-shape extruded over [0, depth], as three boxes."""
+        s, t = float(size), float(depth)
+        return PolytopeDomain.union_of_boxes([((0, 0, 0), (s, s, t)), ((s, 0, 0), (2 * s, s, t)),
+                                              ((0, s, 0), (s, 2 * s, t))])
+
+    def contains(self, points, tol: float = 1e-12) -> np.ndarray:
+        """Mask of points inside (or on the boundary of) the domain."""
+        p = np.asarray(points, dtype=float)
+        inside = np.zeros(p.shape[0], dtype=bool)
+        for k in range(len(self.piece_indptr) - 1):
+            a, b = self.piece_indptr[k], self.piece_indptr[k + 1]
+            nrm = self.normals[a:b]
+            scale = np.linalg.norm(nrm, axis=1)
+            inside |= np.all(p @ nrm.T - self.offsets[a:b] <= tol * scale * (1 + np.abs(self.offsets[a:b])), axis=1)
+        return inside
+
+
+def voronoi_cells(nodes, domain: PolytopeDomain, n_gauss: int = 2,
+                  min_volume_fraction: float = 1e-6) -> IntegrationCells:
+    """Voronoi cells of scattered nodes (N, 2 or 3) clipped to the domain.
+
+    Raises InputError for nodes outside the domain, for node sets Qhull cannot
+    triangulate (all collinear/coplanar) and for degenerate cells (volume below
+    min_volume_fraction x the mean cell volume), naming the node.
+    """
+    x = check_nodes(nodes.nodes if isinstance(nodes, NodeSet) else nodes)
+    dim = x.shape[1]
+    if dim not in (2, 3):
+        raise InputError(f"Voronoi cells need 2D or 3D nodes, got {dim}D")
+    if domain.dim != dim:
+        raise InputError(f"the domain is {domain.dim}D but the nodes are {dim}D")
+    n_gauss = _validate.positive_int("n_gauss", n_gauss)
+    outside = np.flatnonzero(~domain.contains(x, tol=1e-9))
+    if outside.size:
+        i = int(outside[0])
+        raise InputError(f"node {i} at {x[i].tolist()} lies outside the domain: its Voronoi cell would be "
+                         "empty; remove the node or enlarge the domain")
+    try:
+        tri = Delaunay(x)
+    except QhullError as exc:
+        raise InputError(f"Qhull cannot build the Voronoi diagram of these {x.shape[0]} nodes (all collinear "
+                         f"or coplanar?): {str(exc).splitlines()[0]}") from None
+    indptr, indices = tri.vertex_neighbor_vertices
+    if len(tri.coplanar):
+        i = int(tri.coplanar[0, 0])
+        raise InputError(f"node {i} at {x[i].tolist()} was left out of the Delaunay triangulation by Qhull "
+                         "(nearly coincident with another node): its Voronoi cell is degenerate")
+    d = _core.meshfree_voronoi_cell_faces(x, indptr.astype(np.int64), indices.astype(np.int64),
+                                          np.ascontiguousarray(domain.normals, dtype=float),
+                                          np.ascontiguousarray(domain.offsets, dtype=float),
+                                          np.asarray(domain.piece_indptr, dtype=np.int64), n_gauss,
+                                          float(min_volume_fraction))
+    return IntegrationCells._from_core(d)
+
+
+def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: int = 1) -> SmoothedGradients:
+    """SCNI smoothed gradients b~_I(x_L) of every cell (SPEC.md §7.3), computed in C++."""
+    if cells.dim != rk.dim:
+        raise InputError(f"the cells are {cells.dim}D but the nodes are {rk.dim}D")
+    if cells.n_cells != rk.n_nodes:
+        raise InputError(f"SCNI needs one integration cell per node: {cells.n_cells} cells for {rk.n_nodes} nodes")
+    indptr, indices, values = rk._core.smoothed_gradients(
+        cells.points, cells.normals, cells.weights, np.asarray(cells.owner, dtype=np.int64),
+        np.asarray(cells.neighbour, dtype=np.int64), cells.volumes, int(threads))
+    shape = (cells.n_cells, rk.n_nodes)
+    grad = [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
+            for c in range(values.shape[1])]
+    return SmoothedGradients(grad, cells.volumes)

@@ -1,0 +1,154 @@
+// meshfree/: B-spline kernels (SPEC.md §7.1), RK shape functions (§7.2, RK-1)
+// and SCNI smoothed gradients on box cells (§7.3, SCNI-1).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/meshfree/kernel.hpp"
+#include "myoscale/meshfree/scni.hpp"
+#include "myoscale/meshfree/shape_functions.hpp"
+
+using namespace myoscale;
+using namespace myoscale::meshfree;
+
+namespace {
+
+// The RK-1 grid: 9 x 3 x 3 nodes on [0, 4] x [0, 1] x [0, 1] (spacing 0.5), C order.
+std::vector<double> rk1_nodes() {
+    std::vector<double> x;
+    for (int i = 0; i < 9; ++i)
+        for (int j = 0; j < 3; ++j)
+            for (int k = 0; k < 3; ++k) x.insert(x.end(), {0.5 * i, 0.5 * j, 0.5 * k});
+    return x;
+}
+
+std::vector<double> uniform_points(int n, std::mt19937_64& gen) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> p;
+    for (int q = 0; q < n; ++q) p.insert(p.end(), {4.0 * u(gen), u(gen), u(gen)});
+    return p;
+}
+
+}  // namespace
+
+TEST_CASE("kernels: cubic and quintic B-splines match SPEC §7.1 and are C1 with compact support", "[meshfree][kernel]") {
+    CHECK(cubic_bspline(0.0).phi == Approx(2.0 / 3.0).epsilon(1e-15));
+    CHECK(cubic_bspline(0.5).phi == Approx(2.0 / 3.0 - 1.0 + 0.5).epsilon(1e-15));
+    CHECK(cubic_bspline(0.75).phi == Approx(4.0 / 3.0 - 3.0 + 4.0 * 0.5625 - 4.0 / 3.0 * 0.421875).epsilon(1e-14));
+    CHECK(cubic_bspline(1.0).phi == 0.0);
+    CHECK(cubic_bspline(1.3).phi == 0.0);
+    CHECK(quintic_bspline(0.0).phi == Approx(243.0 - 6.0 * 32.0 + 15.0).epsilon(1e-15));
+    CHECK(quintic_bspline(1.0).phi == 0.0);
+    // Continuity of value and derivative across the breakpoints, and FD derivatives.
+    const double h = 1e-6;
+    for (double z : {0.2, 1.0 / 3.0, 0.5, 0.6, 2.0 / 3.0, 0.9}) {
+        for (KernelKind k : {KernelKind::CubicBSpline, KernelKind::QuinticBSpline}) {
+            const double fd = (bspline(k, z + h).phi - bspline(k, z - h).phi) / (2 * h);
+            const double scale = bspline(k, 0.0).phi;
+            CHECK(std::abs(bspline(k, z).dphi - fd) < 1e-6 * scale);
+            CHECK(std::abs(bspline(k, z + 1e-12).phi - bspline(k, z - 1e-12).phi) < 1e-9 * scale);
+        }
+    }
+}
+
+TEST_CASE("kernels: box kernel is the product and its gradient matches finite differences", "[meshfree][kernel]") {
+    const double dx[3] = {0.3, -0.7, 0.1}, a[3] = {1.0, 1.5, 0.8};
+    double g[3];
+    const double phi = box_kernel<3>(KernelKind::CubicBSpline, dx, a, g);
+    CHECK(phi == Approx(cubic_bspline(0.3).phi * cubic_bspline(0.7 / 1.5).phi * cubic_bspline(0.125).phi));
+    for (int i = 0; i < 3; ++i) {
+        double p[3] = {dx[0], dx[1], dx[2]}, m[3] = {dx[0], dx[1], dx[2]};
+        p[i] += 1e-6;
+        m[i] -= 1e-6;
+        const double fd = (box_kernel<3>(KernelKind::CubicBSpline, p, a, nullptr) -
+                           box_kernel<3>(KernelKind::CubicBSpline, m, a, nullptr)) / 2e-6;
+        CHECK(g[i] == Approx(fd).epsilon(1e-6));
+    }
+    double gr[2];
+    const double d2[2] = {0.3, 0.4};
+    CHECK(radial_kernel<2>(KernelKind::QuinticBSpline, d2, 1.0, gr) == Approx(quintic_bspline(0.5).phi));
+    CHECK(gr[0] / gr[1] == Approx(0.75));
+}
+
+TEST_CASE("RK_1: reproducing conditions on the 9x3x3 grid to 1e-12 at random points", "[meshfree][RK-1]") {
+    const auto nodes = rk1_nodes();
+    const Index n = 81;
+    std::vector<double> support(n * 3, 1.5 * 0.5);  // d = 1.5
+    std::mt19937_64 gen(7);
+    const auto pts = uniform_points(200, gen);
+    for (auto kind : {KernelKind::CubicBSpline, KernelKind::QuinticBSpline}) {
+        RKParameters p;
+        p.kernel = kind;
+        const ReproducingKernel rk(nodes.data(), support.data(), n, 3, p);
+        const CsrRows c = rk.evaluate(pts.data(), 200, true, 1);
+        REQUIRE(c.width == 4);
+        double worst = 0.0;
+        for (Index q = 0; q < 200; ++q) {
+            double s = 0, sx[3] = {0, 0, 0}, sg[3] = {0, 0, 0}, sgx[3][3] = {{0}};
+            for (auto e = c.indptr[q]; e < c.indptr[q + 1]; ++e) {
+                const Index I = c.indices[e];
+                const double* v = &c.values[e * 4];
+                s += v[0];
+                for (int i = 0; i < 3; ++i) {
+                    sx[i] += v[0] * nodes[I * 3 + i];
+                    sg[i] += v[1 + i];
+                    for (int j = 0; j < 3; ++j) sgx[i][j] += v[1 + i] * nodes[I * 3 + j];
+                }
+            }
+            worst = std::max(worst, std::abs(s - 1.0));
+            for (int i = 0; i < 3; ++i) {
+                worst = std::max(worst, std::abs(sx[i] - pts[q * 3 + i]));
+                worst = std::max(worst, std::abs(sg[i]));
+                for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(sgx[i][j] - (i == j ? 1.0 : 0.0)));
+            }
+        }
+        CHECK(worst < 1e-12);
+    }
+}
+
+TEST_CASE("RK: a singular moment matrix and a point outside every support throw InputError naming the point",
+          "[meshfree][RK]") {
+    const auto nodes = rk1_nodes();
+    std::vector<double> small(81 * 3, 0.9 * 0.5);
+    const ReproducingKernel rk(nodes.data(), small.data(), 81, 3, RKParameters{});
+    const double on_node[3] = {1.0, 0.5, 0.5};
+    CHECK_THROWS_AS(rk.evaluate(on_node, 1, true), InputError);
+    CHECK_THROWS_WITH(rk.evaluate(on_node, 1, true), Catch::Contains("point 0") && Catch::Contains("larger support"));
+    std::vector<double> ok(81 * 3, 0.75);
+    const ReproducingKernel rk2(nodes.data(), ok.data(), 81, 3, RKParameters{});
+    const double far[3] = {10.0, 0.5, 0.5};
+    CHECK_THROWS_WITH(rk2.evaluate(far, 1, false), Catch::Contains("outside every nodal support"));
+    std::vector<double> bad = nodes;
+    bad[5] = NAN;
+    CHECK_THROWS_WITH(ReproducingKernel(bad.data(), ok.data(), 81, 3, RKParameters{}), Catch::Contains("node 1"));
+}
+
+TEST_CASE("SCNI_1: box cells of the RK-1 grid: volumes, sum b = 0 and sum b x = I per cell", "[meshfree][SCNI-1]") {
+    const auto nodes = rk1_nodes();
+    std::vector<double> support(81 * 3, 0.75);
+    const ReproducingKernel rk(nodes.data(), support.data(), 81, 3, RKParameters{});
+    BoxGrid g;
+    g.shape = {9, 3, 3};
+    g.spacing = {0.5, 0.5, 0.5};
+    const CellFaces f = box_cell_faces(g, 2);
+    double vol = 0.0;
+    for (double v : f.volumes) vol += v;
+    CHECK(vol == Approx(4.0).epsilon(1e-14));
+    CHECK(f.volumes[0] == Approx(0.25 * 0.25 * 0.25).epsilon(1e-14));  // corner: 1/8 of a 0.5^3 cell
+    const CsrRows b = smoothed_gradients(rk, f, 1);
+    double worst = 0.0;
+    for (Index L = 0; L < 81; ++L)
+        for (int i = 0; i < 3; ++i) {
+            double s = 0.0, sx[3] = {0, 0, 0};
+            for (auto e = b.indptr[L]; e < b.indptr[L + 1]; ++e) {
+                s += b.values[e * 3 + i];
+                for (int j = 0; j < 3; ++j) sx[j] += b.values[e * 3 + i] * nodes[b.indices[e] * 3 + j];
+            }
+            worst = std::max(worst, std::abs(s));
+            for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(sx[j] - (i == j ? 1.0 : 0.0)));
+        }
+    CHECK(worst < 1e-12);
+}
