@@ -43,6 +43,7 @@ struct VoronoiInput {
     /// A clipped cell smaller than this fraction of the mean cell volume is
     /// reported as degenerate (node outside the domain, or nearly coincident nodes).
     double min_volume_fraction = 1e-6;
+    int threads = 1;
 };
 
 CellFaces voronoi_cell_faces(const VoronoiInput& in);
