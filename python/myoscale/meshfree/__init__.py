@@ -25,3 +25,12 @@ from .scni import (  # noqa: F401
     smoothed_gradients,
     voronoi_cells,
 )
+from .linear import (  # noqa: F401
+    LinearSolution,
+    SCNIDiscretization,
+    box_quadrature,
+    lame_parameters,
+    scni_discretization,
+    solve_elasticity,
+    solve_poisson,
+)
