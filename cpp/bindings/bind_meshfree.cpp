@@ -33,10 +33,21 @@ BasisOrder parse_basis(const std::string& s) {
     throw InputError("basis must be 'linear' or 'quadratic', got '" + s + "'");
 }
 
-py::tuple csr_to_python(const CsrRows& c) {
-    py::array_t<double> values({static_cast<py::ssize_t>(c.nnz()), static_cast<py::ssize_t>(c.width)});
-    std::copy(c.values.begin(), c.values.end(), values.mutable_data());
-    return py::make_tuple(to_numpy(c.indptr), to_numpy(c.indices), values);
+/// Hand a vector's buffer to NumPy without copying (the array owns it).
+template <class T>
+py::array_t<T> move_to_numpy(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
+    auto* owner = new std::vector<T>(std::move(v));
+    py::capsule free_when_done(owner, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    return py::array_t<T>(shape, owner->data(), free_when_done);
+}
+
+py::tuple csr_to_python(CsrRows&& c) {
+    const auto nnz = static_cast<py::ssize_t>(c.nnz()), rows = static_cast<py::ssize_t>(c.indptr.size());
+    const auto width = static_cast<py::ssize_t>(c.width);
+    auto indptr = move_to_numpy(std::move(c.indptr), {rows});
+    auto indices = move_to_numpy(std::move(c.indices), {nnz});
+    auto values = move_to_numpy(std::move(c.values), {nnz, width});
+    return py::make_tuple(indptr, indices, values);
 }
 
 CellFaces faces_from_python(int dim, ArrayD points, ArrayD normals, ArrayD weights, ArrayI owner, ArrayI neighbour,
@@ -122,7 +133,7 @@ void bind_meshfree(py::module_& m) {
                     py::gil_scoped_release nogil;
                     c = rk.evaluate(points.data(), n, gradients, threads);
                 }
-                return csr_to_python(c);
+                return csr_to_python(std::move(c));
             },
             py::arg("points"), py::arg("gradients"), py::arg("threads") = 1,
             "CSR (indptr, indices, values[nnz, 1 or 1 + dim]) of Psi (and grad Psi) at the points.")
@@ -136,7 +147,7 @@ void bind_meshfree(py::module_& m) {
                     py::gil_scoped_release nogil;
                     c = smoothed_gradients(rk, f, threads);
                 }
-                return csr_to_python(c);
+                return csr_to_python(std::move(c));
             },
             py::arg("points"), py::arg("normals"), py::arg("weights"), py::arg("owner"), py::arg("neighbour"),
             py::arg("volumes"), py::arg("threads") = 1,

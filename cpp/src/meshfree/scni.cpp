@@ -187,7 +187,7 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                         const std::int64_t code = (*entry)[e];
                         const Index q = code >= 0 ? code : -code - 1;
                         const double s = (code >= 0 ? 1.0 : -1.0) * f->weights[q] * inv_v;
-                        ev.template eval<false>(&f->points[q * D], q, "face point");
+                        ev.template eval<false, false>(&f->points[q * D], q, "face point");
                         const double* nq = &f->normals[q * D];
                         for (std::size_t j = 0; j < ev.ids().size(); ++j) {
                             const Index I = ev.ids()[j];

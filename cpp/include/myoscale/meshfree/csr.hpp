@@ -97,6 +97,11 @@ CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeW
         for (auto c : s.counts) { out.indptr[r + 1] = out.indptr[r] + c; ++r; }
         nnz += s.indices.size();
     }
+    if (T == 1) {  // one block: hand its buffers over without copying
+        out.indices = std::move(sinks[0].indices);
+        out.values = std::move(sinks[0].values);
+        return out;
+    }
     out.indices.reserve(nnz);
     out.values.reserve(nnz * width);
     for (auto& s : sinks) {

@@ -31,9 +31,12 @@ public:
 
     /// Evaluate Psi (and, if Grad, dPsi/dx_i) at x. Results: ids() (sorted),
     /// psi(), dpsi() (n x Dim). Throws InputError naming the point.
-    template <bool Grad>
+    /// Sorted: return the neighbours in increasing node order (CSR rows);
+    /// accumulating callers (SCNI) skip the sort.
+    template <bool Grad, bool Sorted = true>
     void eval(const double* x, Index point_id, const char* what) {
         gather<Grad>(x);
+        if constexpr (Sorted) sort_neighbours();
         if (nbr_.empty())
             throw InputError(describe_point(what, point_id, x, Dim) +
                              " lies outside every nodal support: enlarge the supports (dilation d) "
@@ -42,15 +45,28 @@ public:
         Mat Mk[Dim];
         if constexpr (Grad)
             for (int k = 0; k < Dim; ++k) Mk[k].setZero();
+        constexpr bool linear = NB == Dim + 1;
         for (const auto& q : nbr_) {
             const Vec H = basis(q.xi);
             M.noalias() += (q.phi * H) * H.transpose();
             if constexpr (Grad) {
                 for (int k = 0; k < Dim; ++k) {
-                    const Vec Hk = basis_derivative(q.xi, k);
-                    const Mat HHk = (q.phi * Hk) * H.transpose();
-                    Mk[k].noalias() += HHk + HHk.transpose() + (q.dphi[k] * H) * H.transpose();
+                    if constexpr (!linear) {
+                        const Vec Hk = basis_derivative(q.xi, k);
+                        const Mat HHk = (q.phi * Hk) * H.transpose();
+                        Mk[k].noalias() += HHk + HHk.transpose();
+                    }
+                    Mk[k].noalias() += (q.dphi[k] * H) * H.transpose();
                 }
+            }
+        }
+        if constexpr (Grad && linear) {
+            // Linear basis: H_,k = e_{k+1} / h_k is constant, so
+            // sum_I Phi (H_,k H^T + H H_,k^T) = (e_{k+1} m0^T + m0 e_{k+1}^T) / h_k
+            // with m0 = sum_I Phi H = M e_0: no per-neighbour work.
+            for (int k = 0; k < Dim; ++k) {
+                Mk[k].row(1 + k) += M.col(0).transpose() * inv_h_[k];
+                Mk[k].col(1 + k) += M.col(0) * inv_h_[k];
             }
         }
         Eigen::LLT<Mat> llt(M);
@@ -81,9 +97,10 @@ public:
             ids_[j] = q.id;
             psi_[j] = bH * q.phi;
             if constexpr (Grad)
-                for (int k = 0; k < Dim; ++k)
-                    dpsi_[j * Dim + k] = bk[k].dot(H) * q.phi + b.dot(basis_derivative(q.xi, k)) * q.phi +
-                                         bH * q.dphi[k];
+                for (int k = 0; k < Dim; ++k) {
+                    const double bHk = linear ? b[1 + k] * inv_h_[k] : b.dot(basis_derivative(q.xi, k));
+                    dpsi_[j * Dim + k] = (bk[k].dot(H) + bHk) * q.phi + bH * q.dphi[k];
+                }
         }
     }
 
@@ -125,7 +142,18 @@ private:
             q.phi = box ? box_kernel<Dim>(kind, dx, a, g) : radial_kernel<Dim>(kind, dx, a[0], g);
             if (q.phi > 0.0) nbr_.push_back(q);
         });
-        std::sort(nbr_.begin(), nbr_.end(), [](const Neighbour& u, const Neighbour& v) { return u.id < v.id; });
+    }
+
+    // Bins are visited in a fixed order and hold their nodes in increasing
+    // order, so the list is nearly sorted: insertion sort is about linear.
+    void sort_neighbours() {
+        for (std::size_t i = 1; i < nbr_.size(); ++i) {
+            if (nbr_[i - 1].id < nbr_[i].id) continue;
+            Neighbour t = nbr_[i];
+            std::size_t j = i;
+            while (j > 0 && nbr_[j - 1].id > t.id) { nbr_[j] = nbr_[j - 1]; --j; }
+            nbr_[j] = t;
+        }
     }
 
     static Vec basis(const double* xi) {
