@@ -96,10 +96,14 @@ def _reference_ratio(nodeset, params, points, box):
 
 
 def _scni_pairs(rk, cells):
-    """Node-neighbour pairs the SCNI integration evaluates (interior face points count twice)."""
+    """(pairs once per face point, pairs evaluated): the C++ SCNI caches Psi per block
+    of 2048 consecutive cells (scni.cpp kBlock), so an interior face point whose two
+    cells fall in different blocks is evaluated twice (single thread)."""
     psi = rk.shape_functions(cells.points, gradients=False).psi
     per_point = np.diff(psi.indptr)
-    return int(per_point.sum() + per_point[cells.neighbour >= 0].sum())
+    nb = cells.neighbour
+    twice = (nb >= 0) & (cells.owner // 2048 != nb // 2048)
+    return int(per_point.sum()), int(per_point.sum() + per_point[twice].sum())
 
 
 def voxel(quick: bool) -> dict:
@@ -121,7 +125,7 @@ def voxel(quick: bool) -> dict:
     sg = mf.smoothed_gradients(rk, cells)
     t_scni = time.perf_counter() - t0
     rss_cpp = _rss_mb()
-    scni_pairs = _scni_pairs(rk, cells)
+    scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
     total = t_build + t_sf + t_cells + t_scni
     nref = (6, 6, 6) if quick else (20, 20, 20)
     ref_ns = mf.grid_nodes(nref, s)
@@ -131,16 +135,19 @@ def voxel(quick: bool) -> dict:
         "nodes": ns.n_nodes, "face_points": int(cells.weights.size),
         "time_build_s": t_build, "time_shape_functions_s": t_sf, "time_box_cells_s": t_cells,
         "time_scni_s": t_scni, "time_total_s": total,
-        "shape_function_pairs": int(sf.psi.nnz), "scni_pairs": scni_pairs,
+        "shape_function_pairs": int(sf.psi.nnz), "scni_face_point_pairs": scni_pairs,
+        "scni_pairs_evaluated": scni_evaluated,
         "shape_function_pairs_per_s_per_core": sf.psi.nnz / t_sf,
-        "scni_pairs_per_s_per_core": scni_pairs / t_scni,
+        "scni_face_point_pairs_per_s_per_core": scni_pairs / t_scni,
+        "scni_evaluated_pairs_per_s_per_core": scni_evaluated / t_scni,
         "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
         "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
         "output_bytes_per_node": out_bytes / ns.n_nodes,
     })
     return {"figures": figures, "ratios": {"shape_functions_cpp_vs_numpy_per_pair": ratio},
-            "notes": "goal 1e7 pairs/s/core; SCNI evaluates Psi at each interior face point once per adjacent "
-                     "cell (2x); CSR with int64 indices: Psi+grad 40 B/pair, b~ 32 B/entry"}
+            "notes": "goal 1e7 pairs/s/core; pairs = (evaluation point, covering node); SCNI rate per face-point "
+                     "pair (each face point counted once) and per evaluated pair (block-boundary faces twice); "
+                     "CSR with int64 indices: Psi+grad 40 B/pair, b~ 32 B/entry"}
 
 
 def scattered(quick: bool) -> dict:
@@ -165,7 +172,7 @@ def scattered(quick: bool) -> dict:
     sg = mf.smoothed_gradients(rk, cells)
     t_scni = time.perf_counter() - t0
     rss_cpp = _rss_mb()
-    scni_pairs = _scni_pairs(rk, cells)
+    scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
     total = t_build + t_sf + t_cells + t_scni
     xr = rng.uniform(0.0, 1.0, size=(300 if quick else 5000, dim))
     ref_ns = mf.scattered_nodes(xr, dilation=d)
@@ -174,9 +181,11 @@ def scattered(quick: bool) -> dict:
         "nodes": n, "dilation": d, "k": 2 * dim, "face_points": int(cells.weights.size), "n_gauss": 1,
         "time_supports_and_grid_s": t_build, "time_shape_functions_s": t_sf, "time_voronoi_cells_s": t_cells,
         "time_scni_s": t_scni, "time_total_s": total,
-        "shape_function_pairs": int(sf.psi.nnz), "scni_pairs": scni_pairs,
+        "shape_function_pairs": int(sf.psi.nnz), "scni_face_point_pairs": scni_pairs,
+        "scni_pairs_evaluated": scni_evaluated,
         "shape_function_pairs_per_s_per_core": sf.psi.nnz / t_sf,
-        "scni_pairs_per_s_per_core": scni_pairs / t_scni,
+        "scni_face_point_pairs_per_s_per_core": scni_pairs / t_scni,
+        "scni_evaluated_pairs_per_s_per_core": scni_evaluated / t_scni,
         "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
         "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
     })

@@ -92,7 +92,7 @@ def test_shape_functions_form_a_partition_of_unity_with_csr_layout(rng):
     assert (sf.grad[0].indptr == sf.psi.indptr).all()
     # Interior points of a d = 1.5 box grid see 3 or 4 nodes per direction.
     assert 8 <= np.diff(sf.psi.indptr).min() and np.diff(sf.psi.indptr).max() <= 64
-    only = rk.shape_functions(sf.psi[:0].shape and rng.uniform(0, 1, (5, 3)), gradients=False)
+    only = rk.shape_functions(rng.uniform(0, 1, (5, 3)), gradients=False)
     assert only.grad == []
 
 

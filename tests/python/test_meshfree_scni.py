@@ -142,3 +142,14 @@ def test_cells_must_match_the_nodes():
         smoothed_gradients(RKApproximation(nodes), other)
     with pytest.raises(InputError, match="box cells need grid nodes"):
         box_cells(scattered_nodes(np.random.default_rng(1).uniform(size=(20, 2))))
+
+
+def test_results_do_not_depend_on_the_thread_count(rng):
+    nodes = grid_nodes((30, 12), 0.1)
+    rk = RKApproximation(nodes)
+    cells = box_cells(nodes)
+    one, two = smoothed_gradients(rk, cells, threads=1), smoothed_gradients(rk, cells, threads=2)
+    for a, b in zip(one.grad, two.grad):
+        assert (a != b).nnz == 0
+    p = rng.uniform(0, 1.1, size=(500, 2))
+    assert (rk.shape_functions(p, threads=1).psi != rk.shape_functions(p, threads=2).psi).nnz == 0

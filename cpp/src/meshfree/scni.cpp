@@ -170,16 +170,51 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
     detail::dispatch(rk, [&](auto tag) {
         using E = typename decltype(tag)::type;
         constexpr int D = decltype(E::dim_tag())::value;
+        // Cells are processed in blocks of kBlock consecutive cells: Psi is
+        // evaluated once per face point of the block and reused by both cells
+        // of an interior face when they fall in the same block (on grids in C
+        // order most do), instead of once per adjacent cell.
+        constexpr Index kBlock = 2048;
         auto make = [&] {
             struct Worker {
                 E ev;
-                std::vector<std::int32_t> slot;
+                std::vector<std::int32_t> slot;   // node -> accumulator slot of the current cell
                 std::vector<Index> touched;
                 std::vector<double> acc;
+                std::vector<std::int32_t> local;  // face point -> cache entry of the current block
+                std::vector<Index> cached;
+                std::vector<std::int64_t> cptr;
+                std::vector<Index> cid;
+                std::vector<double> cpsi;
+                Index block = -1;
                 const CellFaces* f;
                 const std::vector<std::int64_t>* start;
                 const std::vector<std::int64_t>* entry;
+
+                void load_block(Index b) {
+                    for (Index q : cached) local[q] = -1;
+                    cached.clear();
+                    cptr.assign(1, 0);
+                    cid.clear();
+                    cpsi.clear();
+                    const Index L1 = std::min<Index>((b + 1) * kBlock, f->n_cells);
+                    for (Index L = b * kBlock; L < L1; ++L)
+                        for (std::int64_t e = (*start)[L]; e < (*start)[L + 1]; ++e) {
+                            const std::int64_t code = (*entry)[e];
+                            const Index q = code >= 0 ? code : -code - 1;
+                            if (local[q] >= 0) continue;
+                            local[q] = static_cast<std::int32_t>(cached.size());
+                            cached.push_back(q);
+                            ev.template eval<false, false>(&f->points[q * D], q, "face point");
+                            cid.insert(cid.end(), ev.ids().begin(), ev.ids().end());
+                            cpsi.insert(cpsi.end(), ev.psi().begin(), ev.psi().end());
+                            cptr.push_back(static_cast<std::int64_t>(cid.size()));
+                        }
+                    block = b;
+                }
+
                 void operator()(Index L, RowSink& sink) {
+                    if (L / kBlock != block) load_block(L / kBlock);
                     touched.clear();
                     acc.clear();
                     const double inv_v = 1.0 / f->volumes[L];
@@ -187,16 +222,16 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                         const std::int64_t code = (*entry)[e];
                         const Index q = code >= 0 ? code : -code - 1;
                         const double s = (code >= 0 ? 1.0 : -1.0) * f->weights[q] * inv_v;
-                        ev.template eval<false, false>(&f->points[q * D], q, "face point");
                         const double* nq = &f->normals[q * D];
-                        for (std::size_t j = 0; j < ev.ids().size(); ++j) {
-                            const Index I = ev.ids()[j];
+                        const std::int32_t c0 = local[q];
+                        for (std::int64_t j = cptr[c0]; j < cptr[c0 + 1]; ++j) {
+                            const Index I = cid[j];
                             if (slot[I] < 0) {
                                 slot[I] = static_cast<std::int32_t>(touched.size());
                                 touched.push_back(I);
                                 acc.resize(acc.size() + D, 0.0);
                             }
-                            const double c = s * ev.psi()[j];
+                            const double c = s * cpsi[j];
                             double* a = &acc[static_cast<std::size_t>(slot[I]) * D];
                             for (int i = 0; i < D; ++i) a[i] += c * nq[i];
                         }
@@ -207,7 +242,9 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                     for (Index I : touched) slot[I] = -1;
                 }
             };
-            return Worker{E(rk), std::vector<std::int32_t>(rk.n_nodes(), -1), {}, {}, &f, &start, &entry};
+            Worker w{E(rk), std::vector<std::int32_t>(rk.n_nodes(), -1), {}, {},
+                     std::vector<std::int32_t>(f.weights.size(), -1), {}, {}, {}, {}, -1, &f, &start, &entry};
+            return w;
         };
         out = build_csr_rows(f.n_cells, rk.n_nodes(), D, threads, make);
     });

@@ -51,7 +51,7 @@ void clip(Poly2& P, const V2& n, double c, std::int64_t tag, double eps) {
         const bool pin = d[k] <= eps, qin = d[l] <= eps;
         if (pin) {
             out.v.push_back(P.v[k]);
-            out.tag.push_back(qin ? P.tag[k] : P.tag[k]);
+            out.tag.push_back(P.tag[k]);  // edge k (or its part up to the cut) keeps its tag
         }
         if (pin != qin) {
             const double t = std::clamp(d[k] / (d[k] - d[l]), 0.0, 1.0);
@@ -214,7 +214,7 @@ struct Emitter {
 };
 
 // The box with corners c (ordered as in build_domain), faces tagged kBoxTag + f.
-Poly3 far_box(const V3 (&c)[8], bool) {
+Poly3 far_box(const V3 (&c)[8]) {
     static const int f[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4}, {2, 3, 7, 6}, {1, 2, 6, 5}, {0, 4, 7, 3}};
     std::vector<std::vector<std::int64_t>> corner(8);
     for (int q = 0; q < 6; ++q)
@@ -331,7 +331,7 @@ Domain build_domain(const VoronoiInput& in, double extent) {
             Poly3 p;
             const V3 c[8] = {V3(-R, -R, -R), V3(R, -R, -R), V3(R, R, -R), V3(-R, R, -R),
                              V3(-R, -R, R),  V3(R, -R, R),  V3(R, R, R),  V3(-R, R, R)};
-            p = far_box(c, true);
+            p = far_box(c);
             for (auto q = D.ptr[k]; q < D.ptr[k + 1]; ++q)
                 clip(p, V3(D.n[q * 3], D.n[q * 3 + 1], D.n[q * 3 + 2]), D.c[q], plane_tag(q), D.eps);
             if (p.empty()) throw InputError("domain: piece " + std::to_string(k) + " is empty");
@@ -495,7 +495,7 @@ struct CellBuilder {
             const V3 c[8] = {V3(lo.x(), lo.y(), lo.z()), V3(hi.x(), lo.y(), lo.z()), V3(hi.x(), hi.y(), lo.z()),
                              V3(lo.x(), hi.y(), lo.z()), V3(lo.x(), lo.y(), hi.z()), V3(hi.x(), lo.y(), hi.z()),
                              V3(hi.x(), hi.y(), hi.z()), V3(lo.x(), hi.y(), hi.z())};
-            all = far_box(c, true);
+            all = far_box(c);
             for (const auto& [r2, J] : nb) {
                 const V3 xJ(in.nodes[J * 3], in.nodes[J * 3 + 1], in.nodes[J * 3 + 2]);
                 clip(all, xJ - xL, (xJ - xL).dot(0.5 * (xL + xJ)), J, D.eps);
