@@ -1,4 +1,4 @@
-// Uniform bin grid for bounded-support neighbour queries; see neighbors.hpp.
+// Uniform bin grids for bounded-support neighbour queries; see neighbors.hpp.
 #include "myoscale/meshfree/neighbors.hpp"
 
 #include <limits>
@@ -7,16 +7,42 @@
 
 namespace myoscale::meshfree {
 
-NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const std::array<double, 3>& reach)
-    : dim_(dim), reach_(reach) {
+NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const double* reach) : dim_(dim) {
     if (n > std::numeric_limits<std::int32_t>::max())
         throw InputError("meshfree: more than 2^31 - 1 nodes are not supported");
+    // Support classes: class c holds nodes whose largest normalised reach
+    // max_i a_Ii / amax_i lies in (1.5^-(c+1), 1.5^-c]; at most 8 classes.
+    std::array<double, 3> amax{{0.0, 0.0, 0.0}};
+    for (Index k = 0; k < n; ++k)
+        for (int i = 0; i < dim; ++i) amax[i] = std::max(amax[i], reach[k * dim + i]);
+    constexpr int kClasses = 8;
+    std::vector<std::vector<Index>> members(kClasses);
+    for (Index k = 0; k < n; ++k) {
+        double key = 0.0;
+        for (int i = 0; i < dim; ++i) key = std::max(key, reach[k * dim + i] / amax[i]);
+        const int c = std::min(kClasses - 1, static_cast<int>(std::floor(-std::log(key) / std::log(1.5))));
+        members[std::max(0, c)].push_back(k);
+    }
+    for (const auto& m : members) {
+        if (m.empty()) continue;
+        std::array<double, 3> r{{0.0, 0.0, 0.0}};
+        for (Index k : m)
+            for (int i = 0; i < dim; ++i) r[i] = std::max(r[i], reach[k * dim + i]);
+        levels_.push_back(build_level(nodes, m, dim, r));
+    }
+}
+
+NodeGrid::Level NodeGrid::build_level(const double* nodes, const std::vector<Index>& members, int dim,
+                                      const std::array<double, 3>& reach) {
+    Level g;
+    g.reach = reach;
+    const Index n = static_cast<Index>(members.size());
     std::array<double, 3> lo{}, hi{};
     for (int i = 0; i < dim; ++i) {
         lo[i] = std::numeric_limits<double>::infinity();
         hi[i] = -lo[i];
     }
-    for (Index k = 0; k < n; ++k)
+    for (Index k : members)
         for (int i = 0; i < dim; ++i) {
             lo[i] = std::min(lo[i], nodes[k * dim + i]);
             hi[i] = std::max(hi[i], nodes[k * dim + i]);
@@ -28,28 +54,30 @@ NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const std::array<doubl
     for (int attempt = 0; attempt < 64; ++attempt) {
         double total = 1.0;
         for (int i = 0; i < dim; ++i) {
-            h_[i] = std::max(reach[i] * scale, 1e-300);
-            nb_[i] = std::max<Index>(1, static_cast<Index>(std::floor((hi[i] - lo[i]) / h_[i])) + 1);
-            total *= static_cast<double>(nb_[i]);
+            g.h[i] = std::max(reach[i] * scale, 1e-300);
+            g.nb[i] = std::max<Index>(1, static_cast<Index>(std::floor((hi[i] - lo[i]) / g.h[i])) + 1);
+            total *= static_cast<double>(g.nb[i]);
         }
         if (total <= 4.0 * static_cast<double>(n) + 64.0) break;
         scale *= 1.5;
     }
-    for (int i = 0; i < dim; ++i) origin_[i] = lo[i];
-    const Index nbins = nb_[0] * nb_[1] * nb_[2];
-    start_.assign(nbins + 1, 0);
+    for (int i = 0; i < dim; ++i) g.origin[i] = lo[i];
+    const Index nbins = g.nb[0] * g.nb[1] * g.nb[2];
+    g.start.assign(nbins + 1, 0);
     std::vector<Index> bin(n);
-    for (Index k = 0; k < n; ++k) {
+    for (Index m = 0; m < n; ++m) {
+        const Index k = members[m];
         Index c[3] = {0, 0, 0};
         for (int i = 0; i < dim; ++i)
-            c[i] = std::min<Index>(nb_[i] - 1, static_cast<Index>((nodes[k * dim + i] - origin_[i]) / h_[i]));
-        bin[k] = (c[0] * nb_[1] + c[1]) * nb_[2] + c[2];
-        ++start_[bin[k] + 1];
+            c[i] = std::min<Index>(g.nb[i] - 1, static_cast<Index>((nodes[k * dim + i] - g.origin[i]) / g.h[i]));
+        bin[m] = (c[0] * g.nb[1] + c[1]) * g.nb[2] + c[2];
+        ++g.start[bin[m] + 1];
     }
-    for (Index b = 0; b < nbins; ++b) start_[b + 1] += start_[b];
-    ids_.resize(n);
-    std::vector<std::int64_t> fill(start_.begin(), start_.end() - 1);
-    for (Index k = 0; k < n; ++k) ids_[fill[bin[k]]++] = static_cast<std::int32_t>(k);
+    for (Index b = 0; b < nbins; ++b) g.start[b + 1] += g.start[b];
+    g.ids.resize(n);
+    std::vector<std::int64_t> fill(g.start.begin(), g.start.end() - 1);
+    for (Index m = 0; m < n; ++m) g.ids[fill[bin[m]]++] = static_cast<std::int32_t>(members[m]);
+    return g;
 }
 
 }  // namespace myoscale::meshfree

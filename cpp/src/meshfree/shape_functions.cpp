@@ -19,13 +19,10 @@ std::string describe_point(const char* what, Index id, const double* x, int dim)
 
 namespace {
 
-std::array<double, 3> max_reach(const double* support, Index n, int dim, SupportShape shape) {
-    std::array<double, 3> r{{0.0, 0.0, 0.0}};
+std::vector<double> node_reach(const double* support, Index n, int dim, SupportShape shape) {
+    std::vector<double> r(n * dim);
     for (Index I = 0; I < n; ++I)
-        for (int i = 0; i < dim; ++i) {
-            const double a = support[I * dim + (shape == SupportShape::Box ? i : 0)];
-            r[i] = std::max(r[i], a);
-        }
+        for (int i = 0; i < dim; ++i) r[I * dim + i] = support[I * dim + (shape == SupportShape::Box ? i : 0)];
     return r;
 }
 
@@ -53,8 +50,8 @@ ReproducingKernel::ReproducingKernel(const double* nodes, const double* support,
       p_(p),
       nodes_(checked(nodes, support, n, dim, p.support), nodes + n * dim),
       support_(support, support + n * dim),
-      reach_(max_reach(support, n, dim, p.support)),
-      grid_(nodes, n, dim, reach_) {
+      reach_(node_reach(support, n, dim, p.support)),
+      grid_(nodes, n, dim, reach_.data()) {
     if (!(p.rcond_min >= 0.0 && p.rcond_min < 1.0))
         throw InputError("rcond_min must lie in [0, 1), got " + format_number(p.rcond_min));
     for (int i = 0; i < dim; ++i) {

@@ -1,10 +1,15 @@
 // Neighbour search for bounded-support queries (SPEC.md §7.2: "which nodes
-// cover x"). A uniform cell grid ("bins") over the node positions: building
-// it is a counting sort, O(N); a query visits the bins within the largest
+// cover x"). Uniform cell grids ("bins") over the node positions: building
+// one is a counting sort, O(N); a query visits the bins within the largest
 // support around x, O(1) for a bounded node density, so evaluating shape
 // functions at P points costs O(N + P). The same structure serves voxel grids
 // and scattered nodes (whose support sizes come from a k-nearest-neighbour
 // query, done once with a k-d tree in Python: scipy.spatial.cKDTree).
+//
+// Scattered nodes have supports that vary by a factor 2-3; one grid searched
+// with the largest support would visit ~(a_max / a_mean)^dim times too many
+// candidates. Nodes are therefore split into classes of similar support size
+// (ratio <= 1.5 within a class), each with its own bin grid and search reach.
 #pragma once
 
 #include <algorithm>
@@ -19,38 +24,50 @@ namespace myoscale::meshfree {
 
 class NodeGrid {
 public:
-    /// nodes: n x dim row-major; reach: per-direction search half-width (the
-    /// largest support size a_i over all nodes).
-    NodeGrid(const double* nodes, Index n, int dim, const std::array<double, 3>& reach);
+    /// nodes: n x dim row-major; reach: n x dim, the search half-width of each
+    /// node per direction (its support size a_Ii).
+    NodeGrid(const double* nodes, Index n, int dim, const double* reach);
 
-    /// Call f(node) for every node whose bin lies within `reach` of x (a
-    /// superset of the nodes whose support covers x; the caller filters).
+    /// Call f(node) for every node whose bin lies within its class's reach of
+    /// x (a superset of the nodes whose support covers x; the caller filters).
     template <class F>
     void for_each_candidate(const double* x, F&& f) const {
-        Index lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-        for (int i = 0; i < dim_; ++i) {
-            const double a = (x[i] - reach_[i] - origin_[i]) / h_[i];
-            const double b = (x[i] + reach_[i] - origin_[i]) / h_[i];
-            if (!(b >= 0.0) || !(a < static_cast<double>(nb_[i]))) return;  // also rejects NaN
-            lo[i] = std::max<Index>(0, static_cast<Index>(std::floor(a)));
-            hi[i] = std::min<Index>(nb_[i] - 1, static_cast<Index>(std::floor(b)));
-        }
-        for (Index i0 = lo[0]; i0 <= hi[0]; ++i0)
-            for (Index i1 = lo[1]; i1 <= hi[1]; ++i1)
-                for (Index i2 = lo[2]; i2 <= hi[2]; ++i2) {
-                    const Index b = (i0 * nb_[1] + i1) * nb_[2] + i2;
-                    for (std::int64_t k = start_[b]; k < start_[b + 1]; ++k) f(static_cast<Index>(ids_[k]));
-                }
+        for (const Level& g : levels_) g.visit(dim_, x, f);
     }
 
-    Index n_bins() const { return static_cast<Index>(start_.size()) - 1; }
+    Index n_levels() const { return static_cast<Index>(levels_.size()); }
 
 private:
+    struct Level {
+        std::array<double, 3> origin{}, h{{1.0, 1.0, 1.0}}, reach{};
+        std::array<Index, 3> nb{{1, 1, 1}};
+        std::vector<std::int64_t> start;
+        std::vector<std::int32_t> ids;
+
+        template <class F>
+        void visit(int dim, const double* x, F& f) const {
+            Index lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+            for (int i = 0; i < dim; ++i) {
+                const double a = (x[i] - reach[i] - origin[i]) / h[i];
+                const double b = (x[i] + reach[i] - origin[i]) / h[i];
+                if (!(b >= 0.0) || !(a < static_cast<double>(nb[i]))) return;  // also rejects NaN
+                lo[i] = std::max<Index>(0, static_cast<Index>(std::floor(a)));
+                hi[i] = std::min<Index>(nb[i] - 1, static_cast<Index>(std::floor(b)));
+            }
+            for (Index i0 = lo[0]; i0 <= hi[0]; ++i0)
+                for (Index i1 = lo[1]; i1 <= hi[1]; ++i1)
+                    for (Index i2 = lo[2]; i2 <= hi[2]; ++i2) {
+                        const Index b = (i0 * nb[1] + i1) * nb[2] + i2;
+                        for (std::int64_t k = start[b]; k < start[b + 1]; ++k) f(static_cast<Index>(ids[k]));
+                    }
+        }
+    };
+
+    static Level build_level(const double* nodes, const std::vector<Index>& members, int dim,
+                             const std::array<double, 3>& reach);
+
     int dim_;
-    std::array<double, 3> origin_{}, h_{{1.0, 1.0, 1.0}}, reach_{};
-    std::array<Index, 3> nb_{{1, 1, 1}};
-    std::vector<std::int64_t> start_;
-    std::vector<std::int32_t> ids_;
+    std::vector<Level> levels_;
 };
 
 }  // namespace myoscale::meshfree

@@ -145,8 +145,13 @@ private:
     }
 
     // Bins are visited in a fixed order and hold their nodes in increasing
-    // order, so the list is nearly sorted: insertion sort is about linear.
+    // order, so with one support class the list is nearly sorted and
+    // insertion sort is about linear.
     void sort_neighbours() {
+        if (rk_.grid().n_levels() > 1) {  // one nearly sorted run per support class
+            std::sort(nbr_.begin(), nbr_.end(), [](const Neighbour& u, const Neighbour& v) { return u.id < v.id; });
+            return;
+        }
         for (std::size_t i = 1; i < nbr_.size(); ++i) {
             if (nbr_[i - 1].id < nbr_[i].id) continue;
             Neighbour t = nbr_[i];

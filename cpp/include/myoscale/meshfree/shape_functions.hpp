@@ -66,7 +66,8 @@ private:
     Index n_;
     RKParameters p_;
     std::vector<double> nodes_, support_;
-    std::array<double, 3> scale_{{1.0, 1.0, 1.0}}, reach_{{0.0, 0.0, 0.0}};
+    std::array<double, 3> scale_{{1.0, 1.0, 1.0}};
+    std::vector<double> reach_;  ///< n x dim search half-widths (support sizes per direction)
     NodeGrid grid_;
 };
 
