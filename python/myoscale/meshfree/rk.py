@@ -8,9 +8,14 @@ Support sizes (SPEC.md §7.1): ``a_i = d * s_i``, with ``s_i`` the nodal
 spacing in direction ``i`` and ``d`` the dilation (default 1.5; SPEC uses 1.65
 for the beam). For scattered nodes ``s`` is the distance from node I to its
 k-th nearest neighbour (default ``k = 2 * dim``: on a regular grid that is the
-grid spacing, so ``d`` keeps its grid meaning). Random nodes need a larger
-dilation than grids for the moment matrix to stay well conditioned at every
-point (``SCATTERED_DILATION`` = 2.5 is used by the tests for the linear basis).
+grid spacing, so ``d`` keeps its grid meaning). Random nodes have clusters
+and voids, so they need a larger dilation than grids for the moment matrix to
+stay well conditioned at every point: ``scattered_nodes`` defaults to
+``SCATTERED_DILATION`` = 2.5 (linear basis; the SCNI tests on random nodes
+with Voronoi cells use 3.0 because face points in a void at a domain corner
+need it; the quadratic basis needs 3.5 in 2D and 5 in 3D for 1e-12 RK-1).
+A point whose moment matrix is singular or ill-conditioned raises
+InputError naming the point and the remedy.
 """
 from __future__ import annotations
 
