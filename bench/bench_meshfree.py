@@ -22,6 +22,20 @@ from scipy.spatial import cKDTree
 import myoscale.meshfree as mf
 
 
+class _Clock:
+    """Wall and CPU time of a section. The C++ runs single-threaded, so CPU
+    time is core time: it stays meaningful on a shared, oversubscribed machine
+    where wall time is inflated by other processes."""
+
+    def __enter__(self):
+        self.w, self.c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc):
+        self.wall = time.perf_counter() - self.w
+        self.cpu = time.process_time() - self.c
+
+
 def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -81,18 +95,17 @@ def numpy_shape_functions(nodes, support, points, box=True):
 
 
 def _reference_ratio(nodeset, params, points, box):
+    """C++ vs NumPy shape functions (values and gradients) on the same nodes and points."""
     rk = mf.RKApproximation(nodeset, params)
-    t0 = time.perf_counter()
-    sf = rk.shape_functions(points)
-    t_cpp = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    pi, ni, psi, grad = numpy_shape_functions(nodeset.nodes, nodeset.support, points, box)
-    t_np = time.perf_counter() - t0
+    with _Clock() as t_cpp:
+        sf = rk.shape_functions(points)
+    with _Clock() as t_np:
+        pi, ni, psi, grad = numpy_shape_functions(nodeset.nodes, nodeset.support, points, box)
     diff = float(max(np.abs(sf.psi[pi, ni].A1 - psi).max(),
                      max(np.abs(sf.grad[k][pi, ni].A1 - grad[:, k]).max() for k in range(points.shape[1]))))
     pairs = sf.psi.nnz
-    return {"ref_nodes": nodeset.n_nodes, "ref_pairs": pairs, "ref_cpp_pairs_per_s": pairs / t_cpp,
-            "ref_numpy_pairs_per_s": pairs / t_np, "ref_max_abs_psi_diff": diff}, (pairs / t_cpp) / (pairs / t_np)
+    return {"ref_nodes": nodeset.n_nodes, "ref_pairs": pairs, "ref_cpp_pairs_per_cpu_s": pairs / t_cpp.cpu,
+            "ref_numpy_pairs_per_cpu_s": pairs / t_np.cpu, "ref_max_abs_psi_or_grad_diff": diff}, t_np.cpu / t_cpp.cpu
 
 
 def _scni_pairs(rk, cells):
@@ -106,48 +119,57 @@ def _scni_pairs(rk, cells):
     return int(per_point.sum()), int(per_point.sum() + per_point[twice].sum())
 
 
+def _figures(n_nodes, clocks, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp):
+    cpu = {k: v.cpu for k, v in clocks.items()}
+    total = sum(cpu.values())
+    f = {"nodes": n_nodes, "face_points": int(cells.weights.size)}
+    f.update({f"cpu_{k}_s": v for k, v in cpu.items()})
+    f.update({f"wall_{k}_s": v.wall for k, v in clocks.items()})
+    f.update({
+        "cpu_total_s": total,
+        "shape_function_pairs": int(sf.psi.nnz), "scni_face_point_pairs": scni_pairs,
+        "scni_pairs_evaluated": scni_evaluated,
+        "shape_function_pairs_per_s_per_core": sf.psi.nnz / cpu["shape_functions"],
+        "scni_face_point_pairs_per_s_per_core": scni_pairs / cpu["scni"],
+        "scni_evaluated_pairs_per_s_per_core": scni_evaluated / cpu["scni"],
+        "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
+        "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
+        "rss_bytes_per_node": (rss_cpp - rss0) * 1024**2 / n_nodes,
+        "output_bytes_per_node": (sf.psi.nnz * (8 + 8 * (1 + cells.dim))) / n_nodes,
+    })
+    return f
+
+
+NOTES = ("goal 1e7 pairs/s/core; pairs = (evaluation point, covering node); rates use CPU time of the "
+         "single-threaded C++ (wall times also listed; the machine is shared); SCNI rate per face-point pair "
+         "(each face point once) and per evaluated pair (faces between cells of different 2048-cell blocks "
+         "twice); CSR with int64 indices: Psi + grad 40 B per pair in 3D")
+
+
 def voxel(quick: bool) -> dict:
     n = (10, 10, 10) if quick else (47, 46, 46)  # 99 452 nodes
     s = 0.1  # cm
     params = mf.RKParameters()  # cubic, box, linear, d = 1.5
     rss0 = _rss_mb()
-    t0 = time.perf_counter()
-    ns = mf.grid_nodes(n, s, dilation=params.dilation)
-    rk = mf.RKApproximation(ns, params)
-    t_build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sf = rk.shape_functions(ns.nodes)
-    t_sf = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    cells = mf.box_cells(ns)
-    t_cells = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sg = mf.smoothed_gradients(rk, cells)
-    t_scni = time.perf_counter() - t0
+    clk = {}
+    with _Clock() as clk["build"]:
+        ns = mf.grid_nodes(n, s, dilation=params.dilation)
+        rk = mf.RKApproximation(ns, params)
+    with _Clock() as clk["shape_functions"]:
+        sf = rk.shape_functions(ns.nodes)
+    with _Clock() as clk["cells"]:
+        cells = mf.box_cells(ns)
+    with _Clock() as clk["scni"]:
+        mf.smoothed_gradients(rk, cells)
     rss_cpp = _rss_mb()
     scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
-    total = t_build + t_sf + t_cells + t_scni
+    figures = _figures(ns.n_nodes, clk, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp)
     nref = (6, 6, 6) if quick else (20, 20, 20)
     ref_ns = mf.grid_nodes(nref, s)
-    figures, ratio = _reference_ratio(ref_ns, params, ref_ns.nodes, box=True)
-    out_bytes = sf.psi.nnz * (8 + 8 * 4) + sg.grad[0].nnz * (8 + 8 * 3)
-    figures.update({
-        "nodes": ns.n_nodes, "face_points": int(cells.weights.size),
-        "time_build_s": t_build, "time_shape_functions_s": t_sf, "time_box_cells_s": t_cells,
-        "time_scni_s": t_scni, "time_total_s": total,
-        "shape_function_pairs": int(sf.psi.nnz), "scni_face_point_pairs": scni_pairs,
-        "scni_pairs_evaluated": scni_evaluated,
-        "shape_function_pairs_per_s_per_core": sf.psi.nnz / t_sf,
-        "scni_face_point_pairs_per_s_per_core": scni_pairs / t_scni,
-        "scni_evaluated_pairs_per_s_per_core": scni_evaluated / t_scni,
-        "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
-        "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
-        "output_bytes_per_node": out_bytes / ns.n_nodes,
-    })
+    ref, ratio = _reference_ratio(ref_ns, params, ref_ns.nodes, box=True)
+    figures.update(ref)
     return {"figures": figures, "ratios": {"shape_functions_cpp_vs_numpy_per_pair": ratio},
-            "notes": "goal 1e7 pairs/s/core; pairs = (evaluation point, covering node); SCNI rate per face-point "
-                     "pair (each face point counted once) and per evaluated pair (block-boundary faces twice); "
-                     "CSR with int64 indices: Psi+grad 40 B/pair, b~ 32 B/entry"}
+            "notes": "voxel block, d = 1.5 box cubic linear, 2x2 Gauss per box face; " + NOTES}
 
 
 def scattered(quick: bool) -> dict:
@@ -158,40 +180,27 @@ def scattered(quick: bool) -> dict:
     d = 2.0
     params = mf.RKParameters(support="radial")
     rss0 = _rss_mb()
-    t0 = time.perf_counter()
-    ns = mf.scattered_nodes(x, dilation=d)
-    rk = mf.RKApproximation(ns, params)
-    t_build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sf = rk.shape_functions(ns.nodes)
-    t_sf = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    cells = mf.voronoi_cells(x, mf.PolytopeDomain.box([0.0] * dim, [1.0] * dim), n_gauss=1)
-    t_cells = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sg = mf.smoothed_gradients(rk, cells)
-    t_scni = time.perf_counter() - t0
+    clk = {}
+    with _Clock() as clk["build"]:
+        ns = mf.scattered_nodes(x, dilation=d)
+        rk = mf.RKApproximation(ns, params)
+    with _Clock() as clk["shape_functions"]:
+        sf = rk.shape_functions(ns.nodes)
+    with _Clock() as clk["cells"]:
+        cells = mf.voronoi_cells(x, mf.PolytopeDomain.box([0.0] * dim, [1.0] * dim), n_gauss=1)
+    with _Clock() as clk["scni"]:
+        mf.smoothed_gradients(rk, cells)
     rss_cpp = _rss_mb()
     scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
-    total = t_build + t_sf + t_cells + t_scni
+    figures = _figures(n, clk, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp)
     xr = rng.uniform(0.0, 1.0, size=(300 if quick else 5000, dim))
     ref_ns = mf.scattered_nodes(xr, dilation=d)
-    figures, ratio = _reference_ratio(ref_ns, params, ref_ns.nodes, box=False)
-    figures.update({
-        "nodes": n, "dilation": d, "k": 2 * dim, "face_points": int(cells.weights.size), "n_gauss": 1,
-        "time_supports_and_grid_s": t_build, "time_shape_functions_s": t_sf, "time_voronoi_cells_s": t_cells,
-        "time_scni_s": t_scni, "time_total_s": total,
-        "shape_function_pairs": int(sf.psi.nnz), "scni_face_point_pairs": scni_pairs,
-        "scni_pairs_evaluated": scni_evaluated,
-        "shape_function_pairs_per_s_per_core": sf.psi.nnz / t_sf,
-        "scni_face_point_pairs_per_s_per_core": scni_pairs / t_scni,
-        "scni_evaluated_pairs_per_s_per_core": scni_evaluated / t_scni,
-        "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
-        "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
-    })
+    ref, ratio = _reference_ratio(ref_ns, params, ref_ns.nodes, box=False)
+    figures.update(ref)
+    figures.update({"dilation": d, "k": 2 * dim, "n_gauss": 1})
     return {"figures": figures, "ratios": {"shape_functions_cpp_vs_numpy_per_pair": ratio},
-            "notes": "3D random nodes in the unit cube, radial cubic supports d = 2 (k = 6), Voronoi cells from "
-                     "Qhull neighbours clipped in C++, 1 point per face triangle"}
+            "notes": "3D random nodes in the unit cube, radial cubic supports a = 2 r_6, Voronoi cells from Qhull "
+                     "neighbours clipped in C++ (cells time includes Qhull), 1 point per face triangle; " + NOTES}
 
 
 BENCHMARKS = {"meshfree_voxel": voxel, "meshfree_scattered": scattered}
