@@ -1,0 +1,206 @@
+"""Meshfree core (SPEC.md §7): RK shape functions + SCNI smoothed gradients.
+
+meshfree_voxel:     a ~10^5-node voxel block (d = 1.5, box supports, linear
+                    basis, cubic kernel, 2x2 Gauss points per box face).
+meshfree_scattered: random nodes with clipped Voronoi cells (Qhull neighbours,
+                    C++ clipping), radial supports a_I = d r_k (k = 2 dim).
+
+Both compare the C++ shape-function construction against a vectorized
+NumPy/SciPy implementation of the same algorithm (cKDTree neighbours, batched
+moment matrices, numpy.linalg.solve) on a smaller node set, as a ratio of
+node-neighbour pairs per second (> 1: C++ faster). Single thread (threads=1),
+so pairs/s is per core.
+"""
+from __future__ import annotations
+
+import resource
+import time
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+import myoscale.meshfree as mf
+
+
+class _Clock:
+    """Wall and CPU time of a section. The C++ runs single-threaded, so CPU
+    time is core time: it stays meaningful on a shared, oversubscribed machine
+    where wall time is inflated by other processes."""
+
+    def __enter__(self):
+        self.w, self.c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc):
+        self.wall = time.perf_counter() - self.w
+        self.cpu = time.process_time() - self.c
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _cubic(z):
+    return np.where(z <= 0.5, 2 / 3 - 4 * z**2 + 4 * z**3, np.where(z <= 1, 4 / 3 * (1 - z) ** 3, 0.0)), \
+        np.where(z <= 0.5, -8 * z + 12 * z**2, np.where(z <= 1, -4 * (1 - z) ** 2, 0.0))
+
+
+def numpy_shape_functions(nodes, support, points, box=True):
+    """Reference: the same RK construction (SPEC.md §7.2), vectorized over pairs."""
+    P, dim = points.shape
+    amax = support.max(axis=0)
+    tree = cKDTree(nodes)
+    lists = tree.query_ball_point(points, r=float(amax.max()), p=np.inf if box else 2)
+    counts = np.fromiter((len(l) for l in lists), dtype=np.int64, count=P)
+    pi = np.repeat(np.arange(P), counts)
+    ni = np.concatenate([np.asarray(l, dtype=np.int64) for l in lists])
+    dx = points[pi] - nodes[ni]
+    a = support[ni]
+    if box:
+        keep = np.all(np.abs(dx) < a, axis=1)
+    else:
+        keep = np.linalg.norm(dx, axis=1) < a[:, 0]
+    pi, ni, dx, a = pi[keep], ni[keep], dx[keep], a[keep]
+    h = support.mean(axis=0)
+    if box:
+        phi_i, dphi_i = _cubic(np.abs(dx) / a)
+        dphi_i = dphi_i * np.sign(dx) / a
+        phi = np.prod(phi_i, axis=1)
+        dphi = np.stack([dphi_i[:, k] * np.prod(np.delete(phi_i, k, axis=1), axis=1) for k in range(dim)], axis=1)
+    else:
+        r = np.linalg.norm(dx, axis=1)
+        p0, d0 = _cubic(r / a[:, 0])
+        phi = p0
+        dphi = (d0 / (a[:, 0] * np.maximum(r, 1e-300)))[:, None] * dx
+    H = np.concatenate([np.ones((len(pi), 1)), dx / h], axis=1)
+    nb = dim + 1
+    M = np.zeros((P, nb, nb))
+    np.add.at(M, pi, phi[:, None, None] * H[:, :, None] * H[:, None, :])
+    Hk = [np.eye(nb)[1 + k] / h[k] for k in range(dim)]
+    Mk = []
+    for k in range(dim):
+        HHk = phi[:, None, None] * Hk[k][None, :, None] * H[:, None, :]
+        t = np.zeros((P, nb, nb))
+        np.add.at(t, pi, HHk + HHk.transpose(0, 2, 1) + dphi[:, k, None, None] * H[:, :, None] * H[:, None, :])
+        Mk.append(t)
+    e0 = np.zeros((P, nb, 1))
+    e0[:, 0] = 1.0
+    b = np.linalg.solve(M, e0)[:, :, 0]
+    bk = [-np.linalg.solve(M, (Mk[k] @ b[:, :, None]))[:, :, 0] for k in range(dim)]
+    bH = np.einsum("pi,pi->p", b[pi], H)
+    psi = bH * phi
+    grad = np.stack([np.einsum("pi,pi->p", bk[k][pi], H) * phi + b[pi][:, 1 + k] / h[k] * phi + bH * dphi[:, k]
+                     for k in range(dim)], axis=1)
+    return pi, ni, psi, grad
+
+
+def _reference_ratio(nodeset, params, points, box):
+    """C++ vs NumPy shape functions (values and gradients) on the same nodes and points."""
+    rk = mf.RKApproximation(nodeset, params)
+    with _Clock() as t_cpp:
+        sf = rk.shape_functions(points)
+    with _Clock() as t_np:
+        pi, ni, psi, grad = numpy_shape_functions(nodeset.nodes, nodeset.support, points, box)
+    diff = float(max(np.abs(sf.psi[pi, ni].A1 - psi).max(),
+                     max(np.abs(sf.grad[k][pi, ni].A1 - grad[:, k]).max() for k in range(points.shape[1]))))
+    pairs = sf.psi.nnz
+    return {"ref_nodes": nodeset.n_nodes, "ref_pairs": pairs, "ref_cpp_pairs_per_cpu_s": pairs / t_cpp.cpu,
+            "ref_numpy_pairs_per_cpu_s": pairs / t_np.cpu, "ref_max_abs_psi_or_grad_diff": diff}, t_np.cpu / t_cpp.cpu
+
+
+def _scni_pairs(rk, cells):
+    """(pairs once per face point, pairs evaluated): the C++ SCNI caches Psi per block
+    of 2048 consecutive cells (scni.cpp kBlock), so an interior face point whose two
+    cells fall in different blocks is evaluated twice (single thread)."""
+    psi = rk.shape_functions(cells.points, gradients=False).psi
+    per_point = np.diff(psi.indptr)
+    nb = cells.neighbour
+    twice = (nb >= 0) & (cells.owner // 2048 != nb // 2048)
+    return int(per_point.sum()), int(per_point.sum() + per_point[twice].sum())
+
+
+def _figures(n_nodes, clocks, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp):
+    cpu = {k: v.cpu for k, v in clocks.items()}
+    total = sum(cpu.values())
+    f = {"nodes": n_nodes, "face_points": int(cells.weights.size)}
+    f.update({f"cpu_{k}_s": v for k, v in cpu.items()})
+    f.update({f"wall_{k}_s": v.wall for k, v in clocks.items()})
+    f.update({
+        "cpu_total_s": total,
+        "shape_function_pairs": int(sf.psi.nnz), "scni_face_point_pairs": scni_pairs,
+        "scni_pairs_evaluated": scni_evaluated,
+        "shape_function_pairs_per_s_per_core": sf.psi.nnz / cpu["shape_functions"],
+        "scni_face_point_pairs_per_s_per_core": scni_pairs / cpu["scni"],
+        "scni_evaluated_pairs_per_s_per_core": scni_evaluated / cpu["scni"],
+        "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
+        "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
+        "rss_bytes_per_node": (rss_cpp - rss0) * 1024**2 / n_nodes,
+        "output_bytes_per_node": (sf.psi.nnz * (8 + 8 * (1 + cells.dim))) / n_nodes,
+    })
+    return f
+
+
+NOTES = ("goal 1e7 pairs/s/core; pairs = (evaluation point, covering node); rates use CPU time of the "
+         "single-threaded C++ (wall times also listed; the machine is shared); SCNI rate per face-point pair "
+         "(each face point once) and per evaluated pair (faces between cells of different 2048-cell blocks "
+         "twice); CSR with int64 indices: Psi + grad 40 B per pair in 3D")
+
+
+def voxel(quick: bool) -> dict:
+    n = (10, 10, 10) if quick else (47, 46, 46)  # 99 452 nodes
+    s = 0.1  # cm
+    params = mf.RKParameters()  # cubic, box, linear, d = 1.5
+    rss0 = _rss_mb()
+    clk = {}
+    with _Clock() as clk["build"]:
+        ns = mf.grid_nodes(n, s, dilation=params.dilation)
+        rk = mf.RKApproximation(ns, params)
+    with _Clock() as clk["shape_functions"]:
+        sf = rk.shape_functions(ns.nodes)
+    with _Clock() as clk["cells"]:
+        cells = mf.box_cells(ns)
+    with _Clock() as clk["scni"]:
+        mf.smoothed_gradients(rk, cells)
+    rss_cpp = _rss_mb()
+    scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
+    figures = _figures(ns.n_nodes, clk, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp)
+    nref = (6, 6, 6) if quick else (20, 20, 20)
+    ref_ns = mf.grid_nodes(nref, s)
+    ref, ratio = _reference_ratio(ref_ns, params, ref_ns.nodes, box=True)
+    figures.update(ref)
+    return {"figures": figures, "ratios": {"shape_functions_cpp_vs_numpy_per_pair": ratio},
+            "notes": "voxel block, d = 1.5 box cubic linear, 2x2 Gauss per box face; " + NOTES}
+
+
+def scattered(quick: bool) -> dict:
+    dim = 3
+    n = 600 if quick else 100_000
+    rng = np.random.default_rng(2024)
+    x = rng.uniform(0.0, 1.0, size=(n, dim))
+    d = 2.0
+    params = mf.RKParameters(support="radial")
+    rss0 = _rss_mb()
+    clk = {}
+    with _Clock() as clk["build"]:
+        ns = mf.scattered_nodes(x, dilation=d)
+        rk = mf.RKApproximation(ns, params)
+    with _Clock() as clk["shape_functions"]:
+        sf = rk.shape_functions(ns.nodes)
+    with _Clock() as clk["cells"]:
+        cells = mf.voronoi_cells(x, mf.PolytopeDomain.box([0.0] * dim, [1.0] * dim), n_gauss=1)
+    with _Clock() as clk["scni"]:
+        mf.smoothed_gradients(rk, cells)
+    rss_cpp = _rss_mb()
+    scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
+    figures = _figures(n, clk, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp)
+    xr = rng.uniform(0.0, 1.0, size=(300 if quick else 5000, dim))
+    ref_ns = mf.scattered_nodes(xr, dilation=d)
+    ref, ratio = _reference_ratio(ref_ns, params, ref_ns.nodes, box=False)
+    figures.update(ref)
+    figures.update({"dilation": d, "k": 2 * dim, "n_gauss": 1})
+    return {"figures": figures, "ratios": {"shape_functions_cpp_vs_numpy_per_pair": ratio},
+            "notes": "3D random nodes in the unit cube, radial cubic supports a = 2 r_6, Voronoi cells from Qhull "
+                     "neighbours clipped in C++ (cells time includes Qhull), 1 point per face triangle; " + NOTES}
+
+
+BENCHMARKS = {"meshfree_voxel": voxel, "meshfree_scattered": scattered}
