@@ -1,0 +1,205 @@
+// CHOLMOD backends: supernodal LL^T (SPD) and simplicial LDL^T (symmetric
+// indefinite, no pivoting). SPEC.md §8 (Newton step). The matrix is viewed, not
+// copied: CHOLMOD reads the lower triangle (stype = -1) of the full CSC matrix.
+#include <cholmod.h>
+
+#include <cmath>
+#include <limits>
+
+#include "linear_solvers_backends.hpp"
+#include "myoscale/core/validate.hpp"
+
+namespace myoscale::linsolve_detail {
+
+namespace {
+
+/// One cholmod_common per solver (CHOLMOD's workspace and statistics); RAII.
+class CholmodCommon {
+public:
+    CholmodCommon() {
+        cholmod_start(&c_);
+        c_.print = 0;                 // no printing: failures surface through status
+        c_.error_handler = nullptr;
+    }
+    ~CholmodCommon() { cholmod_finish(&c_); }
+    CholmodCommon(const CholmodCommon&) = delete;
+    CholmodCommon& operator=(const CholmodCommon&) = delete;
+    cholmod_common* get() { return &c_; }
+
+private:
+    cholmod_common c_;
+};
+
+struct FactorDeleter {
+    cholmod_common* c;
+    void operator()(cholmod_factor* L) const { cholmod_free_factor(&L, c); }
+};
+struct DenseDeleter {
+    cholmod_common* c;
+    void operator()(cholmod_dense* X) const { cholmod_free_dense(&X, c); }
+};
+using FactorPtr = std::unique_ptr<cholmod_factor, FactorDeleter>;
+using DensePtr = std::unique_ptr<cholmod_dense, DenseDeleter>;
+
+/// A view of the lower triangle of A (no copy; CHOLMOD does not write to it).
+cholmod_sparse lower_view(const SparseMatrixCSC& A) {
+    cholmod_sparse s{};
+    s.nrow = static_cast<size_t>(A.rows());
+    s.ncol = static_cast<size_t>(A.cols());
+    s.nzmax = static_cast<size_t>(A.nonZeros());
+    s.p = const_cast<int*>(A.outerIndexPtr());
+    s.i = const_cast<int*>(A.innerIndexPtr());
+    s.nz = nullptr;
+    s.x = const_cast<double*>(A.valuePtr());
+    s.z = nullptr;
+    s.stype = -1;
+    s.itype = CHOLMOD_INT;
+    s.xtype = CHOLMOD_REAL;
+    s.dtype = CHOLMOD_DOUBLE;
+    s.sorted = 1;
+    s.packed = 1;
+    return s;
+}
+
+cholmod_dense dense_view(const MatrixXd& B) {
+    cholmod_dense d{};
+    d.nrow = static_cast<size_t>(B.rows());
+    d.ncol = static_cast<size_t>(B.cols());
+    d.nzmax = static_cast<size_t>(B.size());
+    d.d = static_cast<size_t>(B.rows());
+    d.x = const_cast<double*>(B.data());
+    d.z = nullptr;
+    d.xtype = CHOLMOD_REAL;
+    d.dtype = CHOLMOD_DOUBLE;
+    return d;
+}
+
+class CholmodBackend final : public Backend {
+public:
+    CholmodBackend(bool llt, const LinearSolverOptions& opt)
+        : llt_(llt), opt_(opt), L_(nullptr, FactorDeleter{common_.get()}) {
+        cholmod_common* c = common_.get();
+        c->supernodal = llt_ ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
+        c->final_ll = llt_ ? 1 : 0;  // keep LDL^T as LDL^T (D may be negative)
+    }
+
+    std::string name() const override { return llt_ ? "cholmod_supernodal_llt" : "cholmod_simplicial_ldlt"; }
+
+    void analyze(const SparseMatrixCSC& A) override {
+        cholmod_common* c = common_.get();
+        L_.reset();
+        cholmod_sparse s = lower_view(A);
+        cholmod_factor* L = cholmod_analyze(&s, c);
+        check_status("analysis");
+        if (!L) throw BackendFailure(Failure::Other, name() + ": analysis failed");
+        L_.reset(L);
+        predicted_ = c->lnz;
+        numeric_ok_ = false;
+    }
+
+    double predicted_factor_nnz() const override { return predicted_; }
+
+    void factorize(const SparseMatrixCSC& A, const VectorXd& col_max) override {
+        cholmod_common* c = common_.get();
+        numeric_ok_ = false;
+        cholmod_sparse s = lower_view(A);
+        cholmod_factorize(&s, L_.get(), c);
+        if (c->status == CHOLMOD_NOT_POSDEF) {
+            const Index k = static_cast<Index>(L_->minor);
+            const Index orig = original_index(k);
+            if (llt_)
+                throw BackendFailure(Failure::NotPositiveDefinite,
+                                     name() + ": matrix is not positive definite (pivot <= 0 at " +
+                                         describe_unknown(orig) + ")",
+                                     orig, 0.0);
+            throw BackendFailure(Failure::ZeroPivot,
+                                 name() + ": zero pivot at " + describe_unknown(orig), orig, 0.0);
+        }
+        check_status("factorization");
+        compute_pivots(col_max);
+        if (!(pivots_.min_ratio >= opt_.pivot_tol))
+            throw BackendFailure(Failure::TinyPivot,
+                                 name() + ": tiny pivot " + format_number(pivots_.min_ratio) +
+                                     " (relative to its column) at " + describe_unknown(pivots_.index),
+                                 pivots_.index, pivots_.min_ratio);
+        numeric_ok_ = true;
+    }
+
+    void solve(const SparseMatrixCSC&, const MatrixXd& B, MatrixXd& X) override {
+        cholmod_common* c = common_.get();
+        cholmod_dense bv = dense_view(B);
+        DensePtr x(cholmod_solve(CHOLMOD_A, L_.get(), &bv, c), DenseDeleter{c});
+        check_status("solve");
+        if (!x) throw BackendFailure(Failure::Other, name() + ": solve failed");
+        X.resize(B.rows(), B.cols());
+        const double* xp = static_cast<const double*>(x->x);
+        for (Index j = 0; j < B.cols(); ++j)
+            for (Index i = 0; i < B.rows(); ++i) X(i, j) = xp[i + j * static_cast<Index>(x->d)];
+    }
+
+    double factor_nnz() const override { return common_c()->lnz; }
+    double memory_bytes() const override { return static_cast<double>(common_c()->memory_usage); }
+    PivotReport pivots() const override { return pivots_; }
+
+private:
+    const cholmod_common* common_c() const { return const_cast<CholmodCommon&>(common_).get(); }
+
+    Index original_index(Index k) const {
+        if (!L_ || k < 0 || k >= static_cast<Index>(L_->n)) return -1;
+        const int* perm = static_cast<const int*>(L_->Perm);
+        return perm ? perm[k] : k;
+    }
+
+    void check_status(const char* what) {
+        const int st = common_.get()->status;
+        if (st == CHOLMOD_OUT_OF_MEMORY)
+            throw BackendFailure(Failure::OutOfMemory, name() + ": out of memory during " + what);
+        if (st == CHOLMOD_TOO_LARGE)
+            throw BackendFailure(Failure::TooLarge, name() + ": factor too large for 32-bit indices (" + what + ")");
+        if (st < 0)
+            throw BackendFailure(Failure::Other, name() + ": CHOLMOD error " + std::to_string(st) + " during " + what);
+    }
+
+    /// Pivot d_k = L_kk^2 (LL^T) or D_kk (LDL^T), relative to max|A_:,p(k)|.
+    void compute_pivots(const VectorXd& col_max) {
+        pivots_ = PivotReport{std::numeric_limits<double>::infinity(), -1};
+        const cholmod_factor* L = L_.get();
+        const double* Lx = static_cast<const double*>(L->x);
+        auto visit = [&](Index k, double lkk) {
+            const double d = L->is_ll ? lkk * lkk : std::fabs(lkk);
+            const Index orig = original_index(k);
+            const double scale = col_max[orig] > 0.0 ? col_max[orig] : 1.0;
+            const double r = std::isfinite(d) ? d / scale : 0.0;
+            if (!(r >= pivots_.min_ratio)) pivots_ = PivotReport{r, orig};
+        };
+        if (L->is_super) {
+            const int* super = static_cast<const int*>(L->super);
+            const int* pi = static_cast<const int*>(L->pi);
+            const int* px = static_cast<const int*>(L->px);
+            for (size_t s = 0; s < L->nsuper; ++s) {
+                const Index k1 = super[s], k2 = super[s + 1];
+                const Index nsrow = pi[s + 1] - pi[s];
+                for (Index j = k1; j < k2; ++j) visit(j, Lx[px[s] + (j - k1) + (j - k1) * nsrow]);
+            }
+        } else {
+            const int* Lp = static_cast<const int*>(L->p);
+            for (Index j = 0; j < static_cast<Index>(L->n); ++j) visit(j, Lx[Lp[j]]);
+        }
+    }
+
+    bool llt_;
+    LinearSolverOptions opt_;
+    CholmodCommon common_;
+    FactorPtr L_;
+    double predicted_ = 0.0;
+    bool numeric_ok_ = false;
+    PivotReport pivots_;
+};
+
+}  // namespace
+
+std::unique_ptr<Backend> make_cholmod_backend(bool supernodal_llt, const LinearSolverOptions& opt) {
+    return std::make_unique<CholmodBackend>(supernodal_llt, opt);
+}
+
+}  // namespace myoscale::linsolve_detail

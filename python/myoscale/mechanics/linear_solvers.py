@@ -1,0 +1,215 @@
+"""Sparse linear solvers behind one interface (SPEC.md §8: the Newton step K^ν Δu = −R^ν).
+
+The numerics are in C++ (``cpp/include/myoscale/mechanics/linear_solvers.hpp``):
+
+* ``"cholmod"`` -- CHOLMOD supernodal LL^T, for symmetric positive definite tangents;
+* ``"ldlt"``    -- CHOLMOD simplicial LDL^T without pivoting (symmetric, possibly indefinite);
+* ``"umfpack"`` -- UMFPACK LU with partial pivoting (any square matrix);
+* ``"krylov"``  -- preconditioned CG / BiCGSTAB / GMRES (ILUT, incomplete Cholesky, Jacobi);
+* ``"auto"``    -- symmetric A: LL^T, falling back to LDL^T when A is not positive definite
+  (active-fibre tangents) and to UMFPACK on a zero/tiny LDL^T pivot or a solution that fails
+  the backward-error check; non-symmetric A: UMFPACK; Krylov when a direct factor would
+  exceed ``max_factor_nnz`` or memory runs out. ``info.backend`` and ``info.fallbacks`` say
+  what happened.
+
+Matrices are given in full (both triangles) as any ``scipy.sparse`` matrix or a dense 2D
+array; they cross into C++ as CSR (indptr, indices, data). The symmetric backends read the
+lower triangle only. The symbolic analysis is reused while the sparsity pattern stays the
+same, so a Newton loop calls ``factorize`` every iteration at the cost of the numeric
+factorization alone.
+
+Errors: :class:`myoscale.InputError` for non-square, non-finite or mismatched input;
+:class:`myoscale.SolverError` for singular matrices (the message points at free rigid-body
+modes), Krylov non-convergence (with the achieved residual) and unreliable solutions.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Optional
+
+import numpy as np
+import scipy.sparse as sps
+
+from .. import _core
+from .. import _validate as v
+from ..errors import InputError
+
+KINDS = ("auto", "cholmod", "ldlt", "umfpack", "krylov")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Tuning of the backends (dimensionless; defaults chosen for SPEC.md §8 Newton tangents).
+
+    symmetry: "detect" (|A - A^T| <= symmetry_tol max|A|), "symmetric" (trust the caller) or
+        "general" (never use the symmetric backends in "auto").
+    pivot_tol: a pivot below pivot_tol times the largest entry of its column counts as zero
+        (singular to working precision).
+    backward_error_tol: a direct solution is accepted when
+        ||b - A x||_inf / (||A||_inf ||x||_inf + ||b||_inf) is below it, after at most
+        refinement_steps steps of iterative refinement; otherwise "auto" falls back.
+    max_factor_nnz: "auto" uses Krylov when a direct factor is predicted to hold more
+        nonzeros (0: no limit).
+    sticky_fallback: "auto" starts later factorizations at the backend that worked last.
+    krylov_method: "cg" (SPD only), "bicgstab" or "gmres"; preconditioner: "ilut", "ic",
+        "jacobi" or "none"; tol: relative residual ||b - A x||_2 / ||b||_2; max_iterations;
+        gmres_restart; ilut_drop_tol, ilut_fill_factor: ILUT drop tolerance and fill bound.
+    """
+
+    symmetry: str = "detect"
+    symmetry_tol: float = 1e-12
+    pivot_tol: float = 1e-10
+    backward_error_tol: float = 1e-10
+    refinement_steps: int = 2
+    max_factor_nnz: float = 0.0
+    sticky_fallback: bool = False
+    krylov_method: str = "bicgstab"
+    preconditioner: str = "ilut"
+    tol: float = 1e-10
+    max_iterations: int = 2000
+    gmres_restart: int = 50
+    ilut_drop_tol: float = 1e-4
+    ilut_fill_factor: int = 10
+
+    def __post_init__(self):
+        v.choice("symmetry", self.symmetry, ("detect", "symmetric", "general"))
+        v.choice("krylov_method", self.krylov_method, ("cg", "bicgstab", "gmres"))
+        v.choice("preconditioner", self.preconditioner, ("ilut", "ic", "jacobi", "none"))
+        for name in ("symmetry_tol", "pivot_tol", "max_factor_nnz", "ilut_drop_tol"):
+            v.nonnegative(name, getattr(self, name))
+        v.positive("backward_error_tol", self.backward_error_tol)
+        v.positive("tol", self.tol)
+        v.positive_int("refinement_steps", self.refinement_steps, minimum=0)
+        v.positive_int("max_iterations", self.max_iterations)
+        v.positive_int("gmres_restart", self.gmres_restart)
+        v.positive_int("ilut_fill_factor", self.ilut_fill_factor)
+        if not isinstance(self.sticky_fallback, (bool, np.bool_)):
+            raise InputError(f"sticky_fallback must be a bool, got {self.sticky_fallback!r}")
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """What the solver did last (see linear_solvers.hpp, LinearSolverInfo)."""
+
+    kind: str
+    backend: str
+    n: int
+    nnz: int
+    symmetric: bool
+    factor_nnz: float
+    factor_memory_bytes: float
+    analyses: int
+    factorizations: int
+    solves: int
+    fallbacks: int
+    total_fallbacks: int
+    fallback_reason: str
+    min_pivot_ratio: float
+    min_pivot_index: int
+    iterations: int
+    residual: float
+    backward_error: float
+    analyze_seconds: float
+    factorize_seconds: float
+    solve_seconds: float
+
+
+def _as_csr(A, name: str = "A") -> sps.csr_matrix:
+    """A square, finite, real CSR matrix in canonical form (sorted indices, no duplicates)."""
+    if sps.issparse(A):
+        M = sps.csr_matrix(A)
+    else:
+        a = np.asarray(A)
+        if a.ndim != 2:
+            raise InputError(f"{name} must be a 2D matrix (scipy.sparse or dense), got shape {a.shape}")
+        M = sps.csr_matrix(a) if a.dtype.kind in "iufb" else None
+        if M is None:
+            raise InputError(f"{name} must be a real matrix, got dtype {a.dtype}")
+    if M.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be a real matrix, got dtype {M.dtype}")
+    if M.shape[0] != M.shape[1]:
+        raise InputError(f"{name} must be square, got shape {M.shape}")
+    if M.shape[0] < 1:
+        raise InputError(f"{name} must have at least one row, got shape {M.shape}")
+    if M.dtype != np.float64:
+        M = M.astype(np.float64)
+    if not M.has_canonical_format:
+        M = M.copy()
+        M.sum_duplicates()
+    if M.nnz and not np.all(np.isfinite(M.data)):
+        k = int(np.flatnonzero(~np.isfinite(M.data))[0])
+        row = int(np.searchsorted(M.indptr, k, side="right") - 1)
+        raise InputError(f"{name} has a non-finite entry at (row {row}, column {int(M.indices[k])}): {M.data[k]}")
+    return M
+
+
+class LinearSolver:
+    """A sparse solver of one kind; reuse it across Newton iterations (same pattern: no re-analysis).
+
+    >>> s = make_solver("auto")
+    >>> x = s.factorize(K).solve(-R)
+    >>> s.info.backend, s.info.fallbacks
+    """
+
+    def __init__(self, kind: str = "auto", options: Optional[SolverOptions] = None):
+        self.kind = v.choice("kind", kind, KINDS)
+        self.options = options if options is not None else SolverOptions()
+        if not isinstance(self.options, SolverOptions):
+            raise InputError(f"options must be a SolverOptions, got {type(self.options).__name__}")
+        self._impl = _core.LinearSolver(self.kind, asdict(self.options))
+        self.n: Optional[int] = None
+
+    def analyze(self, A) -> "LinearSolver":
+        """Symbolic analysis of A's sparsity pattern (optional: factorize does it when needed)."""
+        M = _as_csr(A)
+        self._impl.analyze(M.shape[0], M.shape[1], M.indptr, M.indices, M.data)
+        return self
+
+    def factorize(self, A) -> "LinearSolver":
+        """Numeric factorization of A (full matrix, both triangles); returns self."""
+        M = _as_csr(A)
+        self.n = None
+        self._impl.factorize(M.shape[0], M.shape[1], M.indptr, M.indices, M.data)
+        self.n = M.shape[0]
+        return self
+
+    def solve(self, b) -> np.ndarray:
+        """x = A^{-1} b; b is 1D (n,) or 2D (n, k) with one right-hand side per column."""
+        if self.n is None:
+            raise InputError("solve() needs a successful factorize(A) first")
+        a = np.asarray(b)
+        if a.ndim == 1:
+            rhs = v.array("b", a, shape=(self.n,))
+        elif a.ndim == 2:
+            rhs = v.array("b", a, ndim=2)
+            if rhs.shape[0] != self.n or rhs.shape[1] < 1:
+                raise InputError(f"b must have shape ({self.n}, k) with k >= 1 (one row per unknown), got {rhs.shape}")
+        else:
+            raise InputError(f"b must be 1D (n,) or 2D (n, k), got shape {a.shape}")
+        return self._impl.solve(rhs)
+
+    @property
+    def info(self) -> SolverInfo:
+        d = self._impl.info()
+        return SolverInfo(**{f.name: d[f.name] for f in fields(SolverInfo)})
+
+    def __repr__(self) -> str:
+        return f"LinearSolver(kind={self.kind!r}, backend={self.info.backend!r})"
+
+
+def make_solver(kind: str = "auto", **opts) -> LinearSolver:
+    """A solver of the given kind ("auto", "cholmod", "ldlt", "umfpack", "krylov");
+    keyword options are the fields of :class:`SolverOptions`."""
+    valid = {f.name for f in fields(SolverOptions)}
+    unknown = sorted(set(opts) - valid)
+    if unknown:
+        raise InputError(f"unknown solver option(s) {', '.join(unknown)}; valid: {', '.join(sorted(valid))}")
+    return LinearSolver(kind, SolverOptions(**opts))
+
+
+def solve(A, b, kind: str = "auto", **opts) -> np.ndarray:
+    """One-shot x = A^{-1} b (factorize + solve); see :func:`make_solver` for the options."""
+    return make_solver(kind, **opts).factorize(A).solve(b)
+
+
+__all__ = ["KINDS", "LinearSolver", "SolverInfo", "SolverOptions", "make_solver", "solve"]
