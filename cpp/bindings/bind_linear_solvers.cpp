@@ -21,6 +21,7 @@ LinearSolverOptions options_from_dict(const py::dict& d) {
         else if (key == "refinement_steps") o.refinement_steps = v.cast<int>();
         else if (key == "max_factor_nnz") o.max_factor_nnz = v.cast<double>();
         else if (key == "sticky_fallback") o.sticky_fallback = v.cast<bool>();
+        else if (key == "ordering") o.ordering = v.cast<std::string>();
         else if (key == "krylov_method") o.krylov_method = v.cast<std::string>();
         else if (key == "preconditioner") o.preconditioner = v.cast<std::string>();
         else if (key == "tol") o.tol = v.cast<double>();
@@ -55,6 +56,7 @@ py::dict info_dict(const LinearSolverInfo& i) {
     py::dict d;
     d["kind"] = i.kind;
     d["backend"] = i.backend;
+    d["ordering"] = i.ordering;
     d["n"] = i.n;
     d["nnz"] = i.nnz;
     d["symmetric"] = i.symmetric;

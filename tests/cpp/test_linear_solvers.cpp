@@ -307,6 +307,26 @@ TEST_CASE("linear solvers: auto uses Krylov when the direct factor would exceed 
     CHECK(relres(A, s->solve(b), b) <= 1e-10);
 }
 
+TEST_CASE("linear solvers: the CHOLMOD ordering can be chosen and is reported", "[linear_solvers]") {
+    const SparseMatrixCSC A = spring_network(5, true);
+    const VectorXd b = random_rhs(A.rows());
+    for (const char* ord : {"amd", "metis", "nesdis"}) {
+        INFO("ordering = " << ord);
+        LinearSolverOptions o;
+        o.ordering = ord;
+        auto s = make_linear_solver("cholmod", o);
+        s->factorize(A);
+        CHECK(s->info().ordering == ord);
+        CHECK(relres(A, s->solve(b), b) < 1e-10);
+    }
+    auto u = make_linear_solver("umfpack");
+    u->factorize(A);
+    CHECK_FALSE(u->info().ordering.empty());
+    LinearSolverOptions bad;
+    bad.ordering = "rcm";
+    CHECK_THROWS_WITH(make_linear_solver("cholmod", bad), Contains("ordering"));
+}
+
 TEST_CASE("linear solvers: several right-hand sides at once", "[linear_solvers]") {
     const SparseMatrixCSC A = spring_network(4, true);
     std::srand(11);

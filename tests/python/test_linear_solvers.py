@@ -178,6 +178,14 @@ def test_symbolic_analysis_reused_across_factorizations_with_same_pattern(kind, 
     assert s.info.analyses == 2
 
 
+@pytest.mark.parametrize("ordering", ["amd", "metis", "nesdis"])
+def test_cholmod_ordering_is_chosen_and_reported(ordering, elastic, rng):
+    b = rng.standard_normal(elastic.shape[0])
+    s = ls.make_solver("cholmod", ordering=ordering)
+    x = s.factorize(elastic).solve(b)
+    assert s.info.ordering == ordering and relres(elastic, x, b) < 1e-10
+
+
 def test_multiple_right_hand_sides(elastic, rng):
     B = rng.standard_normal((elastic.shape[0], 4))
     for kind in KINDS:
@@ -244,6 +252,8 @@ def test_bad_input_raises_input_error(spd):
         ls.make_solver("krylov", krylov_method="minres")
     with pytest.raises(InputError, match="tol"):
         ls.make_solver("krylov", tol=0.0)
+    with pytest.raises(InputError, match="ordering"):
+        ls.make_solver("cholmod", ordering="rcm")
     with pytest.raises(InputError, match="max_iterations"):
         ls.make_solver("krylov", max_iterations=0)
 

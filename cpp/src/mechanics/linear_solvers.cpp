@@ -90,7 +90,7 @@ public:
         take_values(A);
         choose_chain();
         const auto t0 = std::chrono::steady_clock::now();
-        info_.analyze_seconds = 0.0;
+        analysis_this_call_ = 0.0;
         try {
             ensure_analyzed(chain_.front());
         } catch (const BackendFailure& f) {
@@ -110,14 +110,14 @@ public:
         choose_chain();
         info_.fallbacks = 0;
         info_.fallback_reason.clear();
-        info_.analyze_seconds = 0.0;
+        analysis_this_call_ = 0.0;
         size_t start = 0;
         if (opt_.sticky_fallback && last_ok_ >= 0) {
             auto it = std::find(chain_.begin(), chain_.end(), last_ok_);
             if (it != chain_.end()) start = static_cast<size_t>(it - chain_.begin());
         }
         factorize_from(start);
-        info_.factorize_seconds = seconds_since(t0) - info_.analyze_seconds;
+        info_.factorize_seconds = seconds_since(t0) - analysis_this_call_;
     }
 
     VectorXd solve(const VectorXd& b) override {
@@ -239,7 +239,8 @@ private:
         be.analyze(A_);
         be.analyzed_stamp = stamp_;
         ++info_.analyses;
-        info_.analyze_seconds += seconds_since(t0);
+        analysis_this_call_ += seconds_since(t0);
+        info_.analyze_seconds = analysis_this_call_;
     }
 
     /// "auto" only: a direct factor predicted above max_factor_nnz counts as out of memory.
@@ -286,6 +287,7 @@ private:
         factorized_ = true;
         ++info_.factorizations;
         info_.backend = be.name();
+        info_.ordering = be.ordering();
         info_.factor_nnz = be.factor_nnz();
         info_.factor_memory_bytes = be.memory_bytes();
         const PivotReport p = be.pivots();
@@ -376,6 +378,7 @@ private:
     std::array<std::unique_ptr<Backend>, 4> backends_;
     int current_ = -1;
     int last_ok_ = -1;
+    double analysis_this_call_ = 0.0;
 };
 
 }  // namespace
@@ -392,6 +395,7 @@ void validate(const LinearSolverOptions& o) {
     one_of("symmetry", o.symmetry, {"detect", "symmetric", "general"});
     one_of("krylov_method", o.krylov_method, {"cg", "bicgstab", "gmres"});
     one_of("preconditioner", o.preconditioner, {"ilut", "ic", "jacobi", "none"});
+    one_of("ordering", o.ordering, {"default", "amd", "metis", "nesdis"});
     require_nonnegative("symmetry_tol", o.symmetry_tol);
     require_nonnegative("pivot_tol", o.pivot_tol);
     require_positive("backward_error_tol", o.backward_error_tol);

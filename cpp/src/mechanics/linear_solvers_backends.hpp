@@ -50,6 +50,7 @@ public:
     virtual double factor_nnz() const = 0;
     virtual double memory_bytes() const = 0;
     virtual PivotReport pivots() const { return {}; }
+    virtual std::string ordering() const { return ""; }
     virtual bool iterative() const { return false; }
     virtual Index last_iterations() const { return 0; }
     Index analyzed_stamp = -1;  ///< pattern stamp of the last analysis (policy bookkeeping)

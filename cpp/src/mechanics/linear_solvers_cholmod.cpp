@@ -81,6 +81,13 @@ public:
         cholmod_common* c = common_.get();
         c->supernodal = llt_ ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
         c->final_ll = llt_ ? 1 : 0;  // keep LDL^T as LDL^T (D may be negative)
+        if (opt_.ordering != "default") {
+            c->nmethods = 1;
+            c->method[0].ordering = opt_.ordering == "amd"     ? CHOLMOD_AMD
+                                    : opt_.ordering == "metis" ? CHOLMOD_METIS
+                                                               : CHOLMOD_NESDIS;
+            c->postorder = 1;
+        }
     }
 
     std::string name() const override { return llt_ ? "cholmod_supernodal_llt" : "cholmod_simplicial_ldlt"; }
@@ -140,6 +147,19 @@ public:
     double factor_nnz() const override { return common_c()->lnz; }
     double memory_bytes() const override { return static_cast<double>(common_c()->memory_usage); }
     PivotReport pivots() const override { return pivots_; }
+    std::string ordering() const override {
+        if (!L_) return "";
+        switch (L_->ordering) {
+            case CHOLMOD_NATURAL: return "natural";
+            case CHOLMOD_GIVEN: return "given";
+            case CHOLMOD_AMD: return "amd";
+            case CHOLMOD_METIS: return "metis";
+            case CHOLMOD_NESDIS: return "nesdis";
+            case CHOLMOD_COLAMD: return "colamd";
+            case CHOLMOD_POSTORDERED: return "postordered";
+            default: return "unknown";
+        }
+    }
 
 private:
     const cholmod_common* common_c() const { return const_cast<CholmodCommon&>(common_).get(); }

@@ -51,6 +51,8 @@ class SolverOptions:
     max_factor_nnz: "auto" uses Krylov when a direct factor is predicted to hold more
         nonzeros (0: no limit).
     sticky_fallback: "auto" starts later factorizations at the backend that worked last.
+    ordering: fill-reducing ordering of the CHOLMOD backends: "default" (AMD, METIS when AMD's
+        fill is high), "amd", "metis" or "nesdis"; UMFPACK uses its own.
     krylov_method: "cg" (SPD only), "bicgstab" or "gmres"; preconditioner: "ilut", "ic",
         "jacobi" or "none"; tol: relative residual ||b - A x||_2 / ||b||_2; max_iterations;
         gmres_restart; ilut_drop_tol, ilut_fill_factor: ILUT drop tolerance and fill bound.
@@ -63,6 +65,7 @@ class SolverOptions:
     refinement_steps: int = 2
     max_factor_nnz: float = 0.0
     sticky_fallback: bool = False
+    ordering: str = "default"
     krylov_method: str = "bicgstab"
     preconditioner: str = "ilut"
     tol: float = 1e-10
@@ -75,6 +78,7 @@ class SolverOptions:
         v.choice("symmetry", self.symmetry, ("detect", "symmetric", "general"))
         v.choice("krylov_method", self.krylov_method, ("cg", "bicgstab", "gmres"))
         v.choice("preconditioner", self.preconditioner, ("ilut", "ic", "jacobi", "none"))
+        v.choice("ordering", self.ordering, ("default", "amd", "metis", "nesdis"))
         for name in ("symmetry_tol", "pivot_tol", "max_factor_nnz", "ilut_drop_tol"):
             v.nonnegative(name, getattr(self, name))
         v.positive("backward_error_tol", self.backward_error_tol)
@@ -93,6 +97,7 @@ class SolverInfo:
 
     kind: str
     backend: str
+    ordering: str
     n: int
     nnz: int
     symmetric: bool

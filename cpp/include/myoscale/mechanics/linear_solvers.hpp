@@ -55,6 +55,10 @@ struct LinearSolverOptions {
     /// "auto": start later factorizations at the backend that worked last time (saves a
     /// failed LL^T per Newton iteration when the tangent stays indefinite).
     bool sticky_fallback = false;
+    /// Fill-reducing ordering of the CHOLMOD backends: "default" (CHOLMOD's choice: AMD, and METIS
+    /// when AMD's fill is high), "amd", "metis", "nesdis" (CHOLMOD's nested dissection).
+    /// UMFPACK always uses its own (COLAMD/AMD) strategy.
+    std::string ordering = "default";
     // Krylov
     std::string krylov_method = "bicgstab";    ///< "cg" (SPD only), "bicgstab", "gmres"
     std::string preconditioner = "ilut";       ///< "ilut", "ic" (incomplete Cholesky), "jacobi", "none"
@@ -69,6 +73,7 @@ struct LinearSolverOptions {
 struct LinearSolverInfo {
     std::string kind;            ///< requested: auto, cholmod, ldlt, umfpack, krylov
     std::string backend;         ///< used for the current factorization, e.g. "cholmod_supernodal_llt"
+    std::string ordering;        ///< fill-reducing ordering the backend used ("amd", "metis", "colamd", ...)
     Index n = 0;                 ///< unknowns
     Index nnz = 0;               ///< stored entries of A (both triangles)
     bool symmetric = false;      ///< A was treated as symmetric
@@ -85,7 +90,9 @@ struct LinearSolverInfo {
     Index iterations = 0;        ///< Krylov iterations of the last solve (max over columns)
     double residual = 0.0;       ///< relative residual ||b - A x||_2 / ||b||_2 of the last solve (max)
     double backward_error = 0.0; ///< normwise backward error of the last solve (max over columns)
-    double analyze_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;  ///< last call
+    /// Wall times: the most recent symbolic analysis, the last factorize() without its analyses,
+    /// the last solve().
+    double analyze_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;
 };
 
 /// The one interface the Newton loop sees.
