@@ -59,14 +59,23 @@ bool same_pattern(const SparseMatrixCSC& a, const SparseMatrixCSC& b) {
            std::memcmp(a.innerIndexPtr(), b.innerIndexPtr(), ni * sizeof(int)) == 0;
 }
 
-/// max |A - A^T| <= tol * max |A|.
+/// A(i, j) for a compressed CSC matrix with sorted row indices (0 if not stored).
+double entry(const SparseMatrixCSC& A, Index i, Index j) {
+    const int* begin = A.innerIndexPtr() + A.outerIndexPtr()[j];
+    const int* end = A.innerIndexPtr() + A.outerIndexPtr()[j + 1];
+    const int* it = std::lower_bound(begin, end, static_cast<int>(i));
+    return (it != end && *it == i) ? A.valuePtr()[it - A.innerIndexPtr()] : 0.0;
+}
+
+/// max |A - A^T| <= tol * max |A|, without forming A^T (no allocation: the tangents are large).
 bool is_symmetric(const SparseMatrixCSC& A, double tol) {
-    const SparseMatrixCSC At = A.transpose();
-    const SparseMatrixCSC D = A - At;
-    double amax = 0.0, dmax = 0.0;
+    double amax = 0.0;
     for (Index k = 0; k < A.nonZeros(); ++k) amax = std::max(amax, std::fabs(A.valuePtr()[k]));
-    for (Index k = 0; k < D.nonZeros(); ++k) dmax = std::max(dmax, std::fabs(D.valuePtr()[k]));
-    return dmax <= tol * amax;
+    const double limit = tol * amax;
+    for (Index j = 0; j < A.outerSize(); ++j)
+        for (SparseMatrixCSC::InnerIterator it(A, j); it; ++it)
+            if (it.row() != j && std::fabs(it.value() - entry(A, j, it.row())) > limit) return false;
+    return true;
 }
 
 const char* advice_singular =
