@@ -109,6 +109,17 @@ def test_auto_falls_back_from_llt_on_indefinite_symmetric_matrix(rng):
         ls.make_solver("cholmod").factorize(A)
 
 
+def test_auto_solves_saddle_point_system_with_zero_diagonal_block(rng):
+    K = laplacian(5)
+    B = sp.random(20, K.shape[0], density=0.1, random_state=1, format="csr")
+    A = sp.bmat([[K, B.T], [B, None]], format="csr")  # mixed-formulation-like: indefinite, zero diagonal
+    b = rng.standard_normal(A.shape[0])
+    s = ls.make_solver()
+    x = s.factorize(A).solve(b)
+    assert relres(A, x, b) < 1e-10
+    assert s.info.fallbacks >= 1 and s.info.backend in ("cholmod_simplicial_ldlt", "umfpack_lu")
+
+
 def test_unstable_ldlt_solution_fails_backward_error_check_and_goes_to_umfpack(rng):
     blocks = [sp.csr_matrix([[1e-9, 1.0], [1.0, 1e-9]])] * 20  # LDL^T growth 1e9
     A = sp.block_diag(blocks, format="csr")

@@ -21,6 +21,13 @@
 // triangles) in Eigen's compressed column storage. Symmetric backends (CHOLMOD)
 // read only the LOWER triangle (stype = -1) and ignore the strict upper part;
 // they refuse a matrix that is not symmetric unless options.symmetry = "symmetric".
+// A triangle-only matrix is NOT taken as symmetric: "auto" would see a
+// non-symmetric matrix and solve the triangular system it is. Row indices
+// within each column must be sorted (Eigen's compressed format guarantees it).
+// Row i / column i is unknown i (3 i + c for component c of node i in mechanics).
+//
+// A solver object keeps a copy of A (the residual check, refinement and the
+// lazy fallbacks need it) and its factors; it is not thread-safe (one per thread).
 //
 // Errors: InputError for non-square / empty / non-finite / wrong-size input;
 // SolverError for singular matrices (zero or tiny pivot: the message suggests a
