@@ -10,9 +10,11 @@ supports), plus a penalty on the face x = 0 (SPD, like a penalty-clamped body).
 """
 from __future__ import annotations
 
+import json
 import os
 import resource
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -103,7 +105,37 @@ def _run_superlu(K, b, permc):
     return x, {"factorize": t1 - t0, "solve": t2 - t1, "total": t2 - t0, "factor_nnz": nnz}
 
 
-def _one_size(m: int, superlu_default: bool) -> dict:
+def _superlu_child(folder: str, permc: str) -> None:
+    """Child process: load the parent's matrix and rhs, run SuperLU, print one JSON line.
+    A separate process gives SuperLU its own peak RSS and lets the parent enforce a time limit."""
+    K = sp.load_npz(os.path.join(folder, "K.npz"))
+    b = np.load(os.path.join(folder, "b.npy"))
+    x_ref = np.load(os.path.join(folder, "x.npy"))
+    rss0 = _rss_mb()
+    x, t = _run_superlu(K, b, permc)
+    t["max_rel_diff_x_vs_cholmod"] = float(np.max(np.abs(x - x_ref)) / np.max(np.abs(x_ref)))
+    t["rss_before_mb"], t["peak_rss_mb"] = rss0, _rss_mb()
+    print(json.dumps(t))
+
+
+def _superlu_subprocess(K, b, x_ref: np.ndarray, permc: str, timeout: float) -> dict:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sp.save_npz(os.path.join(tmp, "K.npz"), K, compressed=False)
+        np.save(os.path.join(tmp, "b.npy"), b)
+        np.save(os.path.join(tmp, "x.npy"), x_ref)
+        code = f"from bench.bench_linear_solvers import _superlu_child; _superlu_child({tmp!r}, {permc!r})"
+        try:
+            proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return {"timed_out": True, "total": timeout}
+    if proc.returncode != 0:
+        raise RuntimeError(f"SuperLU child failed: {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _one_size(m: int, superlu_timeout: float) -> dict:
     rss0 = _rss_mb()
     t0 = time.perf_counter()
     K = rkpm_like_tangent(m)
@@ -127,22 +159,25 @@ def _one_size(m: int, superlu_default: bool) -> dict:
         "matrix_build_s": t_build,
         "rss_before_mb": rss0, "rss_after_matrix_mb": rss_matrix, "rss_after_cholmod_mb": rss_cholmod,
     }
-    orders = (["COLAMD"] if superlu_default else []) + ["MMD_AT_PLUS_A"]
-    for permc in orders:
-        xs, ts = _run_superlu(K, b, permc)
+    for permc in ("COLAMD", "MMD_AT_PLUS_A"):
+        ts = _superlu_subprocess(K, b, x, permc, superlu_timeout)
         key = "superlu_" + permc.lower()
+        if ts.get("timed_out"):
+            out[key + "_timed_out_after_s"] = superlu_timeout
+            out[key + "_total_s"] = superlu_timeout  # a lower bound: the ratio below is then a lower bound too
+            continue
         out[key + "_factorize_s"] = ts["factorize"]
         out[key + "_solve_s"] = ts["solve"]
         out[key + "_factor_nnz_LU"] = ts["factor_nnz"]
-        out[key + "_max_abs_diff_x"] = float(np.max(np.abs(xs - x)) / np.max(np.abs(x)))
+        out[key + "_max_rel_diff_x_vs_cholmod"] = ts["max_rel_diff_x_vs_cholmod"]
+        out[key + "_peak_rss_mb"] = ts["peak_rss_mb"]
         out[key + "_total_s"] = ts["total"]
-    out["rss_after_superlu_mb"] = _rss_mb()
     return out
 
 
 def factorization(quick: bool) -> dict:
     sizes = [10] if quick else [16, 20]  # 1,000 nodes; 4,096 and 8,000 nodes
-    results = [_one_size(m, superlu_default=True) for m in sizes]
+    results = [_one_size(m, superlu_timeout=60.0 if quick else 400.0) for m in sizes]
     big = results[-1]
     figures = {"blas": blas_in_use(), "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS", "unset"),
                "cpus": os.cpu_count()}
@@ -154,18 +189,20 @@ def factorization(quick: bool) -> dict:
         N = r["nodes"]
         ratios[f"N{N}_superlu_spsolve_default_over_cholmod_total"] = r["superlu_colamd_total_s"] / r["cholmod_total_s"]
         ratios[f"N{N}_superlu_mmd_ata_over_cholmod_total"] = r["superlu_mmd_at_plus_a_total_s"] / r["cholmod_total_s"]
-        ratios[f"N{N}_superlu_default_over_cholmod_factor_nnz"] = r["superlu_colamd_factor_nnz_LU"] / r["factor_nnz_L"]
+        if "superlu_colamd_factor_nnz_LU" in r:
+            ratios[f"N{N}_superlu_default_over_cholmod_factor_nnz"] = r["superlu_colamd_factor_nnz_LU"] / r["factor_nnz_L"]
     return {
         "figures": figures,
         "ratios": ratios,
         "notes": (f"3 unknowns/node, 125-node (5x5x5) coupling, penalty-clamped face; CHOLMOD supernodal LL^T via "
                   f"kind='auto' (analyze+factorize+solve) vs scipy splu (= spsolve's factorization, default "
-                  f"COLAMD, and MMD_AT_PLUS_A) + solve, same matrix and rhs, same process; ratios > 1 = CHOLMOD "
+                  f"COLAMD, and MMD_AT_PLUS_A) + solve, same matrix and rhs, same run; ratios > 1 = CHOLMOD "
                   f"faster; BLAS: {figures['blas']}. Largest N = {big['nodes']} nodes: factorize "
                   f"{big['cholmod_factorize_s']:.2f} s, nnz(L) = {big['factor_nnz_L']:.3g}, CHOLMOD peak "
                   f"{big['cholmod_peak_memory_bytes'] / 2**20:.0f} MiB ({big['cholmod_bytes_per_node'] / 1024:.1f} "
-                  f"KiB/node). Peak RSS is monotone: rss_after_cholmod_mb bounds the CHOLMOD run (incl. the matrix "
-                  f"build); rss_after_superlu_mb adds SuperLU."),
+                  f"KiB/node). rss_after_cholmod_mb = peak RSS of the process up to the end of the CHOLMOD run (incl. "
+                  f"the matrix build); SuperLU runs in a child process on the same matrix (saved to .npz) "
+                  f" (its own peak RSS; a *_timed_out_after_s key makes that ratio a lower bound)."),
     }
 
 
