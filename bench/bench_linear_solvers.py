@@ -153,7 +153,8 @@ def _one_size(m: int, superlu_timeout: float) -> dict:
         "cholmod_analyze_s": t["analyze"], "cholmod_factorize_s": t["factorize"], "cholmod_solve_s": t["solve"],
         "cholmod_refactorize_same_pattern_s": t["refactorize"],
         "cholmod_total_s": t["total_wall"],
-        "factor_nnz_L": info.factor_nnz, "cholmod_peak_memory_bytes": info.factor_memory_bytes,
+        "factor_nnz_L": info.factor_nnz, "factor_flops": info.factor_flops,
+        "cholmod_factorize_GFlops": info.factor_flops / info.factorize_seconds / 1e9, "cholmod_peak_memory_bytes": info.factor_memory_bytes,
         "cholmod_bytes_per_node": info.factor_memory_bytes / m ** 3,
         "relative_residual": res,
         "matrix_build_s": t_build,
@@ -177,7 +178,7 @@ def _one_size(m: int, superlu_timeout: float) -> dict:
 
 def factorization(quick: bool) -> dict:
     sizes = [10] if quick else [16, 20]  # 1,000 nodes; 4,096 and 8,000 nodes
-    results = [_one_size(m, superlu_timeout=60.0 if quick else 400.0) for m in sizes]
+    results = [_one_size(m, superlu_timeout=60.0 if quick else 300.0) for m in sizes]
     big = results[-1]
     figures = {"blas": blas_in_use(), "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS", "unset"),
                "cpus": os.cpu_count()}
@@ -192,7 +193,7 @@ def factorization(quick: bool) -> dict:
         if "superlu_colamd_factor_nnz_LU" in r:
             ratios[f"N{N}_superlu_default_over_cholmod_factor_nnz"] = r["superlu_colamd_factor_nnz_LU"] / r["factor_nnz_L"]
     return {
-        "figures": figures,
+        "figures": {**figures, "load_average_1min_at_end": os.getloadavg()[0]},
         "ratios": ratios,
         "notes": (f"3 unknowns/node, 125-node (5x5x5) coupling, penalty-clamped face; CHOLMOD supernodal LL^T via "
                   f"kind='auto' (analyze+factorize+solve) vs scipy splu (= spsolve's factorization, default "

@@ -62,6 +62,7 @@ py::dict info_dict(const LinearSolverInfo& i) {
     d["symmetric"] = i.symmetric;
     d["factor_nnz"] = i.factor_nnz;
     d["factor_memory_bytes"] = i.factor_memory_bytes;
+    d["factor_flops"] = i.factor_flops;
     d["analyses"] = i.analyses;
     d["factorizations"] = i.factorizations;
     d["solves"] = i.solves;

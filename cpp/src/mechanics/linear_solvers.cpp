@@ -299,6 +299,7 @@ private:
         info_.ordering = be.ordering();
         info_.factor_nnz = be.factor_nnz();
         info_.factor_memory_bytes = be.memory_bytes();
+        info_.factor_flops = be.flops();
         const PivotReport p = be.pivots();
         info_.min_pivot_ratio = p.min_ratio;
         info_.min_pivot_index = p.index;

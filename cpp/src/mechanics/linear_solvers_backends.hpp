@@ -51,6 +51,7 @@ public:
     virtual double memory_bytes() const = 0;
     virtual PivotReport pivots() const { return {}; }
     virtual std::string ordering() const { return ""; }
+    virtual double flops() const { return 0.0; }
     virtual bool iterative() const { return false; }
     virtual Index last_iterations() const { return 0; }
     Index analyzed_stamp = -1;  ///< pattern stamp of the last analysis (policy bookkeeping)

@@ -147,6 +147,7 @@ public:
     double factor_nnz() const override { return common_c()->lnz; }
     double memory_bytes() const override { return static_cast<double>(common_c()->memory_usage); }
     PivotReport pivots() const override { return pivots_; }
+    double flops() const override { return common_c()->fl; }
     std::string ordering() const override {
         if (!L_) return "";
         switch (L_->ordering) {

@@ -88,6 +88,7 @@ public:
     double factor_nnz() const override { return info_[UMFPACK_LNZ] + info_[UMFPACK_UNZ]; }
     double memory_bytes() const override { return info_[UMFPACK_PEAK_MEMORY] * info_[UMFPACK_SIZE_OF_UNIT]; }
     PivotReport pivots() const override { return pivots_; }
+    double flops() const override { return info_[UMFPACK_FLOPS]; }
     std::string ordering() const override {
         const double o = info_[UMFPACK_ORDERING_USED];
         return o == UMFPACK_ORDERING_AMD ? "amd/colamd" : o == UMFPACK_ORDERING_METIS ? "metis"

@@ -103,6 +103,7 @@ class SolverInfo:
     symmetric: bool
     factor_nnz: float
     factor_memory_bytes: float
+    factor_flops: float
     analyses: int
     factorizations: int
     solves: int

@@ -86,6 +86,7 @@ struct LinearSolverInfo {
     bool symmetric = false;      ///< A was treated as symmetric
     double factor_nnz = 0.0;     ///< nonzeros of L (CHOLMOD), L+U (UMFPACK), preconditioner (Krylov)
     double factor_memory_bytes = 0.0;  ///< backend's own peak memory estimate
+    double factor_flops = 0.0;   ///< floating-point operations of one numeric factorization (direct)
     Index analyses = 0;          ///< symbolic analyses done (all backends)
     Index factorizations = 0;    ///< successful numeric factorizations
     Index solves = 0;            ///< right-hand sides solved
