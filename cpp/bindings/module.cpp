@@ -12,6 +12,7 @@ void bind_crossbridge(py::module_& m);       // crossbridge/huxley (bind_crossbr
 void bind_materials(py::module_& m);         // mechanics/materials (bind_materials.cpp)
 void bind_meshfree(py::module_& m);          // meshfree: kernels, RK shape functions, SCNI (bind_meshfree.cpp)
 void bind_linear_solvers(py::module_& m);    // mechanics/linear_solvers: CHOLMOD, UMFPACK, Krylov (bind_linear_solvers.cpp)
+void bind_mechanics(py::module_& m);         // mechanics/assembly, newton: total-Lagrangian RKPM/SCNI solver (bind_mechanics.cpp)
 }  // namespace myoscale::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -33,4 +34,5 @@ PYBIND11_MODULE(_core, m) {
     bind_materials(m);
     bind_meshfree(m);
     bind_linear_solvers(m);
+    bind_mechanics(m);
 }
