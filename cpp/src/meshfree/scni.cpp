@@ -149,6 +149,57 @@ void validate(const CellFaces& f, Index n_nodes) {
     }
 }
 
+namespace {
+
+/// Node indices sorted along a Z-curve (10 bits per direction): consecutive
+/// runs are spatially compact.
+std::vector<Index> morton_order(const double* x, Index n, int dim) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (Index I = 0; I < n; ++I)
+        for (int i = 0; i < dim; ++i) {
+            lo[i] = std::min(lo[i], x[I * dim + i]);
+            hi[i] = std::max(hi[i], x[I * dim + i]);
+        }
+    std::vector<std::pair<std::uint64_t, Index>> key(n);
+    for (Index I = 0; I < n; ++I) {
+        std::uint64_t k = 0;
+        std::uint32_t c[3] = {0, 0, 0};
+        for (int i = 0; i < dim; ++i) {
+            const double t = hi[i] > lo[i] ? (x[I * dim + i] - lo[i]) / (hi[i] - lo[i]) : 0.0;
+            c[i] = static_cast<std::uint32_t>(std::min(1023.0, std::max(0.0, t * 1024.0)));
+        }
+        for (int b = 9; b >= 0; --b)
+            for (int i = 0; i < dim; ++i) k = (k << 1) | ((c[i] >> b) & 1u);
+        key[I] = {k, I};
+    }
+    std::sort(key.begin(), key.end());
+    std::vector<Index> order(n);
+    for (Index r = 0; r < n; ++r) order[r] = key[r].second;
+    return order;
+}
+
+/// Row r of `p` is row order[r] of the result.
+CsrRows unpermute_rows(CsrRows p, const std::vector<Index>& order) {
+    CsrRows out;
+    out.n_rows = p.n_rows;
+    out.n_cols = p.n_cols;
+    out.width = p.width;
+    out.indptr.assign(p.n_rows + 1, 0);
+    for (Index r = 0; r < p.n_rows; ++r) out.indptr[order[r] + 1] = p.indptr[r + 1] - p.indptr[r];
+    for (Index L = 0; L < p.n_rows; ++L) out.indptr[L + 1] += out.indptr[L];
+    out.indices.resize(p.indices.size());
+    out.values.resize(p.values.size());
+    const int w = p.width;
+    for (Index r = 0; r < p.n_rows; ++r) {
+        const auto a = p.indptr[r], b = p.indptr[r + 1], to = out.indptr[order[r]];
+        std::copy(p.indices.begin() + a, p.indices.begin() + b, out.indices.begin() + to);
+        std::copy(p.values.begin() + a * w, p.values.begin() + b * w, out.values.begin() + to * w);
+    }
+    return out;
+}
+
+}  // namespace
+
 CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int threads) {
     if (f.dim != rk.dim())
         throw InputError("cell faces are " + std::to_string(f.dim) + "D but the nodes are " + std::to_string(rk.dim()) + "D");
@@ -166,14 +217,16 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
         entry[fill[f.owner[k]]++] = k;                          // non-negative: owner
         if (f.neighbour[k] >= 0) entry[fill[f.neighbour[k]]++] = -k - 1;  // negative: neighbour
     }
+    const std::vector<Index> order = morton_order(rk.nodes().data(), f.n_cells, f.dim);
     CsrRows out;
     detail::dispatch(rk, [&](auto tag) {
         using E = typename decltype(tag)::type;
         constexpr int D = decltype(E::dim_tag())::value;
-        // Cells are processed in blocks of kBlock consecutive cells: Psi is
-        // evaluated once per face point of the block and reused by both cells
-        // of an interior face when they fall in the same block (on grids in C
-        // order most do), instead of once per adjacent cell.
+        // Cells are processed in Morton (Z-curve) order of their nodes, in
+        // blocks of kBlock consecutive cells of that order: Psi is evaluated
+        // once per face point of the block and reused by both cells of an
+        // interior face when they fall in the same (compact) block, instead of
+        // once per adjacent cell. Rows are put back in cell order at the end.
         constexpr Index kBlock = 2048;
         auto make = [&] {
             struct Worker {
@@ -190,6 +243,7 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                 const CellFaces* f;
                 const std::vector<std::int64_t>* start;
                 const std::vector<std::int64_t>* entry;
+                const std::vector<Index>* order;
 
                 void load_block(Index b) {
                     for (Index q : cached) local[q] = -1;
@@ -197,8 +251,9 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                     cptr.assign(1, 0);
                     cid.clear();
                     cpsi.clear();
-                    const Index L1 = std::min<Index>((b + 1) * kBlock, f->n_cells);
-                    for (Index L = b * kBlock; L < L1; ++L)
+                    const Index r1 = std::min<Index>((b + 1) * kBlock, f->n_cells);
+                    for (Index r = b * kBlock; r < r1; ++r) {
+                        const Index L = (*order)[r];
                         for (std::int64_t e = (*start)[L]; e < (*start)[L + 1]; ++e) {
                             const std::int64_t code = (*entry)[e];
                             const Index q = code >= 0 ? code : -code - 1;
@@ -210,11 +265,13 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                             cpsi.insert(cpsi.end(), ev.psi().begin(), ev.psi().end());
                             cptr.push_back(static_cast<std::int64_t>(cid.size()));
                         }
+                    }
                     block = b;
                 }
 
-                void operator()(Index L, RowSink& sink) {
-                    if (L / kBlock != block) load_block(L / kBlock);
+                void operator()(Index r, RowSink& sink) {
+                    if (r / kBlock != block) load_block(r / kBlock);
+                    const Index L = (*order)[r];
                     touched.clear();
                     acc.clear();
                     const double inv_v = 1.0 / f->volumes[L];
@@ -243,10 +300,10 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                 }
             };
             Worker w{E(rk), std::vector<std::int32_t>(rk.n_nodes(), -1), {}, {},
-                     std::vector<std::int32_t>(f.weights.size(), -1), {}, {}, {}, {}, -1, &f, &start, &entry};
+                     std::vector<std::int32_t>(f.weights.size(), -1), {}, {}, {}, {}, -1, &f, &start, &entry, &order};
             return w;
         };
-        out = build_csr_rows(f.n_cells, rk.n_nodes(), D, threads, make);
+        out = unpermute_rows(build_csr_rows(f.n_cells, rk.n_nodes(), D, threads, make), order);
     });
     return out;
 }
