@@ -108,14 +108,30 @@ def _reference_ratio(nodeset, params, points, box):
             "ref_numpy_pairs_per_cpu_s": pairs / t_np.cpu, "ref_max_abs_psi_or_grad_diff": diff}, t_np.cpu / t_cpp.cpu
 
 
+def _morton_rank(x):
+    """Position of each node along the Z-curve the C++ SCNI visits cells in (scni.cpp morton_order)."""
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    t = np.where(hi > lo, (x - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+    c = np.clip(np.floor(t * 1024.0), 0, 1023).astype(np.uint64)
+    key = np.zeros(x.shape[0], dtype=np.uint64)
+    for b in range(9, -1, -1):
+        for i in range(x.shape[1]):
+            key = (key << np.uint64(1)) | ((c[:, i] >> np.uint64(b)) & np.uint64(1))
+    rank = np.empty(x.shape[0], dtype=np.int64)
+    rank[np.argsort(key, kind="stable")] = np.arange(x.shape[0])
+    return rank
+
+
 def _scni_pairs(rk, cells):
     """(pairs once per face point, pairs evaluated): the C++ SCNI caches Psi per block
-    of 2048 consecutive cells (scni.cpp kBlock), so an interior face point whose two
-    cells fall in different blocks is evaluated twice (single thread)."""
+    of 2048 cells consecutive in Morton order (scni.cpp kBlock), so an interior face
+    point whose two cells fall in different blocks is evaluated twice (single thread)."""
     psi = rk.shape_functions(cells.points, gradients=False).psi
     per_point = np.diff(psi.indptr)
+    del psi
+    block = _morton_rank(rk.nodeset.nodes) // 2048
     nb = cells.neighbour
-    twice = (nb >= 0) & (cells.owner // 2048 != nb // 2048)
+    twice = (nb >= 0) & (block[cells.owner] != block[np.maximum(nb, 0)])
     return int(per_point.sum()), int(per_point.sum() + per_point[twice].sum())
 
 
@@ -142,8 +158,10 @@ def _figures(n_nodes, clocks, sf, cells, scni_pairs, scni_evaluated, rss0, rss_c
 
 NOTES = ("goal 1e7 pairs/s/core; pairs = (evaluation point, covering node); rates use CPU time of the "
          "single-threaded C++ (wall times also listed; the machine is shared); SCNI rate per face-point pair "
-         "(each face point once) and per evaluated pair (faces between cells of different 2048-cell blocks "
-         "twice); CSR with int64 indices: Psi + grad 40 B per pair in 3D")
+         "(each face point once) and per evaluated pair (faces between cells of different 2048-cell Morton "
+         "blocks twice); CSR with int64 indices: Psi + grad 40 B per pair in 3D; peak_rss_mb_after_cpp is "
+         "the core's peak, the harness's peak_rss_mb also includes the benchmark's own pair counting (Psi at "
+         "every face point at once) and the NumPy reference")
 
 
 def voxel(quick: bool) -> dict:
