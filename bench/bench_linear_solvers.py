@@ -68,6 +68,19 @@ def blas_in_use() -> str:
     return ", ".join(libs) or "none linked"
 
 
+def dgemm_gflops(n: int, repeat: int = 3) -> float:
+    """Dense matrix-multiply rate of NumPy's BLAS (GFlop/s, best of `repeat`): the machine bound
+    the supernodal factorization's BLAS-3 kernels approach, measured in the same run (the
+    machine is shared, so absolute times move with its load)."""
+    a = np.random.default_rng(0).standard_normal((n, n))
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        a @ a
+        best = min(best, time.perf_counter() - t0)
+    return 2.0 * n ** 3 / best / 1e9
+
+
 def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -180,14 +193,16 @@ def factorization(quick: bool) -> dict:
     sizes = [10] if quick else [16, 20]  # 1,000 nodes; 4,096 and 8,000 nodes
     results = [_one_size(m, superlu_timeout=60.0 if quick else 300.0) for m in sizes]
     big = results[-1]
+    gemm = dgemm_gflops(1000 if quick else 2000)
     figures = {"blas": blas_in_use(), "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS", "unset"),
-               "cpus": os.cpu_count()}
+               "cpus": os.cpu_count(), "numpy_dgemm_GFlops": gemm}
     for r in results:
         for k, v in r.items():
             figures[f"N{r['nodes']}_{k}"] = v
     ratios = {}
     for r in results:
         N = r["nodes"]
+        ratios[f"N{N}_cholmod_factorize_GFlops_over_dgemm"] = r["cholmod_factorize_GFlops"] / gemm
         ratios[f"N{N}_superlu_spsolve_default_over_cholmod_total"] = r["superlu_colamd_total_s"] / r["cholmod_total_s"]
         ratios[f"N{N}_superlu_mmd_ata_over_cholmod_total"] = r["superlu_mmd_at_plus_a_total_s"] / r["cholmod_total_s"]
         if "superlu_colamd_factor_nnz_LU" in r:
@@ -199,7 +214,8 @@ def factorization(quick: bool) -> dict:
                   f"kind='auto' (analyze+factorize+solve) vs scipy splu (= spsolve's factorization, default "
                   f"COLAMD, and MMD_AT_PLUS_A) + solve, same matrix and rhs, same run; ratios > 1 = CHOLMOD "
                   f"faster; BLAS: {figures['blas']}. Largest N = {big['nodes']} nodes: factorize "
-                  f"{big['cholmod_factorize_s']:.2f} s, nnz(L) = {big['factor_nnz_L']:.3g}, CHOLMOD peak "
+                  f"{big['cholmod_factorize_s']:.2f} s ({big['cholmod_factorize_GFlops']:.1f} GFlop/s vs NumPy dgemm "
+                  f"{gemm:.1f}), nnz(L) = {big['factor_nnz_L']:.3g}, CHOLMOD peak "
                   f"{big['cholmod_peak_memory_bytes'] / 2**20:.0f} MiB ({big['cholmod_bytes_per_node'] / 1024:.1f} "
                   f"KiB/node). rss_after_cholmod_mb = peak RSS of the process up to the end of the CHOLMOD run (incl. "
                   f"the matrix build); SuperLU runs in a child process on the same matrix (saved to .npz) "
