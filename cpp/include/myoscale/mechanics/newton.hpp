@@ -1,0 +1,83 @@
+// Newton-Raphson with load stepping for the penalty-regularised total-Lagrangian
+// problem (SPEC.md §8, eq 5.19):
+//
+//   K^ν Δu = −R^ν,  R = R_int(u) − t f_ext + R_pen(u; t g),  t = load factor
+//
+// The prescribed g, the dead loads f_ext and the activation α ramp linearly
+// over load_steps steps. Convergence (max-norms, §8): F_ref = max(|t f_ext|,
+// |f_pen|); converged when |R| <= tol_R F_ref, or |Δu| <= tol_u max(|u|, s)
+// and |R| <= 100 tol_R F_ref; F_ref = 0 is converged at u^n. A step that does
+// not converge in max_iterations, whose |R| grows over 3 iterations in a row,
+// whose linear solve fails, or that inverts a cell (det F <= 0,
+// InvertedConfigurationError) is cut in half, up to max_cutbacks times per
+// load step; then the run stops and returns the last converged state with the
+// full residual history (converged = false, message says why).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+#include "myoscale/core/progress.hpp"
+#include "myoscale/mechanics/assembly.hpp"
+#include "myoscale/mechanics/boundary.hpp"
+#include "myoscale/mechanics/linear_solvers.hpp"
+
+namespace myoscale::mechanics {
+
+struct NewtonOptions {
+    int load_steps = 16;
+    int max_iterations = 25;        ///< linear solves per step (SPEC.md §8)
+    double tol_R = 1e-8;
+    double tol_u = 1e-10;
+    int max_cutbacks = 5;           ///< halvings per load step
+    int growth_limit = 3;           ///< successive |R| increases that count as divergence
+    double spacing = 1.0;           ///< s (cm) in the |Δu| criterion
+    std::string linear_solver = "auto";
+    LinearSolverOptions solver_options;
+    int threads = 0;
+    bool store_states = true;       ///< keep u at every converged load step
+    ProgressFn progress;            ///< (steps done, load_steps) after every load step
+};
+
+/// One Newton iteration, for the history.
+struct NewtonRecord {
+    int step = 0;            ///< load step (1-based)
+    double load = 0.0;       ///< load factor tried
+    int iteration = 0;       ///< 0 = residual at the predictor
+    double residual = 0.0;   ///< |R|_inf
+    double f_ref = 0.0;
+    double increment = 0.0;  ///< |Δu|_inf of the solve that followed (0 if none)
+};
+
+struct NewtonResult {
+    bool converged = false;
+    std::string message;
+    VectorXd u;                           ///< last converged state
+    double load = 0.0;                    ///< its load factor
+    std::vector<double> step_loads;       ///< load factor of each converged load step
+    std::vector<int> step_iterations;     ///< Newton iterations of each (summed over substeps)
+    std::vector<VectorXd> states;         ///< u of each converged load step (store_states)
+    std::vector<double> reactions;        ///< steps x sets x 3
+    std::vector<NewtonRecord> history;
+    int cutbacks = 0;
+    std::string linear_backend;
+    double assembly_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;
+};
+
+/// Residual R (and tangent K if wanted) and penalty force at (u, t).
+struct SystemState {
+    VectorXd R, f_pen;
+    SparseMatrixCSC K;
+    double energy = 0.0;
+};
+void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
+                     const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
+                     bool tangent, SystemState& out, int threads = 0);
+
+/// Pattern of the full system (cells and penalty points).
+TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc);
+
+NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
+                          const VectorXd& f_ext, const std::vector<std::vector<std::int64_t>>& reaction_sets,
+                          const NewtonOptions& options);
+
+}  // namespace myoscale::mechanics

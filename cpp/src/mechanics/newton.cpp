@@ -1,0 +1,181 @@
+// Newton-Raphson with load stepping and step cut-back (SPEC.md §8); see newton.hpp.
+#include "myoscale/mechanics/newton.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "myoscale/core/errors.hpp"
+
+namespace myoscale::mechanics {
+
+TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc) {
+    return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi});
+}
+
+void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
+                     const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
+                     bool tangent, SystemState& out, int threads) {
+    const Index n = 3 * model.n_nodes();
+    out.R = VectorXd::Zero(n);
+    out.f_pen = VectorXd::Zero(n);
+    if (tangent) out.K = pattern.zero_matrix();
+    out.energy = assemble_internal(model, materials, u, load, pattern, out.R, tangent ? &out.K : nullptr, threads);
+    add_penalty(bc, u, load, out.R, &out.f_pen, &pattern, tangent ? &out.K : nullptr);
+    if (f_ext.size() == n) out.R -= load * f_ext;
+}
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct Attempt {
+    bool converged = false;
+    std::string reason;
+    VectorXd u;
+    int iterations = 0;
+};
+
+Attempt newton_step(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
+                    const VectorXd& f_ext, const TangentPattern& pattern, LinearSolver& solver,
+                    const NewtonOptions& o, int step, double load, const VectorXd& u0, NewtonResult& res) {
+    Attempt a;
+    a.u = u0;
+    const double fext_norm = f_ext.size() ? load * f_ext.lpNorm<Eigen::Infinity>() : 0.0;
+    SystemState s;
+    double prev = 0.0, last_du = 0.0;
+    int growth = 0;
+    for (int it = 0;; ++it) {
+        try {
+            const auto t0 = Clock::now();
+            assemble_system(model, materials, bc, f_ext, pattern, a.u, load, true, s, o.threads);
+            res.assembly_seconds += seconds_since(t0);
+        } catch (const InvertedConfigurationError& e) {
+            a.reason = std::string("inverted configuration (det F <= 0): ") + e.what();
+            return a;
+        }
+        const double rn = s.R.lpNorm<Eigen::Infinity>();
+        const double f_ref = std::max(fext_norm, s.f_pen.lpNorm<Eigen::Infinity>());
+        NewtonRecord rec{step, load, it, rn, f_ref, 0.0};
+        a.iterations = it;
+        if (!std::isfinite(rn)) {
+            res.history.push_back(rec);
+            a.reason = "non-finite residual";
+            return a;
+        }
+        if (f_ref == 0.0) {  // nothing loads the body: converged at u^n
+            res.history.push_back(rec);
+            a.converged = true;
+            return a;
+        }
+        const double scale_u = std::max(a.u.lpNorm<Eigen::Infinity>(), o.spacing);
+        if (rn <= o.tol_R * f_ref ||
+            (it > 0 && last_du <= o.tol_u * scale_u && rn <= 100.0 * o.tol_R * f_ref)) {
+            res.history.push_back(rec);
+            a.converged = true;
+            return a;
+        }
+        growth = (it > 0 && rn > prev) ? growth + 1 : 0;
+        prev = rn;
+        if (growth >= o.growth_limit) {
+            res.history.push_back(rec);
+            a.reason = "residual grew over " + std::to_string(o.growth_limit) + " iterations";
+            return a;
+        }
+        if (it >= o.max_iterations) {
+            res.history.push_back(rec);
+            a.reason = "not converged in " + std::to_string(o.max_iterations) + " iterations";
+            return a;
+        }
+        VectorXd du;
+        try {
+            solver.factorize(s.K);
+            res.factorize_seconds += solver.info().factorize_seconds;
+            du = solver.solve(-s.R);
+            res.solve_seconds += solver.info().solve_seconds;
+            res.linear_backend = solver.info().backend;
+        } catch (const SolverError& e) {
+            res.history.push_back(rec);
+            a.reason = std::string("linear solve failed: ") + e.what();
+            return a;
+        }
+        last_du = du.lpNorm<Eigen::Infinity>();
+        rec.increment = last_du;
+        res.history.push_back(rec);
+        if (!std::isfinite(last_du)) {
+            a.reason = "non-finite Newton increment";
+            return a;
+        }
+        a.u += du;
+    }
+}
+}  // namespace
+
+NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
+                          const VectorXd& f_ext, const std::vector<std::vector<std::int64_t>>& reaction_sets,
+                          const NewtonOptions& o) {
+    if (o.load_steps < 1) throw InputError("load_steps must be >= 1");
+    if (o.max_iterations < 1) throw InputError("max_iterations must be >= 1");
+    if (o.max_cutbacks < 0) throw InputError("max_cutbacks must be >= 0");
+    if (!(o.tol_R > 0) || !(o.tol_u > 0)) throw InputError("tol_R and tol_u must be > 0");
+    if (!(o.spacing > 0)) throw InputError("spacing must be > 0");
+    validate(model, materials);
+    validate(bc, model.n_nodes());
+    const Index n = 3 * model.n_nodes();
+    if (f_ext.size() != 0 && f_ext.size() != n) throw InputError("f_ext must have 3 n_nodes entries");
+    for (Index i = 0; i < f_ext.size(); ++i)
+        if (!std::isfinite(f_ext[i])) throw InputError("external loads contain non-finite values");
+    check_rigid_body_modes(bc);  // before any factorization
+
+    const TangentPattern pattern = system_pattern(model, bc);
+    auto solver = make_linear_solver(o.linear_solver, o.solver_options);
+    NewtonResult res;
+    res.u = VectorXd::Zero(n);
+    auto record_step = [&](int iterations) {
+        res.step_loads.push_back(res.load);
+        res.step_iterations.push_back(iterations);
+        if (o.store_states) res.states.push_back(res.u);
+        for (const auto& set : reaction_sets) {
+            const Vec3 r = penalty_reaction(bc, res.u, res.load, set);
+            res.reactions.insert(res.reactions.end(), r.data(), r.data() + 3);
+        }
+    };
+    for (int step = 1; step <= o.load_steps; ++step) {
+        const double target = static_cast<double>(step) / o.load_steps;
+        double dt = target - res.load;
+        int cuts = 0, iterations = 0;
+        while (res.load < target - 1e-14) {
+            const double t = std::min(target, res.load + dt);
+            Attempt a = newton_step(model, materials, bc, f_ext, pattern, *solver, o, step, t, res.u, res);
+            iterations += a.iterations;
+            if (a.converged) {
+                res.u = a.u;
+                res.load = (target - t < 1e-14) ? target : t;
+                continue;
+            }
+            if (cuts >= o.max_cutbacks) {
+                std::ostringstream msg;
+                msg << "Newton failed at load step " << step << " (load factor " << t << ") after " << cuts
+                    << " step cut-backs: " << a.reason << "; last converged load factor " << res.load;
+                res.message = msg.str();
+                return res;
+            }
+            ++cuts;
+            ++res.cutbacks;
+            dt *= 0.5;
+        }
+        record_step(iterations);
+        if (o.progress && !o.progress(step, o.load_steps)) {
+            res.message = "stopped by the progress callback after load step " + std::to_string(step);
+            return res;
+        }
+    }
+    res.converged = true;
+    res.message = "converged";
+    return res;
+}
+
+}  // namespace myoscale::mechanics

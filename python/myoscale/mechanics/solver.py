@@ -1,0 +1,385 @@
+"""Nonlinear total-Lagrangian RKPM/SCNI solver (SPEC.md §8, dissertation eqs 5.16-5.21).
+
+    R_iI = sum_L P_iJ(F~_L) b~_JI V_L - f_ext_iI + beta sum_B Psi_I(x_B) m_Bi (u^h_i(x_B) - g_i) A_B
+    K_iIkK = sum_L b~_JI A_iJkL b~_LK V_L + beta sum_B Psi_I(x_B) Psi_K(x_B) m_Bi A_B delta_ik
+
+with F~_L = I + sum_I u_I (x) b~_I(x_L) (SPEC.md §7.3). Assembly, penalty terms
+and the Newton loop (load stepping, step cut-back, SPEC.md §8 convergence
+criteria) are C++ (myoscale._core.MechanicsProblem); this module builds the
+discretization, turns boundary conditions and loads into arrays, and wraps the
+result.
+
+Boundary conditions are penalty terms on boundary nodes (SPEC.md §8): each
+:class:`Dirichlet` selects nodes with ``where(x) -> bool`` and constrains the
+components it names; the tributary area A_B of node B is the measure of the
+boundary faces of B's SCNI cell on which ``where`` also holds. Loads:
+:class:`Traction` (dead load per area on boundary faces), nodal forces and body
+forces (per volume). g, tractions, nodal and body loads and the activation
+ramp linearly with the load factor t = step / load_steps.
+
+Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+import scipy.sparse as sp
+
+from .. import _core
+from .. import _validate as v
+from ..errors import InputError
+from ..meshfree.rk import NodeSet, RKApproximation, RKParameters
+from ..meshfree.scni import IntegrationCells, box_cells, smoothed_gradients
+from .materials import Material, MaterialAssignment
+
+Where = Callable[[np.ndarray], np.ndarray]
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _components(components) -> tuple:
+    if isinstance(components, str):
+        comps = []
+        for c in components:
+            if c not in _AXES:
+                raise InputError(f"components must be letters of 'xyz', got {components!r}")
+            comps.append(_AXES[c])
+    else:
+        comps = [int(c) for c in components]
+    if not comps or any(c not in (0, 1, 2) for c in comps) or len(set(comps)) != len(comps):
+        raise InputError(f"components must be a non-empty subset of x, y, z (0, 1, 2), got {components!r}")
+    return tuple(sorted(comps))
+
+
+@dataclass
+class Dirichlet:
+    """Penalty Dirichlet condition u_i = g_i(x) (full-load value, cm) on the selected components.
+
+    where: x (n, 3) -> (n,) bool selecting boundary nodes (and, through their
+    faces, the tributary areas). value: a constant (3,) vector or a callable
+    x (n, 3) -> (n, 3). Use :func:`fixed`, :func:`roller`, :func:`prescribed`.
+    """
+
+    where: Where
+    components: tuple = (0, 1, 2)
+    value: Union[Sequence[float], Callable, None] = None
+    name: Optional[str] = None
+
+
+def fixed(where: Where, name: Optional[str] = None) -> Dirichlet:
+    """All three components held at zero."""
+    return Dirichlet(where, (0, 1, 2), None, name)
+
+
+def roller(where: Where, normal: Union[str, int], name: Optional[str] = None) -> Dirichlet:
+    """Sliding plane: only the normal component (axis 'x', 'y' or 'z') is held at zero."""
+    return Dirichlet(where, _components(normal if isinstance(normal, str) else [normal]), None, name)
+
+
+def prescribed(where: Where, value, components="xyz", name: Optional[str] = None) -> Dirichlet:
+    """Prescribed displacement (full-load value) on the given components."""
+    return Dirichlet(where, _components(components), value, name)
+
+
+@dataclass
+class Traction:
+    """Dead traction t(x) (N/cm^2, full-load value) on the boundary faces where where(x) holds."""
+
+    where: Where
+    value: Union[Sequence[float], Callable]
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """SPEC.md §8 defaults: tol_R 1e-8, tol_u 1e-10, 25 iterations, 5 step halvings.
+
+    penalty: beta in N/cm^3 (default 1e3 E_max / s, SPEC.md §8). linear_solver:
+    a kind of myoscale.mechanics.linear_solvers ("auto" by default).
+    progress(done, total) is called after every load step (return False to stop).
+    """
+
+    load_steps: int = 16
+    max_iterations: int = 25
+    tol_R: float = 1e-8
+    tol_u: float = 1e-10
+    max_cutbacks: int = 5
+    penalty: Optional[float] = None
+    linear_solver: str = "auto"
+    threads: int = 0
+    store_states: bool = True
+    progress: Optional[Callable[[int, int], bool]] = None
+
+    def __post_init__(self):
+        v.positive_int("load_steps", self.load_steps)
+        v.positive_int("max_iterations", self.max_iterations)
+        v.positive("tol_R", self.tol_R)
+        v.positive("tol_u", self.tol_u)
+        v.positive_int("max_cutbacks", self.max_cutbacks, minimum=0)
+        if self.penalty is not None:
+            v.positive("penalty", self.penalty)
+        v.choice("linear_solver", self.linear_solver, ("auto", "cholmod", "ldlt", "umfpack", "krylov"))
+        v.positive_int("threads", self.threads, minimum=0)
+
+
+HISTORY_COLUMNS = ("step", "load", "iteration", "residual", "f_ref", "increment")
+
+
+@dataclass
+class SolveResult:
+    """Outcome of :meth:`MechanicsModel.solve`.
+
+    u: (N, 3) nodal coefficients of the last converged state (u^h = sum Psi_I u_I),
+    load: its load factor; step_loads (S,), states (S, N, 3) and reactions
+    {condition name: (S, 3) N} at every converged load step; history (H, 6)
+    rows (step, load, iteration, |R|_inf, F_ref, |du|_inf) of every Newton
+    iteration tried (also failed ones); converged False with message on failure.
+    """
+
+    converged: bool
+    message: str
+    u: np.ndarray
+    load: float
+    step_loads: np.ndarray
+    step_iterations: np.ndarray
+    states: np.ndarray
+    reactions: Dict[str, np.ndarray]
+    history: np.ndarray
+    cutbacks: int
+    linear_backend: str
+    timings: Dict[str, float]
+    model: "MechanicsModel" = field(repr=False)
+
+    def deformation_gradients(self, state: int = -1) -> np.ndarray:
+        """F~_L (n_cells, 3, 3) of a stored state (default: the last converged one)."""
+        return self.model.deformation_gradients(self._u(state))
+
+    def cauchy_stress(self, state: int = -1) -> np.ndarray:
+        """Cauchy stress sigma(F~_L) (n_cells, 3, 3) of a stored state."""
+        load = self.load if (state == -1 and self.states.shape[0] == 0) else float(self.step_loads[state])
+        return self.model.cauchy_stress(self._u(state), load)
+
+    def _u(self, state: int) -> np.ndarray:
+        if self.states.shape[0] == 0:
+            if state != -1:
+                raise InputError("no states were stored (store_states=False)")
+            return self.u
+        return self.states[state]
+
+
+def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
+    if value is None:
+        return np.zeros((x.shape[0], 3))
+    vals = value(x) if callable(value) else value
+    a = np.asarray(vals, dtype=float)
+    if a.shape == (3,):
+        a = np.broadcast_to(a, (x.shape[0], 3))
+    if a.shape != (x.shape[0], 3):
+        raise InputError(f"{name} must be a (3,) vector or return shape ({x.shape[0]}, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} has non-finite values")
+    return np.array(a)
+
+
+def _mask(name: str, where: Where, x: np.ndarray) -> np.ndarray:
+    m = np.asarray(where(x))
+    if m.shape != (x.shape[0],) or m.dtype != bool:
+        raise InputError(f"{name}: where(x) must return one bool per point, shape ({x.shape[0]},)")
+    return m
+
+
+def _youngs_modulus(m: Material) -> float:
+    mu, K = m.shear_modulus, m.bulk_modulus
+    return 9.0 * K * mu / (3.0 * K + mu) if K > 0 else 2.0 * mu
+
+
+class MechanicsModel:
+    """A 3D RKPM/SCNI discretization with materials per node (SPEC.md §7-§8).
+
+    nodeset: 3D grid nodes (box SCNI cells) or any NodeSet with ``cells``
+    given. materials: a MaterialAssignment, a {label: material} mapping, or a
+    single material / named set (label 0 for every node). labels (N,) ints
+    (default 0), fibres (N, 3), activation (N,) in [0, 1] at full load.
+    """
+
+    def __init__(self, nodeset: NodeSet, materials, labels=None, fibres=None, activation=None,
+                 cells: Optional[IntegrationCells] = None, rk_parameters: RKParameters = RKParameters(),
+                 n_gauss: int = 2, threads: int = 1):
+        if nodeset.dim != 3:
+            raise InputError(f"the mechanics solver is 3D; got {nodeset.dim}D nodes (use one layer of "
+                             "nodes with roller planes for plane strain)")
+        if isinstance(materials, MaterialAssignment):
+            self.materials = materials
+        elif isinstance(materials, Mapping):
+            self.materials = MaterialAssignment(materials)
+        else:
+            self.materials = MaterialAssignment({0: materials})
+        n = nodeset.n_nodes
+        lab = np.zeros(n, dtype=np.int64) if labels is None else np.asarray(labels)
+        if lab.dtype.kind not in "iu" or lab.shape != (n,):
+            raise InputError(f"labels must be ({n},) integers, got shape {lab.shape}, dtype {lab.dtype}")
+        unknown = sorted(set(np.unique(lab).tolist()) - set(self.materials.labels))
+        if unknown:
+            raise InputError(f"no material assigned to label {unknown[0]} (assigned labels: "
+                             f"{self.materials.labels})")
+        self.labels = np.ascontiguousarray(lab, dtype=np.int64)
+        self.fibres = None if fibres is None else v.array("fibres", fibres, shape=(n, 3))
+        self.activation = None if activation is None else v.array("activation", activation, shape=(n,))
+        if self.activation is not None and ((self.activation < 0) | (self.activation > 1)).any():
+            raise InputError("activation must lie in [0, 1]")
+        needs = [lb for lb in np.unique(self.labels).tolist() if self.materials[lb].uses_fibre]
+        if needs and self.fibres is None:
+            raise InputError(f"label {needs[0]} uses law {self.materials[needs[0]].law!r}, which needs fibres")
+        self.nodeset = nodeset
+        self.rk = RKApproximation(nodeset, rk_parameters)
+        self.cells = box_cells(nodeset, n_gauss) if cells is None else cells
+        self.gradients = smoothed_gradients(self.rk, self.cells, threads)
+        if nodeset.grid is not None:
+            self.spacing = float(min(nodeset.grid.spacing))
+        else:
+            self.spacing = float(np.mean(self.cells.volumes) ** (1.0 / 3.0))
+        b = self.cells.boundary
+        self._face_points = self.cells.points[b]
+        self._face_weights = self.cells.weights[b]
+        self._face_owner = self.cells.owner[b]
+        g0 = self.gradients.grad[0].tocsr()
+        # the three components share one pattern (one C++ CSR of width 3)
+        self._g_indptr = np.ascontiguousarray(g0.indptr, dtype=np.int64)
+        self._g_indices = np.ascontiguousarray(g0.indices, dtype=np.int64)
+        self._g_values = np.ascontiguousarray(np.stack([g.tocsr().data for g in self.gradients.grad], axis=1))
+        self._problem = None
+
+    @property
+    def n_nodes(self) -> int:
+        return self.nodeset.n_nodes
+
+    @property
+    def youngs_modulus_max(self) -> float:
+        """E_max = max over materials of 2 mu (1 + nu) (small strain, N/cm^2)."""
+        return max(_youngs_modulus(self.materials[lb]) for lb in np.unique(self.labels).tolist())
+
+    def default_penalty(self) -> float:
+        """beta = 1e3 E_max / s (SPEC.md §8), N/cm^3."""
+        return 1e3 * self.youngs_modulus_max / self.spacing
+
+    # -- boundary conditions and loads -> arrays -------------------------------------------
+    def _penalty_points(self, conditions: Sequence[Dirichlet]):
+        x = self.nodeset.nodes
+        rows, areas, masks, gs, sets, names = [], [], [], [], [], []
+        start = 0
+        for k, bc in enumerate(conditions):
+            if not isinstance(bc, Dirichlet):
+                raise InputError(f"boundary condition {k} must be a Dirichlet (fixed/roller/prescribed)")
+            comps = _components(bc.components) if not isinstance(bc.components, tuple) else bc.components
+            name = bc.name or f"bc{k}"
+            if name in names:
+                raise InputError(f"two boundary conditions are named {name!r}")
+            on_face = _mask(name, bc.where, self._face_points)
+            area = np.bincount(self._face_owner[on_face], weights=self._face_weights[on_face],
+                               minlength=self.n_nodes)
+            nodes = np.flatnonzero(_mask(name, bc.where, x) & (area > 0))
+            if nodes.size == 0:
+                raise InputError(f"boundary condition {name!r} selects no boundary node")
+            m = np.zeros((nodes.size, 3), dtype=np.uint8)
+            m[:, list(comps)] = 1
+            rows.append(nodes)
+            areas.append(area[nodes])
+            masks.append(m)
+            gs.append(_vector_field(f"{name} value", bc.value, x[nodes]))
+            sets.append(np.arange(start, start + nodes.size, dtype=np.int64))
+            names.append(name)
+            start += nodes.size
+        if not rows:
+            raise InputError("no boundary conditions: the rigid-body modes are free")
+        nodes = np.concatenate(rows)
+        return nodes, np.concatenate(areas), np.concatenate(masks), np.concatenate(gs), sets, names
+
+    def external_forces(self, tractions: Sequence[Traction] = (), nodal_forces=None, body_force=None) -> np.ndarray:
+        """f_ext (N, 3) at full load: tractions on faces, nodal forces (N, 3), body force per volume."""
+        f = np.zeros((self.n_nodes, 3))
+        for k, tr in enumerate(tractions):
+            if not isinstance(tr, Traction):
+                raise InputError(f"traction {k} must be a Traction")
+            on = _mask(f"traction {k}", tr.where, self._face_points)
+            if not on.any():
+                raise InputError(f"traction {k} selects no boundary face")
+            xq = self._face_points[on]
+            t = _vector_field(f"traction {k}", tr.value, xq)
+            psi = self.rk.shape_functions(xq, gradients=False).psi
+            f += psi.T @ (self._face_weights[on][:, None] * t)
+        if nodal_forces is not None:
+            f += v.array("nodal_forces", nodal_forces, shape=(self.n_nodes, 3))
+        if body_force is not None:
+            b = _vector_field("body_force", body_force, self.nodeset.nodes)
+            psi = self.rk.shape_functions(self.nodeset.nodes, gradients=False).psi
+            f += psi.T @ (self.cells.volumes[:, None] * b)
+        return f
+
+    def problem(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
+                body_force=None, penalty: Optional[float] = None):
+        """Build the C++ problem (assembly and Newton); returns (problem, reaction sets, names)."""
+        nodes, areas, masks, g, sets, names = self._penalty_points(conditions)
+        psi = self.rk.shape_functions(self.nodeset.nodes[nodes], gradients=False).psi.tocsr()
+        psi.sort_indices()
+        beta = self.default_penalty() if penalty is None else v.positive("penalty", penalty)
+        f = self.external_forces(tractions, nodal_forces, body_force)
+        self._g_check()
+        prob = _core.MechanicsProblem(
+            self._g_indptr, self._g_indices, self._g_values, self.n_nodes, self.cells.volumes, self.labels,
+            self.fibres, self.activation, self.materials._core,
+            np.ascontiguousarray(psi.indptr, dtype=np.int64), np.ascontiguousarray(psi.indices, dtype=np.int64),
+            np.ascontiguousarray(psi.data), np.ascontiguousarray(self.nodeset.nodes[nodes]), areas, masks, g,
+            float(beta), np.ascontiguousarray(f.ravel()))
+        self._problem = prob
+        return prob, sets, names
+
+    def _g_check(self):
+        for g in self.gradients.grad[1:]:
+            g = g.tocsr()
+            if not (np.array_equal(g.indptr, self._g_indptr) and np.array_equal(g.indices, self._g_indices)):
+                raise InputError("the smoothed-gradient components must share one sparsity pattern")
+
+    # -- solve -------------------------------------------------------------------------------
+    def solve(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
+              body_force=None, options: NewtonOptions = NewtonOptions()) -> SolveResult:
+        """Newton with load stepping (SPEC.md §8). Raises SolverError before factorizing if the
+        conditions leave a rigid-body mode free; a Newton failure returns converged=False with
+        the last converged state and the residual history."""
+        prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty)
+        d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
+                       options.max_cutbacks, self.spacing, options.linear_solver, options.threads,
+                       options.store_states, options.progress)
+        S = d["step_loads"].shape[0]
+        reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
+        states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)
+        return SolveResult(
+            converged=bool(d["converged"]), message=d["message"], u=d["u"].reshape(self.n_nodes, 3),
+            load=float(d["load"]), step_loads=d["step_loads"], step_iterations=d["step_iterations"].astype(int),
+            states=states, reactions={nm: reac[:, k, :] for k, nm in enumerate(names)}, history=d["history"],
+            cutbacks=int(d["cutbacks"]), linear_backend=d["linear_backend"],
+            timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
+            model=self)
+
+    # -- state queries ------------------------------------------------------------------------
+    def _prob(self):
+        if self._problem is None:
+            raise InputError("build the problem first (solve() or problem())")
+        return self._problem
+
+    def _u(self, u) -> np.ndarray:
+        return np.ascontiguousarray(v.array("u", u, shape=(self.n_nodes, 3)).ravel())
+
+    def assemble(self, u, load: float = 1.0, tangent: bool = True):
+        """(R (3N,), K (3N x 3N CSR) or None, f_pen (3N,)) of the last built problem at state u."""
+        d = self._prob().assemble(self._u(u), float(load), bool(tangent))
+        K = None
+        if tangent:
+            k = d["K"]
+            K = sp.csc_matrix((k["data"], k["indices"], k["indptr"]), shape=k["shape"]).tocsr()
+        return d["R"], K, d["f_pen"]
+
+    def deformation_gradients(self, u) -> np.ndarray:
+        return self._prob().deformation_gradients(self._u(u)).reshape(-1, 3, 3)
+
+    def cauchy_stress(self, u, load: float = 1.0) -> np.ndarray:
+        return self._prob().cauchy(self._u(u), float(load)).reshape(-1, 3, 3)
