@@ -43,7 +43,8 @@ def _block(n_side):
 def numpy_tangent(model, u):
     """Reference assembly of R and K with scipy.sparse (same algorithm, vectorized)."""
     N = model.n_nodes
-    G = [g.tocsr() for g in model.gradients.grad]
+    # the same (pruned) smoothed gradients the C++ assembly uses
+    G = [sp.csr_matrix((model._g_values[:, c], model._g_indices, model._g_indptr), shape=(N, N)) for c in range(3)]
     V = model.cells.volumes
     H = np.stack([g @ u for g in G], axis=2)  # H[L, i, J] = du_i/dX_J
     F = np.eye(3)[None] + H

@@ -204,7 +204,7 @@ class MechanicsModel:
 
     def __init__(self, nodeset: NodeSet, materials, labels=None, fibres=None, activation=None,
                  cells: Optional[IntegrationCells] = None, rk_parameters: RKParameters = RKParameters(),
-                 n_gauss: int = 2, threads: int = 1):
+                 n_gauss: int = 2, threads: int = 1, gradient_drop_tol: float = 1e-12):
         if nodeset.dim != 3:
             raise InputError(f"the mechanics solver is 3D; got {nodeset.dim}D nodes (use one layer of "
                              "nodes with roller planes for plane strain)")
@@ -242,11 +242,24 @@ class MechanicsModel:
         self._face_points = self.cells.points[b]
         self._face_weights = self.cells.weights[b]
         self._face_owner = self.cells.owner[b]
+        gradient_drop_tol = v.nonnegative("gradient_drop_tol", gradient_drop_tol)
         g0 = self.gradients.grad[0].tocsr()
-        # the three components share one pattern (one C++ CSR of width 3)
         self._g_indptr = np.ascontiguousarray(g0.indptr, dtype=np.int64)
         self._g_indices = np.ascontiguousarray(g0.indices, dtype=np.int64)
-        self._g_values = np.ascontiguousarray(np.stack([g.tocsr().data for g in self.gradients.grad], axis=1))
+        self._g_check()  # the three components share one pattern (one C++ CSR of width 3)
+        vals = np.stack([g.tocsr().data for g in self.gradients.grad], axis=1)
+        # Entries whose three components are round-off (|b~| <= gradient_drop_tol x the row's
+        # largest entry; exactly zero in exact arithmetic, by symmetry of the cell faces) are
+        # dropped: they would only widen the tangent's coupling and its factor.
+        rowmax = np.maximum.reduceat(np.abs(vals).max(axis=1), self._g_indptr[:-1]) \
+            if vals.shape[0] else np.zeros(0)
+        counts = np.diff(self._g_indptr)
+        keep = np.abs(vals).max(axis=1) > gradient_drop_tol * np.repeat(rowmax, counts)
+        self._g_values = np.ascontiguousarray(vals[keep])
+        self._g_indices = np.ascontiguousarray(self._g_indices[keep])
+        rows = np.repeat(np.arange(counts.size), counts)[keep]
+        self._g_indptr = np.ascontiguousarray(np.r_[0, np.cumsum(np.bincount(rows, minlength=counts.size))],
+                                              dtype=np.int64)
         self._problem = None
 
     @property
@@ -323,7 +336,6 @@ class MechanicsModel:
         psi.sort_indices()
         beta = self.default_penalty() if penalty is None else v.positive("penalty", penalty)
         f = self.external_forces(tractions, nodal_forces, body_force)
-        self._g_check()
         prob = _core.MechanicsProblem(
             self._g_indptr, self._g_indices, self._g_values, self.n_nodes, self.cells.volumes, self.labels,
             self.fibres, self.activation, self.materials._core,
