@@ -112,7 +112,7 @@ def test_newton_failure_keeps_last_converged_state_and_history():
     bcs = [fixed(on(0, 0.0), "left"), prescribed(on(0, 1.5), [-1.6, 0, 0], "x", "right")]
     res = model.solve(bcs, options=NewtonOptions(load_steps=2, max_cutbacks=2))
     assert not res.converged
-    assert "Newton failed" in res.message
+    assert "Newton failed" in res.message and "inverted configuration" in res.message
     assert res.load < 1.0
     assert res.history.shape[1] == 6 and res.history.shape[0] > 0
     assert np.all(np.isfinite(res.u))
@@ -160,3 +160,39 @@ def test_default_penalty_follows_spec():
     mu, K = m.shear_modulus, m.bulk_modulus
     E = 9 * K * mu / (3 * K + mu)
     assert model.default_penalty() == pytest.approx(1e3 * E / 0.5)
+
+
+def test_progress_reports_every_load_step_and_can_stop_the_run():
+    model = small_model()
+    bcs = [fixed(on(0, 0.0), "left"), prescribed(on(0, 1.5), [0.3, 0, 0], "x", "right")]
+    seen = []
+    res = model.solve(bcs, options=NewtonOptions(load_steps=4, progress=lambda d, t: seen.append((d, t))))
+    assert res.converged and seen == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    res = model.solve(bcs, options=NewtonOptions(load_steps=4, progress=lambda d, t: d < 2))
+    assert not res.converged and "stopped by the progress callback" in res.message
+    assert res.load == pytest.approx(0.5) and res.states.shape[0] == 2
+
+
+def test_reaction_equals_internal_force_on_the_face_and_R_vanishes_at_the_solution():
+    model = small_model()
+    bcs = [fixed(on(0, 0.0), "left"), prescribed(on(0, 1.5), [0.3, 0, 0], "x", "right")]
+    res = model.solve(bcs, options=NewtonOptions(load_steps=2))
+    R, K, f_pen = model.assemble(res.u, 1.0)
+    assert np.abs(R).max() <= 1e-8 * np.abs(f_pen).max() * 100
+    # both reactions balance, and equal the summed penalty forces of their points
+    assert res.reactions["left"][-1, 0] == pytest.approx(-res.reactions["right"][-1, 0], rel=1e-6)
+    assert abs(f_pen.reshape(-1, 3)[:, 0].sum()) <= 1e-6 * abs(res.reactions["right"][-1, 0])
+    assert (K - K.T).max() <= 1e-10 * abs(K).max()
+
+
+def test_activation_ramps_with_the_load_and_contracts_an_active_muscle_block():
+    nodes = grid_nodes((3, 3, 4), 0.5, dilation=1.5)
+    n = nodes.n_nodes
+    model = MechanicsModel(nodes, "blemker_muscle", fibres=np.tile([0, 0, 1.0], (n, 1)), activation=np.ones(n))
+    bcs = [roller(on(2, 0.0), "z", "z0"), roller(on(0, 0.0), "x", "x0"), roller(on(1, 0.0), "y", "y0")]
+    res = model.solve(bcs, options=NewtonOptions(load_steps=4))
+    assert res.converged, res.message
+    top = res.u[np.isclose(nodes.nodes[:, 2], 1.5), 2]
+    assert np.all(top < 0)  # the active fibres shorten the free block along N
+    with pytest.raises(myoscale.InputError, match="needs fibres"):
+        MechanicsModel(nodes, "blemker_muscle")

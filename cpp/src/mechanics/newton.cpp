@@ -46,7 +46,7 @@ Attempt newton_step(const ScniModel& model, const MaterialAssignment& materials,
     a.u = u0;
     const double fext_norm = f_ext.size() ? load * f_ext.lpNorm<Eigen::Infinity>() : 0.0;
     SystemState s;
-    double prev = 0.0, last_du = 0.0;
+    double prev = 0.0, last_du = 0.0, r0 = 0.0;
     int growth = 0;
     for (int it = 0;; ++it) {
         try {
@@ -58,7 +58,13 @@ Attempt newton_step(const ScniModel& model, const MaterialAssignment& materials,
             return a;
         }
         const double rn = s.R.lpNorm<Eigen::Infinity>();
-        const double f_ref = std::max(fext_norm, s.f_pen.lpNorm<Eigen::Infinity>());
+        // SPEC.md §8 reference force. SPEC's F_ref has no activation term: with a ramped
+        // activation the step is loaded by the active stress, so the predictor residual
+        // (the unbalanced active force) joins the reference; otherwise a free contraction
+        // would be "converged" at u^n (F_ref = 0) or never converge (F_ref ~ round-off).
+        if (it == 0) r0 = rn;
+        double f_ref = std::max(fext_norm, s.f_pen.lpNorm<Eigen::Infinity>());
+        if (!model.activation.empty()) f_ref = std::max(f_ref, r0);
         NewtonRecord rec{step, load, it, rn, f_ref, 0.0};
         a.iterations = it;
         if (!std::isfinite(rn)) {

@@ -6,7 +6,9 @@
 // The prescribed g, the dead loads f_ext and the activation α ramp linearly
 // over load_steps steps. Convergence (max-norms, §8): F_ref = max(|t f_ext|,
 // |f_pen|); converged when |R| <= tol_R F_ref, or |Δu| <= tol_u max(|u|, s)
-// and |R| <= 100 tol_R F_ref; F_ref = 0 is converged at u^n. A step that does
+// and |R| <= 100 tol_R F_ref; F_ref = 0 is converged at u^n. Extension: when
+// the activation ramps (model.activation given), F_ref also includes the
+// predictor residual |R^0| of the step (the unbalanced active force). A step that does
 // not converge in max_iterations, whose |R| grows over 3 iterations in a row,
 // whose linear solve fails, or that inverts a cell (det F <= 0,
 // InvertedConfigurationError) is cut in half, up to max_cutbacks times per
