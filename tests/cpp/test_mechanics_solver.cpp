@@ -158,3 +158,19 @@ TEST_CASE("mechanics Newton: an inverting load fails with the last converged sta
     CHECK(!r.history.empty());
     CHECK(r.u.allFinite());
 }
+
+TEST_CASE("mechanics input: unknown material labels and bad boundary data are InputErrors", "[mechanics][solver]") {
+    Block b = make_block("rubber_5_3", {1, 1, 1}, 0.3);
+    b.model.labels[5] = 99;
+    CHECK_THROWS_AS(validate(b.model, b.materials), InputError);
+    CHECK_THROWS_WITH(validate(b.model, b.materials), Catch::Contains("label 99") && Catch::Contains("node 5"));
+    Block c = make_block("rubber_5_3", {1, 1, 1}, 0.3);
+    c.bc.beta = -1.0;
+    CHECK_THROWS_WITH(validate(c.bc, c.model.n_nodes()), Catch::Contains("beta"));
+    c.bc.beta = 1.0;
+    c.bc.areas.pop_back();
+    CHECK_THROWS_WITH(validate(c.bc, c.model.n_nodes()), Catch::Contains("areas"));
+    NewtonOptions o;
+    o.load_steps = 0;
+    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o), InputError);
+}
