@@ -565,28 +565,15 @@ CellFaces voronoi_cell_faces(const VoronoiInput& in) {
     std::vector<double> gx, gw;
     gauss_legendre(in.n_gauss, gx, gw);
 
-    const int T = std::max(1, std::min<int>(resolve_threads(in.threads), static_cast<int>(std::max<Index>(1, n / 256))));
+    const int T = block_count(n, in.threads, 256);
     std::vector<CellFaces> part(T);
-    std::vector<std::exception_ptr> err(T);
-#pragma omp parallel num_threads(T)
-    {
-#ifdef _OPENMP
-        const int t = omp_get_thread_num();
-#else
-        const int t = 0;
-#endif
-        try {
-            part[t].dim = dim;
-            CellBuilder b{in, D, Emitter{dim, gx, gw, &part[t]}, {}};
-            for (Index L = n * t / T; L < n * (t + 1) / T; ++L) {
-                if (dim == 2) b.cell2(L); else b.cell3(L);
-            }
-        } catch (...) {
-            err[t] = std::current_exception();
+    parallel_blocks(n, T, [&](int t, Index begin, Index end) {
+        part[t].dim = dim;
+        CellBuilder b{in, D, Emitter{dim, gx, gw, &part[t]}, {}};
+        for (Index L = begin; L < end; ++L) {
+            if (dim == 2) b.cell2(L); else b.cell3(L);
         }
-    }
-    for (auto& e : err)
-        if (e) std::rethrow_exception(e);
+    });
     CellFaces f;
     f.dim = dim;
     f.n_cells = n;

@@ -14,6 +14,7 @@
 #include <omp.h>
 #endif
 
+#include "myoscale/core/parallel.hpp"
 #include "myoscale/core/types.hpp"
 
 namespace myoscale::meshfree {
@@ -40,15 +41,6 @@ struct RowSink {
     }
 };
 
-inline int resolve_threads(int threads) {
-#ifdef _OPENMP
-    return threads > 0 ? threads : omp_get_max_threads();
-#else
-    (void)threads;
-    return 1;
-#endif
-}
-
 /// Build a CSR matrix row by row. make_worker() is called once per thread and
 /// returns a callable worker(row, sink) that appends the row's entries (sorted
 /// by column) to sink. Threads take contiguous row blocks, so the result is
@@ -56,36 +48,19 @@ inline int resolve_threads(int threads) {
 /// one of the lowest row), never lost in a parallel region.
 template <class MakeWorker>
 CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeWorker&& make_worker) {
-    const int T = std::max(1, std::min<int>(resolve_threads(threads), static_cast<int>(std::max<Index>(1, n_rows / 64))));
+    const int T = block_count(n_rows, threads, 64);
     std::vector<RowSink> sinks(T);
-    std::vector<std::exception_ptr> errors(T);
-    std::vector<Index> error_row(T, std::numeric_limits<Index>::max());
-#pragma omp parallel num_threads(T)
-    {
-#ifdef _OPENMP
-        const int t = omp_get_thread_num();
-#else
-        const int t = 0;
-#endif
-        const Index r0 = n_rows * t / T, r1 = n_rows * (t + 1) / T;
+    parallel_blocks(n_rows, T, [&](int t, Index r0, Index r1) {
         RowSink& sink = sinks[t];
         sink.width = width;
         sink.counts.reserve(r1 - r0);
-        try {
-            auto worker = make_worker();
-            for (Index r = r0; r < r1; ++r) {
-                const std::size_t before = sink.indices.size();
-                error_row[t] = r;
-                worker(r, sink);
-                sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
-            }
-            error_row[t] = std::numeric_limits<Index>::max();
-        } catch (...) {
-            errors[t] = std::current_exception();
+        auto worker = make_worker();
+        for (Index r = r0; r < r1; ++r) {
+            const std::size_t before = sink.indices.size();
+            worker(r, sink);
+            sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
         }
-    }
-    for (int t = 0; t < T; ++t)  // blocks are in row order: the first error is the lowest row
-        if (errors[t]) std::rethrow_exception(errors[t]);
+    });
     CsrRows out;
     out.n_rows = n_rows;
     out.n_cols = n_cols;

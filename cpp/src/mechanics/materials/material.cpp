@@ -5,6 +5,7 @@
 #include <exception>
 #include <limits>
 
+#include "myoscale/core/parallel.hpp"
 #include "myoscale/core/validate.hpp"
 
 #ifdef MYOSCALE_HAVE_OPENMP
@@ -36,38 +37,14 @@ void evaluate_one(const Material& law, const PointArrays& in, const ResponseArra
     if (out.A) Eigen::Map<Mat9>(out.A + 81 * p) = r.A.m;
 }
 
-/// Run body(p) for p in [0, n) in parallel; rethrow the error of the lowest failing p.
-/// threads <= 0: the OpenMP default.
+/// Run body(p, scratch) for p in [0, n) in parallel; rethrow the error of the
+/// lowest failing p. threads <= 0: the OpenMP default.
 template <class Body>
 void parallel_points(Index n, int threads, Body body) {
-    std::exception_ptr error;
-    Index error_point = std::numeric_limits<Index>::max();
-#ifdef MYOSCALE_HAVE_OPENMP
-    const int nt = threads > 0 ? threads : omp_get_max_threads();
-#pragma omp parallel num_threads(nt)
-#else
-    (void)threads;
-#endif
-    {
+    parallel_blocks(n, block_count(n, threads, 1), [&](int, Index begin, Index end) {
         MaterialResponse r;
-#ifdef MYOSCALE_HAVE_OPENMP
-#pragma omp for schedule(static)
-#endif
-        for (Index p = 0; p < n; ++p) {
-            try {
-                body(p, r);
-            } catch (...) {
-#ifdef MYOSCALE_HAVE_OPENMP
-#pragma omp critical(myoscale_material_error)
-#endif
-                if (p < error_point) {
-                    error_point = p;
-                    error = std::current_exception();
-                }
-            }
-        }
-    }
-    if (error) std::rethrow_exception(error);
+        for (Index p = begin; p < end; ++p) body(p, r);
+    });
 }
 
 }  // namespace
