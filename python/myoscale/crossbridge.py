@@ -423,21 +423,23 @@ def steady_state(x, v: float, params: Optional[HuxleyParameters] = None, alpha: 
 
 def q1_steady(v, params: Optional[HuxleyParameters] = None, alpha: float = 1.0, overlap: float = 1.0):
     """Q1(v) of eq 4.11 (v >= 0; Q1(0) = A r^2/2 = 0.457717)."""
-    p = _params(params)
-    va = _v.array("v", v)
-    if np.any(va < 0):
-        raise InputError("v must be >= 0 (eq 4.11 is the shortening steady state)")
-    out = _core.huxley_q1_steady(p._core_params, va.ravel(), _unit("alpha", alpha), _unit("overlap", overlap))
-    return _scalar_or_array(out, v)
+    return _steady_moment(_core.huxley_q1_steady, v, params, alpha, overlap,
+                          "v must be >= 0 (eq 4.11 is the shortening steady state)")
 
 
 def q0_steady(v, params: Optional[HuxleyParameters] = None, alpha: float = 1.0, overlap: float = 1.0):
     """Q0(v) = integral of n_s dx, analytic (Q0(10) = 0.764503, Q0(0) = A r = 0.915433)."""
+    return _steady_moment(_core.huxley_q0_steady, v, params, alpha, overlap,
+                          "v must be >= 0 (shortening steady state)")
+
+
+def _steady_moment(core_fn, v, params, alpha, overlap, negative_message):
+    """Validated call of an analytic steady-state moment kernel over v >= 0."""
     p = _params(params)
     va = _v.array("v", v)
     if np.any(va < 0):
-        raise InputError("v must be >= 0 (shortening steady state)")
-    out = _core.huxley_q0_steady(p._core_params, va.ravel(), _unit("alpha", alpha), _unit("overlap", overlap))
+        raise InputError(negative_message)
+    out = core_fn(p._core_params, va.ravel(), _unit("alpha", alpha), _unit("overlap", overlap))
     return _scalar_or_array(out, v)
 
 
