@@ -322,6 +322,15 @@ TEST_CASE("linear solvers: the CHOLMOD ordering can be chosen and is reported", 
     auto u = make_linear_solver("umfpack");
     u->factorize(A);
     CHECK_FALSE(u->info().ordering.empty());
+    for (const char* ord : {"amd", "metis"}) {
+        INFO("UMFPACK ordering = " << ord);
+        LinearSolverOptions o;
+        o.ordering = ord;
+        auto uo = make_linear_solver("umfpack", o);
+        uo->factorize(A);
+        CHECK(uo->info().ordering == (std::string(ord) == "amd" ? "amd/colamd" : "metis"));
+        CHECK(relres(A, uo->solve(b), b) < 1e-10);
+    }
     LinearSolverOptions bad;
     bad.ordering = "rcm";
     CHECK_THROWS_WITH(make_linear_solver("cholmod", bad), Contains("ordering"));
@@ -394,4 +403,27 @@ TEST_CASE("csc_from_csr: transposes the CSR arrays correctly and rejects malform
     s->factorize(A);
     const VectorXd x = s->solve(VectorXd::Ones(3));
     CHECK((MatrixXd(A) * x - VectorXd::Ones(3)).norm() < 1e-14);
+}
+
+TEST_CASE("linear solvers: Newton's forcing term sets the Krylov tolerance; direct backends ignore it",
+          "[linear_solvers]") {
+    const SparseMatrixCSC A = laplacian(8);
+    const VectorXd b = random_rhs(A.rows());
+    auto k = make_linear_solver("krylov");
+    k->factorize(A);
+    CHECK(k->iterative());
+    const VectorXd tight = k->solve(b);
+    const Index tight_its = k->info().iterations;
+    k->set_iterative_tolerance(1e-3);
+    const VectorXd loose = k->solve(b);
+    CHECK(relres(A, loose, b) <= 1e-3);
+    CHECK(relres(A, tight, b) <= 1e-10);
+    CHECK(k->info().iterations < tight_its);
+    CHECK_THROWS_AS(k->set_iterative_tolerance(1e-12), InputError);  // below options.tol
+    CHECK_THROWS_AS(k->set_iterative_tolerance(1.0), InputError);
+    auto d = make_linear_solver("cholmod");
+    d->factorize(A);
+    CHECK_FALSE(d->iterative());
+    d->set_iterative_tolerance(1e-3);
+    CHECK(relres(A, d->solve(b), b) < 1e-12);
 }

@@ -92,6 +92,17 @@ public:
     std::string name() const override { return kind_; }
     const LinearSolverInfo& info() const override { return info_; }
 
+    void set_iterative_tolerance(double tol) override {
+        if (!(tol >= opt_.tol && tol < 1.0))
+            throw InputError("iterative tolerance must lie in [options.tol = " + format_number(opt_.tol) +
+                             ", 1), got " + format_number(tol));
+        iterative_tol_ = tol;
+        for (auto& be : backends_)
+            if (be && be->iterative()) be->set_tolerance(tol);
+    }
+
+    bool iterative() const override { return factorized_ && backends_[static_cast<size_t>(current_)]->iterative(); }
+
     void analyze(const SparseMatrixCSC& A) override {
         require_square(A);
         require_finite_values(A);  // the values decide the symmetry and UMFPACK's strategy
@@ -236,6 +247,7 @@ private:
                 case UMF: slot = make_umfpack_backend(opt_); break;
                 default: slot = make_krylov_backend(opt_); break;
             }
+            if (iterative_tol_ > 0.0) slot->set_tolerance(iterative_tol_);
         }
         return *slot;
     }
@@ -387,6 +399,7 @@ private:
     std::vector<int> chain_;
     std::array<std::unique_ptr<Backend>, 4> backends_;
     int current_ = -1;
+    double iterative_tol_ = 0.0;  ///< set_iterative_tolerance() (0: options.tol)
     int last_ok_ = -1;
     double analysis_this_call_ = 0.0;
 };

@@ -54,6 +54,8 @@ public:
     virtual double flops() const { return 0.0; }
     virtual bool iterative() const { return false; }
     virtual Index last_iterations() const { return 0; }
+    /// Relative-residual target of iterative backends (direct ones ignore it).
+    virtual void set_tolerance(double /*tol*/) {}
     Index analyzed_stamp = -1;  ///< pattern stamp of the last analysis (policy bookkeeping)
 };
 

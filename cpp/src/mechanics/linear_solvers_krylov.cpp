@@ -130,6 +130,10 @@ public:
     double factor_nnz() const override { return precond_ ? precond_->nnz() : 0.0; }
     double memory_bytes() const override { return 12.0 * factor_nnz(); }
     Index last_iterations() const override { return iterations_; }
+    void set_tolerance(double tol) override {
+        opt_.tol = tol;
+        configure();
+    }
 
 private:
     void configure();

@@ -27,6 +27,16 @@ void assemble_system(const ScniModel& model, const MaterialAssignment& materials
 }
 
 namespace {
+
+/// Inexact Newton: a Krylov step need only bring the linearised residual a decade below
+/// the convergence threshold tol_R F_ref, capped at 1e-2 (linear convergence at worst)
+/// and floored at 1e-8: tighter targets stall at round-off on penalised tangents
+/// (NL-3: CG/IC stalls near 1.2e-9 relative after 2,000 iterations, 43 iterations reach 1e-7).
+double forcing_term(const NewtonOptions& o, double f_ref, double rn) {
+    const double lo = std::max(o.solver_options.tol, 1e-8);
+    const double hi = std::max(lo, 1e-2);
+    return std::clamp(0.1 * o.tol_R * f_ref / rn, lo, hi);
+}
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -100,6 +110,7 @@ Attempt newton_step(const ScniModel& model, const MaterialAssignment& materials,
         try {
             solver.factorize(s.K);
             res.factorize_seconds += solver.info().factorize_seconds;
+            if (solver.iterative()) solver.set_iterative_tolerance(forcing_term(o, f_ref, rn));
             du = solver.solve(-s.R);
             res.solve_seconds += solver.info().solve_seconds;
             res.linear_backend = solver.info().backend;

@@ -51,8 +51,8 @@ class SolverOptions:
     max_factor_nnz: "auto" uses Krylov when a direct factor is predicted to hold more
         nonzeros (0: no limit).
     sticky_fallback: "auto" starts later factorizations at the backend that worked last.
-    ordering: fill-reducing ordering of the CHOLMOD backends: "default" (AMD, METIS when AMD's
-        fill is high), "amd", "metis" or "nesdis"; UMFPACK uses its own.
+    ordering: fill-reducing ordering: "default" (AMD, METIS when AMD's fill is high), "amd",
+        "metis" or "nesdis" (CHOLMOD only; UMFPACK then makes the "default" choice).
     krylov_method: "cg" (SPD only), "bicgstab" or "gmres"; preconditioner: "ilut", "ic",
         "jacobi" or "none"; tol: relative residual ||b - A x||_2 / ||b||_2; max_iterations;
         gmres_restart; ilut_drop_tol, ilut_fill_factor: ILUT drop tolerance and fill bound.

@@ -64,7 +64,8 @@ struct LinearSolverOptions {
     bool sticky_fallback = false;
     /// Fill-reducing ordering of the CHOLMOD backends: "default" (CHOLMOD's choice: AMD, and METIS
     /// when AMD's fill is high), "amd", "metis", "nesdis" (CHOLMOD's nested dissection).
-    /// UMFPACK always uses its own (COLAMD/AMD) strategy.
+    /// UMFPACK: "amd" (AMD/COLAMD), "metis", otherwise UMFPACK's CHOLMOD-style choice (AMD, then
+    /// METIS when the fill is high; "nesdis" is not available in UMFPACK and means that choice).
     std::string ordering = "default";
     // Krylov
     std::string krylov_method = "bicgstab";    ///< "cg" (SPD only), "bicgstab", "gmres"
@@ -116,6 +117,12 @@ public:
     /// One solution column per right-hand-side column (a distinct name, so that expressions
     /// such as solve(-R) are never ambiguous).
     virtual MatrixXd solve_many(const MatrixXd& B) = 0;
+    /// Relative-residual target of an iterative backend for the following solves, in
+    /// [options.tol, 1): Newton's forcing term (inexact Newton: the step need only be as
+    /// accurate as the next residual requires). Direct backends ignore it.
+    virtual void set_iterative_tolerance(double tol) = 0;
+    /// True when the current factorization is an iterative (Krylov) one.
+    virtual bool iterative() const = 0;
     /// The requested kind ("auto", ...); info().backend names the backend actually used.
     virtual std::string name() const = 0;
     virtual const LinearSolverInfo& info() const = 0;
