@@ -153,3 +153,30 @@ def test_results_do_not_depend_on_the_thread_count(rng):
         assert (a != b).nnz == 0
     p = rng.uniform(0, 1.1, size=(500, 2))
     assert (rk.shape_functions(p, threads=1).psi != rk.shape_functions(p, threads=2).psi).nnz == 0
+
+
+@pytest.mark.parametrize("shape, subcells", [((6, 5), 2), ((5, 3, 4), (1, 2, 3))])
+def test_sub_cell_box_cells_tile_the_box_and_keep_linear_exactness(shape, subcells, rng):
+    nodes = grid_nodes(shape, 0.3, dilation=1.6)
+    cells = box_cells(nodes, subcells=subcells)
+    m = np.broadcast_to(subcells, (len(shape),))
+    assert cells.n_cells == nodes.n_nodes * int(np.prod(m))
+    assert np.bincount(cells.node).tolist() == [int(np.prod(m))] * nodes.n_nodes
+    assert cells.volumes.sum() == pytest.approx(np.prod(0.3 * (np.array(shape) - 1)), rel=1e-13)
+    # each sub-cell lies inside its node's (clipped) box
+    one = box_cells(nodes)
+    centre = np.zeros((cells.n_cells, len(shape)))
+    np.add.at(centre, cells.owner, cells.points * cells.weights[:, None])
+    g = smoothed_gradients(RKApproximation(nodes), cells)
+    A = rng.standard_normal((len(shape), len(shape)))
+    grad = g.displacement_gradient(nodes.nodes @ A.T)
+    assert np.abs(grad - A[None]).max() < 1e-12
+    assert one.node is None and np.array_equal(one.cell_node, np.arange(nodes.n_nodes))
+
+
+def test_sub_cells_need_grid_nodes_and_positive_counts():
+    nodes = grid_nodes((4, 4), 0.5)
+    with pytest.raises(InputError, match="subcells must be one integer or 2"):
+        box_cells(nodes, subcells=(2, 2, 2))
+    with pytest.raises(InputError, match="subcells entry"):
+        box_cells(nodes, subcells=0)

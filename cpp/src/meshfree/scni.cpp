@@ -128,9 +128,13 @@ void validate(const CellFaces& f, Index n_nodes) {
     if (static_cast<Index>(f.points.size()) != q * f.dim || static_cast<Index>(f.normals.size()) != q * f.dim ||
         static_cast<Index>(f.owner.size()) != q || static_cast<Index>(f.neighbour.size()) != q)
         throw InputError("cell faces: points, normals, weights, owner and neighbour must have one row per face point");
-    if (f.n_cells != n_nodes)
-        throw InputError("cell faces: SCNI needs one integration cell per node: " + std::to_string(f.n_cells) +
-                         " cells for " + std::to_string(n_nodes) + " nodes");
+    // One cell per node is the classic SCNI; more cells than nodes is sub-cell SCNI (each
+    // node's cell split into smoothing sub-cells, see scni.hpp).
+    if (f.n_cells < n_nodes)
+        throw InputError("cell faces: SCNI needs at least one integration cell per node: " +
+                         std::to_string(f.n_cells) + " cells for " + std::to_string(n_nodes) + " nodes");
+    if (static_cast<Index>(f.volumes.size()) != f.n_cells)
+        throw InputError("cell faces: volumes must have one entry per cell");
     for (Index L = 0; L < f.n_cells; ++L)
         if (!(std::isfinite(f.volumes[L]) && f.volumes[L] > 0.0))
             throw InputError("cell faces: the integration cell of node " + std::to_string(L) +
@@ -217,7 +221,22 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
         entry[fill[f.owner[k]]++] = k;                          // non-negative: owner
         if (f.neighbour[k] >= 0) entry[fill[f.neighbour[k]]++] = -k - 1;  // negative: neighbour
     }
-    const std::vector<Index> order = morton_order(rk.nodes().data(), f.n_cells, f.dim);
+    // Morton order of the nodes (one cell per node), or of a point of each cell (the mean
+    // of its face points) when the cells are sub-cells.
+    std::vector<double> where;
+    if (f.n_cells != rk.n_nodes()) {
+        where.assign(static_cast<size_t>(f.n_cells * f.dim), 0.0);
+        for (Index L = 0; L < f.n_cells; ++L) {
+            for (std::int64_t e = start[L]; e < start[L + 1]; ++e) {
+                const Index q = entry[e] >= 0 ? entry[e] : -entry[e] - 1;
+                for (int i = 0; i < f.dim; ++i) where[L * f.dim + i] += f.points[q * f.dim + i];
+            }
+            const double m = static_cast<double>(std::max<std::int64_t>(start[L + 1] - start[L], 1));
+            for (int i = 0; i < f.dim; ++i) where[L * f.dim + i] /= m;
+        }
+    }
+    const std::vector<Index> order =
+        morton_order(where.empty() ? rk.nodes().data() : where.data(), f.n_cells, f.dim);
     CsrRows out;
     detail::dispatch(rk, [&](auto tag) {
         using E = typename decltype(tag)::type;

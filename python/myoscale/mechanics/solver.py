@@ -200,11 +200,16 @@ class MechanicsModel:
     given. materials: a MaterialAssignment, a {label: material} mapping, or a
     single material / named set (label 0 for every node). labels (N,) ints
     (default 0), fibres (N, 3), activation (N,) in [0, 1] at full load.
+    subcells (grid nodes, box cells): split each node's cell into smoothing
+    sub-cells (int or one per direction; :func:`~myoscale.meshfree.scni.box_cells`),
+    for bending-dominated problems with few nodes through the thickness; the
+    per-cell outputs (stresses, F) then have one row per sub-cell, and
+    ``cell_node`` maps cells to nodes.
     """
 
     def __init__(self, nodeset: NodeSet, materials, labels=None, fibres=None, activation=None,
                  cells: Optional[IntegrationCells] = None, rk_parameters: RKParameters = RKParameters(),
-                 n_gauss: int = 2, threads: int = 1, gradient_drop_tol: float = 1e-12):
+                 n_gauss: int = 2, threads: int = 1, gradient_drop_tol: float = 1e-12, subcells=1):
         if nodeset.dim != 3:
             raise InputError(f"the mechanics solver is 3D; got {nodeset.dim}D nodes (use one layer of "
                              "nodes with roller planes for plane strain)")
@@ -232,7 +237,8 @@ class MechanicsModel:
             raise InputError(f"label {needs[0]} uses law {self.materials[needs[0]].law!r}, which needs fibres")
         self.nodeset = nodeset
         self.rk = RKApproximation(nodeset, rk_parameters)
-        self.cells = box_cells(nodeset, n_gauss) if cells is None else cells
+        self.cells = box_cells(nodeset, n_gauss, subcells) if cells is None else cells
+        self.cell_node = self.cells.cell_node  # materials, fibres and activation follow the cell's node
         self.gradients = smoothed_gradients(self.rk, self.cells, threads)
         if nodeset.grid is not None:
             self.spacing = float(min(nodeset.grid.spacing))
@@ -241,7 +247,7 @@ class MechanicsModel:
         b = self.cells.boundary
         self._face_points = self.cells.points[b]
         self._face_weights = self.cells.weights[b]
-        self._face_owner = self.cells.owner[b]
+        self._face_owner = self.cell_node[self.cells.owner[b]]
         gradient_drop_tol = v.nonnegative("gradient_drop_tol", gradient_drop_tol)
         g0 = self.gradients.grad[0].tocsr()
         self._g_indptr = np.ascontiguousarray(g0.indptr, dtype=np.int64)
@@ -337,13 +343,20 @@ class MechanicsModel:
         beta = self.default_penalty() if penalty is None else v.positive("penalty", penalty)
         f = self.external_forces(tractions, nodal_forces, body_force)
         prob = _core.MechanicsProblem(
-            self._g_indptr, self._g_indices, self._g_values, self.n_nodes, self.cells.volumes, self.labels,
-            self.fibres, self.activation, self.materials._core,
+            self._g_indptr, self._g_indices, self._g_values, self.n_nodes, self.cells.volumes,
+            self._per_cell(self.labels), self._per_cell(self.fibres), self._per_cell(self.activation),
+            self.materials._core,
             np.ascontiguousarray(psi.indptr, dtype=np.int64), np.ascontiguousarray(psi.indices, dtype=np.int64),
             np.ascontiguousarray(psi.data), np.ascontiguousarray(self.nodeset.nodes[nodes]), areas, masks, g,
             float(beta), np.ascontiguousarray(f.ravel()))
         self._problem = prob
         return prob, sets, names
+
+    def _per_cell(self, a):
+        """A nodal array (labels, fibres, activation) at the integration cells."""
+        if a is None or self.cells.node is None:
+            return a
+        return np.ascontiguousarray(a[self.cell_node])
 
     def _g_check(self):
         for g in self.gradients.grad[1:]:

@@ -16,7 +16,7 @@ of b~ are C++.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Sequence
+from typing import List, Optional, Sequence, Union
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,11 +30,13 @@ from .rk import NodeSet, RKApproximation, check_nodes
 
 @dataclass
 class IntegrationCells:
-    """Face quadrature of the nodal integration cells (one cell per node).
+    """Face quadrature of the nodal integration cells.
 
     points (Q, dim), normals (Q, dim) outward from owner, weights (Q,) =
     Gauss weight x face measure, owner (Q,), neighbour (Q,) (-1 on the domain
-    boundary), volumes (n_cells,).
+    boundary), volumes (n_cells,). node (n_cells,): the node each cell belongs
+    to, for sub-cell SCNI (several smoothing cells per node, see
+    :func:`box_cells`); None means one cell per node, cell L = node L.
     """
 
     points: np.ndarray
@@ -43,6 +45,12 @@ class IntegrationCells:
     owner: np.ndarray
     neighbour: np.ndarray
     volumes: np.ndarray
+    node: Optional[np.ndarray] = None
+
+    @property
+    def cell_node(self) -> np.ndarray:
+        """The node of every cell (arange(n_cells) for one cell per node)."""
+        return np.arange(self.n_cells) if self.node is None else self.node
 
     @property
     def dim(self) -> int:
@@ -77,14 +85,88 @@ class SmoothedGradients:
         return np.stack([g @ u for g in self.grad], axis=2)
 
 
-def box_cells(nodeset: NodeSet, n_gauss: int = 2) -> IntegrationCells:
-    """Box cells [x_L - s/2, x_L + s/2] of a grid NodeSet, clipped to its bounding box."""
+def box_cells(nodeset: NodeSet, n_gauss: int = 2, subcells: Union[int, Sequence[int]] = 1) -> IntegrationCells:
+    """Box cells [x_L - s/2, x_L + s/2] of a grid NodeSet, clipped to its bounding box.
+
+    subcells (int or one per direction, default 1): split every node's box into
+    m_1 x ... x m_dim smoothing sub-cells, each with its own smoothed gradient
+    and its own quadrature point (sub-cell SCNI). The sub-cells still satisfy
+    the integration constraint (their smoothed gradients are exact divergence
+    integrals), and they resolve strain variation inside a node's cell, which
+    one-point SCNI averages away: in bending one cell through a thickness H of
+    spacing s loses about (s/H)^2 of the stiffness (measured on NL-3 with
+    161 x 2 x 9 nodes: 1.4 % too flexible), m sub-cells about (s/(m H))^2.
+    """
     if nodeset.grid is None:
         raise InputError("box cells need grid nodes (made by grid_nodes); use voronoi_cells for scattered nodes")
     g = nodeset.grid
     n_gauss = _validate.positive_int("n_gauss", n_gauss)
-    d = _core.meshfree_box_cell_faces(list(g.shape), list(g.spacing), list(g.origin), n_gauss)
-    return IntegrationCells._from_core(d)
+    dim = len(g.shape)
+    m = [subcells] * dim if np.isscalar(subcells) else list(subcells)
+    if len(m) != dim:
+        raise InputError(f"subcells must be one integer or {dim} (one per direction), got {subcells!r}")
+    m = [_validate.positive_int("subcells entry", int(k)) for k in m]
+    if all(k == 1 for k in m):
+        d = _core.meshfree_box_cell_faces(list(g.shape), list(g.spacing), list(g.origin), n_gauss)
+        return IntegrationCells._from_core(d)
+    return _sub_box_cells(g, n_gauss, m)
+
+
+def _sub_box_cells(g, n_gauss: int, m: Sequence[int]) -> IntegrationCells:
+    """Faces of the tensor grid of sub-boxes (vectorised over faces; loops over directions only)."""
+    dim = len(g.shape)
+    breaks, owner_node = [], []
+    for a in range(dim):
+        x = g.origin[a] + g.spacing[a] * np.arange(g.shape[a])
+        lo = np.maximum(x - 0.5 * g.spacing[a], x[0])
+        hi = np.minimum(x + 0.5 * g.spacing[a], x[-1])
+        t = np.arange(m[a]) / m[a]
+        breaks.append(np.r_[(lo[:, None] + (hi - lo)[:, None] * t[None, :]).ravel(), x[-1]])
+        owner_node.append(np.repeat(np.arange(g.shape[a]), m[a]))
+    ncell = [b.size - 1 for b in breaks]
+    widths = [np.diff(b) for b in breaks]
+    gp, gw = np.polynomial.legendre.leggauss(n_gauss)
+    pts, nrm, wts, own, nbr = [], [], [], [], []
+    for a in range(dim):
+        others = [b for b in range(dim) if b != a]
+        # Gauss points of every face normal to axis a: the other directions' cells x Gauss points.
+        coords, weights = [], []
+        for b in others:
+            mid = 0.5 * (breaks[b][1:] + breaks[b][:-1])
+            coords.append((mid[:, None] + 0.5 * widths[b][:, None] * gp[None, :]).ravel())
+            weights.append((0.5 * widths[b][:, None] * gw[None, :]).ravel())
+        cell_other = [np.repeat(np.arange(ncell[b]), n_gauss) for b in others]
+        grids = np.meshgrid(*coords, indexing="ij") if others else []
+        wgrid = np.prod(np.meshgrid(*weights, indexing="ij"), axis=0).ravel() if others else np.ones(1)
+        cgrid = [c.ravel() for c in np.meshgrid(*cell_other, indexing="ij")] if others else []
+        nq = wgrid.size
+        for j in range(ncell[a] + 1):  # face planes x_a = breaks[a][j]
+            p = np.empty((nq, dim))
+            p[:, a] = breaks[a][j]
+            for k, b in enumerate(others):
+                p[:, b] = grids[k].ravel()
+            idx_lo = [None] * dim
+            for k, b in enumerate(others):
+                idx_lo[b] = cgrid[k]
+            def flat(ia):
+                idx = [np.full(nq, ia) if b == a else idx_lo[b] for b in range(dim)]
+                return np.ravel_multi_index(idx, ncell)
+            n = np.zeros((nq, dim))
+            if j == 0:          # boundary face of the first cell, normal -e_a
+                o, nb = flat(0), np.full(nq, -1)
+                n[:, a] = -1.0
+            elif j == ncell[a]:  # boundary face of the last cell, normal +e_a
+                o, nb = flat(j - 1), np.full(nq, -1)
+                n[:, a] = 1.0
+            else:
+                o, nb = flat(j - 1), flat(j)
+                n[:, a] = 1.0
+            pts.append(p); nrm.append(n); wts.append(wgrid); own.append(o); nbr.append(nb)
+    vol = np.prod(np.meshgrid(*widths, indexing="ij"), axis=0).ravel()
+    node = np.ravel_multi_index([c.ravel() for c in np.meshgrid(*owner_node, indexing="ij")], tuple(g.shape))
+    return IntegrationCells(np.ascontiguousarray(np.concatenate(pts)), np.ascontiguousarray(np.concatenate(nrm)),
+                            np.concatenate(wts), np.concatenate(own).astype(np.int64),
+                            np.concatenate(nbr).astype(np.int64), vol, node.astype(np.int64))
 
 
 @dataclass
@@ -194,8 +276,13 @@ def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: in
     """SCNI smoothed gradients b~_I(x_L) of every cell (SPEC.md §7.3), computed in C++."""
     if cells.dim != rk.dim:
         raise InputError(f"the cells are {cells.dim}D but the nodes are {rk.dim}D")
-    if cells.n_cells != rk.n_nodes:
+    if cells.node is None and cells.n_cells != rk.n_nodes:
         raise InputError(f"SCNI needs one integration cell per node: {cells.n_cells} cells for {rk.n_nodes} nodes")
+    if cells.node is not None:
+        nd = np.asarray(cells.node)
+        if nd.shape != (cells.n_cells,) or nd.min() < 0 or nd.max() >= rk.n_nodes or \
+                np.bincount(nd, minlength=rk.n_nodes).min() == 0:
+            raise InputError("cells.node must give every cell a node in [0, n_nodes) and every node a cell")
     indptr, indices, values = rk._core.smoothed_gradients(
         cells.points, cells.normals, cells.weights, np.asarray(cells.owner, dtype=np.int64),
         np.asarray(cells.neighbour, dtype=np.int64), cells.volumes, int(threads))

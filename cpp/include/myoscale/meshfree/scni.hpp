@@ -51,7 +51,8 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w);
 /// per face (SPEC.md §7.3, default 2 x 2). Each interior face appears once.
 CellFaces box_cell_faces(const BoxGrid& grid, int n_gauss);
 
-/// Check a CellFaces description (index ranges, finite data, volumes > 0).
+/// Check a CellFaces description (index ranges, finite data, volumes > 0, at least one
+/// cell per node: more cells than nodes is sub-cell SCNI, every cell a smoothing domain).
 void validate(const CellFaces& faces, Index n_nodes);
 
 /// SCNI smoothed gradients: CSR n_cells x n_nodes with dim values per entry
