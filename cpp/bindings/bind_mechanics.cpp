@@ -54,6 +54,7 @@ struct Problem {
     PenaltyBoundary bc;
     MaterialAssignment materials;
     VectorXd f_ext;
+    PressureLoad pressure;
     TangentPattern pattern;
 };
 
@@ -69,7 +70,8 @@ void bind_mechanics(py::module_& m) {
                          py::object fibres, py::object activation, const MaterialAssignment& materials,
                          ArrayI b_ptr, ArrayI b_idx, ArrayD b_val, ArrayD b_points, ArrayD b_areas,
                          py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> b_mask, ArrayD b_g,
-                         double beta, ArrayD f_ext) {
+                         double beta, ArrayD f_ext, py::object p_indptr, py::object p_indices, py::object p_values,
+                         py::object p_normals, py::object p_weights, py::object p_pressure) {
                  auto p = std::make_unique<Problem>();
                  p->model.gradients = csr_in(g_ptr, g_idx, g_val, n_nodes, 3, "gradients");
                  p->model.volumes = vec_in<double>(volumes);
@@ -87,13 +89,23 @@ void bind_mechanics(py::module_& m) {
                  validate(p->model, p->materials);
                  validate(p->bc, n_nodes);
                  if (p->f_ext.size() != 3 * n_nodes) throw InputError("f_ext must have 3 n_nodes entries");
-                 p->pattern = system_pattern(p->model, p->bc);
+                 if (!p_indptr.is_none()) {  // follower pressure points (pressure.hpp)
+                     p->pressure.shape = csr_in(p_indptr.cast<ArrayI>(), p_indices.cast<ArrayI>(),
+                                                p_values.cast<ArrayD>(), n_nodes, 4, "pressure shape functions");
+                     p->pressure.normals = vec_in<double>(p_normals.cast<ArrayD>());
+                     p->pressure.weights = vec_in<double>(p_weights.cast<ArrayD>());
+                     p->pressure.pressure = vec_in<double>(p_pressure.cast<ArrayD>());
+                     validate(p->pressure, n_nodes);
+                 }
+                 p->pattern = system_pattern(p->model, p->bc, &p->pressure);
                  return p;
              }),
              py::arg("g_indptr"), py::arg("g_indices"), py::arg("g_values"), py::arg("n_nodes"), py::arg("volumes"),
              py::arg("labels"), py::arg("fibres"), py::arg("activation"), py::arg("materials"), py::arg("b_indptr"),
              py::arg("b_indices"), py::arg("b_values"), py::arg("b_points"), py::arg("b_areas"), py::arg("b_mask"),
-             py::arg("b_g"), py::arg("beta"), py::arg("f_ext"))
+             py::arg("b_g"), py::arg("beta"), py::arg("f_ext"), py::arg("p_indptr") = py::none(),
+             py::arg("p_indices") = py::none(), py::arg("p_values") = py::none(), py::arg("p_normals") = py::none(),
+             py::arg("p_weights") = py::none(), py::arg("p_pressure") = py::none())
         .def_property_readonly("tangent_nnz", [](const Problem& p) { return p.pattern.nnz(); })
         .def(
             "assemble",
@@ -102,11 +114,13 @@ void bind_mechanics(py::module_& m) {
                 SystemState s;
                 {
                     py::gil_scoped_release nogil;
-                    assemble_system(p.model, p.materials, p.bc, p.f_ext, p.pattern, uu, load, tangent, s, threads);
+                    assemble_system(p.model, p.materials, p.bc, p.f_ext, p.pattern, uu, load, tangent, s, threads,
+                                    &p.pressure);
                 }
                 py::dict d;
                 d["R"] = to_numpy(s.R);
                 d["f_pen"] = to_numpy(s.f_pen);
+                d["f_ext"] = to_numpy(s.f_ext);
                 d["energy"] = s.energy;
                 if (tangent) d["K"] = csc_out(s.K);
                 return d;
@@ -135,7 +149,7 @@ void bind_mechanics(py::module_& m) {
             "solve",
             [](const Problem& p, const std::vector<std::vector<std::int64_t>>& sets, int load_steps, int max_iterations,
                double tol_R, double tol_u, int max_cutbacks, double spacing, const std::string& linear_solver,
-               int threads, bool store_states, py::object progress) {
+               int threads, bool store_states, py::object progress, bool line_search, int line_search_max) {
                 NewtonOptions o;
                 o.load_steps = load_steps;
                 o.max_iterations = max_iterations;
@@ -146,6 +160,8 @@ void bind_mechanics(py::module_& m) {
                 o.linear_solver = linear_solver;
                 o.threads = threads;
                 o.store_states = store_states;
+                o.line_search = line_search;
+                o.line_search_max = line_search_max;
                 if (!progress.is_none())
                     o.progress = [progress](long done, long total) {
                         py::gil_scoped_acquire gil;
@@ -155,7 +171,7 @@ void bind_mechanics(py::module_& m) {
                 NewtonResult r;
                 {
                     py::gil_scoped_release nogil;
-                    r = solve_newton(p.model, p.materials, p.bc, p.f_ext, sets, o);
+                    r = solve_newton(p.model, p.materials, p.bc, p.f_ext, sets, o, &p.pressure);
                 }
                 py::dict d;
                 d["converged"] = r.converged;
@@ -170,12 +186,12 @@ void bind_mechanics(py::module_& m) {
                 d["states"] = states;
                 d["reactions"] = to_numpy(r.reactions);
                 const Index nh = static_cast<Index>(r.history.size());
-                py::array_t<double> hist({static_cast<py::ssize_t>(nh), static_cast<py::ssize_t>(6)});
+                py::array_t<double> hist({static_cast<py::ssize_t>(nh), static_cast<py::ssize_t>(7)});
                 for (Index h = 0; h < nh; ++h) {
                     const auto& e = r.history[h];
-                    double* row = hist.mutable_data() + 6 * h;
+                    double* row = hist.mutable_data() + 7 * h;
                     row[0] = e.step; row[1] = e.load; row[2] = e.iteration;
-                    row[3] = e.residual; row[4] = e.f_ref; row[5] = e.increment;
+                    row[3] = e.residual; row[4] = e.f_ref; row[5] = e.increment; row[6] = e.step_factor;
                 }
                 d["history"] = hist;
                 d["cutbacks"] = r.cutbacks;
@@ -187,7 +203,8 @@ void bind_mechanics(py::module_& m) {
             },
             py::arg("reaction_sets"), py::arg("load_steps"), py::arg("max_iterations"), py::arg("tol_R"),
             py::arg("tol_u"), py::arg("max_cutbacks"), py::arg("spacing"), py::arg("linear_solver"),
-            py::arg("threads"), py::arg("store_states"), py::arg("progress"));
+            py::arg("threads"), py::arg("store_states"), py::arg("progress"), py::arg("line_search") = true,
+            py::arg("line_search_max") = 6);
 }
 
 }  // namespace myoscale::bindings

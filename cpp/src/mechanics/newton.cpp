@@ -4,26 +4,35 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "myoscale/core/errors.hpp"
 
 namespace myoscale::mechanics {
 
-TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc) {
+TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc, const PressureLoad* pressure) {
+    if (pressure && !pressure->empty())  // rows Psi_I(x_q) x columns grad Psi_K(x_q): same node set per point
+        return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi, &pressure->shape});
     return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi});
 }
 
 void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
                      const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
-                     bool tangent, SystemState& out, int threads) {
+                     bool tangent, SystemState& out, int threads, const PressureLoad* pressure) {
     const Index n = 3 * model.n_nodes();
     out.R = VectorXd::Zero(n);
     out.f_pen = VectorXd::Zero(n);
+    out.f_ext = VectorXd::Zero(n);
     if (tangent) out.K = pattern.zero_matrix();
     out.energy = assemble_internal(model, materials, u, load, pattern, out.R, tangent ? &out.K : nullptr, threads);
     add_penalty(bc, u, load, out.R, &out.f_pen, &pattern, tangent ? &out.K : nullptr);
-    if (f_ext.size() == n) out.R -= load * f_ext;
+    if (f_ext.size() == n) {
+        out.R -= load * f_ext;
+        out.f_ext += load * f_ext;
+    }
+    if (pressure && !pressure->empty())
+        add_pressure(*pressure, u, load, out.R, &out.f_ext, &pattern, tangent ? &out.K : nullptr);
 }
 
 namespace {
@@ -37,35 +46,87 @@ struct Attempt {
     std::string reason;
     VectorXd u;
     int iterations = 0;
+    std::string inverted;  ///< a line-search trial that inverted a cell (kept for the failure message)
 };
 
-Attempt newton_step(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
-                    const VectorXd& f_ext, const TangentPattern& pattern, LinearSolver& solver,
-                    const NewtonOptions& o, int step, double load, const VectorXd& u0, NewtonResult& res) {
+struct Problem {
+    const ScniModel& model;
+    const MaterialAssignment& materials;
+    const PenaltyBoundary& bc;
+    const VectorXd& f_ext;
+    const PressureLoad* pressure;
+    const TangentPattern& pattern;
+};
+
+/// Assemble at (u, load); false (with reason) when a cell inverts.
+bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, double load, SystemState& s,
+                 NewtonResult& res, std::string& reason) {
+    const auto t0 = Clock::now();
+    try {
+        assemble_system(P.model, P.materials, P.bc, P.f_ext, P.pattern, u, load, true, s, o.threads, P.pressure);
+    } catch (const InvertedConfigurationError& e) {
+        res.assembly_seconds += seconds_since(t0);
+        reason = std::string("inverted configuration (det F <= 0): ") + e.what();
+        return false;
+    }
+    res.assembly_seconds += seconds_since(t0);
+    return true;
+}
+
+/// Backtracking line search along du from (u, s) (see newton.hpp). On success u and s hold the
+/// accepted trial and eta its step factor; false when every trial inverted or was non-finite.
+bool line_search(const Problem& P, const NewtonOptions& o, double load, const VectorXd& du, VectorXd& u,
+                 SystemState& s, double& eta, NewtonResult& res, std::string& reason, std::string& inverted) {
+    const double r2 = s.R.norm();
+    double best_norm = std::numeric_limits<double>::infinity(), best_eta = 0.0, trial_eta = 1.0;
+    SystemState best, trial;
+    for (int k = 0; k <= o.line_search_max; ++k, trial_eta *= 0.5) {
+        std::string why;
+        double n2 = std::numeric_limits<double>::infinity();
+        if (assemble_at(P, o, u + trial_eta * du, load, trial, res, why)) {
+            n2 = trial.R.norm();
+            if (!std::isfinite(n2)) n2 = std::numeric_limits<double>::infinity();
+        } else {
+            reason = why;
+            inverted = why;
+        }
+        if (n2 < best_norm) {
+            best_norm = n2;
+            best_eta = trial_eta;
+            std::swap(best, trial);
+        }
+        if (n2 <= (1.0 - o.line_search_c * trial_eta) * r2) break;
+        if (!o.line_search) break;
+    }
+    if (!std::isfinite(best_norm)) {
+        if (reason.empty()) reason = "non-finite residual at every line-search trial";
+        return false;
+    }
+    eta = best_eta;
+    u += eta * du;
+    s = std::move(best);
+    return true;
+}
+
+Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions& o, int step, double load,
+                    const VectorXd& u0, NewtonResult& res) {
     Attempt a;
     a.u = u0;
-    const double fext_norm = f_ext.size() ? load * f_ext.lpNorm<Eigen::Infinity>() : 0.0;
     SystemState s;
+    if (!assemble_at(P, o, a.u, load, s, res, a.reason)) return a;
     double prev = 0.0, last_du = 0.0, r0 = 0.0;
     int growth = 0;
     for (int it = 0;; ++it) {
-        try {
-            const auto t0 = Clock::now();
-            assemble_system(model, materials, bc, f_ext, pattern, a.u, load, true, s, o.threads);
-            res.assembly_seconds += seconds_since(t0);
-        } catch (const InvertedConfigurationError& e) {
-            a.reason = std::string("inverted configuration (det F <= 0): ") + e.what();
-            return a;
-        }
         const double rn = s.R.lpNorm<Eigen::Infinity>();
         // SPEC.md §8 reference force. SPEC's F_ref has no activation term: with a ramped
         // activation the step is loaded by the active stress, so the predictor residual
         // (the unbalanced active force) joins the reference; otherwise a free contraction
         // would be "converged" at u^n (F_ref = 0) or never converge (F_ref ~ round-off).
+        // The external force includes the follower pressure at the current iterate.
         if (it == 0) r0 = rn;
-        double f_ref = std::max(fext_norm, s.f_pen.lpNorm<Eigen::Infinity>());
-        if (!model.activation.empty()) f_ref = std::max(f_ref, r0);
-        NewtonRecord rec{step, load, it, rn, f_ref, 0.0};
+        double f_ref = std::max(s.f_ext.lpNorm<Eigen::Infinity>(), s.f_pen.lpNorm<Eigen::Infinity>());
+        if (!P.model.activation.empty()) f_ref = std::max(f_ref, r0);
+        NewtonRecord rec{step, load, it, rn, f_ref, 0.0, 0.0};
         a.iterations = it;
         if (!std::isfinite(rn)) {
             res.history.push_back(rec);
@@ -110,34 +171,51 @@ Attempt newton_step(const ScniModel& model, const MaterialAssignment& materials,
         }
         last_du = du.lpNorm<Eigen::Infinity>();
         rec.increment = last_du;
-        res.history.push_back(rec);
         if (!std::isfinite(last_du)) {
+            res.history.push_back(rec);
             a.reason = "non-finite Newton increment";
             return a;
         }
-        a.u += du;
+        double eta = 1.0;
+        const bool ok = line_search(P, o, load, du, a.u, s, eta, res, a.reason, a.inverted);
+        rec.step_factor = ok ? eta : 0.0;
+        res.history.push_back(rec);
+        if (!ok) return a;
+        last_du *= eta;
     }
 }
 }  // namespace
 
 NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
                           const VectorXd& f_ext, const std::vector<std::vector<std::int64_t>>& reaction_sets,
-                          const NewtonOptions& o) {
+                          const NewtonOptions& o, const PressureLoad* pressure) {
     if (o.load_steps < 1) throw InputError("load_steps must be >= 1");
     if (o.max_iterations < 1) throw InputError("max_iterations must be >= 1");
     if (o.max_cutbacks < 0) throw InputError("max_cutbacks must be >= 0");
     if (!(o.tol_R > 0) || !(o.tol_u > 0)) throw InputError("tol_R and tol_u must be > 0");
     if (!(o.spacing > 0)) throw InputError("spacing must be > 0");
+    if (o.line_search_max < 0) throw InputError("line_search_max must be >= 0");
+    if (!(o.line_search_c >= 0.0 && o.line_search_c < 1.0)) throw InputError("line_search_c must lie in [0, 1)");
     validate(model, materials);
     validate(bc, model.n_nodes());
     const Index n = 3 * model.n_nodes();
     if (f_ext.size() != 0 && f_ext.size() != n) throw InputError("f_ext must have 3 n_nodes entries");
     for (Index i = 0; i < f_ext.size(); ++i)
         if (!std::isfinite(f_ext[i])) throw InputError("external loads contain non-finite values");
+    const bool follower = pressure && !pressure->empty();
+    if (follower) validate(*pressure, model.n_nodes());
+    if (follower && (o.linear_solver == "cholmod" || o.linear_solver == "ldlt"))
+        throw InputError("a follower pressure makes the tangent non-symmetric; linear_solver '" + o.linear_solver +
+                         "' needs a symmetric matrix: use 'auto', 'umfpack' or 'krylov'");
     check_rigid_body_modes(bc);  // before any factorization
 
-    const TangentPattern pattern = system_pattern(model, bc);
-    auto solver = make_linear_solver(o.linear_solver, o.solver_options);
+    const TangentPattern pattern = system_pattern(model, bc, pressure);
+    LinearSolverOptions lo = o.solver_options;
+    // The pressure tangent is non-symmetric: skip the symmetry test and go to UMFPACK directly
+    // (a nearly symmetric K with a tiny pressure part must not be sent to Cholesky).
+    if (follower && o.linear_solver == "auto") lo.symmetry = "general";
+    auto solver = make_linear_solver(o.linear_solver, lo);
+    const Problem P{model, materials, bc, f_ext, pressure, pattern};
     NewtonResult res;
     res.u = VectorXd::Zero(n);
     auto record_step = [&](int iterations) {
@@ -155,7 +233,7 @@ NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& mate
         int cuts = 0, iterations = 0;
         while (res.load < target - 1e-14) {
             const double t = std::min(target, res.load + dt);
-            Attempt a = newton_step(model, materials, bc, f_ext, pattern, *solver, o, step, t, res.u, res);
+            Attempt a = newton_step(P, *solver, o, step, t, res.u, res);
             iterations += a.iterations;
             if (a.converged) {
                 res.u = a.u;
@@ -165,7 +243,10 @@ NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& mate
             if (cuts >= o.max_cutbacks) {
                 std::ostringstream msg;
                 msg << "Newton failed at load step " << step << " (load factor " << t << ") after " << cuts
-                    << " step cut-backs: " << a.reason << "; last converged load factor " << res.load;
+                    << " step cut-backs: " << a.reason;
+                if (!a.inverted.empty() && a.reason.find("inverted") == std::string::npos)
+                    msg << " (the line search backed off an " << a.inverted << ")";
+                msg << "; last converged load factor " << res.load;
                 res.message = msg.str();
                 return res;
             }

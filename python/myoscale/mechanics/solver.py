@@ -13,9 +13,22 @@ Boundary conditions are penalty terms on boundary nodes (SPEC.md §8): each
 :class:`Dirichlet` selects nodes with ``where(x) -> bool`` and constrains the
 components it names; the tributary area A_B of node B is the measure of the
 boundary faces of B's SCNI cell on which ``where`` also holds. Loads:
-:class:`Traction` (dead load per area on boundary faces), nodal forces and body
-forces (per volume). g, tractions, nodal and body loads and the activation
+:class:`Traction` (dead load per area on boundary faces), :class:`Pressure`
+(follower pressure on boundary faces, with its consistent, non-symmetric
+tangent; C++ myoscale/mechanics/pressure.hpp), nodal forces and body forces
+(per volume). g, tractions, pressures, nodal and body loads and the activation
 ramp linearly with the load factor t = step / load_steps.
+
+Follower pressure, total-Lagrangian nominal form (Nanson: n da = cof(F) N dA0):
+the force on the body at a boundary-face quadrature point x_q of the SCNI cells
+is f = -t p cof(F(x_q)) N_q dA0_q, with N_q the outward reference normal and
+F(x_q) = I + sum_K u_K (x) grad Psi_K(x_q) from the RK shape-function
+gradients at x_q; R_iI -= sum_q Psi_I(x_q) f_i. With a pressure the "auto"
+linear solver goes straight to UMFPACK (the tangent is not symmetric).
+
+Newton steps use a backtracking line search on |R|_2 by default
+(NewtonOptions.line_search; see myoscale/mechanics/newton.hpp); the step
+factor of every iteration is the history column "step_factor".
 
 Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 """
@@ -90,13 +103,33 @@ class Traction:
     value: Union[Sequence[float], Callable]
 
 
+@dataclass
+class Pressure:
+    """Follower pressure p (N/cm^2, full-load value) on the boundary faces where where(x) holds.
+
+    p > 0 pushes into the body (along -n, n the current outward normal); the
+    force follows the deforming face: f = -t p cof(F) N dA0 (total-Lagrangian
+    nominal form). value: a number or a callable x (n, 3) -> (n,) of the
+    reference face-point coordinates. Pass pressures to
+    :meth:`MechanicsModel.solve` as ``pressures=[...]`` (Traction stays the
+    dead load).
+    """
+
+    where: Where
+    value: Union[float, Callable]
+
+
 @dataclass(frozen=True)
 class NewtonOptions:
     """SPEC.md §8 defaults: tol_R 1e-8, tol_u 1e-10, 25 iterations, 5 step halvings.
 
     penalty: beta in N/cm^3 (default 1e3 E_max / s, SPEC.md §8). linear_solver:
-    a kind of myoscale.mechanics.linear_solvers ("auto" by default).
+    a kind of myoscale.mechanics.linear_solvers ("auto" by default; with a
+    follower pressure "auto" uses UMFPACK, and "cholmod"/"ldlt" are refused).
     progress(done, total) is called after every load step (return False to stop).
+    line_search: backtracking on |R|_2, eta in {1, 1/2, ..., 2^-line_search_max},
+    accepted at |R(u + eta du)|_2 <= (1 - 1e-4 eta) |R(u)|_2 (the full step is
+    tried first at no extra cost); an inverted trial counts as no decrease.
     """
 
     load_steps: int = 16
@@ -109,6 +142,8 @@ class NewtonOptions:
     threads: int = 0
     store_states: bool = True
     progress: Optional[Callable[[int, int], bool]] = None
+    line_search: bool = True
+    line_search_max: int = 6
 
     def __post_init__(self):
         v.positive_int("load_steps", self.load_steps)
@@ -120,9 +155,12 @@ class NewtonOptions:
             v.positive("penalty", self.penalty)
         v.choice("linear_solver", self.linear_solver, ("auto", "cholmod", "ldlt", "umfpack", "krylov"))
         v.positive_int("threads", self.threads, minimum=0)
+        if not isinstance(self.line_search, (bool, np.bool_)):
+            raise InputError(f"line_search must be True or False, got {self.line_search!r}")
+        v.positive_int("line_search_max", self.line_search_max, minimum=0)
 
 
-HISTORY_COLUMNS = ("step", "load", "iteration", "residual", "f_ref", "increment")
+HISTORY_COLUMNS = ("step", "load", "iteration", "residual", "f_ref", "increment", "step_factor")
 
 
 @dataclass
@@ -131,9 +169,11 @@ class SolveResult:
 
     u: (N, 3) nodal coefficients of the last converged state (u^h = sum Psi_I u_I),
     load: its load factor; step_loads (S,), states (S, N, 3) and reactions
-    {condition name: (S, 3) N} at every converged load step; history (H, 6)
-    rows (step, load, iteration, |R|_inf, F_ref, |du|_inf) of every Newton
-    iteration tried (also failed ones); converged False with message on failure.
+    {condition name: (S, 3) N} at every converged load step; history (H, 7)
+    rows (step, load, iteration, |R|_inf, F_ref, |du|_inf, step_factor) of every
+    Newton iteration tried (also failed ones; HISTORY_COLUMNS): |du|_inf is the
+    full Newton increment, step_factor the line-search eta applied to it (0 when
+    no step followed); converged False with message on failure.
     """
 
     converged: bool
@@ -328,9 +368,58 @@ class MechanicsModel:
             f += psi.T @ (self.cells.volumes[:, None] * b)
         return f
 
+    def pressure_points(self, pressures: Sequence[Pressure] = ()):
+        """Follower-pressure quadrature: dict of points (Q, 3), normals (Q, 3) (outward,
+        reference), weights (Q,) dA0, pressure (Q,) p at full load, and the shape functions
+        (CSR Psi with grad Psi) at the points; None when there is no pressure."""
+        if isinstance(pressures, Pressure):
+            pressures = [pressures]
+        pts, nrm, wts, pv = [], [], [], []
+        normals = self.cells.normals[self.cells.boundary]
+        for k, pr in enumerate(pressures):
+            if isinstance(pr, Traction):
+                raise InputError(f"pressure {k} is a Traction (a dead load): pass it as tractions=[...]")
+            if not isinstance(pr, Pressure):
+                raise InputError(f"pressure {k} must be a Pressure(where, value)")
+            on = _mask(f"pressure {k}", pr.where, self._face_points)
+            if not on.any():
+                raise InputError(f"pressure {k} selects no boundary face (where(x) is False at every "
+                                 "boundary-face point)")
+            xq = self._face_points[on]
+            if callable(pr.value):
+                p = np.asarray(pr.value(xq), dtype=float)
+                if p.shape == ():
+                    p = np.full(xq.shape[0], float(p))
+                if p.shape != (xq.shape[0],):
+                    raise InputError(f"pressure {k}: value(x) must return shape ({xq.shape[0]},), got {p.shape}")
+            else:
+                if isinstance(pr.value, bool) or np.ndim(pr.value) != 0:
+                    raise InputError(f"pressure {k}: value must be a number (N/cm^2) or a callable, "
+                                     f"got {pr.value!r}")
+                p = np.full(xq.shape[0], float(pr.value))
+            if not np.all(np.isfinite(p)):
+                raise InputError(f"pressure {k} has non-finite values")
+            pts.append(xq)
+            nrm.append(normals[on])
+            wts.append(self._face_weights[on])
+            pv.append(p)
+        if not pts:
+            return None
+        x = np.concatenate(pts)
+        sf = self.rk.shape_functions(x, gradients=True)
+        psi = sf.psi.tocsr()
+        vals = np.stack([psi.data] + [g.tocsr().data for g in sf.grad], axis=1)
+        return {"points": x, "normals": np.concatenate(nrm), "weights": np.concatenate(wts),
+                "pressure": np.concatenate(pv), "indptr": np.ascontiguousarray(psi.indptr, dtype=np.int64),
+                "indices": np.ascontiguousarray(psi.indices, dtype=np.int64), "values": np.ascontiguousarray(vals)}
+
     def problem(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
-                body_force=None, penalty: Optional[float] = None):
+                body_force=None, penalty: Optional[float] = None, pressures: Sequence[Pressure] = ()):
         """Build the C++ problem (assembly and Newton); returns (problem, reaction sets, names)."""
+        for k, tr in enumerate(tractions):
+            if isinstance(tr, Pressure):
+                raise InputError(f"traction {k} is a Pressure (a follower load): pass it as pressures=[...]")
+        pq = self.pressure_points(pressures)
         nodes, areas, masks, g, sets, names = self._penalty_points(conditions)
         psi = self.rk.shape_functions(self.nodeset.nodes[nodes], gradients=False).psi.tocsr()
         psi.sort_indices()
@@ -341,9 +430,17 @@ class MechanicsModel:
             self.fibres, self.activation, self.materials._core,
             np.ascontiguousarray(psi.indptr, dtype=np.int64), np.ascontiguousarray(psi.indices, dtype=np.int64),
             np.ascontiguousarray(psi.data), np.ascontiguousarray(self.nodeset.nodes[nodes]), areas, masks, g,
-            float(beta), np.ascontiguousarray(f.ravel()))
+            float(beta), np.ascontiguousarray(f.ravel()), **self._pressure_args(pq))
         self._problem = prob
         return prob, sets, names
+
+    @staticmethod
+    def _pressure_args(pq) -> dict:
+        if pq is None:
+            return {}
+        return {"p_indptr": pq["indptr"], "p_indices": pq["indices"], "p_values": pq["values"],
+                "p_normals": np.ascontiguousarray(pq["normals"]), "p_weights": np.ascontiguousarray(pq["weights"]),
+                "p_pressure": np.ascontiguousarray(pq["pressure"])}
 
     def _g_check(self):
         for g in self.gradients.grad[1:]:
@@ -353,14 +450,21 @@ class MechanicsModel:
 
     # -- solve -------------------------------------------------------------------------------
     def solve(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
-              body_force=None, options: NewtonOptions = NewtonOptions()) -> SolveResult:
+              body_force=None, options: NewtonOptions = NewtonOptions(),
+              pressures: Sequence[Pressure] = ()) -> SolveResult:
         """Newton with load stepping (SPEC.md §8). Raises SolverError before factorizing if the
         conditions leave a rigid-body mode free; a Newton failure returns converged=False with
-        the last converged state and the residual history."""
-        prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty)
+        the last converged state and the residual history. pressures: follower loads
+        (:class:`Pressure`), ramped with the load factor like the other loads."""
+        if pressures and options.linear_solver in ("cholmod", "ldlt"):
+            raise InputError(f"a follower pressure makes the tangent non-symmetric; linear_solver "
+                             f"{options.linear_solver!r} needs a symmetric matrix: use 'auto', 'umfpack' or 'krylov'")
+        prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
+                                         pressures)
         d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
                        options.max_cutbacks, self.spacing, options.linear_solver, options.threads,
-                       options.store_states, options.progress)
+                       options.store_states, options.progress, bool(options.line_search),
+                       int(options.line_search_max))
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
         states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)
@@ -382,7 +486,10 @@ class MechanicsModel:
         return np.ascontiguousarray(v.array("u", u, shape=(self.n_nodes, 3)).ravel())
 
     def assemble(self, u, load: float = 1.0, tangent: bool = True):
-        """(R (3N,), K (3N x 3N CSR) or None, f_pen (3N,)) of the last built problem at state u."""
+        """(R (3N,), K (3N x 3N CSR) or None, f_pen (3N,)) of the last built problem at state u.
+
+        R includes the follower pressure (and K its non-symmetric tangent) when the
+        problem has pressures."""
         d = self._prob().assemble(self._u(u), float(load), bool(tangent))
         K = None
         if tangent:

@@ -14,6 +14,21 @@
 // InvertedConfigurationError) is cut in half, up to max_cutbacks times per
 // load step; then the run stops and returns the last converged state with the
 // full residual history (converged = false, message says why).
+//
+// Line search (extension; issue 5): with line_search on, the Newton step
+// u + η Δu takes the first η in {1, 1/2, 1/4, ...} (at most
+// line_search_max halvings) with the sufficient decrease
+//   |R(u + η Δu)|_2 <= (1 - c η) |R(u)|_2,   c = line_search_c,
+// Δu being a descent direction of |R|_2^2 (∇(½|R|²)·Δu = -|R|² for the exact
+// tangent, symmetric or not, so this also serves follower loads, which have no
+// energy). An inverted trial state (det F <= 0) counts as no decrease. If no η
+// passes, the trial with the smallest |R| is taken and the growth/iteration
+// limits decide (then the step is cut back as without line search). The full
+// step is tried first with the tangent, so an accepted η = 1 costs nothing extra.
+//
+// Follower pressure (pressure.hpp) enters R and K; its tangent is not
+// symmetric, so "auto" is told the matrix is general (UMFPACK) when the
+// problem has pressure points.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -22,6 +37,7 @@
 #include "myoscale/mechanics/assembly.hpp"
 #include "myoscale/mechanics/boundary.hpp"
 #include "myoscale/mechanics/linear_solvers.hpp"
+#include "myoscale/mechanics/pressure.hpp"
 
 namespace myoscale::mechanics {
 
@@ -38,6 +54,9 @@ struct NewtonOptions {
     int threads = 0;
     bool store_states = true;       ///< keep u at every converged load step
     ProgressFn progress;            ///< (steps done, load_steps) after every load step
+    bool line_search = true;        ///< backtracking on |R|_2 (see above)
+    int line_search_max = 6;        ///< halvings of η: η >= 2^-line_search_max
+    double line_search_c = 1e-4;    ///< sufficient-decrease constant c
 };
 
 /// One Newton iteration, for the history.
@@ -48,6 +67,7 @@ struct NewtonRecord {
     double residual = 0.0;   ///< |R|_inf
     double f_ref = 0.0;
     double increment = 0.0;  ///< |Δu|_inf of the solve that followed (0 if none)
+    double step_factor = 0.0;  ///< η applied to that Δu (1 = full Newton step; 0 if none)
 };
 
 struct NewtonResult {
@@ -68,18 +88,20 @@ struct NewtonResult {
 /// Residual R (and tangent K if wanted) and penalty force at (u, t).
 struct SystemState {
     VectorXd R, f_pen;
+    VectorXd f_ext;      ///< external force at (u, t): t f_ext + follower pressure force
     SparseMatrixCSC K;
     double energy = 0.0;
 };
 void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
                      const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
-                     bool tangent, SystemState& out, int threads = 0);
+                     bool tangent, SystemState& out, int threads = 0, const PressureLoad* pressure = nullptr);
 
-/// Pattern of the full system (cells and penalty points).
-TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc);
+/// Pattern of the full system (cells, penalty points and pressure points).
+TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc,
+                              const PressureLoad* pressure = nullptr);
 
 NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
                           const VectorXd& f_ext, const std::vector<std::vector<std::int64_t>>& reaction_sets,
-                          const NewtonOptions& options);
+                          const NewtonOptions& options, const PressureLoad* pressure = nullptr);
 
 }  // namespace myoscale::mechanics
