@@ -149,7 +149,7 @@ void bind_mechanics(py::module_& m) {
             "solve",
             [](const Problem& p, const std::vector<std::vector<std::int64_t>>& sets, int load_steps, int max_iterations,
                double tol_R, double tol_u, int max_cutbacks, double spacing, const std::string& linear_solver,
-               int threads, bool store_states, py::object progress, bool line_search, int line_search_max) {
+               int threads, bool store_states, py::object progress, const std::string& line_search, int line_search_max) {
                 NewtonOptions o;
                 o.load_steps = load_steps;
                 o.max_iterations = max_iterations;
@@ -203,7 +203,7 @@ void bind_mechanics(py::module_& m) {
             },
             py::arg("reaction_sets"), py::arg("load_steps"), py::arg("max_iterations"), py::arg("tol_R"),
             py::arg("tol_u"), py::arg("max_cutbacks"), py::arg("spacing"), py::arg("linear_solver"),
-            py::arg("threads"), py::arg("store_states"), py::arg("progress"), py::arg("line_search") = true,
+            py::arg("threads"), py::arg("store_states"), py::arg("progress"), py::arg("line_search") = "safeguard",
             py::arg("line_search_max") = 6);
 }
 

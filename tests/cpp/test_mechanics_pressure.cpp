@@ -213,17 +213,25 @@ TEST_CASE("line search: a dead load whose full Newton step inverts the block con
     o.load_steps = 1;
     o.spacing = 0.5;
     o.max_cutbacks = 0;
-    o.line_search = false;
+    o.line_search = "off";
     const NewtonResult plain = solve_newton(b.model, b.materials, b.bc, f_ext, {}, o);
     CHECK_FALSE(plain.converged);
     CHECK(plain.message.find("inverted") != std::string::npos);
-    o.line_search = true;
+    o.line_search = "safeguard";
     const NewtonResult ls = solve_newton(b.model, b.materials, b.bc, f_ext, {}, o);
     REQUIRE(ls.converged);
     CHECK(ls.cutbacks == 0);
     REQUIRE(!ls.history.empty());
     CHECK(ls.history.front().step_factor < 1.0);
     CHECK(ls.history.front().step_factor > 0.0);
+    o.line_search = "slope";
+    const NewtonResult sl = solve_newton(b.model, b.materials, b.bc, f_ext, {}, o);
+    CHECK(sl.converged);
+    CHECK(sl.cutbacks == 0);
+    CHECK((sl.u - ls.u).cwiseAbs().maxCoeff() <= 1e-6 * ls.u.cwiseAbs().maxCoeff());
     o.line_search_max = -1;
     CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, f_ext, {}, o), InputError);
+    o.line_search_max = 6;
+    o.line_search = "wolfe";
+    CHECK_THROWS_WITH(solve_newton(b.model, b.materials, b.bc, f_ext, {}, o), Catch::Contains("line_search must be"));
 }

@@ -126,15 +126,18 @@ def quarter_annulus(A, B, n_r, n_theta, h):
 
 def test_follower_pressure_thick_cylinder_matches_incompressible_analytic():
     """Plane-strain thick-walled tube A = 1, B = 2 cm, neo-Hookean (Mooney-Rivlin C01 = 0,
-    mu = 1 N/cm^2) with K = 1e3 mu, internal follower pressure p = 0.28 mu (inner radius
-    +25 %, visibly nonlinear: the linear response is ~ +?%). A quarter annulus with
-    symmetry rollers on x = 0 and y = 0 and u_z = 0 on both z faces. The inner-radius
-    displacement must be within 2 % of the incompressible analytic value (issue 5)."""
+    mu = 1 N/cm^2) with K = 1e3 mu, internal follower pressure p = 0.28 mu: inner radius
+    +25.5 % (incompressible), visibly nonlinear (the linear incompressible response
+    p A B^2 / (2 mu (B^2 - A^2)) is +18.7 %). A quarter annulus (8 x 13 polar-grid nodes in
+    two z layers, Voronoi cells, d = 2) with symmetry rollers on x = 0 and y = 0 and u_z = 0
+    on both z faces. The inner-radius displacement must be within 2 % of the incompressible
+    analytic value (issue 5). Measured: 0.42 % (108 nodes: 0.83 %, 374 nodes: 0.39 %; the
+    K = 1e3 mu compressibility accounts for part of it)."""
     t_start = time.perf_counter()
     A, B, mu = 1.0, 2.0, 1.0
     K = 1e3 * mu
     p = 0.28 * mu
-    n_r, n_theta = 11, 17
+    n_r, n_theta = 8, 13
     h = (B - A) / (n_r - 1)
     x, dom = quarter_annulus(A, B, n_r, n_theta, h)
     nodes = scattered_nodes(x, dilation=2.0)

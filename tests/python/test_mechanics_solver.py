@@ -4,7 +4,8 @@ import pytest
 
 import myoscale
 from myoscale.mechanics import make_material
-from myoscale.mechanics.solver import (MechanicsModel, NewtonOptions, Traction, fixed, prescribed, roller)
+from myoscale.mechanics.solver import (HISTORY_COLUMNS, MechanicsModel, NewtonOptions, Traction, fixed, prescribed,
+                                       roller)
 from myoscale.meshfree.rk import grid_nodes
 
 
@@ -114,7 +115,7 @@ def test_newton_failure_keeps_last_converged_state_and_history():
     assert not res.converged
     assert "Newton failed" in res.message and "inverted configuration" in res.message
     assert res.load < 1.0
-    assert res.history.shape[1] == 6 and res.history.shape[0] > 0
+    assert res.history.shape[1] == len(HISTORY_COLUMNS) and res.history.shape[0] > 0
     assert np.all(np.isfinite(res.u))
     assert res.states.shape[0] == res.step_loads.shape[0]
 

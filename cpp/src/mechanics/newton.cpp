@@ -73,32 +73,40 @@ bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, do
     return true;
 }
 
-/// Backtracking line search along du from (u, s) (see newton.hpp). On success u and s hold the
-/// accepted trial and eta its step factor; false when every trial inverted or was non-finite.
+/// Backtracking line search along du from (u, s) (see newton.hpp): the first eta in
+/// {1, 1/2, ...} whose trial assembles (no inverted cell) with a finite residual and, in mode
+/// "slope", whose slope ratio g(eta)/g(0), g(eta) = R(u + eta du)·du, is >= -line_search_slope.
+/// On success u and s hold the accepted trial and eta its step factor; false when every trial
+/// inverted a cell or had a non-finite residual.
 bool line_search(const Problem& P, const NewtonOptions& o, double load, const VectorXd& du, VectorXd& u,
                  SystemState& s, double& eta, NewtonResult& res, std::string& reason, std::string& inverted) {
-    const double r2 = s.R.norm();
-    double best_norm = std::numeric_limits<double>::infinity(), best_eta = 0.0, trial_eta = 1.0;
+    const bool off = o.line_search == "off", slope = o.line_search == "slope";
+    const double g0 = s.R.dot(du);
+    double best_score = std::numeric_limits<double>::infinity(), best_eta = 0.0, trial_eta = 1.0;
     SystemState best, trial;
     for (int k = 0; k <= o.line_search_max; ++k, trial_eta *= 0.5) {
         std::string why;
-        double n2 = std::numeric_limits<double>::infinity();
+        double ratio = std::numeric_limits<double>::quiet_NaN();
         if (assemble_at(P, o, u + trial_eta * du, load, trial, res, why)) {
-            n2 = trial.R.norm();
-            if (!std::isfinite(n2)) n2 = std::numeric_limits<double>::infinity();
+            const double g = trial.R.dot(du);
+            ratio = (g0 != 0.0) ? g / g0 : 0.0;
+            if (!std::isfinite(g) || !trial.R.allFinite()) ratio = std::numeric_limits<double>::quiet_NaN();
         } else {
             reason = why;
             inverted = why;
         }
-        if (n2 < best_norm) {
-            best_norm = n2;
+        const bool finite = std::isfinite(ratio);
+        const bool accept = finite && (!slope || ratio >= -o.line_search_slope);
+        // fallback choice: the finite trial closest to the stationary point along du
+        const double score = finite ? std::fabs(ratio) : std::numeric_limits<double>::infinity();
+        if (accept || score < best_score) {
+            best_score = accept ? -1.0 : score;
             best_eta = trial_eta;
             std::swap(best, trial);
         }
-        if (n2 <= (1.0 - o.line_search_c * trial_eta) * r2) break;
-        if (!o.line_search) break;
+        if (accept || off) break;
     }
-    if (!std::isfinite(best_norm)) {
+    if (!std::isfinite(best_score)) {
         if (reason.empty()) reason = "non-finite residual at every line-search trial";
         return false;
     }
@@ -194,8 +202,11 @@ NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& mate
     if (o.max_cutbacks < 0) throw InputError("max_cutbacks must be >= 0");
     if (!(o.tol_R > 0) || !(o.tol_u > 0)) throw InputError("tol_R and tol_u must be > 0");
     if (!(o.spacing > 0)) throw InputError("spacing must be > 0");
+    if (o.line_search != "off" && o.line_search != "safeguard" && o.line_search != "slope")
+        throw InputError("line_search must be 'off', 'safeguard' or 'slope'; got '" + o.line_search + "'");
     if (o.line_search_max < 0) throw InputError("line_search_max must be >= 0");
-    if (!(o.line_search_c >= 0.0 && o.line_search_c < 1.0)) throw InputError("line_search_c must lie in [0, 1)");
+    if (!(o.line_search_slope > 0.0) || !std::isfinite(o.line_search_slope))
+        throw InputError("line_search_slope must be finite and > 0");
     validate(model, materials);
     validate(bc, model.n_nodes());
     const Index n = 3 * model.n_nodes();

@@ -26,9 +26,12 @@ F(x_q) = I + sum_K u_K (x) grad Psi_K(x_q) from the RK shape-function
 gradients at x_q; R_iI -= sum_q Psi_I(x_q) f_i. With a pressure the "auto"
 linear solver goes straight to UMFPACK (the tangent is not symmetric).
 
-Newton steps use a backtracking line search on |R|_2 by default
-(NewtonOptions.line_search; see myoscale/mechanics/newton.hpp); the step
-factor of every iteration is the history column "step_factor".
+Newton steps use a backtracking line search (NewtonOptions.line_search;
+myoscale/mechanics/newton.hpp): by default ("safeguard") a full step that would
+invert a cell (det F <= 0) is halved until admissible instead of failing and
+cutting the load step; "slope" also backtracks on the slope R.du (Crisfield);
+"off" is plain Newton. The step factor of every iteration is the history
+column "step_factor".
 
 Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 """
@@ -127,9 +130,13 @@ class NewtonOptions:
     a kind of myoscale.mechanics.linear_solvers ("auto" by default; with a
     follower pressure "auto" uses UMFPACK, and "cholmod"/"ldlt" are refused).
     progress(done, total) is called after every load step (return False to stop).
-    line_search: backtracking on |R|_2, eta in {1, 1/2, ..., 2^-line_search_max},
-    accepted at |R(u + eta du)|_2 <= (1 - 1e-4 eta) |R(u)|_2 (the full step is
-    tried first at no extra cost); an inverted trial counts as no decrease.
+    line_search: backtracking, eta in {1, 1/2, ..., 2^-line_search_max} (the full
+    step first, at no extra cost). "safeguard" (default) accepts the first trial
+    with no inverted cell and a finite residual, so converging Newton runs are
+    unchanged; "slope" also requires g(eta)/g(0) >= -0.8 for the slope
+    g(eta) = R(u + eta du).du (Crisfield's energy criterion; it slows nearly
+    incompressible runs down, hence not the default); "off" is plain Newton.
+    See myoscale/mechanics/newton.hpp.
     """
 
     load_steps: int = 16
@@ -142,7 +149,7 @@ class NewtonOptions:
     threads: int = 0
     store_states: bool = True
     progress: Optional[Callable[[int, int], bool]] = None
-    line_search: bool = True
+    line_search: str = "safeguard"
     line_search_max: int = 6
 
     def __post_init__(self):
@@ -155,11 +162,11 @@ class NewtonOptions:
             v.positive("penalty", self.penalty)
         v.choice("linear_solver", self.linear_solver, ("auto", "cholmod", "ldlt", "umfpack", "krylov"))
         v.positive_int("threads", self.threads, minimum=0)
-        if not isinstance(self.line_search, (bool, np.bool_)):
-            raise InputError(f"line_search must be True or False, got {self.line_search!r}")
+        v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
         v.positive_int("line_search_max", self.line_search_max, minimum=0)
 
 
+LINE_SEARCH_MODES = ("safeguard", "slope", "off")
 HISTORY_COLUMNS = ("step", "load", "iteration", "residual", "f_ref", "increment", "step_factor")
 
 
@@ -463,7 +470,7 @@ class MechanicsModel:
                                          pressures)
         d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
                        options.max_cutbacks, self.spacing, options.linear_solver, options.threads,
-                       options.store_states, options.progress, bool(options.line_search),
+                       options.store_states, options.progress, options.line_search,
                        int(options.line_search_max))
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)

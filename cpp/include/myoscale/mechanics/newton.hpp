@@ -15,16 +15,28 @@
 // load step; then the run stops and returns the last converged state with the
 // full residual history (converged = false, message says why).
 //
-// Line search (extension; issue 5): with line_search on, the Newton step
-// u + η Δu takes the first η in {1, 1/2, 1/4, ...} (at most
-// line_search_max halvings) with the sufficient decrease
-//   |R(u + η Δu)|_2 <= (1 - c η) |R(u)|_2,   c = line_search_c,
-// Δu being a descent direction of |R|_2^2 (∇(½|R|²)·Δu = -|R|² for the exact
-// tangent, symmetric or not, so this also serves follower loads, which have no
-// energy). An inverted trial state (det F <= 0) counts as no decrease. If no η
-// passes, the trial with the smallest |R| is taken and the growth/iteration
-// limits decide (then the step is cut back as without line search). The full
-// step is tried first with the tangent, so an accepted η = 1 costs nothing extra.
+// Line search (extension; issue 5): the Newton step u + η Δu takes the first
+// η in {1, 1/2, 1/4, ...} (at most line_search_max halvings) that passes the
+// test of the line_search mode:
+// * "safeguard" (default): the trial assembles (no cell with det F <= 0) and
+//   its residual is finite. Full Newton steps are kept whenever they are
+//   admissible, so converging runs are unchanged; a step that would invert the
+//   body is shortened instead of failing the attempt (and cutting the load).
+// * "slope": in addition, the slope along Δu, g(η) = R(u + η Δu)·Δu, has not
+//   overshot the stationary point by more than ψ = line_search_slope:
+//   g(η)/g(0) >= -ψ (Crisfield's energy line search criterion |g| <= ψ|g(0)|,
+//   without acting on undershoot; for a potential problem g is the derivative
+//   of the energy along Δu; for follower loads R·Δu is the virtual work of the
+//   residual on the step). Not the default: nearly incompressible bodies
+//   (K >= 1e4 μ) overshoot in g at full steps that still converge
+//   quadratically, and halving them slows Newton down (measured: 110 vs 24
+//   iterations on the thick-cylinder test at K = 1e4 μ). A residual-norm test
+//   is worse still: the first full step there raises |R|_2 70-fold.
+// * "off": plain Newton (an inverted full step fails the attempt).
+// If no η passes, the admissible trial with the smallest |g(η)/g(0)| is taken
+// and the growth/iteration limits decide (then the step is cut back as
+// without line search). The full step is assembled with its tangent, so an
+// accepted η = 1 costs nothing extra.
 //
 // Follower pressure (pressure.hpp) enters R and K; its tangent is not
 // symmetric, so "auto" is told the matrix is general (UMFPACK) when the
@@ -54,9 +66,9 @@ struct NewtonOptions {
     int threads = 0;
     bool store_states = true;       ///< keep u at every converged load step
     ProgressFn progress;            ///< (steps done, load_steps) after every load step
-    bool line_search = true;        ///< backtracking on |R|_2 (see above)
+    std::string line_search = "safeguard";  ///< "off", "safeguard" or "slope" (see above)
     int line_search_max = 6;        ///< halvings of η: η >= 2^-line_search_max
-    double line_search_c = 1e-4;    ///< sufficient-decrease constant c
+    double line_search_slope = 0.8; ///< ψ: accept η when g(η)/g(0) >= -ψ
 };
 
 /// One Newton iteration, for the history.
