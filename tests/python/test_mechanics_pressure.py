@@ -168,6 +168,14 @@ def test_follower_pressure_thick_cylinder_matches_incompressible_analytic():
           f"vs incompressible {u_exact:.5f}: error {100 * err:.2f} %, {elapsed:.1f} s")
     assert u_exact >= 0.2 * A  # the nonlinear regime the issue asks for
     assert err <= 0.02
+    # The load follows the surface: the x-reaction of the plane x = 0 balances the pressure
+    # on the current inner wall, p h y_top with y_top the deformed height of the wall's end
+    # at (0, A) (a dead load on the reference wall would give p h A, 25 % less).
+    top = on_inner & (np.abs(x[:, 0]) < tol)
+    y_top = float(np.mean(xi[top[on_inner], 1] + uh[top[on_inner], 1]))
+    rx = res.reactions["x0"][-1][0]
+    print(f"x-reaction {rx:.6f} vs -p h y_top {-p * h * y_top:.6f}")
+    assert rx == pytest.approx(-p * h * y_top, rel=5e-3)
 
 
 # ----------------------------------------------------------------------------- bad input
