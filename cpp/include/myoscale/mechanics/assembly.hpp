@@ -37,7 +37,8 @@ void validate(const ScniModel& model, const MaterialAssignment& materials);
 std::vector<double> smoothed_deformation_gradients(const meshfree::CsrRows& gradients, const VectorXd& u);
 
 /// The 3x3-block sparsity pattern of the tangent: nodes I, K are coupled when
-/// they share a cell's gradient row or a penalty point's Psi row. Built once;
+/// they share a cell's gradient row, a penalty point's Psi row or a follower-pressure
+/// point's row (Psi_I(x_q) rows x grad Psi_K(x_q) columns, pressure.hpp). Built once;
 /// matrices are full (both triangles), compressed column storage.
 class TangentPattern {
 public:
