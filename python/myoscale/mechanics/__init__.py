@@ -1,4 +1,6 @@
-"""Mechanics: hyperelastic materials (SPEC.md §6) and, later, the RKPM/SCNI solver (§8)."""
+"""Mechanics: hyperelastic materials (SPEC.md §6), sparse linear solvers and the
+total-Lagrangian RKPM/SCNI solver with penalty conditions, dead and follower loads and
+Newton with load stepping (§8)."""
 from .materials import (  # noqa: F401
     LawInfo,
     Material,
@@ -11,4 +13,16 @@ from .materials import (  # noqa: F401
     list_named_sets,
     make_material,
     named_sets,
+)
+from .solver import (  # noqa: F401
+    HISTORY_COLUMNS,
+    Dirichlet,
+    MechanicsModel,
+    NewtonOptions,
+    Pressure,
+    SolveResult,
+    Traction,
+    fixed,
+    prescribed,
+    roller,
 )
