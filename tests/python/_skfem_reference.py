@@ -134,7 +134,6 @@ class PlaneStrainFE:
         self.material = material
         self.basis = Basis(mesh, ElementVector(ElementQuad2()), intorder=intorder)
         self.n_dofs = self.basis.N
-        self.verbose = False
 
         @LinearForm
         def residual(v, w):
@@ -209,8 +208,6 @@ class PlaneStrainFE:
             for it in range(1, max_iterations + 1):
                 P, A = self._stress(u)
                 R = self._residual.assemble(self.basis, P=P)
-                if self.verbose:
-                    print(step, it, np.abs(R[free]).max(), np.abs(R[pulled]).max())
                 on_target = np.abs(u[D] - target[D]).max() == 0.0
                 if on_target and np.abs(R[free]).max() <= tol * np.abs(R[pulled]).max():
                     break
