@@ -244,8 +244,10 @@ def newton_iteration(quick: bool) -> dict:
                                                                / rk[n]["assembly_1thread_us_per_unknown"])
     if len(sides) == 2:
         a, b = rk[sides[0]], rk[sides[1]]
-        for key in ("assembly_1thread_s", "tangent_nnz", "peak_rss_mb", "factorize_s", "factor_nnz"):
-            if key in a and key in b and "timed_out_after_s" not in b:
+        # keys missing at a size (a factorization that timed out) give no exponent
+        for key in ("assembly_1thread_s", "tangent_nnz", "rss_after_assembly_mb", "peak_rss_mb", "factorize_s",
+                    "factor_nnz"):
+            if key in a and key in b:
                 figures[f"growth_exponent_rk_{key}"] = _growth(a, b, key)
         fa, fb = fe[sides[0]], fe[sides[1]]
         figures["growth_exponent_skfem_assembly_s"] = math.log(fb["assembly_s"] / fa["assembly_s"]) / math.log(

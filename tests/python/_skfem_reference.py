@@ -6,7 +6,7 @@ solver against code that shares nothing with it:
 * :func:`mooney_rivlin_pk1`: closed-form first Piola stress P = dW/dF and its
   tangent A = dP/dF of the decoupled Mooney-Rivlin energy of SPEC.md §6.2-6.3(b),
       W = C10 (I1b - 3) + C01 (I2b - 3) + K/2 (J - 1)^2,
-  I1b = J^(-2/3) tr C, I2b = J^(-4/3) (tr C^2 - ... )/2, derived directly in F
+  I1b = J^(-2/3) I1, I2b = J^(-4/3) (I1^2 - tr C^2) / 2, I1 = tr C, derived directly in F
   (not through S and the material tangent, as myoscale's C++ does).
 * :class:`PlaneStrainFE`: total-Lagrangian Newton with scikit-fem's assembly
   (LinearForm for the residual, BilinearForm for the tangent, condense for the
@@ -120,6 +120,7 @@ class FEResult:
     points: np.ndarray
     n_dofs: int
     newton_iterations: List[int]
+    seconds: float = 0.0
 
 
 class PlaneStrainFE:
