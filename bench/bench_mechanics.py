@@ -203,9 +203,8 @@ def skfem_child(n_side: int) -> None:
 
 def _child(kind: str, n_side: int, timeout: float) -> dict:
     code = f"from bench.bench_mechanics import {kind}_child; {kind}_child({n_side})"
-    env = dict(os.environ, OPENBLAS_NUM_THREADS=os.environ.get("OPENBLAS_NUM_THREADS", "1"))
-    try:
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, env=env)
+    try:  # the child inherits the environment (BLAS threads included: the factorization uses them)
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
         text, timed_out = proc.stdout, False
         if proc.returncode != 0:
             raise RuntimeError(f"{kind} child (n = {n_side}) failed: {proc.stderr[-3000:]}")

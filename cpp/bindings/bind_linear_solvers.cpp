@@ -22,6 +22,7 @@ LinearSolverOptions options_from_dict(const py::dict& d) {
         else if (key == "max_factor_nnz") o.max_factor_nnz = v.cast<double>();
         else if (key == "sticky_fallback") o.sticky_fallback = v.cast<bool>();
         else if (key == "ordering") o.ordering = v.cast<std::string>();
+        else if (key == "indefinite_fallback") o.indefinite_fallback = v.cast<std::string>();
         else if (key == "krylov_method") o.krylov_method = v.cast<std::string>();
         else if (key == "preconditioner") o.preconditioner = v.cast<std::string>();
         else if (key == "tol") o.tol = v.cast<double>();

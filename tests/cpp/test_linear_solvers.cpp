@@ -162,6 +162,7 @@ TEST_CASE("linear solvers: an unstable LDL^T solution fails the backward-error c
     const VectorXd b = random_rhs(n);
     LinearSolverOptions o;
     o.refinement_steps = 0;
+    o.indefinite_fallback = "ldlt";
     auto s = make_linear_solver("auto", o);
     s->factorize(A);
     CHECK(s->info().backend == "cholmod_simplicial_ldlt");
@@ -175,7 +176,9 @@ TEST_CASE("linear solvers: an unstable LDL^T solution fails the backward-error c
     ldlt->factorize(A);
     CHECK_THROWS_WITH(ldlt->solve(b), Contains("backward-error") && Contains("umfpack"));
 
-    auto refined = make_linear_solver("auto");  // default: iterative refinement rescues LDL^T
+    LinearSolverOptions r;
+    r.indefinite_fallback = "ldlt";
+    auto refined = make_linear_solver("auto", r);  // default refinement rescues LDL^T
     refined->factorize(A);
     CHECK(relres(A, refined->solve(b), b) < 1e-10);
     CHECK(refined->info().backend == "cholmod_simplicial_ldlt");
@@ -284,12 +287,20 @@ TEST_CASE("linear solvers: sticky fallback skips the failing LL^T on later facto
     const SparseMatrixCSC A = laplacian(6, false, 1.7);
     LinearSolverOptions o;
     o.sticky_fallback = true;
+    o.indefinite_fallback = "ldlt";
     auto s = make_linear_solver("auto", o);
     s->factorize(A);
     CHECK(s->info().fallbacks == 1);
     s->factorize(A);
     CHECK(s->info().fallbacks == 0);
     CHECK(s->info().backend == "cholmod_simplicial_ldlt");
+    auto u = make_linear_solver("auto");  // default indefinite fallback: UMFPACK directly
+    u->factorize(A);
+    CHECK(u->info().backend == "umfpack_lu");
+    CHECK(u->info().fallbacks == 1);
+    LinearSolverOptions bad;
+    bad.indefinite_fallback = "lu";
+    CHECK_THROWS_AS(make_linear_solver("auto", bad), InputError);
     const VectorXd b = random_rhs(A.rows());
     CHECK(relres(A, s->solve(b), b) < 1e-10);
 }

@@ -124,7 +124,7 @@ def test_unstable_ldlt_solution_fails_backward_error_check_and_goes_to_umfpack(r
     blocks = [sp.csr_matrix([[1e-9, 1.0], [1.0, 1e-9]])] * 20  # LDL^T growth 1e9
     A = sp.block_diag(blocks, format="csr")
     b = rng.standard_normal(40)
-    s = ls.make_solver("auto", refinement_steps=0)
+    s = ls.make_solver("auto", refinement_steps=0, indefinite_fallback="ldlt")
     x = s.factorize(A).solve(b)
     assert s.info.backend == "umfpack_lu" and s.info.fallbacks == 2
     assert relres(A, x, b) < 1e-10
@@ -225,11 +225,22 @@ def test_max_factor_nnz_makes_auto_use_krylov(spd, rng):
 
 def test_sticky_fallback_skips_failing_llt_on_next_factorization(rng):
     A = laplacian(6, shift=1.7)
-    s = ls.make_solver("auto", sticky_fallback=True)
-    s.factorize(A)
-    assert s.info.fallbacks == 1
-    s.factorize(A)
-    assert s.info.fallbacks == 0 and s.info.backend == "cholmod_simplicial_ldlt"
+    for fallback, backend in (("umfpack", "umfpack_lu"), ("ldlt", "cholmod_simplicial_ldlt")):
+        s = ls.make_solver("auto", sticky_fallback=True, indefinite_fallback=fallback)
+        s.factorize(A)
+        assert s.info.fallbacks == 1
+        s.factorize(A)
+        assert s.info.fallbacks == 0 and s.info.backend == backend
+
+
+def test_indefinite_fallback_goes_straight_to_umfpack_by_default(rng):
+    A = laplacian(6, shift=1.7)
+    b = rng.standard_normal(A.shape[0])
+    s = ls.make_solver("auto")
+    x = s.factorize(A).solve(b)
+    assert s.info.backend == "umfpack_lu" and s.info.fallbacks == 1 and relres(A, x, b) < 1e-10
+    with pytest.raises(InputError, match="indefinite_fallback"):
+        ls.make_solver("auto", indefinite_fallback="lu")
 
 
 def test_bad_input_raises_input_error(spd):

@@ -4,7 +4,7 @@ A fully activated muscle block (blemker_muscle, fibres along z) stretched 50 % a
 fibres: lambda* = 1.5 / lambda_ofl = 1.07 lies on the descending limb of the active
 force-length curve (SPEC.md §6.3(d)), where the fibre stiffness is negative, so the
 tangent at equilibrium has negative eigenvalues. CHOLMOD's LL^T then fails and "auto"
-falls back (LDL^T, else UMFPACK); the answer must be the one a pivoting LU gives.
+falls back (to UMFPACK's pivoting LU by default); CHOLMOD's LDL^T must give the same answer.
 """
 import numpy as np
 import pytest
@@ -37,7 +37,7 @@ def stretched():
 def test_indefinite_tangent_newton_converges_through_the_fallback(stretched):
     model, result = stretched
     assert result.converged, result.message
-    assert result.linear_backend in ("cholmod_simplicial_ldlt", "umfpack_lu")
+    assert result.linear_backend == "umfpack_lu"
     R, K, _ = model.assemble(result.u, 1.0)
     eig = np.linalg.eigvalsh(K.toarray())
     assert eig[0] < -1e-3 * abs(eig[-1]) / 1e3  # clearly negative, not round-off
@@ -45,11 +45,11 @@ def test_indefinite_tangent_newton_converges_through_the_fallback(stretched):
     assert np.abs(R).max() <= 1e-6 * np.abs(result.reactions["top"][-1]).max()
 
 
-def test_indefinite_tangent_fallback_matches_pivoting_lu(stretched):
+def test_indefinite_tangent_fallback_matches_ldlt(stretched):
     _, result = stretched
-    lu = _model().solve(_conditions(), options=NewtonOptions(load_steps=10, linear_solver="umfpack"))
-    assert lu.converged and lu.linear_backend == "umfpack_lu"
-    assert np.abs(lu.u - result.u).max() <= 1e-8 * np.abs(result.u).max()
+    ldlt = _model().solve(_conditions(), options=NewtonOptions(load_steps=10, linear_solver="ldlt"))
+    assert ldlt.converged and ldlt.linear_backend == "cholmod_simplicial_ldlt"
+    assert np.abs(ldlt.u - result.u).max() <= 1e-8 * np.abs(result.u).max()
 
 
 def test_cholesky_only_reports_the_indefinite_tangent_and_keeps_the_last_state():

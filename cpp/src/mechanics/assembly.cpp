@@ -1,6 +1,8 @@
 // Total-Lagrangian SCNI assembly (SPEC.md §8); see assembly.hpp.
 #include "myoscale/mechanics/assembly.hpp"
 
+#include "myoscale/core/parallel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -159,6 +161,94 @@ Evaluated evaluate_cells(const ScniModel& m, const MaterialAssignment& materials
     materials.evaluate(m.labels.data(), in, out, threads);
     return e;
 }
+
+/// K_(a i)(c k) += sum_L b_J^a A_iJkL b_L^c V_L for every cell L and every pair (a, c) of
+/// its gradient row. Column-node major: for each column node K, the cells whose row holds K
+/// add into K's three columns (3 x deg x 3 doubles, cache resident) one after the other;
+/// scattering cell by cell instead wanders over the whole tangent (10^4 nodes: 340 MB) and
+/// is bound by cache misses. Only the lower block triangle is computed (K is symmetric) and
+/// then mirrored, which halves the work. Parallel over blocks of column nodes: no two threads write
+/// the same entry, and every entry gets its cell contributions in cell order whatever the
+/// thread count (bit-identical results).
+void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const TangentPattern& pattern,
+                     double* val, int threads) {
+    const auto& g = m.gradients;
+    const Index n = m.n_cells();
+    const Index n_nodes = m.n_nodes();
+    // node K -> the (cell, entry p of the cell's row) pairs that hold K, in cell order
+    std::vector<std::int64_t> tptr(n_nodes + 1, 0), tentry(g.indptr[n]);
+    for (Index L = 0; L < n; ++L)
+        for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) ++tptr[g.indices[p] + 1];
+    for (Index K = 0; K < n_nodes; ++K) tptr[K + 1] += tptr[K];
+    {
+        std::vector<std::int64_t> fill(tptr.begin(), tptr.end() - 1);
+        for (Index L = 0; L < n; ++L)
+            for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) tentry[fill[g.indices[p]]++] = p;
+    }
+    std::vector<Index> row_cell(g.indptr[n]);
+    for (Index L = 0; L < n; ++L)
+        for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) row_cell[p] = L;
+    const int blocks = block_count(n_nodes, threads, 256);
+    parallel_blocks(n_nodes, blocks, [&](int, Index lo, Index hi) {
+        std::vector<Index> pos;
+        double C[27];  // C_{iJ,k} = A_iJkL b_L^K V for the current (cell, column node K)
+        for (Index Kn = lo; Kn < hi; ++Kn) {
+            const Index self = pattern.neighbour_position(Kn, Kn);
+            Index base[3];
+            for (int k = 0; k < 3; ++k) base[k] = pattern.offset(Kn, 0, Kn, k) - 3 * self;
+            for (auto e = tptr[Kn]; e < tptr[Kn + 1]; ++e) {
+                const auto pc = tentry[e];
+                const Index L = row_cell[pc];
+                const auto p0 = g.indptr[L], p1 = g.indptr[L + 1];
+                const Index nl = p1 - p0;
+                const double V = m.volumes[L];
+                const double* A = &Aall[81 * L];
+                const double* bc = &g.values[3 * pc];
+                for (int r = 0; r < 9; ++r)
+                    for (int k = 0; k < 3; ++k)
+                        C[3 * r + k] = V * (A[9 * r + 3 * k] * bc[0] + A[9 * r + 3 * k + 1] * bc[1] +
+                                            A[9 * r + 3 * k + 2] * bc[2]);
+                pos.resize(nl);
+                for (Index a = 0; a < nl; ++a) {
+                    // lower block triangle only (row node >= column node); mirrored below
+                    if (g.indices[p0 + a] < Kn) {
+                        pos[a] = -1;
+                        continue;
+                    }
+                    pos[a] = pattern.neighbour_position(Kn, g.indices[p0 + a]);
+                    if (pos[a] < 0) throw NumericalError("tangent entry outside the assembled sparsity pattern");
+                }
+                for (int k = 0; k < 3; ++k) {
+                    double* col = val + base[k];
+                    for (Index a = 0; a < nl; ++a) {
+                        if (pos[a] < 0) continue;
+                        const double* b = &g.values[3 * (p0 + a)];
+                        double* out = col + 3 * pos[a];
+                        for (int i = 0; i < 3; ++i)  // K_(a i)(c k) += b_J^a C_{iJ,k}
+                            out[i] += b[0] * C[3 * (3 * i) + k] + b[1] * C[3 * (3 * i + 1) + k] +
+                                      b[2] * C[3 * (3 * i + 2) + k];
+                    }
+                }
+            }
+        }
+    });
+    // K is symmetric (A_iJkL = A_kLiJ): the upper block triangle is the transpose of the lower.
+    parallel_blocks(n_nodes, blocks, [&](int, Index lo, Index hi) {
+        for (Index Kn = lo; Kn < hi; ++Kn) {
+            const Index below = pattern.neighbour_position(Kn, Kn);  // neighbours I < Kn come first
+            const Index dK = pattern.degree(Kn), cK = pattern.column_start(Kn);
+            for (Index p = 0; p < below; ++p) {
+                const Index I = pattern.neighbour(Kn, p);
+                const Index q = pattern.neighbour_position(I, Kn);
+                const Index dI = pattern.degree(I), cI = pattern.column_start(I);
+                for (int k = 0; k < 3; ++k)
+                    for (int i = 0; i < 3; ++i)  // K_(I i)(Kn k) = K_(Kn k)(I i)
+                        val[cK + 3 * k * dK + 3 * p + i] = val[cI + 3 * i * dI + 3 * q + k];
+            }
+        }
+    });
+}
+
 }  // namespace
 
 double assemble_internal(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
@@ -169,9 +259,6 @@ double assemble_internal(const ScniModel& m, const MaterialAssignment& materials
     const auto& g = m.gradients;
     if (R.size() != 3 * m.n_nodes()) R = VectorXd::Zero(3 * m.n_nodes());
     double energy = 0.0;
-    double* val = K ? K->valuePtr() : nullptr;
-    std::vector<double> C;        // (A b_c)_{iJ, k} per local node c: 9 x 3 each
-    std::vector<Index> pos;       // neighbour positions of local nodes
     for (Index L = 0; L < n; ++L) {
         const double V = m.volumes[L];
         energy += e.W[L] * V;
@@ -183,34 +270,8 @@ double assemble_internal(const ScniModel& m, const MaterialAssignment& materials
             for (int i = 0; i < 3; ++i)
                 R[3 * I + i] += V * (P[3 * i] * b[0] + P[3 * i + 1] * b[1] + P[3 * i + 2] * b[2]);
         }
-        if (!K) continue;
-        const double* A = &e.A[81 * L];
-        const Index nl = p1 - p0;
-        C.assign(27 * nl, 0.0);
-        for (Index c = 0; c < nl; ++c) {  // C_{iJ,k}(c) = A_iJkL b_L^c V
-            const double* b = &g.values[3 * (p0 + c)];
-            for (int r = 0; r < 9; ++r)
-                for (int k = 0; k < 3; ++k)
-                    C[27 * c + 3 * r + k] =
-                        V * (A[9 * r + 3 * k] * b[0] + A[9 * r + 3 * k + 1] * b[1] + A[9 * r + 3 * k + 2] * b[2]);
-        }
-        for (Index c = 0; c < nl; ++c) {  // column node Kn = node of c
-            const Index Kn = g.indices[p0 + c];
-            pos.resize(nl);
-            for (Index a = 0; a < nl; ++a) pos[a] = pattern.neighbour_position(Kn, g.indices[p0 + a]);
-            for (int k = 0; k < 3; ++k) {
-                const Index base = pattern.offset(Kn, 0, Kn, k) - 3 * pattern.neighbour_position(Kn, Kn);
-                for (Index a = 0; a < nl; ++a) {
-                    if (pos[a] < 0) throw NumericalError("tangent entry outside the assembled sparsity pattern");
-                    const double* b = &g.values[3 * (p0 + a)];
-                    double* out = val + base + 3 * pos[a];
-                    for (int i = 0; i < 3; ++i)  // K_(a i)(c k) += b_J^a C_{iJ,k}(c)
-                        out[i] += b[0] * C[27 * c + 3 * (3 * i) + k] + b[1] * C[27 * c + 3 * (3 * i + 1) + k] +
-                                  b[2] * C[27 * c + 3 * (3 * i + 2) + k];
-                }
-            }
-        }
     }
+    if (K) scatter_tangent(m, e.A, pattern, K->valuePtr(), threads);
     return energy;
 }
 

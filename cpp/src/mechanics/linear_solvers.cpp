@@ -234,7 +234,8 @@ private:
         else if (kind_ == "ldlt") chain_ = {LDLT};
         else if (kind_ == "umfpack") chain_ = {UMF};
         else if (kind_ == "krylov") chain_ = {KRY};
-        else chain_ = sym ? std::vector<int>{LLT, LDLT, UMF} : std::vector<int>{UMF};
+        else if (!sym) chain_ = {UMF};
+        else chain_ = opt_.indefinite_fallback == "ldlt" ? std::vector<int>{LLT, LDLT, UMF} : std::vector<int>{LLT, UMF};
     }
 
     // --- backends -----------------------------------------------------------
@@ -419,6 +420,7 @@ void validate(const LinearSolverOptions& o) {
     one_of("krylov_method", o.krylov_method, {"cg", "bicgstab", "gmres"});
     one_of("preconditioner", o.preconditioner, {"ilut", "ic", "jacobi", "none"});
     one_of("ordering", o.ordering, {"default", "amd", "metis", "nesdis"});
+    one_of("indefinite_fallback", o.indefinite_fallback, {"umfpack", "ldlt"});
     require_nonnegative("symmetry_tol", o.symmetry_tol);
     require_nonnegative("pivot_tol", o.pivot_tol);
     require_positive("backward_error_tol", o.backward_error_tol);

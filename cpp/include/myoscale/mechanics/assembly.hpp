@@ -52,6 +52,13 @@ public:
     Index offset(Index I, int i, Index K, int k) const;
     /// Position of node I in node K's sorted neighbour list (-1 if absent).
     Index neighbour_position(Index K, Index I) const;
+    /// The p-th (sorted) neighbour of node K.
+    Index neighbour(Index K, Index p) const { return static_cast<Index>(adj_idx_[adj_ptr_[K] + p]); }
+    /// Number of neighbours of node K (itself included).
+    Index degree(Index K) const { return static_cast<Index>(adj_ptr_[K + 1] - adj_ptr_[K]); }
+    /// Offset of node K's first column (3K) in the value array; column 3K + k starts
+    /// 3 k degree(K) later, and neighbour p's block rows 3p .. 3p + 2 within it.
+    Index column_start(Index K) const { return 9 * static_cast<Index>(adj_ptr_[K]); }
     Index nnz() const { return 9 * static_cast<Index>(adj_idx_.size()); }
 
 private:

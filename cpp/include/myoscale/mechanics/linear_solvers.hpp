@@ -13,8 +13,9 @@
 //   "ldlt"     CHOLMOD simplicial LDL^T without pivoting (symmetric, possibly indefinite)
 //   "umfpack"  UMFPACK LU with partial pivoting (any square matrix)
 //   "krylov"   preconditioned CG / BiCGSTAB / GMRES (memory-light fallback)
-//   "auto"     symmetric A: LL^T -> (not positive definite) LDL^T -> (zero/tiny pivot, or a
-//              solution that fails the backward-error check) UMFPACK; non-symmetric A: UMFPACK.
+//   "auto"     symmetric A: LL^T -> (not positive definite) UMFPACK; with
+//              indefinite_fallback = "ldlt": LL^T -> LDL^T -> (zero/tiny pivot, or a solution that
+//              fails the backward-error check) UMFPACK; non-symmetric A: UMFPACK.
 //              Krylov when a direct factor would exceed max_factor_nnz or memory runs out.
 //
 // Storage convention: A is always passed as the FULL square matrix (both
@@ -62,6 +63,11 @@ struct LinearSolverOptions {
     /// "auto": start later factorizations at the backend that worked last time (saves a
     /// failed LL^T per Newton iteration when the tangent stays indefinite).
     bool sticky_fallback = false;
+    /// "auto" on a symmetric matrix that is not positive definite: "umfpack" (default: multifrontal
+    /// LU with partial pivoting and BLAS-3; measured on the 10,648-node active-muscle tangent:
+    /// 57 s vs 264-287 s for simplicial LDL^T) or "ldlt" (CHOLMOD simplicial LDL^T first, half the
+    /// factor memory, no pivoting; then UMFPACK).
+    std::string indefinite_fallback = "umfpack";
     /// Fill-reducing ordering of the CHOLMOD backends: "default" (CHOLMOD's choice: AMD, and METIS
     /// when AMD's fill is high), "amd", "metis", "nesdis" (CHOLMOD's nested dissection).
     /// UMFPACK: "amd" (AMD/COLAMD), "metis", otherwise UMFPACK's CHOLMOD-style choice (AMD, then
