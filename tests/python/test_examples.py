@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-NAMES = ("fhn_stability", "hh_conduction", "calcium_rate_coding", "huxley_force_velocity")
+NAMES = ("fhn_stability", "hh_conduction", "calcium_rate_coding", "huxley_force_velocity", "cantilever",
+         "pressurized_cylinder")
 
 
 def load_example(name):
@@ -251,3 +252,57 @@ def test_huxley_example_hill_fit(run_small):
     assert r["hill_a_h_seven_points"] == pytest.approx(0.765, abs=1e-3)
     assert "stability" not in r  # the small run skips the stability demonstrations
     assert math.isfinite(r["seconds"])
+
+
+# ------------------------------------------------------------------ cantilever (SPEC §8 NL-3)
+
+NL3_K = (0.5, 1.0)                      # the table entries the --small run reaches
+NL3_U = (0.03397, 0.10805)              # SPEC.md §8 NL-3 u/L
+NL3_V = (0.23595, 0.41180)              # SPEC.md §8 NL-3 v/L
+
+
+def test_cantilever_example_NL_3_subcell_scni_within_spec_at_small_load(run_small):
+    r, _ = run_small("cantilever")
+    assert r["n_nodes"] == 161 * 2 * 9 and r["subcells"] == [1, 1, 2]
+    # --small: the first 6 of the 24-step schedule to k = 4, so k = 1/6, ..., 1
+    assert r["load_steps"] == 6 and r["k_max"] == pytest.approx(1.0, rel=1e-14)
+    np.testing.assert_allclose(r["k"], np.arange(1, 7) / 6.0, rtol=1e-12)
+    assert [row["k"] for row in r["table"]] == list(NL3_K)
+    for row, u_ref, v_ref in zip(r["table"], NL3_U, NL3_V):
+        assert row["u_over_L"] == pytest.approx(u_ref, rel=0.02), row
+        assert row["v_over_L"] == pytest.approx(v_ref, rel=0.02), row
+    assert r["u_over_L_k1"] == r["table"][1]["u_over_L"] and r["v_over_L_k0_5"] == r["table"][0]["v_over_L"]
+    assert r["within_spec"] is True and max(r["max_error_u_pct"], r["max_error_v_pct"]) <= 2.0
+    assert r["cutbacks"] == 0
+    assert np.all(np.diff(r["v_over_L"]) > 0) and np.all(np.diff(r["u_over_L"]) > 0)
+
+
+# ------------------------------------------------------------------ pressurized_cylinder (follower pressure)
+
+
+def test_pressurized_cylinder_example_matches_incompressible_analytic(run_small):
+    from scipy.optimize import brentq
+
+    r, _ = run_small("pressurized_cylinder")
+    assert r["bulk_over_shear"] >= 1e3  # issue 5: K >= 1e3 mu
+    assert (r["n_r"], r["n_theta"], r["n_nodes"]) == (8, 13, 8 * 13 * 2)
+    # the analytic inner radius, recomputed here from the incompressible plane-strain neo-Hookean tube
+    A, B, mu, p = 1.0, 2.0, r["shear_modulus"], r["p_final"]
+
+    def pressure(a):
+        c = a * a - A * A
+        b = np.sqrt(B * B + c)
+        return mu * (np.log(B / A) - np.log(b / a) + 0.5 * c * (1.0 / a**2 - 1.0 / b**2))
+
+    u_exact = brentq(lambda a: pressure(a) - p, A, 50.0 * A, xtol=1e-14) - A
+    assert r["ur_final_analytic"] == pytest.approx(u_exact, rel=1e-10)
+    assert u_exact >= 0.2 * A  # the nonlinear regime
+    assert r["ur_final"] == pytest.approx(u_exact, rel=0.02)  # issue 5: within 2 %
+    assert r["within_tolerance"] is True
+    np.testing.assert_allclose(r["ur_follower"], r["ur_follower_analytic"], rtol=0.02)
+    # dead load on the reference wall: the true pressure p A / a is smaller, so the tube inflates less
+    u_dead = brentq(lambda a: pressure(a) - p * A / a, A, 50.0 * A, xtol=1e-14) - A
+    assert r["ur_dead_final_analytic"] == pytest.approx(u_dead, rel=1e-10)
+    assert r["ur_dead_final"] == pytest.approx(u_dead, rel=0.02)
+    assert r["ur_dead_final"] < 0.9 * r["ur_final"]
+    assert "umfpack" in r["follower_linear_backend"]
