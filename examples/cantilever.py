@@ -207,7 +207,7 @@ def _plot(path, x_layer, shapes, k, u_over_L, v_over_L, subcells):
     ax2.plot(TABLE_K, TABLE_V, "bs", mfc="none", ms=7, label="v/L, SPEC NL-3")
     ax2.plot(TABLE_K, TABLE_U, "rs", mfc="none", ms=7, label="u/L, SPEC NL-3")
     ax2.set(xlabel="k = P L^2 / (E I)", ylabel="tip displacement / L", title="Tip point (L, y, H/2)",
-            xlim=(0, K_MAX), ylim=(0, 0.8))
+            xlim=(0, 1.04 * K_MAX), ylim=(0, 0.8))
     ax2.grid(alpha=0.3)
     ax2.legend(loc="lower right", fontsize=8)
     fig.savefig(path, dpi=110)
