@@ -108,20 +108,7 @@ def quarter_annulus(n_r, n_theta, h):
     R, T, Z = np.meshgrid(r, th, [0.0, h], indexing="ij")
     x = np.stack([R * np.cos(T), R * np.sin(T), Z], axis=-1).reshape(-1, 3)
     x[np.abs(x) < 1e-14] = 0.0
-    t0, t1 = th[:-1], th[1:]
-    corners = np.stack([np.stack([A * np.cos(t0), A * np.sin(t0)], -1), np.stack([B * np.cos(t0), B * np.sin(t0)], -1),
-                        np.stack([B * np.cos(t1), B * np.sin(t1)], -1), np.stack([A * np.cos(t1), A * np.sin(t1)], -1)],
-                       axis=1)  # (pieces, 4, 2), counter-clockwise
-    e = np.roll(corners, -1, axis=1) - corners
-    n2 = np.stack([e[..., 1], -e[..., 0]], -1)
-    n2 /= np.linalg.norm(n2, axis=-1, keepdims=True)
-    off2 = np.einsum("pki,pki->pk", n2, corners)
-    P = corners.shape[0]
-    normals = np.concatenate([np.concatenate([n2, np.zeros((P, 4, 1))], -1),
-                              np.broadcast_to([[[0, 0, 1.0], [0, 0, -1.0]]], (P, 2, 3))], axis=1).reshape(-1, 3)
-    offsets = np.concatenate([off2, np.broadcast_to([h, 0.0], (P, 2))], axis=1).ravel()
-    volume = 0.5 * (B * B - A * A) * np.sin(th[1] - th[0]) * P * h
-    return x, PolytopeDomain(normals, offsets, np.arange(0, 6 * P + 1, 6, dtype=np.int64), volume)
+    return x, PolytopeDomain.annular_sector(A, B, th, h)
 
 
 def symmetry_conditions(h):

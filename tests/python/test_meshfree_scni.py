@@ -180,3 +180,15 @@ def test_sub_cells_need_grid_nodes_and_positive_counts():
         box_cells(nodes, subcells=(2, 2, 2))
     with pytest.raises(InputError, match="subcells entry"):
         box_cells(nodes, subcells=0)
+
+
+def test_annular_sector_domain_volume_and_bad_input():
+    th = np.linspace(0.0, 0.5 * np.pi, 7)
+    dom = PolytopeDomain.annular_sector(1.0, 2.0, th, 0.1)
+    # polygonal ring: the chords' sectors, slightly below the true 3 pi / 4 * 0.1
+    assert dom.volume == pytest.approx(0.5 * 3.0 * 6 * np.sin(th[1]) * 0.1, rel=1e-13)
+    assert dom.volume < 0.75 * np.pi * 0.1
+    with pytest.raises(InputError, match="inner < outer"):
+        PolytopeDomain.annular_sector(2.0, 1.0, th, 0.1)
+    with pytest.raises(InputError, match="angles must be increasing"):
+        PolytopeDomain.annular_sector(1.0, 2.0, th[::-1], 0.1)

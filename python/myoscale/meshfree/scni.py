@@ -206,6 +206,32 @@ class PolytopeDomain:
         return PolytopeDomain(np.array(normals), np.array(offsets), np.array(ptr, dtype=np.int64), vol)
 
     @staticmethod
+    def annular_sector(inner: float, outer: float, angles, thickness: float) -> "PolytopeDomain":
+        """Ring sector inner <= r <= outer over the polar angles `angles` (increasing, radians)
+        extruded over 0 <= z <= thickness, as one convex piece per angle interval: the
+        inner and outer arcs are the polygons through the points at `angles` (so polar-grid
+        nodes at those angles lie on the boundary)."""
+        th = _validate.array("angles", angles)
+        if th.ndim != 1 or th.size < 2 or not np.all(np.diff(th) > 0) or th[-1] - th[0] >= np.pi:
+            raise InputError("angles must be increasing, at least two, spanning less than pi")
+        if not 0.0 < inner < outer:
+            raise InputError(f"need 0 < inner < outer, got inner={inner}, outer={outer}")
+        h = _validate.positive("thickness", thickness)
+        t0, t1 = th[:-1], th[1:]
+        ring = lambda r, t: np.stack([r * np.cos(t), r * np.sin(t)], -1)  # noqa: E731
+        corners = np.stack([ring(inner, t0), ring(outer, t0), ring(outer, t1), ring(inner, t1)], axis=1)
+        e = np.roll(corners, -1, axis=1) - corners  # counter-clockwise edges -> outward normals
+        n2 = np.stack([e[..., 1], -e[..., 0]], -1)
+        n2 /= np.linalg.norm(n2, axis=-1, keepdims=True)
+        off2 = np.einsum("pki,pki->pk", n2, corners)
+        P = corners.shape[0]
+        normals = np.concatenate([np.concatenate([n2, np.zeros((P, 4, 1))], -1),
+                                  np.broadcast_to([[[0, 0, 1.0], [0, 0, -1.0]]], (P, 2, 3))], axis=1).reshape(-1, 3)
+        offsets = np.concatenate([off2, np.broadcast_to([h, 0.0], (P, 2))], axis=1).ravel()
+        volume = float(0.5 * (outer ** 2 - inner ** 2) * np.sin(t1 - t0).sum() * h)
+        return PolytopeDomain(normals, offsets, np.arange(0, 6 * P + 1, 6, dtype=np.int64), volume)
+
+    @staticmethod
     def box(lo, hi) -> "PolytopeDomain":
         return PolytopeDomain.union_of_boxes([(lo, hi)])
 
