@@ -4,6 +4,8 @@
 // and the line search rescues a step that inverts cells at eta = 1.
 #include <catch2/catch.hpp>
 
+#include "scni_block.hpp"
+
 #include <cmath>
 #include <random>
 
@@ -33,18 +35,12 @@ struct PressBlock {
 // all_faces, on every boundary face whose normal is not -e_x).
 PressBlock make_pressure_block(double p, bool all_faces) {
     PressBlock b;
-    const Index nx = 4, ny = 3, nz = 3, n = nx * ny * nz;
-    for (Index i = 0; i < nx; ++i)
-        for (Index j = 0; j < ny; ++j)
-            for (Index k = 0; k < nz; ++k) b.nodes.insert(b.nodes.end(), {0.5 * i, 0.5 * j, 0.5 * k});
-    std::vector<double> support(3 * n, 0.75);
-    const ReproducingKernel rk(b.nodes.data(), support.data(), n, 3, RKParameters{});
-    BoxGrid g;
-    g.shape = {nx, ny, nz};
-    g.spacing = {0.5, 0.5, 0.5};
-    const CellFaces f = box_cell_faces(g, 2);
-    b.model.gradients = smoothed_gradients(rk, f, 1);
-    b.model.volumes = f.volumes;
+    test::ScniBlock sb = test::make_scni_block();
+    const Index n = sb.n();
+    const ReproducingKernel& rk = *sb.rk;
+    const CellFaces& f = sb.faces;
+    b.nodes = sb.nodes;
+    b.model = sb.model;
     b.model.labels.assign(n, 1);
     b.materials.assign(1, make_named_material("mooney_rivlin_beam"));
     std::vector<double> pts;

@@ -3,6 +3,8 @@
 // rigid-body-mode check, and the Newton failure path.
 #include <catch2/catch.hpp>
 
+#include "scni_block.hpp"
+
 #include <cmath>
 #include <random>
 
@@ -28,18 +30,11 @@ struct Block {
 // `mask0`, nodes on x = 1.5 with u_x = g (full load) and area 0.25 each.
 Block make_block(const std::string& set, std::array<std::uint8_t, 3> mask0, double g_right) {
     Block b;
-    const Index nx = 4, ny = 3, nz = 3, n = nx * ny * nz;
-    for (Index i = 0; i < nx; ++i)
-        for (Index j = 0; j < ny; ++j)
-            for (Index k = 0; k < nz; ++k) b.nodes.insert(b.nodes.end(), {0.5 * i, 0.5 * j, 0.5 * k});
-    std::vector<double> support(3 * n, 0.75);
-    const ReproducingKernel rk(b.nodes.data(), support.data(), n, 3, RKParameters{});
-    BoxGrid g;
-    g.shape = {nx, ny, nz};
-    g.spacing = {0.5, 0.5, 0.5};
-    const CellFaces f = box_cell_faces(g, 2);
-    b.model.gradients = smoothed_gradients(rk, f, 1);
-    b.model.volumes = f.volumes;
+    test::ScniBlock sb = test::make_scni_block();
+    const Index n = sb.n();
+    const ReproducingKernel& rk = *sb.rk;
+    b.nodes = sb.nodes;
+    b.model = std::move(sb.model);
     b.model.labels.assign(n, 7);
     b.materials.assign(7, make_named_material(set));
     std::vector<double> pts;
