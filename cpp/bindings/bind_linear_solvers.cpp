@@ -7,9 +7,7 @@
 
 namespace myoscale::bindings {
 
-namespace {
-
-LinearSolverOptions options_from_dict(const py::dict& d) {
+LinearSolverOptions linear_solver_options_from_dict(const py::dict& d) {
     LinearSolverOptions o;
     for (auto item : d) {
         const std::string key = py::str(item.first);
@@ -34,6 +32,9 @@ LinearSolverOptions options_from_dict(const py::dict& d) {
     }
     return o;
 }
+
+namespace {
+
 
 /// CSR arrays -> CSC matrix, after checking the array lengths against each other.
 SparseMatrixCSC csc_from_arrays(Index n_rows, Index n_cols, const ArrayI& indptr, const ArrayI& indices,
@@ -87,7 +88,7 @@ void bind_linear_solvers(py::module_& m) {
     py::class_<LinearSolver>(m, "LinearSolver",
                              "Sparse direct/iterative solver behind one interface (mechanics/linear_solvers.hpp).")
         .def(py::init([](const std::string& kind, const py::dict& options) {
-                 return make_linear_solver(kind, options_from_dict(options));
+                 return make_linear_solver(kind, linear_solver_options_from_dict(options));
              }),
              py::arg("kind"), py::arg("options"))
         .def(
@@ -130,6 +131,8 @@ void bind_linear_solvers(py::module_& m) {
                 return to_numpy(x);
             },
             py::arg("b"))
+        .def("set_iterative_tolerance", &LinearSolver::set_iterative_tolerance, py::arg("tol"))
+        .def_property_readonly("iterative", &LinearSolver::iterative)
         .def_property_readonly("name", &LinearSolver::name)
         .def("info", [](const LinearSolver& s) { return info_dict(s.info()); });
 }

@@ -149,7 +149,8 @@ void bind_mechanics(py::module_& m) {
             "solve",
             [](const Problem& p, const std::vector<std::vector<std::int64_t>>& sets, int load_steps, int max_iterations,
                double tol_R, double tol_u, int max_cutbacks, double spacing, const std::string& linear_solver,
-               int threads, bool store_states, py::object progress, const std::string& line_search, int line_search_max) {
+               int threads, bool store_states, py::object progress, const std::string& line_search, int line_search_max,
+               const py::dict& solver_options) {
                 NewtonOptions o;
                 o.load_steps = load_steps;
                 o.max_iterations = max_iterations;
@@ -158,6 +159,7 @@ void bind_mechanics(py::module_& m) {
                 o.max_cutbacks = max_cutbacks;
                 o.spacing = spacing;
                 o.linear_solver = linear_solver;
+                o.solver_options = linear_solver_options_from_dict(solver_options);
                 o.threads = threads;
                 o.store_states = store_states;
                 o.line_search = line_search;
@@ -204,7 +206,7 @@ void bind_mechanics(py::module_& m) {
             py::arg("reaction_sets"), py::arg("load_steps"), py::arg("max_iterations"), py::arg("tol_R"),
             py::arg("tol_u"), py::arg("max_cutbacks"), py::arg("spacing"), py::arg("linear_solver"),
             py::arg("threads"), py::arg("store_states"), py::arg("progress"), py::arg("line_search") = "safeguard",
-            py::arg("line_search_max") = 6);
+            py::arg("line_search_max") = 6, py::arg("solver_options") = py::dict());
 }
 
 }  // namespace myoscale::bindings

@@ -14,10 +14,15 @@
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/types.hpp"
+#include "myoscale/mechanics/linear_solvers.hpp"
 
 namespace myoscale::bindings {
 
 namespace py = pybind11;
+
+/// LinearSolverOptions from a dict of option names (InputError on an unknown name);
+/// shared by the linear-solver and mechanics bindings.
+LinearSolverOptions linear_solver_options_from_dict(const py::dict& d);
 
 using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using ArrayI = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;

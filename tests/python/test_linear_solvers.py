@@ -283,3 +283,17 @@ def test_bad_input_raises_input_error(spd):
 def test_errors_are_the_package_types():
     assert issubclass(InputError, ValueError) and issubclass(SolverError, RuntimeError)
     assert myoscale.SolverError is SolverError
+
+
+def test_iterative_tolerance_is_newtons_forcing_term(rng):
+    A = laplacian(8)
+    b = rng.standard_normal(A.shape[0])
+    s = ls.make_solver("krylov").factorize(A)
+    assert s.iterative
+    tight_its = (s.solve(b), s.info.iterations)[1]
+    x = s.set_iterative_tolerance(1e-3).solve(b)
+    assert relres(A, x, b) <= 1e-3 and s.info.iterations < tight_its
+    with pytest.raises(InputError, match="iterative tolerance"):
+        s.set_iterative_tolerance(1e-12)
+    d = ls.make_solver("cholmod").factorize(A)
+    assert not d.iterative and relres(A, d.set_iterative_tolerance(1e-3).solve(b), b) < 1e-12

@@ -7,6 +7,7 @@ tangent at equilibrium has negative eigenvalues. CHOLMOD's LL^T then fails and "
 falls back (to UMFPACK's pivoting LU by default); CHOLMOD's LDL^T must give the same answer.
 """
 import numpy as np
+import myoscale
 import pytest
 
 from myoscale.mechanics import MechanicsModel, NewtonOptions, fixed, prescribed
@@ -60,3 +61,15 @@ def test_cholesky_only_reports_the_indefinite_tangent_and_keeps_the_last_state()
     # the active tangent is indefinite from the first step: the last converged state is the start
     assert result.step_loads.size == 0 and result.load == 0.0 and not result.u.any()
     assert result.history.shape[0] >= 2  # the first attempt and its cut-back are both recorded
+
+
+def test_newton_passes_linear_solver_options(stretched):
+    """NewtonOptions.solver_options reaches the C++ solver: the LDL^T-first chain of "auto"."""
+    from myoscale.mechanics.linear_solvers import SolverOptions
+    _, result = stretched
+    r = _model().solve(_conditions(), options=NewtonOptions(
+        load_steps=10, solver_options=SolverOptions(indefinite_fallback="ldlt")))
+    assert r.converged and r.linear_backend == "cholmod_simplicial_ldlt"
+    assert np.abs(r.u - result.u).max() <= 1e-8 * np.abs(result.u).max()
+    with pytest.raises(myoscale.InputError, match="solver_options must be"):
+        NewtonOptions(solver_options={"ordering": "amd"})

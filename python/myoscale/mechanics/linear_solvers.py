@@ -200,6 +200,17 @@ class LinearSolver:
             raise InputError(f"b must be 1D (n,) or 2D (n, k), got shape {a.shape}")
         return self._impl.solve(rhs)
 
+    def set_iterative_tolerance(self, tol: float) -> "LinearSolver":
+        """Relative-residual target of a Krylov backend for the next solves (Newton's forcing
+        term), in [options.tol, 1); direct backends ignore it."""
+        self._impl.set_iterative_tolerance(float(v.positive("tol", tol)))
+        return self
+
+    @property
+    def iterative(self) -> bool:
+        """True when the current factorization is a Krylov one."""
+        return bool(self._impl.iterative)
+
     @property
     def info(self) -> SolverInfo:
         d = self._impl.info()

@@ -37,7 +37,7 @@ Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -48,6 +48,7 @@ from .. import _validate as v
 from ..errors import InputError
 from ..meshfree.rk import NodeSet, RKApproximation, RKParameters
 from ..meshfree.scni import IntegrationCells, box_cells, smoothed_gradients
+from .linear_solvers import SolverOptions
 from .materials import Material, MaterialAssignment
 
 Where = Callable[[np.ndarray], np.ndarray]
@@ -137,6 +138,9 @@ class NewtonOptions:
     g(eta) = R(u + eta du).du (Crisfield's energy criterion; it slows nearly
     incompressible runs down, hence not the default); "off" is plain Newton.
     See myoscale/mechanics/newton.hpp.
+    solver_options: a linear_solvers.SolverOptions (Krylov method and preconditioner,
+    ordering, indefinite_fallback, ...); with a Krylov backend Newton sets the Krylov
+    tolerance per step (inexact Newton), never tighter than max(solver_options.tol, 1e-8).
     """
 
     load_steps: int = 16
@@ -151,6 +155,7 @@ class NewtonOptions:
     progress: Optional[Callable[[int, int], bool]] = None
     line_search: str = "safeguard"
     line_search_max: int = 6
+    solver_options: Optional[SolverOptions] = None
 
     def __post_init__(self):
         v.positive_int("load_steps", self.load_steps)
@@ -164,6 +169,9 @@ class NewtonOptions:
         v.positive_int("threads", self.threads, minimum=0)
         v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
         v.positive_int("line_search_max", self.line_search_max, minimum=0)
+        if self.solver_options is not None and not isinstance(self.solver_options, SolverOptions):
+            raise InputError("solver_options must be a myoscale.mechanics.linear_solvers.SolverOptions, got "
+                             f"{type(self.solver_options).__name__}")
 
 
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
@@ -484,7 +492,8 @@ class MechanicsModel:
         d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
                        options.max_cutbacks, self.spacing, options.linear_solver, options.threads,
                        options.store_states, options.progress, options.line_search,
-                       int(options.line_search_max))
+                       int(options.line_search_max),
+                       asdict(options.solver_options) if options.solver_options is not None else {})
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
         states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)
