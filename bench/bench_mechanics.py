@@ -9,10 +9,11 @@ along the fibres), bottom face fixed and top face on z rollers:
   and with all threads), factorization and solve through
   myoscale.mechanics.linear_solvers ("auto"), each timed; peak RSS per size
   (every size runs in its own child process, so ru_maxrss is that size's own).
-  The factorization runs last, under a time limit (the active tangent is
-  indefinite, so "auto" falls back to simplicial LDL^T, which is slow at these
-  sizes): a timed-out factorization is reported as a lower bound and the
-  assembly figures are kept.
+  The factorization runs last, under a time limit (the active tangent at this
+  state is indefinite, so "auto" falls back to UMFPACK's LU; measured on the
+  10^4 block: 50 s, 1.07e8 factor nonzeros, vs 264-287 s for simplicial LDL^T;
+  the 3x10^4 block did not finish within 1,200 s): a timed-out factorization
+  is reported as a lower bound and the assembly figures are kept.
 * scikit-fem (same run, same unknowns: an n^3-node MeshHex of trilinear
   hexahedra, ElementHex1, 2x2x2 Gauss points): the same hyperelastic residual
   and tangent, P and A = dP/dF from myoscale's material evaluator at the
@@ -268,7 +269,7 @@ def newton_iteration(quick: bool) -> dict:
     big = rk[sides[-1]]
     N = big["nodes"]
     fac = (f"factorize {big['factorize_s']:.1f} s ({big['backend']})" if "factorize_s" in big else
-           f"factorization not finished within {big.get('timed_out_after_s', 0):.0f} s (auto -> indefinite fallback)")
+           f"factorization not finished within {big.get('timed_out_after_s', 0):.0f} s (auto -> UMFPACK, the indefinite fallback)")
     return {
         "params": {"sizes_nodes": [rk[n]["nodes"] for n in sides], "law": LAW, "alpha": 1.0, "dilation": 1.5,
                    "spacing_cm": SPACING, "stretch": STRETCH, "skfem_element": "ElementHex1 (2x2x2 Gauss)"},
