@@ -82,6 +82,16 @@ py::dict info_dict(const LinearSolverInfo& i) {
     return d;
 }
 
+/// A binding of LinearSolver::analyze / factorize: CSR arrays -> CSC, then the call without the GIL.
+template <void (LinearSolver::*Method)(const SparseMatrixCSC&)>
+auto on_matrix() {
+    return [](LinearSolver& s, Index n_rows, Index n_cols, ArrayI indptr, ArrayI indices, ArrayD data) {
+        const SparseMatrixCSC A = csc_from_arrays(n_rows, n_cols, indptr, indices, data);
+        py::gil_scoped_release nogil;
+        (s.*Method)(A);
+    };
+}
+
 }  // namespace
 
 void bind_linear_solvers(py::module_& m) {
@@ -91,22 +101,10 @@ void bind_linear_solvers(py::module_& m) {
                  return make_linear_solver(kind, linear_solver_options_from_dict(options));
              }),
              py::arg("kind"), py::arg("options"))
-        .def(
-            "analyze",
-            [](LinearSolver& s, Index n_rows, Index n_cols, ArrayI indptr, ArrayI indices, ArrayD data) {
-                const SparseMatrixCSC A = csc_from_arrays(n_rows, n_cols, indptr, indices, data);
-                py::gil_scoped_release nogil;
-                s.analyze(A);
-            },
-            py::arg("n_rows"), py::arg("n_cols"), py::arg("indptr"), py::arg("indices"), py::arg("data"))
-        .def(
-            "factorize",
-            [](LinearSolver& s, Index n_rows, Index n_cols, ArrayI indptr, ArrayI indices, ArrayD data) {
-                const SparseMatrixCSC A = csc_from_arrays(n_rows, n_cols, indptr, indices, data);
-                py::gil_scoped_release nogil;
-                s.factorize(A);
-            },
-            py::arg("n_rows"), py::arg("n_cols"), py::arg("indptr"), py::arg("indices"), py::arg("data"))
+        .def("analyze", on_matrix<&LinearSolver::analyze>(), py::arg("n_rows"), py::arg("n_cols"), py::arg("indptr"),
+             py::arg("indices"), py::arg("data"))
+        .def("factorize", on_matrix<&LinearSolver::factorize>(), py::arg("n_rows"), py::arg("n_cols"),
+             py::arg("indptr"), py::arg("indices"), py::arg("data"))
         .def(
             "solve",
             [](LinearSolver& s, ArrayD b) -> py::object {

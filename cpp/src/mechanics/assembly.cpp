@@ -175,19 +175,20 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
     const auto& g = m.gradients;
     const Index n = m.n_cells();
     const Index n_nodes = m.n_nodes();
-    // node K -> the (cell, entry p of the cell's row) pairs that hold K, in cell order
-    std::vector<std::int64_t> tptr(n_nodes + 1, 0), tentry(g.indptr[n]);
+    // node K -> the (cell L, entry p of L's row) pairs that hold K, in cell order
+    std::vector<std::int64_t> tptr(n_nodes + 1, 0), tentry(g.indptr[n]), tcell(g.indptr[n]);
     for (Index L = 0; L < n; ++L)
         for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) ++tptr[g.indices[p] + 1];
     for (Index K = 0; K < n_nodes; ++K) tptr[K + 1] += tptr[K];
     {
         std::vector<std::int64_t> fill(tptr.begin(), tptr.end() - 1);
         for (Index L = 0; L < n; ++L)
-            for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) tentry[fill[g.indices[p]]++] = p;
+            for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) {
+                const auto e = fill[g.indices[p]]++;
+                tentry[e] = p;
+                tcell[e] = L;
+            }
     }
-    std::vector<Index> row_cell(g.indptr[n]);
-    for (Index L = 0; L < n; ++L)
-        for (auto p = g.indptr[L]; p < g.indptr[L + 1]; ++p) row_cell[p] = L;
     const int blocks = block_count(n_nodes, threads, 256);
     parallel_blocks(n_nodes, blocks, [&](int, Index lo, Index hi) {
         std::vector<Index> pos;
@@ -198,7 +199,7 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
             for (int k = 0; k < 3; ++k) base[k] = pattern.offset(Kn, 0, Kn, k) - 3 * self;
             for (auto e = tptr[Kn]; e < tptr[Kn + 1]; ++e) {
                 const auto pc = tentry[e];
-                const Index L = row_cell[pc];
+                const Index L = tcell[e];
                 const auto p0 = g.indptr[L], p1 = g.indptr[L + 1];
                 const Index nl = p1 - p0;
                 const double V = m.volumes[L];

@@ -124,6 +124,7 @@ def _sub_box_cells(g, n_gauss: int, m: Sequence[int]) -> IntegrationCells:
         breaks.append(np.r_[(lo[:, None] + (hi - lo)[:, None] * t[None, :]).ravel(), x[-1]])
         owner_node.append(np.repeat(np.arange(g.shape[a]), m[a]))
     ncell = [b.size - 1 for b in breaks]
+    stride = [int(np.prod(ncell[a + 1:])) for a in range(dim)]
     widths = [np.diff(b) for b in breaks]
     gp, gw = np.polynomial.legendre.leggauss(n_gauss)
     pts, nrm, wts, own, nbr = [], [], [], [], []
@@ -140,27 +141,17 @@ def _sub_box_cells(g, n_gauss: int, m: Sequence[int]) -> IntegrationCells:
         wgrid = np.prod(np.meshgrid(*weights, indexing="ij"), axis=0).ravel() if others else np.ones(1)
         cgrid = [c.ravel() for c in np.meshgrid(*cell_other, indexing="ij")] if others else []
         nq = wgrid.size
+        # C-order cell index = base (the other directions' cell indices) + i_a * stride[a]
+        base = sum(c * stride[b] for c, b in zip(cgrid, others)) if others else np.zeros(1, dtype=np.int64)
         for j in range(ncell[a] + 1):  # face planes x_a = breaks[a][j]
             p = np.empty((nq, dim))
             p[:, a] = breaks[a][j]
             for k, b in enumerate(others):
                 p[:, b] = grids[k].ravel()
-            idx_lo = [None] * dim
-            for k, b in enumerate(others):
-                idx_lo[b] = cgrid[k]
-            def flat(ia):
-                idx = [np.full(nq, ia) if b == a else idx_lo[b] for b in range(dim)]
-                return np.ravel_multi_index(idx, ncell)
             n = np.zeros((nq, dim))
-            if j == 0:          # boundary face of the first cell, normal -e_a
-                o, nb = flat(0), np.full(nq, -1)
-                n[:, a] = -1.0
-            elif j == ncell[a]:  # boundary face of the last cell, normal +e_a
-                o, nb = flat(j - 1), np.full(nq, -1)
-                n[:, a] = 1.0
-            else:
-                o, nb = flat(j - 1), flat(j)
-                n[:, a] = 1.0
+            n[:, a] = -1.0 if j == 0 else 1.0  # the first plane's owner is the cell above it
+            o = base + max(j - 1, 0) * stride[a]
+            nb = base + j * stride[a] if 0 < j < ncell[a] else np.full(nq, -1)
             pts.append(p); nrm.append(n); wts.append(wgrid); own.append(o); nbr.append(nb)
     vol = np.prod(np.meshgrid(*widths, indexing="ij"), axis=0).ravel()
     node = np.ravel_multi_index([c.ravel() for c in np.meshgrid(*owner_node, indexing="ij")], tuple(g.shape))
