@@ -4,6 +4,7 @@
 #include "common.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/excitation/fitzhugh_nagumo.hpp"
+#include "struct_binding.hpp"
 
 namespace myoscale::bindings {
 
@@ -74,6 +75,7 @@ OdeSettings ode_settings(double rtol, double atol, double max_step) {
 }  // namespace
 
 void bind_fitzhugh_nagumo(py::module_& m) {
+    bind_parameters(m, "FhnParameters", parameter_table());
     m.def("fhn_parameter_set", [](const std::string& name) { return from_params(parameter_set(name)); },
           py::arg("name"), "(c1, c2, c3, c4, c5, a, b) of the named set S1, S2 or S3 (SPEC §1.3).");
     m.def(

@@ -6,6 +6,7 @@ argument, what was expected and what was given.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Optional, Sequence
 
 import numpy as np
@@ -43,6 +44,31 @@ def in_range(name: str, value, lo: float, hi: float) -> float:
     if not (lo <= v <= hi):
         raise InputError(f"{name} must lie in [{lo}, {hi}], got {value!r}")
     return v
+
+
+def threads(name: str, value) -> int:
+    """A thread count: None (all cores, passed to C++ as 0) or an integer >= 1.
+
+    Counts above the machine's are capped in C++ (core/parallel.hpp).
+    """
+    if value is None:
+        return 0
+    return positive_int(name, value, minimum=1)
+
+
+def step_count(duration: float, dt: float, what: str = "t_end") -> int:
+    """N = round(duration/dt), half away from zero: SPEC.md §0's rule, computed
+    by the one implementation in C++ (core/steps.hpp)."""
+    from . import _core
+
+    return int(_core.step_count(float(duration), float(dt), what))
+
+
+def memory(what: str, nbytes: float) -> None:
+    """Refuse a size whose estimate exceeds the package-wide memory budget."""
+    from . import _core
+
+    _core.require_memory(what, float(nbytes))
 
 
 def positive_int(name: str, value, minimum: int = 1) -> int:
@@ -106,8 +132,10 @@ def increasing(name: str, a: np.ndarray, strict: bool = True) -> np.ndarray:
 
 
 def _as_float(name: str, value) -> float:
-    if isinstance(value, bool):
-        raise InputError(f"{name} must be a number, got bool {value!r}")
+    # Numbers only: a numeric string ("0.1") is refused rather than converted.
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        if not (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"):
+            raise InputError(f"{name} must be a number, got {type(value).__name__} {value!r}")
     try:
         return float(value)
     except (TypeError, ValueError):

@@ -12,31 +12,33 @@
 
 namespace myoscale::fhn {
 
-FhnParameters parameter_set(const std::string& name) {
-    FhnParameters p;
-    if (name == "S1") {
-        p.c1 = p.c2 = p.c3 = p.c4 = 1.0;
-        p.c5 = 12.5;
-    } else if (name == "S2") {
-        p.c1 = p.c2 = p.c3 = p.c4 = p.c5 = 3.0;
-    } else if (name == "S3") {
-        p.c1 = p.c2 = p.c3 = p.c4 = 10.0;
-        p.c5 = 1.25;
-    } else {
-        throw InputError("unknown FitzHugh-Nagumo parameter set '" + name + "'; known: S1, S2, S3");
-    }
-    return p;
+const StructTable<FhnParameters>& parameter_table() {
+    // The one declaration of the FHN parameters (SPEC.md §1.3); defaults are set S1.
+    static const StructTable<FhnParameters> table = [] {
+        const std::string src = "SPEC.md §1.3";
+        StructTable<FhnParameters> t("fhn", "FitzHugh-Nagumo excitation, dimensionless V and W (model units)", src);
+        t.add(&FhnParameters::c1, "c1", "length^2/time", "diffusion coefficient", src, at_least(0.0))
+            .add(&FhnParameters::c2, "c2", "1/time", "linear reaction coefficient", src)
+            .add(&FhnParameters::c3, "c3", "1/time", "cubic reaction coefficient (bounds the reaction)", src,
+                 greater_than(0.0))
+            .add(&FhnParameters::c4, "c4", "1/time", "V-W coupling", src)
+            .add(&FhnParameters::c5, "c5", "time", "recovery time scale", src, greater_than(0.0))
+            .add(&FhnParameters::a, "a", "1", "recovery offset", src)
+            .add(&FhnParameters::b, "b", "1", "recovery damping", src)
+            .with_set("S1", "cable (§4.3/4.4), tree (§8.1)", "SPEC.md §1.3 set S1",
+                      {{"c1", 1}, {"c2", 1}, {"c3", 1}, {"c4", 1}, {"c5", 12.5}})
+            .with_set("S2", "phase plane (§4.4; FitzHugh's BVP, c = 3)", "SPEC.md §1.3 set S2",
+                      {{"c1", 3}, {"c2", 3}, {"c3", 3}, {"c4", 3}, {"c5", 3}})
+            .with_set("S3", "S1 sped up tenfold, t in ms (§8.5)", "SPEC.md §1.3 set S3",
+                      {{"c1", 10}, {"c2", 10}, {"c3", 10}, {"c4", 10}, {"c5", 1.25}});
+        return t;
+    }();
+    return table;
 }
 
-void validate(const FhnParameters& p) {
-    require_nonnegative("c1", p.c1);
-    require_finite("c2", p.c2);
-    require_positive("c3", p.c3);  // the cubic must bound the reaction
-    require_finite("c4", p.c4);
-    require_positive("c5", p.c5);
-    require_finite("a", p.a);
-    require_finite("b", p.b);
-}
+FhnParameters parameter_set(const std::string& name) { return parameter_table().from_set(name); }
+
+void validate(const FhnParameters& p) { parameter_table().validate(p); }
 
 // ------------------------------------------------------------------ roots
 

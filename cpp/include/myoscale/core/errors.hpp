@@ -1,9 +1,11 @@
 // Typed exceptions of the C++ core (DESIGN.md "Errors").
 //
 // Every message names the offending input and, where there is one, the fix.
-// The pybind11 module maps each type to a Python exception of the same name
-// (myoscale.InputError is a ValueError, NumericalError an ArithmeticError,
-// SolverError a RuntimeError), so Python callers can catch them by type.
+// The pybind11 module maps each type to a Python exception of the same name,
+// each a subclass of myoscale.Error and of the matching builtin
+// (InputError a ValueError, MemoryBudgetError also a MemoryError,
+// NumericalError an ArithmeticError, SolverError a RuntimeError, Interrupted
+// a KeyboardInterrupt), so Python callers can catch them by either.
 #pragma once
 
 #include <stdexcept>
@@ -26,6 +28,12 @@ struct StabilityError : InputError {
     using InputError::InputError;
 };
 
+/// A size that needs more memory than the package-wide budget (core/memory.hpp);
+/// the message quotes both.
+struct MemoryBudgetError : InputError {
+    using InputError::InputError;
+};
+
 /// A computed state turned non-finite (NaN/Inf) in a run that should stay finite.
 struct NumericalError : Error {
     using Error::Error;
@@ -40,6 +48,11 @@ struct SolverError : Error {
 /// to cut its step.
 struct InvertedConfigurationError : SolverError {
     using SolverError::SolverError;
+};
+
+/// The user interrupted a long loop (SIGINT / Ctrl-C, core/interrupt.hpp).
+struct Interrupted : Error {
+    using Error::Error;
 };
 
 }  // namespace myoscale

@@ -19,10 +19,23 @@
 
 namespace myoscale {
 
-/// threads <= 0 means the OpenMP default; 1 without OpenMP.
+/// The most threads any loop of the package starts: the processors OpenMP
+/// sees (or its default team size, if larger). Requests above it are capped
+/// here, once, so that no loop asks libgomp for an absurd team (10^5 threads
+/// crash it).
+inline int max_threads() {
+#ifdef _OPENMP
+    return std::max(1, std::max(omp_get_num_procs(), omp_get_max_threads()));
+#else
+    return 1;
+#endif
+}
+
+/// threads <= 0 means the OpenMP default; capped at max_threads(); 1 without OpenMP.
+/// Every parallel region of the package takes its team size from here.
 inline int resolve_threads(int threads) {
 #ifdef _OPENMP
-    return threads > 0 ? threads : omp_get_max_threads();
+    return threads > 0 ? std::min(threads, max_threads()) : omp_get_max_threads();
 #else
     (void)threads;
     return 1;

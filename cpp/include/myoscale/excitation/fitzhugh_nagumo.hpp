@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "myoscale/core/parameters.hpp"
 #include "myoscale/core/progress.hpp"
 #include "myoscale/core/types.hpp"
 
@@ -36,11 +37,15 @@ struct FhnParameters {
     double b = 0.8;
 };
 
-/// The named sets of §1.3: "S1" (§4.3/4.4 cable, §8.1 tree), "S2" (§4.4 phase
-/// plane, FitzHugh's BVP c = 3), "S3" (§8.5, S1 sped up tenfold). InputError otherwise.
+/// The table of the FHN parameters (unit, default = set S1, range, source)
+/// and its named sets "S1" (§4.3/4.4 cable, §8.1 tree), "S2" (§4.4 phase
+/// plane, FitzHugh's BVP c = 3), "S3" (§8.5, S1 sped up tenfold).
+const StructTable<FhnParameters>& parameter_table();
+
+/// A named set; InputError listing the sets otherwise.
 FhnParameters parameter_set(const std::string& name);
 
-/// Check the parameters are finite and c1 >= 0, c3 > 0, c5 > 0 (InputError).
+/// Range-check every parameter against the table (c1 >= 0, c3 > 0, c5 > 0, all finite).
 void validate(const FhnParameters& p);
 
 /// Reaction term f(V, W) (§1.3 [R]).
