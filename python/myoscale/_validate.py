@@ -80,6 +80,13 @@ def positive_int(name: str, value, minimum: int = 1) -> int:
     return int(value)
 
 
+def flag(name: str, value) -> bool:
+    """A bool (numpy bools too); strings and numbers are refused, not truth-tested."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
+
+
 def choice(name: str, value, options: Sequence[str]) -> str:
     """One of a fixed set of strings."""
     if value not in options:

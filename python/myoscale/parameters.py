@@ -24,7 +24,7 @@ from typing import Dict, Iterator, List, Optional, Tuple
 from . import _core
 from .errors import InputError
 
-__all__ = ["Parameters", "ParameterInfo", "models", "parameter_info", "named_sets"]
+__all__ = ["Parameters", "ParameterInfo", "models", "parameter_info", "named_sets", "describe"]
 
 
 @dataclass(frozen=True)
@@ -170,11 +170,12 @@ class Parameters(Mapping):
         return {k: self._values[k] for k in self}
 
     def table(self) -> str:
-        """A plain-text table: name, value, unit, range, default, source."""
-        rows = [("name", "value", "unit", "range", "default", "source")]
+        """A plain-text table: name, value, unit, range, default, source, description."""
+        rows = [("name", "value", "unit", "range", "default", "source", "description")]
         for info in self.info:
             default = "required" if info.default is None else f"{info.default:g}"
-            rows.append((info.name, f"{self._values[info.name]:g}", info.unit, info.range, default, info.source))
+            rows.append((info.name, f"{self._values[info.name]:g}", info.unit, info.range, default, info.source,
+                         info.description))
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         head = f"{self._model}" + (f" (set {self._set})" if self._set else "")
         lines = [head] + ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
@@ -213,3 +214,33 @@ class Parameters(Mapping):
             return cls(d["model"], d["values"])
         except (tomllib.TOMLDecodeError, KeyError, TypeError) as e:
             raise InputError(f"not a myoscale parameter TOML document ({e})") from None
+
+
+def describe(model: Optional[str] = None) -> str:
+    """Text for ``myoscale parameters [MODEL]``: the list of models with their
+    named sets, or one model's full table (defaults) and its sets."""
+    if model is None:
+        lines = ["models with parameter tables (myoscale parameters MODEL for one):"]
+        for m in models():
+            t = _table(m)
+            sets = ", ".join(s["name"] for s in t["sets"])
+            lines.append(f"  {m:28s} {t['description']}" + (f"  [sets: {sets}]" if sets else ""))
+        return "\n".join(lines)
+    t = _table(model)
+    required = [i.name for i in parameter_info(model) if i.required]
+    lines = [f"{model}: {t['description']} ({t['source']})"]
+    if required:
+        first = t["sets"][0]["name"] if t["sets"] else None
+        shown = Parameters(model, set=first) if first else None
+        lines.append(f"required: {', '.join(required)}" + (f"; values shown are set {first}" if shown else ""))
+    else:
+        shown = Parameters(model)
+    if shown is not None:
+        lines.append(shown.table())
+    else:
+        for i in parameter_info(model):
+            lines.append(f"  {i.name} [{i.unit}] in {i.range}: {i.description} ({i.source})")
+    for s in t["sets"]:
+        vals = ", ".join(f"{k} = {v:g}" for k, v in s["values"].items())
+        lines.append(f"set {s['name']}: {s['description']} ({s['source']}): {vals}")
+    return "\n".join(lines)

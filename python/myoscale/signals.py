@@ -24,6 +24,8 @@ import numpy as np
 from . import _core
 from . import _validate as v
 
+__all__ = ["detect_crossings", "first_crossing"]
+
 
 def detect_crossings(
     s,
@@ -60,7 +62,7 @@ def _detect(s, y, level, direction, interpolate, rearm_level, refractory, max_ev
     refractory = v.nonnegative("refractory", refractory)
     rearm = None if rearm_level is None else v.finite("rearm_level", rearm_level)
     me = -1 if max_events is None else v.positive_int("max_events", max_events)
-    return _core.detect_crossings(s, y, level, direction, bool(interpolate), rearm, refractory, me)
+    return _core.detect_crossings(s, y, level, direction, v.flag("interpolate", interpolate), rearm, refractory, me)
 
 
 def first_crossing(s, y, level: float = 0.0, direction: str = "down", interpolate: bool = False):
