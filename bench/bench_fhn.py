@@ -77,7 +77,7 @@ class NumpyFtcs:
 
 def _check_same_algorithm() -> float:
     """Max |C++ - NumPy| after 50 steps on 2,000 nodes (must be round-off)."""
-    p = fhn.parameter_set("S1").as_tuple()
+    p = fhn.parameter_set("S1")
     v, w = _initial_state(2000)
     ref = NumpyFtcs(v.copy(), w.copy())
     ref.step(50)
@@ -90,7 +90,7 @@ def ftcs(quick: bool) -> dict:
     steps_cpp = 20 if quick else 30
     steps_np = 5 if quick else 4
     repeat = 3
-    p = fhn.parameter_set("S1").as_tuple()
+    p = fhn.parameter_set("S1")
     max_diff = _check_same_algorithm()
     # STREAM before and after the stencil timings, best of both (the machine may be shared).
     bw_before = stream_bandwidth(quick)

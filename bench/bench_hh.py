@@ -20,7 +20,7 @@ import time
 import numpy as np
 from scipy.linalg import solve_banded
 
-from myoscale.excitation.hodgkin_huxley import HodgkinHuxleyParameters, gate_equilibrium, solve_cable
+from myoscale.excitation.hodgkin_huxley import HhParameters, gate_equilibrium, solve_cable
 
 from ._common import best_time
 
@@ -56,7 +56,7 @@ def _rates(V: np.ndarray):
     return an, 0.125 * e80, am, 4.0 * e18, 0.07 * e20, bh
 
 
-def numpy_solve_cable(p: HodgkinHuxleyParameters, length, dx, dt, t_end, Is=10.0, Ts=0.2, tol=1e-8,
+def numpy_solve_cable(p: HhParameters, length, dx, dt, t_end, Is=10.0, Ts=0.2, tol=1e-8,
                       max_iterations=100, arrival_x=()):
     """The same scheme in NumPy/SciPy: returns (final V, peak V, arrival times, iterations)."""
     M = round(length / dx)
@@ -136,7 +136,7 @@ def _compare(cpp, ref, what):
 
 def node_steps(quick: bool) -> dict:
     """Node-steps per second on a long cable (10^4 nodes; quick 10^3)."""
-    p = HodgkinHuxleyParameters()
+    p = HhParameters()
     nodes = 1_001 if quick else 10_001
     dx, dt = 0.01, 0.01
     steps = 100 if quick else 500  # the wave starts at x = 0 and travels while the run lasts
@@ -168,7 +168,7 @@ def node_steps(quick: bool) -> dict:
 
 def converged_time_to_solution(quick: bool) -> dict:
     """HH-1 (b): dx = 0.0025, dt = 0.001 on [0, 3] cm to 12 ms (quick: dx = dt = 0.02)."""
-    p = HodgkinHuxleyParameters()
+    p = HhParameters()
     dx, dt = (0.02, 0.02) if quick else (0.0025, 0.001)
     args = dict(length=3.0, dx=dx, dt=dt, t_end=12.0)
     xs = [1.0, 2.0]

@@ -60,9 +60,9 @@ def main(argv=None) -> dict:
     os.makedirs(args.out, exist_ok=True)
     t0 = time.perf_counter()
 
-    # 1. The parameters of §1.2 (units and source are listed by HodgkinHuxleyParameters.units()).
+    # 1. The parameters of §1.2 (units, ranges and sources: print(myoscale.Parameters("hh").table())).
     #    u = 1 reads R = 10.2 as kOhm cm: kappa = a/(2R) = 0.0098 mS.
-    p = hh.HodgkinHuxleyParameters()
+    p = hh.HhParameters()
 
     # 2. Set-up (a): dx = dt = 0.01. Arrival times at 0, 0.5, 1, 2 cm, speed between 1 and 2 cm, peak V.
     dx, dt = SETUP_A
@@ -79,7 +79,7 @@ def main(argv=None) -> dict:
                          peak_V=rr.peak_V, seconds=time.perf_counter() - s))
 
     # 4. The literal reading of R in Ohm cm (u = 1000): the same stimulus stays sub-threshold.
-    r_lit = hh.solve_cable(length=LENGTH, dx=0.01, dt=0.01, t_end=T_END, params=p.literal_ohm_cm())
+    r_lit = hh.solve_cable(length=LENGTH, dx=0.01, dt=0.01, t_end=T_END, params="literal_ohm_cm")
 
     result = {
         "kappa_mS": p.kappa,

@@ -1,44 +1,19 @@
 // Bindings for excitation/fitzhugh_nagumo (SPEC.md §1.3). Parameters cross as
-// a 7-tuple (c1, c2, c3, c4, c5, a, b); the Python layer
-// (myoscale.excitation.fitzhugh_nagumo) validates and wraps the results.
+// the bound FhnParameters (from its table), run settings as the bound option
+// structs CableOptions / ImplicitSettings / OdeSettings; the Python layer
+// (myoscale.excitation.fitzhugh_nagumo) checks types and shapes and wraps the
+// results. The long calls release the GIL (the interrupt hook reacquires it).
 #include "common.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/excitation/fitzhugh_nagumo.hpp"
+#include "progress_binding.hpp"
 #include "struct_binding.hpp"
 
 namespace myoscale::bindings {
 
 namespace {
 
-using namespace myoscale::fhn;
-using ParamTuple = std::tuple<double, double, double, double, double, double, double>;
-
-FhnParameters to_params(const ParamTuple& t) {
-    FhnParameters p;
-    std::tie(p.c1, p.c2, p.c3, p.c4, p.c5, p.a, p.b) = t;
-    validate(p);
-    return p;
-}
-
-ParamTuple from_params(const FhnParameters& p) { return {p.c1, p.c2, p.c3, p.c4, p.c5, p.a, p.b}; }
-
-CableScheme to_scheme(const std::string& s) {
-    if (s == "ftcs") return CableScheme::Ftcs;
-    if (s == "pc") return CableScheme::PredictorCorrector;
-    if (s == "btcs") return CableScheme::BtcsNewton;
-    throw InputError("scheme must be 'ftcs', 'pc' or 'btcs', got '" + s + "'");
-}
-
-StimulusMode to_stim_mode(const std::string& s) {
-    if (s == "end_node") return StimulusMode::EndNode;
-    if (s == "node_source") return StimulusMode::NodeSource;
-    throw InputError("stim_mode must be 'end_node' or 'node_source', got '" + s + "'");
-}
-
-std::vector<Index> to_index_vector(const ArrayI& a, const char* name) {
-    if (a.ndim() != 1) throw InputError(std::string(name) + " must be a 1D integer array");
-    return std::vector<Index>(a.data(), a.data() + a.shape(0));
-}
+using namespace myoscale::excitation;
 
 VectorXd to_vector(const ArrayD& a, const char* name) {
     const Index n = require_1d(a, name);
@@ -63,43 +38,80 @@ double* inplace_data(const py::object& o, const char* name, Index n) {
     return static_cast<double*>(py::reinterpret_borrow<py::array>(o).mutable_data());
 }
 
-OdeSettings ode_settings(double rtol, double atol, double max_step) {
-    OdeSettings s;
-    s.rtol = rtol;
-    s.atol = atol;
-    s.max_step = max_step;
-    s.first_step = std::min(1e-3, max_step);
-    return s;
+py::dict cable_result_dict(const CableResult& r) {
+    py::dict d;
+    d["n_steps"] = r.n_steps;
+    d["stimulus_steps"] = r.stimulus_steps;
+    d["snapshot_steps"] = to_numpy(std::vector<std::int64_t>(r.snapshot_steps.begin(), r.snapshot_steps.end()));
+    d["snapshots_v"] = to_numpy(r.snapshots_v);
+    d["snapshots_w"] = to_numpy(r.snapshots_w);
+    d["probe_v"] = to_numpy(r.probe_v);
+    d["probe_w"] = to_numpy(r.probe_w);
+    d["iterations"] = to_numpy(r.iterations);
+    d["steps_done"] = r.steps_done;
+    d["diverged_at_step"] = r.diverged_at_step;
+    d["interrupted"] = r.interrupted;
+    d["v_final"] = to_numpy(r.v_final);
+    d["w_final"] = to_numpy(r.w_final);
+    return d;
+}
+
+void bind_options(py::module_& m) {
+    OptionsBinder<ImplicitSettings>(m, "ImplicitSettings", "Settings of the PC corrector / BTCS Newton iteration (SPEC §1.3).")
+        .field("tol", &ImplicitSettings::tol, "||dV||_inf (and ||dW||_inf) below which the iteration stops")
+        .field("max_iterations", &ImplicitSettings::max_iterations, "SolverError when exceeded");
+    OptionsBinder<OdeSettings>(m, "OdeSettings", "Dormand-Prince 5(4) settings of the reaction-only FHN (SPEC §1.3).")
+        .field("rtol", &OdeSettings::rtol, "relative tolerance")
+        .field("atol", &OdeSettings::atol, "absolute tolerance")
+        .field("max_step", &OdeSettings::max_step, "largest step (SPEC §1.3: <= 0.01)")
+        .field("first_step", &OdeSettings::first_step, "first trial step")
+        .field("max_steps", &OdeSettings::max_steps, "SolverError beyond this many steps");
+    OptionsBinder<CableOptions>(m, "CableOptions", "Settings of an FHN cable run (SPEC §1.3).")
+        .choice("scheme", &CableOptions::scheme,
+                {{"ftcs", CableScheme::Ftcs}, {"pc", CableScheme::PredictorCorrector}, {"btcs", CableScheme::BtcsNewton}},
+                "time-stepping scheme")
+        .field("dx", &CableOptions::dx, "node spacing (length)")
+        .field("dt", &CableOptions::dt, "time step (time)")
+        .field("t_end", &CableOptions::t_end, "end time: N = round(t_end/dt) steps")
+        .field("frozen_w", &CableOptions::frozen_w, "W == w_frozen, no W equation (eq 4.33)")
+        .field("w_frozen", &CableOptions::w_frozen, "the frozen W")
+        .field("stimulus_current", &CableOptions::stimulus_current, "Is at node 0 (negative excites)")
+        .field("stimulus_duration", &CableOptions::stimulus_duration, "on for the steps n < round(Ts/dt)")
+        .choice("stimulus_mode", &CableOptions::stimulus_mode,
+                {{"end_node", StimulusMode::EndNode}, {"node_source", StimulusMode::NodeSource}},
+                "how Is enters node 0")
+        .nested("implicit", &CableOptions::implicit, "PC / BTCS iteration settings (ImplicitSettings)")
+        .field("allow_unstable", &CableOptions::allow_unstable, "FTCS above its bound: run, stop at divergence")
+        .field("bound_v_lo", &CableOptions::bound_v_lo, "V range of max|f'| in the FTCS bound: lower end")
+        .field("bound_v_hi", &CableOptions::bound_v_hi, "V range of max|f'| in the FTCS bound: upper end")
+        .field("snapshot_times", &CableOptions::snapshot_times, "record V, W over the cable at these times")
+        .field("probe_nodes", &CableOptions::probe_nodes, "record V, W at these nodes after every step");
 }
 
 }  // namespace
 
 void bind_fitzhugh_nagumo(py::module_& m) {
-    bind_parameters(m, "FhnParameters", parameter_table());
-    m.def("fhn_parameter_set", [](const std::string& name) { return from_params(parameter_set(name)); },
-          py::arg("name"), "(c1, c2, c3, c4, c5, a, b) of the named set S1, S2 or S3 (SPEC §1.3).");
+    bind_parameters(m, "FhnParameters", fhn_parameter_table());
+    bind_options(m);
     m.def(
         "fhn_rest_state",
-        [](const ParamTuple& p) {
-            const auto r = rest_state(to_params(p));
+        [](const FhnParameters& p) {
+            const auto r = rest_state(p);
             return py::make_tuple(r.v, r.w);
         },
         py::arg("params"), "(V_R, W_R): f = g = 0 (SPEC §1.3).");
     m.def(
         "fhn_frozen_roots",
-        [](const ParamTuple& p, double w) {
-            const auto r = frozen_roots(to_params(p), w);
+        [](const FhnParameters& p, double w) {
+            const auto r = frozen_roots(p, w);
             return py::make_tuple(r[0], r[1], r[2]);
         },
         py::arg("params"), py::arg("w_frozen"), "Roots V1 < V2 < V3 of f(V, w_frozen) = 0 (eq 4.33).");
-    m.def(
-        "fhn_front_speed_frozen", [](const ParamTuple& p, double w) { return front_speed_frozen(to_params(p), w); },
-        py::arg("params"), py::arg("w_frozen"), "sqrt(c1 c3/6)|V1 + V3 - 2 V2| (eq 4.34).");
+    m.def("fhn_front_speed_frozen", &front_speed_frozen, py::arg("params"), py::arg("w_frozen"),
+          "sqrt(c1 c3/6)|V1 + V3 - 2 V2| (eq 4.34).");
     m.def("fhn_heat_equation_dt", &heat_equation_dt, py::arg("c1"), py::arg("dx"), "dx^2/(2 c1).");
-    m.def(
-        "fhn_max_abs_reaction_derivative",
-        [](const ParamTuple& p, double lo, double hi) { return max_abs_reaction_derivative(to_params(p), lo, hi); },
-        py::arg("params"), py::arg("v_lo"), py::arg("v_hi"), "max |c2 - c3 V^2| over [v_lo, v_hi].");
+    m.def("fhn_max_abs_reaction_derivative", &max_abs_reaction_derivative, py::arg("params"), py::arg("v_lo"),
+          py::arg("v_hi"), "max |c2 - c3 V^2| over [v_lo, v_hi].");
     m.def("fhn_ftcs_stability_bound", &ftcs_stability_bound, py::arg("c1"), py::arg("dx"),
           py::arg("max_abs_fprime"), "2/(4 c1/dx^2 + max|f'|) (eq 4.44).");
     m.def(
@@ -111,133 +123,66 @@ void bind_fitzhugh_nagumo(py::module_& m) {
         },
         py::arg("c1"), py::arg("dx"), py::arg("dt"), py::arg("fprime"),
         "Minimum eigenvalue of I - dt c1 Lap_N - dt diag(fprime) (FHN-EIG).");
-    m.def(
-        "fhn_solve_tridiagonal",
-        [](ArrayD sub, ArrayD diag, ArrayD sup, ArrayD rhs) {
-            const Index n = require_1d(diag, "diag");
-            for (auto* a : {&sub, &sup, &rhs})
-                if (require_1d(*a, "sub/sup/rhs") != n)
-                    throw InputError("sub, sup and rhs must have the length of diag (" + std::to_string(n) + ")");
-            VectorXd x = Eigen::Map<const VectorXd>(rhs.data(), n);
-            {
-                py::gil_scoped_release nogil;
-                solve_tridiagonal(sub.data(), diag.data(), sup.data(), x.data(), n);
-            }
-            return to_numpy(x);
-        },
-        py::arg("sub"), py::arg("diag"), py::arg("sup"), py::arg("rhs"),
-        "Thomas algorithm (sub[0], sup[-1] ignored); SolverError on a zero pivot.");
 
     m.def(
+        "fhn_cable_memory_bytes", [](const CableOptions& o, Index n) { return cable_memory_bytes(o, n); },
+        py::arg("options"), py::arg("n_nodes"), "Bytes a cable run of n_nodes allocates.");
+    m.def(
         "fhn_solve_cable",
-        [](const ParamTuple& params, const std::string& scheme, double dx, double dt, Index n_steps, bool frozen_w,
-           double w_frozen, double stim_current, Index stim_steps, const std::string& stim_mode, double tol,
-           int max_iterations, bool allow_unstable, double bound_v_lo, double bound_v_hi, ArrayI snapshot_steps,
-           ArrayI probe_nodes, ArrayD v0, ArrayD w0) {
-            const FhnParameters p = to_params(params);
-            CableOptions o;
-            o.scheme = to_scheme(scheme);
-            o.dx = dx;
-            o.dt = dt;
-            o.n_steps = n_steps;
-            o.frozen_w = frozen_w;
-            o.w_frozen = w_frozen;
-            o.stim_current = stim_current;
-            o.stim_steps = stim_steps;
-            o.stim_mode = to_stim_mode(stim_mode);
-            o.implicit.tol = tol;
-            o.implicit.max_iterations = max_iterations;
-            o.allow_unstable = allow_unstable;
-            o.bound_v_lo = bound_v_lo;
-            o.bound_v_hi = bound_v_hi;
-            o.snapshot_steps = to_index_vector(snapshot_steps, "snapshot_steps");
-            o.probe_nodes = to_index_vector(probe_nodes, "probe_nodes");
+        [](const FhnParameters& p, const CableOptions& o, ArrayD v0, ArrayD w0, py::object progress) {
             const VectorXd v = to_vector(v0, "v0");
-            const VectorXd w = frozen_w ? VectorXd() : to_vector(w0, "w0");
+            const VectorXd w = o.frozen_w ? VectorXd() : to_vector(w0, "w0");
+            const ProgressFn fn = progress_from(progress);
             CableResult r;
             {
                 py::gil_scoped_release nogil;
-                r = solve_cable(p, o, v, w);
+                r = solve_cable(p, o, v, w, fn);
             }
-            py::dict d;
-            d["snapshot_steps"] = to_numpy(std::vector<std::int64_t>(r.snapshot_steps.begin(), r.snapshot_steps.end()));
-            d["snapshots_v"] = to_numpy(r.snapshots_v);
-            d["snapshots_w"] = to_numpy(r.snapshots_w);
-            d["probe_v"] = to_numpy(r.probe_v);
-            d["probe_w"] = to_numpy(r.probe_w);
-            d["iterations"] = to_numpy(r.iterations);
-            d["steps_done"] = r.steps_done;
-            d["diverged_at_step"] = r.diverged_at_step;
-            d["v_final"] = to_numpy(r.v_final);
-            d["w_final"] = to_numpy(r.w_final);
-            return d;
+            return cable_result_dict(r);
         },
-        py::arg("params"), py::arg("scheme"), py::arg("dx"), py::arg("dt"), py::arg("n_steps"), py::arg("frozen_w"),
-        py::arg("w_frozen"), py::arg("stim_current"), py::arg("stim_steps"), py::arg("stim_mode"), py::arg("tol"),
-        py::arg("max_iterations"), py::arg("allow_unstable"), py::arg("bound_v_lo"), py::arg("bound_v_hi"),
-        py::arg("snapshot_steps"), py::arg("probe_nodes"), py::arg("v0"), py::arg("w0"),
+        py::arg("params"), py::arg("options"), py::arg("v0"), py::arg("w0"), py::arg("progress") = py::none(),
         "FHN cable run (SPEC §1.3); see excitation/fitzhugh_nagumo.hpp.");
 
     m.def(
         "fhn_ftcs_advance",
-        [](const ParamTuple& params, double dt, double dx, py::object v, py::object w, Index n_steps,
+        [](const FhnParameters& p, double dt, double dx, py::object v, py::object w, Index n_steps,
            py::object w_frozen, py::object scratch_v, py::object scratch_w) {
-            // In-place FTCS steps on preallocated arrays (benchmark kernel: no copies,
-            // one fused pass per step). v (and w) are ping-ponged with scratch buffers.
-            const FhnParameters p = to_params(params);
-            require_at_least("n_steps", n_steps, 0);
-            require_positive("dt", dt);
-            require_positive("dx", dx);
+            // In-place FTCS steps on preallocated arrays (the benchmark kernel:
+            // no copies, one fused pass per step; optional caller-owned scratch).
             const Index n = inplace_length(v, "v");
-            require_at_least("len(v)", n, 2);
             const bool frozen = !w_frozen.is_none();
-            const double wf = frozen ? w_frozen.cast<double>() : 0.0;
+            const double wf = frozen ? detail::cast_field<double>(w_frozen, "w_frozen", "a number") : 0.0;
             double* vp = inplace_data(v, "v", n);
             double* wp = frozen ? nullptr : inplace_data(w, "w", n);
-            // Optional caller-owned scratch (the benchmark preallocates it, as the NumPy code does).
             double* svp = scratch_v.is_none() ? nullptr : inplace_data(scratch_v, "scratch_v", n);
             double* swp = frozen || scratch_w.is_none() ? nullptr : inplace_data(scratch_w, "scratch_w", n);
-            Index bad = -1, at = 0;
+            FtcsAdvance r;
             {
                 py::gil_scoped_release nogil;
-                std::vector<double> vs(svp ? 0 : n), ws(frozen || swp ? 0 : n);
-                double *a = vp, *b = svp ? svp : vs.data(), *aw = wp;
-                double* bw = frozen ? nullptr : (swp ? swp : ws.data());
-                for (Index s = 0; s < n_steps && bad < 0; ++s) {
-                    bad = fhn_ftcs_step(p, dt, dx, a, aw, b, bw, n, frozen ? &wf : nullptr, -1, 0.0);
-                    at = s + 1;
-                    std::swap(a, b);
-                    std::swap(aw, bw);
-                }
-                if (a != vp) {
-                    std::copy(a, a + n, vp);
-                    if (!frozen) std::copy(aw, aw + n, wp);
-                }
+                std::vector<double> vs(svp ? 0 : std::max<Index>(n, 0)), ws(frozen || swp ? 0 : std::max<Index>(n, 0));
+                r = fhn_ftcs_advance(p, dt, dx, vp, wp, n, n_steps, frozen ? &wf : nullptr, svp ? svp : vs.data(),
+                                     frozen ? nullptr : (swp ? swp : ws.data()));
             }
-            if (bad >= 0)
-                throw NumericalError("FTCS: V turned non-finite at step " + std::to_string(at) + ", node " +
-                                     std::to_string(bad));
+            if (r.bad_node >= 0)
+                throw NumericalError("FTCS: V turned non-finite at step " + std::to_string(r.steps_done + 1) +
+                                     ", node " + std::to_string(r.bad_node) + "; v, w hold the state of step " +
+                                     std::to_string(r.steps_done));
+            if (r.interrupted)
+                throw Interrupted("FTCS kernel interrupted after " + std::to_string(r.steps_done) +
+                                  " steps; v, w hold that state");
+            return r.steps_done;
         },
         py::arg("params"), py::arg("dt"), py::arg("dx"), py::arg("v"), py::arg("w"), py::arg("n_steps"),
         py::arg("w_frozen") = py::none(), py::arg("scratch_v") = py::none(), py::arg("scratch_w") = py::none(),
-        "n_steps fused FTCS steps in place (benchmark kernel; optional preallocated scratch).");
-
-    m.def(
-        "fhn_front_position",
-        [](ArrayD v, double dx, double level) {
-            const Index n = require_1d(v, "v");
-            return front_position(v.data(), n, dx, level);
-        },
-        py::arg("v"), py::arg("dx"), py::arg("level") = 0.0, "Rightmost upward interpolated crossing (NaN if none).");
+        "n_steps fused FTCS steps in place (benchmark kernel; optional preallocated scratch); returns the steps done.");
 
     m.def(
         "fhn_reaction_only",
-        [](const ParamTuple& params, double v0, double w0, double t_end, double rtol, double atol, double max_step) {
-            const FhnParameters p = to_params(params);
+        [](const FhnParameters& p, double v0, double w0, double t_end, const OdeSettings& s) {
             ReactionTrajectory tr;
             {
                 py::gil_scoped_release nogil;
-                tr = fhn_reaction_only(p, v0, w0, t_end, ode_settings(rtol, atol, max_step));
+                tr = fhn_reaction_only(p, v0, w0, t_end, s);
             }
             py::dict d;
             d["t"] = to_numpy(tr.t);
@@ -245,22 +190,20 @@ void bind_fitzhugh_nagumo(py::module_& m) {
             d["w"] = to_numpy(tr.w);
             d["min_v"] = tr.min_v;
             d["rejected"] = tr.rejected;
+            d["interrupted"] = tr.interrupted;
             return d;
         },
-        py::arg("params"), py::arg("v0"), py::arg("w0"), py::arg("t_end"), py::arg("rtol"), py::arg("atol"),
-        py::arg("max_step"), "Reaction-only FHN by Dormand-Prince 5(4) (SPEC §1.3, FHN-PP).");
+        py::arg("params"), py::arg("v0"), py::arg("w0"), py::arg("t_end"), py::arg("settings"),
+        "Reaction-only FHN by Dormand-Prince 5(4) (SPEC §1.3, FHN-PP).");
     m.def(
         "fhn_firing_threshold",
-        [](const ParamTuple& params, double w0, double v_fires, double v_silent, double t_end, double tol,
-           double fire_level, double rtol, double atol, double max_step) {
-            const FhnParameters p = to_params(params);
+        [](const FhnParameters& p, double w0, double v_fires, double v_silent, double t_end, double tol,
+           double fire_level, const OdeSettings& s) {
             py::gil_scoped_release nogil;
-            return fhn_firing_threshold(p, w0, v_fires, v_silent, t_end, tol, fire_level,
-                                        ode_settings(rtol, atol, max_step));
+            return fhn_firing_threshold(p, w0, v_fires, v_silent, t_end, tol, fire_level, s);
         },
         py::arg("params"), py::arg("w0"), py::arg("v_fires"), py::arg("v_silent"), py::arg("t_end"), py::arg("tol"),
-        py::arg("fire_level"), py::arg("rtol"), py::arg("atol"), py::arg("max_step"),
-        "Bisection for the smallest non-firing initial V (FHN-PP).");
+        py::arg("fire_level"), py::arg("settings"), "Bisection for the smallest non-firing initial V (FHN-PP).");
 }
 
 }  // namespace myoscale::bindings

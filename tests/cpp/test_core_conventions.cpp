@@ -66,13 +66,13 @@ TEST_CASE("parameter table: a default outside its range and a bad named set are 
 }
 
 TEST_CASE("parameter table: FHN's sets are its table's (SPEC.md §1.3)", "[core][parameters]") {
-    const auto p = fhn::parameter_set("S3");
+    const auto p = excitation::fhn_parameter_set("S3");
     CHECK(p.c1 == 10.0);
     CHECK(p.c5 == 1.25);
     CHECK(p.a == 0.7);
-    fhn::FhnParameters q;
+    excitation::FhnParameters q;
     q.c5 = 0.0;
-    CHECK(message_of([&] { fhn::validate(q); }) == "fhn.c5 = 0 time is outside (0, inf)");
+    CHECK(message_of([&] { excitation::validate(q); }) == "fhn.c5 = 0 time is outside (0, inf)");
 }
 
 TEST_CASE("step_count: SPEC §0's round(T/dt), half away from zero, and its refusals", "[core][steps]") {

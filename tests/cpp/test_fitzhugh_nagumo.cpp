@@ -9,12 +9,12 @@
 #include "myoscale/excitation/fitzhugh_nagumo.hpp"
 
 using namespace myoscale;
-using namespace myoscale::fhn;
+using namespace myoscale::excitation;
 using Catch::Matchers::Contains;
 
 namespace {
 
-const FhnParameters S1 = parameter_set("S1");
+const FhnParameters S1 = fhn_parameter_set("S1");
 
 /// §1.3 test problem: [0, 50], dx = 0.1, V0 = -2 on [0, 10], 1.2 beyond.
 VectorXd front_initial_state() {
@@ -28,7 +28,7 @@ CableOptions frozen_options(CableScheme s, double dt, double t_end) {
     o.scheme = s;
     o.dx = 0.1;
     o.dt = dt;
-    o.n_steps = std::lround(t_end / dt);
+    o.t_end = t_end;
     o.frozen_w = true;
     o.w_frozen = rest_state(S1).w;
     return o;
@@ -43,11 +43,11 @@ double speed(const CableResult& r, double ta, double tb) {
 
 TEST_CASE("FHN_R: rest state of S1, S2, S3", "[fhn][FHN-R]") {
     for (const char* name : {"S1", "S2", "S3"}) {
-        const auto r = rest_state(parameter_set(name));
+        const auto r = rest_state(fhn_parameter_set(name));
         CHECK(r.v == Approx(1.199408).margin(1e-6));
         CHECK(r.w == Approx(-0.624260).margin(1e-6));
     }
-    CHECK_THROWS_AS(parameter_set("S4"), InputError);
+    CHECK_THROWS_AS(fhn_parameter_set("S4"), InputError);
 }
 
 TEST_CASE("FHN_C: frozen roots and front speed", "[fhn][FHN-C]") {
@@ -76,7 +76,7 @@ TEST_CASE("FHN_B: naive and refined FTCS bounds on S1 and S3", "[fhn][FHN-B]") {
     CHECK(heat_equation_dt(S1.c1, 0.1) == Approx(0.005).epsilon(1e-14));
     CHECK(max_abs_reaction_derivative(S1, -2.0, 1.2) == Approx(3.0).epsilon(1e-14));
     CHECK(ftcs_stability_bound(S1.c1, 0.1, 3.0) == Approx(2.0 / 403.0).epsilon(1e-14));
-    const auto S3 = parameter_set("S3");
+    const auto S3 = fhn_parameter_set("S3");
     CHECK(heat_equation_dt(S3.c1, 0.1) == Approx(5e-4).epsilon(1e-14));
     CHECK(ftcs_stability_bound(S3.c1, 0.1, max_abs_reaction_derivative(S3, -2.0, 1.2)) ==
           Approx(2.0 / 4030.0).epsilon(1e-14));
@@ -108,32 +108,18 @@ TEST_CASE("symmetric_tridiagonal_min_eigenvalue: discrete Laplacian", "[fhn]") {
     CHECK(btcs_min_eigenvalue(1.0, 0.1, 0.3, zero.data(), 2) == Approx(1.0).margin(1e-12));
 }
 
-TEST_CASE("solve_tridiagonal and NeumannHeatSolver reproduce A x", "[fhn][tridiagonal]") {
-    const int n = 7;
-    std::vector<double> sub(n), diag(n), sup(n), x(n), b(n);
-    for (int i = 0; i < n; ++i) {
-        sub[i] = -1.0 - 0.1 * i;
-        sup[i] = -0.5 + 0.05 * i;
-        diag[i] = 4.0 + i;
-        x[i] = std::sin(1.0 + i);
+TEST_CASE("neumann_heat_factor solves I - mu Lap_N", "[fhn][tridiagonal]") {
+    for (int n : {2, 3, 7, 8}) {  // one-sided below 4, twisted above
+        std::vector<double> x(n), y(n);
+        for (int i = 0; i < n; ++i) x[i] = std::sin(1.0 + i);
+        const double mu = 3.7;  // I - mu Lap_N, Neumann rows
+        for (int i = 0; i < n; ++i) {
+            const double l = i == 0 ? 2 * (x[1] - x[0]) : i == n - 1 ? 2 * (x[n - 2] - x[n - 1]) : x[i - 1] - 2 * x[i] + x[i + 1];
+            y[i] = x[i] - mu * l;
+        }
+        neumann_heat_factor(n, mu).solve(y.data());
+        for (int i = 0; i < n; ++i) CHECK(y[i] == Approx(x[i]).margin(1e-12));
     }
-    for (int i = 0; i < n; ++i)
-        b[i] = diag[i] * x[i] + (i > 0 ? sub[i] * x[i - 1] : 0.0) + (i + 1 < n ? sup[i] * x[i + 1] : 0.0);
-    solve_tridiagonal(sub.data(), diag.data(), sup.data(), b.data(), n);
-    for (int i = 0; i < n; ++i) CHECK(b[i] == Approx(x[i]).margin(1e-13));
-
-    const double mu = 3.7;  // I - mu Lap_N, Neumann rows
-    std::vector<double> y(n);
-    for (int i = 0; i < n; ++i) {
-        const double l = i == 0 ? 2 * (x[1] - x[0]) : i == n - 1 ? 2 * (x[n - 2] - x[n - 1]) : x[i - 1] - 2 * x[i] + x[i + 1];
-        y[i] = x[i] - mu * l;
-    }
-    NeumannHeatSolver heat(n, mu);
-    heat.solve(y.data());
-    for (int i = 0; i < n; ++i) CHECK(y[i] == Approx(x[i]).margin(1e-12));
-
-    std::vector<double> zero(3, 0.0), rhs(3, 1.0);
-    CHECK_THROWS_AS(solve_tridiagonal(zero.data(), zero.data(), zero.data(), rhs.data(), 3), SolverError);
 }
 
 TEST_CASE("fhn_ftcs_step: one step by hand, Neumann ends, source, non-finite detection", "[fhn][ftcs]") {
@@ -157,12 +143,12 @@ TEST_CASE("fhn_ftcs_step: one step by hand, Neumann ends, source, non-finite det
 TEST_CASE("fhn_pc_step and fhn_btcs_newton_step solve the BTCS equations", "[fhn][pc][btcs]") {
     const Index n = 21;
     const double dt = 0.05, dx = 0.1, wf = rest_state(S1).w;
-    std::vector<double> v0(n), work(5 * n);
+    std::vector<double> v0(n), work(6 * n);
     for (Index m = 0; m < n; ++m) v0[m] = m < 10 ? -2.0 : 1.2;
     std::vector<double> vb = v0, vp = v0;
     ImplicitSettings s;
     const int itb = fhn_btcs_newton_step(S1, dt, dx, vb.data(), nullptr, n, &wf, 0, -1.0, s, work.data());
-    NeumannHeatSolver heat(n, S1.c1 * dt / (dx * dx));
+    const TridiagonalFactor heat = neumann_heat_factor(n, S1.c1 * dt / (dx * dx));
     const int itp = fhn_pc_step(S1, dt, dx, heat, vp.data(), nullptr, n, &wf, 0, -1.0, s, work.data());
     CHECK(itb >= 2);
     CHECK(itb <= 6);
@@ -191,15 +177,14 @@ TEST_CASE("fhn_pc_step and fhn_btcs_newton_step solve the BTCS equations", "[fhn
 
 TEST_CASE("FHN_E1: FTCS frozen-W front speed 0.9615 at dt = 0.0045", "[fhn][FHN-E1]") {
     auto o = frozen_options(CableScheme::Ftcs, 0.0045, 9.0);
-    o.snapshot_steps = {1500, 2000};  // t = 6.75, 9
+    o.snapshot_times = {6.75, 9.0};  // steps 1500, 2000
     const auto r = solve_cable(S1, o, front_initial_state(), VectorXd());
     CHECK(speed(r, 6.75, 9.0) == Approx(0.9615).margin(0.005));
 }
 
 TEST_CASE("FHN_E2: refined bound separates bounded and saw-tooth runs", "[fhn][FHN-E2]") {
     auto sawtooth = [](double dt) {
-        auto o = frozen_options(CableScheme::Ftcs, dt, 0.0);
-        o.n_steps = static_cast<Index>(std::floor(10.0 / dt));
+        auto o = frozen_options(CableScheme::Ftcs, dt, 10.0);  // round(10/dt) = floor(10/dt) for both dt
         o.allow_unstable = true;
         const auto r = solve_cable(S1, o, front_initial_state(), VectorXd());
         double m = 0.0;
@@ -228,7 +213,7 @@ TEST_CASE("FHN_E3: dt = 0.0055 is refused, and blows up when allowed", "[fhn][FH
 
 TEST_CASE("FHN_PC: speed in [0.96, 0.99], <= 20 iterations, no convergence at dt = 0.1", "[fhn][FHN-PC]") {
     auto o = frozen_options(CableScheme::PredictorCorrector, 0.02, 10.0);
-    o.snapshot_steps = {400, 500};
+    o.snapshot_times = {8.0, 10.0};
     const auto r = solve_cable(S1, o, front_initial_state(), VectorXd());
     const double c = speed(r, 8.0, 10.0);
     CHECK(c >= 0.96);
@@ -242,7 +227,7 @@ TEST_CASE("FHN_BE: BTCS-Newton speeds 0.986 and 1.100", "[fhn][FHN-BE]") {
     const double dts[] = {0.1, 0.5}, expected[] = {0.986, 1.100};
     for (int k = 0; k < 2; ++k) {
         auto o = frozen_options(CableScheme::BtcsNewton, dts[k], 10.0);
-        o.snapshot_steps = {std::lround(8.0 / dts[k]), std::lround(10.0 / dts[k])};
+        o.snapshot_times = {8.0, 10.0};
         const auto r = solve_cable(S1, o, front_initial_state(), VectorXd());
         CHECK(speed(r, 8.0, 10.0) == Approx(expected[k]).margin(0.005));
         CHECK(*std::max_element(r.iterations.begin(), r.iterations.end()) <= 5);
@@ -250,7 +235,7 @@ TEST_CASE("FHN_BE: BTCS-Newton speeds 0.986 and 1.100", "[fhn][FHN-BE]") {
 }
 
 TEST_CASE("FHN_PP: reaction-only S2 firing and threshold", "[fhn][FHN-PP]") {
-    const auto S2 = parameter_set("S2");
+    const auto S2 = fhn_parameter_set("S2");
     const double wr = rest_state(S2).w;
     CHECK(fhn_reaction_only(S2, 0.6, wr, 30.0).min_v == Approx(-1.44).margin(0.01));
     CHECK(fhn_reaction_only(S2, 0.65, wr, 30.0).min_v == Approx(0.58).margin(0.01));
@@ -277,10 +262,10 @@ TEST_CASE("FHN_ST: stimulated cable fires at -800 and -600, not at -580/-500", "
         o.scheme = s;
         o.dx = 0.05;
         o.dt = 0.02;
-        o.n_steps = 1500;
-        o.stim_current = Is;
-        o.stim_steps = 5;
-        o.stim_mode = mode;
+        o.t_end = 30.0;              // 1500 steps
+        o.stimulus_current = Is;
+        o.stimulus_duration = 0.1;   // 5 steps
+        o.stimulus_mode = mode;
         o.probe_nodes = {200};
         const auto r = solve_cable(S1, o, VectorXd::Constant(401, rs.v), VectorXd::Constant(401, rs.w));
         for (Index k = 1; k <= r.steps_done; ++k)
@@ -309,7 +294,7 @@ TEST_CASE("solve_cable: bad input", "[fhn][input]") {
     bad.probe_nodes = {11};
     CHECK_THROWS_AS(solve_cable(S1, bad, v0, VectorXd()), InputError);
     bad = o;
-    bad.snapshot_steps = {11};
+    bad.snapshot_times = {0.11};  // step 11 of 10
     CHECK_THROWS_AS(solve_cable(S1, bad, v0, VectorXd()), InputError);
     bad = o;
     bad.frozen_w = false;  // w0 of the wrong length

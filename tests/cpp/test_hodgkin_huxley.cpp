@@ -12,7 +12,7 @@
 #include "myoscale/excitation/hodgkin_huxley.hpp"
 
 using namespace myoscale;
-using namespace myoscale::hh;
+using namespace myoscale::excitation;
 using Catch::Matchers::Contains;
 
 namespace {
@@ -26,11 +26,11 @@ double rel(double a, double b) { return std::abs(a - b) / std::max(std::abs(b), 
 
 // Independent reference for one step: dense matrix, Eigen LU, the same
 // fixed-point iteration written out plainly.
-CableState dense_reference_step(const CableState& s0, const HodgkinHuxleyParameters& p, double dx, double dt,
+HhCableState dense_reference_step(const HhCableState& s0, const HhParameters& p, double dx, double dt,
                                 double Is, double tol) {
     const Index N = s0.V.size();
     const double k = cable_kappa(p) / (dx * dx);
-    CableState it = s0;
+    HhCableState it = s0;
     VectorXd V_prev = s0.V;
     for (int iter = 0; iter < 200; ++iter) {
         MatrixXd A = MatrixXd::Zero(N, N);
@@ -63,8 +63,8 @@ CableState dense_reference_step(const CableState& s0, const HodgkinHuxleyParamet
     return it;
 }
 
-CableRunOptions hh1_options(double dx, double dt) {
-    CableRunOptions o;
+HhCableOptions hh1_options(double dx, double dt) {
+    HhCableOptions o;
     o.length = 3.0;
     o.dx = dx;
     o.dt = dt;
@@ -127,7 +127,7 @@ TEST_CASE("HH: gate equilibria at rest are SPEC.md's n0, m0, h0", "[hh][gates]")
 }
 
 TEST_CASE("HH: resting current is 2.7e-3 uA/cm^2 with the printed E_L and zero with 10.5989", "[hh][gates]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     const Gates g = gate_equilibrium(0.0);
     CHECK(ionic_current(p, 0.0, g) == Approx(2.7e-3).margin(5e-5));
     p.E_L = kZeroRestE_L;
@@ -136,7 +136,7 @@ TEST_CASE("HH: resting current is 2.7e-3 uA/cm^2 with the printed E_L and zero w
 }
 
 TEST_CASE("HH: parameters are validated and kappa = u a/(2R)", "[hh][params]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     CHECK(cable_kappa(p) == Approx(0.2 / 20.4));
     p.cable_unit_factor = 1000.0;
     CHECK(cable_kappa(p) == Approx(9.8039215686));
@@ -150,42 +150,12 @@ TEST_CASE("HH: parameters are validated and kappa = u a/(2R)", "[hh][params]") {
     CHECK_THROWS_WITH(validate(p), Contains("E_L"));
 }
 
-TEST_CASE("HH: Thomas solve agrees with a dense LU solve", "[hh][thomas]") {
-    std::mt19937 gen(7);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    for (Index n : {1, 2, 3, 4, 5, 6, 7, 50, 51}) {  // one-sided below 4, twisted (even and odd) above
-        VectorXd sub(n), diag(n), sup(n), rhs(n), x(n), work(n);
-        MatrixXd A = MatrixXd::Zero(n, n);
-        for (Index i = 0; i < n; ++i) {
-            sub[i] = u(gen);
-            sup[i] = u(gen);
-            diag[i] = 2.5 + u(gen);
-            rhs[i] = u(gen);
-            A(i, i) = diag[i];
-            if (i > 0) A(i, i - 1) = sub[i];
-            if (i + 1 < n) A(i, i + 1) = sup[i];
-        }
-        const VectorXd ref = A.partialPivLu().solve(rhs);
-        thomas_solve(n, sub.data(), diag.data(), sup.data(), rhs.data(), x.data(), work.data());
-        CHECK((x - ref).cwiseAbs().maxCoeff() < 1e-13);
-        thomas_solve(n, sub.data(), diag.data(), sup.data(), rhs.data(), rhs.data(), work.data());  // in place
-        CHECK((rhs - ref).cwiseAbs().maxCoeff() < 1e-13);
-    }
-    std::vector<double> z = {0.0, 1.0}, o = {1.0, 1.0}, x(2), w(2);
-    CHECK_THROWS_AS(thomas_solve(2, o.data(), z.data(), o.data(), o.data(), x.data(), w.data()), NumericalError);
-    CHECK_THROWS_AS(thomas_solve(0, o.data(), o.data(), o.data(), o.data(), x.data(), w.data()), InputError);
-    // A singular middle pivot in the twisted sweep: rows [1 1 0 0; 1 2 1 0; 0 1 2 1; 0 0 1 1] have
-    // pivots 1, 1 from the top and 1, 1 from the bottom, leaving 2 - 1 - 1 = 0 in the middle row 2.
-    std::vector<double> s4 = {0, 1, 1, 1}, d4 = {1, 2, 2, 1}, u4 = {1, 1, 1, 0}, r4(4, 1.0), x4(4), w4(4);
-    CHECK_THROWS_AS(thomas_solve(4, s4.data(), d4.data(), u4.data(), r4.data(), x4.data(), w4.data()), NumericalError);
-}
-
 TEST_CASE("HH: one backward-Euler step matches a dense fixed-point reference", "[hh][step]") {
-    HodgkinHuxleyParameters p;
-    CableState s = resting_state(41);
+    HhParameters p;
+    HhCableState s = resting_state(41);
     for (Index i = 0; i < 41; ++i) s.V[i] = 60.0 * std::exp(-0.01 * i * i);  // a depolarised bump
     const double dx = 0.01, dt = 0.05, Is = 10.0;
-    const CableState ref = dense_reference_step(s, p, dx, dt, Is, 1e-12);
+    const HhCableState ref = dense_reference_step(s, p, dx, dt, Is, 1e-12);
     StepWorkspace w;
     const int it = cable_step(s, p, dx, dt, Is, {1e-12, 100}, w, 0);
     CHECK(it > 1);
@@ -196,13 +166,13 @@ TEST_CASE("HH: one backward-Euler step matches a dense fixed-point reference", "
 }
 
 TEST_CASE("HH: the vectorized pass hands singular and extreme voltages to the exact path", "[hh][step]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     p.C = 1e12;  // V barely moves in the step, so the iterate sits on the singular points...
-    CableState s = resting_state(12);
+    HhCableState s = resting_state(12);
     const double V0[12] = {10.0, 25.0, 10.0 + 1e-9, 25.0 - 1e-7, 3000.0, -2000.0, 10.05, 24.95, 0.0, 50.0, 100.0, 5.0};
     for (Index i = 0; i < 12; ++i) s.V[i] = V0[i];
     const double dx = 0.5, dt = 1.0;  // ...while a long step makes rate errors visible in the gates
-    const CableState ref = dense_reference_step(s, p, dx, dt, 0.0, 1e-12);
+    const HhCableState ref = dense_reference_step(s, p, dx, dt, 0.0, 1e-12);
     StepWorkspace w;
     cable_step(s, p, dx, dt, 0.0, {1e-12, 100}, w, 0);
     CHECK((s.V - ref.V).cwiseAbs().maxCoeff() < 1e-9);
@@ -212,12 +182,12 @@ TEST_CASE("HH: the vectorized pass hands singular and extreme voltages to the ex
 }
 
 TEST_CASE("HH: passive step conserves charge: the node-0 source Is/(pi a dx) injects exactly Is", "[hh][step]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     p.g_Na = p.g_K = p.g_L = 0.0;
     for (double u : {1.0, 1000.0}) {  // the source does not depend on the unit factor
         p.cable_unit_factor = u;
-        CableState s = resting_state(101);
-        const CableState s0 = s;
+        HhCableState s = resting_state(101);
+        const HhCableState s0 = s;
         StepWorkspace w;
         const double dx = 0.01, dt = 0.01, Is = 10.0;
         cable_step(s, p, dx, dt, Is, {1e-12, 10}, w, 0);
@@ -230,9 +200,9 @@ TEST_CASE("HH: passive step conserves charge: the node-0 source Is/(pi a dx) inj
 }
 
 TEST_CASE("HH: the resting cable stays at rest with the zero-current E_L", "[hh][step]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     p.E_L = kZeroRestE_L;
-    CableState s = resting_state(11);
+    HhCableState s = resting_state(11);
     StepWorkspace w;
     for (int j = 0; j < 100; ++j) cable_step(s, p, 0.1, 0.1, 0.0, {1e-10, 20}, w, j);
     CHECK(s.V.cwiseAbs().maxCoeff() < 1e-3);  // 6e-6 uA/cm^2 left over by rounding E_L
@@ -240,43 +210,43 @@ TEST_CASE("HH: the resting cable stays at rest with the zero-current E_L", "[hh]
 
 TEST_CASE("HH: non-convergence is a SolverError naming the step, non-finite V a NumericalError naming the node",
           "[hh][errors]") {
-    HodgkinHuxleyParameters p;
-    CableState s = resting_state(11);
+    HhParameters p;
+    HhCableState s = resting_state(11);
     StepWorkspace w;
     CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 10.0, {1e-8, 1}, w, 7), SolverError);
     CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 10.0, {1e-8, 1}, w, 7), Contains("step 7"));
     CHECK_THROWS_AS(cable_step(s, p, 0.01, 0.01, 1e308, {1e-8, 5}, w, 3), NumericalError);
     CHECK_THROWS_WITH(cable_step(s, p, 0.01, 0.01, 1e308, {1e-8, 5}, w, 3), Contains("node 0"));
-    CableState one = resting_state(1);
+    HhCableState one = resting_state(1);
     CHECK_THROWS_AS(cable_step(one, p, 0.01, 0.01, 0.0, {}, w, 0), InputError);
 }
 
 TEST_CASE("HH: solve_cable validates its options", "[hh][errors]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     auto bad = [&](auto edit, const char* word) {
-        CableRunOptions o = hh1_options(0.1, 0.1);
+        HhCableOptions o = hh1_options(0.1, 0.1);
         o.t_end = 1.0;
         edit(o);
         CHECK_THROWS_AS(solve_cable(p, o), InputError);
         CHECK_THROWS_WITH(solve_cable(p, o), Contains(word));
     };
-    bad([](CableRunOptions& o) { o.dt = 0.0; }, "dt");
-    bad([](CableRunOptions& o) { o.dt = NAN; }, "dt");
-    bad([](CableRunOptions& o) { o.dx = -0.1; }, "dx");
-    bad([](CableRunOptions& o) { o.length = INFINITY; }, "length");
-    bad([](CableRunOptions& o) { o.length = 3.05; }, "multiple of dx");
-    bad([](CableRunOptions& o) { o.t_end = 0.0; }, "t_end");
-    bad([](CableRunOptions& o) { o.t_end = 0.04; }, "t_end");
-    bad([](CableRunOptions& o) { o.stimulus_duration = -0.2; }, "stimulus_duration");
-    bad([](CableRunOptions& o) { o.iteration.tol = 0.0; }, "tol");
-    bad([](CableRunOptions& o) { o.iteration.max_iterations = 0; }, "max_iterations");
-    bad([](CableRunOptions& o) { o.probe_x = {3.5}; }, "probe position");
-    bad([](CableRunOptions& o) { o.arrival_x = {-0.1}; }, "arrival position");
-    bad([](CableRunOptions& o) { o.snapshot_times = {2.0}; }, "snapshot_times");
+    bad([](HhCableOptions& o) { o.dt = 0.0; }, "dt");
+    bad([](HhCableOptions& o) { o.dt = NAN; }, "dt");
+    bad([](HhCableOptions& o) { o.dx = -0.1; }, "dx");
+    bad([](HhCableOptions& o) { o.length = INFINITY; }, "length");
+    bad([](HhCableOptions& o) { o.length = 3.05; }, "multiple of dx");
+    bad([](HhCableOptions& o) { o.t_end = 0.0; }, "t_end");
+    bad([](HhCableOptions& o) { o.t_end = 0.04; }, "t_end");
+    bad([](HhCableOptions& o) { o.stimulus_duration = -0.2; }, "stimulus_duration");
+    bad([](HhCableOptions& o) { o.iteration.tol = 0.0; }, "tol");
+    bad([](HhCableOptions& o) { o.iteration.max_iterations = 0; }, "max_iterations");
+    bad([](HhCableOptions& o) { o.probe_x = {3.5}; }, "probe position");
+    bad([](HhCableOptions& o) { o.arrival_x = {-0.1}; }, "arrival position");
+    bad([](HhCableOptions& o) { o.snapshot_times = {2.0}; }, "snapshot_times");
 }
 
 TEST_CASE("HH_1: (a) dx = dt = 0.01: peak, arrival times and conduction speed", "[hh][HH-1]") {
-    const CableRunResult r = solve_cable({}, hh1_options(0.01, 0.01));
+    const HhCableResult r = solve_cable({}, hh1_options(0.01, 0.01));
     CHECK(r.peak_V == Approx(102.9).margin(1.0));
     const double expected[4] = {0.763, 2.916, 5.248, 9.913};
     for (int k = 0; k < 4; ++k) CHECK(r.arrival_times[k] == Approx(expected[k]).epsilon(0.03));
@@ -286,9 +256,9 @@ TEST_CASE("HH_1: (a) dx = dt = 0.01: peak, arrival times and conduction speed", 
 
 TEST_CASE("HH_1: first-order trend: c falls with dt towards the converged 0.2104", "[hh][HH-1]") {
     auto speed = [](double dx, double dt) {
-        CableRunOptions o = hh1_options(dx, dt);
+        HhCableOptions o = hh1_options(dx, dt);
         o.arrival_x = {1.0, 2.0};
-        const CableRunResult r = solve_cable({}, o);
+        const HhCableResult r = solve_cable({}, o);
         return 1.0 / (r.arrival_times[1] - r.arrival_times[0]);
     };
     const double c1 = speed(0.01, 0.005), c2 = speed(0.005, 0.0025);
@@ -298,10 +268,10 @@ TEST_CASE("HH_1: first-order trend: c falls with dt towards the converged 0.2104
 }
 
 TEST_CASE("HH_2: with u = 1000 (R literally in ohm cm) no wave forms", "[hh][HH-2]") {
-    HodgkinHuxleyParameters p;
+    HhParameters p;
     p.cable_unit_factor = 1000.0;
-    CableRunOptions o = hh1_options(0.01, 0.01);
-    const CableRunResult r = solve_cable(p, o);
+    HhCableOptions o = hh1_options(0.01, 0.01);
+    const HhCableResult r = solve_cable(p, o);
     CHECK(r.peak_V < 5.0);
     CHECK(r.peak_V == Approx(1.23).margin(0.01));  // SPEC.md §1.2: max V = 1.23 mV
     for (Index k = 0; k < r.arrival_times.size(); ++k) CHECK(std::isnan(r.arrival_times[k]));
@@ -309,12 +279,12 @@ TEST_CASE("HH_2: with u = 1000 (R literally in ohm cm) no wave forms", "[hh][HH-
 
 TEST_CASE("HH: outputs agree: arrivals vs the probe history, snapshots vs probes, stimulus schedule",
           "[hh][outputs]") {
-    CableRunOptions o = hh1_options(0.02, 0.02);
+    HhCableOptions o = hh1_options(0.02, 0.02);
     o.t_end = 6.0;
     o.probe_x = {0.0, 1.0};
     o.arrival_x = {1.0};
     o.snapshot_times = {0.0, 3.0, 6.0};
-    const CableRunResult r = solve_cable({}, o);
+    const HhCableResult r = solve_cable({}, o);
     REQUIRE(r.t.size() == 301);
     REQUIRE(r.probe_V.rows() == 301);
     CrossingOptions co;
@@ -337,16 +307,16 @@ TEST_CASE("HH: outputs agree: arrivals vs the probe history, snapshots vs probes
 }
 
 TEST_CASE("HH: a progress callback that returns false stops the run early", "[hh][outputs]") {
-    CableRunOptions o = hh1_options(0.05, 0.01);
+    HhCableOptions o = hh1_options(0.05, 0.01);
     o.t_end = 10.0;
     o.probe_x = {0.0};
     long calls = 0;
-    o.progress = [&](long done, long total) {
+    const ProgressFn progress = [&](long done, long total) {
         ++calls;
         CHECK(total == 1000);
         return done < 512;
     };
-    const CableRunResult r = solve_cable({}, o);
+    const HhCableResult r = solve_cable({}, o, progress);
     CHECK(calls == 2);
     CHECK(r.steps_done == 512);
     CHECK(r.t.size() == 513);

@@ -19,10 +19,10 @@ def frozen_run(scheme, dt, t_end, snapshot_times=(), **kw):
                            snapshot_times=snapshot_times, **kw)
 
 
-def stimulated_run(Is, scheme="pc", stim_mode="end_node", t_end=30.0):
+def stimulated_run(Is, scheme="pc", stimulus_mode="end_node", t_end=30.0):
     """§1.3 stimulated cable: S1, h = 0.05, k = 0.02, Ts = 0.1, [0, 20], start at rest, W active."""
-    return fhn.solve_cable("S1", length=20.0, dx=0.05, dt=0.02, t_end=t_end, scheme=scheme, stim_current=Is,
-                           stim_duration=0.1, stim_mode=stim_mode, probe_x=[10.0])
+    return fhn.solve_cable("S1", length=20.0, dx=0.05, dt=0.02, t_end=t_end, scheme=scheme,
+                           stimulus_current=Is, stimulus_duration=0.1, stimulus_mode=stimulus_mode, probe_x=[10.0])
 
 
 def second_difference(v):
@@ -241,26 +241,29 @@ def test_FHN_ST_below_threshold_does_not_fire(Is):
 def test_FHN_ST_node_source_mode_fires_for_all(Is):
     # The rejected ghost-flux form (source 2 Is/h) fires for every value (reference scheme;
     # the PC corrector diverges under this 40x larger source at k = 0.02).
-    r = stimulated_run(Is, "btcs", stim_mode="node_source")
+    r = stimulated_run(Is, "btcs", stimulus_mode="node_source")
     assert np.isfinite(r.arrival_times()[0])
 
 
 def test_FHN_ST_source_is_sampled_at_t_n_for_n_below_round_Ts_over_dt():
     # 5 steps (n < round(0.1/0.02)) fire at -600; 4 steps (sampling at t_{n+1}) do not.
-    r = fhn.solve_cable("S1", length=20.0, dx=0.05, dt=0.02, t_end=30.0, scheme="btcs", stim_current=-600.0,
-                        stim_duration=0.08, probe_x=[10.0])
-    assert r.settings["stim_steps"] == 4 and np.isnan(r.arrival_times()[0])
-    assert stimulated_run(-600.0, "btcs", t_end=1.0).settings["stim_steps"] == 5
+    r = fhn.solve_cable("S1", length=20.0, dx=0.05, dt=0.02, t_end=30.0, scheme="btcs",
+                        stimulus_current=-600.0, stimulus_duration=0.08, probe_x=[10.0])
+    assert r.settings["stimulus_steps"] == 4 and np.isnan(r.arrival_times()[0])
+    assert stimulated_run(-600.0, "btcs", t_end=1.0).settings["stimulus_steps"] == 5
 
 
 # ------------------------------------------------------------------ API pieces
 
 
 def test_parameter_sets_have_names_and_sources():
-    assert set(fhn.PARAMETER_SETS) == {"S1", "S2", "S3"}
+    sets = myoscale.parameters.named_sets("fhn")
+    assert set(sets) == {"S1", "S2", "S3"}
     s3 = fhn.parameter_set("S3")
-    assert s3.as_tuple() == (10.0, 10.0, 10.0, 10.0, 1.25, 0.7, 0.8)
-    assert all("SPEC.md §1.3" in p.source for p in fhn.PARAMETER_SETS.values())
+    assert tuple(s3.as_dict().values()) == (10.0, 10.0, 10.0, 10.0, 1.25, 0.7, 0.8)
+    assert all("SPEC.md §1.3" in s["source"] for s in sets.values())
+    assert fhn.rest_state(myoscale.Parameters("fhn", set="S3")) == fhn.rest_state("S3") == fhn.rest_state(s3)
+    assert fhn.rest_state(dict(s3.as_dict())) == fhn.rest_state("S3")
     with pytest.raises(InputError, match="parameter set"):
         fhn.parameter_set("S9")
 
@@ -357,8 +360,8 @@ def test_bad_input_wrong_shape_or_dtype():
 def test_bad_input_names():
     with pytest.raises(InputError, match="scheme"):
         fhn.solve_cable("S1", length=L, dx=DX, dt=0.02, t_end=0.1, scheme="rk4")
-    with pytest.raises(InputError, match="stim_mode"):
-        fhn.solve_cable("S1", length=L, dx=DX, dt=0.02, t_end=0.1, stim_mode="ghost")
+    with pytest.raises(InputError, match="stimulus_mode"):
+        fhn.solve_cable("S1", length=L, dx=DX, dt=0.02, t_end=0.1, stimulus_mode="ghost")
     with pytest.raises(InputError, match="params"):
         fhn.rest_state(42)
 
@@ -396,34 +399,19 @@ def test_benchmark_kernel_is_the_ftcs_of_solve_cable():
     v, w = V0.copy(), np.full(V0.size, fhn.rest_state("S1")[1])
     r = fhn.solve_cable("S1", length=L, dx=DX, dt=0.004, t_end=0.4, scheme="ftcs", v0=v, w0=w)
     sv, sw = np.empty_like(v), np.empty_like(v)
-    _core.fhn_ftcs_advance(fhn.parameter_set("S1").as_tuple(), 0.004, DX, v, w, 100, None, sv, sw)
+    assert _core.fhn_ftcs_advance(fhn.parameter_set("S1"), 0.004, DX, v, w, 100, None, sv, sw) == 100
     np.testing.assert_array_equal(v, r.v_final)
     np.testing.assert_array_equal(w, r.w_final)
     bad = np.full(V0.size, 1.2)
     bad[7] = 1e200
     with pytest.raises(NumericalError, match="node 7"):
-        _core.fhn_ftcs_advance(fhn.parameter_set("S1").as_tuple(), 0.004, DX, bad, None, 3, -0.6)
+        _core.fhn_ftcs_advance(fhn.parameter_set("S1"), 0.004, DX, bad, None, 3, -0.6)
 
 
 def test_ftcs_without_diffusion_is_bounded_by_the_reaction_alone():
-    p = fhn.FhnParameters(0.0, 1.0, 1.0, 1.0, 12.5, name="no diffusion")
+    p = fhn.FhnParameters(c1=0.0, c2=1.0, c3=1.0, c4=1.0, c5=12.5)  # no diffusion
     assert fhn.ftcs_stability_bound(0.1, p) == pytest.approx(2.0 / 3.0)
     r = fhn.solve_cable(p, length=1.0, dx=0.1, dt=0.5, t_end=5.0, scheme="ftcs", v0=0.5)
     assert np.all(np.isfinite(r.v_final)) and np.ptp(r.v_final) == 0.0  # every node is the same ODE
     with pytest.raises(StabilityError, match="0.6666"):
         fhn.solve_cable(p, length=1.0, dx=0.1, dt=0.7, t_end=5.0, scheme="ftcs")
-
-
-def test_core_front_position_and_tridiagonal_bindings(rng):
-    from myoscale import _core
-
-    r = frozen_run("pc", 0.02, 2.0, snapshot_times=[2.0])
-    assert _core.fhn_front_position(r.snapshots_v[0], DX, 0.0) == pytest.approx(r.front_position(2.0), abs=1e-12)
-    n = 9
-    sub, sup = rng.uniform(-1, 0, n), rng.uniform(-1, 0, n)
-    diag = 3.0 + rng.uniform(0, 1, n)
-    A = np.diag(diag) + np.diag(sub[1:], -1) + np.diag(sup[:-1], 1)
-    b = rng.normal(size=n)
-    np.testing.assert_allclose(_core.fhn_solve_tridiagonal(sub, diag, sup, b), np.linalg.solve(A, b), atol=1e-13)
-    with pytest.raises(SolverError, match="pivot"):
-        _core.fhn_solve_tridiagonal(np.zeros(3), np.zeros(3), np.zeros(3), np.ones(3))

@@ -7,7 +7,7 @@ import pytest
 import myoscale
 from myoscale import InputError, NumericalError, SolverError, first_crossing
 from myoscale.excitation import hodgkin_huxley as hh
-from myoscale.excitation.hodgkin_huxley import HodgkinHuxleyParameters
+from myoscale.excitation.hodgkin_huxley import HhParameters
 
 HH1_X = [0.0, 0.5, 1.0, 2.0]
 
@@ -53,16 +53,17 @@ def dense_step(state, dx, dt, p, Is, tol=1e-12):
 # --- parameters, rates, gates ------------------------------------------------------------
 
 def test_parameters_defaults_are_the_spec_table_with_units():
-    p = HodgkinHuxleyParameters()
+    p = HhParameters()
     assert (p.C, p.E_Na, p.E_K, p.E_L, p.g_Na, p.g_K, p.g_L, p.a, p.R, p.cable_unit_factor) == (
         1.0, 115.0, -12.0, 10.5898, 120.0, 36.0, 0.3, 0.2, 10.2, 1.0)
     assert p.kappa == pytest.approx(0.2 / (2 * 10.2))
-    assert HodgkinHuxleyParameters.literal_ohm_cm().kappa == pytest.approx(1000 * 0.2 / 20.4)
-    assert p.with_zero_rest_current().E_L == hh.ZERO_REST_E_L == 10.5989
-    assert p.replace(g_L=0.5).g_L == 0.5
-    units = HodgkinHuxleyParameters.units()
-    assert units["g_Na"][0] == "mS/cm^2" and units["C"][0] == "uF/cm^2" and "1.2" in units["E_L"][1]
-    assert set(units) == {f.name for f in HodgkinHuxleyParameters.__dataclass_fields__.values()}
+    assert HhParameters.named_set("literal_ohm_cm").kappa == pytest.approx(1000 * 0.2 / 20.4)
+    assert HhParameters.named_set("zero_rest_current").E_L == hh.ZERO_REST_E_L == 10.5989
+    assert HhParameters.named_set("printed") == p
+    assert myoscale.Parameters("hh", g_L=0.5).g_L == 0.5
+    info = {i.name: i for i in myoscale.parameters.parameter_info("hh")}
+    assert info["g_Na"].unit == "mS/cm^2" and info["C"].unit == "uF/cm^2" and "1.2" in info["E_L"].source
+    assert set(info) == set(p.as_dict())
 
 
 @pytest.mark.parametrize("field, value", [("C", 0.0), ("a", -0.2), ("R", 0.0), ("cable_unit_factor", -1.0),
@@ -70,7 +71,9 @@ def test_parameters_defaults_are_the_spec_table_with_units():
                                           ("E_K", "x")])
 def test_parameters_refuse_bad_values(field, value):
     with pytest.raises(InputError, match=field):
-        HodgkinHuxleyParameters(**{field: value})
+        HhParameters(**{field: value})
+    with pytest.raises(InputError, match=field):
+        hh.solve_cable(params={field: value})
 
 
 def test_rates_match_the_spec_formulas_and_keep_the_shape():
@@ -111,11 +114,11 @@ def test_HH_gate_equilibria_at_rest_are_n0_m0_h0():
 def test_HH_resting_current_printed_E_L_leaves_2_7e_3_and_10_5989_gives_zero():
     assert hh.resting_current() == pytest.approx(2.7e-3, abs=5e-5)
     # 10.5989 is rounded to 4 decimals: g_L * 5e-5 mV bounds what is left.
-    assert abs(hh.resting_current(HodgkinHuxleyParameters().with_zero_rest_current())) < 0.3 * 5e-5
+    assert abs(hh.resting_current("zero_rest_current")) < 0.3 * 5e-5
 
 
 def test_ionic_current_is_the_spec_formula():
-    p = HodgkinHuxleyParameters()
+    p = HhParameters()
     V, n, m, h = np.array([0.0, 50.0]), np.array([0.3, 0.6]), np.array([0.05, 0.9]), np.array([0.6, 0.2])
     ref = p.g_Na * m ** 3 * h * (V - p.E_Na) + p.g_K * n ** 4 * (V - p.E_K) + p.g_L * (V - p.E_L)
     np.testing.assert_allclose(hh.ionic_current(V, n, m, h, p), ref, rtol=1e-14)
@@ -134,7 +137,7 @@ def test_resting_state_is_V0_and_equilibrium_gates():
 
 
 def test_cable_step_matches_a_dense_numpy_reference():
-    p = HodgkinHuxleyParameters()
+    p = HhParameters()
     s = hh.resting_state(31)
     bumped = hh.CableState(60.0 * np.exp(-0.02 * np.arange(31) ** 2), s.n, s.m, s.h)
     new, iters = hh.cable_step(bumped, dx=0.01, dt=0.05, params=p, stimulus_current=10.0, tol=1e-12)
@@ -145,7 +148,7 @@ def test_cable_step_matches_a_dense_numpy_reference():
 
 
 def test_stepping_by_hand_reproduces_solve_cable_and_its_stimulus_schedule():
-    p = HodgkinHuxleyParameters()
+    p = HhParameters()
     dx, dt, Ts = 0.05, 0.02, 0.2  # stimulus on for the steps n < round(Ts/dt) = 10
     run = hh.solve_cable(length=1.5, dx=dx, dt=dt, t_end=1.0, params=p, stimulus_duration=Ts)
     s = hh.resting_state(31)
@@ -160,7 +163,7 @@ def test_cable_step_errors_name_the_step_and_the_node():
     with pytest.raises(SolverError, match="step 7"):
         hh.cable_step(s, 0.01, 0.01, stimulus_current=10.0, max_iterations=1, step_index=7)
     with pytest.raises(NumericalError, match="node 0"):
-        hh.cable_step(s, 0.01, 0.01, stimulus_current=1e308)
+        hh.cable_step(s, 0.01, 0.01, stimulus_current=1e308)  # the one-step kernel has no stimulus range
 
 
 @pytest.mark.parametrize(
@@ -171,7 +174,8 @@ def test_cable_step_errors_name_the_step_and_the_node():
         (dict(stimulus_current=float("inf")), "stimulus_current"),
         (dict(tol=-1.0), "tol"),
         (dict(max_iterations=0), "max_iterations"),
-        (dict(params="squid"), "HodgkinHuxleyParameters"),
+        (dict(params="squid"), "squid"),
+        (dict(params=3.0), "params"),
     ],
 )
 def test_cable_step_refuses_bad_arguments(edit, match):
@@ -224,7 +228,7 @@ def test_HH_1_b_first_order_trend_speed_falls_with_dt(converged):
 
 
 def test_HH_2_literal_ohm_cm_reading_gives_no_wave():
-    r = hh.solve_cable(params=HodgkinHuxleyParameters.literal_ohm_cm(), arrival_positions=HH1_X)
+    r = hh.solve_cable(params="literal_ohm_cm", arrival_positions=HH1_X)
     assert r.peak_V < 5.0
     assert r.peak_V == pytest.approx(1.23, abs=0.01)  # SPEC.md §1.2: max V = 1.23 mV
     assert np.all(np.isnan(r.arrival_times))
@@ -279,7 +283,8 @@ def test_an_exception_in_the_progress_callback_reaches_the_caller():
 def test_solver_errors_from_a_run_name_the_step():
     with pytest.raises(SolverError, match="step 0"):
         hh.solve_cable(length=1.0, dx=0.05, dt=0.01, t_end=1.0, max_iterations=1)
-    with pytest.raises(NumericalError, match=r"step 0 .*node 0"):
+    # An absurd stimulus is refused by its declared range (|Is| <= 1000 uA; issue #10 item 9).
+    with pytest.raises(InputError, match=r"stimulus_current = 1e\+308 uA is outside \[-1000, 1000\]"):
         hh.solve_cable(length=1.0, dx=0.05, dt=0.01, t_end=1.0, stimulus_current=1e308)
 
 
@@ -308,7 +313,9 @@ def test_solver_errors_from_a_run_name_the_step():
         (dict(tol=0.0), "tol"),
         (dict(max_iterations=0), "max_iterations"),
         (dict(max_iterations=2.5), "max_iterations"),
-        (dict(params=dict(C=1.0)), "HodgkinHuxleyParameters"),
+        (dict(params=dict(C=-1.0)), r"hh\.C = -1"),
+        (dict(params=dict(c1=1.0)), "c1"),
+        (dict(params=myoscale.Parameters("fhn")), "fhn"),
         (dict(progress=5), "progress"),
     ],
 )

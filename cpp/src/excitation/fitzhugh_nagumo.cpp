@@ -1,18 +1,19 @@
 // FitzHugh-Nagumo parameters, rest state, frozen roots, stability bounds and
-// the tridiagonal/eigenvalue kernels (SPEC.md §1.3).
+// the Neumann heat matrix and eigenvalue kernels (SPEC.md §1.3).
 #include "myoscale/excitation/fitzhugh_nagumo.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 #include <string>
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale::fhn {
+namespace myoscale::excitation {
 
-const StructTable<FhnParameters>& parameter_table() {
+const StructTable<FhnParameters>& fhn_parameter_table() {
     // The one declaration of the FHN parameters (SPEC.md §1.3); defaults are set S1.
     static const StructTable<FhnParameters> table = [] {
         const std::string src = "SPEC.md §1.3";
@@ -36,9 +37,9 @@ const StructTable<FhnParameters>& parameter_table() {
     return table;
 }
 
-FhnParameters parameter_set(const std::string& name) { return parameter_table().from_set(name); }
+FhnParameters fhn_parameter_set(const std::string& name) { return fhn_parameter_table().from_set(name); }
 
-void validate(const FhnParameters& p) { parameter_table().validate(p); }
+void validate(const FhnParameters& p) { fhn_parameter_table().validate(p); }
 
 // ------------------------------------------------------------------ roots
 
@@ -198,51 +199,14 @@ double btcs_min_eigenvalue(double c1, double dx, double dt, const double* fprime
 
 // ------------------------------------------------------------- tridiagonal
 
-void solve_tridiagonal(const double* sub, const double* diag, const double* sup, double* rhs, Index n) {
-    if (n < 1) return;
-    // Forward sweep stores the modified super-diagonal in a local buffer.
-    std::vector<double> cp(n);
-    double den = diag[0];
-    if (!(std::isfinite(den) && den != 0.0))
-        throw SolverError("tridiagonal solve: zero or non-finite pivot at row 0");
-    cp[0] = n > 1 ? sup[0] / den : 0.0;
-    rhs[0] /= den;
-    for (Index i = 1; i < n; ++i) {
-        den = diag[i] - sub[i] * cp[i - 1];
-        if (!(std::isfinite(den) && den != 0.0))
-            throw SolverError("tridiagonal solve: zero or non-finite pivot at row " + std::to_string(i));
-        cp[i] = i + 1 < n ? sup[i] / den : 0.0;
-        rhs[i] = (rhs[i] - sub[i] * rhs[i - 1]) / den;
-    }
-    for (Index i = n - 2; i >= 0; --i) rhs[i] -= cp[i] * rhs[i + 1];
-}
-
-NeumannHeatSolver::NeumannHeatSolver(Index n, double mu) : n_(n), mu_(mu) {
+TridiagonalFactor neumann_heat_factor(Index n, double mu) {
     require_at_least("number of nodes", n, 2);
     require_nonnegative("mu", mu);
-    cprime_.assign(n, 0.0);
-    inv_den_.assign(n, 0.0);
-    // Matrix I - mu Lap_N (dx^2 absorbed in mu): diag 1 + 2 mu, off -mu, end rows -2 mu.
-    auto sub = [&](Index i) { return i == n - 1 ? -2.0 * mu : -mu; };
-    auto sup = [&](Index i) { return i == 0 ? -2.0 * mu : -mu; };
-    double den = 1.0 + 2.0 * mu;
-    inv_den_[0] = 1.0 / den;
-    cprime_[0] = sup(0) / den;
-    for (Index i = 1; i < n; ++i) {
-        den = 1.0 + 2.0 * mu - sub(i) * cprime_[i - 1];
-        inv_den_[i] = 1.0 / den;
-        cprime_[i] = i + 1 < n ? sup(i) / den : 0.0;
-    }
+    // I - mu Lap_N (dx^2 absorbed in mu): diag 1 + 2 mu, off -mu, end rows -2 mu.
+    std::vector<double> sub(n, -mu), diag(n, 1.0 + 2.0 * mu), sup(n, -mu);
+    sup[0] = -2.0 * mu;
+    sub[n - 1] = -2.0 * mu;
+    return TridiagonalFactor(n, sub.data(), diag.data(), sup.data());
 }
 
-void NeumannHeatSolver::solve(double* rhs) const {
-    const Index n = n_;
-    rhs[0] *= inv_den_[0];
-    for (Index i = 1; i < n; ++i) {
-        const double s = i == n - 1 ? -2.0 * mu_ : -mu_;
-        rhs[i] = (rhs[i] - s * rhs[i - 1]) * inv_den_[i];
-    }
-    for (Index i = n - 2; i >= 0; --i) rhs[i] -= cprime_[i] * rhs[i + 1];
-}
-
-}  // namespace myoscale::fhn
+}  // namespace myoscale::excitation

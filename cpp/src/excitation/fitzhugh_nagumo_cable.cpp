@@ -9,10 +9,14 @@
 
 #include "myoscale/core/crossings.hpp"
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
+#include "myoscale/core/steps.hpp"
+#include "myoscale/core/tridiagonal.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/excitation/fitzhugh_nagumo.hpp"
 
-namespace myoscale::fhn {
+namespace myoscale::excitation {
 
 namespace {
 
@@ -125,7 +129,7 @@ Index fhn_ftcs_interior(const FhnParameters& p, double dt, double dx, const doub
     return -1;
 }
 
-int fhn_pc_step(const FhnParameters& p, double dt, double dx, const NeumannHeatSolver& heat, double* v,
+int fhn_pc_step(const FhnParameters& p, double dt, double dx, const TridiagonalFactor& heat, double* v,
                 double* w, Index n, const double* w_frozen, Index source_node, double source,
                 const ImplicitSettings& s, double* work) {
     check_line(n, "fhn_pc_step");
@@ -179,6 +183,7 @@ int fhn_btcs_newton_step(const FhnParameters& p, double dt, double dx, double* v
     double* diag = work + 2 * n;
     double* sup = work + 3 * n;
     double* rhs = work + 4 * n;
+    double* sweep = work + 5 * n;
     const bool frozen = w_frozen != nullptr;
     const double r = p.c1 / (dx * dx);
     const double mu = dt * r;
@@ -195,7 +200,7 @@ int fhn_btcs_newton_step(const FhnParameters& p, double dt, double dx, double* v
             rhs[m] = -(v[m] - vn[m] - dt * (neumann_laplacian(v, m, n, r) + fhn_reaction(p, v[m], wm) + src));
             diag[m] = 1.0 + 2.0 * mu - dt * fhn_reaction_dv(p, v[m]);
         }
-        solve_tridiagonal(sub, diag, sup, rhs, n);
+        thomas_solve(n, sub, diag, sup, rhs, rhs, sweep);
         double dv = 0.0;
         for (Index m = 0; m < n; ++m) {
             v[m] += rhs[m];
@@ -219,20 +224,42 @@ int fhn_btcs_newton_step(const FhnParameters& p, double dt, double dx, double* v
 
 // ---------------------------------------------------------------- driver
 
+namespace {
+
+/// The snapshot steps of the options, sorted and unique (InputError outside 0..N).
+std::vector<Index> snapshot_steps_of(const CableOptions& o, Index N) {
+    std::vector<Index> snaps;
+    snaps.reserve(o.snapshot_times.size());
+    for (double t : o.snapshot_times) {
+        const Index s = step_count(t, o.dt, "snapshot_times");
+        if (s > N)
+            throw InputError("snapshot_times must lie in [0, t_end = " + format_number(o.t_end) + "], got " +
+                             format_number(t));
+        snaps.push_back(s);
+    }
+    std::sort(snaps.begin(), snaps.end());
+    snaps.erase(std::unique(snaps.begin(), snaps.end()), snaps.end());
+    return snaps;
+}
+
+}  // namespace
+
 void validate(const FhnParameters& p, const CableOptions& o, Index n) {
     validate(p);
     require_positive("dx", o.dx);
     require_positive("dt", o.dt);
     require_at_least("number of nodes", n, 2);
-    require_at_least("n_steps", o.n_steps, 0);
-    require_at_least("stimulus steps", o.stim_steps, 0);
-    require_finite("stim_current", o.stim_current);
+    const Index N = step_count(o.t_end, o.dt, "t_end");
+    step_count(o.stimulus_duration, o.dt, "stimulus_duration");
+    require_finite("stimulus_current", o.stimulus_current);
+    if (!(std::abs(o.stimulus_current) <= kMaxFhnStimulus))
+        throw InputError("stimulus_current = " + format_number(o.stimulus_current) + " is outside [" +
+                         format_number(-kMaxFhnStimulus) + ", " + format_number(kMaxFhnStimulus) +
+                         "] (model units; the excited state is V ~ -2, a strong stimulus |Is| ~ 1e3)");
     if (o.frozen_w) require_finite("w_frozen", o.w_frozen);
     require_positive("tol", o.implicit.tol);
     require_at_least("max_iterations", o.implicit.max_iterations, 1);
-    for (Index s : o.snapshot_steps)
-        if (s < 0 || s > o.n_steps)
-            throw InputError("snapshot step " + std::to_string(s) + " is outside 0.." + std::to_string(o.n_steps));
+    snapshot_steps_of(o, N);
     for (Index q : o.probe_nodes)
         if (q < 0 || q >= n)
             throw InputError("probe node " + std::to_string(q) + " is outside 0.." + std::to_string(n - 1));
@@ -252,6 +279,15 @@ void validate(const FhnParameters& p, const CableOptions& o, Index n) {
     }
 }
 
+double cable_memory_bytes(const CableOptions& o, Index n) {
+    const double N = static_cast<double>(step_count(o.t_end, o.dt, "t_end"));
+    const double nodes = static_cast<double>(n), probes = static_cast<double>(o.probe_nodes.size());
+    const double snaps = static_cast<double>(o.snapshot_times.size());
+    // v, w, v', w', the result's finals, 6 n of implicit work and the heat factor (4 n).
+    const double state = 8.0 * nodes * (6.0 + (o.scheme == CableScheme::Ftcs ? 0.0 : 10.0));
+    return state + 16.0 * (N + 1.0) * probes + 16.0 * snaps * nodes + 4.0 * N;
+}
+
 CableResult solve_cable(const FhnParameters& p, const CableOptions& o, const VectorXd& v0, const VectorXd& w0,
                         const ProgressFn& progress) {
     const Index n = v0.size();
@@ -261,11 +297,16 @@ CableResult solve_cable(const FhnParameters& p, const CableOptions& o, const Vec
                          std::to_string(w0.size()));
     require_all_finite("v0", v0);
     if (!o.frozen_w) require_all_finite("w0", w0);
+    require_memory("FHN cable run (" + std::to_string(n) + " nodes, " +
+                       std::to_string(o.probe_nodes.size()) + " probes recorded every step)",
+                   cable_memory_bytes(o, n));
 
-    const Index N = o.n_steps;
+    CableResult res;
+    const Index N = res.n_steps = step_count(o.t_end, o.dt, "t_end");
+    res.stimulus_steps = step_count(o.stimulus_duration, o.dt, "stimulus_duration");
     const double* wf = o.frozen_w ? &o.w_frozen : nullptr;
     const double src_value =
-        o.stim_mode == StimulusMode::EndNode ? o.stim_current : 2.0 * p.c1 * o.stim_current / o.dx;
+        o.stimulus_mode == StimulusMode::EndNode ? o.stimulus_current : 2.0 * p.c1 * o.stimulus_current / o.dx;
 
     VectorXd v = v0, vnext(n), w, wnext;
     if (o.frozen_w) {
@@ -275,13 +316,12 @@ CableResult solve_cable(const FhnParameters& p, const CableOptions& o, const Vec
         wnext.resize(n);
     }
     std::vector<double> work;
-    if (o.scheme != CableScheme::Ftcs) work.assign(5 * n, 0.0);
-    const NeumannHeatSolver heat(n, o.scheme == CableScheme::PredictorCorrector ? p.c1 * o.dt / (o.dx * o.dx) : 0.0);
+    if (o.scheme != CableScheme::Ftcs) work.assign(6 * n, 0.0);
+    const TridiagonalFactor heat = o.scheme == CableScheme::PredictorCorrector
+                                       ? neumann_heat_factor(n, p.c1 * o.dt / (o.dx * o.dx))
+                                       : TridiagonalFactor();
 
-    CableResult res;
-    std::vector<Index> snaps = o.snapshot_steps;
-    std::sort(snaps.begin(), snaps.end());
-    snaps.erase(std::unique(snaps.begin(), snaps.end()), snaps.end());
+    const std::vector<Index> snaps = snapshot_steps_of(o, N);
     const Index nprobe = static_cast<Index>(o.probe_nodes.size());
     res.probe_v.resize(N + 1, nprobe);
     res.probe_w.resize(N + 1, nprobe);
@@ -305,7 +345,12 @@ CableResult solve_cable(const FhnParameters& p, const CableOptions& o, const Vec
 
     Index done = 0;
     for (Index step = 0; step < N; ++step) {
-        const bool on = step < o.stim_steps;  // evaluated at t_n (§0)
+        if (interrupt_requested()) {
+            clear_interrupt();
+            res.interrupted = true;
+            break;
+        }
+        const bool on = step < res.stimulus_steps;  // evaluated at t_n (§0)
         const Index sn = on ? 0 : -1;
         const double src = on ? src_value : 0.0;
         if (o.scheme == CableScheme::Ftcs) {
@@ -351,6 +396,38 @@ CableResult solve_cable(const FhnParameters& p, const CableOptions& o, const Vec
     return res;
 }
 
+FtcsAdvance fhn_ftcs_advance(const FhnParameters& p, double dt, double dx, double* v, double* w, Index n,
+                             Index n_steps, const double* w_frozen, double* scratch_v, double* scratch_w) {
+    validate(p);
+    require_positive("dt", dt);
+    require_positive("dx", dx);
+    require_at_least("n_steps", n_steps, 0);
+    check_line(n, "fhn_ftcs_advance");
+    const bool frozen = w_frozen != nullptr;
+    FtcsAdvance r;
+    double *a = v, *b = scratch_v, *aw = frozen ? nullptr : w, *bw = frozen ? nullptr : scratch_w;
+    for (Index s = 0; s < n_steps; ++s) {
+        if (interrupt_requested()) {
+            clear_interrupt();
+            r.interrupted = true;
+            break;
+        }
+        const Index bad = fhn_ftcs_step(p, dt, dx, a, aw, b, bw, n, w_frozen, -1, 0.0);
+        if (bad >= 0) {
+            r.bad_node = bad;
+            break;
+        }
+        r.steps_done = s + 1;
+        std::swap(a, b);
+        std::swap(aw, bw);
+    }
+    if (a != v) {
+        std::copy(a, a + n, v);
+        if (!frozen) std::copy(aw, aw + n, w);
+    }
+    return r;
+}
+
 double front_position(const double* v, Index n, double dx, double level) {
     require_positive("dx", dx);
     std::vector<double> x(n);
@@ -363,4 +440,4 @@ double front_position(const double* v, Index n, double dx, double level) {
     return ev.empty() ? NAN : ev.back();
 }
 
-}  // namespace myoscale::fhn
+}  // namespace myoscale::excitation

@@ -6,10 +6,12 @@
 #include <string>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/excitation/fitzhugh_nagumo.hpp"
 
-namespace myoscale::fhn {
+namespace myoscale::excitation {
 
 namespace {
 
@@ -31,6 +33,10 @@ void validate(const OdeSettings& s) {
 
 }  // namespace
 
+double reaction_memory_bytes(double t_end, const OdeSettings& s) {
+    return 24.0 * (t_end / s.max_step + 1.0);
+}
+
 ReactionTrajectory fhn_reaction_only(const FhnParameters& p, double v0, double w0, double t_end,
                                      const OdeSettings& s) {
     validate(p);
@@ -38,6 +44,8 @@ ReactionTrajectory fhn_reaction_only(const FhnParameters& p, double v0, double w
     require_finite("v0", v0);
     require_finite("w0", w0);
     require_positive("t_end", t_end);
+    require_memory("FHN reaction-only trajectory to t_end = " + format_number(t_end) + " (at least t_end/max_step steps)",
+                   reaction_memory_bytes(t_end, s));
     // Dormand-Prince 5(4) tableau (FSAL); b = 5th-order weights, e = b - b*.
     static const double c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9;
     static const double a21 = 1.0 / 5;
@@ -61,6 +69,11 @@ ReactionTrajectory fhn_reaction_only(const FhnParameters& p, double v0, double w
     tr.min_v = y[0];
     f(y, k1);
     for (long step = 0; t < t_end; ++step) {
+        if (interrupt_requested()) {
+            clear_interrupt();
+            tr.interrupted = true;
+            break;
+        }
         if (step >= s.max_steps)
             throw SolverError("reaction-only FHN: exceeded max_steps = " + std::to_string(s.max_steps));
         h = std::min({h, s.max_step, t_end - t});
@@ -113,7 +126,11 @@ double fhn_firing_threshold(const FhnParameters& p, double w0, double v_fires, d
     require_finite("v_silent", v_silent);
     require_positive("tol", tol);
     require_finite("fire_level", fire_level);
-    auto fires = [&](double v) { return fhn_reaction_only(p, v, w0, t_end, s).min_v < fire_level; };
+    auto fires = [&](double v) {
+        const ReactionTrajectory tr = fhn_reaction_only(p, v, w0, t_end, s);
+        if (tr.interrupted) throw Interrupted("interrupted during the FHN firing-threshold bisection");
+        return tr.min_v < fire_level;
+    };
     if (!fires(v_fires))
         throw InputError("firing_threshold: the bracket end v_fires = " + format_number(v_fires) + " does not fire");
     if (fires(v_silent))
@@ -126,4 +143,4 @@ double fhn_firing_threshold(const FhnParameters& p, double w0, double v_fires, d
     return 0.5 * (lo + hi);
 }
 
-}  // namespace myoscale::fhn
+}  // namespace myoscale::excitation

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/tridiagonal.hpp"
 #include "myoscale/core/validate.hpp"
 
 // The gate/assembly pass (update_gates_and_assemble) is the cable's hot loop
@@ -23,26 +24,43 @@
 #define MYOSCALE_SIMD_CLONES
 #endif
 
-namespace myoscale::hh {
+namespace myoscale::excitation {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 }
 
-void validate(const HodgkinHuxleyParameters& p) {
-    require_positive("C", p.C);
-    require_finite("E_Na", p.E_Na);
-    require_finite("E_K", p.E_K);
-    require_finite("E_L", p.E_L);
-    require_nonnegative("g_Na", p.g_Na);
-    require_nonnegative("g_K", p.g_K);
-    require_nonnegative("g_L", p.g_L);
-    require_positive("a", p.a);
-    require_positive("R", p.R);
-    require_positive("cable_unit_factor", p.cable_unit_factor);
+const StructTable<HhParameters>& hh_parameter_table() {
+    // The one declaration of the HH parameters (SPEC.md §1.2 table, dissertation §4.2).
+    static const StructTable<HhParameters> table = [] {
+        const std::string src = "SPEC.md §1.2 (dissertation §4.2)";
+        StructTable<HhParameters> t("hh", "Hodgkin-Huxley cable; V in mV relative to rest", src);
+        t.add(&HhParameters::C, "C", "uF/cm^2", "membrane capacitance", src, greater_than(0.0))
+            .add(&HhParameters::E_Na, "E_Na", "mV", "sodium reversal potential (rest = 0)", src)
+            .add(&HhParameters::E_K, "E_K", "mV", "potassium reversal potential", src)
+            .add(&HhParameters::E_L, "E_L", "mV",
+                 "leak reversal potential as printed (10.5989 gives zero resting current)", src)
+            .add(&HhParameters::g_Na, "g_Na", "mS/cm^2", "maximal sodium conductance", src, at_least(0.0))
+            .add(&HhParameters::g_K, "g_K", "mS/cm^2", "maximal potassium conductance", src, at_least(0.0))
+            .add(&HhParameters::g_L, "g_L", "mS/cm^2", "leak conductance", src, at_least(0.0))
+            .add(&HhParameters::a, "a", "cm", "fibre radius", src, greater_than(0.0))
+            .add(&HhParameters::R, "R", "ohm cm", "specific axial resistance as printed", src, greater_than(0.0))
+            .add(&HhParameters::cable_unit_factor, "cable_unit_factor", "1",
+                 "u in kappa = u a/(2R): 1 reads R in kOhm cm (travelling wave), 1000 in Ohm cm",
+                 "SPEC.md §1.2 [A]", greater_than(0.0))
+            .with_set("printed", "the §1.2 table as printed (HH-1)", "SPEC.md §1.2", {})
+            .with_set("literal_ohm_cm", "R read literally in Ohm cm, u = 1000 (HH-2: no wave)", "SPEC.md §1.2 HH-2",
+                      {{"cable_unit_factor", 1000.0}})
+            .with_set("zero_rest_current", "E_L = 10.5989 mV, zero resting current", "SPEC.md §1.2",
+                      {{"E_L", kZeroRestE_L}});
+        return t;
+    }();
+    return table;
 }
 
-double cable_kappa(const HodgkinHuxleyParameters& p) { return p.cable_unit_factor * p.a / (2.0 * p.R); }
+void validate(const HhParameters& p) { hh_parameter_table().validate(p); }
+
+double cable_kappa(const HhParameters& p) { return p.cable_unit_factor * p.a / (2.0 * p.R); }
 
 // --- rates ---------------------------------------------------------------------
 
@@ -146,86 +164,19 @@ Gates gate_equilibrium(double V) {
             r.alpha_h / (r.alpha_h + r.beta_h)};
 }
 
-double ionic_current(const HodgkinHuxleyParameters& p, double V, const Gates& g) {
+double ionic_current(const HhParameters& p, double V, const Gates& g) {
     const double n2 = g.n * g.n;
     return p.g_Na * g.m * g.m * g.m * g.h * (V - p.E_Na) + p.g_K * n2 * n2 * (V - p.E_K) + p.g_L * (V - p.E_L);
 }
 
 // --- Thomas ----------------------------------------------------------------------
 
-namespace {
-
-[[noreturn]] void throw_bad_pivot(double pivot, Index i) {
-    throw NumericalError("thomas_solve: zero or non-finite pivot (" + format_number(pivot) + ") at row " +
-                         std::to_string(i) + "; the matrix is not diagonally dominant");
-}
-
-inline void check_pivot(double pivot, Index i) {
-    if (!(std::isfinite(pivot) && pivot != 0.0)) throw_bad_pivot(pivot, i);
-}
-
-// The textbook sweep, for the smallest systems.
-void thomas_one_sided(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
-                      double* x, double* work) {
-    check_pivot(diag[0], 0);
-    work[0] = n > 1 ? sup[0] / diag[0] : 0.0;
-    x[0] = rhs[0] / diag[0];
-    for (Index i = 1; i < n; ++i) {
-        const double denom = diag[i] - sub[i] * work[i - 1];
-        check_pivot(denom, i);
-        work[i] = i + 1 < n ? sup[i] / denom : 0.0;
-        x[i] = (rhs[i] - sub[i] * x[i - 1]) / denom;  // reads rhs[i] before writing x[i]: aliasing is safe
-    }
-    for (Index i = n - 2; i >= 0; --i) x[i] -= work[i] * x[i + 1];
-}
-
-}  // namespace
-
-void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
-                  double* x, double* work) {
-    if (n < 1) throw InputError("thomas_solve: system size must be >= 1, got " + std::to_string(n));
-    if (n < 4) return thomas_one_sided(n, sub, diag, sup, rhs, x, work);
-    // Twisted (two-sided) elimination: one sweep down from row 0 and one up
-    // from row n-1 meet at the middle row p. The two recurrences are
-    // independent, so interleaving them halves the division-latency chain
-    // that bounds the one-sided sweep; the operation count is the same.
-    //   top rows i < p:     x_i = g_i - w_i x_{i+1}   (g in x, w in work)
-    //   bottom rows i > p:  x_i = h_i - u_i x_{i-1}   (h in x, u in work)
-    const Index p = n / 2, last = n - 1, n_bottom = n - 1 - p;  // n_bottom <= p
-    check_pivot(diag[0], 0);
-    check_pivot(diag[last], last);
-    work[0] = sup[0] / diag[0];
-    x[0] = rhs[0] / diag[0];
-    work[last] = sub[last] / diag[last];
-    x[last] = rhs[last] / diag[last];
-    for (Index t = 1; t < p; ++t) {
-        const double den = diag[t] - sub[t] * work[t - 1];
-        check_pivot(den, t);
-        work[t] = sup[t] / den;
-        x[t] = (rhs[t] - sub[t] * x[t - 1]) / den;
-        if (t < n_bottom) {
-            const Index j = last - t;
-            const double den2 = diag[j] - sup[j] * work[j + 1];
-            check_pivot(den2, j);
-            work[j] = sub[j] / den2;
-            x[j] = (rhs[j] - sup[j] * x[j + 1]) / den2;
-        }
-    }
-    const double den = diag[p] - sub[p] * work[p - 1] - sup[p] * work[p + 1];
-    check_pivot(den, p);
-    x[p] = (rhs[p] - sub[p] * x[p - 1] - sup[p] * x[p + 1]) / den;
-    for (Index t = 1; t <= p; ++t) {
-        x[p - t] -= work[p - t] * x[p - t + 1];
-        if (t <= n_bottom) x[p + t] -= work[p + t] * x[p + t - 1];
-    }
-}
-
 // --- cable -----------------------------------------------------------------------
 
-CableState resting_state(Index nodes) {
+HhCableState resting_state(Index nodes) {
     require_at_least("nodes", nodes, 1);
     const Gates g = gate_equilibrium(0.0);
-    CableState s;
+    HhCableState s;
     s.V = VectorXd::Zero(nodes);
     s.n = VectorXd::Constant(nodes, g.n);
     s.m = VectorXd::Constant(nodes, g.m);
@@ -324,7 +275,7 @@ __attribute__((noinline)) MYOSCALE_SIMD_CLONES void update_gates_and_assemble(
 
 }  // namespace
 
-int cable_step(CableState& s, const HodgkinHuxleyParameters& p, double dx, double dt, double source_current,
+int cable_step(HhCableState& s, const HhParameters& p, double dx, double dt, double source_current,
                const IterationControl& ctl, StepWorkspace& w, long step_index) {
     const Index N = s.V.size();
     if (N < 2) throw InputError("cable_step: the cable needs at least 2 nodes, got " + std::to_string(N));
@@ -386,4 +337,4 @@ int cable_step(CableState& s, const HodgkinHuxleyParameters& p, double dx, doubl
                       format_number(ctl.tol) + " mV); reduce dt or raise max_iterations");
 }
 
-}  // namespace myoscale::hh
+}  // namespace myoscale::excitation

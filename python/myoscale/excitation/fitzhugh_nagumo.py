@@ -11,8 +11,11 @@ V_{-1} = V_1, V_{M+1} = V_{M-1} (§0). A run to T takes N = round(T/dt) steps;
 a stimulus "on for 0 <= t < Ts" is on for the steps n < round(Ts/dt) and is
 evaluated at t_n, also in implicit steps (§0).
 
-The numerics are in C++ (``myoscale._core.fhn_*``); this module validates
-arguments, supplies defaults and wraps results in dataclasses.
+The numerics are in C++ (``myoscale._core.fhn_*``); this module checks types
+and shapes, builds one ``_core.CableOptions`` per run and wraps results in
+dataclasses. Parameters (``params``) are a set name (``"S1"``, ``"S2"``,
+``"S3"``), a ``myoscale.Parameters("fhn", ...)``, a mapping, or
+``FhnParameters``; their defaults, units and ranges live in the C++ table.
 
 Schemes of :func:`solve_cable`:
 
@@ -27,20 +30,19 @@ Schemes of :func:`solve_cable`:
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from typing import Dict, Optional, Sequence, Tuple, Union
+from typing import Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .. import _core
 from .. import _validate as v
-from ..errors import InputError
+from ..errors import InputError, interrupted
 from ..signals import detect_crossings, first_crossing
+from ._parameters import bound_parameters, flag
 
 __all__ = [
     "FhnParameters",
-    "PARAMETER_SETS",
     "parameter_set",
     "reaction",
     "reaction_derivative",
@@ -59,104 +61,73 @@ __all__ = [
     "ReactionResult",
     "firing_threshold",
     "SCHEMES",
-    "STIM_MODES",
+    "STIMULUS_MODES",
 ]
 
 SCHEMES = ("ftcs", "pc", "btcs")
-STIM_MODES = ("end_node", "node_source")
+STIMULUS_MODES = ("end_node", "node_source")
 
 #: Default V range over which max|f'| is taken for the FTCS bound: the range
 #: of the travelling wave, V in [-2, 1.2] (SPEC §1.3 (a): f' in [-3, 1] for S1).
 DEFAULT_BOUND_V_RANGE = (-2.0, 1.2)
 
+#: c1..c5, a, b of SPEC §1.3 (the bound C++ struct; ``FhnParameters(c5=10)``,
+#: ``FhnParameters.named_set("S1")``, ``.as_dict()``).
+FhnParameters = _core.FhnParameters
 
-@dataclass(frozen=True)
-class FhnParameters:
-    """c1..c5, a, b of SPEC §1.3 (all dimensionless, model units).
-
-    c1 is the diffusion coefficient (length^2/time), c2..c4 are rates
-    (1/time), c5 the recovery time scale (time).
-    """
-
-    c1: float
-    c2: float
-    c3: float
-    c4: float
-    c5: float
-    a: float = 0.7
-    b: float = 0.8
-    name: str = "custom"
-    source: str = ""
-
-    def as_tuple(self) -> Tuple[float, ...]:
-        return (self.c1, self.c2, self.c3, self.c4, self.c5, self.a, self.b)
-
-
-def _make_set(name: str, source: str) -> FhnParameters:
-    c = _core.fhn_parameter_set(name)
-    return FhnParameters(*c, name=name, source=source)
-
-
-#: The parameter sets of SPEC §1.3, by name.
-PARAMETER_SETS: Dict[str, FhnParameters] = {
-    "S1": _make_set("S1", "SPEC.md §1.3 set S1 (dissertation §4.3, §4.4 cable, §8.1 tree, §8.2-8.3): "
-                          "c1 = c2 = c3 = c4 = 1, c5 = 12.5"),
-    "S2": _make_set("S2", "SPEC.md §1.3 set S2 (dissertation §4.4 phase plane; FitzHugh's BVP model): "
-                          "c1..c5 = 3"),
-    "S3": _make_set("S3", "SPEC.md §1.3 set S3 (dissertation §8.5 [R]; S1 sped up tenfold, t in ms): "
-                          "c1 = c2 = c3 = c4 = 10, c5 = 1.25"),
-}
-
-ParamsLike = Union[str, FhnParameters]
+ParamsLike = object  # a set name, myoscale.Parameters("fhn", ...), a mapping or FhnParameters
 
 
 def parameter_set(name: str) -> FhnParameters:
     """The named set ``"S1"``, ``"S2"`` or ``"S3"`` (SPEC §1.3)."""
-    v.choice("parameter set", name, tuple(PARAMETER_SETS))
-    return PARAMETER_SETS[name]
+    if not isinstance(name, str):
+        raise InputError(f"parameter set name must be a string, got {type(name).__name__} {name!r}")
+    return FhnParameters.named_set(name)
 
 
-def _params(params: ParamsLike) -> FhnParameters:
-    if isinstance(params, str):
-        return parameter_set(params)
-    if not isinstance(params, FhnParameters):
-        raise InputError(f"params must be a parameter-set name or FhnParameters, got {type(params).__name__}")
-    for k in ("c1", "c2", "c3", "c4", "c5", "a", "b"):
-        v.finite(k, getattr(params, k))
-    return params
+def _params(params) -> FhnParameters:
+    return bound_parameters(FhnParameters, params)
+
+
+def _broadcast(**arrays) -> Tuple[np.ndarray, ...]:
+    vals = {k: v.array(k, a) for k, a in arrays.items()}
+    try:
+        np.broadcast_shapes(*(a.shape for a in vals.values()))
+    except ValueError:
+        shapes = ", ".join(f"{k} {a.shape}" for k, a in vals.items())
+        raise InputError(f"{' and '.join(vals)} must have one shape (or broadcast), got {shapes}") from None
+    return tuple(vals.values())
 
 
 def reaction(v_, w, params: ParamsLike = "S1") -> np.ndarray:
     """f(V, W) = c2 V - c3 V^3/3 + c4 W (elementwise; NumPy, for plotting and checks)."""
     p = _params(params)
-    V = np.asarray(v_, dtype=float)
-    return p.c2 * V - p.c3 * V ** 3 / 3.0 + p.c4 * np.asarray(w, dtype=float)
+    V, W = _broadcast(v=v_, w=w)
+    return p.c2 * V - p.c3 * V ** 3 / 3.0 + p.c4 * W
 
 
 def reaction_derivative(v_, params: ParamsLike = "S1") -> np.ndarray:
     """df/dV = c2 - c3 V^2 (elementwise)."""
     p = _params(params)
-    V = np.asarray(v_, dtype=float)
+    V = v.array("v", v_)
     return p.c2 - p.c3 * V * V
 
 
 def rest_state(params: ParamsLike = "S1") -> Tuple[float, float]:
     """(V_R, W_R) with f = g = 0: the real root of the cubic (SPEC §1.3; FHN-R)."""
-    return tuple(_core.fhn_rest_state(_params(params).as_tuple()))
-
-
+    return tuple(_core.fhn_rest_state(_params(params)))
 def frozen_roots(params: ParamsLike = "S1", w_frozen: Optional[float] = None) -> np.ndarray:
     """Roots V1 < V2 < V3 of f(V, w_frozen) = 0 (eq 4.33); w_frozen defaults to W_R (FHN-C)."""
     p = _params(params)
     w = rest_state(p)[1] if w_frozen is None else v.finite("w_frozen", w_frozen)
-    return np.array(_core.fhn_frozen_roots(p.as_tuple(), w))
+    return np.array(_core.fhn_frozen_roots(p, w))
 
 
 def front_speed_frozen(params: ParamsLike = "S1", w_frozen: Optional[float] = None) -> float:
     """Frozen-W front speed sqrt(c1 c3/6)|V1 + V3 - 2 V2| (eq 4.34), length/time (FHN-C)."""
     p = _params(params)
     w = rest_state(p)[1] if w_frozen is None else v.finite("w_frozen", w_frozen)
-    return float(_core.fhn_front_speed_frozen(p.as_tuple(), w))
+    return float(_core.fhn_front_speed_frozen(p, w))
 
 
 def heat_equation_dt(dx: float, params: ParamsLike = "S1") -> float:
@@ -178,7 +149,7 @@ def _v_range(v_range) -> Tuple[float, float]:
 def max_abs_reaction_derivative(params: ParamsLike = "S1", v_range=DEFAULT_BOUND_V_RANGE) -> float:
     """max |c2 - c3 V^2| over V in v_range (exact; 3 for S1 on [-2, 1.2])."""
     lo, hi = _v_range(v_range)
-    return float(_core.fhn_max_abs_reaction_derivative(_params(params).as_tuple(), lo, hi))
+    return float(_core.fhn_max_abs_reaction_derivative(_params(params), lo, hi))
 
 
 def ftcs_stability_bound(dx: float, params: ParamsLike = "S1", v_range=DEFAULT_BOUND_V_RANGE) -> float:
@@ -232,6 +203,8 @@ class CableResult:
     * ``iterations``: corrector / Newton iterations per step (zeros for FTCS).
     * ``diverged_at_step``: with ``allow_unstable=True``, the first step k whose
       state t_k was non-finite (the results stop at t_{k-1}); otherwise None.
+    * ``steps_done`` < ``n_steps`` if the run stopped early (divergence,
+      ``progress`` returning False, or an interrupt: then ``interrupted``).
     """
 
     scheme: str
@@ -254,6 +227,7 @@ class CableResult:
     v_final: np.ndarray
     w_final: np.ndarray
     frozen_w: bool
+    interrupted: bool = False
     settings: dict = field(default_factory=dict)
 
     def snapshot(self, time: float) -> np.ndarray:
@@ -284,9 +258,10 @@ class CableResult:
         return np.atleast_1d(first_crossing(self.t, self.probe_v, level=v.finite("level", level), direction="down"))
 
 
-def _steps(time: float, dt: float) -> int:
-    """Step count of SPEC §0: N = round(T/dt)."""
-    return int(round(time / dt))
+def _progress(progress):
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be callable (done, total) -> bool or None, got {type(progress).__name__}")
+    return progress
 
 
 def solve_cable(
@@ -301,9 +276,9 @@ def solve_cable(
     w0=None,
     frozen_w: bool = False,
     w_frozen: Optional[float] = None,
-    stim_current: float = 0.0,
-    stim_duration: float = 0.0,
-    stim_mode: str = "end_node",
+    stimulus_current: float = 0.0,
+    stimulus_duration: float = 0.0,
+    stimulus_mode: str = "end_node",
     snapshot_times: Sequence[float] = (),
     probe_x: Optional[Sequence[float]] = None,
     probe_nodes: Optional[Sequence[int]] = None,
@@ -311,16 +286,18 @@ def solve_cable(
     max_iterations: Optional[int] = None,
     allow_unstable: bool = False,
     stability_v_range=DEFAULT_BOUND_V_RANGE,
+    progress: Optional[Callable[[int, int], Optional[bool]]] = None,
 ) -> CableResult:
     """FitzHugh-Nagumo cable on [0, length] with zero-flux ends (SPEC §1.3).
 
     Grid x_m = m dx, m = 0..M with M = length/dx (must be an integer to 1e-9).
     ``v0``/``w0``: scalars or arrays of M+1 nodes (default: the rest state).
     ``frozen_w``: W == ``w_frozen`` (default W_R; eq 4.33) and no W equation.
-    Stimulus ``stim_current`` (Is; negative excites) at node 0 for the steps
-    n < round(stim_duration/dt), evaluated at t_n; ``stim_mode="end_node"``
-    (default, [A]) adds Is to node 0's equation, dV0/dt = c1(2V1 - 2V0)/dx^2 + f + Is;
-    ``"node_source"`` is the rejected ghost-flux form dV/dx(0) = -Is (source 2 c1 Is/dx).
+    Stimulus ``stimulus_current`` (Is; negative excites; |Is| <= 1e6) at node 0
+    for the steps n < round(stimulus_duration/dt), evaluated at t_n;
+    ``stimulus_mode="end_node"`` (default, [A]) adds Is to node 0's equation,
+    dV0/dt = c1(2V1 - 2V0)/dx^2 + f + Is; ``"node_source"`` is the rejected
+    ghost-flux form dV/dx(0) = -Is (source 2 c1 Is/dx).
     Snapshots are taken at the steps round(t/dt) of ``snapshot_times``; probe
     histories at every step at ``probe_x`` (nearest node) or ``probe_nodes``.
     ``tol``/``max_iterations`` control the PC corrector and Newton
@@ -328,58 +305,72 @@ def solve_cable(
     FTCS above ftcs_stability_bound(dx, params, stability_v_range) raises
     StabilityError unless ``allow_unstable``; then a run that turns non-finite
     stops and reports ``diverged_at_step``. Without it a non-finite state raises
-    NumericalError naming step and node.
+    NumericalError naming step and node. ``progress(done, total)`` is called
+    every 256 steps; returning False stops the run early (``steps_done`` says
+    where). Ctrl-C raises :class:`myoscale.Interrupted` whose ``.result`` is
+    the CableResult up to the last complete step. Runs whose arrays exceed the
+    memory budget are refused (MemoryBudgetError) before anything is allocated.
     """
     p = _params(params)
     scheme = v.choice("scheme", scheme, SCHEMES)
-    stim_mode = v.choice("stim_mode", stim_mode, STIM_MODES)
+    stimulus_mode = v.choice("stimulus_mode", stimulus_mode, STIMULUS_MODES)
     length = v.positive("length", length)
     dx = v.positive("dx", dx)
     dt = v.positive("dt", dt)
     t_end = v.nonnegative("t_end", t_end)
     M = length / dx
+    if not M < 9e15:
+        raise InputError(f"length/dx = {M:.3g} nodes is more than any cable can have")
     if abs(M - round(M)) > 1e-9 * max(1.0, M) or round(M) < 1:
         raise InputError(f"length/dx must be a positive integer (nodes at x = m dx), got {length}/{dx} = {M}")
     n = int(round(M)) + 1
-    x = np.arange(n) * dx
-    vr, wr = rest_state(p)
-    V0 = _nodal("v0", vr if v0 is None else v0, n)
-    wf = wr if w_frozen is None else v.finite("w_frozen", w_frozen)
-    W0 = np.zeros(0) if frozen_w else _nodal("w0", wr if w0 is None else w0, n)
-    stim_current = v.finite("stim_current", stim_current)
-    stim_duration = v.nonnegative("stim_duration", stim_duration)
-    n_steps = _steps(t_end, dt)
-    stim_steps = _steps(stim_duration, dt)
-    snap_t = v.array("snapshot_times", np.atleast_1d(np.asarray(snapshot_times, dtype=float)), ndim=1)
-    if np.any(snap_t < 0) or np.any(snap_t > t_end + 0.5 * dt):
-        raise InputError(f"snapshot_times must lie in [0, t_end = {t_end}], got {snap_t.tolist()}")
-    snap_steps = np.unique(np.rint(snap_t / dt).astype(np.int64))
-    nodes = _probe_nodes(probe_x, probe_nodes, n, dx, length)
+    v.memory(f"FHN cable of {n} nodes (length/dx = {M:.6g}), its state and grid", 8.0 * 6 * n)
+    frozen_w = flag("frozen_w", frozen_w)
+    allow_unstable = flag("allow_unstable", allow_unstable)
+    stimulus_current = v.finite("stimulus_current", stimulus_current)
+    stimulus_duration = v.nonnegative("stimulus_duration", stimulus_duration)
+    snap_t = v.array("snapshot_times", np.atleast_1d(snapshot_times), ndim=1)
     if max_iterations is None:
         max_iterations = 50 if scheme == "pc" else 20
     max_iterations = v.positive_int("max_iterations", max_iterations)
     tol = v.positive("tol", tol)
     lo, hi = _v_range(stability_v_range)
-    r = _core.fhn_solve_cable(p.as_tuple(), scheme, dx, dt, n_steps, bool(frozen_w), wf, stim_current,
-                              stim_steps, stim_mode, tol, max_iterations, bool(allow_unstable), lo, hi,
-                              snap_steps, nodes, V0, W0)
+    nodes = _probe_nodes(probe_x, probe_nodes, n, dx, length)
+    vr, wr = rest_state(p)
+    wf = wr if w_frozen is None else v.finite("w_frozen", w_frozen)
+    opts = _core.CableOptions(
+        scheme=scheme, dx=dx, dt=dt, t_end=t_end, frozen_w=frozen_w, w_frozen=wf,
+        stimulus_current=stimulus_current, stimulus_duration=stimulus_duration, stimulus_mode=stimulus_mode,
+        implicit=_core.ImplicitSettings(tol=tol, max_iterations=max_iterations), allow_unstable=allow_unstable,
+        bound_v_lo=lo, bound_v_hi=hi, snapshot_times=snap_t.tolist(), probe_nodes=nodes.tolist())
+    v.memory(f"FHN cable run ({n} nodes, {nodes.size} probes recorded every step)",
+             _core.fhn_cable_memory_bytes(opts, n))
+    x = np.arange(n) * dx
+    V0 = _nodal("v0", vr if v0 is None else v0, n)
+    W0 = np.zeros(0) if frozen_w else _nodal("w0", wr if w0 is None else w0, n)
+    r = _core.fhn_solve_cable(params=p, options=opts, v0=V0, w0=W0, progress=_progress(progress))
     done = int(r["steps_done"])
     div = int(r["diverged_at_step"])
-    return CableResult(
+    res = CableResult(
         scheme=scheme, params=p, dx=dx, dt=dt, x=x, t=np.arange(done + 1) * dt,
         snapshot_times=r["snapshot_steps"] * dt, snapshots_v=r["snapshots_v"], snapshots_w=r["snapshots_w"],
         probe_nodes=nodes, probe_x=nodes * dx, probe_v=r["probe_v"], probe_w=r["probe_w"],
-        iterations=r["iterations"], steps_done=done, n_steps=n_steps, diverged_at_step=None if div < 0 else div,
-        v_final=r["v_final"], w_final=r["w_final"], frozen_w=bool(frozen_w),
-        settings=dict(length=length, t_end=t_end, stim_current=stim_current, stim_duration=stim_duration,
-                      stim_steps=stim_steps, stim_mode=stim_mode, w_frozen=wf if frozen_w else None, tol=tol,
-                      max_iterations=max_iterations, allow_unstable=bool(allow_unstable),
-                      stability_v_range=(lo, hi)),
+        iterations=r["iterations"], steps_done=done, n_steps=int(r["n_steps"]),
+        diverged_at_step=None if div < 0 else div, v_final=r["v_final"], w_final=r["w_final"],
+        frozen_w=frozen_w, interrupted=bool(r["interrupted"]),
+        settings=dict(length=length, t_end=t_end, stimulus_current=stimulus_current,
+                      stimulus_duration=stimulus_duration, stimulus_steps=int(r["stimulus_steps"]),
+                      stimulus_mode=stimulus_mode, w_frozen=wf if frozen_w else None, tol=tol,
+                      max_iterations=max_iterations, allow_unstable=allow_unstable, stability_v_range=(lo, hi)),
     )
+    if res.interrupted:
+        raise interrupted(f"FHN cable ({scheme}) interrupted at t = {done * dt:g} (step {done} of {res.n_steps}); "
+                          ".result holds the last complete state", result=res)
+    return res
 
 
 def _nodal(name: str, value, n: int) -> np.ndarray:
-    if np.ndim(value) == 0:
+    if np.ndim(value) == 0 and not isinstance(value, np.ndarray):
         return np.full(n, v.finite(name, value))
     return v.array(name, value, shape=(n,))
 
@@ -412,6 +403,7 @@ class ReactionResult:
     min_v: float
     rejected_steps: int
     fire_level: float = 0.0
+    interrupted: bool = False
 
     @property
     def fires(self) -> bool:
@@ -419,8 +411,10 @@ class ReactionResult:
         return bool(self.min_v < self.fire_level)
 
 
-def _ode_args(rtol, atol, max_step):
-    return v.positive("rtol", rtol), v.positive("atol", atol), v.in_range("max_step", max_step, 1e-12, 0.01)
+def _ode_settings(rtol, atol, max_step):
+    return _core.OdeSettings(rtol=v.positive("rtol", rtol), atol=v.positive("atol", atol),
+                             max_step=v.in_range("max_step", max_step, 1e-12, 0.01),
+                             first_step=min(1e-3, float(max_step)))
 
 
 def reaction_only(
@@ -435,13 +429,19 @@ def reaction_only(
     """Reaction-only FHN (no diffusion) from (v0, w0 = W_R) to t_end, Dormand-Prince 5(4).
 
     A Dirac stimulus Is delta(t) is the initial shift v0 = V_R + Is (§1.3, eq 4.54).
-    ``max_step`` <= 0.01 as SPEC requires.
+    ``max_step`` <= 0.01 as SPEC requires. Ctrl-C raises myoscale.Interrupted
+    with the trajectory so far in ``.result``.
     """
     p = _params(params)
     w = rest_state(p)[1] if w0 is None else v.finite("w0", w0)
-    d = _core.fhn_reaction_only(p.as_tuple(), v.finite("v0", v0), w, v.positive("t_end", t_end),
-                                *_ode_args(rtol, atol, max_step))
-    return ReactionResult(t=d["t"], v=d["v"], w=d["w"], min_v=float(d["min_v"]), rejected_steps=int(d["rejected"]))
+    d = _core.fhn_reaction_only(params=p, v0=v.finite("v0", v0), w0=w, t_end=v.positive("t_end", t_end),
+                                settings=_ode_settings(rtol, atol, max_step))
+    res = ReactionResult(t=d["t"], v=d["v"], w=d["w"], min_v=float(d["min_v"]), rejected_steps=int(d["rejected"]),
+                         interrupted=bool(d["interrupted"]))
+    if res.interrupted:
+        raise interrupted(f"FHN reaction-only run interrupted at t = {res.t[-1]:g}; .result holds the trajectory "
+                          "so far", result=res)
+    return res
 
 
 def firing_threshold(
@@ -459,6 +459,7 @@ def firing_threshold(
     (bisection to ``tol``; fires <=> min V < 0 on [0, t_end]). FHN-PP: 0.6023 for S2."""
     p = _params(params)
     w = rest_state(p)[1] if w0 is None else v.finite("w0", w0)
-    return float(_core.fhn_firing_threshold(p.as_tuple(), w, v.finite("v_fires", v_fires),
-                                            v.finite("v_silent", v_silent), v.positive("t_end", t_end),
-                                            v.positive("tol", tol), 0.0, *_ode_args(rtol, atol, max_step)))
+    return float(_core.fhn_firing_threshold(params=p, w0=w, v_fires=v.finite("v_fires", v_fires),
+                                            v_silent=v.finite("v_silent", v_silent),
+                                            t_end=v.positive("t_end", t_end), tol=v.positive("tol", tol),
+                                            fire_level=0.0, settings=_ode_settings(rtol, atol, max_step)))

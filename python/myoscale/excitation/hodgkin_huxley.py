@@ -23,96 +23,34 @@ Example (HH-1 (a))::
 """
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
-from typing import Callable, Dict, NamedTuple, Optional, Tuple
+from dataclasses import dataclass
+from typing import Callable, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from .. import _core
 from .. import _validate as v
-from ..errors import InputError
+from ..errors import InputError, interrupted
+from ._parameters import bound_parameters
 
 #: Leak reversal potential (mV) that gives zero resting current; §4.2 prints 10.5898.
 ZERO_REST_E_L: float = _core.hh_zero_rest_E_L()
 
-_SOURCE = "SPEC.md §1.2 (dissertation §4.2)"
+#: Membrane and cable parameters of the HH cable (SPEC.md §1.2 table), the
+#: bound C++ struct: C (uF/cm^2), E_Na, E_K, E_L (mV relative to rest), g_Na,
+#: g_K, g_L (mS/cm^2), a (cm), R ("ohm cm" as printed) and cable_unit_factor u
+#: in kappa = u a/(2R) (``.kappa``, mS). Named sets: ``"printed"`` (the
+#: defaults: E_L = 10.5898 as printed, u = 1, the travelling wave of HH-1),
+#: ``"literal_ohm_cm"`` (u = 1000, R in Ohm cm: the stimulus stays far below
+#: threshold, HH-2) and ``"zero_rest_current"`` (E_L = 10.5989, :data:`ZERO_REST_E_L`).
+#: Units, ranges and sources: ``myoscale.Parameters("hh").table()``.
+HhParameters = _core.HhParameters
+
+ParamsLike = object  # None (defaults), a set name, myoscale.Parameters("hh", ...), a mapping or HhParameters
 
 
-@dataclass(frozen=True)
-class HodgkinHuxleyParameters:
-    """Membrane and cable parameters of the HH cable (SPEC.md §1.2 table).
-
-    Attributes (units):
-
-    * ``C`` -- membrane capacitance, µF/cm² (1)
-    * ``E_Na``, ``E_K``, ``E_L`` -- reversal potentials, mV relative to rest
-      (115, -12, 10.5898). ``E_L`` is printed as 10.5898 and that is the
-      default; it leaves a resting current of 2.7e-3 µA/cm². Zero resting
-      current needs :data:`ZERO_REST_E_L` = 10.5989 (two digits transposed in
-      print); use :meth:`with_zero_rest_current`.
-    * ``g_Na``, ``g_K``, ``g_L`` -- maximal conductances, mS/cm² (120, 36, 0.3)
-    * ``a`` -- fibre radius, cm (0.2)
-    * ``R`` -- specific axial resistance as printed, "ohm cm" (10.2)
-    * ``cable_unit_factor`` -- u in kappa = u a/(2R), kappa in mS (SPEC.md §1.2
-      [A]). u = 1 (default) reads R as kOhm cm: kappa = 0.0098 mS and the
-      stimulus launches the travelling wave the dissertation shows (HH-1).
-      u = 1000 reads R literally in Ohm cm, the classic squid-axon reading:
-      kappa = 9.8 mS and the stimulus stays far below threshold (HH-2, peak
-      1.23 mV). See :meth:`literal_ohm_cm`.
-    """
-
-    C: float = 1.0
-    E_Na: float = 115.0
-    E_K: float = -12.0
-    E_L: float = 10.5898
-    g_Na: float = 120.0
-    g_K: float = 36.0
-    g_L: float = 0.3
-    a: float = 0.2
-    R: float = 10.2
-    cable_unit_factor: float = 1.0
-
-    def __post_init__(self):
-        for name in ("C", "a", "R", "cable_unit_factor"):
-            object.__setattr__(self, name, v.positive(name, getattr(self, name)))
-        for name in ("g_Na", "g_K", "g_L"):
-            object.__setattr__(self, name, v.nonnegative(name, getattr(self, name)))
-        for name in ("E_Na", "E_K", "E_L"):
-            object.__setattr__(self, name, v.finite(name, getattr(self, name)))
-
-    @property
-    def kappa(self) -> float:
-        """Axial coupling kappa = u a/(2R) in mS."""
-        return _core.hh_kappa(self)
-
-    def replace(self, **changes) -> "HodgkinHuxleyParameters":
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
-
-    def with_zero_rest_current(self) -> "HodgkinHuxleyParameters":
-        """A copy with E_L = 10.5989 mV, the value with zero resting current."""
-        return self.replace(E_L=ZERO_REST_E_L)
-
-    @classmethod
-    def literal_ohm_cm(cls, **changes) -> "HodgkinHuxleyParameters":
-        """Parameters with R read literally in Ohm cm (u = 1000; HH-2)."""
-        return cls(cable_unit_factor=1000.0, **changes)
-
-    @staticmethod
-    def units() -> Dict[str, Tuple[str, str]]:
-        """Each parameter's unit and source, by name."""
-        u = {"C": "uF/cm^2", "E_Na": "mV", "E_K": "mV", "E_L": "mV", "g_Na": "mS/cm^2", "g_K": "mS/cm^2",
-             "g_L": "mS/cm^2", "a": "cm", "R": "ohm cm (as printed)", "cable_unit_factor": "1"}
-        return {k: (unit, _SOURCE) for k, unit in u.items()}
-
-
-def _params(params: Optional[HodgkinHuxleyParameters]) -> HodgkinHuxleyParameters:
-    if params is None:
-        return HodgkinHuxleyParameters()
-    if not isinstance(params, HodgkinHuxleyParameters):
-        raise InputError(f"params must be a HodgkinHuxleyParameters, got {type(params).__name__}")
-    return params
+def _params(params) -> HhParameters:
+    return bound_parameters(HhParameters, params)
 
 
 def _shape_out(flat: np.ndarray, shape: tuple):
@@ -185,7 +123,7 @@ def gate_equilibrium(V):
     return tuple(_shape_out(out[k], shape) for k in range(3))
 
 
-def ionic_current(V, n, m, h, params: Optional[HodgkinHuxleyParameters] = None):
+def ionic_current(V, n, m, h, params: ParamsLike = None):
     """I_ion (µA/cm²) at V (mV) and gates n, m, h (arrays of one shape)."""
     p = _params(params)
     shape = np.shape(V)
@@ -196,7 +134,7 @@ def ionic_current(V, n, m, h, params: Optional[HodgkinHuxleyParameters] = None):
     return _shape_out(_core.hh_ionic_current(p, *arrs), shape)
 
 
-def resting_current(params: Optional[HodgkinHuxleyParameters] = None) -> float:
+def resting_current(params: ParamsLike = None) -> float:
     """I_ion at V = 0 with the gates at rest: 2.7e-3 µA/cm² for the printed E_L."""
     n0, m0, h0 = gate_equilibrium(0.0)
     return ionic_current(0.0, n0, m0, h0, params)
@@ -225,7 +163,7 @@ def cable_step(
     state: CableState,
     dx: float,
     dt: float,
-    params: Optional[HodgkinHuxleyParameters] = None,
+    params: ParamsLike = None,
     stimulus_current: float = 0.0,
     tol: float = 1e-8,
     max_iterations: int = 100,
@@ -253,7 +191,9 @@ def cable_step(
     tol = v.positive("tol", tol)
     max_iterations = v.positive_int("max_iterations", max_iterations)
     step_index = v.positive_int("step_index", step_index, minimum=0)
-    Vn, nn, mn, hn, it = _core.hh_cable_step(p, V, *gates, dx, dt, Is, tol, max_iterations, step_index)
+    Vn, nn, mn, hn, it = _core.hh_cable_step(params=p, V=V, n=gates[0], m=gates[1], h=gates[2], dx=dx, dt=dt,
+                                             stimulus_current=Is, step_index=step_index,
+                                             iteration=_core.HhIterationControl(tol=tol, max_iterations=max_iterations))
     return CableState(Vn, nn, mn, hn), int(it)
 
 
@@ -269,7 +209,8 @@ class HodgkinHuxleyCableResult:
     * ``peak_V`` -- max of V over the cable and the run; ``peak_per_node`` (nodes,)
     * ``iterations`` (steps,) -- linear solves per step (fixed-point iterations)
     * ``final_state`` -- V, n, m, h at the last level (to continue a run)
-    * ``steps_requested``, ``steps_done`` -- differ only if ``progress`` stopped the run
+    * ``steps_requested``, ``steps_done`` -- differ only if ``progress`` (or Ctrl-C:
+      ``interrupted``) stopped the run
     """
 
     x: np.ndarray
@@ -287,7 +228,8 @@ class HodgkinHuxleyCableResult:
     steps_requested: int
     steps_done: int
     final_state: CableState
-    params: HodgkinHuxleyParameters = field(default_factory=HodgkinHuxleyParameters)
+    params: HhParameters
+    interrupted: bool = False
 
     @property
     def total_iterations(self) -> int:
@@ -334,7 +276,7 @@ def solve_cable(
     dx: float = 0.01,
     dt: float = 0.01,
     t_end: float = 12.0,
-    params: Optional[HodgkinHuxleyParameters] = None,
+    params: ParamsLike = None,
     stimulus_current: float = 10.0,
     stimulus_duration: float = 0.2,
     probes=(),
@@ -348,23 +290,22 @@ def solve_cable(
     """Run the HH cable on [0, length] cm from rest to t_end ms (SPEC.md §1.2).
 
     The defaults are HH-1 (a): L = 3 cm, dx = 0.01 cm, dt = 0.01 ms, 12 ms,
-    Is = 10 µA for 0 <= t < Ts = 0.2 ms. ``length`` must be an integer multiple
-    of ``dx``; the run takes N = round(t_end/dt) steps. ``probes``,
+    Is = 10 µA for 0 <= t < Ts = 0.2 ms (|Is| <= 1000 µA: 100 times HH-1's,
+    beyond membrane breakdown). ``length`` must be an integer multiple of
+    ``dx``; the run takes N = round(t_end/dt) steps. ``probes``,
     ``arrival_positions`` (cm) and ``snapshot_times`` (ms) use the nearest node
     and time level. ``tol`` (mV) and ``max_iterations`` control the
     fixed-point iteration on the gates. ``progress(done, total)`` is called
     every 256 steps; returning False stops the run early (the result says so).
+    Ctrl-C raises :class:`myoscale.Interrupted` whose ``.result`` holds the run
+    up to the last complete step. Runs above the memory budget are refused
+    (MemoryBudgetError) before anything is allocated.
     """
     p = _params(params)
     length = v.positive("length", length)
     dx = v.positive("dx", dx)
     dt = v.positive("dt", dt)
     t_end = v.positive("t_end", t_end)
-    M = round(length / dx)
-    if M < 1 or abs(M * dx - length) > 1e-6 * dx:
-        raise InputError(f"length ({length} cm) must be a positive integer multiple of dx ({dx} cm)")
-    if round(t_end / dt) < 1:
-        raise InputError(f"t_end ({t_end} ms) must be at least dt/2 (dt = {dt} ms): no time step to take")
     Is = v.finite("stimulus_current", stimulus_current)
     Ts = v.nonnegative("stimulus_duration", stimulus_duration)
     probe_x = _positions("probes", probes, length, "length")
@@ -375,10 +316,12 @@ def solve_cable(
     max_iterations = v.positive_int("max_iterations", max_iterations)
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be callable or None, got {type(progress).__name__}")
-
-    d = _core.hh_solve_cable(p, length, dx, dt, t_end, Is, Ts, tol, max_iterations, probe_x, snaps, arrival_x,
-                             level, progress)
-    return HodgkinHuxleyCableResult(
+    opts = _core.HhCableOptions(
+        length=length, dx=dx, dt=dt, t_end=t_end, stimulus_current=Is, stimulus_duration=Ts,
+        iteration=_core.HhIterationControl(tol=tol, max_iterations=max_iterations), probe_x=probe_x.tolist(),
+        snapshot_times=snaps.tolist(), arrival_x=arrival_x.tolist(), arrival_level=level)
+    d = _core.hh_solve_cable(params=p, options=opts, progress=progress)
+    res = HodgkinHuxleyCableResult(
         x=d["x"],
         t=d["t"],
         probe_x=d["x"][d["probe_nodes"]],
@@ -395,12 +338,18 @@ def solve_cable(
         steps_done=int(d["steps_done"]),
         final_state=CableState(d["final_V"], d["final_n"], d["final_m"], d["final_h"]),
         params=p,
+        interrupted=bool(d["interrupted"]),
     )
+    if res.interrupted:
+        raise interrupted(f"Hodgkin-Huxley cable interrupted at t = {res.steps_done * dt:g} ms (step "
+                          f"{res.steps_done} of {res.steps_requested}); .result holds the last complete state",
+                          result=res)
+    return res
 
 
 __all__ = [
     "ZERO_REST_E_L",
-    "HodgkinHuxleyParameters",
+    "HhParameters",
     "GateRates",
     "rates",
     "alpha_n",

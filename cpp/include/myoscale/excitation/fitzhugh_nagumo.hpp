@@ -10,8 +10,9 @@
 // Grid: nodes m = 0..M at x_m = m dx; zero flux by Neumann ghosts
 // V_{-1} = V_1, V_{M+1} = V_{M-1} (§0), i.e. the Laplacian Lap_N has rows
 // (1, -2, 1)/dx^2, first row (-2, 2)/dx^2 and last row (2, -2)/dx^2 (§1.3).
-// Step counts are N = round(T/dt), t_n = n dt; the stimulus is on for the
-// steps n < round(Ts/dt) and evaluated at t_n, also in implicit steps (§0).
+// Step counts are N = step_count(T, dt) = round(T/dt), t_n = n dt; the stimulus
+// is on for the steps n < round(Ts/dt) and evaluated at t_n, also in implicit
+// steps (§0).
 #pragma once
 
 #include <array>
@@ -20,9 +21,10 @@
 
 #include "myoscale/core/parameters.hpp"
 #include "myoscale/core/progress.hpp"
+#include "myoscale/core/tridiagonal.hpp"
 #include "myoscale/core/types.hpp"
 
-namespace myoscale::fhn {
+namespace myoscale::excitation {
 
 // ---------------------------------------------------------------- parameters
 
@@ -40,10 +42,10 @@ struct FhnParameters {
 /// The table of the FHN parameters (unit, default = set S1, range, source)
 /// and its named sets "S1" (§4.3/4.4 cable, §8.1 tree), "S2" (§4.4 phase
 /// plane, FitzHugh's BVP c = 3), "S3" (§8.5, S1 sped up tenfold).
-const StructTable<FhnParameters>& parameter_table();
+const StructTable<FhnParameters>& fhn_parameter_table();
 
 /// A named set; InputError listing the sets otherwise.
-FhnParameters parameter_set(const std::string& name);
+FhnParameters fhn_parameter_set(const std::string& name);
 
 /// Range-check every parameter against the table (c1 >= 0, c3 > 0, c5 > 0, all finite).
 void validate(const FhnParameters& p);
@@ -109,26 +111,11 @@ double btcs_min_eigenvalue(double c1, double dx, double dt, const double* fprime
 
 // ------------------------------------------------------------- tridiagonal
 
-/// Thomas algorithm for a tridiagonal system (no pivoting: for the
-/// diagonally dominant matrices of these schemes). sub[0] and sup[n-1] are
-/// ignored. Overwrites rhs with the solution; SolverError on a zero or
-/// non-finite pivot.
-void solve_tridiagonal(const double* sub, const double* diag, const double* sup, double* rhs, Index n);
-
-/// LU factors of the constant matrix I - dt c1 Lap_N (the PC corrector's
-/// matrix), computed once per run so each corrector solve is two sweeps.
-class NeumannHeatSolver {
-public:
-    NeumannHeatSolver(Index n_nodes, double mu);  ///< mu = c1 dt / dx^2
-    void solve(double* rhs) const;                 ///< in place
-    Index size() const { return n_; }
-
-private:
-    Index n_;
-    double mu_;
-    std::vector<double> cprime_;  ///< modified super-diagonal
-    std::vector<double> inv_den_; ///< 1 / modified diagonal
-};
+/// The factors of the constant matrix I - mu Lap_N (mu = c1 dt/dx^2; the PC
+/// corrector's matrix: diagonal 1 + 2 mu, off-diagonals -mu, end rows
+/// (1 + 2 mu, -2 mu)), computed once per run so each corrector solve is two
+/// sweeps (core/tridiagonal.hpp).
+TridiagonalFactor neumann_heat_factor(Index n_nodes, double mu);
 
 // --------------------------------------------------------------- kernels
 
@@ -162,7 +149,7 @@ struct ImplicitSettings {
 /// W^(k+1) = W^n + dt g(V^(k), W^(k)) (w active) until the update is below tol.
 /// Returns the number of corrector iterations; SolverError if it does not converge
 /// (or the iterate turns non-finite). `work` must hold >= 4 n doubles.
-int fhn_pc_step(const FhnParameters& p, double dt, double dx, const NeumannHeatSolver& heat, double* v,
+int fhn_pc_step(const FhnParameters& p, double dt, double dx, const TridiagonalFactor& heat, double* v,
                 double* w, Index n, const double* w_frozen, Index source_node, double source,
                 const ImplicitSettings& s, double* work);
 
@@ -171,7 +158,7 @@ int fhn_pc_step(const FhnParameters& p, double dt, double dx, const NeumannHeatS
 /// tridiagonal Jacobian I - dt c1 Lap_N - dt diag f'(V); then W by backward
 /// Euler W^{n+1} = (W^n - dt (V^{n+1} - a)/c5) / (1 + dt b/c5) (w active).
 /// Returns the Newton iterations; SolverError beyond max_iterations.
-/// `work` must hold >= 5 n doubles.
+/// `work` must hold >= 6 n doubles.
 int fhn_btcs_newton_step(const FhnParameters& p, double dt, double dx, double* v, double* w, Index n,
                          const double* w_frozen, Index source_node, double source,
                          const ImplicitSettings& s, double* work);
@@ -186,26 +173,34 @@ enum class StimulusMode {
     NodeSource  ///< rejected alternative: ghost flux dV/dx(0) = -Is, i.e. a source 2 c1 Is/h at node 0
 };
 
+/// Largest |Is| accepted (model units). Is enters as dt Is per step at node 0;
+/// the excited state is V ~ -2 and the demo's strong stimulus is |Is| = 800,
+/// so 1e6 leaves three orders of magnitude of headroom while refusing inputs
+/// that only overflow (1e300 gives V ~ 1e298 after one step).
+constexpr double kMaxFhnStimulus = 1e6;
+
 struct CableOptions {
     CableScheme scheme = CableScheme::Ftcs;
     double dx = 0.1;
     double dt = 0.001;
-    Index n_steps = 0;                 ///< N = round(T/dt), computed by the caller
+    double t_end = 0.0;                ///< N = step_count(t_end, dt) steps
     bool frozen_w = false;             ///< W == w_frozen (eq 4.33), no W equation
     double w_frozen = 0.0;
-    double stim_current = 0.0;         ///< Is
-    Index stim_steps = 0;              ///< on for n < stim_steps = round(Ts/dt)
-    StimulusMode stim_mode = StimulusMode::EndNode;
+    double stimulus_current = 0.0;     ///< Is, |Is| <= kMaxFhnStimulus
+    double stimulus_duration = 0.0;    ///< Ts: on for the steps n < step_count(Ts, dt)
+    StimulusMode stimulus_mode = StimulusMode::EndNode;
     ImplicitSettings implicit;         ///< PC / BTCS iteration settings
     bool allow_unstable = false;       ///< FTCS above its bound: run, stop at divergence
     double bound_v_lo = -2.0;          ///< V range over which max|f'| is taken for
     double bound_v_hi = 1.2;           ///< the FTCS bound (§1.3 (a))
-    std::vector<Index> snapshot_steps; ///< record V, W after these steps (0..N)
-    std::vector<Index> probe_nodes;    ///< record V, W at these nodes after every step
+    std::vector<double> snapshot_times; ///< record V, W at the steps step_count(t, dt) (in [0, t_end])
+    std::vector<Index> probe_nodes;     ///< record V, W at these nodes after every step
 };
 
 struct CableResult {
-    std::vector<Index> snapshot_steps;  ///< steps actually recorded (a prefix if diverged)
+    Index n_steps = 0;                  ///< N = step_count(t_end, dt)
+    Index stimulus_steps = 0;           ///< step_count(stimulus_duration, dt)
+    std::vector<Index> snapshot_steps;  ///< steps actually recorded (a prefix if the run stopped early)
     RowMatrixXd snapshots_v;            ///< (n_recorded_snapshots x n_nodes)
     RowMatrixXd snapshots_w;
     RowMatrixXd probe_v;                ///< (steps_done + 1 x n_probes), row n = t_n
@@ -213,18 +208,42 @@ struct CableResult {
     std::vector<int> iterations;        ///< per step (0 for FTCS)
     Index steps_done = 0;               ///< steps completed with a finite state
     Index diverged_at_step = -1;        ///< step n whose result was non-finite (allow_unstable), else -1
-    VectorXd v_final, w_final;          ///< last finite state
+    bool interrupted = false;           ///< stopped by an interrupt request (Ctrl-C)
+    VectorXd v_final, w_final;          ///< last complete finite state
 };
 
 /// Check the options for a cable of n_nodes (InputError; StabilityError for
 /// FTCS above the refined bound unless allow_unstable).
 void validate(const FhnParameters& p, const CableOptions& o, Index n_nodes);
 
+/// Bytes a run of solve_cable allocates (state, probe histories, snapshots,
+/// per-step iteration counts) for n_nodes nodes.
+double cable_memory_bytes(const CableOptions& o, Index n_nodes);
+
 /// Run the cable from (v0, w0) (w0 ignored with frozen_w). A non-finite state
 /// raises NumericalError naming the step and node, unless allow_unstable is
-/// set: then the run stops and reports diverged_at_step.
+/// set: then the run stops and reports diverged_at_step. `progress` is called
+/// every 256 steps (false stops the run: steps_done < n_steps); an interrupt
+/// request (Ctrl-C) stops it too and returns the last complete state with
+/// interrupted = true.
+/// MemoryBudgetError before allocating more than the budget.
 CableResult solve_cable(const FhnParameters& p, const CableOptions& o, const VectorXd& v0,
                         const VectorXd& w0, const ProgressFn& progress = nullptr);
+
+/// Outcome of fhn_ftcs_advance.
+struct FtcsAdvance {
+    Index steps_done = 0;     ///< complete steps now in v (and w)
+    Index bad_node = -1;      ///< first node whose V turned non-finite in step steps_done + 1, else -1
+    bool interrupted = false; ///< stopped by an interrupt request
+};
+
+/// The benchmark kernel: n_steps fused FTCS steps (fhn_ftcs_step, no
+/// stimulus) in place on v (and w unless w_frozen), ping-ponging with the
+/// scratch buffers scratch_v (and scratch_w) of n doubles each. Stops at the
+/// first non-finite V (v, w keep the last finite state) or on an interrupt
+/// request (polled every step; v, w hold the last complete step).
+FtcsAdvance fhn_ftcs_advance(const FhnParameters& p, double dt, double dx, double* v, double* w, Index n,
+                             Index n_steps, const double* w_frozen, double* scratch_v, double* scratch_w);
 
 /// Rightmost upward crossing of `level` over x_m = m dx, linearly interpolated
 /// (§1.3 "Front position"); NaN if there is none. Uses core/crossings.
@@ -244,18 +263,25 @@ struct ReactionTrajectory {
     std::vector<double> t, v, w;  ///< accepted steps, t[0] = 0
     double min_v = 0.0;
     long rejected = 0;
+    bool interrupted = false;     ///< stopped early by an interrupt request (t.back() < t_end)
 };
+
+/// Bytes a reaction-only trajectory to t_end needs at least (t_end/max_step + 1
+/// accepted steps of 3 doubles each).
+double reaction_memory_bytes(double t_end, const OdeSettings& s);
 
 /// Reaction-only FHN dV/dt = f(V, W), dW/dt = g(V, W) from (v0, w0) to t_end by
 /// Dormand-Prince 5(4) with the standard step controller h *= 0.9 err^(-1/5) (§1.3 "Reaction-only
 /// threshold"). The Dirac stimulus Is delta(t) is the initial shift v0 = V_R + Is.
+/// An interrupt request returns the trajectory so far with interrupted = true.
 ReactionTrajectory fhn_reaction_only(const FhnParameters& p, double v0, double w0, double t_end,
                                      const OdeSettings& s = {});
 
 /// Smallest initial V in [v_fires, v_silent] that does not fire ("fires" <=>
 /// min V(t) < fire_level for t in [0, t_end]), by bisection to `tol`; the
 /// caller gives a bracket with v_fires firing and v_silent not (InputError otherwise).
+/// An interrupt request throws Interrupted.
 double fhn_firing_threshold(const FhnParameters& p, double w0, double v_fires, double v_silent,
                             double t_end, double tol, double fire_level, const OdeSettings& s = {});
 
-}  // namespace myoscale::fhn
+}  // namespace myoscale::excitation

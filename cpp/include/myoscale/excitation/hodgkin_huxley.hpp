@@ -20,13 +20,14 @@
 #include <cstdint>
 #include <vector>
 
+#include "myoscale/core/parameters.hpp"
 #include "myoscale/core/progress.hpp"
 #include "myoscale/core/types.hpp"
 
-namespace myoscale::hh {
+namespace myoscale::excitation {
 
 /// Membrane and cable parameters, SPEC.md §1.2 table (dissertation §4.2).
-struct HodgkinHuxleyParameters {
+struct HhParameters {
     double C = 1.0;       ///< membrane capacitance, uF/cm^2
     double E_Na = 115.0;  ///< sodium reversal potential, mV (rest = 0)
     double E_K = -12.0;   ///< potassium reversal potential, mV
@@ -49,11 +50,16 @@ struct HodgkinHuxleyParameters {
 /// The leak reversal potential with zero resting current (SPEC.md §1.2).
 constexpr double kZeroRestE_L = 10.5989;
 
-/// Throws InputError unless C, a, R, u > 0, conductances >= 0, all finite.
-void validate(const HodgkinHuxleyParameters& p);
+/// The table of the HH parameters (unit, default = the §1.2 table as printed,
+/// range, source) and its named sets "printed" (the defaults, HH-1),
+/// "literal_ohm_cm" (u = 1000, HH-2) and "zero_rest_current" (E_L = 10.5989).
+const StructTable<HhParameters>& hh_parameter_table();
+
+/// Range-check every parameter against the table (C, a, R, u > 0; g >= 0; all finite).
+void validate(const HhParameters& p);
 
 /// Axial coupling kappa = u a/(2R), in mS (SPEC.md §1.2 "Units").
-double cable_kappa(const HodgkinHuxleyParameters& p);
+double cable_kappa(const HhParameters& p);
 
 // --- rate functions (SPEC.md §1.2, classic HH 1952, shifted convention) ------
 // V in mV, rates in 1/ms. alpha_n and alpha_m have removable singularities at
@@ -90,7 +96,7 @@ struct Gates {
 Gates gate_equilibrium(double V);
 
 /// I_ion at one node, uA/cm^2 (SPEC.md §1.2).
-double ionic_current(const HodgkinHuxleyParameters& p, double V, const Gates& g);
+double ionic_current(const HhParameters& p, double V, const Gates& g);
 
 /// Backward-Euler gate update (eqs 4.28-4.29):
 ///   y^{j+1} = (y^j + dt alpha) / (1 + dt (alpha + beta)), rates at V^{j+1}.
@@ -98,26 +104,15 @@ inline double gate_backward_euler(double y_old, double dt, double alpha, double 
     return (y_old + dt * alpha) / (1.0 + dt * (alpha + beta));
 }
 
-// --- linear algebra ------------------------------------------------------------
-
-/// Thomas algorithm for a tridiagonal system of size n >= 1, without pivoting
-/// (the HH matrix is strictly diagonally dominant), in its twisted form (two
-/// sweeps from both ends meeting in the middle, for instruction-level
-/// parallelism). sub[i] multiplies x[i-1] (sub[0] unused), sup[i] multiplies
-/// x[i+1] (sup[n-1] unused). `work` holds n doubles. x may alias rhs. Throws
-/// NumericalError on a zero or non-finite pivot.
-void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs,
-                  double* x, double* work);
-
 // --- the cable -------------------------------------------------------------------
 
 /// State of the cable on nodes x_m = m dx, m = 0..M.
-struct CableState {
+struct HhCableState {
     VectorXd V, n, m, h;
 };
 
 /// Resting state of SPEC.md §1.2: V = 0, gates at their equilibria at V = 0.
-CableState resting_state(Index nodes);
+HhCableState resting_state(Index nodes);
 
 /// Scratch space for one backward-Euler step (reused across steps, no
 /// allocation inside the time loop).
@@ -138,26 +133,31 @@ struct IterationControl {
 /// V^0 is V^j. Returns the number of linear solves. Throws SolverError (naming
 /// `step_index`) if the iteration does not reach tol within max_iterations,
 /// NumericalError (naming step and node) if V turns non-finite.
-int cable_step(CableState& state, const HodgkinHuxleyParameters& p, double dx, double dt,
+int cable_step(HhCableState& state, const HhParameters& p, double dx, double dt,
                double source_current, const IterationControl& ctl, StepWorkspace& w, long step_index = 0);
 
+/// Largest |Is| accepted, uA: 100 times HH-1's 10 uA. At the HH-1 grid
+/// (a = 0.2 cm, dx = 0.01 cm) it injects Is/(pi a dx) = 1.6e5 uA/cm^2, which
+/// charges the membrane by 1.6e5 mV/ms: ~1 V across it within 10 us, past
+/// electrical breakdown of a real membrane, where the model has no meaning.
+constexpr double kMaxHhStimulus = 1000.0;
+
 /// A run of the cable from the resting state (SPEC.md §1.2, HH-1/HH-2).
-struct CableRunOptions {
+struct HhCableOptions {
     double length = 3.0;               ///< cable length L, cm; a multiple of dx
     double dx = 0.01;                  ///< cm
     double dt = 0.01;                  ///< ms
     double t_end = 12.0;               ///< ms; N = round(t_end/dt) steps
-    double stimulus_current = 10.0;    ///< Is, uA
+    double stimulus_current = 10.0;    ///< Is, uA, |Is| <= kMaxHhStimulus
     double stimulus_duration = 0.2;    ///< Ts, ms: on for steps n < round(Ts/dt)
     IterationControl iteration;
     std::vector<double> probe_x;        ///< history of V at the nearest nodes
     std::vector<double> snapshot_times; ///< V over the cable at the nearest time levels
     std::vector<double> arrival_x;      ///< first V >= arrival_level at the nearest nodes
     double arrival_level = 50.0;        ///< mV
-    ProgressFn progress;                ///< called every 256 steps; false stops the run
 };
 
-struct CableRunResult {
+struct HhCableResult {
     VectorXd x;                        ///< node positions (M+1)
     VectorXd t;                        ///< time levels 0..N actually computed
     std::vector<Index> probe_nodes;
@@ -170,15 +170,26 @@ struct CableRunResult {
     double peak_V = 0.0;               ///< max over cable and run
     std::vector<std::int32_t> iterations; ///< linear solves per step
     long steps_requested = 0;
-    long steps_done = 0;               ///< < steps_requested only if progress stopped the run
-    CableState final_state;
+    long steps_done = 0;               ///< < steps_requested only if progress or an interrupt stopped the run
+    bool interrupted = false;          ///< stopped by an interrupt request (Ctrl-C)
+    HhCableState final_state;
 };
 
 /// Node index of position x on a grid of spacing dx over [0, L] (nearest
 /// node); throws InputError if x lies outside [0, L].
 Index nearest_node(double x, double dx, double length, const char* what);
 
-/// Run the cable; validates every option (InputError naming the option).
-CableRunResult solve_cable(const HodgkinHuxleyParameters& p, const CableRunOptions& opt);
+/// Check every option (InputError naming the option).
+void validate(const HhCableOptions& o);
 
-}  // namespace myoscale::hh
+/// Bytes a run allocates (state and workspace per node, time levels,
+/// iteration counts, probe histories, snapshots).
+double cable_memory_bytes(const HhCableOptions& o);
+
+/// Run the cable; validates every option (InputError naming the option),
+/// refuses runs above the memory budget (MemoryBudgetError). `progress` is
+/// called every 256 steps (false stops the run); an interrupt request stops it
+/// at the last complete step with interrupted = true.
+HhCableResult solve_cable(const HhParameters& p, const HhCableOptions& opt, const ProgressFn& progress = nullptr);
+
+}  // namespace myoscale::excitation
