@@ -3,6 +3,8 @@
 // HhCableOptions / HhIterationControl; arrays as float64 NumPy arrays; results
 // go out as NumPy arrays in a dict that python/myoscale/excitation/hodgkin_huxley.py
 // wraps. The long calls release the GIL (the interrupt hook reacquires it).
+#include <array>
+
 #include "common.hpp"
 #include "myoscale/excitation/hodgkin_huxley.hpp"
 #include "progress_binding.hpp"
@@ -143,12 +145,12 @@ void bind_hodgkin_huxley(py::module_& m) {
 
     m.def(
         "hh_cable_step",
-        [](const HhParameters& p, ArrayD V, ArrayD n, ArrayD mm, ArrayD h, double dx, double dt,
-           double stimulus_current, const IterationControl& ctl, long step_index) {
+        [](const HhParameters& p, const std::array<ArrayD, 4>& state, double dx, double dt, double stimulus_current,
+           const IterationControl& ctl, long step_index) {
             validate(p);
-            const Index size = require_1d(V, "V");
-            HhCableState s{vector_in(V, size, "V"), vector_in(n, size, "n"), vector_in(mm, size, "m"),
-                           vector_in(h, size, "h")};
+            const Index size = require_1d(state[0], "V");
+            HhCableState s{vector_in(state[0], size, "V"), vector_in(state[1], size, "n"),
+                           vector_in(state[2], size, "m"), vector_in(state[3], size, "h")};
             StepWorkspace w;
             int it = 0;
             {
@@ -157,9 +159,10 @@ void bind_hodgkin_huxley(py::module_& m) {
             }
             return py::make_tuple(to_numpy(s.V), to_numpy(s.n), to_numpy(s.m), to_numpy(s.h), it);
         },
-        py::arg("params"), py::arg("V"), py::arg("n"), py::arg("m"), py::arg("h"), py::arg("dx"), py::arg("dt"),
-        py::arg("stimulus_current"), py::arg("iteration"), py::arg("step_index"),
-        "One backward-Euler step with the fixed-point iteration; returns (V, n, m, h, iterations).");
+        py::arg("params"), py::arg("state"), py::arg("dx"), py::arg("dt"), py::arg("stimulus_current"),
+        py::arg("iteration"), py::arg("step_index"),
+        "One backward-Euler step from state = (V, n, m, h) with the fixed-point iteration; returns "
+        "(V, n, m, h, iterations).");
 
     m.def(
         "hh_solve_cable",

@@ -191,7 +191,7 @@ def cable_step(
     tol = v.positive("tol", tol)
     max_iterations = v.positive_int("max_iterations", max_iterations)
     step_index = v.positive_int("step_index", step_index, minimum=0)
-    Vn, nn, mn, hn, it = _core.hh_cable_step(params=p, V=V, n=gates[0], m=gates[1], h=gates[2], dx=dx, dt=dt,
+    Vn, nn, mn, hn, it = _core.hh_cable_step(params=p, state=(V, *gates), dx=dx, dt=dt,
                                              stimulus_current=Is, step_index=step_index,
                                              iteration=_core.HhIterationControl(tol=tol, max_iterations=max_iterations))
     return CableState(Vn, nn, mn, hn), int(it)
