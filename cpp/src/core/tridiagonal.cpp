@@ -79,66 +79,30 @@ void thomas_solve(Index n, const double* sub, const double* diag, const double* 
 }
 
 TridiagonalFactor::TridiagonalFactor(Index n, const double* sub, const double* diag, const double* sup)
-    : n_(n), sub_(sub, sub + (n > 0 ? n : 0)), sup_(sup, sup + (n > 0 ? n : 0)), mult_(n > 0 ? n : 0),
-      inv_pivot_(n > 0 ? n : 0) {
+    : n_(n), sub_(sub, sub + (n > 0 ? n : 0)), mult_(n > 0 ? n : 0), inv_pivot_(n > 0 ? n : 0) {
     check_size(n);
-    // The same elimination as thomas_solve, keeping the pivots' inverses.
-    const Index p = n < 4 ? n - 1 : n / 2, last = n - 1;
+    // The one-sided elimination, keeping the pivots' inverses: each solve is
+    // then two multiply-add sweeps. (The twisted order of thomas_solve buys
+    // latency for the divisions, which the factored solve no longer has.)
     double den = diag[0];
     check_pivot(den, 0);
     inv_pivot_[0] = 1.0 / den;
     mult_[0] = n > 1 ? sup[0] / den : 0.0;
-    for (Index i = 1; i < p; ++i) {
+    for (Index i = 1; i < n; ++i) {
         den = diag[i] - sub[i] * mult_[i - 1];
         check_pivot(den, i);
         inv_pivot_[i] = 1.0 / den;
-        mult_[i] = sup[i] / den;
+        mult_[i] = i + 1 < n ? sup[i] / den : 0.0;
     }
-    if (p < last) {  // twisted: the bottom part, then the middle row
-        den = diag[last];
-        check_pivot(den, last);
-        inv_pivot_[last] = 1.0 / den;
-        mult_[last] = sub[last] / den;
-        for (Index j = last - 1; j > p; --j) {
-            den = diag[j] - sup[j] * mult_[j + 1];
-            check_pivot(den, j);
-            inv_pivot_[j] = 1.0 / den;
-            mult_[j] = sub[j] / den;
-        }
-        den = diag[p] - sub[p] * mult_[p - 1] - sup[p] * mult_[p + 1];
-    } else if (p > 0) {
-        den = diag[p] - sub[p] * mult_[p - 1];
-    }
-    check_pivot(den, p);
-    inv_pivot_[p] = 1.0 / den;
-    mult_[p] = 0.0;
 }
 
 void TridiagonalFactor::solve(double* x) const {
     const Index n = n_;
     if (n < 1) return;
-    const double *inv = inv_pivot_.data(), *w = mult_.data(), *sub = sub_.data(), *sup = sup_.data();
-    if (n < 4) {
-        x[0] *= inv[0];
-        for (Index i = 1; i < n; ++i) x[i] = (x[i] - sub[i] * x[i - 1]) * inv[i];
-        for (Index i = n - 2; i >= 0; --i) x[i] -= w[i] * x[i + 1];
-        return;
-    }
-    const Index p = n / 2, last = n - 1, n_bottom = n - 1 - p;
+    const double *inv = inv_pivot_.data(), *w = mult_.data(), *sub = sub_.data();
     x[0] *= inv[0];
-    x[last] *= inv[last];
-    for (Index t = 1; t < p; ++t) {
-        x[t] = (x[t] - sub[t] * x[t - 1]) * inv[t];
-        if (t < n_bottom) {
-            const Index j = last - t;
-            x[j] = (x[j] - sup[j] * x[j + 1]) * inv[j];
-        }
-    }
-    x[p] = (x[p] - sub[p] * x[p - 1] - sup[p] * x[p + 1]) * inv[p];
-    for (Index t = 1; t <= p; ++t) {
-        x[p - t] -= w[p - t] * x[p - t + 1];
-        if (t <= n_bottom) x[p + t] -= w[p + t] * x[p + t - 1];
-    }
+    for (Index i = 1; i < n; ++i) x[i] = (x[i] - sub[i] * x[i - 1]) * inv[i];
+    for (Index i = n - 2; i >= 0; --i) x[i] -= w[i] * x[i + 1];
 }
 
 }  // namespace myoscale

@@ -4,9 +4,9 @@
 // matrices of the cable schemes (SPEC.md §1.2, §1.3).
 //
 // Row i reads  sub[i] x[i-1] + diag[i] x[i] + sup[i] x[i+1] = rhs[i]
-// (sub[0] and sup[n-1] are not used). From n = 4 on the elimination is
-// twisted: one sweep down from row 0 and one up from row n-1 meet at the
-// middle row n/2. The two recurrences are independent, so interleaving them
+// (sub[0] and sup[n-1] are not used). From n = 4 on, thomas_solve's
+// elimination is twisted: one sweep down from row 0 and one up from row n-1
+// meet at the middle row n/2. The two recurrences are independent, so interleaving them
 // halves the division-latency chain that bounds the one-sided sweep; the
 // operation count is the same. Below n = 4 the textbook sweep is used.
 #pragma once
@@ -23,8 +23,9 @@ namespace myoscale {
 void thomas_solve(Index n, const double* sub, const double* diag, const double* sup, const double* rhs, double* x,
                   double* work);
 
-/// The elimination of a constant tridiagonal matrix, done once: each solve
-/// is then the two substitution sweeps (no divisions).
+/// The elimination of a constant tridiagonal matrix, done once (one-sided,
+/// from row 0): each solve is then the two substitution sweeps, with the
+/// pivots' inverses (no divisions).
 class TridiagonalFactor {
 public:
     TridiagonalFactor() = default;
@@ -36,8 +37,8 @@ public:
 
 private:
     Index n_ = 0;
-    std::vector<double> sub_, sup_;  ///< the matrix's off-diagonals
-    std::vector<double> mult_;       ///< eliminated off-diagonal: sup/pivot above the middle, sub/pivot below
+    std::vector<double> sub_;        ///< the matrix's sub-diagonal
+    std::vector<double> mult_;       ///< eliminated super-diagonal sup/pivot
     std::vector<double> inv_pivot_;  ///< 1 / pivot of each row
 };
 
