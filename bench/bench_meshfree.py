@@ -98,7 +98,7 @@ def _reference_ratio(nodeset, params, points, box):
     """C++ vs NumPy shape functions (values and gradients) on the same nodes and points."""
     rk = mf.RKApproximation(nodeset, params)
     with _Clock() as t_cpp:
-        sf = rk.shape_functions(points)
+        sf = rk.shape_functions(points, threads=1)
     with _Clock() as t_np:
         pi, ni, psi, grad = numpy_shape_functions(nodeset.nodes, nodeset.support, points, box)
     diff = float(max(np.abs(sf.psi[pi, ni].A1 - psi).max(),
@@ -126,7 +126,7 @@ def _scni_pairs(rk, cells):
     """(pairs once per face point, pairs evaluated): the C++ SCNI caches Psi per block
     of 2048 cells consecutive in Morton order (scni.cpp kBlock), so an interior face
     point whose two cells fall in different blocks is evaluated twice (single thread)."""
-    psi = rk.shape_functions(cells.points, gradients=False).psi
+    psi = rk.shape_functions(cells.points, gradients=False, threads=1).psi
     per_point = np.diff(psi.indptr)
     del psi
     block = _morton_rank(rk.nodeset.nodes) // 2048
@@ -171,14 +171,14 @@ def voxel(quick: bool) -> dict:
     rss0 = _rss_mb()
     clk = {}
     with _Clock() as clk["build"]:
-        ns = mf.grid_nodes(n, s, dilation=params.dilation)
+        ns = mf.grid_nodes(n, s, dilation=1.5)  # the supports belong to the node set
         rk = mf.RKApproximation(ns, params)
     with _Clock() as clk["shape_functions"]:
-        sf = rk.shape_functions(ns.nodes)
+        sf = rk.shape_functions(ns.nodes, threads=1)
     with _Clock() as clk["cells"]:
         cells = mf.box_cells(ns)
     with _Clock() as clk["scni"]:
-        mf.smoothed_gradients(rk, cells)
+        mf.smoothed_gradients(rk, cells, threads=1)
     rss_cpp = _rss_mb()
     scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
     figures = _figures(ns.n_nodes, clk, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp)
@@ -203,11 +203,11 @@ def scattered(quick: bool) -> dict:
         ns = mf.scattered_nodes(x, dilation=d)
         rk = mf.RKApproximation(ns, params)
     with _Clock() as clk["shape_functions"]:
-        sf = rk.shape_functions(ns.nodes)
+        sf = rk.shape_functions(ns.nodes, threads=1)
     with _Clock() as clk["cells"]:
         cells = mf.voronoi_cells(x, mf.PolytopeDomain.box([0.0] * dim, [1.0] * dim), n_gauss=1)
     with _Clock() as clk["scni"]:
-        mf.smoothed_gradients(rk, cells)
+        mf.smoothed_gradients(rk, cells, threads=1)
     rss_cpp = _rss_mb()
     scni_pairs, scni_evaluated = _scni_pairs(rk, cells)
     figures = _figures(n, clk, sf, cells, scni_pairs, scni_evaluated, rss0, rss_cpp)

@@ -3,6 +3,7 @@
 // triplets (indptr, indices, values with `width` columns); the Python layer
 // (myoscale.meshfree) wraps them in scipy.sparse.csr_matrix.
 #include "common.hpp"
+#include "struct_binding.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/meshfree/kernel.hpp"
 #include "myoscale/meshfree/scni.hpp"
@@ -19,18 +20,6 @@ KernelKind parse_kernel(const std::string& s) {
     if (s == "cubic") return KernelKind::CubicBSpline;
     if (s == "quintic") return KernelKind::QuinticBSpline;
     throw InputError("kernel must be 'cubic' or 'quintic', got '" + s + "'");
-}
-
-SupportShape parse_support(const std::string& s) {
-    if (s == "box") return SupportShape::Box;
-    if (s == "radial") return SupportShape::Radial;
-    throw InputError("support must be 'box' or 'radial', got '" + s + "'");
-}
-
-BasisOrder parse_basis(const std::string& s) {
-    if (s == "linear") return BasisOrder::Linear;
-    if (s == "quadratic") return BasisOrder::Quadratic;
-    throw InputError("basis must be 'linear' or 'quadratic', got '" + s + "'");
 }
 
 /// Hand a vector's buffer to NumPy without copying (the array owns it).
@@ -87,6 +76,28 @@ py::dict faces_to_python(const CellFaces& f) {
 }  // namespace
 
 void bind_meshfree(py::module_& m) {
+    OptionsBinder<RKParameters>(m, "RKParameters",
+                                "Reproducing-kernel settings (SPEC.md §7.1-7.2). Support sizes (the dilation) "
+                                "belong to the NodeSet: grid_nodes(..., dilation=), scattered_nodes(..., dilation=).")
+        .choice("kernel", &RKParameters::kernel,
+                {{"cubic", KernelKind::CubicBSpline}, {"quintic", KernelKind::QuinticBSpline}},
+                "B-spline kernel: 'cubic' (eq 5.11, default) or 'quintic' (eq 5.12)")
+        .choice("support", &RKParameters::support, {{"box", SupportShape::Box}, {"radial", SupportShape::Radial}},
+                "'box' (tensor product, default for pixel grids) or 'radial'")
+        .choice("basis", &RKParameters::basis, {{"linear", BasisOrder::Linear}, {"quadratic", BasisOrder::Quadratic}},
+                "'linear' (default) or 'quadratic' (needs d >= 2 on grids)")
+        .field("rcond_min", &RKParameters::rcond_min,
+               "smallest accepted reciprocal condition number of the scaled moment matrix, in [0, 1); "
+               "below it evaluation raises InputError")
+        .cls()
+        .def("validate", [](const RKParameters& p) { validate(p); }, "Range-check the fields (InputError).");
+
+    OptionsBinder<VoronoiOptions>(m, "VoronoiOptions", "Settings of the clipped Voronoi cells (SPEC.md §7.3).")
+        .field("n_gauss", &VoronoiOptions::n_gauss, "Gauss points per edge (2D) / triangle direction (3D), 1..5")
+        .field("min_volume_fraction", &VoronoiOptions::min_volume_fraction,
+               "cells below this fraction of the mean volume are degenerate, in [0, 1)")
+        .field("threads", &VoronoiOptions::threads, "threads (<= 0: all)");
+
     m.def(
         "meshfree_kernel",
         [](ArrayD z, const std::string& kind) {
@@ -107,21 +118,14 @@ void bind_meshfree(py::module_& m) {
 
     py::class_<ReproducingKernel>(m, "ReproducingKernel",
                                   "RK shape functions over fixed nodes and supports (SPEC.md §7.2).")
-        .def(py::init([](ArrayD nodes, ArrayD support, const std::string& kernel, const std::string& shape,
-                         const std::string& basis, double rcond_min) {
+        .def(py::init([](ArrayD nodes, ArrayD support, const RKParameters& parameters) {
                  const Index n = require_2d(nodes, "nodes");
                  const int dim = static_cast<int>(nodes.shape(1));
                  if (require_2d(support, "support", dim) != n)
                      throw InputError("support must have one row per node (" + std::to_string(n) + ")");
-                 RKParameters p;
-                 p.kernel = parse_kernel(kernel);
-                 p.support = parse_support(shape);
-                 p.basis = parse_basis(basis);
-                 p.rcond_min = rcond_min;
-                 return ReproducingKernel(nodes.data(), support.data(), n, dim, p);
+                 return ReproducingKernel(nodes.data(), support.data(), n, dim, parameters);
              }),
-             py::arg("nodes"), py::arg("support"), py::arg("kernel"), py::arg("support_shape"), py::arg("basis"),
-             py::arg("rcond_min"))
+             py::arg("nodes"), py::arg("support"), py::arg("parameters"))
         .def_property_readonly("dim", &ReproducingKernel::dim)
         .def_property_readonly("n_nodes", &ReproducingKernel::n_nodes)
         .def(
@@ -178,7 +182,7 @@ void bind_meshfree(py::module_& m) {
     m.def(
         "meshfree_voronoi_cell_faces",
         [](ArrayD nodes, ArrayI nbr_indptr, ArrayI nbr_indices, ArrayD plane_normals, ArrayD plane_offsets,
-           ArrayI piece_indptr, int n_gauss, double min_volume_fraction) {
+           ArrayI piece_indptr, const VoronoiOptions& options) {
             const Index n = require_2d(nodes, "nodes");
             const int dim = static_cast<int>(nodes.shape(1));
             VoronoiInput in;
@@ -192,17 +196,15 @@ void bind_meshfree(py::module_& m) {
             in.plane_normals.assign(plane_normals.data(), plane_normals.data() + np * dim);
             in.plane_offsets.assign(plane_offsets.data(), plane_offsets.data() + np);
             in.piece_indptr.assign(piece_indptr.data(), piece_indptr.data() + piece_indptr.size());
-            in.n_gauss = n_gauss;
-            in.min_volume_fraction = min_volume_fraction;
             CellFaces f;
             {
                 py::gil_scoped_release nogil;
-                f = voronoi_cell_faces(in);
+                f = voronoi_cell_faces(in, options);
             }
             return faces_to_python(f);
         },
         py::arg("nodes"), py::arg("nbr_indptr"), py::arg("nbr_indices"), py::arg("plane_normals"),
-        py::arg("plane_offsets"), py::arg("piece_indptr"), py::arg("n_gauss"), py::arg("min_volume_fraction"),
+        py::arg("plane_offsets"), py::arg("piece_indptr"), py::arg("options"),
         "Face quadrature of Voronoi cells clipped to a union of convex pieces (SPEC.md §7.3).");
 }
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/meshfree/kernel.hpp"
 #include "myoscale/meshfree/scni.hpp"
 #include "myoscale/meshfree/shape_functions.hpp"
@@ -23,6 +24,14 @@ std::vector<double> rk1_nodes() {
         for (int j = 0; j < 3; ++j)
             for (int k = 0; k < 3; ++k) x.insert(x.end(), {0.5 * i, 0.5 * j, 0.5 * k});
     return x;
+}
+
+// Box cells of the RK-1 grid, 2 x 2 Gauss points per face.
+CellFaces rk1_box_cells() {
+    BoxGrid g;
+    g.shape = {9, 3, 3};
+    g.spacing = {0.5, 0.5, 0.5};
+    return box_cell_faces(g, 2);
 }
 
 std::vector<double> uniform_points(int n, std::mt19937_64& gen) {
@@ -130,10 +139,7 @@ TEST_CASE("SCNI_1: box cells of the RK-1 grid: volumes, sum b = 0 and sum b x = 
     const auto nodes = rk1_nodes();
     std::vector<double> support(81 * 3, 0.75);
     const ReproducingKernel rk(nodes.data(), support.data(), 81, 3, RKParameters{});
-    BoxGrid g;
-    g.shape = {9, 3, 3};
-    g.spacing = {0.5, 0.5, 0.5};
-    const CellFaces f = box_cell_faces(g, 2);
+    const CellFaces f = rk1_box_cells();
     double vol = 0.0;
     for (double v : f.volumes) vol += v;
     CHECK(vol == Approx(4.0).epsilon(1e-14));
@@ -151,4 +157,19 @@ TEST_CASE("SCNI_1: box cells of the RK-1 grid: volumes, sum b = 0 and sum b x = 
             for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(sx[j] - (i == j ? 1.0 : 0.0)));
         }
     CHECK(worst < 1e-12);
+}
+
+TEST_CASE("RK and SCNI: a pending interrupt stops the row loops with Interrupted", "[meshfree][RK]") {
+    const auto nodes = rk1_nodes();
+    std::vector<double> support(81 * 3, 0.75);
+    const ReproducingKernel rk(nodes.data(), support.data(), 81, 3, RKParameters{});
+    const CellFaces f = rk1_box_cells();
+    request_interrupt();
+    CHECK_THROWS_AS(rk.evaluate(nodes.data(), 81, true), Interrupted);
+    CHECK_THROWS_AS(smoothed_gradients(rk, f, 1), Interrupted);
+    clear_interrupt();
+    CHECK(rk.evaluate(nodes.data(), 81, true).n_rows == 81);
+    RKParameters bad;
+    bad.rcond_min = 1.0;
+    CHECK_THROWS_WITH(ReproducingKernel(nodes.data(), support.data(), 81, 3, bad), Catch::Contains("rcond_min"));
 }

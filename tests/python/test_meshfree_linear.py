@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from myoscale import InputError
-from myoscale.meshfree import (PolytopeDomain, RKApproximation, RKParameters, box_cells, box_quadrature,
-                               grid_nodes, lame_parameters, scattered_nodes, scni_discretization,
-                               solve_elasticity, solve_poisson, voronoi_cells)
+from myoscale.meshfree import (PolytopeDomain, RKApproximation, RKParameters, box_cells, grid_nodes,
+                               scattered_nodes, voronoi_cells)
+
+from _scni_linear import box_quadrature, lame_parameters, scni_discretization, solve_elasticity, solve_poisson
 
 LEVELS = (8, 16, 32, 64)  # nodes per side - 1 on the unit square: three refinements
 

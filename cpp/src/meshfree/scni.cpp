@@ -1,6 +1,8 @@
 // SCNI box cells and smoothed gradients; see scni.hpp (SPEC.md §7.3).
 #include "myoscale/meshfree/scni.hpp"
 
+#include "myoscale/core/interrupt.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -272,6 +274,9 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                     cpsi.clear();
                     const Index r1 = std::min<Index>((b + 1) * kBlock, f->n_cells);
                     for (Index r = b * kBlock; r < r1; ++r) {
+                        // a block's face points take seconds on large supports: poll here too
+                        // (the exception stops this block; parallel_blocks rethrows it after the region)
+                        if ((r - b * kBlock) % 16 == 0) check_interrupt("SCNI smoothed gradients");
                         const Index L = (*order)[r];
                         for (std::int64_t e = (*start)[L]; e < (*start)[L + 1]; ++e) {
                             const std::int64_t code = (*entry)[e];
@@ -322,7 +327,7 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                      std::vector<std::int32_t>(f.weights.size(), -1), {}, {}, {}, {}, -1, &f, &start, &entry, &order};
             return w;
         };
-        out = unpermute_rows(build_csr_rows(f.n_cells, rk.n_nodes(), D, threads, make), order);
+        out = unpermute_rows(build_csr_rows(f.n_cells, rk.n_nodes(), D, threads, make, "SCNI smoothed gradients"), order);
     });
     return out;
 }

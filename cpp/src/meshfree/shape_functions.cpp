@@ -43,6 +43,11 @@ const double* checked(const double* nodes, const double* support, Index n, int d
 
 }  // namespace
 
+void validate(const RKParameters& p) {
+    if (!(p.rcond_min >= 0.0 && p.rcond_min < 1.0))
+        throw InputError("RKParameters.rcond_min must lie in [0, 1), got " + format_number(p.rcond_min));
+}
+
 ReproducingKernel::ReproducingKernel(const double* nodes, const double* support, Index n, int dim,
                                      const RKParameters& p)
     : dim_(dim),
@@ -52,8 +57,7 @@ ReproducingKernel::ReproducingKernel(const double* nodes, const double* support,
       support_(support, support + n * dim),
       reach_(node_reach(support, n, dim, p.support)),
       grid_(nodes, n, dim, reach_.data()) {
-    if (!(p.rcond_min >= 0.0 && p.rcond_min < 1.0))
-        throw InputError("rcond_min must lie in [0, 1), got " + format_number(p.rcond_min));
+    validate(p);
     for (int i = 0; i < dim; ++i) {
         double s = 0.0;
         for (Index I = 0; I < n; ++I) s += support_[I * dim + (p.support == SupportShape::Box ? i : 0)];
@@ -88,7 +92,7 @@ CsrRows ReproducingKernel::evaluate(const double* points, Index n_points, bool g
                 }
             };
         };
-        out = build_csr_rows(n_points, n_, width, threads, make);
+        out = build_csr_rows(n_points, n_, width, threads, make, "shape-function evaluation");
     });
     return out;
 }

@@ -1,6 +1,8 @@
 // Clipped Voronoi integration cells; see voronoi.hpp (SPEC.md §7.3).
 #include "myoscale/meshfree/voronoi.hpp"
 
+#include "myoscale/core/interrupt.hpp"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -540,7 +542,16 @@ struct CellBuilder {
 
 }  // namespace
 
-CellFaces voronoi_cell_faces(const VoronoiInput& in) {
+void validate(const VoronoiOptions& o) {
+    if (!(o.min_volume_fraction >= 0.0 && o.min_volume_fraction < 1.0))
+        throw InputError("VoronoiOptions.min_volume_fraction must be finite and in [0, 1), got " +
+                         format_number(o.min_volume_fraction));
+    if (o.n_gauss < 1 || o.n_gauss > 5)
+        throw InputError("VoronoiOptions.n_gauss must be 1..5, got " + std::to_string(o.n_gauss));
+}
+
+CellFaces voronoi_cell_faces(const VoronoiInput& in, const VoronoiOptions& o) {
+    validate(o);
     const int dim = in.dim;
     if (dim != 2 && dim != 3) throw InputError("Voronoi cells: dim must be 2 or 3, got " + std::to_string(dim));
     const Index n = static_cast<Index>(in.nodes.size()) / dim;
@@ -563,17 +574,19 @@ CellFaces voronoi_cell_faces(const VoronoiInput& in) {
     for (double c : in.plane_offsets) extent = std::max(extent, std::abs(c));
     const Domain D = build_domain(in, extent);
     std::vector<double> gx, gw;
-    gauss_legendre(in.n_gauss, gx, gw);
+    gauss_legendre(o.n_gauss, gx, gw);
 
-    const int T = block_count(n, in.threads, 256);
+    const int T = block_count(n, o.threads, 256);
     std::vector<CellFaces> part(T);
     parallel_blocks(n, T, [&](int t, Index begin, Index end) {
         part[t].dim = dim;
         CellBuilder b{in, D, Emitter{dim, gx, gw, &part[t]}, {}};
         for (Index L = begin; L < end; ++L) {
+            if ((L - begin) % 16 == 0 && interrupt_requested()) return;
             if (dim == 2) b.cell2(L); else b.cell3(L);
         }
     });
+    check_interrupt("Voronoi cell construction");
     CellFaces f;
     f.dim = dim;
     f.n_cells = n;
@@ -603,7 +616,7 @@ CellFaces voronoi_cell_faces(const VoronoiInput& in) {
     for (double v : f.volumes) mean += v;
     mean /= static_cast<double>(n);
     for (Index L = 0; L < n; ++L)
-        if (!(f.volumes[L] > in.min_volume_fraction * mean)) {
+        if (!(f.volumes[L] > o.min_volume_fraction * mean)) {
             std::string xs;
             for (int i = 0; i < dim; ++i) xs += (i ? ", " : "") + format_number(in.nodes[L * dim + i]);
             throw InputError("Voronoi cell of node " + std::to_string(L) + " at (" + xs + ") is degenerate: volume " +

@@ -1,9 +1,9 @@
 """Meshfree discretization: B-spline kernels, RK shape functions, SCNI (SPEC.md §7).
 
-* rk:     kernels, node sets and support sizes, RK shape functions (CSR)      §7.1-7.2
-* scni:   box and Voronoi integration cells, smoothed gradients (CSR)         §7.3
-* linear: small SCNI assemblies (Poisson, small-strain elasticity) with
-          Nitsche boundary conditions, the pattern the nonlinear solver follows
+* rk:   kernels, node sets and support sizes, RK shape functions (CSR)      §7.1-7.2
+* scni: box and Voronoi integration cells, smoothed gradients (CSR)         §7.3
+
+The assemblies that use them are C++ (myoscale.mechanics.solver, SPEC.md §8).
 """
 from .rk import (  # noqa: F401
     SCATTERED_DILATION,
@@ -25,12 +25,6 @@ from .scni import (  # noqa: F401
     smoothed_gradients,
     voronoi_cells,
 )
-from .linear import (  # noqa: F401
-    LinearSolution,
-    SCNIDiscretization,
-    box_quadrature,
-    lame_parameters,
-    scni_discretization,
-    solve_elasticity,
-    solve_poisson,
-)
+from . import rk as _rk, scni as _scni
+
+__all__ = _rk.__all__ + _scni.__all__

@@ -29,36 +29,20 @@ from scipy.spatial import cKDTree
 from .. import _core, _validate
 from ..errors import InputError
 
+__all__ = ["SCATTERED_DILATION", "GridInfo", "NodeSet", "RKApproximation", "RKParameters", "ShapeFunctions",
+           "check_nodes", "grid_nodes", "kernel", "scattered_nodes"]
+
 #: Dilation used for scattered (random) nodes in the tests and benchmarks.
 SCATTERED_DILATION = 2.5
 
 
-@dataclass(frozen=True)
-class RKParameters:
-    """Reproducing-kernel settings (SPEC.md §7.1-7.2).
-
-    kernel:    "cubic" (eq 5.11, default) or "quintic" (eq 5.12) B-spline
-    support:   "box" (tensor product, default for pixel grids) or "radial"
-    basis:     "linear" (default) or "quadratic" (needs d >= 2 on grids)
-    dilation:  normalised support d (dimensionless), default 1.5 (SPEC.md §7.1)
-    rcond_min: smallest accepted reciprocal condition number of the scaled
-               moment matrix; below it evaluation raises InputError
-    """
-
-    kernel: str = "cubic"
-    support: str = "box"
-    basis: str = "linear"
-    dilation: float = 1.5
-    rcond_min: float = 1e-10
-
-    def validated(self) -> "RKParameters":
-        _validate.choice("kernel", self.kernel, ("cubic", "quintic"))
-        _validate.choice("support", self.support, ("box", "radial"))
-        _validate.choice("basis", self.basis, ("linear", "quadratic"))
-        _validate.positive("dilation", self.dilation)
-        _validate.in_range("rcond_min", self.rcond_min, 0.0, 0.999)
-        return self
-
+#: Reproducing-kernel settings (SPEC.md §7.1-7.2), a C++ options struct:
+#: ``RKParameters(kernel="cubic"|"quintic", support="box"|"radial",
+#: basis="linear"|"quadratic", rcond_min=1e-10)``. Unknown fields (e.g. the
+#: old ``dilation``) and wrong types are InputErrors naming the field; the
+#: support sizes (the dilation) belong to the NodeSet (``grid_nodes(...,
+#: dilation=)``, ``scattered_nodes(..., dilation=)``).
+RKParameters = _core.RKParameters
 
 @dataclass(frozen=True)
 class GridInfo:
@@ -101,7 +85,9 @@ class ShapeFunctions:
 
 def grid_nodes(shape: Sequence[int], spacing, origin=None, dilation: float = 1.5) -> NodeSet:
     """Nodes of a regular grid (pixel/voxel centres) with box supports a_i = d * s_i."""
-    shape = tuple(_validate.positive_int("shape entry", int(s), minimum=2) for s in shape)
+    if isinstance(shape, (str, bytes)) or np.ndim(shape) != 1:
+        raise InputError(f"shape must be a sequence of 1, 2 or 3 integers, got {shape!r}")
+    shape = tuple(_validate.positive_int("shape entry", s, minimum=2) for s in shape)
     dim = len(shape)
     if dim not in (1, 2, 3):
         raise InputError(f"shape must have 1, 2 or 3 entries, got {len(shape)}")
@@ -110,6 +96,8 @@ def grid_nodes(shape: Sequence[int], spacing, origin=None, dilation: float = 1.5
     for s in spacing:
         _validate.positive("spacing", s)
     d = _validate.positive("dilation", dilation)
+    # nodes and supports (n x dim each) plus the meshgrid temporaries
+    _validate.memory(f"grid_nodes({shape})", 8.0 * 4 * dim * float(np.prod(shape, dtype=float)))
     axes = [origin[i] + spacing[i] * np.arange(shape[i]) for i in range(dim)]
     mesh = np.meshgrid(*axes, indexing="ij")
     nodes = np.ascontiguousarray(np.stack([m.ravel() for m in mesh], axis=1))
@@ -134,7 +122,7 @@ def check_nodes(nodes) -> np.ndarray:
     dup = np.flatnonzero(dist[:, 1] <= 1e-12 * max(1.0, float(np.abs(x).max())))
     if dup.size:
         i = int(dup[0])
-        j = int(idx[i, 1])
+        j = int(idx[i, 1] if idx[i, 0] == i else idx[i, 0])  # the other node (ties come in any order)
         raise InputError(f"nodes {min(i, j)} and {max(i, j)} have the same coordinates {x[i].tolist()}: "
                          "remove duplicate nodes")
     return x
@@ -158,16 +146,24 @@ def scattered_nodes(nodes, dilation: float = SCATTERED_DILATION, k: Optional[int
 
 
 class RKApproximation:
-    """RK shape functions over a NodeSet (SPEC.md §7.2); the C++ neighbour grid is built once."""
+    """RK shape functions over a NodeSet (SPEC.md §7.2); the C++ neighbour grid is built once.
 
-    def __init__(self, nodeset: NodeSet, params: RKParameters = RKParameters()):
-        self.params = params.validated()
+    params: an :data:`RKParameters` (default: cubic kernel, box supports, linear basis).
+    """
+
+    def __init__(self, nodeset: NodeSet, params: Optional[RKParameters] = None):
+        if not isinstance(nodeset, NodeSet):
+            raise InputError(f"nodeset must be a NodeSet (grid_nodes, scattered_nodes), got {type(nodeset).__name__}")
+        params = RKParameters() if params is None else params
+        if not isinstance(params, RKParameters):
+            raise InputError(f"params must be a myoscale.meshfree.RKParameters, got {type(params).__name__}")
+        self.params = params
         self.nodeset = nodeset
         if nodeset.grid is None:
             check_nodes(nodeset.nodes)
-        sup = _validate.array("support", nodeset.support, shape=nodeset.nodes.shape)
-        self._core = _core.ReproducingKernel(nodeset.nodes, sup, params.kernel, params.support,
-                                             params.basis, float(params.rcond_min))
+        nodes = _validate.array("nodeset.nodes", nodeset.nodes, ndim=2)
+        sup = _validate.array("support", nodeset.support, shape=nodes.shape)
+        self._core = _core.ReproducingKernel(nodes, sup, params)
 
     @property
     def dim(self) -> int:
@@ -177,10 +173,31 @@ class RKApproximation:
     def n_nodes(self) -> int:
         return self.nodeset.n_nodes
 
-    def shape_functions(self, points, gradients: bool = True, threads: int = 1) -> ShapeFunctions:
-        """Psi_I(x) (and grad Psi_I) at the points (P, dim): sparse P x N matrices."""
+    def neighbour_estimate(self) -> float:
+        """About how many nodes cover a point: the node density over the bounding box
+        (grown by the mean support) times the support measure (memory estimates)."""
+        x, a = self.nodeset.nodes, self.nodeset.support
+        extent = np.ptp(x, axis=0) + 2.0 * a.mean(axis=0)
+        if self.params.support == "radial":
+            r = float(a[:, 0].mean())
+            measure = {1: 2 * r, 2: np.pi * r * r, 3: 4.0 / 3.0 * np.pi * r ** 3}[self.dim]
+        else:
+            measure = float(np.prod(2.0 * a.mean(axis=0)))
+        return float(min(self.n_nodes, max(1.0, self.n_nodes * measure / float(np.prod(extent)))))
+
+    def shape_functions(self, points, gradients: bool = True, threads: Optional[int] = None) -> ShapeFunctions:
+        """Psi_I(x) (and grad Psi_I) at the points (P, dim): sparse P x N matrices.
+
+        threads: None for all cores, else >= 1. Ctrl-C stops the evaluation (myoscale.Interrupted)."""
         p = _points("points", points, self.dim)
-        indptr, indices, values = self._core.evaluate(p, bool(gradients), int(threads))
+        if not isinstance(gradients, (bool, np.bool_)):
+            raise InputError(f"gradients must be a bool, got {type(gradients).__name__} {gradients!r}")
+        nthreads = _validate.threads("threads", threads)
+        width = 1 + self.dim if gradients else 1
+        # C++ row buffers, the merged CSR and the per-component SciPy copies
+        _validate.memory(f"shape functions at {p.shape[0]} points",
+                         3.0 * p.shape[0] * self.neighbour_estimate() * 8.0 * (1 + width))
+        indptr, indices, values = self._core.evaluate(p, bool(gradients), nthreads)
         shape = (p.shape[0], self.n_nodes)
         mats = [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
                 for c in range(values.shape[1])]
@@ -211,7 +228,10 @@ def _points(name: str, points, dim: int) -> np.ndarray:
 
 
 def _per_direction(name: str, value, dim: int) -> np.ndarray:
-    v = np.atleast_1d(np.asarray(value, dtype=float))
+    v = np.atleast_1d(np.asarray(value))
+    if v.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be a number or {dim} numbers, got {value!r}")
+    v = v.astype(float)
     if v.size == 1:
         v = np.repeat(v, dim)
     if v.shape != (dim,):

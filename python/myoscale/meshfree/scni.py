@@ -27,6 +27,9 @@ from .. import _core, _validate
 from ..errors import InputError
 from .rk import NodeSet, RKApproximation, check_nodes
 
+__all__ = ["IntegrationCells", "PolytopeDomain", "SmoothedGradients", "box_cells", "smoothed_gradients",
+           "voronoi_cells"]
+
 
 @dataclass
 class IntegrationCells:
@@ -97,15 +100,20 @@ def box_cells(nodeset: NodeSet, n_gauss: int = 2, subcells: Union[int, Sequence[
     spacing s loses about (s/H)^2 of the stiffness (measured on NL-3 with
     161 x 2 x 9 nodes: 1.4 % too flexible), m sub-cells about (s/(m H))^2.
     """
+    if not isinstance(nodeset, NodeSet):
+        raise InputError(f"nodeset must be a NodeSet (grid_nodes), got {type(nodeset).__name__}")
     if nodeset.grid is None:
         raise InputError("box cells need grid nodes (made by grid_nodes); use voronoi_cells for scattered nodes")
     g = nodeset.grid
     n_gauss = _validate.positive_int("n_gauss", n_gauss)
     dim = len(g.shape)
-    m = [subcells] * dim if np.isscalar(subcells) else list(subcells)
+    m = [subcells] * dim if np.ndim(subcells) == 0 else list(subcells)
     if len(m) != dim:
         raise InputError(f"subcells must be one integer or {dim} (one per direction), got {subcells!r}")
-    m = [_validate.positive_int("subcells entry", int(k)) for k in m]
+    m = [_validate.positive_int("subcells entry", k) for k in m]
+    # face points x (2 dim + 4) numbers: points, normals, weight, owner, neighbour (x 2: C++ and NumPy)
+    n_cells = float(np.prod(np.asarray(g.shape, dtype=float) * np.asarray(m, dtype=float)))
+    _validate.memory(f"box cells of {g.shape} nodes", 2.0 * 8.0 * (2 * dim + 4) * n_cells * dim * n_gauss ** (dim - 1))
     if all(k == 1 for k in m):
         d = _core.meshfree_box_cell_faces(list(g.shape), list(g.spacing), list(g.origin), n_gauss)
         return IntegrationCells._from_core(d)
@@ -205,6 +213,7 @@ class PolytopeDomain:
         th = _validate.array("angles", angles)
         if th.ndim != 1 or th.size < 2 or not np.all(np.diff(th) > 0) or th[-1] - th[0] >= np.pi:
             raise InputError("angles must be increasing, at least two, spanning less than pi")
+        inner, outer = _validate.positive("inner", inner), _validate.positive("outer", outer)
         if not 0.0 < inner < outer:
             raise InputError(f"need 0 < inner < outer, got inner={inner}, outer={outer}")
         h = _validate.positive("thickness", thickness)
@@ -261,6 +270,9 @@ def voronoi_cells(nodes, domain: PolytopeDomain, n_gauss: int = 2,
     """
     x = check_nodes(nodes.nodes if isinstance(nodes, NodeSet) else nodes)
     dim = x.shape[1]
+    if not isinstance(domain, PolytopeDomain):
+        raise InputError(f"domain must be a PolytopeDomain, got {type(domain).__name__}")
+    min_volume_fraction = _validate.finite("min_volume_fraction", min_volume_fraction)  # range: C++
     if dim not in (2, 3):
         raise InputError(f"Voronoi cells need 2D or 3D nodes, got {dim}D")
     if domain.dim != dim:
@@ -284,26 +296,51 @@ def voronoi_cells(nodes, domain: PolytopeDomain, n_gauss: int = 2,
     d = _core.meshfree_voronoi_cell_faces(x, indptr.astype(np.int64), indices.astype(np.int64),
                                           np.ascontiguousarray(domain.normals, dtype=float),
                                           np.ascontiguousarray(domain.offsets, dtype=float),
-                                          np.asarray(domain.piece_indptr, dtype=np.int64), n_gauss,
-                                          float(min_volume_fraction))
+                                          np.asarray(domain.piece_indptr, dtype=np.int64),
+                                          _core.VoronoiOptions(n_gauss=n_gauss,
+                                                               min_volume_fraction=min_volume_fraction))
     return IntegrationCells._from_core(d)
 
 
-def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: int = 1) -> SmoothedGradients:
-    """SCNI smoothed gradients b~_I(x_L) of every cell (SPEC.md §7.3), computed in C++."""
-    if cells.dim != rk.dim:
-        raise InputError(f"the cells are {cells.dim}D but the nodes are {rk.dim}D")
-    if cells.node is None and cells.n_cells != rk.n_nodes:
-        raise InputError(f"SCNI needs one integration cell per node: {cells.n_cells} cells for {rk.n_nodes} nodes")
+def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: Optional[int] = None) -> SmoothedGradients:
+    """SCNI smoothed gradients b~_I(x_L) of every cell (SPEC.md §7.3), computed in C++.
+
+    threads: None for all cores, else >= 1. Ctrl-C stops the loop (myoscale.Interrupted)."""
+    if not isinstance(rk, RKApproximation):
+        raise InputError(f"rk must be an RKApproximation, got {type(rk).__name__}")
+    if not isinstance(cells, IntegrationCells):
+        raise InputError(f"cells must be an IntegrationCells (box_cells, voronoi_cells), got {type(cells).__name__}")
+    nthreads = _validate.threads("threads", threads)
+    points = _validate.array("cells.points", cells.points, ndim=2)
+    if points.shape[1] != rk.dim:
+        raise InputError(f"the cells are {points.shape[1]}D but the nodes are {rk.dim}D")
+    q = points.shape[0]
+    normals = _validate.array("cells.normals", cells.normals, shape=(q, rk.dim))
+    weights = _validate.array("cells.weights", cells.weights, shape=(q,))
+    volumes = _validate.array("cells.volumes", cells.volumes, ndim=1)
+    owner, neighbour = (_index_array(f"cells.{name}", getattr(cells, name), q) for name in ("owner", "neighbour"))
+    n_cells = volumes.shape[0]
+    if cells.node is None and n_cells != rk.n_nodes:
+        raise InputError(f"SCNI needs one integration cell per node: {n_cells} cells for {rk.n_nodes} nodes")
     if cells.node is not None:
-        nd = np.asarray(cells.node)
-        if nd.shape != (cells.n_cells,) or nd.min() < 0 or nd.max() >= rk.n_nodes or \
+        nd = _index_array("cells.node", cells.node, n_cells)
+        if nd.size == 0 or nd.min() < 0 or nd.max() >= rk.n_nodes or \
                 np.bincount(nd, minlength=rk.n_nodes).min() == 0:
             raise InputError("cells.node must give every cell a node in [0, n_nodes) and every node a cell")
-    indptr, indices, values = rk._core.smoothed_gradients(
-        cells.points, cells.normals, cells.weights, np.asarray(cells.owner, dtype=np.int64),
-        np.asarray(cells.neighbour, dtype=np.int64), cells.volumes, int(threads))
-    shape = (cells.n_cells, rk.n_nodes)
+    # C++ row buffers and the merged CSR: about (2^dim x the cover of a point) nodes per cell
+    per_cell = min(rk.n_nodes, (2 ** rk.dim) * rk.neighbour_estimate())
+    _validate.memory(f"smoothed gradients of {n_cells} cells", 3.0 * n_cells * per_cell * 8.0 * (1 + rk.dim))
+    indptr, indices, values = rk._core.smoothed_gradients(points, normals, weights, owner, neighbour, volumes,
+                                                          nthreads)
+    shape = (n_cells, rk.n_nodes)
     grad = [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
             for c in range(values.shape[1])]
-    return SmoothedGradients(grad, cells.volumes)
+    return SmoothedGradients(grad, volumes)
+
+
+def _index_array(name: str, value, n: int) -> np.ndarray:
+    """An (n,) integer array (float or bool indices are refused, not truncated)."""
+    a = np.asarray(value)
+    if a.dtype.kind not in "iu" or a.shape != (n,):
+        raise InputError(f"{name} must be ({n},) integers, got shape {a.shape}, dtype {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.int64)

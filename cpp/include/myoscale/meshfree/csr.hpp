@@ -14,6 +14,7 @@
 #include <omp.h>
 #endif
 
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/parallel.hpp"
 #include "myoscale/core/types.hpp"
 
@@ -45,9 +46,12 @@ struct RowSink {
 /// returns a callable worker(row, sink) that appends the row's entries (sorted
 /// by column) to sink. Threads take contiguous row blocks, so the result is
 /// the same for any thread count. An exception in any row is rethrown (the
-/// one of the lowest row), never lost in a parallel region.
+/// one of the lowest row), never lost in a parallel region. Every block polls
+/// for an interrupt (core/interrupt.hpp) every 64 rows; after a request all
+/// blocks stop and Interrupted("interrupted during <what>") is thrown.
 template <class MakeWorker>
-CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeWorker&& make_worker) {
+CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeWorker&& make_worker,
+                       const char* what = "sparse row construction") {
     const int T = block_count(n_rows, threads, 64);
     std::vector<RowSink> sinks(T);
     parallel_blocks(n_rows, T, [&](int t, Index r0, Index r1) {
@@ -56,11 +60,13 @@ CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeW
         sink.counts.reserve(r1 - r0);
         auto worker = make_worker();
         for (Index r = r0; r < r1; ++r) {
+            if ((r - r0) % 64 == 0 && interrupt_requested()) return;
             const std::size_t before = sink.indices.size();
             worker(r, sink);
             sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
         }
     });
+    check_interrupt(what);
     CsrRows out;
     out.n_rows = n_rows;
     out.n_cols = n_cols;

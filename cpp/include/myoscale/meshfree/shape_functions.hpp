@@ -41,6 +41,9 @@ struct RKParameters {
     double rcond_min = 1e-10;
 };
 
+/// Range check (rcond_min in [0, 1)); InputError naming the field.
+void validate(const RKParameters& p);
+
 /// Nodes, their support sizes and the neighbour grid: everything needed to
 /// evaluate Psi at any point. Immutable after construction.
 class ReproducingKernel {

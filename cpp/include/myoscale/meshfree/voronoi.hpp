@@ -39,13 +39,22 @@ struct VoronoiInput {
     std::vector<double> plane_normals;       ///< P x dim: domain half-spaces n . x <= c (any length n)
     std::vector<double> plane_offsets;       ///< P
     std::vector<std::int64_t> piece_indptr;  ///< pieces + 1: planes of each convex piece
-    int n_gauss = 2;
-    /// A clipped cell smaller than this fraction of the mean cell volume is
-    /// reported as degenerate (node outside the domain, or nearly coincident nodes).
-    double min_volume_fraction = 1e-6;
-    int threads = 1;
 };
 
-CellFaces voronoi_cell_faces(const VoronoiInput& in);
+/// Settings of the Voronoi cells (bound as _core.VoronoiOptions).
+struct VoronoiOptions {
+    int n_gauss = 2;                    ///< Gauss points per edge (2D) / per triangle direction (3D), 1..5
+    /// A clipped cell smaller than this fraction of the mean cell volume is
+    /// reported as degenerate (node outside the domain, or nearly coincident
+    /// nodes); in [0, 1).
+    double min_volume_fraction = 1e-6;
+    int threads = 1;                    ///< <= 0: all (core/parallel.hpp)
+};
+
+/// Range check of the options (InputError naming the field).
+void validate(const VoronoiOptions& o);
+
+/// The clipped cells; polls for Ctrl-C between cells (Interrupted).
+CellFaces voronoi_cell_faces(const VoronoiInput& in, const VoronoiOptions& options = {});
 
 }  // namespace myoscale::meshfree

@@ -1,4 +1,13 @@
-"""Small linear SCNI assemblies: Poisson and small-strain linear elasticity (SPEC.md §7.3).
+"""Small linear SCNI assemblies: Poisson and small-strain linear elasticity (SPEC.md §7.3),
+a test helper of tests/python/test_meshfree_linear.py.
+
+It lived in the package as myoscale.meshfree.linear, a second assembler with its own
+spsolve that nothing in the package used (issue #11). It stays a test helper rather than
+a thin user of the C++ assembly: the C++ layer assembles only the 3D finite-strain
+problem with penalty conditions, and a Poisson or Nitsche term there is the "problem of
+terms" of the next mechanics issue (#12). Here it checks the SCNI building blocks
+(smoothed gradients, boundary face points, the integration constraint) on linear
+problems with known convergence rates.
 
 The pattern the nonlinear solver follows: smoothed gradients b~_I(x_L) per
 nodal cell (SCNI), nodal integration of the bulk terms with the cell volumes
@@ -36,10 +45,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .. import _validate
-from ..errors import InputError
-from .rk import RKApproximation
-from .scni import IntegrationCells, SmoothedGradients, smoothed_gradients
+from myoscale import _validate
+from myoscale.errors import InputError
+from myoscale.meshfree import IntegrationCells, RKApproximation, SmoothedGradients, smoothed_gradients
 
 Field = Callable[[np.ndarray], np.ndarray]
 
