@@ -177,6 +177,7 @@ void bind_mechanics(py::module_& m) {
                 }
                 py::dict d;
                 d["converged"] = r.converged;
+                d["interrupted"] = r.interrupted;
                 d["message"] = r.message;
                 d["u"] = to_numpy(r.u);
                 d["load"] = r.load;

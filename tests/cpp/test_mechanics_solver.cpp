@@ -9,6 +9,7 @@
 #include <random>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/mechanics/materials/registry.hpp"
 #include "myoscale/mechanics/newton.hpp"
 #include "myoscale/meshfree/scni.hpp"
@@ -168,4 +169,36 @@ TEST_CASE("mechanics input: unknown material labels and bad boundary data are In
     NewtonOptions o;
     o.load_steps = 0;
     CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o), InputError);
+}
+
+TEST_CASE("mechanics overflow: a huge state is a NumericalError naming the cell, not an inversion",
+          "[mechanics][solver]") {
+    Block b = make_block("rubber_5_3", {1, 1, 1}, 0.3);
+    const TangentPattern pattern = system_pattern(b.model, b.bc);
+    VectorXd u = VectorXd::LinSpaced(3 * b.model.n_nodes(), 0.0, 1.0) * 1e200;
+    SystemState s;
+    CHECK_THROWS_AS(assemble_system(b.model, b.materials, b.bc, VectorXd(), pattern, u, 1.0, true, s), NumericalError);
+    CHECK_THROWS_WITH(assemble_system(b.model, b.materials, b.bc, VectorXd(), pattern, u, 1.0, true, s),
+                      Catch::Contains("cell") && Catch::Contains("overflow"));
+    // a huge dead load: Newton fails on the overflow and raises it
+    NewtonOptions o;
+    o.load_steps = 1;
+    o.spacing = 0.5;
+    o.max_cutbacks = 1;
+    VectorXd f = VectorXd::Constant(3 * b.model.n_nodes(), 1e300);
+    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, f, {}, o), NumericalError);
+}
+
+TEST_CASE("mechanics interrupt: a pending interrupt returns the last converged state flagged",
+          "[mechanics][solver]") {
+    Block b = make_block("rubber_5_3", {1, 1, 1}, 0.3);
+    NewtonOptions o;
+    o.load_steps = 4;
+    o.spacing = 0.5;
+    request_interrupt();
+    const NewtonResult r = solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o);
+    CHECK(r.interrupted);
+    CHECK_FALSE(r.converged);
+    CHECK(r.load == 0.0);
+    CHECK_FALSE(interrupt_requested());  // cleared for the next call
 }

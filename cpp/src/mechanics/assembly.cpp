@@ -8,6 +8,8 @@
 #include <string>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/validate.hpp"
 
 namespace myoscale::mechanics {
 
@@ -134,10 +136,26 @@ struct Evaluated {
     std::vector<double> P, A, W, sigma;
 };
 
+/// A finite state whose F~ overflows (|u| ~ 1e200: F or det F not finite) is a numerical
+/// overflow, not an inversion: NumericalError naming the cell, before the material sees a
+/// NaN det F and reports "det F = nan <= 0".
+void check_no_overflow(const std::vector<double>& F, Index n) {
+    for (Index L = 0; L < n; ++L) {
+        const double* f = &F[9 * L];
+        const double det = f[0] * (f[4] * f[8] - f[5] * f[7]) - f[1] * (f[3] * f[8] - f[5] * f[6]) +
+                           f[2] * (f[3] * f[7] - f[4] * f[6]);
+        if (!std::isfinite(det))
+            throw NumericalError("the deformation gradient of cell " + std::to_string(L) +
+                                 " overflows (det F~ = " + format_number(det) +
+                                 "): the displacements are too large for double precision");
+    }
+}
+
 Evaluated evaluate_cells(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
                          double alpha_scale, bool tangent, bool cauchy, int threads) {
     const Index n = m.n_cells();
     const std::vector<double> F = smoothed_deformation_gradients(m.gradients, u);
+    check_no_overflow(F, n);
     std::vector<double> alpha;
     if (!m.activation.empty()) {
         alpha.resize(n);
@@ -194,6 +212,7 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
         std::vector<Index> pos;
         double C[27];  // C_{iJ,k} = A_iJkL b_L^K V for the current (cell, column node K)
         for (Index Kn = lo; Kn < hi; ++Kn) {
+            if ((Kn - lo) % 64 == 0 && interrupt_requested()) return;
             const Index self = pattern.neighbour_position(Kn, Kn);
             Index base[3];
             for (int k = 0; k < 3; ++k) base[k] = pattern.offset(Kn, 0, Kn, k) - 3 * self;
@@ -233,6 +252,7 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
             }
         }
     });
+    check_interrupt("tangent assembly");
     // K is symmetric (A_iJkL = A_kLiJ): the upper block triangle is the transpose of the lower.
     parallel_blocks(n_nodes, blocks, [&](int, Index lo, Index hi) {
         for (Index Kn = lo; Kn < hi; ++Kn) {

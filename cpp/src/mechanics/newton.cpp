@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 
 namespace myoscale::mechanics {
 
@@ -16,6 +17,19 @@ TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc,
         return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi, &pressure->shape});
     return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi});
 }
+
+namespace {
+
+/// NumericalError naming the first node whose entry of v is not finite (an overflow of `what`).
+void require_finite(const VectorXd& v, const char* what) {
+    for (Index i = 0; i < v.size(); ++i)
+        if (!std::isfinite(v[i]))
+            throw NumericalError(std::string(what) + " is not finite at node " + std::to_string(i / 3) +
+                                 ", component " + std::to_string(i % 3) +
+                                 " (overflow: loads or displacements too large for double precision)");
+}
+
+}  // namespace
 
 void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
                      const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
@@ -26,13 +40,26 @@ void assemble_system(const ScniModel& model, const MaterialAssignment& materials
     out.f_ext = VectorXd::Zero(n);
     if (tangent) out.K = pattern.zero_matrix();
     out.energy = assemble_internal(model, materials, u, load, pattern, out.R, tangent ? &out.K : nullptr, threads);
+    require_finite(out.R, "the internal force");
     add_penalty(bc, u, load, out.R, &out.f_pen, &pattern, tangent ? &out.K : nullptr);
+    require_finite(out.f_pen, "the penalty (Dirichlet) force");
     if (f_ext.size() == n) {
         out.R -= load * f_ext;
         out.f_ext += load * f_ext;
     }
     if (pressure && !pressure->empty())
         add_pressure(*pressure, u, load, out.R, &out.f_ext, &pattern, tangent ? &out.K : nullptr);
+    require_finite(out.f_ext, "the external force");
+    require_finite(out.R, "the residual");
+    if (tangent) {
+        const double* val = out.K.valuePtr();
+        for (Index c = 0; c < out.K.outerSize(); ++c)
+            for (auto p = out.K.outerIndexPtr()[c]; p < out.K.outerIndexPtr()[c + 1]; ++p)
+                if (!std::isfinite(val[p]))
+                    throw NumericalError("the tangent is not finite at node " + std::to_string(c / 3) +
+                                         " (column " + std::to_string(c) +
+                                         "; overflow: loads or displacements too large for double precision)");
+    }
 }
 
 namespace {
@@ -78,6 +105,10 @@ bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, do
         res.assembly_seconds += seconds_since(t0);
         reason = std::string("inverted configuration (det F <= 0): ") + e.what();
         return false;
+    } catch (const NumericalError& e) {
+        res.assembly_seconds += seconds_since(t0);
+        reason = std::string("numerical overflow: ") + e.what();
+        return false;
     }
     res.assembly_seconds += seconds_since(t0);
     return true;
@@ -103,7 +134,7 @@ bool line_search(const Problem& P, const NewtonOptions& o, double load, const Ve
             if (!std::isfinite(g) || !trial.R.allFinite()) ratio = std::numeric_limits<double>::quiet_NaN();
         } else {
             reason = why;
-            inverted = why;
+            if (why.rfind("inverted", 0) == 0) inverted = why;
         }
         const bool finite = std::isfinite(ratio);
         const bool accept = finite && (!slope || ratio >= -o.line_search_slope);
@@ -135,6 +166,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
     double prev = 0.0, last_du = 0.0, r0 = 0.0;
     int growth = 0;
     for (int it = 0;; ++it) {
+        check_interrupt("Newton iteration");
         const double rn = s.R.lpNorm<Eigen::Infinity>();
         // SPEC.md §8 reference force. SPEC's F_ref has no activation term: with a ramped
         // activation the step is loaded by the active stress, so the predictor residual
@@ -148,7 +180,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
         a.iterations = it;
         if (!std::isfinite(rn)) {
             res.history.push_back(rec);
-            a.reason = "non-finite residual";
+            a.reason = "numerical overflow: non-finite residual";
             return a;
         }
         if (f_ref == 0.0) {  // nothing loads the body: converged at u^n
@@ -192,7 +224,8 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
         rec.increment = last_du;
         if (!std::isfinite(last_du)) {
             res.history.push_back(rec);
-            a.reason = "non-finite Newton increment";
+            a.reason = "numerical overflow: the Newton increment is not finite (loads too large for double "
+                       "precision, or a singular tangent)";
             return a;
         }
         double eta = 1.0;
@@ -249,38 +282,51 @@ NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& mate
             res.reactions.insert(res.reactions.end(), r.data(), r.data() + 3);
         }
     };
-    for (int step = 1; step <= o.load_steps; ++step) {
-        const double target = static_cast<double>(step) / o.load_steps;
-        double dt = target - res.load;
-        int cuts = 0, iterations = 0;
-        while (res.load < target - 1e-14) {
-            const double t = std::min(target, res.load + dt);
-            Attempt a = newton_step(P, *solver, o, step, t, res.u, res);
-            iterations += a.iterations;
-            if (a.converged) {
-                res.u = a.u;
-                res.load = (target - t < 1e-14) ? target : t;
-                continue;
+    int step = 1;
+    try {
+        for (; step <= o.load_steps; ++step) {
+            const double target = static_cast<double>(step) / o.load_steps;
+            double dt = target - res.load;
+            int cuts = 0, iterations = 0;
+            while (res.load < target - 1e-14) {
+                const double t = std::min(target, res.load + dt);
+                Attempt a = newton_step(P, *solver, o, step, t, res.u, res);
+                iterations += a.iterations;
+                if (a.converged) {
+                    res.u = a.u;
+                    res.load = (target - t < 1e-14) ? target : t;
+                    continue;
+                }
+                if (cuts >= o.max_cutbacks) {
+                    std::ostringstream msg;
+                    msg << "Newton failed at load step " << step << " (load factor " << t << ") after " << cuts
+                        << " step cut-backs: " << a.reason;
+                    if (!a.inverted.empty() && a.reason.find("inverted") == std::string::npos)
+                        msg << " (the line search backed off an " << a.inverted << ")";
+                    msg << "; last converged load factor " << res.load;
+                    res.message = msg.str();
+                    // An overflow (loads or displacements beyond double precision) is not a
+                    // convergence failure that a smaller step or another solver would fix.
+                    if (a.reason.rfind("numerical overflow", 0) == 0) throw NumericalError(res.message);
+                    return res;
+                }
+                ++cuts;
+                ++res.cutbacks;
+                dt *= 0.5;
             }
-            if (cuts >= o.max_cutbacks) {
-                std::ostringstream msg;
-                msg << "Newton failed at load step " << step << " (load factor " << t << ") after " << cuts
-                    << " step cut-backs: " << a.reason;
-                if (!a.inverted.empty() && a.reason.find("inverted") == std::string::npos)
-                    msg << " (the line search backed off an " << a.inverted << ")";
-                msg << "; last converged load factor " << res.load;
-                res.message = msg.str();
+            record_step(iterations);
+            if (o.progress && !o.progress(step, o.load_steps)) {
+                res.message = "stopped by the progress callback after load step " + std::to_string(step);
                 return res;
             }
-            ++cuts;
-            ++res.cutbacks;
-            dt *= 0.5;
         }
-        record_step(iterations);
-        if (o.progress && !o.progress(step, o.load_steps)) {
-            res.message = "stopped by the progress callback after load step " + std::to_string(step);
-            return res;
-        }
+    } catch (const Interrupted&) {  // Ctrl-C: return the last converged state, flagged
+        clear_interrupt();
+        res.interrupted = true;
+        std::ostringstream msg;
+        msg << "interrupted during load step " << step << "; last converged load factor " << res.load;
+        res.message = msg.str();
+        return res;
     }
     res.converged = true;
     res.message = "converged";

@@ -26,3 +26,7 @@ from .solver import (  # noqa: F401
     prescribed,
     roller,
 )
+from . import solver as _solver
+
+__all__ = ["LawInfo", "Material", "MaterialAssignment", "MaterialResponse", "NamedSet", "ParameterSpec", "law_info",
+           "list_laws", "list_named_sets", "make_material", "named_sets"] + _solver.__all__

@@ -37,6 +37,7 @@ Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Union
 
@@ -45,11 +46,14 @@ import scipy.sparse as sp
 
 from .. import _core
 from .. import _validate as v
-from ..errors import InputError
+from ..errors import InputError, interrupted
 from ..meshfree.rk import NodeSet, RKApproximation, RKParameters
 from ..meshfree.scni import IntegrationCells, box_cells, smoothed_gradients
 from .linear_solvers import SolverOptions
 from .materials import Material, MaterialAssignment
+
+__all__ = ["HISTORY_COLUMNS", "Dirichlet", "MechanicsModel", "NewtonOptions", "Pressure", "SolveResult",
+           "Traction", "fixed", "prescribed", "roller"]
 
 Where = Callable[[np.ndarray], np.ndarray]
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -63,6 +67,9 @@ def _components(components) -> tuple:
                 raise InputError(f"components must be letters of 'xyz', got {components!r}")
             comps.append(_AXES[c])
     else:
+        if np.ndim(components) != 1 or any(isinstance(c, (bool, np.bool_)) or not isinstance(c, (int, np.integer))
+                                           for c in components):
+            raise InputError(f"components must be a string of 'xyz' or a sequence of 0, 1, 2, got {components!r}")
         comps = [int(c) for c in components]
     if not comps or any(c not in (0, 1, 2) for c in comps) or len(set(comps)) != len(comps):
         raise InputError(f"components must be a non-empty subset of x, y, z (0, 1, 2), got {components!r}")
@@ -150,7 +157,7 @@ class NewtonOptions:
     max_cutbacks: int = 5
     penalty: Optional[float] = None
     linear_solver: str = "auto"
-    threads: int = 0
+    threads: Optional[int] = None
     store_states: bool = True
     progress: Optional[Callable[[int, int], bool]] = None
     line_search: str = "safeguard"
@@ -158,6 +165,10 @@ class NewtonOptions:
     solver_options: Optional[SolverOptions] = None
 
     def __post_init__(self):
+        for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max"):
+            count = v.positive_int(name, getattr(self, name), minimum=0)
+            if count > 2 ** 31 - 1:
+                raise InputError(f"{name} must be below 2^31, got {count}")
         v.positive_int("load_steps", self.load_steps)
         v.positive_int("max_iterations", self.max_iterations)
         v.positive("tol_R", self.tol_R)
@@ -166,7 +177,11 @@ class NewtonOptions:
         if self.penalty is not None:
             v.positive("penalty", self.penalty)
         v.choice("linear_solver", self.linear_solver, ("auto", "cholmod", "ldlt", "umfpack", "krylov"))
-        v.positive_int("threads", self.threads, minimum=0)
+        v.threads("threads", self.threads)
+        if not isinstance(self.store_states, (bool, np.bool_)):
+            raise InputError(f"store_states must be a bool, got {self.store_states!r}")
+        if self.progress is not None and not callable(self.progress):
+            raise InputError(f"progress must be a callable (done, total) -> bool or None, got {self.progress!r}")
         v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
         v.positive_int("line_search_max", self.line_search_max, minimum=0)
         if self.solver_options is not None and not isinstance(self.solver_options, SolverOptions):
@@ -175,6 +190,13 @@ class NewtonOptions:
 
 
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
+
+
+def _solver_options_dict(options) -> dict:
+    """The linear-solver options as the dict MechanicsProblem.solve takes."""
+    if options is None:
+        return {}
+    return options.as_dict() if hasattr(options, "as_dict") else asdict(options)
 HISTORY_COLUMNS = ("step", "load", "iteration", "residual", "f_ref", "increment", "step_factor")
 
 
@@ -204,21 +226,29 @@ class SolveResult:
     linear_backend: str
     timings: Dict[str, float]
     model: "MechanicsModel" = field(repr=False)
+    problem: object = field(default=None, repr=False)  #: the C++ problem this run solved
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
         """F~_L (n_cells, 3, 3) of a stored state (default: the last converged one)."""
-        return self.model.deformation_gradients(self._u(state))
+        return self.model.deformation_gradients(self._u(state), problem=self.problem)
 
     def cauchy_stress(self, state: int = -1) -> np.ndarray:
         """Cauchy stress sigma(F~_L) (n_cells, 3, 3) of a stored state."""
-        load = self.load if (state == -1 and self.states.shape[0] == 0) else float(self.step_loads[state])
-        return self.model.cauchy_stress(self._u(state), load)
+        u = self._u(state)
+        load = self.load if self.states.shape[0] == 0 else float(self.step_loads[state])
+        return self.model.cauchy_stress(u, load, problem=self.problem)
 
     def _u(self, state: int) -> np.ndarray:
-        if self.states.shape[0] == 0:
+        if isinstance(state, (bool, np.bool_)) or not isinstance(state, (int, np.integer)):
+            raise InputError(f"state must be an integer index of a stored state, got {type(state).__name__} {state!r}")
+        n = self.states.shape[0]
+        if n == 0:
             if state != -1:
-                raise InputError("no states were stored (store_states=False)")
+                raise InputError(f"state {state}: no states were stored (store_states=False); only state=-1, "
+                                 "the last converged one, is available")
             return self.u
+        if not -n <= state < n:
+            raise InputError(f"state must lie in [{-n}, {n - 1}] ({n} stored load steps), got {state}")
         return self.states[state]
 
 
@@ -226,7 +256,11 @@ def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
     if value is None:
         return np.zeros((x.shape[0], 3))
     vals = value(x) if callable(value) else value
-    a = np.asarray(vals, dtype=float)
+    a = np.asarray(vals)
+    if a.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be numbers (a (3,) vector or a callable returning (n, 3) numbers), "
+                         f"got dtype {a.dtype}")
+    a = a.astype(float)
     if a.shape == (3,):
         a = np.broadcast_to(a, (x.shape[0], 3))
     if a.shape != (x.shape[0], 3):
@@ -236,7 +270,18 @@ def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
     return np.array(a)
 
 
+def _listed(name: str, items, cls) -> list:
+    """A list of cls instances (one instance alone is accepted as a list of one)."""
+    if isinstance(items, cls):
+        return [items]
+    if items is None or isinstance(items, (str, bytes)) or not hasattr(items, "__iter__"):
+        raise InputError(f"{name} must be a list of {cls.__name__}, got {type(items).__name__} {items!r}")
+    return list(items)
+
+
 def _mask(name: str, where: Where, x: np.ndarray) -> np.ndarray:
+    if not callable(where):
+        raise InputError(f"{name}: where must be a callable x (n, 3) -> (n,) bool, got {type(where).__name__}")
     m = np.asarray(where(x))
     if m.shape != (x.shape[0],) or m.dtype != bool:
         raise InputError(f"{name}: where(x) must return one bool per point, shape ({x.shape[0]},)")
@@ -263,8 +308,15 @@ class MechanicsModel:
     """
 
     def __init__(self, nodeset: NodeSet, materials, labels=None, fibres=None, activation=None,
-                 cells: Optional[IntegrationCells] = None, rk_parameters: RKParameters = RKParameters(),
-                 n_gauss: int = 2, threads: int = 1, gradient_drop_tol: float = 1e-12, subcells=1):
+                 cells: Optional[IntegrationCells] = None, rk_parameters: Optional[RKParameters] = None,
+                 n_gauss: int = 2, threads: Optional[int] = 1, gradient_drop_tol: float = 1e-12, subcells=1):
+        if not isinstance(nodeset, NodeSet):
+            raise InputError(f"nodeset must be a NodeSet (meshfree.grid_nodes, scattered_nodes), got "
+                             f"{type(nodeset).__name__}")
+        if cells is not None and not isinstance(cells, IntegrationCells):
+            raise InputError(f"cells must be an IntegrationCells (meshfree.voronoi_cells, box_cells), got "
+                             f"{type(cells).__name__}")
+        v.threads("threads", threads)
         if nodeset.dim != 3:
             raise InputError(f"the mechanics solver is 3D; got {nodeset.dim}D nodes (use one layer of "
                              "nodes with roller planes for plane strain)")
@@ -291,6 +343,10 @@ class MechanicsModel:
         if needs and self.fibres is None:
             raise InputError(f"label {needs[0]} uses law {self.materials[needs[0]].law!r}, which needs fibres")
         self.nodeset = nodeset
+        # rk_parameters: kernel, support shape, basis; the supports (dilation) come from the NodeSet
+        if rk_parameters is not None and not isinstance(rk_parameters, RKParameters):
+            raise InputError(f"rk_parameters must be a myoscale.meshfree.RKParameters (kernel, support, basis; "
+                             f"the dilation is set on the NodeSet), got {type(rk_parameters).__name__}")
         self.rk = RKApproximation(nodeset, rk_parameters)
         self.cells = box_cells(nodeset, n_gauss, subcells) if cells is None else cells
         self.cell_node = self.cells.cell_node  # materials, fibres and activation follow the cell's node
@@ -322,6 +378,7 @@ class MechanicsModel:
         self._g_indptr = np.ascontiguousarray(np.r_[0, np.cumsum(np.bincount(rows, minlength=counts.size))],
                                               dtype=np.int64)
         self._problem = None
+        self._lock = threading.Lock()  # one solve at a time per model (the GIL is released inside)
 
     @property
     def n_nodes(self) -> int:
@@ -341,10 +398,10 @@ class MechanicsModel:
         x = self.nodeset.nodes
         rows, areas, masks, gs, sets, names = [], [], [], [], [], []
         start = 0
-        for k, bc in enumerate(conditions):
+        for k, bc in enumerate(_listed("conditions", conditions, Dirichlet)):
             if not isinstance(bc, Dirichlet):
                 raise InputError(f"boundary condition {k} must be a Dirichlet (fixed/roller/prescribed)")
-            comps = _components(bc.components) if not isinstance(bc.components, tuple) else bc.components
+            comps = _components(bc.components)
             name = bc.name or f"bc{k}"
             if name in names:
                 raise InputError(f"two boundary conditions are named {name!r}")
@@ -371,7 +428,7 @@ class MechanicsModel:
     def external_forces(self, tractions: Sequence[Traction] = (), nodal_forces=None, body_force=None) -> np.ndarray:
         """f_ext (N, 3) at full load: tractions on faces, nodal forces (N, 3), body force per volume."""
         f = np.zeros((self.n_nodes, 3))
-        for k, tr in enumerate(tractions):
+        for k, tr in enumerate(_listed("tractions", tractions, Traction)):
             if not isinstance(tr, Traction):
                 raise InputError(f"traction {k} must be a Traction")
             on = _mask(f"traction {k}", tr.where, self._face_points)
@@ -393,8 +450,7 @@ class MechanicsModel:
         """Follower-pressure quadrature: dict of points (Q, 3), normals (Q, 3) (outward,
         reference), weights (Q,) dA0, pressure (Q,) p at full load, and the shape functions
         (CSR Psi with grad Psi) at the points; None when there is no pressure."""
-        if isinstance(pressures, Pressure):
-            pressures = [pressures]
+        pressures = _listed("pressures", pressures, Pressure)
         pts, nrm, wts, pv = [], [], [], []
         normals = self.cells.normals[self.cells.boundary]
         for k, pr in enumerate(pressures):
@@ -408,13 +464,17 @@ class MechanicsModel:
                                  "boundary-face point)")
             xq = self._face_points[on]
             if callable(pr.value):
-                p = np.asarray(pr.value(xq), dtype=float)
+                p = np.asarray(pr.value(xq))
+                if p.dtype.kind not in "iuf":
+                    raise InputError(f"pressure {k}: value(x) must return numbers, got dtype {p.dtype}")
+                p = p.astype(float)
                 if p.shape == ():
                     p = np.full(xq.shape[0], float(p))
                 if p.shape != (xq.shape[0],):
                     raise InputError(f"pressure {k}: value(x) must return shape ({xq.shape[0]},), got {p.shape}")
             else:
-                if isinstance(pr.value, bool) or np.ndim(pr.value) != 0:
+                if isinstance(pr.value, (bool, np.bool_)) or np.ndim(pr.value) != 0 or \
+                        np.asarray(pr.value).dtype.kind not in "iuf":
                     raise InputError(f"pressure {k}: value must be a number (N/cm^2) or a callable, "
                                      f"got {pr.value!r}")
                 p = np.full(xq.shape[0], float(pr.value))
@@ -437,6 +497,7 @@ class MechanicsModel:
     def problem(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
                 body_force=None, penalty: Optional[float] = None, pressures: Sequence[Pressure] = ()):
         """Build the C++ problem (assembly and Newton); returns (problem, reaction sets, names)."""
+        tractions = _listed("tractions", tractions, Traction)
         for k, tr in enumerate(tractions):
             if isinstance(tr, Pressure):
                 raise InputError(f"traction {k} is a Pressure (a follower load): pass it as pressures=[...]")
@@ -483,27 +544,41 @@ class MechanicsModel:
         """Newton with load stepping (SPEC.md §8). Raises SolverError before factorizing if the
         conditions leave a rigid-body mode free; a Newton failure returns converged=False with
         the last converged state and the residual history. pressures: follower loads
-        (:class:`Pressure`), ramped with the load factor like the other loads."""
+        (:class:`Pressure`), ramped with the load factor like the other loads.
+
+        Ctrl-C stops Newton between iterations and raises myoscale.Interrupted whose ``.result``
+        is the SolveResult of the last converged load step. Two threads may call solve on one
+        model: the calls run one after the other (a lock per model)."""
+        if not isinstance(options, NewtonOptions):
+            raise InputError(f"options must be a NewtonOptions, got {type(options).__name__}")
         if pressures and options.linear_solver in ("cholmod", "ldlt"):
             raise InputError(f"a follower pressure makes the tangent non-symmetric; linear_solver "
                              f"{options.linear_solver!r} needs a symmetric matrix: use 'auto', 'umfpack' or 'krylov'")
-        prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
-                                         pressures)
-        d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
-                       options.max_cutbacks, self.spacing, options.linear_solver, options.threads,
-                       options.store_states, options.progress, options.line_search,
-                       int(options.line_search_max),
-                       asdict(options.solver_options) if options.solver_options is not None else {})
+        if options.store_states:
+            v.memory(f"{options.load_steps} stored load steps of {self.n_nodes} nodes",
+                     2.0 * 8.0 * 3 * self.n_nodes * options.load_steps)
+        with self._lock:
+            prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
+                                             pressures)
+            d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
+                           options.max_cutbacks, self.spacing, options.linear_solver,
+                           v.threads("threads", options.threads), options.store_states, options.progress,
+                           options.line_search, int(options.line_search_max),
+                           _solver_options_dict(options.solver_options))
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
         states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)
-        return SolveResult(
+        result = SolveResult(
             converged=bool(d["converged"]), message=d["message"], u=d["u"].reshape(self.n_nodes, 3),
             load=float(d["load"]), step_loads=d["step_loads"], step_iterations=d["step_iterations"].astype(int),
             states=states, reactions={nm: reac[:, k, :] for k, nm in enumerate(names)}, history=d["history"],
             cutbacks=int(d["cutbacks"]), linear_backend=d["linear_backend"],
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
-            model=self)
+            model=self, problem=prob)
+        if d["interrupted"]:
+            raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
+                              result=result)
+        return result
 
     # -- state queries ------------------------------------------------------------------------
     def _prob(self):
@@ -519,15 +594,17 @@ class MechanicsModel:
 
         R includes the follower pressure (and K its non-symmetric tangent) when the
         problem has pressures."""
-        d = self._prob().assemble(self._u(u), float(load), bool(tangent))
+        d = self._prob().assemble(self._u(u), v.finite("load", load), bool(tangent))
         K = None
         if tangent:
             k = d["K"]
             K = sp.csc_matrix((k["data"], k["indices"], k["indptr"]), shape=k["shape"]).tocsr()
         return d["R"], K, d["f_pen"]
 
-    def deformation_gradients(self, u) -> np.ndarray:
-        return self._prob().deformation_gradients(self._u(u)).reshape(-1, 3, 3)
+    def deformation_gradients(self, u, problem=None) -> np.ndarray:
+        """F~_L (n_cells, 3, 3) at nodal coefficients u (N, 3)."""
+        return (problem or self._prob()).deformation_gradients(self._u(u)).reshape(-1, 3, 3)
 
-    def cauchy_stress(self, u, load: float = 1.0) -> np.ndarray:
-        return self._prob().cauchy(self._u(u), float(load)).reshape(-1, 3, 3)
+    def cauchy_stress(self, u, load: float = 1.0, problem=None) -> np.ndarray:
+        """Cauchy stress (n_cells, 3, 3) at u (N, 3) and load factor load (activation ramp)."""
+        return (problem or self._prob()).cauchy(self._u(u), v.finite("load", load)).reshape(-1, 3, 3)

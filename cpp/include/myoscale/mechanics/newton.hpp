@@ -13,7 +13,11 @@
 // whose linear solve fails, or that inverts a cell (det F <= 0,
 // InvertedConfigurationError) is cut in half, up to max_cutbacks times per
 // load step; then the run stops and returns the last converged state with the
-// full residual history (converged = false, message says why).
+// full residual history (converged = false, message says why). Assemblies
+// whose residual or tangent overflow (NumericalError) are backed off like
+// inversions; a run that fails on one throws the NumericalError. Every Newton
+// iteration polls for Ctrl-C: the run then returns the last converged state
+// with interrupted = true.
 //
 // Line search (extension; issue 5): the Newton step u + η Δu takes the first
 // η in {1, 1/2, 1/4, ...} (at most line_search_max halvings) that passes the
@@ -84,6 +88,7 @@ struct NewtonRecord {
 
 struct NewtonResult {
     bool converged = false;
+    bool interrupted = false;             ///< stopped by Ctrl-C (core/interrupt.hpp); u is the last converged state
     std::string message;
     VectorXd u;                           ///< last converged state
     double load = 0.0;                    ///< its load factor

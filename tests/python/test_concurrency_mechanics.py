@@ -1,0 +1,34 @@
+"""Two Python threads solving on one MechanicsModel (issue #10): the solves are
+serialized by the model's lock (each builds its own C++ problem and linear solver, with
+the GIL released), give the serial results, and each result keeps its own problem."""
+
+import numpy as np
+
+from myoscale import meshfree as mf
+from myoscale.mechanics import MechanicsModel, NewtonOptions, Pressure, Traction, fixed
+
+from test_concurrency_meshfree import _run_in_threads
+
+
+def left(x):
+    return np.isclose(x[:, 0], 0.0)
+
+
+def right(x):
+    return np.isclose(x[:, 0], 2.0)
+
+
+def test_two_threads_solve_on_one_model():
+    model = MechanicsModel(mf.grid_nodes((5, 3, 3), 0.5), "rubber_5_3")
+    pull = dict(tractions=[Traction(right, (0.2, 0.0, 0.0))], options=NewtonOptions(load_steps=3))
+    push = dict(pressures=[Pressure(right, 0.1)], options=NewtonOptions(load_steps=2))
+    ref_pull = model.solve([fixed(left, "clamp")], **pull)
+    ref_push = model.solve([fixed(left, "clamp")], **push)
+    for _ in range(3):
+        a, b = _run_in_threads([lambda: model.solve([fixed(left, "clamp")], **pull),
+                                lambda: model.solve([fixed(left, "clamp")], **push)])
+        assert a.converged and b.converged
+        assert np.array_equal(a.u, ref_pull.u) and np.array_equal(b.u, ref_push.u)
+        assert np.array_equal(a.reactions["clamp"], ref_pull.reactions["clamp"])
+        assert np.array_equal(a.cauchy_stress(), ref_pull.cauchy_stress())
+        assert np.array_equal(b.cauchy_stress(), ref_push.cauchy_stress())
