@@ -1,9 +1,11 @@
 """Regression tests of the issue-#10 items of the mechanics solver (SPEC.md §8)."""
+import threading
+
 import numpy as np
 import pytest
 
 import myoscale
-from myoscale import InputError, NumericalError
+from myoscale import InputError, NumericalError, _core
 from myoscale import meshfree as mf
 from myoscale.mechanics import Dirichlet, MechanicsModel, NewtonOptions, Traction, fixed
 
@@ -85,3 +87,21 @@ def test_item12_newton_is_interruptible_and_returns_the_last_converged_state():
     line = next(ln for ln in out.splitlines() if ln.startswith("LOAD"))
     _, load, converged, steps, named = line.split()
     assert 0.0 < float(load) < 1.0 and converged == "False" and int(steps) > 0 and named == "True"
+
+
+def test_item12_assembly_polls_for_interrupts():
+    """The tangent scatter polls (the flag set from a thread, as the SIGINT hook does)."""
+    model = MechanicsModel(mf.grid_nodes((8, 5, 5), 0.5), "rubber_5_3")
+    model.problem([fixed(left)])
+    u = np.zeros((model.n_nodes, 3))
+    timer = threading.Timer(0.05, _core._request_interrupt)
+    timer.start()
+    try:
+        with pytest.raises(myoscale.Interrupted, match="tangent assembly|interrupted"):
+            for _ in range(100_000):
+                model.assemble(u)
+    finally:
+        timer.cancel()
+        _core._clear_interrupt()
+    R, K, _ = model.assemble(u)  # the flag was cleared
+    assert K.shape == (600, 600)
