@@ -108,8 +108,9 @@ def _timed(fn, repeat):
 
 
 def _cpp(p, al, dt, n_steps, threads):
-    return _core.integrate_calcium(p.as_dict(), al.indptr, al.times, None, 0.0, dt, n_steps, "forward_euler",
-                                   False, 0, (0.0, n_steps * dt), threads)
+    opts = _core.CalciumRunOptions(t_start=0.0, dt=dt, n_steps=n_steps, scheme="forward_euler", has_window=True,
+                                   window_lo=0.0, window_hi=n_steps * dt, threads=threads)
+    return _core.integrate_calcium(params=p, indptr=al.indptr, times=al.times, ca0=None, options=opts)
 
 
 def calcium_many_nodes(quick: bool) -> dict:

@@ -116,7 +116,7 @@ def _numpy_cl(x0, v, dt, steps, x_min, x_max, params):
 
 
 def cpp_vs_numpy(quick: bool) -> dict:
-    params = cb.HuxleyParameters()
+    params = cb.huxley_parameters()
     dx = 0.005 if quick else 0.001
     dt = _ftfs_dt(dx)
     steps = cb.step_count(T, dt)

@@ -38,6 +38,7 @@ import numpy as np
 
 from myoscale import chemistry as ch
 from myoscale import motor_units as mu
+from myoscale.studies import calcium as studies
 
 NAME = "calcium_rate_coding"
 
@@ -63,8 +64,8 @@ def parse_args(argv=None):
 
 def period_study():
     """Step 1: the §3.3 table for both schemes, and the [Ca](t) histories for the plot."""
-    a = ch.stimulation_period_study(PERIODS, scheme="forward_euler", dt=0.01)   # CA-1a
-    b = ch.stimulation_period_study(PERIODS, scheme="exact_release", dt=0.01)   # CA-1b
+    a = studies.stimulation_period_study(PERIODS, scheme="forward_euler", dt=0.01)   # CA-1a
+    b = studies.stimulation_period_study(PERIODS, scheme="exact_release", dt=0.01)   # CA-1b
     trains = [ch.pulse_train_times(P, T_END) for P in PERIODS]  # one 'node' per period
     hist = ch.simulate_calcium(trains, t_end=T_END, dt=0.01, record_every=1)
     return a, b, hist
@@ -73,8 +74,8 @@ def period_study():
 def pipeline():
     """Step 2: §3.4, pulses every T_int ms for t < 40 ms, calcium clock s = 1e-3 ms."""
     trains = [ch.pulse_train_times(T, PULSES_BEFORE_MS) for T in INTERVALS_MS]
-    r = ch.pipeline_calcium(trains, t_end_ms=PIPELINE_END_MS, dt_ms=0.003, record_every=1,
-                            window_ms=(0.0, PIPELINE_END_MS))
+    r = studies.pipeline_calcium(trains, t_end_ms=PIPELINE_END_MS, dt_ms=0.003, record_every=1,
+                                 window_ms=(0.0, PIPELINE_END_MS))
     t_ms, alpha = r.times_excitation, r.alpha
     a40 = [float(np.interp(PULSES_BEFORE_MS, t_ms, alpha[:, j])) for j in range(len(INTERVALS_MS))]
     return r, t_ms, alpha, a40

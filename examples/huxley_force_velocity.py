@@ -145,6 +145,8 @@ def _plot(path, ftfs, cl, fit):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from myoscale.plots.crossbridge import plot_force_velocity
+
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7))
     fig.subplots_adjust(left=0.1, right=0.97, top=0.95, bottom=0.08, hspace=0.35)  # fixed layout: fast
     xs = np.linspace(-1.0, 1.5, 501)
@@ -155,7 +157,7 @@ def _plot(path, ftfs, cl, fit):
     ax1.plot(cl.x[keep], cl.n[keep], ":", lw=2, label=f"characteristic line, dt = {DT_CL:g}")
     ax1.set(xlabel="x (normalised by r)", ylabel="n", title=f"Huxley bond distribution, v = {V:g}, t = {T_END:g}")
     ax1.legend(loc="upper right", fontsize=8)
-    cb.plot_force_velocity(fit, ax2)
+    plot_force_velocity(fit, ax2)
     ax2.plot(TABLE_V, cb.force_velocity(np.array(TABLE_V)), "ks", ms=4, label="SPEC §5.2 table velocities")
     ax2.legend(loc="upper right", fontsize=8)
     fig.savefig(path, dpi=110)

@@ -1,51 +1,32 @@
 // Bindings for chemistry/: calcium kinetics and activation (SPEC.md §3) and
-// motor units (§4, Fuglevand et al. 1993). The Python layer
-// (myoscale.chemistry, myoscale.motor_units) validates and documents; these
-// functions re-check what they rely on, so a direct call cannot crash.
+// motor units (§4, Fuglevand et al. 1993). Parameters cross as the
+// table-bound structs (CalciumParameters, RecruitmentParameters), the run
+// options as CalciumRunOptions; the Python layer (myoscale.chemistry,
+// myoscale.motor_units) checks types and shapes, C++ checks ranges.
 #include "common.hpp"
 #include "myoscale/chemistry/calcium.hpp"
 #include "myoscale/chemistry/motor_units.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
+#include "struct_binding.hpp"
 
 namespace myoscale::bindings {
 
 namespace {
 
-CalciumParameters calcium_params(const py::dict& d) {
-    CalciumParameters p;
-    p.tau1 = d["tau1"].cast<double>();
-    p.tau2 = d["tau2"].cast<double>();
-    p.r0 = d["r0"].cast<double>();
-    p.ca_star = d["ca_star"].cast<double>();
-    p.vm = d["vm"].cast<double>();
-    p.km = d["km"].cast<double>();
-    p.ca0 = d["ca0"].cast<double>();
-    p.mu = d["mu"].cast<double>();
-    validate(p);
-    return p;
+using namespace myoscale::chemistry;
+
+MuExponentConvention mu_convention(const std::string& s) {
+    if (s == "n-1") return MuExponentConvention::NMinus1;
+    if (s == "n") return MuExponentConvention::N;
+    throw InputError("mu_exponent_convention must be 'n-1' or 'n', got '" + s + "'");
 }
 
 CalciumScheme calcium_scheme(const std::string& s) {
     if (s == "forward_euler") return CalciumScheme::ForwardEuler;
     if (s == "exact_release") return CalciumScheme::ExactRelease;
     throw InputError("scheme must be 'forward_euler' or 'exact_release', got '" + s + "'");
-}
-
-RecruitmentParameters recruitment_params(const py::dict& d) {
-    RecruitmentParameters p;
-    p.recruitment_range = d["recruitment_range"].cast<double>();
-    p.min_firing_rate = d["min_firing_rate"].cast<double>();
-    p.gain = d["gain"].cast<double>();
-    p.peak_rate_first = d["peak_rate_first"].cast<double>();
-    p.peak_rate_difference = d["peak_rate_difference"].cast<double>();
-    validate(p);
-    return p;
-}
-
-MuExponentConvention mu_convention(const std::string& s) {
-    if (s == "n-1") return MuExponentConvention::NMinus1;
-    if (s == "n") return MuExponentConvention::N;
-    throw InputError("mu_exponent_convention must be 'n-1' or 'n', got '" + s + "'");
 }
 
 /// Elementwise map of a double array (any shape) through f.
@@ -61,11 +42,48 @@ py::array_t<double> map_array(const ArrayD& a, F f) {
 
 py::array_t<double> new_array(Index n) { return py::array_t<double>(static_cast<py::ssize_t>(n)); }
 
+ArrivalLists arrival_lists(const ArrayI& indptr, const ArrayD& times) {
+    if (indptr.ndim() != 1 || indptr.size() < 2)
+        throw InputError("indptr must be a 1D array with n_nodes + 1 >= 2 entries");
+    require_1d(times, "times");
+    ArrivalLists al{indptr.data(), times.data(), static_cast<Index>(indptr.size()) - 1,
+                    static_cast<Index>(times.size())};
+    validate(al);
+    return al;
+}
+
+ProgressFn python_progress(const py::object& progress) {
+    if (progress.is_none()) return nullptr;
+    return [progress](long done, long total) {
+        py::gil_scoped_acquire gil;
+        const py::object keep = progress(done, total);
+        return keep.is_none() || keep.cast<bool>();
+    };
+}
+
 }  // namespace
 
 void bind_chemistry(py::module_& m) {
-    m.def("calcium_validate_parameters", [](const py::dict& d) { calcium_params(d); }, py::arg("params"),
-          "Validate a §3.1 parameter dict (keys tau1, tau2, r0, ca_star, vm, km, ca0, mu); throws InputError.");
+    bind_parameters(m, "CalciumParameters", calcium_parameter_table());
+    bind_parameters(m, "RecruitmentParameters", recruitment_parameter_table());
+    m.def("calcium_validate_parameters", [](const CalciumParameters& p) { validate(p); }, py::arg("params"),
+          "Table ranges plus tau1 != tau2 and ca0 <= ca_star (InputError).");
+    m.def("recruitment_validate_parameters", [](const RecruitmentParameters& p) { validate(p); },
+          py::arg("params"), "Table ranges plus PFR1 - PFRD >= MFR (InputError).");
+
+    OptionsBinder<CalciumRunOptions>(m, "CalciumRunOptions", "Options of one calcium run (chemistry/calcium.hpp).")
+        .field("t_start", &CalciumRunOptions::t_start, "t_0 [s]; t_n = t_0 + n dt")
+        .field("dt", &CalciumRunOptions::dt, "step [s]")
+        .field("n_steps", &CalciumRunOptions::n_steps, "N = round(T/dt) (SPEC.md §0)")
+        .choice("scheme", &CalciumRunOptions::scheme,
+                {{"forward_euler", CalciumScheme::ForwardEuler}, {"exact_release", CalciumScheme::ExactRelease}},
+                "SPEC.md §3.2 forward Euler or §3.3 exact release")
+        .field("allow_unstable", &CalciumRunOptions::allow_unstable, "run above the stability bound")
+        .field("record_every", &CalciumRunOptions::record_every, "> 0: store [Ca] at n = 0, k, 2k, ...")
+        .field("has_window", &CalciumRunOptions::has_window, "accumulate statistics over [window_lo, window_hi]")
+        .field("window_lo", &CalciumRunOptions::window_lo, "window start [s]")
+        .field("window_hi", &CalciumRunOptions::window_hi, "window end [s]")
+        .field("threads", &CalciumRunOptions::threads, "OpenMP threads (0: all; capped at the machine's)");
 
     m.def(
         "calcium_pulse",
@@ -93,9 +111,10 @@ void bind_chemistry(py::module_& m) {
         [](ArrayD t, ArrayI indptr, ArrayD times, double tau1, double tau2) {
             // chi at the sample times t for every node: (len(t), n_nodes) row-major.
             const Index nt = require_1d(t, "t");
-            const Index n_nodes = static_cast<Index>(indptr.size()) - 1;
-            ArrivalLists al{indptr.data(), times.data(), n_nodes};
-            validate(al, static_cast<Index>(times.size()));
+            const ArrivalLists al = arrival_lists(indptr, times);
+            const Index n_nodes = al.n_nodes;
+            require_memory("pulse train of " + std::to_string(nt) + " samples x " + std::to_string(n_nodes) + " nodes",
+                           8.0 * static_cast<double>(nt) * static_cast<double>(n_nodes));
             py::array_t<double> out({static_cast<py::ssize_t>(nt), static_cast<py::ssize_t>(n_nodes)});
             double* o = out.mutable_data();
             for (Index k = 0; k < nt; ++k)
@@ -117,25 +136,18 @@ void bind_chemistry(py::module_& m) {
 
     m.def(
         "calcium_stability_bound",
-        [](const py::dict& d, const std::string& scheme) {
-            return calcium_stability_bound(calcium_params(d), calcium_scheme(scheme));
+        [](const CalciumParameters& p, const std::string& scheme) {
+            return calcium_stability_bound(p, calcium_scheme(scheme));
         },
         py::arg("params"), py::arg("scheme"));
-    m.def(
-        "calcium_positivity_bound", [](const py::dict& d) { return calcium_positivity_bound(calcium_params(d)); },
-        py::arg("params"));
+    m.def("calcium_positivity_bound", &calcium_positivity_bound, py::arg("params"));
 
     m.def(
         "integrate_calcium",
-        [](const py::dict& d, ArrayI indptr, ArrayD times, py::object ca0_obj, double t_start, double dt,
-           Index n_steps, const std::string& scheme, bool allow_unstable, Index record_every, py::object window,
-           int threads) {
-            const CalciumParameters p = calcium_params(d);
-            if (indptr.ndim() != 1 || indptr.size() < 2)
-                throw InputError("indptr must be a 1D array with n_nodes + 1 >= 2 entries");
-            require_1d(times, "times");
-            const Index n_nodes = static_cast<Index>(indptr.size()) - 1;
-            ArrivalLists al{indptr.data(), times.data(), n_nodes};
+        [](const CalciumParameters& p, ArrayI indptr, ArrayD times, py::object ca0_obj,
+           const CalciumRunOptions& o, py::object progress) {
+            const ArrivalLists al = arrival_lists(indptr, times);
+            const Index n_nodes = al.n_nodes;
             ArrayD ca0;
             const double* ca0_ptr = nullptr;
             if (!ca0_obj.is_none()) {
@@ -145,23 +157,13 @@ void bind_chemistry(py::module_& m) {
                                      std::to_string(ca0.size()));
                 ca0_ptr = ca0.data();
             }
-            CalciumRunOptions o;
-            o.t_start = t_start;
-            o.dt = dt;
-            o.n_steps = n_steps;
-            o.scheme = calcium_scheme(scheme);
-            o.allow_unstable = allow_unstable;
-            o.record_every = record_every;
-            o.threads = threads;
-            if (!window.is_none()) {
-                auto w = window.cast<std::pair<double, double>>();
-                o.has_window = true;
-                o.window_lo = w.first;
-                o.window_hi = w.second;
-            }
-            require_at_least("n_steps", n_steps, 1);
-            require_at_least("record_every", record_every, 0);
-            const Index n_rec = calcium_record_count(n_steps, record_every);
+            validate(o);
+            require_memory("calcium run of " + std::to_string(o.n_steps) + " steps on " + std::to_string(n_nodes) +
+                               " nodes" + (o.record_every > 0 ? " recording every " + std::to_string(o.record_every) +
+                                                                    " steps"
+                                                              : std::string()),
+                           calcium_output_bytes(n_nodes, al.n_times, o));
+            const Index n_rec = calcium_record_count(o.n_steps, o.record_every);
             py::array_t<double> history;
             CalciumOutputs out;
             if (n_rec > 0) {
@@ -181,19 +183,22 @@ void bind_chemistry(py::module_& m) {
                 out.min_alpha = st[4].mutable_data();
                 out.max_alpha = st[5].mutable_data();
             }
+            const ProgressFn fn = python_progress(progress);
             CalciumRunInfo info;
             {
                 py::gil_scoped_release nogil;
-                info = integrate_calcium(p, al, ca0_ptr, o, out);
+                info = integrate_calcium(p, al, ca0_ptr, o, out, fn);
             }
+            if (info.interrupted) clear_interrupt();
             py::dict r;
             r["steps_done"] = info.steps_done;
-            r["diverged_step"] = info.diverged_step;
+            r["diverged_at_step"] = info.diverged_at_step;
             r["diverged_node"] = info.diverged_node;
             r["window_samples"] = info.window_samples;
+            r["interrupted"] = info.interrupted;
             r["final_ca"] = final_ca;
             if (n_rec > 0) {
-                // Keep only the rows of finite states (an unstable run may stop early).
+                // Keep only the rows of computed states (an unstable or interrupted run stops early).
                 py::slice rows(0, static_cast<py::ssize_t>(info.records_written), 1);
                 r["history"] = history[rows];
             } else {
@@ -208,9 +213,8 @@ void bind_chemistry(py::module_& m) {
             }
             return r;
         },
-        py::arg("params"), py::arg("indptr"), py::arg("times"), py::arg("ca0"), py::arg("t_start"), py::arg("dt"),
-        py::arg("n_steps"), py::arg("scheme"), py::arg("allow_unstable"), py::arg("record_every"),
-        py::arg("window"), py::arg("threads") = 0,
+        py::arg("params"), py::arg("indptr"), py::arg("times"), py::arg("ca0"), py::arg("options"),
+        py::arg("progress") = py::none(),
         "Integrate SPEC.md §3 for every node (CSR arrival lists); see chemistry/calcium.hpp.");
 
     m.def(
@@ -220,8 +224,6 @@ void bind_chemistry(py::module_& m) {
         },
         py::arg("a"), py::arg("n"), py::arg("R"), py::arg("convention"), "y_i of SPEC.md §4.");
 
-    m.def("recruitment_validate_parameters", [](const py::dict& d) { recruitment_params(d); }, py::arg("params"));
-
     m.def(
         "recruitment_thresholds",
         [](Index n, double rr) { return to_numpy(recruitment_thresholds(n, rr)); }, py::arg("n_units"),
@@ -229,11 +231,14 @@ void bind_chemistry(py::module_& m) {
 
     m.def(
         "motor_unit_firing_rates",
-        [](ArrayD drive, Index n_units, const py::dict& d) {
+        [](ArrayD drive, Index n_units, const RecruitmentParameters& p) {
             // (len(drive), n_units) rates in Hz.
-            const RecruitmentParameters p = recruitment_params(d);
+            validate(p);
             const Index nd = require_1d(drive, "drive");
             require_all_finite("drive", Eigen::Map<const VectorXd>(drive.data(), nd));
+            require_memory("firing rates of " + std::to_string(nd) + " drive values x " + std::to_string(n_units) +
+                               " units",
+                           8.0 * static_cast<double>(nd) * static_cast<double>(n_units));
             const auto rte = recruitment_thresholds(n_units, p.recruitment_range);
             py::array_t<double> out({static_cast<py::ssize_t>(nd), static_cast<py::ssize_t>(n_units)});
             for (Index k = 0; k < nd; ++k)
@@ -246,8 +251,7 @@ void bind_chemistry(py::module_& m) {
 
     m.def(
         "motor_unit_spike_trains",
-        [](ArrayD t, ArrayD drive, Index n_units, const py::dict& d, double cv, std::uint64_t seed) {
-            const RecruitmentParameters p = recruitment_params(d);
+        [](ArrayD t, ArrayD drive, Index n_units, const RecruitmentParameters& p, double cv, std::uint64_t seed) {
             const Index n = require_1d(t, "t");
             if (require_1d(drive, "drive") != n)
                 throw InputError("drive must have one sample per time (" + std::to_string(n) + "), got " +

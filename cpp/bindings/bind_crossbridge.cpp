@@ -1,31 +1,19 @@
 // Bindings for crossbridge/huxley (SPEC.md §5): rates, bounds, the FTFS and
 // characteristic-line solvers, analytic steady state, moments and V_max.
-// Python (myoscale.crossbridge) validates first; the core re-checks.
+// The rates cross as the table-bound HuxleyParameters (plus its two choices
+// g3_form and coupling), a run as HuxleyGrid, HuxleyDrive and
+// HuxleyStepOptions. Python (myoscale.crossbridge) checks types and shapes;
+// the core checks ranges.
 #include "common.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/crossbridge/huxley.hpp"
+#include "struct_binding.hpp"
 
 namespace myoscale::bindings {
 
 namespace {
 
 using namespace myoscale::crossbridge;
-
-G3Form parse_g3_form(const std::string& s) {
-    if (s == "linear") return G3Form::Linear;
-    if (s == "proportional") return G3Form::Proportional;
-    throw InputError("g3_form must be 'linear' or 'proportional', got '" + s + "'");
-}
-
-Coupling parse_coupling(const std::string& s) {
-    if (s == "strong") return Coupling::Strong;
-    if (s == "loose") return Coupling::Loose;
-    throw InputError("coupling must be 'strong' or 'loose', got '" + s + "'");
-}
-
-std::vector<double> to_vector(const ArrayD& a, const char* name) {
-    const Index n = require_1d(a, name);
-    return std::vector<double>(a.data(), a.data() + n);
-}
 
 /// Apply a scalar function of x elementwise over a 1D array, GIL released.
 template <class Fn>
@@ -58,62 +46,71 @@ py::dict run_to_dict(const HuxleyRun& r) {
     d["steps_requested"] = r.steps_requested;
     d["steps_done"] = r.steps_done;
     d["diverged"] = r.diverged;
-    d["divergence_step"] = r.divergence_step;
+    d["diverged_at_step"] = r.diverged_at_step;
+    d["interrupted"] = r.interrupted;
     d["stability_bound"] = r.stability_bound;
     d["above_bound"] = r.above_bound;
     return d;
 }
 
-Drive make_drive(const ArrayD& v, const ArrayD& alpha, double overlap) {
-    Drive d;
-    d.v = to_vector(v, "v");
-    d.alpha = to_vector(alpha, "alpha");
-    d.overlap = overlap;
-    return d;
+ProgressFn python_progress(const py::object& progress) {
+    if (progress.is_none()) return nullptr;
+    return [progress](long done, long total) {
+        py::gil_scoped_acquire gil;
+        const py::object keep = progress(done, total);
+        return keep.is_none() || keep.cast<bool>();
+    };
 }
 
-StepOptions make_steps(double dt, Index steps, bool allow_unstable, Index record_every) {
-    StepOptions o;
-    o.dt = dt;
-    o.steps = steps;
-    o.allow_unstable = allow_unstable;
-    o.record_every = record_every;
-    return o;
+template <class Choice>
+Choice parse_choice(const char* what, const std::vector<std::pair<std::string, Choice>>& names, py::handle h) {
+    std::string list;
+    for (const auto& p : names) list += (list.empty() ? "'" : ", '") + p.first + "'";
+    if (py::isinstance<py::str>(h)) {
+        const std::string v = py::str(h);
+        for (const auto& p : names)
+            if (p.first == v) return p.second;
+    }
+    throw InputError(std::string("huxley.") + what + " must be one of " + list + "; got " + std::string(py::repr(h)));
 }
+
+template <class Choice>
+std::string choice_name(const std::vector<std::pair<std::string, Choice>>& names, Choice c) {
+    for (const auto& p : names)
+        if (p.second == c) return p.first;
+    return "?";
+}
+
+const std::vector<std::pair<std::string, G3Form>> kG3Forms = {{"linear", G3Form::Linear},
+                                                              {"proportional", G3Form::Proportional}};
+const std::vector<std::pair<std::string, Coupling>> kCouplings = {{"strong", Coupling::Strong},
+                                                                  {"loose", Coupling::Loose}};
 
 }  // namespace
 
 void bind_crossbridge(py::module_& m) {
-    py::class_<HuxleyParameters>(m, "HuxleyParametersCore",
-                                 "Rate constants of SPEC.md §5.1 (C++ struct; build it via "
-                                 "myoscale.crossbridge.HuxleyParameters)")
-        .def(py::init([](double f1, double g1, double g2, double g3, double r, double f_prime, double g_prime,
-                         const std::string& g3_form, const std::string& coupling, double huxley_C) {
-                 HuxleyParameters p;
-                 p.f1 = f1;
-                 p.g1 = g1;
-                 p.g2 = g2;
-                 p.g3 = g3;
-                 p.r = r;
-                 p.f_prime = f_prime;
-                 p.g_prime = g_prime;
-                 p.g3_form = parse_g3_form(g3_form);
-                 p.coupling = parse_coupling(coupling);
-                 p.huxley_C = huxley_C;
-                 validate(p);
-                 return p;
-             }),
-             py::arg("f1") = 43.3, py::arg("g1") = 4.0, py::arg("g2") = 85.0, py::arg("g3") = 10.0,
-             py::arg("r") = 1.0, py::arg("f_prime") = 0.0, py::arg("g_prime") = 0.0,
-             py::arg("g3_form") = "linear", py::arg("coupling") = "strong", py::arg("huxley_C") = 1.0)
-        .def_readonly("f1", &HuxleyParameters::f1)
-        .def_readonly("g1", &HuxleyParameters::g1)
-        .def_readonly("g2", &HuxleyParameters::g2)
-        .def_readonly("g3", &HuxleyParameters::g3)
-        .def_readonly("r", &HuxleyParameters::r)
-        .def_readonly("f_prime", &HuxleyParameters::f_prime)
-        .def_readonly("g_prime", &HuxleyParameters::g_prime)
-        .def_readonly("huxley_C", &HuxleyParameters::huxley_C);
+    bind_parameters(m, "HuxleyParameters", huxley_parameter_table())
+        .def_property(
+            "g3_form", [](const HuxleyParameters& p) { return choice_name(kG3Forms, p.g3_form); },
+            [](HuxleyParameters& p, py::handle h) { p.g3_form = parse_choice("g3_form", kG3Forms, h); },
+            "[A] form of g for x > r: 'linear' g1 x/r + g3 (x/r - 1), 'proportional' g3 x/r")
+        .def_property(
+            "coupling", [](const HuxleyParameters& p) { return choice_name(kCouplings, p.coupling); },
+            [](HuxleyParameters& p, py::handle h) { p.coupling = parse_choice("coupling", kCouplings, h); },
+            "[A] coupling of alpha and p(l): 'strong' or 'loose' (eqs 3.20-3.21)");
+    OptionsBinder<GridOptions>(m, "HuxleyGrid", "Nodes x_k = k dx on [x_min, x_max] (both multiples of dx).")
+        .field("dx", &GridOptions::dx, "node spacing")
+        .field("x_min", &GridOptions::x_min, "lower end")
+        .field("x_max", &GridOptions::x_max, "upper end");
+    OptionsBinder<Drive>(m, "HuxleyDrive", "Velocity, activation and overlap of a run (crossbridge/huxley.hpp).")
+        .field("v", &Drive::v, "v per step (1 entry: constant)")
+        .field("alpha", &Drive::alpha, "alpha per time level (1 entry: constant)")
+        .field("overlap", &Drive::overlap, "overlap factor p(l)");
+    OptionsBinder<StepOptions>(m, "HuxleyStepOptions", "Time steps of a run (crossbridge/huxley.hpp).")
+        .field("dt", &StepOptions::dt, "time step")
+        .field("steps", &StepOptions::steps, "N = round(T/dt)")
+        .field("allow_unstable", &StepOptions::allow_unstable, "run above the stability bound")
+        .field("record_every", &StepOptions::record_every, "snapshot every k steps (0: none)");
 
     m.def(
         "huxley_rates",
@@ -145,43 +142,41 @@ void bind_crossbridge(py::module_& m) {
         py::arg("x"), py::arg("n"), "(Q0, Q1, Q2) by the trapezoidal rule.");
     m.def(
         "huxley_solve_ftfs",
-        [](const HuxleyParameters& p, double dx, double x_min, double x_max, ArrayD v, ArrayD alpha,
-           double overlap, double dt, Index steps, bool allow_unstable, Index record_every, py::object n0) {
-            const UniformGrid g = make_grid(dx, x_min, x_max);
-            const Drive d = make_drive(v, alpha, overlap);
-            const StepOptions o = make_steps(dt, steps, allow_unstable, record_every);
+        [](const HuxleyParameters& p, const GridOptions& grid, const Drive& d, const StepOptions& o, py::object n0,
+           py::object progress) {
+            const UniformGrid g = make_grid(grid.dx, grid.x_min, grid.x_max);
             VectorXd init = VectorXd::Zero(g.size());
             if (!n0.is_none()) {
                 const ArrayD a = n0.cast<ArrayD>();
                 const Index k = require_1d(a, "n0");
                 init = Eigen::Map<const VectorXd>(a.data(), k);
             }
+            const ProgressFn fn = python_progress(progress);
             HuxleyRun r;
             {
                 py::gil_scoped_release nogil;
-                r = solve_ftfs(p, g, d, o, init);
+                r = solve_ftfs(p, g, d, o, init, fn);
             }
+            if (r.interrupted) clear_interrupt();
             return run_to_dict(r);
         },
-        py::arg("params"), py::arg("dx"), py::arg("x_min"), py::arg("x_max"), py::arg("v"), py::arg("alpha"),
-        py::arg("overlap"), py::arg("dt"), py::arg("steps"), py::arg("allow_unstable"), py::arg("record_every"),
-        py::arg("n0"), "FTFS upwind run (eq 4.5); see crossbridge/huxley.hpp.");
+        py::arg("params"), py::arg("grid"), py::arg("drive"), py::arg("steps"), py::arg("n0") = py::none(),
+        py::arg("progress") = py::none(), "FTFS upwind run (eq 4.5); see crossbridge/huxley.hpp.");
     m.def(
         "huxley_solve_characteristic",
-        [](const HuxleyParameters& p, double dx, double x_min, double x_max, ArrayD v, ArrayD alpha,
-           double overlap, double dt, Index steps, bool allow_unstable) {
-            const UniformGrid g = make_grid(dx, x_min, x_max);
-            const Drive d = make_drive(v, alpha, overlap);
-            const StepOptions o = make_steps(dt, steps, allow_unstable, 0);
+        [](const HuxleyParameters& p, const GridOptions& grid, const Drive& d, const StepOptions& o,
+           py::object progress) {
+            const UniformGrid g = make_grid(grid.dx, grid.x_min, grid.x_max);
+            const ProgressFn fn = python_progress(progress);
             HuxleyRun r;
             {
                 py::gil_scoped_release nogil;
-                r = solve_characteristic(p, g, d, o);
+                r = solve_characteristic(p, g, d, o, fn);
             }
+            if (r.interrupted) clear_interrupt();
             return run_to_dict(r);
         },
-        py::arg("params"), py::arg("dx"), py::arg("x_min"), py::arg("x_max"), py::arg("v"), py::arg("alpha"),
-        py::arg("overlap"), py::arg("dt"), py::arg("steps"), py::arg("allow_unstable"),
+        py::arg("params"), py::arg("grid"), py::arg("drive"), py::arg("steps"), py::arg("progress") = py::none(),
         "Characteristic-line run (eqs 4.6–4.9); see crossbridge/huxley.hpp.");
     m.def(
         "huxley_steady_state",
@@ -218,7 +213,6 @@ void bind_crossbridge(py::module_& m) {
         },
         py::arg("params"), py::arg("x"), py::arg("t"), py::arg("n0"), py::arg("alpha"), py::arg("overlap"),
         "Isometric solution (eq 4.12).");
-    m.def("huxley_gauss_exp_integral", &gauss_exp_integral, py::arg("beta"), "∫_0^1 exp(β(s²−1)) ds.");
 }
 
 }  // namespace myoscale::bindings

@@ -19,7 +19,15 @@ Two explicit solvers (C++ kernels, vectorised over the grid):
 Both refuse a step above their stability bound (:func:`ftfs_stability_bound`,
 :func:`characteristic_stability_bound`) with :class:`myoscale.StabilityError`
 unless ``allow_unstable=True``; a run that turns non-finite stops and returns
-its history up to the last finite state (``diverged``, ``divergence_step``).
+its history up to the last finite state (``diverged``, ``diverged_at_step``).
+Both poll for Ctrl-C (myoscale.Interrupted with ``.result``, the run up to
+the last complete step) and take a ``progress(done, total)`` callback.
+
+Parameters: the C++ table ``"huxley"`` (named set ``"spec"``, the SPEC.md
+§5.1 rates) plus the two choices ``g3_form`` and ``coupling``; every
+function takes ``params`` as a set name, a :class:`myoscale.Parameters`, a
+mapping or a :class:`HuxleyParameters` (see :func:`huxley_parameters`).
+Figures: :mod:`myoscale.plots.crossbridge`.
 
 Analytic results: :func:`steady_state` (eq 4.10), :func:`q1_steady`
 (eq 4.11), :func:`q0_steady`, :func:`isometric` (eq 4.12),
@@ -36,19 +44,21 @@ Example (SPEC.md §5.2 test problem)::
 """
 from __future__ import annotations
 
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Dict, Optional, Tuple, Union
+from typing import Callable, Optional, Tuple, Union
 
 import numpy as np
 
 from . import _core
 from . import _validate as _v
-from .errors import InputError
+from ._model_params import to_struct
+from .errors import InputError, interrupted
 
 __all__ = [
     "HuxleyParameters",
-    "PARAMETER_INFO",
+    "huxley_parameters",
+    "plateau",
     "HuxleyRun",
     "Moments",
     "HillFit",
@@ -74,76 +84,48 @@ __all__ = [
     "force_velocity",
     "hill_relation",
     "fit_hill",
-    "plot_force_velocity",
 ]
 
-# name -> (unit, source, meaning)
-PARAMETER_INFO: Dict[str, Tuple[str, str, str]] = {
-    "f1": ("1/s", "SPEC.md §5.1, eq 4.3", "attachment slope, f = f1 x/r on 0 <= x <= r"),
-    "g1": ("1/s", "SPEC.md §5.1, eq 4.4", "detachment slope, g = g1 x/r on 0 <= x <= r"),
-    "g2": ("1/s", "SPEC.md §5.1, eq 4.4", "detachment for x < 0"),
-    "g3": ("1/s", "SPEC.md §5.1, eq 4.4 [A]", "extra detachment for x > r"),
-    "r": ("1 (x normalised)", "SPEC.md §5.1", "attachment range"),
-    "f_prime": ("1/s", "SPEC.md §5.1, eq 3.19", "f': reverse rate of path 1 (two-path form), constant"),
-    "g_prime": ("1/s", "SPEC.md §5.1, eq 3.19", "g': reverse rate of path 2 (two-path form), constant"),
-    "g3_form": ("-", "SPEC.md §5.1 [A]", "'linear': g1 x/r + g3 (x/r - 1); 'proportional': g3 x/r (x > r)"),
-    "coupling": ("-", "SPEC.md §5.1 [A], eqs 3.20-3.21", "'strong' or 'loose' coupling of alpha and p(l)"),
-    "huxley_C": ("force per unit moment", "SPEC.md §5.1, eq 3.16", "C = m s K/(2L): sigma = C alpha Q1, k = C Q0"),
-}
+#: The table-bound struct of SPEC.md §5.1 rates (C++ declares names, units,
+#: ranges, defaults), with the choices ``g3_form`` ('linear', 'proportional')
+#: and ``coupling`` ('strong', 'loose') as attributes.
+HuxleyParameters = _core.HuxleyParameters
+
+_CHOICES = ("g3_form", "coupling")
 
 
-@dataclass(frozen=True)
-class HuxleyParameters:
-    """Rate constants and model options of SPEC.md §5.1 (see ``PARAMETER_INFO``)."""
-
-    f1: float = 43.3
-    g1: float = 4.0
-    g2: float = 85.0
-    g3: float = 10.0
-    r: float = 1.0
-    f_prime: float = 0.0
-    g_prime: float = 0.0
-    g3_form: str = "linear"
-    coupling: str = "strong"
-    huxley_C: float = 1.0
-
-    def __post_init__(self):
-        vals = {}
-        for name in ("f1", "g1", "g2", "g3", "f_prime", "g_prime", "huxley_C"):
-            vals[name] = _v.nonnegative(name, getattr(self, name))
-        vals["r"] = _v.positive("r", self.r)
-        _v.choice("g3_form", self.g3_form, ("linear", "proportional"))
-        _v.choice("coupling", self.coupling, ("strong", "loose"))
-        for name, val in vals.items():
-            object.__setattr__(self, name, val)
-        core = _core.HuxleyParametersCore(
-            f1=vals["f1"], g1=vals["g1"], g2=vals["g2"], g3=vals["g3"], r=vals["r"],
-            f_prime=vals["f_prime"], g_prime=vals["g_prime"], g3_form=self.g3_form,
-            coupling=self.coupling, huxley_C=vals["huxley_C"])
-        # The C++ struct travels with the parameters but is not a dataclass
-        # field, so asdict()/replace() see only the documented parameters.
-        object.__setattr__(self, "_core_params", core)
-
-    @property
-    def plateau(self) -> float:
-        """A = f1/(f1 + g1), the attached fraction on [0, r] (eq 4.10)."""
-        return self.f1 / (self.f1 + self.g1) if self.f1 + self.g1 > 0 else 0.0
-
-    @staticmethod
-    def describe() -> Dict[str, Tuple[str, str, str]]:
-        """Units, source and meaning of each parameter."""
-        return dict(PARAMETER_INFO)
+def huxley_parameters(params=None, **overrides) -> HuxleyParameters:
+    """The rates of SPEC.md §5.1: a named set ('spec', the default), a
+    :class:`myoscale.Parameters`, a mapping or a HuxleyParameters, with
+    keyword overrides; ``g3_form`` and ``coupling`` may be given in the
+    mapping or as keywords. Ranges are checked in C++."""
+    if isinstance(params, HuxleyParameters):
+        choices = {c: getattr(params, c) for c in _CHOICES}
+    else:
+        choices = {"g3_form": "linear", "coupling": "strong"}
+    if isinstance(params, Mapping) and any(c in params for c in _CHOICES):
+        params = dict(params)
+        choices.update({c: params.pop(c) for c in _CHOICES if c in params})
+    choices.update({c: overrides.pop(c) for c in _CHOICES if c in overrides})
+    p = to_struct(HuxleyParameters, params, overrides, default="spec")
+    _v.choice("g3_form", choices["g3_form"], ("linear", "proportional"))
+    _v.choice("coupling", choices["coupling"], ("strong", "loose"))
+    for c in _CHOICES:
+        setattr(p, c, choices[c])
+    return p
 
 
-def _params(params: Optional[HuxleyParameters]) -> HuxleyParameters:
-    if params is None:
-        return _DEFAULT
-    if not isinstance(params, HuxleyParameters):
-        raise InputError(f"params must be a HuxleyParameters, got {type(params).__name__}")
-    return params
+def _params(params) -> HuxleyParameters:
+    return _DEFAULT if params is None else huxley_parameters(params)
 
 
-_DEFAULT = HuxleyParameters()
+_DEFAULT = huxley_parameters()
+
+
+def plateau(params=None) -> float:
+    """A = f1/(f1 + g1), the attached fraction on [0, r] (eq 4.10)."""
+    p = _params(params)
+    return p.f1 / (p.f1 + p.g1) if p.f1 + p.g1 > 0 else 0.0
 
 
 def _unit(name: str, value) -> float:
@@ -157,11 +139,11 @@ def _scalar_or_array(values: np.ndarray, like) -> Union[float, np.ndarray]:
 # --------------------------------------------------------------------------- rates
 
 
-def rates(x, params: Optional[HuxleyParameters] = None) -> Tuple[np.ndarray, np.ndarray]:
+def rates(x, params=None) -> Tuple[np.ndarray, np.ndarray]:
     """Attachment f(x) and detachment g(x) (eqs 4.3–4.4) at the points x."""
     p = _params(params)
     xa = _v.array("x", x)
-    f, g = _core.huxley_rates(p._core_params, xa.ravel())
+    f, g = _core.huxley_rates(p, xa.ravel())
     return f.reshape(xa.shape), g.reshape(xa.shape)
 
 
@@ -171,17 +153,17 @@ def overlap_factor(l):
     return _scalar_or_array(_core.huxley_overlap_factor(la.ravel()), l)
 
 
-def max_total_rate(params: Optional[HuxleyParameters] = None, alpha: float = 1.0,
+def max_total_rate(params=None, alpha: float = 1.0,
                    x_min: float = -5.0, x_max: float = 5.0) -> float:
     """max over [x_min, x_max] of the total rate b (max(f + g) = 85 by default)."""
     p = _params(params)
     lo, hi = _v.finite("x_min", x_min), _v.finite("x_max", x_max)
     if not hi > lo:
         raise InputError(f"x_max ({hi}) must exceed x_min ({lo})")
-    return _core.huxley_max_total_rate(p._core_params, _unit("alpha", alpha), lo, hi)
+    return _core.huxley_max_total_rate(p, _unit("alpha", alpha), lo, hi)
 
 
-def ftfs_stability_bound(dx: float = 0.02, v: float = 10.0, params: Optional[HuxleyParameters] = None,
+def ftfs_stability_bound(dx: float = 0.02, v: float = 10.0, params=None,
                          alpha: float = 1.0, x_min: float = -5.0, x_max: float = 5.0) -> float:
     """FTFS bound 2/(2|v|/dx + max(f + g)) (SPEC.md §5.2; 1.843e-3 for the test problem)."""
     rate = max_total_rate(params, alpha, x_min, x_max)
@@ -193,7 +175,7 @@ def cfl_reference_step(dx: float = 0.02, v: float = 10.0) -> float:
     return _core.huxley_cfl_reference_step(_v.positive("dx", dx), abs(_v.finite("v", v)))
 
 
-def characteristic_stability_bound(params: Optional[HuxleyParameters] = None, alpha: float = 1.0,
+def characteristic_stability_bound(params=None, alpha: float = 1.0,
                                    x_min: float = -5.0, x_max: float = 5.0) -> float:
     """Characteristic-line bound 2/max(f + g) (= 2/85 for the test problem)."""
     return _core.huxley_characteristic_stability_bound(max_total_rate(params, alpha, x_min, x_max))
@@ -203,14 +185,12 @@ def characteristic_stability_bound(params: Optional[HuxleyParameters] = None, al
 
 
 def step_count(t_end: float, dt: float) -> int:
-    """N = round(T/dt) (SPEC.md §0, halves rounded up); at least one step."""
+    """N = round(T/dt) (SPEC.md §0, halves away from zero); at least one step."""
     t_end = _v.positive("t_end", t_end)
     dt = _v.positive("dt", dt)
-    n = int(math.floor(t_end / dt + 0.5))
+    n = _v.step_count(t_end, dt, "t_end")
     if n < 1:
         raise InputError(f"t_end ({t_end}) must be at least half a step dt ({dt})")
-    if n > 10_000_000:  # the per-level history costs 64 B per level
-        raise InputError(f"t_end/dt = {n} steps is more than 1e7; increase dt")
     return n
 
 
@@ -223,7 +203,8 @@ class HuxleyRun:
     last finite state. ``x``/``n`` are the nodes and the last finite state
     (FTFS) or the output positions x0 - v t inside the domain (characteristic
     line). ``snapshots`` (FTFS, ``record_every > 0``) holds one row per
-    recorded level at times ``snapshot_t``.
+    recorded level at times ``snapshot_t``. A run stopped by ``progress``
+    (or by Ctrl-C, ``interrupted``) ends at ``steps_done < steps_requested``.
     """
 
     scheme: str
@@ -244,9 +225,10 @@ class HuxleyRun:
     steps_requested: int
     steps_done: int
     diverged: bool
-    divergence_step: Optional[int]
+    diverged_at_step: Optional[int]
     stability_bound: float
     above_bound: bool
+    interrupted: bool = False
 
     @property
     def t_end(self) -> float:
@@ -255,26 +237,15 @@ class HuxleyRun:
 
     def level(self, t: float) -> int:
         """Index of the time level round(t/dt); InputError past the last finite level."""
-        k = int(math.floor(_v.nonnegative("t", t) / self.dt + 0.5))
+        k = _v.step_count(_v.nonnegative("t", t), self.dt, "t")
         if k > self.steps_done:
             raise InputError(f"t = {t} is past the last finite level t = {self.t_end}"
-                             + (f" (the run diverged at step {self.divergence_step})" if self.diverged else ""))
+                             + (f" (the run diverged at step {self.diverged_at_step})" if self.diverged else ""))
         return k
 
     def max_abs_at(self, t: float) -> float:
         """max |n| at time t (nearest level)."""
         return float(self.max_abs_n[self.level(t)])
-
-    def plot(self, ax=None, analytic_v: Optional[float] = None, params: Optional[HuxleyParameters] = None):
-        """Plot n(x) at the last level (and the analytic steady state for v = analytic_v)."""
-        ax = _axes(ax)
-        ax.plot(self.x, self.n, label=f"{self.scheme}, t = {self.t_end:g}")
-        if analytic_v is not None:
-            ax.plot(self.x, steady_state(self.x, analytic_v, params), "k--", label=f"n_s, v = {analytic_v:g}")
-        ax.set_xlabel("x (normalised by r)")
-        ax.set_ylabel("n")
-        ax.legend()
-        return ax
 
 
 def _drive(v, alpha, steps: int, constant_v_only: bool):
@@ -312,13 +283,34 @@ def _run(scheme: str, d: dict, dt: float, dx: float) -> HuxleyRun:
         snapshots=d["snapshots"], snapshot_t=d["snapshot_t"], dt=dt, dx=dx,
         steps_requested=int(d["steps_requested"]), steps_done=int(d["steps_done"]),
         diverged=bool(d["diverged"]),
-        divergence_step=int(d["divergence_step"]) if d["diverged"] else None,
-        stability_bound=float(d["stability_bound"]), above_bound=bool(d["above_bound"]))
+        diverged_at_step=int(d["diverged_at_step"]) if d["diverged"] else None,
+        stability_bound=float(d["stability_bound"]), above_bound=bool(d["above_bound"]),
+        interrupted=bool(d["interrupted"]))
 
 
-def solve_ftfs(v, dt: float, t_end: float, *, params: Optional[HuxleyParameters] = None, alpha=1.0,
+def _finish(run: HuxleyRun, what: str) -> HuxleyRun:
+    if run.interrupted:
+        raise interrupted(f"{what} interrupted at t = {run.t_end:g} (step {run.steps_done} of "
+                          f"{run.steps_requested}); .result holds the last complete state", result=run)
+    return run
+
+
+def _progress(progress):
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be callable or None, got {type(progress).__name__}")
+    return progress
+
+
+def _flag(name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
+
+
+def solve_ftfs(v, dt: float, t_end: float, *, params=None, alpha=1.0,
                overlap: float = 1.0, dx: float = 0.02, x_min: float = -5.0, x_max: float = 5.0,
-               n0=None, allow_unstable: bool = False, record_every: int = 0) -> HuxleyRun:
+               n0=None, allow_unstable: bool = False, record_every: int = 0,
+               progress: Optional[Callable[[int, int], Optional[bool]]] = None) -> HuxleyRun:
     """FTFS upwind run of eq 4.5 on the nodes x_k = k dx in [x_min, x_max].
 
     ``v``: a number, or one sample per step (step j uses v[j]); its sign picks
@@ -327,7 +319,9 @@ def solve_ftfs(v, dt: float, t_end: float, *, params: Optional[HuxleyParameters]
     one sample per time level (steps + 1). ``overlap`` = p(l), see
     :func:`overlap_factor`. ``n0``: initial state on the nodes (default 0).
     Raises StabilityError if dt exceeds :func:`ftfs_stability_bound` (over the
-    largest |v| and alpha) unless ``allow_unstable``.
+    largest |v| and alpha) unless ``allow_unstable``. The history (and the
+    snapshots every ``record_every`` steps) is refused above the memory
+    budget. ``progress(done, total)`` every 256 steps; False stops the run.
     """
     p = _params(params)
     steps = step_count(t_end, dt)
@@ -337,14 +331,19 @@ def solve_ftfs(v, dt: float, t_end: float, *, params: Optional[HuxleyParameters]
     if n0 is not None:
         n0 = _v.array("n0", n0, ndim=1)
     rec = _v.positive_int("record_every", record_every, minimum=0)
-    d = _core.huxley_solve_ftfs(p._core_params, dx, x_min, x_max, va, aa, ov, float(dt), steps,
-                                bool(allow_unstable), rec, n0)
-    return _run("ftfs", d, float(dt), dx)
+    d = _core.huxley_solve_ftfs(
+        params=p, grid=_core.HuxleyGrid(dx=dx, x_min=x_min, x_max=x_max),
+        drive=_core.HuxleyDrive(v=va, alpha=aa, overlap=ov),
+        steps=_core.HuxleyStepOptions(dt=float(dt), steps=steps, allow_unstable=_flag("allow_unstable", allow_unstable),
+                                      record_every=rec),
+        n0=n0, progress=_progress(progress))
+    return _finish(_run("ftfs", d, float(dt), dx), "FTFS run")
 
 
-def solve_characteristic(v: float, dt: float, t_end: float, *, params: Optional[HuxleyParameters] = None,
+def solve_characteristic(v: float, dt: float, t_end: float, *, params=None,
                          alpha=1.0, overlap: float = 1.0, dx: float = 0.02, x_min: float = -5.0,
-                         x_max: float = 5.0, allow_unstable: bool = False) -> HuxleyRun:
+                         x_max: float = 5.0, allow_unstable: bool = False,
+                         progress: Optional[Callable[[int, int], Optional[bool]]] = None) -> HuxleyRun:
     """Characteristic-line run (eqs 4.6–4.9) for a constant v, initial state 0.
 
     Feet x0_m = x_lo + (m + 1/4) dx up to x_hi ([x_min, x_max] extended by vT
@@ -352,16 +351,20 @@ def solve_characteristic(v: float, dt: float, t_end: float, *, params: Optional[
     until a position has entered the domain. The result's x/n are the
     positions x0_m - v T inside [x_min, x_max] and n there. Raises
     StabilityError above :func:`characteristic_stability_bound` unless
-    ``allow_unstable``.
+    ``allow_unstable``. ``progress`` as for :func:`solve_ftfs`.
     """
     p = _params(params)
     steps = step_count(t_end, dt)
     dx, x_min, x_max = _grid_args(dx, x_min, x_max)
     va, aa = _drive(v, alpha, steps, True)
     ov = _unit("overlap", overlap)
-    d = _core.huxley_solve_characteristic(p._core_params, dx, x_min, x_max, va, aa, ov, float(dt), steps,
-                                          bool(allow_unstable))
-    return _run("characteristic", d, float(dt), dx)
+    d = _core.huxley_solve_characteristic(
+        params=p, grid=_core.HuxleyGrid(dx=dx, x_min=x_min, x_max=x_max),
+        drive=_core.HuxleyDrive(v=va, alpha=aa, overlap=ov),
+        steps=_core.HuxleyStepOptions(dt=float(dt), steps=steps, allow_unstable=_flag("allow_unstable", allow_unstable),
+                                      record_every=0),
+        progress=_progress(progress))
+    return _finish(_run("characteristic", d, float(dt), dx), "characteristic-line run")
 
 
 # --------------------------------------------------------------------------- moments, force
@@ -385,7 +388,7 @@ def moments(x, n) -> Moments:
     return Moments(*_core.huxley_moments(xa, na))
 
 
-def fibre_force(q1, alpha=1.0, params: Optional[HuxleyParameters] = None):
+def fibre_force(q1, alpha=1.0, params=None):
     """sigma = C alpha Q1 (eq 3.16), C = params.huxley_C."""
     p = _params(params)
     a = _v.array("alpha", alpha)
@@ -395,7 +398,7 @@ def fibre_force(q1, alpha=1.0, params: Optional[HuxleyParameters] = None):
     return float(out[0]) if np.ndim(q1) == 0 and np.ndim(alpha) == 0 else out
 
 
-def fibre_stiffness(q0, params: Optional[HuxleyParameters] = None):
+def fibre_stiffness(q0, params=None):
     """k = C Q0 (eq 3.17), C = params.huxley_C."""
     out = _params(params).huxley_C * _v.array("q0", q0)
     return float(out[0]) if np.ndim(q0) == 0 else out
@@ -404,7 +407,7 @@ def fibre_stiffness(q0, params: Optional[HuxleyParameters] = None):
 # --------------------------------------------------------------------------- analytic
 
 
-def steady_state(x, v: float, params: Optional[HuxleyParameters] = None, alpha: float = 1.0,
+def steady_state(x, v: float, params=None, alpha: float = 1.0,
                  overlap: float = 1.0):
     """Analytic steady state n_s(x).
 
@@ -416,18 +419,18 @@ def steady_state(x, v: float, params: Optional[HuxleyParameters] = None, alpha: 
     """
     p = _params(params)
     xa = _v.array("x", x)
-    out = _core.huxley_steady_state(p._core_params, xa.ravel(), _v.finite("v", v), _unit("alpha", alpha),
+    out = _core.huxley_steady_state(p, xa.ravel(), _v.finite("v", v), _unit("alpha", alpha),
                                     _unit("overlap", overlap))
     return _scalar_or_array(out, x)
 
 
-def q1_steady(v, params: Optional[HuxleyParameters] = None, alpha: float = 1.0, overlap: float = 1.0):
+def q1_steady(v, params=None, alpha: float = 1.0, overlap: float = 1.0):
     """Q1(v) of eq 4.11 (v >= 0; Q1(0) = A r^2/2 = 0.457717)."""
     return _steady_moment(_core.huxley_q1_steady, v, params, alpha, overlap,
                           "v must be >= 0 (eq 4.11 is the shortening steady state)")
 
 
-def q0_steady(v, params: Optional[HuxleyParameters] = None, alpha: float = 1.0, overlap: float = 1.0):
+def q0_steady(v, params=None, alpha: float = 1.0, overlap: float = 1.0):
     """Q0(v) = integral of n_s dx, analytic (Q0(10) = 0.764503, Q0(0) = A r = 0.915433)."""
     return _steady_moment(_core.huxley_q0_steady, v, params, alpha, overlap,
                           "v must be >= 0 (shortening steady state)")
@@ -439,11 +442,11 @@ def _steady_moment(core_fn, v, params, alpha, overlap, negative_message):
     va = _v.array("v", v)
     if np.any(va < 0):
         raise InputError(negative_message)
-    out = core_fn(p._core_params, va.ravel(), _unit("alpha", alpha), _unit("overlap", overlap))
+    out = core_fn(p, va.ravel(), _unit("alpha", alpha), _unit("overlap", overlap))
     return _scalar_or_array(out, v)
 
 
-def isometric(x, t: float, n0=0.0, params: Optional[HuxleyParameters] = None, alpha: float = 1.0,
+def isometric(x, t: float, n0=0.0, params=None, alpha: float = 1.0,
               overlap: float = 1.0):
     """Isometric (v = 0) solution, eq 4.12: n = a/b + (n0 - a/b) exp(-b t)."""
     p = _params(params)
@@ -451,30 +454,30 @@ def isometric(x, t: float, n0=0.0, params: Optional[HuxleyParameters] = None, al
     n0a = np.broadcast_to(_v.array("n0", n0), xa.shape) if np.ndim(n0) == 0 else _v.array("n0", n0)
     if n0a.shape != xa.shape:
         raise InputError(f"n0 must be a number or have the shape of x {xa.shape}, got {n0a.shape}")
-    out = _core.huxley_isometric(p._core_params, xa.ravel(), _v.nonnegative("t", t),
+    out = _core.huxley_isometric(p, xa.ravel(), _v.nonnegative("t", t),
                                  np.ascontiguousarray(n0a, dtype=float).ravel(), _unit("alpha", alpha),
                                  _unit("overlap", overlap))
     return _scalar_or_array(out, x)
 
 
-def isometric_fixed_point(x, params: Optional[HuxleyParameters] = None, alpha: float = 1.0,
+def isometric_fixed_point(x, params=None, alpha: float = 1.0,
                           overlap: float = 1.0):
     """n = a/b (f/(f + g) for alpha = p = 1), 0 where a + b = 0."""
     return steady_state(x, 0.0, params, alpha, overlap)
 
 
-def isometric_q1_limit(params: Optional[HuxleyParameters] = None, alpha: float = 1.0,
+def isometric_q1_limit(params=None, alpha: float = 1.0,
                        overlap: float = 1.0) -> float:
     """Q1(t -> inf) at v = 0, analytic: A' r^2/2 (= p(l) 0.457717 for alpha = 1, both couplings)."""
     return float(q1_steady(0.0, params, alpha, overlap))
 
 
-def max_shortening_velocity(params: Optional[HuxleyParameters] = None) -> float:
+def max_shortening_velocity(params=None) -> float:
     """V_max, the root of Q1(v) (44.340 for the default parameters)."""
-    return _core.huxley_max_shortening_velocity(_params(params)._core_params)
+    return _core.huxley_max_shortening_velocity(_params(params))
 
 
-def force_velocity(v, params: Optional[HuxleyParameters] = None):
+def force_velocity(v, params=None):
     """Q1(v)/Q1(0) (the model's P/P0)."""
     return q1_steady(v, params) / q1_steady(0.0, params)
 
@@ -500,12 +503,8 @@ class HillFit:
     max_residual: float
     rms_residual: float
 
-    def plot(self, ax=None):
-        """Data and fitted Hill curve; returns the axes."""
-        return plot_force_velocity(self, ax)
 
-
-def fit_hill(params: Optional[HuxleyParameters] = None, n_samples: int = 200, v_lo: float = 0.5,
+def fit_hill(params=None, n_samples: int = 200, v_lo: float = 0.5,
              v_hi_fraction: float = 0.99, v=None) -> HillFit:
     """Fit a_H of Hill's relation with V_max fixed to the root of Q1.
 
@@ -518,6 +517,7 @@ def fit_hill(params: Optional[HuxleyParameters] = None, n_samples: int = 200, v_
     vmax = max_shortening_velocity(p)
     if v is None:
         n = _v.positive_int("n_samples", n_samples, minimum=2)
+        _v.memory(f"Hill fit of {n} samples", 64.0 * n)
         lo = _v.positive("v_lo", v_lo)
         hi = _v.in_range("v_hi_fraction", v_hi_fraction, 0.0, 1.0) * vmax
         if not hi > lo:
@@ -540,36 +540,3 @@ def fit_hill(params: Optional[HuxleyParameters] = None, n_samples: int = 200, v_
     res = residual(sol.x)
     return HillFit(a_h=a_h, v_max=vmax, v=vs, ratio=ratio, fitted=ratio + res,
                    max_residual=float(np.max(np.abs(res))), rms_residual=float(np.sqrt(np.mean(res ** 2))))
-
-
-def _axes(ax):
-    if ax is not None:
-        return ax
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg",) and not _has_display():
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    _, ax = plt.subplots()
-    return ax
-
-
-def _has_display() -> bool:
-    import os
-
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def plot_force_velocity(fit: HillFit, ax=None):
-    """Plot Q1(v)/Q1(0) and the fitted Hill curve (works headless: Agg)."""
-    if not isinstance(fit, HillFit):
-        raise InputError(f"fit must be a HillFit, got {type(fit).__name__}")
-    ax = _axes(ax)
-    ax.plot(fit.v, fit.ratio, "o", ms=2, label="Huxley Q1(v)/Q1(0)")
-    ax.plot(fit.v, fit.fitted, "-", label=f"Hill fit, a_H = {fit.a_h:.3f}")
-    ax.set_xlabel("shortening velocity v (1/s, x normalised by r)")
-    ax.set_ylabel("P/P0")
-    ax.set_title(f"force-velocity, V_max = {fit.v_max:.3f}")
-    ax.legend()
-    return ax

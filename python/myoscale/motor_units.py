@@ -6,7 +6,8 @@ Fibre counts (SPEC.md §4, dissertation §3.1.1 eq 3.1)::
                                                   d = n     ("n", as printed: y_n = a R^((n-1)/n))
 
 Recruitment and rate coding after Fuglevand, Winter & Patla (1993), J.
-Neurophysiol. 70(6):2470-2488 (defaults :data:`FUGLEVAND_1993`)::
+Neurophysiol. 70(6):2470-2488 (the C++ table ``"recruitment"``, named set
+``"fuglevand_1993"`` = the defaults; see :func:`recruitment_parameters`)::
 
     RTE_i  = exp(ln(RR) i / n)                          recruitment threshold (drive units)
     r_i(E) = min(MFR + g_e (E - RTE_i), PFR_i)  for E >= RTE_i, else 0 (Hz)
@@ -25,14 +26,13 @@ The spike trains can feed the calcium model directly
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from typing import Dict, Optional
 
 import numpy as np
 
 from . import _core
 from . import _validate as v
+from ._model_params import to_struct
 from .chemistry import ArrivalLists
 from .errors import InputError
 
@@ -41,7 +41,7 @@ __all__ = [
     "fibre_counts",
     "assign_nodes_to_units",
     "RecruitmentParameters",
-    "FUGLEVAND_1993",
+    "recruitment_parameters",
     "recruitment_thresholds",
     "peak_firing_rates",
     "firing_rates",
@@ -67,7 +67,9 @@ def fibre_counts(
     if R < 1.0:
         raise InputError(f"R (size ratio y_n/y_1) must be >= 1, got {R!r}")
     v.choice("mu_exponent_convention", mu_exponent_convention, MU_EXPONENT_CONVENTIONS)
-    y = _core.motor_unit_fibre_counts(a, n, R, mu_exponent_convention)
+    if not isinstance(round_to_int, (bool, np.bool_)):
+        raise InputError(f"round_to_int must be True or False, got {type(round_to_int).__name__} {round_to_int!r}")
+    y = _core.motor_unit_fibre_counts(a=a, n=n, R=R, convention=mu_exponent_convention)
     return np.rint(y).astype(np.int64) if round_to_int else y
 
 
@@ -80,9 +82,12 @@ def assign_nodes_to_units(n_nodes: int, counts, seed: int = 0) -> np.ndarray:
     order, so the units are spatially interleaved at random.
     """
     n_nodes = v.positive_int("n_nodes", n_nodes)
+    seed = v.positive_int("seed", seed, minimum=0)
     y = v.array("counts", counts, ndim=1, min_size=1)
     if y.min() < 0 or y.sum() <= 0:
         raise InputError("counts must be non-negative with a positive sum (fibres per unit)")
+    # labels, the permutation and its int64 work arrays
+    v.memory(f"unit labels of {n_nodes} nodes", 32.0 * n_nodes + 24.0 * y.size)
     share = y / y.sum() * n_nodes
     per_unit = np.floor(share).astype(np.int64)
     rest = n_nodes - int(per_unit.sum())
@@ -96,76 +101,51 @@ def assign_nodes_to_units(n_nodes: int, counts, seed: int = 0) -> np.ndarray:
     return labels
 
 
-@dataclass(frozen=True)
-class RecruitmentParameters:
-    """Fuglevand et al. 1993 recruitment/rate-coding constants (drive E dimensionless, rates in Hz).
-
-    recruitment_range RR (thresholds span 1..RR), min_firing_rate MFR [Hz],
-    gain g_e [Hz per unit drive], peak_rate_first PFR1 [Hz] and
-    peak_rate_difference PFRD [Hz] (PFR_i = PFR1 - PFRD RTE_i/RTE_n).
-    """
-
-    recruitment_range: float = 30.0
-    min_firing_rate: float = 8.0
-    gain: float = 1.0
-    peak_rate_first: float = 35.0
-    peak_rate_difference: float = 10.0
-    source: str = (
-        "Fuglevand, Winter & Patla (1993) J. Neurophysiol. 70:2470-2488: RR = 30, MFR = 8 Hz, "
-        "g_e = 1 Hz/unit drive, PFR1 = 35 Hz, PFRD = 10 Hz; thresholds RTE_i = exp(ln(RR) i/n) as issue 6 states"
-    )
-
-    def __post_init__(self):
-        for f in ("recruitment_range", "min_firing_rate", "gain", "peak_rate_first", "peak_rate_difference"):
-            object.__setattr__(self, f, v.finite(f, getattr(self, f)))
-        _core.recruitment_validate_parameters(self.as_dict())
-
-    def as_dict(self) -> Dict[str, float]:
-        return {
-            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "source"
-        }
-
-    def replace(self, **changes) -> "RecruitmentParameters":
-        return dataclasses.replace(self, **changes)
+#: The table-bound recruitment struct (C++ declares names, units, ranges and defaults).
+RecruitmentParameters = _core.RecruitmentParameters
 
 
-#: The defaults of Fuglevand et al. (1993).
-FUGLEVAND_1993 = RecruitmentParameters()
+def recruitment_parameters(params="fuglevand_1993", **overrides) -> RecruitmentParameters:
+    """Recruitment constants: a named set ('fuglevand_1993', the defaults), a
+    :class:`myoscale.Parameters`, a mapping or a RecruitmentParameters, with
+    keyword overrides; checked in C++ (ranges, then PFR1 - PFRD >= MFR)."""
+    p = to_struct(RecruitmentParameters, params, overrides, default="fuglevand_1993")
+    _core.recruitment_validate_parameters(p)
+    return p
 
 
-def _params(params: Optional[RecruitmentParameters]) -> RecruitmentParameters:
-    if params is None:
-        return FUGLEVAND_1993
-    if not isinstance(params, RecruitmentParameters):
-        raise InputError(f"params must be a RecruitmentParameters, got {type(params).__name__}")
-    return params
+def _params(params) -> RecruitmentParameters:
+    return recruitment_parameters(params)
 
 
-def recruitment_thresholds(n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
-    """RTE_i = exp(ln(RR) i/n), i = 1..n (drive units)."""
+def recruitment_thresholds(n_units: int = 120, params=None) -> np.ndarray:
+    """RTE_i = exp(ln(RR) i/n), i = 1..n (drive units); n_units refused above the memory budget."""
     p = _params(params)
-    return _core.recruitment_thresholds(v.positive_int("n_units", n_units), p.recruitment_range)
+    return _core.recruitment_thresholds(n_units=v.positive_int("n_units", n_units),
+                                        recruitment_range=p.recruitment_range)
 
 
-def peak_firing_rates(n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+def peak_firing_rates(n_units: int = 120, params=None) -> np.ndarray:
     """PFR_i = PFR1 - PFRD RTE_i/RTE_n [Hz]."""
     p = _params(params)
+    n_units = v.positive_int("n_units", n_units)
+    v.memory(f"peak firing rates of {n_units} motor units", 24.0 * n_units)
     rte = recruitment_thresholds(n_units, p)
     return p.peak_rate_first - p.peak_rate_difference * rte / rte[-1]
 
 
-def firing_rates(drive, n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+def firing_rates(drive, n_units: int = 120, params=None) -> np.ndarray:
     """Rates r_i(E) [Hz] for each drive value: shape (len(drive), n_units); 0 below threshold."""
     p = _params(params)
     scalar = np.ndim(drive) == 0
     d = np.atleast_1d(v.array("drive", drive))
     if d.ndim != 1:
         raise InputError(f"drive must be a scalar or 1D, got shape {d.shape}")
-    r = _core.motor_unit_firing_rates(d, v.positive_int("n_units", n_units), p.as_dict())
+    r = _core.motor_unit_firing_rates(drive=d, n_units=v.positive_int("n_units", n_units), params=p)
     return r[0] if scalar else r
 
 
-def active_units(drive, n_units: int = 120, params: Optional[RecruitmentParameters] = None) -> np.ndarray:
+def active_units(drive, n_units: int = 120, params=None) -> np.ndarray:
     """Number of recruited units (E >= RTE_i) for each drive value."""
     rte = recruitment_thresholds(n_units, params)
     n = np.searchsorted(rte, v.array("drive", drive), side="right")
@@ -203,7 +183,7 @@ def spike_trains(
     t,
     drive,
     n_units: int = 120,
-    params: Optional[RecruitmentParameters] = None,
+    params=None,
     cv: float = 0.2,
     seed: int = 0,
 ) -> SpikeTrains:
@@ -211,6 +191,8 @@ def spike_trains(
 
     cv: coefficient of variation of the inter-spike interval (Fuglevand 1993:
     0.2; 0 gives deterministic trains; must be < 1/3). Deterministic for a seed.
+    The trains are refused above the memory budget by an upper bound of their
+    spike count (every recruited unit at its peak rate).
     """
     p = _params(params)
     t = v.increasing("t", v.array("t", t, ndim=1, min_size=2))
@@ -221,7 +203,10 @@ def spike_trains(
     if cv >= 1.0 / 3.0:
         raise InputError(f"cv must be < 1/3 (intervals stay positive with z clipped to [-3, 3]), got {cv!r}")
     seed = v.positive_int("seed", seed, minimum=0)
-    indptr, times = _core.motor_unit_spike_trains(t, d, v.positive_int("n_units", n_units), p.as_dict(), cv, seed)
+    if seed >= 2**64:
+        raise InputError(f"seed must be < 2**64, got {seed}")
+    indptr, times = _core.motor_unit_spike_trains(t=t, drive=d, n_units=v.positive_int("n_units", n_units), params=p,
+                                                  cv=cv, seed=seed)
     return SpikeTrains(indptr, times, cv, seed, p)
 
 

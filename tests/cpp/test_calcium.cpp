@@ -10,6 +10,7 @@
 #include "myoscale/core/errors.hpp"
 
 using namespace myoscale;
+using namespace myoscale::chemistry;
 using Catch::Matchers::Contains;
 
 namespace {
@@ -21,7 +22,9 @@ struct Csr {
         times.insert(times.end(), t.begin(), t.end());
         indptr.push_back(static_cast<std::int64_t>(times.size()));
     }
-    ArrivalLists view() const { return {indptr.data(), times.data(), static_cast<Index>(indptr.size()) - 1}; }
+    ArrivalLists view() const {
+        return {indptr.data(), times.data(), static_cast<Index>(indptr.size()) - 1, static_cast<Index>(times.size())};
+    }
 };
 
 std::vector<double> train(double period, double t_end, double t_first = 0.0) {
@@ -59,7 +62,7 @@ Stats period_study(CalciumScheme scheme, double dt) {
     Stats s(3);
     const auto info = integrate_calcium(CalciumParameters{}, c.view(), nullptr, o, s.outputs());
     REQUIRE(info.window_samples == static_cast<Index>(std::lround(5.0 / dt)) + 1);
-    REQUIRE(info.diverged_step == -1);
+    REQUIRE(info.diverged_at_step == -1);
     return s;
 }
 
@@ -231,7 +234,7 @@ TEST_CASE("above the stability bound: StabilityError unless allowed; divergence 
         big = std::max(big, std::abs(h[static_cast<size_t>(n)]));
     }
     CHECK(big > 1.0);
-    if (info.diverged_step >= 0) CHECK(info.steps_done == info.diverged_step - 1);
+    if (info.diverged_at_step >= 0) CHECK(info.steps_done == info.diverged_at_step - 1);
 }
 
 TEST_CASE("bad input is refused with a clear message", "[calcium]") {
@@ -256,8 +259,8 @@ TEST_CASE("bad input is refused with a clear message", "[calcium]") {
     CHECK_THROWS_WITH(integrate_calcium(CalciumParameters{}, c.view(), nullptr, o, out), Contains("sorted"));
     std::vector<std::int64_t> bad_ip = {0, 3};
     std::vector<double> t = {0.1, 0.2};
-    ArrivalLists al{bad_ip.data(), t.data(), 1};
-    CHECK_THROWS_WITH(validate(al, 2), Contains("end at the number"));
+    ArrivalLists al{bad_ip.data(), t.data(), 1, 2};
+    CHECK_THROWS_WITH(validate(al), Contains("number of arrival times (2)"));
     Csr ok;
     ok.add({0.1});
     std::vector<double> ca0 = {-0.1};
@@ -269,4 +272,74 @@ TEST_CASE("bad input is refused with a clear message", "[calcium]") {
     o.window_lo = 5.0;
     o.window_hi = 6.0;
     CHECK_THROWS_WITH(integrate_calcium(CalciumParameters{}, ok.view(), nullptr, o, out), Contains("window"));
+}
+
+TEST_CASE("Calcium: indptr entries past the times are refused before any read (issue #10 item 1)", "[calcium]") {
+    // indptr [0, 2, 4] over two times used to read past the array and return a result.
+    std::vector<std::int64_t> ip = {0, 2, 4};
+    std::vector<double> t = {0.1, 0.2};
+    ArrivalLists al{ip.data(), t.data(), 2, 2};
+    CHECK_THROWS_WITH(validate(al), Contains("exceeds the number of arrival times (2)"));
+    // [0, 1, 3]: the message quotes indptr, never a value read out of bounds.
+    std::vector<std::int64_t> ip2 = {0, 1, 3};
+    ArrivalLists al2{ip2.data(), t.data(), 2, 2};
+    CHECK_THROWS_WITH(validate(al2), Contains("entry 2 (3) exceeds"));
+}
+
+TEST_CASE("Calcium: an absurd thread count is capped, results unchanged (issue #10 item 2)", "[calcium]") {
+    Csr c;
+    for (int j = 0; j < 600; ++j) c.add(train(0.1 + 0.001 * j, 1.0));
+    CalciumRunOptions o;
+    o.dt = 0.001;
+    o.n_steps = 1000;
+    std::vector<double> a(600), b(600);
+    CalciumOutputs oa, ob;
+    oa.final_ca = a.data();
+    ob.final_ca = b.data();
+    o.threads = 1;
+    integrate_calcium(CalciumParameters{}, c.view(), nullptr, o, oa);
+    o.threads = 100000;
+    integrate_calcium(CalciumParameters{}, c.view(), nullptr, o, ob);
+    CHECK(a == b);
+}
+
+TEST_CASE("Calcium: progress returning false stops at a complete step with consistent outputs", "[calcium]") {
+    Csr c;
+    c.add(train(0.5, 100.0));
+    CalciumRunOptions o;
+    o.dt = 1e-5;
+    o.n_steps = 10000000;  // chunks of 2^22 steps for one node
+    o.record_every = 1000000;
+    o.has_window = true;
+    o.window_lo = 0.0;
+    o.window_hi = 100.0;
+    std::vector<double> hist(11), fin(1);
+    Stats s(1);
+    CalciumOutputs out = s.outputs();
+    out.history = hist.data();
+    long calls = 0;
+    const auto info = integrate_calcium(CalciumParameters{}, c.view(), nullptr, o, out, [&](long done, long total) {
+        ++calls;
+        CHECK(total == 10000000);
+        CHECK(done < total);
+        return false;
+    });
+    CHECK(calls == 1);
+    CHECK_FALSE(info.interrupted);
+    CHECK(info.steps_done == (Index(1) << 22));
+    CHECK(info.records_written == 5);
+    CHECK(info.window_samples == info.steps_done + 1);
+    // The same run cut at that step by its length gives the same numbers.
+    CalciumRunOptions o2 = o;
+    o2.n_steps = info.steps_done;
+    o2.window_hi = o.t_start + static_cast<double>(info.steps_done) * o.dt;
+    std::vector<double> hist2(11);
+    Stats s2(1);
+    CalciumOutputs out2 = s2.outputs();
+    out2.history = hist2.data();
+    integrate_calcium(CalciumParameters{}, c.view(), nullptr, o2, out2);
+    CHECK(s.final_ca == s2.final_ca);
+    CHECK(s.mean == s2.mean);
+    CHECK(s.mx_al == s2.mx_al);
+    for (int r = 0; r < 5; ++r) CHECK(hist[r] == hist2[r]);
 }

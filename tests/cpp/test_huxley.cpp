@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/crossbridge/huxley.hpp"
 
 using namespace myoscale;
@@ -164,8 +165,8 @@ TEST_CASE("Huxley FTFS: divergence stops at the last finite state", "[huxley]") 
     // (At v = 10 the unstable mode is swept out of the domain and stays finite.)
     const HuxleyRun r = ftfs(0.0, 0.1, 200.0, true);
     REQUIRE(r.diverged);
-    CHECK(r.divergence_step > 100);
-    CHECK(r.steps_done == r.divergence_step - 1);
+    CHECK(r.diverged_at_step > 100);
+    CHECK(r.steps_done == r.diverged_at_step - 1);
     CHECK(r.t.size() == r.steps_done + 1);
     CHECK(r.n.allFinite());
     CHECK(r.q1.allFinite());
@@ -188,7 +189,7 @@ TEST_CASE("Huxley characteristic line: divergence stops at the last finite state
     const UniformGrid g = make_grid(0.02, -5.0, 5.0);
     const HuxleyRun r = solve_characteristic(P, g, constant_drive(0.0), steps(0.1, 200.0, true));
     REQUIRE(r.diverged);
-    CHECK(r.steps_done == r.divergence_step - 1);
+    CHECK(r.steps_done == r.diverged_at_step - 1);
     CHECK(r.n.allFinite());
     CHECK(r.max_abs_n.allFinite());
 }
@@ -229,4 +230,27 @@ TEST_CASE("Huxley bad input: negative rates, non-finite drive, mismatched length
     CHECK_THROWS_AS(solve_characteristic(P, g, tv, steps(0.001, 0.2)), InputError);
     CHECK_THROWS_AS(solve_ftfs(P, g, constant_drive(10.0, 1.5), steps(0.001, 0.2), VectorXd::Zero(g.size())),
                     InputError);
+}
+
+TEST_CASE("Huxley: progress returning false stops both solvers after a complete step", "[huxley]") {
+    const UniformGrid g = make_grid(0.02, -5.0, 5.0);
+    auto stop_at_512 = [](long done, long total) {
+        CHECK(total == 2000);
+        return done < 512;
+    };
+    const HuxleyRun a = solve_ftfs(P, g, constant_drive(10.0), steps(0.001, 2.0), VectorXd::Zero(g.size()), stop_at_512);
+    CHECK_FALSE(a.interrupted);
+    CHECK(a.steps_done == 512);
+    CHECK(a.t.size() == 513);
+    const HuxleyRun full = solve_ftfs(P, g, constant_drive(10.0), steps(0.001, 0.512), VectorXd::Zero(g.size()));
+    CHECK(full.q1[512] == a.q1[512]);
+    CHECK((full.n.array() == a.n.array()).all());
+    const HuxleyRun c = solve_characteristic(P, g, constant_drive(0.0), steps(0.001, 2.0), stop_at_512);
+    CHECK_FALSE(c.interrupted);
+    CHECK(c.steps_done == 512);
+    request_interrupt();
+    const HuxleyRun d = solve_ftfs(P, g, constant_drive(10.0), steps(0.001, 2.0), VectorXd::Zero(g.size()));
+    clear_interrupt();
+    CHECK(d.interrupted);
+    CHECK(d.steps_done == 16);
 }

@@ -9,6 +9,7 @@
 #include "myoscale/core/errors.hpp"
 
 using namespace myoscale;
+using namespace myoscale::chemistry;
 using Catch::Matchers::Contains;
 
 TEST_CASE("MU_1: a = 10, n = 120, R = 100 gives y_n = 1000, y_t = 26090.31", "[motor_units][MU-1]") {

@@ -5,6 +5,7 @@ import pytest
 import myoscale
 from myoscale import InputError, StabilityError
 from myoscale import chemistry as ch
+from myoscale.studies import calcium as studies
 
 PERIODS = (0.5, 1.5, 2.5)
 # SPEC.md §3.3 tables: (mean [Ca], min, max, mean alpha)
@@ -77,10 +78,15 @@ def test_parameter_sets_carry_units_and_source():
     rat, pipe = ch.calcium_parameters("rat"), ch.calcium_parameters("pipeline")
     assert (rat.vm, rat.ca0) == (0.047, 0.2)
     assert (pipe.vm, pipe.km, pipe.ca0) == (0.05, 0.2, 0.0)
-    assert "§8.4" in rat.source and "§8.5" in pipe.source
-    text = rat.describe()
-    assert "vm = 0.047 umol/mg/s" in text and "km = 0.2 umol/mg" in text
+    sets = myoscale.parameters.named_sets("calcium")
+    assert "§8.4" in sets["rat"]["source"] and "§8.5" in sets["pipeline"]["source"]
+    text = myoscale.Parameters("calcium", set="rat").table()
+    assert "vm" in text and "0.047" in text and "umol/mg/s" in text and "km" in text
     assert ch.calcium_parameters("rat", r0=0.1).r0 == 0.1
+    # one table: the defaults are the rat set, and the struct is the Python type
+    assert ch.calcium_parameters("rat") == ch.CalciumParameters() == ch.CalciumParameters.named_set("rat")
+    assert ch.calcium_parameters(myoscale.Parameters("calcium", set="pipeline")) == pipe
+    assert ch.calcium_parameters({"vm": 0.05, "ca0": 0.0}) == pipe
 
 
 # --- CA-1: stimulation-period study --------------------------------------------
@@ -88,7 +94,7 @@ def test_parameter_sets_carry_units_and_source():
 
 @pytest.mark.parametrize("i", range(3))
 def test_CA_1a_forward_euler_period_study_matches_table(i):
-    s = ch.stimulation_period_study(PERIODS, dt=0.01, scheme="forward_euler", t_first=0.0)
+    s = studies.stimulation_period_study(PERIODS, dt=0.01, scheme="forward_euler", t_first=0.0)
     mean, lo, hi, al = CA_1A[i]
     assert abs(s.mean_ca[i] - mean) < 2e-3
     assert abs(s.min_ca[i] - lo) < 2e-3
@@ -97,9 +103,9 @@ def test_CA_1a_forward_euler_period_study_matches_table(i):
 
 
 def test_CA_1a_higher_frequency_gives_higher_calcium_and_shift_by_5ms():
-    s = ch.stimulation_period_study(PERIODS)
+    s = studies.stimulation_period_study(PERIODS)
     assert s.mean_ca[0] > s.mean_ca[1] > s.mean_ca[2]
-    shifted = ch.stimulation_period_study(PERIODS, t_first=0.005)
+    shifted = studies.stimulation_period_study(PERIODS, t_first=0.005)
     np.testing.assert_allclose(shifted.mean_ca, [0.193, 0.180, 0.168], atol=1e-3)
     assert shifted.mean_ca[0] > shifted.mean_ca[1] > shifted.mean_ca[2]
     rows = s.rows()
@@ -108,7 +114,7 @@ def test_CA_1a_higher_frequency_gives_higher_calcium_and_shift_by_5ms():
 
 @pytest.mark.parametrize("i", range(3))
 def test_CA_1b_exact_release_period_study_matches_converged_table(i):
-    s = ch.stimulation_period_study(PERIODS, dt=0.01, scheme="exact_release")
+    s = studies.stimulation_period_study(PERIODS, dt=0.01, scheme="exact_release")
     mean, lo, hi, al = CA_1B[i]
     assert abs(s.mean_ca[i] - mean) < 1e-3
     assert abs(s.min_ca[i] - lo) < 2e-3
@@ -118,7 +124,7 @@ def test_CA_1b_exact_release_period_study_matches_converged_table(i):
 
 @pytest.mark.parametrize("dt", [0.02, 0.025])
 def test_CA_1b_exact_release_stays_within_tolerance_at_larger_steps(dt):
-    s = ch.stimulation_period_study(PERIODS, dt=dt, scheme="exact_release")
+    s = studies.stimulation_period_study(PERIODS, dt=dt, scheme="exact_release")
     table = np.array(CA_1B)
     np.testing.assert_allclose(s.mean_ca, table[:, 0], atol=1e-3)
     np.testing.assert_allclose(s.min_ca, table[:, 1], atol=2e-3)
@@ -127,12 +133,12 @@ def test_CA_1b_exact_release_stays_within_tolerance_at_larger_steps(dt):
 
 
 def test_CA_1b_exact_release_reproduces_the_issue_values_at_dt_0_01():
-    s = ch.stimulation_period_study(PERIODS, dt=0.01, scheme="exact_release")
+    s = studies.stimulation_period_study(PERIODS, dt=0.01, scheme="exact_release")
     np.testing.assert_allclose(s.mean_ca, [0.1876, 0.1654, 0.1472], atol=1e-4)
 
 
 def test_CA_1b_forward_euler_at_1e_4_is_within_1e_4_of_converged():
-    s = ch.stimulation_period_study(PERIODS, dt=1e-4, scheme="forward_euler")
+    s = studies.stimulation_period_study(PERIODS, dt=1e-4, scheme="forward_euler")
     np.testing.assert_allclose(s.mean_ca, [r[0] for r in CA_1B], atol=1e-4)
 
 
@@ -141,7 +147,7 @@ def test_CA_1b_forward_euler_at_1e_4_is_within_1e_4_of_converged():
 
 def _pipeline(interval_ms, s_c=1e-3):
     tt = ch.pulse_train_times(interval_ms, 40.0)  # t_i < 40 ms
-    return ch.pipeline_calcium(tt, t_end_ms=60.0, dt_ms=0.003, calcium_time_scale=s_c, record_every=1,
+    return studies.pipeline_calcium(tt, t_end_ms=60.0, dt_ms=0.003, calcium_time_scale=s_c, record_every=1,
                                window_ms=(0.0, 60.0))
 
 
@@ -156,7 +162,7 @@ def test_CA_2_activation_ordering_over_intervals():
 @pytest.mark.parametrize("i, T", list(enumerate((5, 10, 15))))
 def test_CA_2_pipeline_numbers_match_the_3_4_table(i, T):
     r = _pipeline(T)
-    assert r.params.name == "pipeline" and r.params.ca0 == 0.0
+    assert r.parameter_set == "pipeline" and r.params.ca0 == 0.0
     t_ms = r.times_excitation
     assert t_ms[-1] == pytest.approx(60.0)
     alpha = r.alpha[:, 0]
@@ -199,7 +205,7 @@ def test_above_stability_bound_peak_sampling_diverges_but_grid_pulses_stay_bound
     assert np.abs(peak.calcium).max() > 1.0  # leaves [0, [Ca]*] by two orders of magnitude
     assert peak.times[-1] <= tend + 1e-12
     if peak.diverged:
-        assert peak.steps_done == peak.diverged_step - 1 == peak.calcium.shape[0] - 1
+        assert peak.steps_done == peak.diverged_at_step - 1 == peak.calcium.shape[0] - 1
     grid = ch.simulate_calcium(ch.pulse_train_times(0.5, tend, 0.0), tend, dt=dt, record_every=1,
                                allow_unstable=True)
     assert not grid.diverged
@@ -213,8 +219,8 @@ def test_unstable_run_that_overflows_returns_only_finite_history():
     T, dt = 60.0, 0.02
     lists = [ch.pulse_train_times(0.04, T, dt - 0.002), ch.pulse_train_times(0.04, T, 0.0)]
     r = ch.simulate_calcium(lists, T, dt=dt, record_every=1, window=(0.0, T), allow_unstable=True)
-    assert r.diverged and 0 < r.diverged_step < r.n_steps
-    assert r.steps_done == r.diverged_step - 1
+    assert r.diverged and 0 < r.diverged_at_step < r.n_steps
+    assert r.steps_done == r.diverged_at_step - 1
     assert r.calcium.shape == (r.steps_done + 1, 2)
     assert np.all(np.isfinite(r.calcium)) and np.all(np.isfinite(r.final_ca))
     np.testing.assert_array_equal(r.final_ca, r.calcium[-1])
@@ -299,6 +305,7 @@ def test_pure_uptake_needs_allow_empty_and_decays():
         (dict(arrivals=[0.1], dt=0.02), "stability bound"),
         (dict(arrivals=[0.1], scheme="rk4"), "scheme"),
         (dict(arrivals=[0.1], params="mouse"), "parameter set"),
+        (dict(arrivals=[0.1], t_end="1"), "t_end"),
         (dict(arrivals=[0.1], window=(5.0, 6.0)), "contains no time step"),
         (dict(arrivals=[0.1], window=(0.8, 0.2)), "start <= end"),
         (dict(arrivals=[0.1], t_end=-1.0), "t_end"),
@@ -324,7 +331,7 @@ def test_bad_simulation_input_is_refused_with_a_clear_message(kwargs, match):
         (dict(tau2=0.005), "differ"),
         (dict(tau1=0.0), "tau1"),
         (dict(mu=-1.0), "mu"),
-        (dict(foo=1.0), "unknown calcium parameter"),
+        (dict(foo=1.0), "foo"),
     ],
 )
 def test_parameters_outside_physical_range_are_refused(changes, match):
@@ -346,6 +353,6 @@ def test_other_bad_inputs():
     with pytest.raises(InputError, match="period"):
         ch.pulse_train_times(0.0, 1.0)
     with pytest.raises(InputError, match="periods"):
-        ch.stimulation_period_study((0.5, -1.0))
+        studies.stimulation_period_study((0.5, -1.0))
     with pytest.raises(InputError, match="calcium_time_scale"):
-        ch.pipeline_calcium([0.0], calcium_time_scale=0.0)
+        studies.pipeline_calcium([0.0], calcium_time_scale=0.0)

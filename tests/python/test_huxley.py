@@ -65,8 +65,10 @@ def test_HX_A_hill_fit_a_H():
 
 
 def test_hill_fit_is_plottable_headless():
+    from myoscale.plots.crossbridge import plot_force_velocity
+
     fit = cb.fit_hill(n_samples=50)
-    ax = fit.plot()
+    ax = plot_force_velocity(fit)
     assert len(ax.lines) == 2
     np.testing.assert_allclose(ax.lines[1].get_ydata(), cb.hill_relation(fit.v, fit.v_max, fit.a_h))
 
@@ -85,7 +87,7 @@ def test_rates_on_the_exact_grid():
     assert f[250] == 0.0 and g[250] == 0.0 and f[300] == 43.3
     assert np.all(g[:250] == 85.0)
     assert g[350] == pytest.approx(4.0 * 2 + 10.0)  # x = 2: g1 x/r + g3 (x/r - 1)
-    _, g_alt = cb.rates(2.0, cb.HuxleyParameters(g3_form="proportional"))
+    _, g_alt = cb.rates(2.0, cb.huxley_parameters(g3_form="proportional"))
     assert g_alt == pytest.approx(20.0)
 
 
@@ -104,14 +106,14 @@ def test_stability_bounds():
 
 
 def test_parameters_round_trip_as_plain_data():
-    import dataclasses
-
-    p = cb.HuxleyParameters(g2=90.0, coupling="loose")
-    d = dataclasses.asdict(p)
-    assert d["g2"] == 90.0 and "_core_params" not in d
-    q = dataclasses.replace(p, g2=85.0)
-    assert q == cb.HuxleyParameters(coupling="loose")
+    p = cb.huxley_parameters(g2=90.0, coupling="loose")
+    d = p.as_dict()
+    assert d["g2"] == 90.0 and set(d) == {"f1", "g1", "g2", "g3", "r", "f_prime", "g_prime", "huxley_C"}
+    q = cb.huxley_parameters(p, g2=85.0)
+    assert q == cb.huxley_parameters(coupling="loose") and q.coupling == "loose"
     assert cb.max_total_rate(q) == 85.0 and cb.max_total_rate(p) == 90.0
+    assert cb.huxley_parameters(myoscale.Parameters("huxley", g2=90.0), coupling="loose") == p
+    assert cb.huxley_parameters({"g2": 90.0, "coupling": "loose"}).coupling == "loose"
 
 
 def test_step_count_rounds_half_up():
@@ -121,10 +123,11 @@ def test_step_count_rounds_half_up():
 
 
 def test_parameters_are_documented_data():
-    info = cb.HuxleyParameters.describe()
-    for name in ("f1", "g1", "g2", "g3", "r", "f_prime", "g_prime", "huxley_C", "coupling", "g3_form"):
-        assert name in info and info[name][1].startswith("SPEC.md")
-    assert cb.HuxleyParameters().plateau == pytest.approx(43.3 / 47.3)
+    info = {row.name: row for row in myoscale.parameters.parameter_info("huxley")}
+    for name in ("f1", "g1", "g2", "g3", "r", "f_prime", "g_prime", "huxley_C"):
+        assert name in info and info[name].source.startswith("SPEC.md") and info[name].unit
+    assert cb.huxley_parameters().g3_form == "linear" and cb.huxley_parameters().coupling == "strong"
+    assert cb.plateau() == pytest.approx(43.3 / 47.3)
 
 
 # --------------------------------------------------------------------------- HX-FTFS
@@ -178,7 +181,7 @@ def test_HX_FTFS_refinement_converges_at_first_order():
 def test_ftfs_divergence_returns_history_to_the_last_finite_state():
     run = cb.solve_ftfs(0.0, 0.1, 200.0, allow_unstable=True)
     assert run.diverged
-    assert run.steps_done == run.divergence_step - 1
+    assert run.steps_done == run.diverged_at_step - 1
     assert run.t.size == run.steps_done + 1 and run.q1.size == run.t.size
     assert np.all(np.isfinite(run.n)) and np.all(np.isfinite(run.max_abs_n))
     with pytest.raises(InputError, match="diverged"):
@@ -186,7 +189,7 @@ def test_ftfs_divergence_returns_history_to_the_last_finite_state():
 
 
 def test_ftfs_snapshots_and_force():
-    params = cb.HuxleyParameters(huxley_C=2.5)
+    params = cb.huxley_parameters(huxley_C=2.5)
     run = cb.solve_ftfs(10.0, 0.001, 0.2, params=params, alpha=0.5, record_every=50)
     np.testing.assert_allclose(run.snapshot_t, [0, 0.05, 0.1, 0.15, 0.2])
     np.testing.assert_array_equal(run.snapshots[-1], run.n)
@@ -202,7 +205,7 @@ def test_ftfs_analytic_steady_state_with_activation_and_overlap():
     # Generalised eq 4.10 (A' = alpha p f1/S, S = alpha f1 + g1 strong / f1 + g1 loose).
     exact = {}
     for coupling in ("strong", "loose"):
-        p = cb.HuxleyParameters(coupling=coupling)
+        p = cb.huxley_parameters(coupling=coupling)
         exact[coupling] = cb.q1_steady(10.0, p, alpha=0.6, overlap=0.8)
         err = []
         for dx in (0.01, 0.005):
@@ -254,7 +257,7 @@ def test_ftfs_constant_v_as_samples_equals_scalar_v():
 def test_ftfs_upwind_flip_is_exact_transport_at_unit_courant_number():
     # Pure transport (all rates 0) at nu = 1 is an exact shift: 8 steps with
     # v > 0 then 8 with v < 0 bring a bump back exactly, and Q0 is conserved.
-    p = cb.HuxleyParameters(f1=0, g1=0, g2=0, g3=0)
+    p = cb.huxley_parameters(f1=0, g1=0, g2=0, g3=0)
     dx, v, dt = 0.25, 8.0, 1 / 32  # v dt = dx exactly in binary
     x = np.arange(-20, 21) * dx
     bump = np.maximum(0.0, 1 - np.abs(x))
@@ -269,7 +272,7 @@ def test_ftfs_upwind_flip_is_exact_transport_at_unit_courant_number():
 def test_ftfs_v_negative_is_the_mirror_image_of_v_positive():
     # Pure transport: the v < 0 run of the mirrored state is the mirror of the
     # v > 0 run, node for node (upwind side and inflow boundary both flip).
-    p = cb.HuxleyParameters(f1=0, g1=0, g2=0, g3=0)
+    p = cb.huxley_parameters(f1=0, g1=0, g2=0, g3=0)
     bump = np.exp(-((X - 1.3) / 0.4) ** 2) * (1 + 0.5 * np.sin(7 * X))
     right = cb.solve_ftfs(7.0, 0.0017, 0.3, params=p, n0=bump)
     left = cb.solve_ftfs(-7.0, 0.0017, 0.3, params=p, n0=bump[::-1])
@@ -327,7 +330,9 @@ def test_characteristic_line_accepts_alpha_samples_and_plots():
     b = cb.solve_characteristic(10.0, 0.001, 0.2, alpha=np.full(201, 0.7))
     np.testing.assert_array_equal(a.n, b.n)
     np.testing.assert_allclose(a.force, 0.7 * a.q1)
-    ax = a.plot(analytic_v=10.0)
+    from myoscale.plots.crossbridge import plot_run
+
+    ax = plot_run(a, analytic_v=10.0)
     assert len(ax.lines) == 2
 
 
@@ -396,12 +401,12 @@ def test_HX_ISO_discrete_fixed_point_holds_to_round_off():
 
 def test_HX_ISO_q1_limit_is_analytic():
     assert abs(cb.isometric_q1_limit() - 0.457717) < 1e-6
-    assert cb.isometric_q1_limit() == pytest.approx(cb.HuxleyParameters().plateau / 2)
+    assert cb.isometric_q1_limit() == pytest.approx(cb.plateau() / 2)
     # The time-stepped Q1 approaches the grid's fixed-point Q1 slowly from below:
     # deficit about A/(47.3 t)^2 (SPEC.md §5.2).
     run = cb.solve_ftfs(0.0, 0.001, 2.0)
     q_fixed = cb.moments(X, cb.isometric_fixed_point(X)).q1
-    A = cb.HuxleyParameters().plateau
+    A = cb.plateau()
     for t in (0.5, 1.0, 2.0):
         deficit = q_fixed - run.q1[run.level(t)]
         assert 0 < deficit < A / (47.3 * t) ** 2
@@ -410,7 +415,7 @@ def test_HX_ISO_q1_limit_is_analytic():
 @pytest.mark.parametrize("coupling", ["strong", "loose"])
 def test_HX_ISO_q1_equals_overlap_times_q1_0_for_both_couplings(coupling):
     # The model's only length dependence is p(l) (the dissertation's point).
-    params = cb.HuxleyParameters(coupling=coupling)
+    params = cb.huxley_parameters(coupling=coupling)
     ref = cb.solve_ftfs(0.0, 0.001, 0.3, params=params)
     for l in (0.7, 0.9, 1.0, 1.25, 1.6):
         p = cb.overlap_factor(l)
@@ -423,17 +428,17 @@ def test_HX_ISO_q1_equals_overlap_times_q1_0_for_both_couplings(coupling):
 
 
 def test_strong_and_loose_coupling_differ_below_full_activation():
-    s = cb.isometric_q1_limit(cb.HuxleyParameters(coupling="strong"), alpha=0.5)
-    lo = cb.isometric_q1_limit(cb.HuxleyParameters(coupling="loose"), alpha=0.5)
+    s = cb.isometric_q1_limit(cb.huxley_parameters(coupling="strong"), alpha=0.5)
+    lo = cb.isometric_q1_limit(cb.huxley_parameters(coupling="loose"), alpha=0.5)
     assert s == pytest.approx(0.5 * 43.3 / (0.5 * 43.3 + 4.0) / 2)
     assert lo == pytest.approx(0.5 * 43.3 / 47.3 / 2)
 
 
 def test_two_path_rates_reduce_to_eq_4_2_at_zero_and_shift_the_fixed_point():
     base = cb.solve_ftfs(10.0, 0.001, 0.1)
-    same = cb.solve_ftfs(10.0, 0.001, 0.1, params=cb.HuxleyParameters(f_prime=0.0, g_prime=0.0))
+    same = cb.solve_ftfs(10.0, 0.001, 0.1, params=cb.huxley_parameters(f_prime=0.0, g_prime=0.0))
     np.testing.assert_array_equal(base.n, same.n)
-    p = cb.HuxleyParameters(f_prime=2.0, g_prime=1.0)
+    p = cb.huxley_parameters(f_prime=2.0, g_prime=1.0)
     fixed = cb.isometric_fixed_point(X, p)
     f, g = cb.rates(X)
     np.testing.assert_allclose(fixed, (f + 1.0) / (f + 1.0 + 2.0 + g), rtol=1e-14)
@@ -448,7 +453,7 @@ def test_two_path_rates_reduce_to_eq_4_2_at_zero_and_shift_the_fixed_point():
         (dict(f1=-1.0), "f1"),
         (dict(g2=-85.0), "g2"),
         (dict(g3=float("nan")), "g3"),
-        (dict(r=0.0), "r must be"),
+        (dict(r=0.0), r"huxley\.r = 0"),
         (dict(f_prime=-0.1), "f_prime"),
         (dict(huxley_C=float("inf")), "huxley_C"),
         (dict(coupling="medium"), "coupling"),
@@ -457,7 +462,7 @@ def test_two_path_rates_reduce_to_eq_4_2_at_zero_and_shift_the_fixed_point():
 )
 def test_bad_parameters_are_refused(kwargs, match):
     with pytest.raises(InputError, match=match):
-        cb.HuxleyParameters(**kwargs)
+        cb.huxley_parameters(**kwargs)
 
 
 @pytest.mark.parametrize(
@@ -471,14 +476,15 @@ def test_bad_parameters_are_refused(kwargs, match):
         (dict(dt=float("nan")), "dt"),
         (dict(dt=-0.001), "dt"),
         (dict(t_end=0.0), "t_end"),
-        (dict(t_end=1e5), "more than 1e7"),
+        (dict(t_end=1e4, record_every=1), "memory budget"),
         (dict(alpha=1.5), "alpha"),
         (dict(overlap=-0.1), "overlap"),
         (dict(n0=np.zeros(3)), "n0 must have one value per node"),
         (dict(n0=np.r_[np.nan, np.zeros(500)]), "non-finite"),
         (dict(x_min=-5.01), "integer multiple"),
         (dict(dx=0.0), "dx"),
-        (dict(params="default"), "HuxleyParameters"),
+        (dict(params="default"), "parameter set"),
+        (dict(params=1.0), "params"),
     ],
 )
 def test_bad_ftfs_input_is_refused(kwargs, match):
@@ -506,7 +512,7 @@ def test_bad_characteristic_and_analytic_input_is_refused():
     with pytest.raises(InputError, match="v must be >= 0"):
         cb.q1_steady(-1.0)
     with pytest.raises(InputError, match="f_prime"):
-        cb.steady_state(X, 10.0, cb.HuxleyParameters(f_prime=1.0))
+        cb.steady_state(X, 10.0, cb.huxley_parameters(f_prime=1.0))
     with pytest.raises(InputError, match="non-finite"):
         cb.overlap_factor(np.nan)
     with pytest.raises(InputError, match="non-finite"):

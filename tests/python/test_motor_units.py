@@ -56,7 +56,7 @@ def test_recruitment_thresholds_and_peak_rates():
 
 
 def test_firing_rate_law():
-    p = mu.FUGLEVAND_1993
+    p = mu.recruitment_parameters()
     rte = mu.recruitment_thresholds(120)
     pfr = mu.peak_firing_rates(120)
     E = np.array([0.5, 5.0, 20.0, 100.0])
@@ -150,17 +150,19 @@ def test_unit_trains_feed_the_calcium_model_per_node():
         (lambda: mu.fibre_counts(mu_exponent_convention="n+1"), "mu_exponent_convention"),
         (lambda: mu.assign_nodes_to_units(10, [1.0, -2.0]), "non-negative"),
         (lambda: mu.assign_nodes_to_units(0, [1.0]), "n_nodes"),
-        (lambda: mu.RecruitmentParameters(recruitment_range=0.5), "recruitment_range"),
-        (lambda: mu.RecruitmentParameters(gain=-1.0), "gain"),
-        (lambda: mu.RecruitmentParameters(min_firing_rate=-8.0), "min_firing_rate"),
-        (lambda: mu.RecruitmentParameters(min_firing_rate=30.0), "min_firing_rate"),
+        (lambda: mu.recruitment_parameters(recruitment_range=0.5), "recruitment_range"),
+        (lambda: mu.recruitment_parameters(gain=-1.0), "gain"),
+        (lambda: mu.recruitment_parameters(min_firing_rate=-8.0), "min_firing_rate"),
+        (lambda: mu.recruitment_parameters(min_firing_rate=30.0), "min_firing_rate"),
         (lambda: mu.spike_trains([0.0, 1.0, 1.0], [1, 1, 1]), "strictly increasing"),
         (lambda: mu.spike_trains([0.0, 1.0, 2.0], [1, 1]), "one sample per time"),
         (lambda: mu.spike_trains([0.0, 1.0], [1, np.nan]), "non-finite"),
         (lambda: mu.spike_trains([0.0, 1.0], [1, 1], cv=0.4), "cv"),
         (lambda: mu.spike_trains([0.0, 1.0], [1, 1], cv=-0.1), "cv"),
         (lambda: mu.spike_trains([0.0, 1.0], [1, 1], seed=-1), "seed"),
-        (lambda: mu.firing_rates([1.0], 120, params="fuglevand"), "RecruitmentParameters"),
+        (lambda: mu.firing_rates([1.0], 120, params="fuglevand"), "parameter set"),
+        (lambda: mu.firing_rates([1.0], 120, params=3.0), "params"),
+        (lambda: mu.assign_nodes_to_units(10, [1, 2, 3], seed=-1), "seed"),
         (lambda: mu.node_arrivals(np.array([0, 5]), mu.spike_trains([0.0, 1.0], [10, 10], 3, cv=0)), "labels"),
     ],
 )

@@ -9,29 +9,64 @@
 #include <vector>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/parallel.hpp"
 #include "myoscale/core/validate.hpp"
 
-#ifdef MYOSCALE_HAVE_OPENMP
-#include <omp.h>
-#endif
+namespace myoscale::chemistry {
 
-namespace myoscale {
+const StructTable<CalciumParameters>& calcium_parameter_table() {
+    // The one declaration of the §3.1 parameters; the defaults are the rat set.
+    static const StructTable<CalciumParameters> table = [] {
+        const std::string src = "SPEC.md §3.1";
+        StructTable<CalciumParameters> t("calcium", "Calcium kinetics and activation ([Ca] in umol/mg, t in s)",
+                                         "SPEC.md §3.1; dissertation §3.1.4, §8.4");
+        t.add(&CalciumParameters::tau1, "tau1", "s", "pulse decay time", src, greater_than(0.0))
+            .add(&CalciumParameters::tau2, "tau2", "s", "pulse rise time (must differ from tau1)", src,
+                 greater_than(0.0))
+            .add(&CalciumParameters::r0, "r0", "umol/mg", "release per pulse at low [Ca] (the pulse integrates to 1)",
+                 src, at_least(0.0))
+            .add(&CalciumParameters::ca_star, "ca_star", "umol/mg", "saturation concentration [Ca]*", src,
+                 greater_than(0.0))
+            .add(&CalciumParameters::vm, "vm", "umol/mg/s", "maximal uptake rate V_m", src, at_least(0.0))
+            .add(&CalciumParameters::km, "km", "umol/mg",
+                 "Michaelis constant K_m (printed as '/s' in §8.4; it is a concentration)", src, greater_than(0.0))
+            .add(&CalciumParameters::ca0, "ca0", "umol/mg", "initial [Ca], 0 <= ca0 <= ca_star", src, at_least(0.0))
+            .add(&CalciumParameters::mu, "mu", "umol/mg", "half-activation concentration of alpha", src,
+                 greater_than(0.0))
+            .with_set("rat", "rat muscle (the defaults)",
+                      "SPEC.md §3.1 table (dissertation §8.4, rat); K_m printed as '/s', it is a concentration", {})
+            .with_set("pipeline", "the coupled pipeline: V_m = 0.05, [Ca]0 = 0",
+                      "SPEC.md §3.1 '§8.5 set' (dissertation §8.5): V_m = 0.05, K_m = 0.2; [A] [Ca]0 = 0 "
+                      "(with [Ca]0 = [Ca]* the release term is identically zero)",
+                      {{"vm", 0.05}, {"ca0", 0.0}});
+        return t;
+    }();
+    return table;
+}
 
 void validate(const CalciumParameters& p) {
-    require_positive("tau1", p.tau1);
-    require_positive("tau2", p.tau2);
+    calcium_parameter_table().validate(p);
     if (p.tau1 == p.tau2)
-        throw InputError("tau1 and tau2 must differ (the pulse (exp(-t/tau1) - exp(-t/tau2))/(tau1 - tau2) "
-                         "is undefined for tau1 == tau2), got " + format_number(p.tau1) + " for both");
-    require_nonnegative("r0 (release rate constant)", p.r0);
-    require_positive("ca_star (saturation concentration [Ca]*)", p.ca_star);
-    require_nonnegative("vm (uptake rate V_m)", p.vm);
-    require_positive("km (Michaelis constant K_m)", p.km);
-    require_nonnegative("ca0 (initial concentration)", p.ca0);
+        throw InputError("calcium.tau1 and calcium.tau2 must differ (the pulse (exp(-t/tau1) - exp(-t/tau2))/"
+                         "(tau1 - tau2) is undefined for tau1 == tau2), got " + format_number(p.tau1) + " s for both");
     if (p.ca0 > p.ca_star)
-        throw InputError("ca0 (" + format_number(p.ca0) + ") must not exceed ca_star (" + format_number(p.ca_star) +
-                         "): 0 <= [Ca] <= [Ca]* is the physical range of the model");
-    require_positive("mu (half-activation concentration)", p.mu);
+        throw InputError("calcium.ca0 = " + format_number(p.ca0) + " umol/mg must not exceed ca_star (" +
+                         format_number(p.ca_star) + " umol/mg): 0 <= [Ca] <= [Ca]* is the physical range of the model");
+}
+
+void validate(const CalciumRunOptions& opt) {
+    require_finite("t_start", opt.t_start);
+    require_positive("dt", opt.dt);
+    require_at_least("n_steps", opt.n_steps, 1);
+    require_at_least("record_every", opt.record_every, 0);
+    if (opt.has_window) {
+        require_finite("window start", opt.window_lo);
+        require_finite("window end", opt.window_hi);
+        if (!(opt.window_lo <= opt.window_hi))
+            throw InputError("window must satisfy start <= end, got [" + format_number(opt.window_lo) + ", " +
+                             format_number(opt.window_hi) + "]");
+    }
 }
 
 double calcium_pulse(double t, double tau1, double tau2) {
@@ -84,17 +119,23 @@ double calcium_positivity_bound(const CalciumParameters& p) {
     return rate > 0.0 ? p.ca_star / rate : std::numeric_limits<double>::infinity();
 }
 
-void validate(const ArrivalLists& a, Index n_times) {
+void validate(const ArrivalLists& a) {
     require_at_least("number of nodes", a.n_nodes, 1);
-    if (!a.indptr || (n_times > 0 && !a.times)) throw InputError("arrival lists: indptr/times must not be null");
+    require_at_least("number of arrival times", a.n_times, 0);
+    if (!a.indptr || (a.n_times > 0 && !a.times)) throw InputError("arrival lists: indptr/times must not be null");
     if (a.indptr[0] != 0)
         throw InputError("arrival indptr must start at 0, got " + std::to_string(a.indptr[0]));
-    for (Index j = 0; j < a.n_nodes; ++j)
+    // Every entry within [0, n_times] before any time is read (issue #10 item 1).
+    for (Index j = 0; j < a.n_nodes; ++j) {
         if (a.indptr[j + 1] < a.indptr[j])
             throw InputError("arrival indptr must be non-decreasing: entry " + std::to_string(j + 1) + " (" +
                              std::to_string(a.indptr[j + 1]) + ") follows " + std::to_string(a.indptr[j]));
-    if (a.indptr[a.n_nodes] != n_times)
-        throw InputError("arrival indptr must end at the number of arrival times (" + std::to_string(n_times) +
+        if (a.indptr[j + 1] > a.n_times)
+            throw InputError("arrival indptr entry " + std::to_string(j + 1) + " (" + std::to_string(a.indptr[j + 1]) +
+                             ") exceeds the number of arrival times (" + std::to_string(a.n_times) + ")");
+    }
+    if (a.indptr[a.n_nodes] != a.n_times)
+        throw InputError("arrival indptr must end at the number of arrival times (" + std::to_string(a.n_times) +
                          "), got " + std::to_string(a.indptr[a.n_nodes]));
     for (Index j = 0; j < a.n_nodes; ++j) {
         for (std::int64_t k = a.indptr[j]; k < a.indptr[j + 1]; ++k) {
@@ -136,12 +177,47 @@ struct Window {
     bool contains(Index n) const { return n >= lo && n <= hi; }
 };
 
-/// One block of nodes [j0, j0 + nb) integrated over steps 0..n_steps. Returns
-/// the first step whose state is non-finite for some node of the block (and
-/// that node), or -1. With check_each_step it stops there; otherwise the check
-/// is made once at the end (a non-finite state stays non-finite: inf turns
-/// into NaN through inf/inf in the uptake and NaN propagates), so that the
-/// caller can re-run the block with checks to locate the step.
+/// The state of one block of nodes [j0, j0 + nb) between chunks of steps:
+/// [Ca], the pulse accumulators, the window statistics and the block's pulses
+/// in time order (ties by node; O(1) work per pulse), with the next one e.
+struct BlockState {
+    double x[kBlock], A[kBlock], Bq[kBlock];
+    double s_ca[kBlock], mn_ca[kBlock], mx_ca[kBlock], s_al[kBlock], mn_al[kBlock], mx_al[kBlock];
+    std::vector<std::pair<double, Index>> ev;
+    size_t e = 0;
+};
+
+/// The state at t_0 (pulses at or before t_0 already contribute to chi(t_0)).
+void init_block(BlockState& st, const CalciumParameters& p, const ArrivalLists& arr, const double* ca0,
+                const CalciumRunOptions& opt, Index j0, Index nb) {
+    st.ev.clear();
+    st.ev.reserve(static_cast<size_t>(arr.indptr[j0 + nb] - arr.indptr[j0]));
+    for (Index j = 0; j < nb; ++j)
+        for (std::int64_t q = arr.indptr[j0 + j]; q < arr.indptr[j0 + j + 1]; ++q) st.ev.emplace_back(arr.times[q], j);
+    std::sort(st.ev.begin(), st.ev.end());
+    st.e = 0;
+    const double t0 = opt.t_start;
+    for (Index j = 0; j < nb; ++j) {
+        st.x[j] = ca0 ? ca0[j0 + j] : p.ca0;
+        st.A[j] = 0.0;
+        st.Bq[j] = 0.0;
+        st.s_ca[j] = st.s_al[j] = 0.0;
+        st.mn_ca[j] = st.mn_al[j] = std::numeric_limits<double>::infinity();
+        st.mx_ca[j] = st.mx_al[j] = -std::numeric_limits<double>::infinity();
+    }
+    for (; st.e < st.ev.size() && st.ev[st.e].first <= t0; ++st.e) {
+        const double s = t0 - st.ev[st.e].first;
+        st.A[st.ev[st.e].second] += std::exp(-s / p.tau1);
+        st.Bq[st.ev[st.e].second] += std::exp(-s / p.tau2);
+    }
+}
+
+/// Steps n_begin..n_end - 1 of one block, from st (updated). Returns the first
+/// step whose state is non-finite for some node of the block (and that node),
+/// or -1. With check_each_step it stops there; otherwise the check is made
+/// once at n_end (a non-finite state stays non-finite: inf turns into NaN
+/// through inf/inf in the uptake and NaN propagates), so that the caller can
+/// re-run the block with checks to locate the step.
 // The block kernel is compiled twice on x86-64 with GCC: for AVX2 (4 doubles
 // per vector; chosen at load time when the CPU has it) and for the baseline
 // (SSE2). AVX2 without FMA, so both clones round identically (no contraction).
@@ -152,36 +228,27 @@ struct Window {
 #endif
 
 MYOSCALE_CALCIUM_CLONES
-std::pair<Index, Index> run_block(const CalciumParameters& p, const ArrivalLists& arr, const double* ca0,
+std::pair<Index, Index> run_block(BlockState& st, const CalciumParameters& p, const ArrivalLists& arr,
                                   const CalciumRunOptions& opt, const CalciumOutputs& out, const StepConstants& k,
-                                  const Window& win, Index j0, Index nb, Index n_steps, bool check_each_step) {
+                                  const Window& win, Index j0, Index nb, Index n_begin, Index n_end,
+                                  bool check_each_step) {
     const Index n_nodes = arr.n_nodes;
+    // The state lives on the stack during the chunk (it stays in L1 and the
+    // compiler sees no aliasing), and goes back to st at the end.
     double x[kBlock], A[kBlock], Bq[kBlock], X[kBlock];
     double s_ca[kBlock], mn_ca[kBlock], mx_ca[kBlock], s_al[kBlock], mn_al[kBlock], mx_al[kBlock];
-
-    // The block's pulses in time order (ties by node): O(1) work per pulse.
-    std::vector<std::pair<double, Index>> ev;
-    ev.reserve(static_cast<size_t>(arr.indptr[j0 + nb] - arr.indptr[j0]));
-    for (Index j = 0; j < nb; ++j)
-        for (std::int64_t q = arr.indptr[j0 + j]; q < arr.indptr[j0 + j + 1]; ++q) ev.emplace_back(arr.times[q], j);
-    std::sort(ev.begin(), ev.end());
-    size_t e = 0;
-
+    std::copy(st.x, st.x + nb, x);
+    std::copy(st.A, st.A + nb, A);
+    std::copy(st.Bq, st.Bq + nb, Bq);
+    std::copy(st.s_ca, st.s_ca + nb, s_ca);
+    std::copy(st.mn_ca, st.mn_ca + nb, mn_ca);
+    std::copy(st.mx_ca, st.mx_ca + nb, mx_ca);
+    std::copy(st.s_al, st.s_al + nb, s_al);
+    std::copy(st.mn_al, st.mn_al + nb, mn_al);
+    std::copy(st.mx_al, st.mx_al + nb, mx_al);
+    const auto& ev = st.ev;
+    size_t e = st.e;
     const double t0 = opt.t_start;
-    for (Index j = 0; j < nb; ++j) {
-        x[j] = ca0 ? ca0[j0 + j] : p.ca0;
-        A[j] = 0.0;
-        Bq[j] = 0.0;
-        s_ca[j] = s_al[j] = 0.0;
-        mn_ca[j] = mn_al[j] = std::numeric_limits<double>::infinity();
-        mx_ca[j] = mx_al[j] = -std::numeric_limits<double>::infinity();
-    }
-    // Pulses at or before t_0 already contribute to chi(t_0).
-    for (; e < ev.size() && ev[e].first <= t0; ++e) {
-        const double s = t0 - ev[e].first;
-        A[ev[e].second] += std::exp(-s / p.tau1);
-        Bq[ev[e].second] += std::exp(-s / p.tau2);
-    }
 
     auto record = [&](Index n) {
         if (out.history && opt.record_every > 0 && n % opt.record_every == 0) {
@@ -214,8 +281,7 @@ std::pair<Index, Index> run_block(const CalciumParameters& p, const ArrivalLists
     // Forward-Euler constants: x += g (A - B)(1 - x/[Ca]*) - h x/(K_m + x).
     const double g = k.dt * p.r0 * k.c, h = k.dt * p.vm, km = p.km, cs = p.ca_star, r0 = p.r0, vm = p.vm;
     Index bad_step = -1, bad_node = -1;
-    Index n = 0;
-    for (; n < n_steps; ++n) {
+    for (Index n = n_begin; n < n_end; ++n) {
         record(n);
         const double t_next = t0 + static_cast<double>(n + 1) * k.dt;
         if (opt.scheme == CalciumScheme::ForwardEuler) {
@@ -277,72 +343,160 @@ std::pair<Index, Index> run_block(const CalciumParameters& p, const ArrivalLists
             }
         }
     }
-    if (bad_step < 0) {
-        record(n_steps);
-        observe(n_steps);
-    }
     if (!check_each_step) {
         const Index jb = first_bad();
         if (jb >= 0) {
-            bad_step = n_steps;  // somewhere in 1..n_steps; the caller re-runs to find it
+            bad_step = n_end;  // somewhere in n_begin + 1..n_end; the caller re-runs to find it
             bad_node = j0 + jb;
         }
     }
-    for (Index j = 0; j < nb; ++j) {
-        const Index g = j0 + j;
-        if (out.final_ca) out.final_ca[g] = x[j];
-        const Index hi = std::min(win.hi, n_steps);
-        const Index cnt = hi >= win.lo ? hi - win.lo + 1 : 0;
-        if (cnt > 0) {
-            if (out.mean_ca) out.mean_ca[g] = s_ca[j] / static_cast<double>(cnt);
-            if (out.min_ca) out.min_ca[g] = mn_ca[j];
-            if (out.max_ca) out.max_ca[g] = mx_ca[j];
-            if (out.mean_alpha) out.mean_alpha[g] = s_al[j] / static_cast<double>(cnt);
-            if (out.min_alpha) out.min_alpha[g] = mn_al[j];
-            if (out.max_alpha) out.max_alpha[g] = mx_al[j];
-        }
-    }
+    std::copy(x, x + nb, st.x);
+    std::copy(A, A + nb, st.A);
+    std::copy(Bq, Bq + nb, st.Bq);
+    std::copy(s_ca, s_ca + nb, st.s_ca);
+    std::copy(mn_ca, mn_ca + nb, st.mn_ca);
+    std::copy(mx_ca, mx_ca + nb, st.mx_ca);
+    std::copy(s_al, s_al + nb, st.s_al);
+    std::copy(mn_al, mn_al + nb, st.mn_al);
+    std::copy(mx_al, mx_al + nb, st.mx_al);
+    st.e = e;
     return {bad_step, bad_node};
 }
 
-/// Runs every block over n_steps; returns the earliest (step, node) with a
-/// non-finite state, or (-1, -1).
-std::pair<Index, Index> run_all(const CalciumParameters& p, const ArrivalLists& arr, const double* ca0,
-                                const CalciumRunOptions& opt, const CalciumOutputs& out, const StepConstants& k,
-                                const Window& win, Index n_steps) {
+/// The outputs of a block whose state is x_{n_last}: the last history row,
+/// the last window sample, the final state and the statistics.
+void finish_block(BlockState& st, const CalciumRunOptions& opt, const CalciumOutputs& out, const StepConstants& k,
+                  const Window& win, Index n_nodes, Index j0, Index nb, Index n_last) {
+    if (out.history && opt.record_every > 0 && n_last % opt.record_every == 0) {
+        double* row = out.history + (n_last / opt.record_every) * n_nodes + j0;
+        for (Index j = 0; j < nb; ++j) row[j] = st.x[j];
+    }
+    if (win.contains(n_last)) {
+        for (Index j = 0; j < nb; ++j) {
+            const double xv = st.x[j];
+            const double x2 = xv * xv;
+            const double al = x2 / (x2 + k.mu2);
+            st.s_ca[j] += xv;
+            st.mn_ca[j] = xv < st.mn_ca[j] ? xv : st.mn_ca[j];
+            st.mx_ca[j] = xv > st.mx_ca[j] ? xv : st.mx_ca[j];
+            st.s_al[j] += al;
+            st.mn_al[j] = al < st.mn_al[j] ? al : st.mn_al[j];
+            st.mx_al[j] = al > st.mx_al[j] ? al : st.mx_al[j];
+        }
+    }
+    const Index hi = std::min(win.hi, n_last);
+    const Index cnt = hi >= win.lo ? hi - win.lo + 1 : 0;
+    for (Index j = 0; j < nb; ++j) {
+        const Index g = j0 + j;
+        if (out.final_ca) out.final_ca[g] = st.x[j];
+        if (cnt > 0) {
+            if (out.mean_ca) out.mean_ca[g] = st.s_ca[j] / static_cast<double>(cnt);
+            if (out.min_ca) out.min_ca[g] = st.mn_ca[j];
+            if (out.max_ca) out.max_ca[g] = st.mx_ca[j];
+            if (out.mean_alpha) out.mean_alpha[g] = st.s_al[j] / static_cast<double>(cnt);
+            if (out.min_alpha) out.min_alpha[g] = st.mn_al[j];
+            if (out.max_alpha) out.max_alpha[g] = st.mx_al[j];
+        }
+    }
+}
+
+/// Node-steps per chunk between interrupt polls (~10-30 ms of work).
+constexpr Index kChunkWork = Index(1) << 22;
+
+struct Pass {
+    Index bad_step = -1, bad_node = -1;  ///< earliest non-finite state, or -1
+    Index steps_done = 0;                ///< the outputs describe x_0 .. x_{steps_done}
+    bool stopped = false;                ///< interrupt or progress returned false
+    bool interrupted = false;            ///< stopped by an interrupt request
+};
+
+/// Every block over steps 0..n_steps. With `poll`, the steps run in chunks
+/// over all blocks, and between chunks the run stops on an interrupt request
+/// or when progress returns false (the outputs then describe the last chunk's
+/// end). A non-finite state ends the pass at once with its (step, node); the
+/// outputs are then incomplete (the caller re-runs to the last finite step).
+Pass run_all(const CalciumParameters& p, const ArrivalLists& arr, const double* ca0, const CalciumRunOptions& opt,
+             const CalciumOutputs& out, const StepConstants& k, const Window& win, Index n_steps, bool poll,
+             const ProgressFn& progress) {
     const Index n_blocks = (arr.n_nodes + kBlock - 1) / kBlock;
-    std::vector<Index> bad_step(static_cast<size_t>(n_blocks), -1), bad_node(static_cast<size_t>(n_blocks), -1);
-#ifdef MYOSCALE_HAVE_OPENMP
-    const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
+    const int threads = resolve_threads(opt.threads);
+    std::vector<BlockState> states(static_cast<size_t>(n_blocks));
+    auto block = [&](Index b) { return std::pair<Index, Index>{b * kBlock, std::min(kBlock, arr.n_nodes - b * kBlock)}; };
 #pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
-#endif
     for (Index b = 0; b < n_blocks; ++b) {
-        const Index j0 = b * kBlock;
-        const Index nb = std::min(kBlock, arr.n_nodes - j0);
-        auto r = run_block(p, arr, ca0, opt, out, k, win, j0, nb, n_steps, false);
-        // Rare path (unstable runs): locate the first non-finite step of this block.
-        if (r.first >= 0) r = run_block(p, arr, ca0, opt, out, k, win, j0, nb, n_steps, true);
-        bad_step[static_cast<size_t>(b)] = r.first;
-        bad_node[static_cast<size_t>(b)] = r.second;
+        const auto [j0, nb] = block(b);
+        init_block(states[static_cast<size_t>(b)], p, arr, ca0, opt, j0, nb);
     }
-    std::pair<Index, Index> worst{-1, -1};
+    const Index chunk = poll ? std::max<Index>(1, kChunkWork / std::max<Index>(1, arr.n_nodes)) : n_steps;
+    std::vector<Index> bad_step(static_cast<size_t>(n_blocks), -1), bad_node(static_cast<size_t>(n_blocks), -1);
+    Pass pass;
+    Index n = 0;
+    while (n < n_steps) {
+        const Index n1 = std::min(n_steps, n + chunk);
+        bool any_bad = false;
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads) reduction(|| : any_bad)
+        for (Index b = 0; b < n_blocks; ++b) {
+            const auto [j0, nb] = block(b);
+            const auto r = run_block(states[static_cast<size_t>(b)], p, arr, opt, out, k, win, j0, nb, n, n1, false);
+            bad_step[static_cast<size_t>(b)] = r.first;
+            bad_node[static_cast<size_t>(b)] = r.second;
+            any_bad = any_bad || r.first >= 0;
+        }
+        if (any_bad) {
+            // Rare path (unstable runs): locate the first non-finite step of each bad block.
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+            for (Index b = 0; b < n_blocks; ++b) {
+                if (bad_step[static_cast<size_t>(b)] < 0) continue;
+                const auto [j0, nb] = block(b);
+                BlockState fresh;
+                init_block(fresh, p, arr, ca0, opt, j0, nb);
+                const auto r = run_block(fresh, p, arr, opt, out, k, win, j0, nb, 0, n1, true);
+                bad_step[static_cast<size_t>(b)] = r.first;
+                bad_node[static_cast<size_t>(b)] = r.second;
+            }
+            for (Index b = 0; b < n_blocks; ++b) {
+                const Index s = bad_step[static_cast<size_t>(b)];
+                if (s >= 0 && (pass.bad_step < 0 || s < pass.bad_step)) {
+                    pass.bad_step = s;
+                    pass.bad_node = bad_node[static_cast<size_t>(b)];
+                }
+            }
+            return pass;
+        }
+        n = n1;
+        if (poll && n < n_steps) {
+            pass.interrupted = interrupt_requested();
+            if (pass.interrupted || (progress && !progress(n, n_steps))) {
+                pass.stopped = true;
+                break;
+            }
+        }
+    }
+    pass.steps_done = n;
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
     for (Index b = 0; b < n_blocks; ++b) {
-        const Index s = bad_step[static_cast<size_t>(b)];
-        if (s >= 0 && (worst.first < 0 || s < worst.first)) worst = {s, bad_node[static_cast<size_t>(b)]};
+        const auto [j0, nb] = block(b);
+        finish_block(states[static_cast<size_t>(b)], opt, out, k, win, arr.n_nodes, j0, nb, n);
     }
-    return worst;
+    if (poll && !pass.stopped && progress) progress(n_steps, n_steps);
+    return pass;
 }
 
 }  // namespace
 
+double calcium_output_bytes(Index n_nodes, Index n_times, const CalciumRunOptions& opt) {
+    const double nodes = static_cast<double>(std::max<Index>(n_nodes, 0));
+    const double rows = static_cast<double>(calcium_record_count(std::max<Index>(opt.n_steps, 0), opt.record_every));
+    const double blocks = std::ceil(nodes / static_cast<double>(kBlock));
+    return 8.0 * rows * nodes + 8.0 * nodes * (opt.has_window ? 7.0 : 1.0) +
+           blocks * static_cast<double>(sizeof(BlockState)) + 16.0 * static_cast<double>(std::max<Index>(n_times, 0));
+}
+
 CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists& arrivals, const double* ca0,
-                                 const CalciumRunOptions& opt, const CalciumOutputs& out) {
+                                 const CalciumRunOptions& opt, const CalciumOutputs& out, const ProgressFn& progress) {
     validate(p);
-    if (!arrivals.indptr) throw InputError("arrival lists: indptr must not be null");
-    validate(arrivals, arrivals.indptr[std::max<Index>(arrivals.n_nodes, 0)]);
-    require_finite("t_start", opt.t_start);
-    require_positive("dt", opt.dt);
-    require_at_least("n_steps", opt.n_steps, 1);
+    validate(arrivals);
+    validate(opt);
     if (ca0) {
         for (Index j = 0; j < arrivals.n_nodes; ++j) {
             if (!(std::isfinite(ca0[j]) && ca0[j] >= 0.0 && ca0[j] <= p.ca_star))
@@ -372,11 +526,6 @@ CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists&
 
     Window win;
     if (opt.has_window) {
-        require_finite("window start", opt.window_lo);
-        require_finite("window end", opt.window_hi);
-        if (!(opt.window_lo <= opt.window_hi))
-            throw InputError("window must satisfy start <= end, got [" + format_number(opt.window_lo) + ", " +
-                             format_number(opt.window_hi) + "]");
         // Samples t_n in [lo, hi]; a relative tolerance absorbs t_n = t_0 + n dt rounding.
         const double flo = (opt.window_lo - opt.t_start) / opt.dt, fhi = (opt.window_hi - opt.t_start) / opt.dt;
         win.lo = std::max<Index>(0, static_cast<Index>(std::ceil(flo - 1e-9 * std::max(1.0, std::abs(flo)))));
@@ -389,19 +538,20 @@ CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists&
     }
 
     CalciumRunInfo info;
-    auto bad = run_all(p, arrivals, ca0, opt, out, k, win, opt.n_steps);
-    info.steps_done = opt.n_steps;
-    if (bad.first >= 0) {
+    const Pass pass = run_all(p, arrivals, ca0, opt, out, k, win, opt.n_steps, true, progress);
+    info.steps_done = pass.steps_done;
+    info.interrupted = pass.interrupted;
+    if (pass.bad_step >= 0) {
         if (!opt.allow_unstable)
-            throw NumericalError("calcium state turned non-finite at step " + std::to_string(bad.first) +
-                                 " (t = " + format_number(opt.t_start + bad.first * opt.dt) + " s) at node " +
-                                 std::to_string(bad.second) + " although dt is within the stability bound");
-        info.diverged_step = bad.first;
-        info.diverged_node = bad.second;
-        info.steps_done = bad.first - 1;
+            throw NumericalError("calcium state turned non-finite at step " + std::to_string(pass.bad_step) +
+                                 " (t = " + format_number(opt.t_start + pass.bad_step * opt.dt) + " s) at node " +
+                                 std::to_string(pass.bad_node) + " although dt is within the stability bound");
+        info.diverged_at_step = pass.bad_step;
+        info.diverged_node = pass.bad_node;
+        info.steps_done = pass.bad_step - 1;
         // Re-run to the last state that is finite for every node, so that every
         // output (history, statistics, final state) describes the same run.
-        run_all(p, arrivals, ca0, opt, out, k, win, info.steps_done);
+        run_all(p, arrivals, ca0, opt, out, k, win, info.steps_done, false, nullptr);
     }
     info.records_written = calcium_record_count(info.steps_done, opt.record_every);
     const Index hi = std::min(win.hi, info.steps_done);
@@ -409,4 +559,4 @@ CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists&
     return info;
 }
 
-}  // namespace myoscale
+}  // namespace myoscale::chemistry

@@ -7,15 +7,17 @@
 #include <string>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale {
+namespace myoscale::chemistry {
 
 std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExponentConvention convention) {
     require_positive("a (fibres in the smallest unit)", a);
     require_at_least("n (number of motor units)", n, 1);
     require_finite("R (size ratio y_n/y_1)", R);
     if (!(R >= 1.0)) throw InputError("R (size ratio y_n/y_1) must be >= 1, got " + format_number(R));
+    require_memory("fibre counts of " + std::to_string(n) + " motor units", 8.0 * static_cast<double>(n));
     const double d = convention == MuExponentConvention::NMinus1 ? static_cast<double>(n - 1) : static_cast<double>(n);
     if (n == 1 && convention == MuExponentConvention::NMinus1) return {a};  // ln R/0: a single unit has y_1 = a
     const double b = std::log(R) / d;
@@ -24,17 +26,36 @@ std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExpon
     return y;
 }
 
+const StructTable<RecruitmentParameters>& recruitment_parameter_table() {
+    static const StructTable<RecruitmentParameters> table = [] {
+        const std::string src = "Fuglevand, Winter & Patla (1993) J. Neurophysiol. 70:2470-2488";
+        StructTable<RecruitmentParameters> t("recruitment",
+                                             "Motor-unit recruitment and rate coding (drive E dimensionless, rates in Hz)",
+                                             src + "; SPEC.md §4");
+        t.add(&RecruitmentParameters::recruitment_range, "recruitment_range", "1",
+              "RR: thresholds RTE_i = exp(ln(RR) i/n) run from RR^(1/n) to RR", src, at_least(1.0))
+            .add(&RecruitmentParameters::min_firing_rate, "min_firing_rate", "Hz", "MFR, the rate at recruitment", src,
+                 greater_than(0.0))
+            .add(&RecruitmentParameters::gain, "gain", "Hz", "g_e, rate per unit of (dimensionless) drive", src,
+                 at_least(0.0))
+            .add(&RecruitmentParameters::peak_rate_first, "peak_rate_first", "Hz", "PFR1, peak rate of the first unit",
+                 src, greater_than(0.0))
+            .add(&RecruitmentParameters::peak_rate_difference, "peak_rate_difference", "Hz",
+                 "PFRD: PFR_i = PFR1 - PFRD RTE_i/RTE_n", src, at_least(0.0))
+            .with_set("fuglevand_1993", "the defaults of Fuglevand et al. (1993)",
+                      src + ": RR = 30, MFR = 8 Hz, g_e = 1 Hz/unit drive, PFR1 = 35 Hz, PFRD = 10 Hz; thresholds "
+                            "RTE_i = exp(ln(RR) i/n) as issue 6 states",
+                      {});
+        return t;
+    }();
+    return table;
+}
+
 void validate(const RecruitmentParameters& p) {
-    require_finite("recruitment_range (RR)", p.recruitment_range);
-    if (!(p.recruitment_range >= 1.0))
-        throw InputError("recruitment_range (RR) must be >= 1, got " + format_number(p.recruitment_range));
-    require_positive("min_firing_rate (MFR, Hz)", p.min_firing_rate);
-    require_nonnegative("gain (g_e, Hz per unit drive)", p.gain);
-    require_positive("peak_rate_first (PFR1, Hz)", p.peak_rate_first);
-    require_nonnegative("peak_rate_difference (PFRD, Hz)", p.peak_rate_difference);
+    recruitment_parameter_table().validate(p);
     // The last unit (RTE_i/RTE_n = 1) has the lowest peak rate.
     if (!(p.peak_rate_first - p.peak_rate_difference >= p.min_firing_rate))
-        throw InputError("peak rate of the last unit PFR1 - PFRD (" +
+        throw InputError("recruitment: the peak rate of the last unit PFR1 - PFRD (" +
                          format_number(p.peak_rate_first - p.peak_rate_difference) +
                          " Hz) must be >= min_firing_rate (" + format_number(p.min_firing_rate) + " Hz)");
 }
@@ -44,6 +65,8 @@ std::vector<double> recruitment_thresholds(Index n_units, double recruitment_ran
     require_finite("recruitment_range (RR)", recruitment_range);
     if (!(recruitment_range >= 1.0))
         throw InputError("recruitment_range (RR) must be >= 1, got " + format_number(recruitment_range));
+    require_memory("recruitment thresholds of " + std::to_string(n_units) + " motor units",
+                   8.0 * static_cast<double>(n_units));
     const double b = std::log(recruitment_range) / static_cast<double>(n_units);
     std::vector<double> rte(static_cast<size_t>(n_units));
     for (Index i = 0; i < n_units; ++i) rte[static_cast<size_t>(i)] = std::exp(b * static_cast<double>(i + 1));
@@ -134,6 +157,21 @@ SpikeTrains motor_unit_spike_trains(const double* t, const double* drive, Index 
     }
     const auto rte = recruitment_thresholds(n_units, p.recruitment_range);
     const double rte_n = rte.back();
+    {
+        // Upper bound of the spikes: each unit the drive ever recruits fires at
+        // most every (1 - 3 cv)/PFR_i over [t_0, t_last], plus one restart per sample.
+        const double e_max = *std::max_element(drive, drive + n_samples);
+        const double span = t[n_samples - 1] - t[0];
+        double spikes = 0.0;
+        for (Index i = 0; i < n_units; ++i) {
+            const double r = rte[static_cast<size_t>(i)];
+            if (!(e_max >= r)) continue;
+            spikes += span * peak_firing_rate(r, rte_n, p) / (1.0 - 3.0 * cv) + static_cast<double>(n_samples);
+        }
+        require_memory("spike trains of " + std::to_string(n_units) + " motor units over " + format_number(span) +
+                           " s (up to " + format_number(spikes) + " spikes)",
+                       8.0 * spikes + 8.0 * static_cast<double>(n_units + 1));
+    }
     SpikeTrains st;
     st.indptr.assign(static_cast<size_t>(n_units) + 1, 0);
     for (Index i = 0; i < n_units; ++i) {
@@ -144,4 +182,4 @@ SpikeTrains motor_unit_spike_trains(const double* t, const double* drive, Index 
     return st;
 }
 
-}  // namespace myoscale
+}  // namespace myoscale::chemistry

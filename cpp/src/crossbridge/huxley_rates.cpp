@@ -5,21 +5,37 @@
 #include <limits>
 #include <string>
 
+#include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/crossbridge/huxley.hpp"
 
 namespace myoscale::crossbridge {
 
-void validate(const HuxleyParameters& p) {
-    require_nonnegative("f1", p.f1);
-    require_nonnegative("g1", p.g1);
-    require_nonnegative("g2", p.g2);
-    require_nonnegative("g3", p.g3);
-    require_positive("r", p.r);
-    require_nonnegative("f_prime", p.f_prime);
-    require_nonnegative("g_prime", p.g_prime);
-    require_nonnegative("huxley_C", p.huxley_C);
+const StructTable<HuxleyParameters>& huxley_parameter_table() {
+    static const StructTable<HuxleyParameters> table = [] {
+        StructTable<HuxleyParameters> t("huxley", "Huxley two-state cross-bridge rates (x normalised by r)",
+                                        "SPEC.md §5.1; dissertation eqs 3.16-3.22, 4.3-4.4");
+        t.add(&HuxleyParameters::f1, "f1", "1/s", "attachment slope, f = f1 x/r on 0 <= x <= r", "SPEC.md §5.1, eq 4.3",
+              at_least(0.0))
+            .add(&HuxleyParameters::g1, "g1", "1/s", "detachment slope, g = g1 x/r on 0 <= x <= r",
+                 "SPEC.md §5.1, eq 4.4", at_least(0.0))
+            .add(&HuxleyParameters::g2, "g2", "1/s", "detachment for x < 0", "SPEC.md §5.1, eq 4.4", at_least(0.0))
+            .add(&HuxleyParameters::g3, "g3", "1/s", "extra detachment for x > r", "SPEC.md §5.1, eq 4.4 [A]",
+                 at_least(0.0))
+            .add(&HuxleyParameters::r, "r", "1", "attachment range (x normalised)", "SPEC.md §5.1", greater_than(0.0))
+            .add(&HuxleyParameters::f_prime, "f_prime", "1/s", "f': reverse rate of path 1 (two-path form), constant",
+                 "SPEC.md §5.1, eq 3.19", at_least(0.0))
+            .add(&HuxleyParameters::g_prime, "g_prime", "1/s", "g': reverse rate of path 2 (two-path form), constant",
+                 "SPEC.md §5.1, eq 3.19", at_least(0.0))
+            .add(&HuxleyParameters::huxley_C, "huxley_C", "force per unit moment",
+                 "C = m s K/(2L): sigma = C alpha Q1, k = C Q0", "SPEC.md §5.1, eq 3.16", at_least(0.0))
+            .with_set("spec", "the SPEC.md §5.1 rates (the defaults)", "SPEC.md §5.1, dissertation eqs 4.3-4.4", {});
+        return t;
+    }();
+    return table;
 }
+
+void validate(const HuxleyParameters& p) { huxley_parameter_table().validate(p); }
 
 double overlap_factor(double l) {
     require_finite("l (sarcomere length / optimal length)", l);
@@ -84,7 +100,9 @@ UniformGrid make_grid(double dx, double x_min, double x_max) {
     if (hi - lo < 1)
         throw InputError("x_max (" + format_number(x_max) + ") must exceed x_min (" + format_number(x_min) +
                          ") by at least one dx");
-    if (hi - lo > 100000000) throw InputError("grid has more than 1e8 nodes; increase dx");
+    // A run keeps about eight arrays of doubles on the grid (state, rates, weights).
+    require_memory("Huxley grid of " + std::to_string(hi - lo + 1) + " nodes (dx = " + format_number(dx) + ")",
+                   64.0 * static_cast<double>(hi - lo + 1));
     return {dx, lo, hi};
 }
 

@@ -6,6 +6,8 @@
 #include <string>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/crossbridge/huxley.hpp"
 
@@ -60,9 +62,25 @@ void check_bound(const char* scheme, const char* formula, double dt, double boun
                              " (SPEC.md §5.2); reduce dt or pass allow_unstable=True to run it anyway");
 }
 
+enum class Stop { No, Interrupt, Progress };
+
+/// Poll for an interrupt every few steps and report progress every 256
+/// steps; anything but No: stop after the complete step `done`.
+Stop stop_requested(Index done, Index total, const ProgressFn& progress) {
+    if (done >= total) return Stop::No;
+    if (done % 16 == 0 && interrupt_requested()) return Stop::Interrupt;
+    if (progress && done % 256 == 0 && !progress(static_cast<long>(done), static_cast<long>(total)))
+        return Stop::Progress;
+    return Stop::No;
+}
+
 /// Per-level diagnostics, appended in time order.
 struct Recorder {
     std::vector<double> t, max_abs, max_n, q0, q1, q2, force, stiffness;
+    void reserve(Index levels) {
+        for (auto* v : {&t, &max_abs, &max_n, &q0, &q1, &q2, &force, &stiffness})
+            v->reserve(static_cast<size_t>(levels));
+    }
     void push(double time, double mabs, double mx, const Moments& m, double alpha, double C) {
         t.push_back(time);
         max_abs.push_back(mabs);
@@ -161,7 +179,7 @@ void ftfs_step(const double* __restrict n, double* __restrict out, Index M, cons
 }  // namespace
 
 HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
-                     const StepOptions& opt, const VectorXd& n0) {
+                     const StepOptions& opt, const VectorXd& n0, const ProgressFn& progress) {
     validate(p);
     validate_steps(opt);
     validate_drive(drive, opt.steps, false);
@@ -170,6 +188,9 @@ HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const D
         throw InputError("n0 must have one value per node (" + std::to_string(M) + "), got " +
                          std::to_string(n0.size()));
     require_all_finite("n0", n0);
+    const double n_snapshots = opt.record_every > 0 ? static_cast<double>(opt.steps / opt.record_every + 1) : 0.0;
+    require_memory("FTFS history of " + std::to_string(opt.steps) + " steps on " + std::to_string(M) + " nodes",
+                   huxley_run_bytes(opt.steps + 1, n_snapshots * static_cast<double>(M), 6.0 * static_cast<double>(M)));
 
     HuxleyRun run;
     run.x = grid_nodes(grid);
@@ -191,6 +212,7 @@ HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const D
     std::vector<double> snaps;
     std::vector<double> snap_t;
     Recorder rec;
+    rec.reserve(opt.steps + 1);
     auto record = [&](Index level, const double* state, const LevelStats& s) {
         const double t = static_cast<double>(level) * opt.dt;
         rec.push(t, s.max_abs, s.max_n, s.m, drive.alpha_at(level), p.huxley_C);
@@ -211,12 +233,17 @@ HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const D
         const LevelStats s = level_stats(nxt, M, w);
         if (!s.finite) {  // keep the last finite state; never hand out NaNs
             run.diverged = true;
-            run.divergence_step = j + 1;
+            run.diverged_at_step = j + 1;
             break;
         }
         std::swap(cur, nxt);
         run.steps_done = j + 1;
         record(j + 1, cur, s);
+        const Stop stop = stop_requested(j + 1, opt.steps, progress);
+        if (stop != Stop::No) {
+            run.interrupted = stop == Stop::Interrupt;
+            break;
+        }
     }
     run.n = Eigen::Map<const VectorXd>(cur, M);
     rec.store(run);
@@ -280,7 +307,7 @@ void characteristic_segment(const double* __restrict pos, const double* __restri
 }  // namespace
 
 HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
-                               const StepOptions& opt) {
+                               const StepOptions& opt, const ProgressFn& progress) {
     validate(p);
     validate_steps(opt);
     validate_drive(drive, opt.steps, true);
@@ -297,9 +324,12 @@ HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& gri
     // every position off the multiples of dx/2, hence off the rate jumps.
     const double vT = v * (static_cast<double>(opt.steps) * dt);
     const double x_lo = x_min + std::min(0.0, vT), x_hi = x_max + std::max(0.0, vT);
-    const Index n_feet = static_cast<Index>(std::floor((x_hi - x_lo) / dx - 0.25)) + 1;
-    if (n_feet < 2) throw InputError("characteristic line: fewer than two feet; reduce dx");
-    if (n_feet > 100000000) throw InputError("characteristic line: more than 1e8 feet; increase dx");
+    const double feet = std::floor((x_hi - x_lo) / dx - 0.25) + 1.0;
+    if (!(feet >= 2.0)) throw InputError("characteristic line: fewer than two feet; reduce dx");
+    require_memory("characteristic-line run of " + std::to_string(opt.steps) + " steps on " + format_number(feet) +
+                       " feet",
+                   huxley_run_bytes(opt.steps + 1, 0.0, 6.0 * feet));
+    const Index n_feet = static_cast<Index>(feet);
     VectorXd x0(n_feet);
     for (Index m = 0; m < n_feet; ++m) x0[m] = x_lo + (static_cast<double>(m) + 0.25) * dx;
 
@@ -312,6 +342,7 @@ HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& gri
     const bool linear_g3 = p.g3_form == G3Form::Linear;
     const double inv_r = 1.0 / p.r;
     Recorder rec;
+    rec.reserve(opt.steps + 1);
     auto record = [&](Index level, const LevelStats& s) {
         rec.push(static_cast<double>(level) * dt, s.max_abs, s.max_n, s.m, drive.alpha_at(level), p.huxley_C);
     };
@@ -350,7 +381,7 @@ HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& gri
         const LevelStats s = stats(next, Znew);
         if (!s.finite) {  // keep the last finite state; never hand out NaNs
             run.diverged = true;
-            run.divergence_step = j + 1;
+            run.diverged_at_step = j + 1;
             positions(j);
             break;
         }
@@ -358,6 +389,11 @@ HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& gri
         rr = next;
         run.steps_done = j + 1;
         record(j + 1, s);
+        const Stop stop = stop_requested(j + 1, opt.steps, progress);
+        if (stop != Stop::No) {
+            run.interrupted = stop == Stop::Interrupt;
+            break;
+        }
     }
     // Output at the last finite level: positions inside the domain.
     const Index count = std::max<Index>(0, rr.inside_end - rr.inside_begin);
@@ -367,6 +403,12 @@ HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& gri
     run.snapshots = RowMatrixXd(0, count);
     run.snapshot_t = VectorXd(0);
     return run;
+}
+
+double huxley_run_bytes(Index levels, double snapshot_values, double work) {
+    // Eight per-level arrays, held twice (the recorder and the result), the
+    // snapshots twice (collected, then as a matrix), and the working state.
+    return 2.0 * 64.0 * static_cast<double>(levels) + 2.0 * 8.0 * snapshot_values + 8.0 * work;
 }
 
 }  // namespace myoscale::crossbridge

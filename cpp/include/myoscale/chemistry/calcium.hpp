@@ -17,11 +17,14 @@
 
 #include <cstdint>
 
+#include "myoscale/core/parameters.hpp"
+#include "myoscale/core/progress.hpp"
 #include "myoscale/core/types.hpp"
 
-namespace myoscale {
+namespace myoscale::chemistry {
 
-/// SPEC.md §3.1 parameters. Defaults: the §8.4 rat set.
+/// SPEC.md §3.1 parameters. Defaults: the §8.4 rat set (named set "rat");
+/// the table (units, ranges, sets) is calcium_parameter_table().
 struct CalciumParameters {
     double tau1 = 0.005;    ///< pulse decay time [s]
     double tau2 = 0.001;    ///< pulse rise time [s]
@@ -33,8 +36,12 @@ struct CalciumParameters {
     double mu = 0.1;        ///< half-activation concentration of alpha [umol/mg]
 };
 
-/// Throws InputError naming the parameter when a value is outside its physical
-/// range (negative rates or concentrations, tau1 == tau2, ca0 outside [0, [Ca]*]).
+/// The one declaration of the calcium parameters (model "calcium"): units,
+/// ranges, sources and the named sets "rat" (§8.4) and "pipeline" (§8.5).
+const StructTable<CalciumParameters>& calcium_parameter_table();
+
+/// Range check by the table (one message format), then the relations between
+/// parameters the ranges cannot express: tau1 != tau2, ca0 <= ca_star.
 void validate(const CalciumParameters& p);
 
 /// The single pulse chi_hat(t) (§3.1); 0 for t <= 0, tested before any
@@ -77,13 +84,15 @@ double calcium_positivity_bound(const CalciumParameters& p);
 /// node j's pulses are times[indptr[j] .. indptr[j+1]), sorted.
 struct ArrivalLists {
     const std::int64_t* indptr = nullptr;  ///< n_nodes + 1 entries, indptr[0] = 0
-    const double* times = nullptr;         ///< indptr[n_nodes] entries
+    const double* times = nullptr;         ///< n_times entries
     Index n_nodes = 0;
+    Index n_times = 0;                     ///< the size of the times array (indptr[n_nodes] must equal it)
 };
 
 /// Throws InputError for a malformed CSR (indptr not starting at 0, decreasing,
-/// not ending at the number of times), non-finite or unsorted times.
-void validate(const ArrivalLists& a, Index n_times);
+/// not ending at n_times), non-finite or unsorted times. Every indptr entry is
+/// checked against [0, n_times] before any time is read.
+void validate(const ArrivalLists& a);
 
 struct CalciumRunOptions {
     double t_start = 0.0;         ///< t_0 [s]; t_n = t_0 + n dt
@@ -95,8 +104,11 @@ struct CalciumRunOptions {
     bool has_window = false;      ///< accumulate statistics over t_n in [window_lo, window_hi]
     double window_lo = 0.0;
     double window_hi = 0.0;
-    int threads = 0;              ///< OpenMP threads (0: runtime default)
+    int threads = 0;              ///< OpenMP threads (0: runtime default; capped by resolve_threads)
 };
+
+/// Range checks of the options (InputError naming the option).
+void validate(const CalciumRunOptions& opt);
 
 /// Caller-owned output buffers (nullptr: not wanted). history has
 /// (N/record_every + 1) x n_nodes entries, row-major; the stats n_nodes each.
@@ -113,26 +125,37 @@ struct CalciumOutputs {
 
 struct CalciumRunInfo {
     Index steps_done = 0;        ///< the states x_0 .. x_{steps_done} are finite and reported
-    Index diverged_step = -1;    ///< first n with a non-finite x_n (any node), -1 if none
+    Index diverged_at_step = -1; ///< first n with a non-finite x_n (any node), -1 if none
     Index diverged_node = -1;
     Index records_written = 0;   ///< rows of history filled
     Index window_samples = 0;    ///< samples that entered the statistics
+    bool interrupted = false;    ///< stopped early by an interrupt request (at steps_done)
 };
 
 /// Integrate §3 for every node at once. ca0 (n_nodes, may be nullptr: p.ca0 for
 /// all). Throws StabilityError when dt exceeds the scheme's stability bound
 /// unless allow_unstable; then, if a state turns non-finite, the run is cut at
-/// the last step whose state is finite for all nodes (diverged_step says where)
+/// the last step whose state is finite for all nodes (diverged_at_step says where)
 /// and every output describes x_0 .. x_{steps_done}: never NaN results. A
 /// non-finite state in a run within the bound throws NumericalError.
 /// (Inside the statistics window the uptake and alpha share one division by
 /// (K_m + x)(x^2 + mu^2), which overflows for |x| > ~1e102: a diverging state
 /// becomes non-finite there, far beyond any physical value.)
+/// The steps run in chunks over all nodes; between chunks the run polls for
+/// an interrupt and calls progress(done, n_steps) (false stops it). Either
+/// stops the run at the last complete step: every output then describes
+/// x_0 .. x_{steps_done} < N; after an interrupt interrupted = true (the
+/// caller reports it).
 CalciumRunInfo integrate_calcium(const CalciumParameters& p, const ArrivalLists& arrivals,
                                  const double* ca0, const CalciumRunOptions& opt,
-                                 const CalciumOutputs& out);
+                                 const CalciumOutputs& out, const ProgressFn& progress = nullptr);
 
 /// Number of history rows for N steps: N/record_every + 1 (0 if record_every <= 0).
 Index calcium_record_count(Index n_steps, Index record_every);
 
-}  // namespace myoscale
+/// Bytes of the outputs of a run on n_nodes nodes with `n_times` pulses
+/// (history, final state, window statistics, the pulse events); the binding
+/// refuses a run above the memory budget (require_memory) before allocating.
+double calcium_output_bytes(Index n_nodes, Index n_times, const CalciumRunOptions& opt);
+
+}  // namespace myoscale::chemistry

@@ -17,16 +17,18 @@
 #include <cstdint>
 #include <vector>
 
+#include "myoscale/core/parameters.hpp"
 #include "myoscale/core/types.hpp"
 
-namespace myoscale {
+namespace myoscale::chemistry {
 
 enum class MuExponentConvention {
     NMinus1,  ///< ln R/(n - 1): y_n = a R (default, consistent with R = y_n/y_1)
     N,        ///< ln R/n as printed in the dissertation: y_n = a R^{(n-1)/n}
 };
 
-/// y_1..y_n of §4 (a > 0 fibres in the smallest unit, n >= 1 units, R >= 1 ratio).
+/// y_1..y_n of §4 (a > 0 fibres in the smallest unit, n >= 1 units, R >= 1 ratio);
+/// n is refused above the memory budget.
 std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExponentConvention convention);
 
 /// Fuglevand 1993 defaults (units: drive E dimensionless, rates in Hz).
@@ -38,11 +40,15 @@ struct RecruitmentParameters {
     double peak_rate_difference = 10.0;  ///< PFRD [Hz]
 };
 
-/// Throws InputError for non-finite or non-physical values (RR < 1, negative
-/// rates or gain, a peak rate below the minimum rate for some unit).
+/// The one declaration of the recruitment parameters (model "recruitment",
+/// named set "fuglevand_1993" = the defaults).
+const StructTable<RecruitmentParameters>& recruitment_parameter_table();
+
+/// Range check by the table, then PFR1 - PFRD >= MFR (the last unit's peak
+/// rate is not below the rate at recruitment).
 void validate(const RecruitmentParameters& p);
 
-/// RTE_i = exp(ln(RR) i/n), i = 1..n.
+/// RTE_i = exp(ln(RR) i/n), i = 1..n (n refused above the memory budget).
 std::vector<double> recruitment_thresholds(Index n_units, double recruitment_range);
 
 /// Peak rate PFR_i of the unit with threshold rte, largest threshold rte_n.
@@ -65,6 +71,10 @@ inline double firing_rate(double drive, double rte, double rte_n, const Recruitm
 /// otherwise the train pauses until the next sample at or above threshold.
 /// Randomness: one std::mt19937_64 stream per unit seeded from (seed, unit)
 /// with Box-Muller normals, so a unit's train does not depend on the others.
+/// Before generating, an upper bound of the spike count (every unit that the
+/// drive ever recruits firing at its peak rate with the shortest interval
+/// (1 - 3 cv)/PFR_i, restarting at most once per sample) is refused above the
+/// memory budget.
 struct SpikeTrains {
     std::vector<std::int64_t> indptr;  ///< n_units + 1
     std::vector<double> times;
@@ -72,4 +82,4 @@ struct SpikeTrains {
 SpikeTrains motor_unit_spike_trains(const double* t, const double* drive, Index n_samples, Index n_units,
                                     const RecruitmentParameters& p, double cv, std::uint64_t seed);
 
-}  // namespace myoscale
+}  // namespace myoscale::chemistry

@@ -20,6 +20,8 @@
 
 #include <vector>
 
+#include "myoscale/core/parameters.hpp"
+#include "myoscale/core/progress.hpp"
 #include "myoscale/core/types.hpp"
 
 namespace myoscale::crossbridge {
@@ -48,7 +50,11 @@ struct HuxleyParameters {
     double huxley_C = 1.0;  ///< C = m s K/(2L) of eq 3.16 (force per unit moment)
 };
 
-/// Throws InputError for negative or non-finite rates, r <= 0, C < 0.
+/// The one declaration of the rate constants (model "huxley"; the two choices
+/// g3_form and coupling are not numbers and live outside the table).
+const StructTable<HuxleyParameters>& huxley_parameter_table();
+
+/// Range check by the table: negative or non-finite rates, r <= 0, C < 0 are refused.
 void validate(const HuxleyParameters& p);
 
 /// Attachment rate f(x) (eq 4.3): f1 x/r on the closed interval [0, r].
@@ -128,9 +134,19 @@ struct StepOptions {
     Index record_every = 0;        ///< snapshot every k steps (0: none; the last state is always kept)
 };
 
+/// The grid of a run: nodes x_k = k dx on [x_min, x_max] (see make_grid).
+struct GridOptions {
+    double dx = 0.02;
+    double x_min = -5.0;
+    double x_max = 5.0;
+};
+
 /// History of a run. Arrays per time level stop at the last finite state: if
-/// the state (inside the domain) or its moments turned non-finite at step s, diverged = true, divergence_step = s,
-/// steps_done = s − 1 and `n` is the state at t_{s−1}.
+/// the state (inside the domain) or its moments turned non-finite at step s, diverged = true,
+/// diverged_at_step = s, steps_done = s − 1 and `n` is the state at t_{s−1}.
+/// An interrupt (or progress returning false) stops the run after a complete
+/// step: every array ends at steps_done < steps_requested, and after an
+/// interrupt interrupted = true.
 struct HuxleyRun {
     VectorXd x;           ///< node positions (FTFS) or output positions at the last level (CL)
     VectorXd n;           ///< state at the last finite level
@@ -145,7 +161,8 @@ struct HuxleyRun {
     Index steps_requested = 0;
     Index steps_done = 0;
     bool diverged = false;
-    Index divergence_step = -1;
+    Index diverged_at_step = -1;
+    bool interrupted = false;
     double stability_bound = 0.0;
     bool above_bound = false;
 };
@@ -153,8 +170,10 @@ struct HuxleyRun {
 /// FTFS upwind scheme (eq 4.5) for any v(t): the upwind side and the inflow
 /// boundary (n = 0) follow the sign of v at each step (v > 0: x_max; v < 0:
 /// x_min; v = 0: node-wise forward Euler, no inflow). n0 has grid.size() entries.
+/// The history is refused above the memory budget (require_memory) before the
+/// run; the loop polls for interrupts and calls progress(done, steps).
 HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
-                     const StepOptions& opt, const VectorXd& n0);
+                     const StepOptions& opt, const VectorXd& n0, const ProgressFn& progress = nullptr);
 
 /// Characteristic-line scheme (eqs 4.6–4.9) for constant v: feet
 /// x0_m = x_lo + (m + ¼)Δx up to x_hi, with [x_lo, x_hi] = [x_min, x_max]
@@ -162,7 +181,7 @@ HuxleyRun solve_ftfs(const HuxleyParameters& p, const UniformGrid& grid, const D
 /// Z = 0 until the position has entered the domain, frozen after it left.
 /// The output n is at the positions x0_m − v T inside [x_min, x_max].
 HuxleyRun solve_characteristic(const HuxleyParameters& p, const UniformGrid& grid, const Drive& drive,
-                               const StepOptions& opt);
+                               const StepOptions& opt, const ProgressFn& progress = nullptr);
 
 /// Analytic steady state (eq 4.10, generalised to α, p, both couplings;
 /// requires f′ = g′ = 0). v > 0: shortening (eq 4.10). v = 0: the isometric
@@ -186,5 +205,9 @@ double isometric_solution(double x, double t, double n0, const HuxleyParameters&
 
 /// ∫_0^1 exp(β (s² − 1)) ds for β >= 0 (used by q0_steady).
 double gauss_exp_integral(double beta);
+
+/// Bytes of the history of a run: `levels` time levels of the per-level
+/// arrays, `snapshot_values` snapshot entries, `work` doubles of state.
+double huxley_run_bytes(Index levels, double snapshot_values, double work);
 
 }  // namespace myoscale::crossbridge

@@ -1,0 +1,1 @@
+"""Figures of the package (issue #11: numerics modules never import matplotlib)."""
