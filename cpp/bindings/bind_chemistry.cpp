@@ -52,6 +52,10 @@ ArrivalLists arrival_lists(const ArrayI& indptr, const ArrayD& times) {
     return al;
 }
 
+}  // namespace
+
+// A Python progress callable (or None) as a ProgressFn that takes the GIL to
+// call it; None or True keeps the run going. Shared with bind_crossbridge.cpp.
 ProgressFn python_progress(const py::object& progress) {
     if (progress.is_none()) return nullptr;
     return [progress](long done, long total) {
@@ -60,8 +64,6 @@ ProgressFn python_progress(const py::object& progress) {
         return keep.is_none() || keep.cast<bool>();
     };
 }
-
-}  // namespace
 
 void bind_chemistry(py::module_& m) {
     bind_parameters(m, "CalciumParameters", calcium_parameter_table());

@@ -11,6 +11,8 @@
 
 namespace myoscale::bindings {
 
+ProgressFn python_progress(const py::object& progress);  // bind_chemistry.cpp
+
 namespace {
 
 using namespace myoscale::crossbridge;
@@ -53,15 +55,6 @@ py::dict run_to_dict(const HuxleyRun& r) {
     return d;
 }
 
-ProgressFn python_progress(const py::object& progress) {
-    if (progress.is_none()) return nullptr;
-    return [progress](long done, long total) {
-        py::gil_scoped_acquire gil;
-        const py::object keep = progress(done, total);
-        return keep.is_none() || keep.cast<bool>();
-    };
-}
-
 template <class Choice>
 Choice parse_choice(const char* what, const std::vector<std::pair<std::string, Choice>>& names, py::handle h) {
     std::string list;
@@ -89,8 +82,8 @@ const std::vector<std::pair<std::string, Coupling>> kCouplings = {{"strong", Cou
 }  // namespace
 
 void bind_crossbridge(py::module_& m) {
-    bind_parameters(m, "HuxleyParameters", huxley_parameter_table())
-        .def_property(
+    auto huxley = bind_parameters(m, "HuxleyParameters", huxley_parameter_table());
+    huxley.def_property(
             "g3_form", [](const HuxleyParameters& p) { return choice_name(kG3Forms, p.g3_form); },
             [](HuxleyParameters& p, py::handle h) { p.g3_form = parse_choice("g3_form", kG3Forms, h); },
             "[A] form of g for x > r: 'linear' g1 x/r + g3 (x/r - 1), 'proportional' g3 x/r")
@@ -98,6 +91,16 @@ void bind_crossbridge(py::module_& m) {
             "coupling", [](const HuxleyParameters& p) { return choice_name(kCouplings, p.coupling); },
             [](HuxleyParameters& p, py::handle h) { p.coupling = parse_choice("coupling", kCouplings, h); },
             "[A] coupling of alpha and p(l): 'strong' or 'loose' (eqs 3.20-3.21)");
+    // Equality includes the two choices (the table's __eq__ sees only the numbers).
+    huxley.attr("__eq__") = py::cpp_function(
+        [](const HuxleyParameters& a, py::object other) {
+            if (!py::isinstance<HuxleyParameters>(other)) return false;
+            const auto& b = other.cast<const HuxleyParameters&>();
+            return a.f1 == b.f1 && a.g1 == b.g1 && a.g2 == b.g2 && a.g3 == b.g3 && a.r == b.r &&
+                   a.f_prime == b.f_prime && a.g_prime == b.g_prime && a.huxley_C == b.huxley_C &&
+                   a.g3_form == b.g3_form && a.coupling == b.coupling;
+        },
+        py::name("__eq__"), py::is_method(huxley), "Equal rates and choices.");
     OptionsBinder<GridOptions>(m, "HuxleyGrid", "Nodes x_k = k dx on [x_min, x_max] (both multiples of dx).")
         .field("dx", &GridOptions::dx, "node spacing")
         .field("x_min", &GridOptions::x_min, "lower end")

@@ -124,9 +124,10 @@ def pulse_train_times(period: float, t_end: float, t_first: float = 0.0) -> np.n
     return t_first + period * np.arange(max(n, 0), dtype=np.float64)
 
 
-def activation(ca, mu: float = 0.1) -> np.ndarray:
-    """alpha([Ca]) = [Ca]^2/([Ca]^2 + mu^2) elementwise (SPEC.md §3.1); [Ca] must be >= 0."""
-    mu = v.positive("mu", mu)
+def activation(ca, mu: Optional[float] = None, params="rat") -> np.ndarray:
+    """alpha([Ca]) = [Ca]^2/([Ca]^2 + mu^2) elementwise (SPEC.md §3.1); [Ca] must be >= 0.
+    mu: the half-activation concentration, by default ``params.mu`` (0.1 umol/mg, rat)."""
+    mu = calcium_parameters(params).mu if mu is None else v.positive("mu", mu)
     ca = v.array("ca", ca)
     if ca.size and ca.min() < 0.0:
         raise InputError(f"ca must be a non-negative concentration, got a minimum of {ca.min()!r}")

@@ -8,6 +8,7 @@
 
 #include "myoscale/chemistry/calcium.hpp"
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/steps.hpp"
 
 using namespace myoscale;
 using namespace myoscale::chemistry;
@@ -54,14 +55,14 @@ Stats period_study(CalciumScheme scheme, double dt) {
     for (double P : {0.5, 1.5, 2.5}) c.add(train(P, 10.0));
     CalciumRunOptions o;
     o.dt = dt;
-    o.n_steps = static_cast<Index>(std::lround(10.0 / dt));
+    o.n_steps = step_count(10.0, dt);
     o.scheme = scheme;
     o.has_window = true;
     o.window_lo = 5.0;
     o.window_hi = 10.0;
     Stats s(3);
     const auto info = integrate_calcium(CalciumParameters{}, c.view(), nullptr, o, s.outputs());
-    REQUIRE(info.window_samples == static_cast<Index>(std::lround(5.0 / dt)) + 1);
+    REQUIRE(info.window_samples == step_count(5.0, dt) + 1);
     REQUIRE(info.diverged_at_step == -1);
     return s;
 }

@@ -7,6 +7,7 @@
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/steps.hpp"
 #include "myoscale/crossbridge/huxley.hpp"
 
 using namespace myoscale;
@@ -27,7 +28,7 @@ Drive constant_drive(double v, double alpha = 1.0, double overlap = 1.0) {
 StepOptions steps(double dt, double T, bool allow = false) {
     StepOptions o;
     o.dt = dt;
-    o.steps = static_cast<Index>(std::floor(T / dt + 0.5));
+    o.steps = step_count(T, dt);
     o.allow_unstable = allow;
     return o;
 }
@@ -148,7 +149,7 @@ TEST_CASE("HX_FTFS: stable at 0.001 and 0.0018, unstable at 0.0019 and 0.002, Q1
         const HuxleyRun r = ftfs(10.0, dt, 0.4);
         CHECK(r.max_abs_n[r.max_abs_n.size() - 1] <= 1.0);
         CHECK(r.max_abs_n[r.max_abs_n.size() - 1] == Approx(0.8272).margin(1e-4));
-        const Index k = static_cast<Index>(std::floor(0.2 / dt + 0.5));
+        const Index k = step_count(0.2, dt);
         CHECK(std::abs(r.q1[k] - 0.27860) < 1e-4);
     }
     CHECK_THROWS_AS(ftfs(10.0, 0.0019, 0.4), StabilityError);

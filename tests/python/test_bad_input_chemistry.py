@@ -62,6 +62,7 @@ CASES = [
     C("chemistry.activation", lambda: ch.activation([-0.1]), r"\bca\b", label="negative"),
     C("chemistry.activation", lambda: ch.activation([0.1], mu=0.0), r"\bmu\b", label="mu"),
     C("chemistry.activation", lambda: ch.activation([NAN]), r"\bca\b", label="nan"),
+    C("chemistry.activation", lambda: ch.activation([0.1], params={"mu": -1.0}), r"calcium\.mu", label="params"),
     C("chemistry.stability_bound", lambda: ch.stability_bound(scheme="rk4"), r"scheme", label="scheme"),
     C("chemistry.stability_bound", lambda: ch.stability_bound({"km": 0.0}), r"km", label="km"),
     C("chemistry.positivity_bound", lambda: ch.positivity_bound({"ca_star": -1.0}), r"ca_star", label="ca_star"),

@@ -111,6 +111,7 @@ def test_parameters_round_trip_as_plain_data():
     assert d["g2"] == 90.0 and set(d) == {"f1", "g1", "g2", "g3", "r", "f_prime", "g_prime", "huxley_C"}
     q = cb.huxley_parameters(p, g2=85.0)
     assert q == cb.huxley_parameters(coupling="loose") and q.coupling == "loose"
+    assert q != cb.huxley_parameters() and q != cb.huxley_parameters(coupling="loose", g3_form="proportional")
     assert cb.max_total_rate(q) == 85.0 and cb.max_total_rate(p) == 90.0
     assert cb.huxley_parameters(myoscale.Parameters("huxley", g2=90.0), coupling="loose") == p
     assert cb.huxley_parameters({"g2": 90.0, "coupling": "loose"}).coupling == "loose"
