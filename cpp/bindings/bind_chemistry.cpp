@@ -68,6 +68,7 @@ ProgressFn python_progress(const py::object& progress) {
 void bind_chemistry(py::module_& m) {
     bind_parameters(m, "CalciumParameters", calcium_parameter_table());
     bind_parameters(m, "RecruitmentParameters", recruitment_parameter_table());
+    bind_parameters(m, "FibreCountParameters", fibre_count_parameter_table());
     m.def("calcium_validate_parameters", [](const CalciumParameters& p) { validate(p); }, py::arg("params"),
           "Table ranges plus tau1 != tau2 and ca0 <= ca_star (InputError).");
     m.def("recruitment_validate_parameters", [](const RecruitmentParameters& p) { validate(p); },
@@ -221,10 +222,10 @@ void bind_chemistry(py::module_& m) {
 
     m.def(
         "motor_unit_fibre_counts",
-        [](double a, Index n, double R, const std::string& conv) {
-            return to_numpy(motor_unit_fibre_counts(a, n, R, mu_convention(conv)));
+        [](const FibreCountParameters& p, Index n, const std::string& conv) {
+            return to_numpy(motor_unit_fibre_counts(p, n, mu_convention(conv)));
         },
-        py::arg("a"), py::arg("n"), py::arg("R"), py::arg("convention"), "y_i of SPEC.md §4.");
+        py::arg("params"), py::arg("n"), py::arg("convention"), "y_i of SPEC.md §4.");
 
     m.def(
         "recruitment_thresholds",

@@ -27,6 +27,7 @@ The spike trains can feed the calcium model directly
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -38,6 +39,7 @@ from .errors import InputError
 
 __all__ = [
     "MU_EXPONENT_CONVENTIONS",
+    "FibreCountParameters",
     "fibre_counts",
     "assign_nodes_to_units",
     "RecruitmentParameters",
@@ -54,22 +56,27 @@ __all__ = [
 MU_EXPONENT_CONVENTIONS = ("n-1", "n")
 
 
+#: The table-bound §4 fibre-count struct (a, R; C++ declares units, ranges, the MU-1 defaults).
+FibreCountParameters = _core.FibreCountParameters
+
+
 def fibre_counts(
-    a: float = 10.0, n: int = 120, R: float = 100.0, mu_exponent_convention: str = "n-1", round_to_int: bool = False
+    a: Optional[float] = None, n: int = 120, R: Optional[float] = None, mu_exponent_convention: str = "n-1",
+    round_to_int: bool = False, params=None,
 ) -> np.ndarray:
     """Fibres per motor unit y_1..y_n (SPEC.md §4); MU-1: a=10, n=120, R=100 gives y_n = 1000, sum 26090.31.
 
+    a, R: override ``params`` (a set name, default 'mu_1' = a 10, R 100; a
+    :class:`myoscale.Parameters`, a mapping or a FibreCountParameters).
     ``round_to_int`` rounds to the nearest integer (int64) -- only on request, as §4 says.
     """
-    a = v.positive("a", a)
+    overrides = {k: val for k, val in (("a", a), ("R", R)) if val is not None}
+    p = to_struct(FibreCountParameters, params, overrides, default="mu_1")
     n = v.positive_int("n", n)
-    R = v.finite("R", R)
-    if R < 1.0:
-        raise InputError(f"R (size ratio y_n/y_1) must be >= 1, got {R!r}")
     v.choice("mu_exponent_convention", mu_exponent_convention, MU_EXPONENT_CONVENTIONS)
     if not isinstance(round_to_int, (bool, np.bool_)):
         raise InputError(f"round_to_int must be True or False, got {type(round_to_int).__name__} {round_to_int!r}")
-    y = _core.motor_unit_fibre_counts(a=a, n=n, R=R, convention=mu_exponent_convention)
+    y = _core.motor_unit_fibre_counts(params=p, n=n, convention=mu_exponent_convention)
     return np.rint(y).astype(np.int64) if round_to_int else y
 
 

@@ -116,6 +116,8 @@ CASES = [
     C("motor_units.fibre_counts", lambda: mu.fibre_counts(n=HUGE), r"memory budget", error=MemoryBudgetError,
       label="huge"),
     C("motor_units.fibre_counts", lambda: mu.fibre_counts(round_to_int="yes"), r"round_to_int", label="flag"),
+    C("motor_units.fibre_counts", lambda: mu.fibre_counts(params="mu_2"), r"parameter set", label="set"),
+    C("motor_units.FibreCountParameters", lambda: mu.FibreCountParameters(R=0.5), r"motor_units\.R", label="R"),
     C("motor_units.assign_nodes_to_units", lambda: mu.assign_nodes_to_units(10, [1, 2, 3], seed=-1), r"seed",
       label="seed"),
     C("motor_units.assign_nodes_to_units", lambda: mu.assign_nodes_to_units(10, [1, NAN]), r"counts",

@@ -145,7 +145,7 @@ def test_unit_trains_feed_the_calcium_model_per_node():
     "call, match",
     [
         (lambda: mu.fibre_counts(R=0.5), "R"),
-        (lambda: mu.fibre_counts(a=-1.0), "a must be"),
+        (lambda: mu.fibre_counts(a=-1.0), r"motor_units\.a = -1"),
         (lambda: mu.fibre_counts(n=0), "n must be"),
         (lambda: mu.fibre_counts(mu_exponent_convention="n+1"), "mu_exponent_convention"),
         (lambda: mu.assign_nodes_to_units(10, [1.0, -2.0]), "non-negative"),

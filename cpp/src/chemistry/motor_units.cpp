@@ -12,11 +12,22 @@
 
 namespace myoscale::chemistry {
 
-std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExponentConvention convention) {
-    require_positive("a (fibres in the smallest unit)", a);
+const StructTable<FibreCountParameters>& fibre_count_parameter_table() {
+    static const StructTable<FibreCountParameters> table = [] {
+        const std::string src = "SPEC.md §4 (dissertation §3.1.1 eq 3.1)";
+        StructTable<FibreCountParameters> t("motor_units", "Fibres per motor unit, y_i = a exp[(ln R / d)(i - 1)]", src);
+        t.add(&FibreCountParameters::a, "a", "1", "fibres in the smallest unit y_1", src, greater_than(0.0))
+            .add(&FibreCountParameters::R, "R", "1", "size ratio y_n/y_1 (n-1 convention)", src, at_least(1.0))
+            .with_set("mu_1", "SPEC.md §4 MU-1 (a = 10, R = 100; the defaults)", "SPEC.md §4, MU-1", {});
+        return t;
+    }();
+    return table;
+}
+
+std::vector<double> motor_unit_fibre_counts(const FibreCountParameters& p, Index n, MuExponentConvention convention) {
+    fibre_count_parameter_table().validate(p);
+    const double a = p.a, R = p.R;
     require_at_least("n (number of motor units)", n, 1);
-    require_finite("R (size ratio y_n/y_1)", R);
-    if (!(R >= 1.0)) throw InputError("R (size ratio y_n/y_1) must be >= 1, got " + format_number(R));
     require_memory("fibre counts of " + std::to_string(n) + " motor units", 8.0 * static_cast<double>(n));
     const double d = convention == MuExponentConvention::NMinus1 ? static_cast<double>(n - 1) : static_cast<double>(n);
     if (n == 1 && convention == MuExponentConvention::NMinus1) return {a};  // ln R/0: a single unit has y_1 = a

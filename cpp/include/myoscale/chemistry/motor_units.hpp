@@ -27,9 +27,21 @@ enum class MuExponentConvention {
     N,        ///< ln R/n as printed in the dissertation: y_n = a R^{(n-1)/n}
 };
 
-/// y_1..y_n of §4 (a > 0 fibres in the smallest unit, n >= 1 units, R >= 1 ratio);
-/// n is refused above the memory budget.
-std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExponentConvention convention);
+/// §4 fibre-count parameters (defaults: MU-1, a = 10, R = 100).
+struct FibreCountParameters {
+    double a = 10.0;   ///< fibres in the smallest unit, y_1
+    double R = 100.0;  ///< size ratio y_n/y_1 (n-1 convention)
+};
+
+/// The table of the fibre counts (model "motor_units", named set "mu_1").
+const StructTable<FibreCountParameters>& fibre_count_parameter_table();
+
+/// y_1..y_n of §4 (a > 0 fibres in the smallest unit, n >= 1 units, R >= 1
+/// ratio; ranges by the table); n is refused above the memory budget.
+std::vector<double> motor_unit_fibre_counts(const FibreCountParameters& p, Index n, MuExponentConvention convention);
+inline std::vector<double> motor_unit_fibre_counts(double a, Index n, double R, MuExponentConvention convention) {
+    return motor_unit_fibre_counts(FibreCountParameters{a, R}, n, convention);
+}
 
 /// Fuglevand 1993 defaults (units: drive E dimensionless, rates in Hz).
 struct RecruitmentParameters {
