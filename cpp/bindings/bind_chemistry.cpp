@@ -9,6 +9,7 @@
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
+#include "progress_binding.hpp"
 #include "struct_binding.hpp"
 
 namespace myoscale::bindings {
@@ -53,17 +54,6 @@ ArrivalLists arrival_lists(const ArrayI& indptr, const ArrayD& times) {
 }
 
 }  // namespace
-
-// A Python progress callable (or None) as a ProgressFn that takes the GIL to
-// call it; None or True keeps the run going. Shared with bind_crossbridge.cpp.
-ProgressFn python_progress(const py::object& progress) {
-    if (progress.is_none()) return nullptr;
-    return [progress](long done, long total) {
-        py::gil_scoped_acquire gil;
-        const py::object keep = progress(done, total);
-        return keep.is_none() || keep.cast<bool>();
-    };
-}
 
 void bind_chemistry(py::module_& m) {
     bind_parameters(m, "CalciumParameters", calcium_parameter_table());
@@ -186,7 +176,7 @@ void bind_chemistry(py::module_& m) {
                 out.min_alpha = st[4].mutable_data();
                 out.max_alpha = st[5].mutable_data();
             }
-            const ProgressFn fn = python_progress(progress);
+            const ProgressFn fn = progress_from(progress);
             CalciumRunInfo info;
             {
                 py::gil_scoped_release nogil;

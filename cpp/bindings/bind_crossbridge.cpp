@@ -7,11 +7,10 @@
 #include "common.hpp"
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/crossbridge/huxley.hpp"
+#include "progress_binding.hpp"
 #include "struct_binding.hpp"
 
 namespace myoscale::bindings {
-
-ProgressFn python_progress(const py::object& progress);  // bind_chemistry.cpp
 
 namespace {
 
@@ -154,7 +153,7 @@ void bind_crossbridge(py::module_& m) {
                 const Index k = require_1d(a, "n0");
                 init = Eigen::Map<const VectorXd>(a.data(), k);
             }
-            const ProgressFn fn = python_progress(progress);
+            const ProgressFn fn = progress_from(progress);
             HuxleyRun r;
             {
                 py::gil_scoped_release nogil;
@@ -170,7 +169,7 @@ void bind_crossbridge(py::module_& m) {
         [](const HuxleyParameters& p, const GridOptions& grid, const Drive& d, const StepOptions& o,
            py::object progress) {
             const UniformGrid g = make_grid(grid.dx, grid.x_min, grid.x_max);
-            const ProgressFn fn = python_progress(progress);
+            const ProgressFn fn = progress_from(progress);
             HuxleyRun r;
             {
                 py::gil_scoped_release nogil;

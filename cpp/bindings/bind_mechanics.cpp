@@ -4,6 +4,7 @@
 // Newton loop. Arrays arrive as CSR pieces and plain NumPy arrays (the Python
 // layer, myoscale.mechanics.solver, has checked shapes and given clear messages).
 #include "common.hpp"
+#include "progress_binding.hpp"
 #include "myoscale/mechanics/newton.hpp"
 
 namespace myoscale::bindings {
@@ -164,12 +165,7 @@ void bind_mechanics(py::module_& m) {
                 o.store_states = store_states;
                 o.line_search = line_search;
                 o.line_search_max = line_search_max;
-                if (!progress.is_none())
-                    o.progress = [progress](long done, long total) {
-                        py::gil_scoped_acquire gil;
-                        const py::object keep = progress(done, total);
-                        return keep.is_none() || keep.cast<bool>();
-                    };
+                o.progress = progress_from(progress);
                 NewtonResult r;
                 {
                     py::gil_scoped_release nogil;

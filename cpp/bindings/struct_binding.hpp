@@ -1,14 +1,14 @@
 // One way to pass parameters and options across the binding (issue #11):
 // plain C++ structs bound as Python classes with keyword construction.
 //
-//   bind_parameters(m, "FhnParameters", fhn::parameter_table());
+//   bind_parameters(m, "FhnParameters", excitation::fhn_parameter_table());
 //       -> _core.FhnParameters(c1=..., ...): fields from the model's
 //          StructTable (core/parameters.hpp); construction fills defaults and
 //          range-checks every value (one message format); the table is
 //          registered, so _core.parameter_table("fhn") and the Python
 //          myoscale.Parameters type read it.
 //
-//   OptionsBinder<fhn::CableOptions>(m, "CableOptions", "doc")
+//   OptionsBinder<excitation::CableOptions>(m, "CableOptions", "doc")
 //       .field("dx", &CableOptions::dx, "spatial step (length)")
 //       .choice("scheme", &CableOptions::scheme, {{"ftcs", CableScheme::Ftcs}, ...});
 //       -> _core.CableOptions(dx=0.05, scheme="pc"): unknown names and wrong

@@ -39,7 +39,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
-from ._model_params import to_struct
+from .parameters import as_struct
 from .errors import InputError, interrupted
 
 __all__ = [
@@ -71,7 +71,7 @@ def calcium_parameters(params="rat", **overrides) -> CalciumParameters:
     :class:`myoscale.Parameters`, a mapping or a CalciumParameters, with
     constants overridden by keyword. Checked in C++: the table's ranges, then
     tau1 != tau2 and ca0 <= ca_star."""
-    p = to_struct(CalciumParameters, params, overrides, default="rat")
+    p = as_struct(CalciumParameters, params, overrides, default="rat")
     _core.calcium_validate_parameters(p)
     return p
 

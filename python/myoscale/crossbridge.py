@@ -52,7 +52,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as _v
-from ._model_params import to_struct
+from .parameters import as_struct
 from .errors import InputError, interrupted
 
 __all__ = [
@@ -107,7 +107,7 @@ def huxley_parameters(params=None, **overrides) -> HuxleyParameters:
         params = dict(params)
         choices.update({c: params.pop(c) for c in _CHOICES if c in params})
     choices.update({c: overrides.pop(c) for c in _CHOICES if c in overrides})
-    p = to_struct(HuxleyParameters, params, overrides, default="spec")
+    p = as_struct(HuxleyParameters, params, overrides, default="spec")
     _v.choice("g3_form", choices["g3_form"], ("linear", "proportional"))
     _v.choice("coupling", choices["coupling"], ("strong", "loose"))
     for c in _CHOICES:

@@ -33,7 +33,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
-from ._model_params import to_struct
+from .parameters import as_struct
 from .chemistry import ArrivalLists
 from .errors import InputError
 
@@ -71,7 +71,7 @@ def fibre_counts(
     ``round_to_int`` rounds to the nearest integer (int64) -- only on request, as §4 says.
     """
     overrides = {k: val for k, val in (("a", a), ("R", R)) if val is not None}
-    p = to_struct(FibreCountParameters, params, overrides, default="mu_1")
+    p = as_struct(FibreCountParameters, params, overrides, default="mu_1")
     n = v.positive_int("n", n)
     v.choice("mu_exponent_convention", mu_exponent_convention, MU_EXPONENT_CONVENTIONS)
     if not isinstance(round_to_int, (bool, np.bool_)):
@@ -116,7 +116,7 @@ def recruitment_parameters(params="fuglevand_1993", **overrides) -> RecruitmentP
     """Recruitment constants: a named set ('fuglevand_1993', the defaults), a
     :class:`myoscale.Parameters`, a mapping or a RecruitmentParameters, with
     keyword overrides; checked in C++ (ranges, then PFR1 - PFRD >= MFR)."""
-    p = to_struct(RecruitmentParameters, params, overrides, default="fuglevand_1993")
+    p = as_struct(RecruitmentParameters, params, overrides, default="fuglevand_1993")
     _core.recruitment_validate_parameters(p)
     return p
 

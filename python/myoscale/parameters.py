@@ -216,6 +216,45 @@ class Parameters(Mapping):
             raise InputError(f"not a myoscale parameter TOML document ({e})") from None
 
 
+def as_struct(cls, params=None, overrides: Optional[Mapping] = None, *, default: Optional[str] = None,
+              name: str = "params"):
+    """The bound C++ parameter struct ``cls`` (``_core.FhnParameters``, ...) for
+    ``params`` given as a named set (str), a :class:`Parameters` of the model, a
+    plain mapping name -> value, or a ``cls`` itself; ``None`` takes ``default``
+    (a set name) or the table's defaults. ``overrides`` replace entries. Every
+    model's public functions take their parameters through here, so defaults,
+    units and ranges live only in the C++ table (which checks them)."""
+    if params is None:
+        params = default
+    if isinstance(params, cls):
+        out = params.copy()  # keeps non-table attributes (e.g. Huxley's g3_form)
+        for k, val in (overrides or {}).items():
+            if k not in cls.field_names:
+                raise InputError(f"unknown parameter {k!r} of {cls.model}; its parameters are: "
+                                 + ", ".join(cls.field_names))
+            setattr(out, k, val)
+        return out
+    if params is None:
+        values: Dict[str, float] = {}
+    elif isinstance(params, str):
+        values = dict(cls.named_set(params).as_dict())  # InputError listing the sets
+    elif isinstance(params, Parameters):
+        if params.model != cls.model:
+            raise InputError(f"{name} is a Parameters of model {params.model!r}; this function needs "
+                             f"{cls.model!r} (myoscale.Parameters({cls.model!r}, ...))")
+        values = dict(params)
+    elif isinstance(params, Mapping):
+        bad = [k for k in params if not isinstance(k, str)]
+        if bad:
+            raise InputError(f"{name}: parameter names must be strings, got {bad[0]!r}")
+        values = dict(params)
+    else:
+        raise InputError(f"{name} must be a parameter-set name, a myoscale.Parameters({cls.model!r}, ...), a "
+                         f"mapping or a {cls.__name__}, got {type(params).__name__}")
+    values.update(overrides or {})
+    return cls(**values)  # unknown names, types and ranges refused in C++
+
+
 def describe(model: Optional[str] = None) -> str:
     """Text for ``myoscale parameters [MODEL]``: the list of models with their
     named sets, or one model's full table (defaults) and its sets."""

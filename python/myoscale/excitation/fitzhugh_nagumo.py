@@ -39,7 +39,8 @@ from .. import _core
 from .. import _validate as v
 from ..errors import InputError, interrupted
 from ..signals import detect_crossings, first_crossing
-from ._parameters import bound_parameters, flag
+from ..parameters import as_struct
+from .._validate import flag
 
 __all__ = [
     "FhnParameters",
@@ -86,7 +87,7 @@ def parameter_set(name: str) -> FhnParameters:
 
 
 def _params(params) -> FhnParameters:
-    return bound_parameters(FhnParameters, params)
+    return as_struct(FhnParameters, params)
 
 
 def _broadcast(**arrays) -> Tuple[np.ndarray, ...]:

@@ -31,7 +31,7 @@ import numpy as np
 from .. import _core
 from .. import _validate as v
 from ..errors import InputError, interrupted
-from ._parameters import bound_parameters
+from ..parameters import as_struct
 
 #: Leak reversal potential (mV) that gives zero resting current; §4.2 prints 10.5898.
 ZERO_REST_E_L: float = _core.hh_zero_rest_E_L()
@@ -50,7 +50,7 @@ ParamsLike = object  # None (defaults), a set name, myoscale.Parameters("hh", ..
 
 
 def _params(params) -> HhParameters:
-    return bound_parameters(HhParameters, params)
+    return as_struct(HhParameters, params)
 
 
 def _shape_out(flat: np.ndarray, shape: tuple):
