@@ -1,9 +1,11 @@
-// Bindings for mechanics/materials (SPEC.md §6): the law registry, the
-// Material interface evaluated over arrays of points, and label assignment.
+// Bindings for mechanics/materials (SPEC.md §6): the law registry (each law's
+// parameter table is registered, so myoscale.Parameters("<law>") reads it),
+// the Material interface evaluated over arrays of points, and label assignment.
 // Python-side validation and result objects: python/myoscale/mechanics/materials.py.
 #include <cmath>
 
 #include "common.hpp"
+#include "struct_binding.hpp"
 #include "myoscale/mechanics/materials/registry.hpp"
 
 namespace myoscale::bindings {
@@ -12,35 +14,12 @@ namespace {
 
 using mechanics::Material;
 using mechanics::MaterialAssignment;
-using mechanics::ParameterValues;
-
-py::object optional_bound(double v) {
-    return std::isinf(v) ? py::object(py::none()) : py::object(py::float_(v));
-}
 
 py::dict law_to_dict(const mechanics::LawSpec& l) {
-    py::list params;
-    for (const auto& p : l.parameters) {
-        py::dict d;
-        d["name"] = p.name;
-        d["unit"] = p.unit;
-        d["description"] = p.description;
-        d["source"] = p.source;
-        d["default"] = p.has_default() ? py::object(py::float_(p.default_value)) : py::object(py::none());
-        d["lower"] = optional_bound(p.lower);
-        d["upper"] = optional_bound(p.upper);
-        d["lower_inclusive"] = p.lower_inclusive;
-        d["upper_inclusive"] = p.upper_inclusive;
-        d["range"] = p.range_text();
-        params.append(d);
-    }
     py::dict d;
-    d["name"] = l.name;
-    d["description"] = l.description;
-    d["source"] = l.source;
+    d["name"] = l.name();
     d["uses_fibre"] = l.uses_fibre;
     d["uses_activation"] = l.uses_activation;
-    d["parameters"] = params;
     return d;
 }
 
@@ -118,6 +97,7 @@ std::shared_ptr<Material> mutable_ptr(std::shared_ptr<const Material> p) { retur
 }  // namespace
 
 void bind_materials(py::module_& m) {
+    mechanics::material_laws();  // registers the law tables
     m.def(
         "material_laws",
         [] {
@@ -125,24 +105,7 @@ void bind_materials(py::module_& m) {
             for (const auto& l : mechanics::material_laws()) out.append(law_to_dict(l));
             return out;
         },
-        "Every hyperelastic law with its declared parameters (name, unit, default, range, source).");
-
-    m.def(
-        "material_named_sets",
-        [] {
-            py::list out;
-            for (const auto& s : mechanics::named_parameter_sets()) {
-                py::dict d;
-                d["name"] = s.name;
-                d["law"] = s.law;
-                d["description"] = s.description;
-                d["source"] = s.source;
-                d["values"] = s.values;
-                out.append(d);
-            }
-            return out;
-        },
-        "Every named parameter set of SPEC.md §6.3 (values in N/cm^2).");
+        "Every hyperelastic law: name (= its parameter table, see parameter_table), uses_fibre, uses_activation.");
 
     py::class_<Material, std::shared_ptr<Material>>(m, "Material",
                                                     "A hyperelastic law with fixed parameters (SPEC.md §6).")
@@ -169,14 +132,15 @@ void bind_materials(py::module_& m) {
 
     m.def(
         "make_material",
-        [](const std::string& law, const ParameterValues& values) {
-            return mutable_ptr(mechanics::make_material(law, values));
+        [](const std::string& law, py::handle values) {
+            return mutable_ptr(mechanics::make_material(law, parameter_values_from(values, law)));
         },
         py::arg("law"), py::arg("values"), "Build a law from its name and parameter values.");
     m.def(
         "make_named_material",
-        [](const std::string& set, const ParameterValues& overrides) {
-            return mutable_ptr(mechanics::make_named_material(set, overrides));
+        [](const std::string& set, py::handle overrides) {
+            const std::string& law = mechanics::named_parameter_set(set).model;
+            return mutable_ptr(mechanics::make_named_material(set, parameter_values_from(overrides, law)));
         },
         py::arg("name"), py::arg("overrides"), "Build a named parameter set, with optional overrides.");
 

@@ -9,11 +9,14 @@
 #include <Eigen/Geometry>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/parallel.hpp"
 #include "myoscale/mechanics/kinematics.hpp"
 #include "myoscale/mechanics/materials/blemker_muscle.hpp"
 #include "myoscale/mechanics/materials/decoupled.hpp"
 #include "myoscale/mechanics/materials/guccione.hpp"
 #include "myoscale/mechanics/materials/material.hpp"
+#include "myoscale/mechanics/materials/neo_hookean.hpp"
 #include "myoscale/mechanics/materials/registry.hpp"
 
 using namespace myoscale;
@@ -377,7 +380,7 @@ TEST_CASE("Bad input: non-finite F, zero fibre, alpha outside [0, 1]", "[materia
     Fs[0] = Fs[4] = Fs[8] = 1.0;
     std::vector<double> P(9);
     CHECK_THROWS_WITH(evaluate_points(*m, {Fs.data(), nullptr, nullptr, 1}, {P.data()}),
-                      Catch::Contains("needs a fibre direction"));
+                      Catch::Contains("needs fibres"));
 }
 
 TEST_CASE("Registry: unknown, missing and out-of-range parameters are clear errors", "[materials][errors]") {
@@ -386,7 +389,8 @@ TEST_CASE("Registry: unknown, missing and out-of-range parameters are clear erro
     CHECK_THROWS_WITH(make_material("reduced_polynomial", {{"C10", 1.0}}), Catch::Contains("missing") && Catch::Contains("K"));
     CHECK_THROWS_WITH(make_material("reduced_polynomial", {{"C10", 1.0}, {"K", 1.0}, {"C40", 1.0}}),
                       Catch::Contains("unknown parameter 'C40'"));
-    CHECK_THROWS_WITH(make_material("reduced_polynomial", {{"C10", 1.0}, {"K", 0.0}}), Catch::Contains("parameter K"));
+    CHECK_THROWS_WITH(make_material("reduced_polynomial", {{"C10", 1.0}, {"K", 0.0}}),
+                      Catch::Contains("reduced_polynomial.K = 0 N/cm^2 is outside (0, inf)"));
     CHECK_THROWS_WITH(make_material("reduced_polynomial", {{"C10", 0.0}, {"K", 1.0}}), Catch::Contains("shear modulus"));
     CHECK_THROWS_WITH(make_material("muscle_matrix", {{"C10", 1.0}, {"C01", -1.0}, {"K", 1.0}}),
                       Catch::Contains("2*(C10 + C01)"));
@@ -396,11 +400,12 @@ TEST_CASE("Registry: unknown, missing and out-of-range parameters are clear erro
     CHECK_THROWS_WITH(make_named_material("blemker_muscle", {{"sigma_max", -1.0}}), Catch::Contains("sigma_max"));
     CHECK_NOTHROW(make_named_material("blemker_muscle", {{"sigma_max", 0.0}}));
     CHECK_THROWS_WITH(make_named_material("blemker_muscle", {{"lambda_ofl", 0.0}}), Catch::Contains("lambda_ofl"));
-    CHECK_THROWS_WITH(make_named_material("tendon", {{"K", std::nan("")}}), Catch::Contains("finite"));
+    CHECK_THROWS_WITH(make_named_material("tendon", {{"K", std::nan("")}}),
+                      Catch::Contains("reduced_polynomial.K = nan"));
     // Every named set builds and reports its parameters back unchanged.
     for (const auto& s : named_parameter_sets()) {
         const auto m = make_named_material(s.name);
-        CHECK(m->law() == s.law);
+        CHECK(m->law() == s.model);
         for (const auto& kv : s.values) CHECK(m->parameters().at(kv.first) == kv.second);
     }
 }
@@ -467,4 +472,76 @@ TEST_CASE("HE_FD: Guccione tangent equals eq 5.20 push-forward of its literal ma
         const Tensor4 A = first_elasticity_tensor(F, C, r.S);
         CHECK((A.m - r.A.m).cwiseAbs().maxCoeff() <= 1e-12 * r.A.m.cwiseAbs().maxCoeff());
     }
+}
+
+// ---------------------------------------------------------------- registry = tables --
+
+TEST_CASE("Registry: every law is a registered parameter table and its sets are the table's sets",
+          "[materials][registry]") {
+    std::size_t n_sets = 0;
+    for (const auto& law : material_laws()) {
+        INFO("law " << law.name());
+        const ParameterTable& t = parameter_table(law.name());  // registered under the law's name
+        CHECK(&t == law.table);
+        n_sets += t.sets().size();
+        for (const auto& s : t.sets()) CHECK(&named_parameter_set(s.name) != nullptr);
+        for (const auto& p : t.parameters()) CHECK(!p.unit.empty());
+    }
+    CHECK(n_sets == named_parameter_sets().size());
+    // Blemker fibre defaults: the members of BlemkerFibreParameters, nowhere else.
+    const BlemkerFibreParameters d;
+    const auto v = make_named_material("blemker_muscle")->parameters();
+    CHECK(v.at("sigma_max") == d.sigma_max);
+    CHECK(v.at("lambda_ofl") == d.lambda_ofl);
+    CHECK(v.at("P1") == d.P1);
+    CHECK(v.at("P2") == d.P2);
+    CHECK(v.at("s_lin") == d.s_lin);
+}
+
+TEST_CASE("HE_FD: neo-Hookean matches its closed form and central differences", "[materials][HE-FD]") {
+    const auto m = make_material("neo_hookean", {{"mu", 3.0}, {"lambda", 20.0}});
+    CHECK(m->shear_modulus() == 3.0);
+    CHECK(m->bulk_modulus() == Approx(20.0 + 2.0));
+    std::mt19937 gen(5);
+    for (int t = 0; t < 4; ++t) {
+        const Mat3 F = t == 0 ? F0() : random_F(gen, 0.2);
+        const MaterialResponse r = eval(*m, F, kFibre, 0.0);
+        const double lnJ = std::log(F.determinant());
+        const Mat3 Fit = F.inverse().transpose();
+        const Mat3 P = 3.0 * (F - Fit) + 20.0 * lnJ * Fit;
+        CHECK((r.P - P).cwiseAbs().maxCoeff() <= 1e-13 * P.cwiseAbs().maxCoeff());
+        CHECK(r.W == Approx(1.5 * ((F.transpose() * F).trace() - 3.0) - 3.0 * lnJ + 10.0 * lnJ * lnJ).epsilon(1e-13));
+        const FdErrors e = fd_errors(*m, F, kFibre, 0.0);
+        CHECK(e.P_rel <= 1e-6);
+        CHECK(e.A_rel <= 1e-6);
+    }
+}
+
+TEST_CASE("Materials: overflow is a NumericalError naming the point, never a silent NaN", "[materials][errors]") {
+    const auto m = make_named_material("rubber_5_3");
+    MaterialResponse r;
+    CHECK_THROWS_AS(m->evaluate(1e120 * Mat3::Identity(), kFibre, 0.0, r), NumericalError);
+    std::vector<double> Fs(18, 0.0);
+    Fs[0] = Fs[4] = Fs[8] = 1.0;
+    Fs[9] = Fs[13] = Fs[17] = 1e120;
+    std::vector<double> P(18), A(162);
+    CHECK_THROWS_WITH(evaluate_points(*m, {Fs.data(), nullptr, nullptr, 2}, {P.data(), nullptr, nullptr, nullptr, A.data()}),
+                      Catch::Contains("at point 1") && Catch::Contains("overflow"));
+    // det F finite but the response overflows (large stretch of a cubic law)
+    Fs[9] = 1e60;
+    Fs[13] = Fs[17] = 1e-60;
+    CHECK_THROWS_AS(evaluate_points(*m, {Fs.data(), nullptr, nullptr, 2}, {P.data()}), NumericalError);
+}
+
+TEST_CASE("Materials: 10^5 requested threads are capped; an interrupt stops the loop", "[materials][threads]") {
+    const auto m = make_named_material("tendon");
+    const Index n = 1000;
+    std::vector<double> Fs(9 * n, 0.0), P(9 * n), P1(9 * n);
+    for (Index p = 0; p < n; ++p) Fs[9 * p] = Fs[9 * p + 4] = Fs[9 * p + 8] = 1.0 + 1e-4 * p;
+    evaluate_points(*m, {Fs.data(), nullptr, nullptr, n}, {P.data()}, 100000);
+    evaluate_points(*m, {Fs.data(), nullptr, nullptr, n}, {P1.data()}, 1);
+    CHECK(P == P1);
+    request_interrupt();
+    CHECK_THROWS_AS(evaluate_points(*m, {Fs.data(), nullptr, nullptr, n}, {P.data()}), Interrupted);
+    clear_interrupt();
 }

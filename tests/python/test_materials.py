@@ -179,8 +179,10 @@ def test_HOM_1_a_passive_muscle_K500_material_values_at_F0():
 
 
 def test_registry_lists_laws_with_declared_parameters():
-    assert mat.list_laws() == ["reduced_polynomial", "mooney_rivlin", "muscle_matrix", "blemker_muscle",
-                               "asymmetric_ct", "guccione"]
+    # the registry is the list (no test pins it): every law is a registered parameter table
+    assert set(mat.list_laws()) >= {"reduced_polynomial", "mooney_rivlin", "muscle_matrix", "blemker_muscle",
+                                    "asymmetric_ct", "guccione"}
+    assert set(mat.list_laws()) <= set(myoscale.parameters.models())
     info = mat.law_info("blemker_muscle")
     assert info.uses_fibre and info.uses_activation
     sm = info.parameter("sigma_max")
@@ -237,20 +239,20 @@ def test_small_strain_moduli():
         ("neo_hooke", None, "unknown material 'neo_hooke'"),
         ("reduced_polynomial", {"C10": 1.0}, r"missing required parameter\(s\): K"),
         ("reduced_polynomial", {"C10": 1.0, "K": 1.0, "C40": 2.0}, "unknown parameter 'C40'"),
-        ("reduced_polynomial", {"C10": 1.0, "K": 0.0}, r"parameter K .* \(0, inf\)"),
-        ("tendon", {"K": -5.0}, "parameter K"),
+        ("reduced_polynomial", {"C10": 1.0, "K": 0.0}, r"reduced_polynomial\.K = 0 N/cm\^2 is outside \(0, inf\)"),
+        ("tendon", {"K": -5.0}, r"reduced_polynomial\.K = -5"),
         ("reduced_polynomial", {"C10": -1.0, "K": 1.0}, "shear modulus 2\\*C10"),
         ("muscle_matrix", {"C10": 3.0, "C01": -3.0, "K": 1.0}, r"2\*\(C10 \+ C01\) must be > 0"),
         ("mooney_rivlin", {"C10": 1.0, "C01": -2.0, "K": 1.0}, "shear modulus"),
-        ("guccione", {"C_g": 0.0}, "parameter C_g"),
-        ("guccione", {"b_f": -1.0}, "parameter b_f"),
-        ("guccione", {"b_t": 0.0}, "parameter b_t"),
-        ("guccione", {"b_fs": 0.0}, "parameter b_fs"),
-        ("blemker_muscle", {"sigma_max": -1.0}, "parameter sigma_max"),
-        ("blemker_muscle", {"lambda_ofl": 0.0}, "parameter lambda_ofl"),
+        ("guccione", {"C_g": 0.0}, r"guccione\.C_g = "),
+        ("guccione", {"b_f": -1.0}, r"guccione\.b_f = "),
+        ("guccione", {"b_t": 0.0}, r"guccione\.b_t = "),
+        ("guccione", {"b_fs": 0.0}, r"guccione\.b_fs = "),
+        ("blemker_muscle", {"sigma_max": -1.0}, r"blemker_muscle\.sigma_max = -1"),
+        ("blemker_muscle", {"lambda_ofl": 0.0}, r"blemker_muscle\.lambda_ofl = 0"),
         ("asymmetric_ct", {"A10_1": 0.0}, "shear modulus"),
-        ("tendon", {"K": float("nan")}, "must be finite"),
-        ("tendon", {"K": "stiff"}, "must be a number"),
+        ("tendon", {"K": float("nan")}, r"reduced_polynomial\.K = nan"),
+        ("tendon", {"K": "stiff"}, r"reduced_polynomial\.K must be a number"),
     ],
 )
 def test_bad_parameters_raise_clear_input_errors(name, params, match):
@@ -398,3 +400,44 @@ def test_energy_is_consistent_with_the_stress_along_a_path(end):
     power = np.einsum("pij,ij->p", r.P, Fend - np.eye(3))
     work = np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))
     assert work == pytest.approx(r.W[-1] - r.W[0], rel=1e-6)
+
+
+# ------------------------------------------------------------------ one table per law (issue #11)
+
+
+def test_every_law_is_a_parameters_model_and_sets_round_trip():
+    for law in mat.list_laws():
+        info = mat.law_info(law)
+        assert [p.name for p in myoscale.parameters.parameter_info(law)] == list(info.parameter_names)
+    for s in mat.named_sets().values():
+        p = myoscale.Parameters(s.law, set=s.name)
+        assert p.as_dict() == s.values
+        m = make_material(p)
+        np.testing.assert_array_equal(m.evaluate(F0, FIBRE, 0.3).A, make_material(s.name).evaluate(F0, FIBRE, 0.3).A)
+
+
+def test_make_material_accepts_parameters_and_overrides():
+    p = myoscale.Parameters("blemker_muscle", set="blemker_muscle_table6_2", sigma_max=20.0)
+    m = make_material(p)
+    assert m.law == "blemker_muscle" and m.parameters["sigma_max"] == 20.0 and m.bulk_modulus == 1e3
+    assert make_material("blemker_muscle", sigma_max=20.0).parameters["sigma_max"] == 20.0
+    with pytest.raises(InputError, match=r"blemker_muscle\.sigma_max = -1"):
+        myoscale.Parameters("blemker_muscle", set="blemker_muscle", sigma_max=-1.0)
+    with pytest.raises(InputError, match="no separate parameters"):
+        make_material(p, {"K": 1.0})
+
+
+def test_neo_hookean_closed_form(rng):
+    m = make_material("neo_hookean", {"mu": 3.0, "lambda": 20.0})
+    assert m.shear_modulus == 3.0 and m.bulk_modulus == pytest.approx(22.0)
+    F = np.stack([F0] + [random_F(rng, 0.2) for _ in range(4)])
+    r = m.evaluate(F)
+    J = np.linalg.det(F)
+    Fit = np.linalg.inv(F).transpose(0, 2, 1)
+    P = 3.0 * (F - Fit) + 20.0 * np.log(J)[:, None, None] * Fit
+    np.testing.assert_allclose(r.P, P, rtol=1e-12, atol=1e-12)
+    W = 1.5 * (np.einsum("pij,pij->p", F, F) - 3) - 3.0 * np.log(J) + 10.0 * np.log(J) ** 2
+    np.testing.assert_allclose(r.W, W, rtol=1e-12, atol=1e-12)
+    for Fp in F:
+        eP, eA = fd_errors(m, Fp, None, None)
+        assert eP <= 1e-6 and eA <= 1e-6

@@ -10,14 +10,15 @@ results in :class:`MaterialResponse`.
 Units: stresses and moduli in N/cm² (SPEC.md §0). The Guccione set, given in
 kPa by the literature, is stored converted (1 kPa = 0.1 N/cm²).
 
-Laws (``list_laws()``): ``reduced_polynomial`` (Yeoh; tendon and connective
-tissue), ``mooney_rivlin``, ``muscle_matrix`` (quadratic passive muscle),
+Laws (``list_laws()``) and named sets (``list_named_sets()``) come from the C++
+registry: ``reduced_polynomial`` (Yeoh; tendon and connective tissue),
+``mooney_rivlin``, ``muscle_matrix`` (quadratic passive muscle),
 ``blemker_muscle`` (matrix + Blemker fibre term, active), ``asymmetric_ct``
-(eq 6.8) and ``guccione`` (§6.3(f)). Named sets (``named_sets()``): ``tendon``,
-``ct_soft``, ``ct_medium``, ``ct_stiff``, ``ct_eq67``, ``rubber_5_3``,
-``mooney_rivlin_beam``, ``muscle_matrix_table3_1``, ``muscle_matrix_table6_2``,
-``muscle_matrix_sec6_3``, ``blemker_muscle``, ``blemker_muscle_table6_2``,
-``asymmetric_ct``, ``guccione``.
+(eq 6.8), ``guccione`` (§6.3(f)) and ``neo_hookean`` (a plain compressible
+test material). Each law's parameters are one C++ table (unit, default or
+required, range, source): ``myoscale.Parameters("blemker_muscle",
+set="blemker_muscle_table6_2", sigma_max=20)`` reads and checks them, and
+``make_material`` accepts such an object.
 
 Tangent layout: ``A[p, i, J, k, L] = dP_iJ/dF_kL`` (full indices); the
 9x9 form used by assembly is ``A9[p, 3*i + J, 3*k + L]``.
@@ -25,7 +26,9 @@ Tangent layout: ``A[p, i, J, k, L] = dP_iJ/dF_kL`` (full indices); the
 Errors: :class:`myoscale.InputError` for bad arguments (unknown/missing/
 out-of-range parameters, non-finite F, zero-length fibres, α outside [0, 1]);
 :class:`myoscale.InvertedConfigurationError` for det F <= 0, so a Newton loop
-can catch it and cut its step.
+can catch it and cut its step; :class:`myoscale.NumericalError` when the
+response overflows (e.g. |F| ~ 1e120), naming the point. Types and shapes are
+checked here, ranges once in C++.
 """
 from __future__ import annotations
 
@@ -37,6 +40,7 @@ import numpy as np
 from .. import _core
 from .. import _validate as v
 from ..errors import InputError
+from ..parameters import ParameterInfo, Parameters, parameter_info
 
 __all__ = [
     "LawInfo",
@@ -44,7 +48,6 @@ __all__ = [
     "MaterialAssignment",
     "MaterialResponse",
     "NamedSet",
-    "ParameterSpec",
     "law_info",
     "list_laws",
     "list_named_sets",
@@ -52,42 +55,24 @@ __all__ = [
     "named_sets",
 ]
 
+ParameterSpec = ParameterInfo  # a row of a law's table (myoscale.parameters); old name
+
 
 # --------------------------------------------------------------------------- registry
 
 
 @dataclass(frozen=True)
-class ParameterSpec:
-    """One declared parameter of a law (unit, default, valid range, source)."""
-
-    name: str
-    unit: str
-    description: str
-    source: str
-    default: Optional[float]  # None: required
-    lower: Optional[float]  # None: unbounded
-    upper: Optional[float]
-    lower_inclusive: bool
-    upper_inclusive: bool
-    range: str  # e.g. "(0, inf)"
-
-    @property
-    def required(self) -> bool:
-        return self.default is None
-
-
-@dataclass(frozen=True)
 class LawInfo:
-    """A law of the registry and its parameters."""
+    """A law of the registry and the rows of its parameter table (read from C++)."""
 
     name: str
     description: str
     source: str
     uses_fibre: bool
     uses_activation: bool
-    parameters: Tuple[ParameterSpec, ...]
+    parameters: Tuple[ParameterInfo, ...]
 
-    def parameter(self, name: str) -> ParameterSpec:
+    def parameter(self, name: str) -> ParameterInfo:
         for p in self.parameters:
             if p.name == name:
                 return p
@@ -100,7 +85,7 @@ class LawInfo:
 
 @dataclass(frozen=True)
 class NamedSet:
-    """A named parameter set of SPEC.md §6.3 (values in the law's units)."""
+    """A named parameter set of SPEC.md §6.3: its complete values (defaults filled in)."""
 
     name: str
     law: str
@@ -112,13 +97,23 @@ class NamedSet:
 def _laws() -> Dict[str, LawInfo]:
     out = {}
     for d in _core.material_laws():
-        params = tuple(ParameterSpec(**p) for p in d["parameters"])
-        out[d["name"]] = LawInfo(d["name"], d["description"], d["source"], d["uses_fibre"], d["uses_activation"], params)
+        t = _core.parameter_table(d["name"])
+        out[d["name"]] = LawInfo(d["name"], t["description"], t["source"], d["uses_fibre"], d["uses_activation"],
+                                 parameter_info(d["name"]))
+    return out
+
+
+def _sets() -> Dict[str, NamedSet]:
+    out = {}
+    for law in _LAWS:
+        for s in _core.parameter_table(law)["sets"]:
+            values = Parameters(law, set=s["name"]).as_dict()
+            out[s["name"]] = NamedSet(s["name"], law, s["description"], s["source"], values)
     return out
 
 
 _LAWS: Dict[str, LawInfo] = _laws()
-_SETS: Dict[str, NamedSet] = {d["name"]: NamedSet(**d) for d in _core.material_named_sets()}
+_SETS: Dict[str, NamedSet] = _sets()
 
 
 def list_laws() -> List[str]:
@@ -144,39 +139,35 @@ def named_sets() -> Dict[str, NamedSet]:
     return dict(_SETS)
 
 
-def _parameter_values(name: str, parameters: Optional[Mapping[str, float]]) -> Dict[str, float]:
-    if parameters is None:
-        return {}
-    if not isinstance(parameters, Mapping):
-        raise InputError(f"parameters of {name!r} must be a mapping name -> value, got {type(parameters).__name__}")
-    out = {}
-    for k, val in parameters.items():
-        if not isinstance(k, str):
-            raise InputError(f"parameter names must be strings, got {k!r}")
-        out[k] = v.finite(f"parameter {k} of {name!r}", val)
-    return out
+def make_material(name, parameters: Optional[Mapping[str, float]] = None, **overrides) -> "Material":
+    """Build a material from a law name, a named set or a :class:`myoscale.Parameters`.
 
-
-def make_material(name: str, parameters: Optional[Mapping[str, float]] = None) -> "Material":
-    """Build a material from a law name or a named set.
-
-    * law name (``"reduced_polynomial"``, ...): ``parameters`` gives the values;
-      parameters with a declared default may be left out, required ones not.
-    * named set (``"ct_medium"``, ...): ``parameters`` optionally overrides values.
-      A name that is both a law and a set (``blemker_muscle``, ``asymmetric_ct``,
-      ``guccione``) means the set: its SPEC values, overridden by ``parameters``.
+    * law name (``"reduced_polynomial"``, ...): ``parameters`` (a mapping, e.g. a
+      ``myoscale.Parameters``) and ``**overrides`` give the values; parameters
+      with a declared default may be left out, required ones not.
+    * named set (``"ct_medium"``, ...): ``parameters``/``**overrides`` optionally
+      override values. A name that is both a law and a set (``blemker_muscle``,
+      ``asymmetric_ct``, ``guccione``, ``neo_hookean``) means the set.
+    * ``myoscale.Parameters("<law>", ...)``: that law with those values.
 
     Unknown, missing and out-of-range parameters raise :class:`InputError`
-    naming the parameter, its unit and range (checks made in C++, so the same
+    naming the parameter, its unit and range (checked in C++, so the same
     rules hold for C++ callers).
     """
+    if isinstance(name, Parameters):
+        if parameters is not None:
+            raise InputError("make_material(Parameters(...)) takes no separate parameters mapping; "
+                             "use Parameters.replace() or keyword overrides")
+        name, parameters = name.model, name.as_dict()
     if not isinstance(name, str):
-        raise InputError(f"material name must be a string, got {type(name).__name__} {name!r}")
-    values = _parameter_values(name, parameters)
+        raise InputError(f"material name must be a string or a myoscale.Parameters, got {type(name).__name__} {name!r}")
+    if parameters is not None and not isinstance(parameters, Mapping):
+        raise InputError(f"parameters of {name!r} must be a mapping name -> value, got {type(parameters).__name__}")
+    values = {**(parameters or {}), **overrides}
     if name in _SETS:
-        return Material(_core.make_named_material(name, values), name)
+        return Material(_core.make_named_material(name=name, overrides=values), name)
     if name in _LAWS:
-        return Material(_core.make_material(name, values), name)
+        return Material(_core.make_material(law=name, values=values), name)
     raise InputError(
         f"unknown material {name!r}: neither a law ({', '.join(_LAWS)}) nor a named set ({', '.join(_SETS)})"
     )
@@ -210,7 +201,7 @@ class MaterialResponse:
 
 def _points(F, fibres, activation):
     """Validated (n, 3, 3) F, (n, 3) fibres or None, (n,) activation or None, and whether F was one point."""
-    F = v.array("F", F)
+    F = v.array("F", F, finite=False)  # values (finite, det F > 0) are checked in C++
     single = F.shape == (3, 3)
     if single:
         F = F[None]
@@ -219,7 +210,7 @@ def _points(F, fibres, activation):
     n = F.shape[0]
     N = None
     if fibres is not None:
-        N = v.array("fibres", fibres)
+        N = v.array("fibres", fibres, finite=False)
         if N.shape == (3,):
             N = np.ascontiguousarray(np.broadcast_to(N, (n, 3)))
         if N.shape != (n, 3):
@@ -227,15 +218,12 @@ def _points(F, fibres, activation):
     a = None
     if activation is not None:
         if np.ndim(activation) == 0:  # one activation for all points
-            a = np.full(n, v.finite("activation", activation))
+            a = np.full(n, v.array("activation", np.reshape(activation, 1), finite=False)[0])
         else:
-            a = v.array("activation", activation)
+            a = v.array("activation", activation, finite=False)
         if a.shape != (n,):
             raise InputError(f"activation must be a scalar or have shape ({n},), got {a.shape}")
-        bad = np.flatnonzero((a < 0.0) | (a > 1.0))
-        if bad.size:
-            raise InputError(f"activation alpha must lie in [0, 1]; entry {int(bad[0])} is {a[bad[0]]}")
-    return F, N, a, single
+    return F, N, a, single  # ranges (alpha in [0, 1], det F > 0, fibre length) are checked in C++
 
 
 def _response(d: dict, single: bool) -> MaterialResponse:
@@ -299,9 +287,10 @@ class Material:
         what an assembly loop needs.
         """
         F, N, a, single = _points(F, fibres, activation)
-        if self.uses_fibre and N is None:
-            raise InputError(f"law {self.law!r} needs fibre directions: pass fibres of shape (3,) or (n, 3)")
-        return _response(self._core.evaluate(F, N, a, bool(tangent), _threads(threads), bool(extras)), single)
+        v.memory("material evaluation", _response_bytes(F.shape[0], tangent, extras))
+        return _response(self._core.evaluate(F=F, fibres=N, activation=a, tangent=_flag("tangent", tangent),
+                                             threads=_threads(threads),
+                                             extras=_flag("extras", extras)), single)
 
     def stress(self, F, fibres=None, activation=None) -> np.ndarray:
         """First Piola stress P only."""
@@ -377,14 +366,12 @@ class MaterialAssignment:
         if lab.shape != (F.shape[0],):
             raise InputError(f"labels must have shape ({F.shape[0]},), got {lab.shape}")
         lab = np.ascontiguousarray(lab, dtype=np.int64)
-        unknown = np.setdiff1d(np.unique(lab), np.array(self.labels, dtype=np.int64))
-        if unknown.size:
-            raise InputError(f"no material assigned to label {int(unknown[0])} (assigned labels: {self.labels})")
-        if N is None:
-            needs = [lb for lb in np.unique(lab).tolist() if self._materials[lb].uses_fibre]
-            if needs:
-                raise InputError(f"label {needs[0]} uses law {self._materials[needs[0]].law!r}, which needs fibres")
-        return _response(self._core.evaluate(lab, F, N, a, bool(tangent), _threads(threads), bool(extras)), single)
+        v.memory("material evaluation", _response_bytes(F.shape[0], tangent, extras))
+        # unknown labels and missing fibres are refused in C++ (MaterialAssignment::evaluate)
+        return _response(self._core.evaluate(labels=lab, F=F, fibres=N, activation=a,
+                                             tangent=_flag("tangent", tangent),
+                                             threads=_threads(threads),
+                                             extras=_flag("extras", extras)), single)
 
 
 def _label(label) -> int:
@@ -393,5 +380,17 @@ def _label(label) -> int:
     return int(label)
 
 
-def _threads(threads: Optional[int]) -> int:
-    return 0 if threads is None else v.positive_int("threads", threads)
+def _threads(threads) -> int:
+    """A thread request (None: all); counts above the machine's are capped in C++, and here at int range."""
+    return min(v.threads("threads", threads), 2**31 - 1)
+
+
+def _flag(name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be a bool, got {type(value).__name__} {value!r}")
+    return bool(value)
+
+
+def _response_bytes(n: int, tangent, extras) -> float:
+    """Bytes of the outputs of n points: P (9), S and sigma (18) and W (1) with extras, A (81)."""
+    return 8.0 * n * (9 + (19 if extras else 0) + (81 if tangent else 0))

@@ -10,34 +10,29 @@ AsymmetricConnectiveTissue::AsymmetricConnectiveTissue(const Parameters& p) : De
     require_positive_shear_modulus(law(), "2*(A10_1 + A10_2) (fibre tension side)", 2.0 * (p.A10_1 + p.A10_2));
 }
 
-LawSpec AsymmetricConnectiveTissue::spec() {
-    LawSpec s;
-    s.name = "asymmetric_ct";
-    s.description = "Tension/compression-asymmetric CT: W1 + H(I4 - 1) W2, both A10(I1b-3) + A20(I1b-3)^2 + "
-                    "A30(I1b-3)^3, I4 non-reduced, H(0) = 0; (K/2)(J-1)^2 in W1";
-    s.source = "SPEC.md 6.3(e); eq 6.8";
-    s.uses_fibre = true;
-    const char* st = "N/cm^2";
-    const std::string src = "SPEC.md 6.3(e)";
-    s.parameters = {required_parameter("A10_1", st, "W1 linear coefficient (always on)", src),
-                    parameter_with_default("A20_1", st, "W1 quadratic coefficient", src, 0.0),
-                    parameter_with_default("A30_1", st, "W1 cubic coefficient", src, 0.0),
-                    required_parameter("A10_2", st, "W2 linear coefficient (on when I4 > 1)", src),
-                    parameter_with_default("A20_2", st, "W2 quadratic coefficient", src, 0.0),
-                    parameter_with_default("A30_2", st, "W2 cubic coefficient", src, 0.0),
-                    bounded_below(required_parameter("K", st, "bulk modulus of U = (K/2)(J - 1)^2 (in W1)", src),
-                                  0.0, true)};
-    s.build = [](const ParameterValues& v) -> std::shared_ptr<const Material> {
-        return std::make_shared<AsymmetricConnectiveTissue>(Parameters{v.at("A10_1"), v.at("A20_1"), v.at("A30_1"),
-                                                                       v.at("A10_2"), v.at("A20_2"), v.at("A30_2"),
-                                                                       v.at("K")});
-    };
-    return s;
-}
-
-ParameterValues AsymmetricConnectiveTissue::parameters() const {
-    return {{"A10_1", p_.A10_1}, {"A20_1", p_.A20_1}, {"A30_1", p_.A30_1}, {"A10_2", p_.A10_2},
-            {"A20_2", p_.A20_2}, {"A30_2", p_.A30_2}, {"K", p_.K}};
+const StructTable<AsymmetricConnectiveTissue::Parameters>& AsymmetricConnectiveTissue::parameter_table() {
+    static const StructTable<Parameters> table = [] {
+        const char* st = stress_unit();
+        const std::string src = "SPEC.md 6.3(e)", sets = "the named set asymmetric_ct";
+        StructTable<Parameters> t("asymmetric_ct",
+                                  "Tension/compression-asymmetric CT: W1 + H(I4 - 1) W2, both A10(I1b-3) + "
+                                  "A20(I1b-3)^2 + A30(I1b-3)^3, I4 non-reduced, H(0) = 0; (K/2)(J-1)^2 in W1",
+                                  "SPEC.md 6.3(e); eq 6.8");
+        t.add_required(&Parameters::A10_1, "A10_1", st, "W1 linear coefficient (always on)", src, any_finite(), sets)
+            .add(&Parameters::A20_1, "A20_1", st, "W1 quadratic coefficient", src)
+            .add(&Parameters::A30_1, "A30_1", st, "W1 cubic coefficient", src)
+            .add_required(&Parameters::A10_2, "A10_2", st, "W2 linear coefficient (on when I4 > 1)", src,
+                          any_finite(), sets)
+            .add(&Parameters::A20_2, "A20_2", st, "W2 quadratic coefficient", src)
+            .add(&Parameters::A30_2, "A30_2", st, "W2 cubic coefficient", src)
+            .add_required(&Parameters::K, "K", st, "bulk modulus of U = (K/2)(J - 1)^2 (in W1)", src,
+                          greater_than(0.0), sets)
+            .with_set("asymmetric_ct", "tension/compression-asymmetric CT (W1 + H(I4-1) W2)", "eq 6.8; SPEC.md 6.3(e)",
+                      {{"A10_1", 4.0}, {"A20_1", 0.0}, {"A30_1", 0.0}, {"A10_2", 6.0}, {"A20_2", 20.0},
+                       {"A30_2", 200.0}, {"K", 1.0e3}});
+        return t;
+    }();
+    return table;
 }
 
 IsochoricEnergy AsymmetricConnectiveTissue::isochoric(const Kinematics& k, double) const {
@@ -48,5 +43,7 @@ IsochoricEnergy AsymmetricConnectiveTissue::isochoric(const Kinematics& k, doubl
     c.C30 = p_.A30_1 + (tension ? p_.A30_2 : 0.0);
     return polynomial_energy(c, k.Ib1, k.Ib2);
 }
+
+LawSpec asymmetric_ct_law() { return law_spec<AsymmetricConnectiveTissue>(); }  // the registry entry (registry.cpp)
 
 }  // namespace myoscale::mechanics

@@ -59,67 +59,45 @@ double blemker_fibre_stress(double lambda_bar, double alpha, const BlemkerFibreP
     return p.sigma_max * f * ls;
 }
 
+const StructTable<BlemkerMuscle::Parameters>& BlemkerMuscle::parameter_table() {
+    static const StructTable<Parameters> table = [] {
+        const char* st = stress_unit();
+        const std::string d = "SPEC.md 6.3(d)", sets = "the named sets blemker_muscle, blemker_muscle_table6_2";
+        StructTable<Parameters> t("blemker_muscle",
+                                  "Transversely isotropic active muscle: quadratic matrix + Blemker fibre term "
+                                  "sigma_max (alpha f_active + f_passive)(lambda*) lambda* + (K/2)(J-1)^2",
+                                  "SPEC.md 6.3(c),(d); eqs 3.53-3.57");
+        add_muscle_matrix_parameters(t, sets);
+        // Defaults: the member values of BlemkerFibreParameters (their one place).
+        t.add(&Parameters::sigma_max, "sigma_max", st, "maximal isometric fibre stress", d, at_least(0.0))
+            .add(&Parameters::lambda_ofl, "lambda_ofl", "1", "optimal fibre stretch", d, greater_than(0.0))
+            .add(&Parameters::P1, "P1", "1", "passive curve scale", d, at_least(0.0))
+            .add(&Parameters::P2, "P2", "1", "passive curve exponent", d, greater_than(0.0))
+            .add(&Parameters::s_lin, "s_lin", "1", "start of the linear passive branch (normalised) [A]", d,
+                 greater_than(1.0))
+            .add_required(&Parameters::K, "K", st, "bulk modulus of U = (K/2)(J - 1)^2", "SPEC.md 6.3(c)",
+                          greater_than(0.0), sets)
+            .with_set("blemker_muscle", "active muscle: Table 3-1 matrix + Blemker fibre defaults",
+                      "Table 3-1; SPEC.md 6.3(c),(d)", muscle_matrix_table_values(5.0e3))
+            .with_set("blemker_muscle_table6_2", "active muscle of the 6.2 ageing study (Table 6-2 matrix)",
+                      "Table 6-2; SPEC.md 6.3(c),(d), 10", muscle_matrix_table_values(1.0e3));
+        return t;
+    }();
+    return table;
+}
+
 BlemkerMuscle::BlemkerMuscle(const Parameters& p) : DecoupledMaterial(p.K), p_(p) {
     require_positive_shear_modulus(law(), "2*(C10 + C01)", shear_modulus());
     // Energy is measured from λ̄ = 1, i.e. λ* = 1/λ_ofl: the curve integrals there are constants.
-    const double s0 = 1.0 / p.fibre.lambda_ofl;
+    const double s0 = 1.0 / p.lambda_ofl;
     active_at_rest_ = blemker_active_integral(s0);
-    passive_at_rest_ = blemker_passive_integral(s0, p.fibre);
-}
-
-LawSpec BlemkerMuscle::spec() {
-    LawSpec s;
-    s.name = "blemker_muscle";
-    s.description = "Transversely isotropic active muscle: quadratic matrix + Blemker fibre term "
-                    "sigma_max (alpha f_active + f_passive)(lambda*) lambda* + (K/2)(J-1)^2";
-    s.source = "SPEC.md 6.3(c),(d); eqs 3.53-3.57";
-    s.uses_fibre = true;
-    s.uses_activation = true;
-    const char* st = "N/cm^2";
-    const std::string m = "SPEC.md 6.3(c)", d = "SPEC.md 6.3(d)";
-    s.parameters = {
-        required_parameter("C10", st, "matrix (I1b-3) coefficient", m),
-        required_parameter("C01", st, "matrix (I2b-3) coefficient (mu = 2(C10 + C01) > 0)", m),
-        parameter_with_default("C20", st, "matrix (I1b-3)^2 coefficient", m, 0.0),
-        parameter_with_default("C11", st, "matrix (I1b-3)(I2b-3) coefficient", m, 0.0),
-        parameter_with_default("C02", st, "matrix (I2b-3)^2 coefficient", m, 0.0),
-        bounded_below(parameter_with_default("sigma_max", st, "maximal isometric fibre stress", d, 30.0), 0.0,
-                      false),
-        bounded_below(parameter_with_default("lambda_ofl", "1", "optimal fibre stretch", d, 1.4), 0.0, true),
-        bounded_below(parameter_with_default("P1", "1", "passive curve scale", d, 0.05), 0.0, false),
-        bounded_below(parameter_with_default("P2", "1", "passive curve exponent", d, 6.6), 0.0, true),
-        bounded_below(parameter_with_default("s_lin", "1", "start of the linear passive branch (normalised) [A]",
-                                             d, 1.4),
-                      1.0, true),
-        bounded_below(required_parameter("K", st, "bulk modulus of U = (K/2)(J - 1)^2", "SPEC.md 6.3(c)"), 0.0,
-                      true)};
-    s.build = [](const ParameterValues& v) -> std::shared_ptr<const Material> {
-        Parameters p;
-        p.matrix = {v.at("C10"), v.at("C01"), v.at("C20"), v.at("C11"), v.at("C02")};
-        p.fibre = {v.at("sigma_max"), v.at("lambda_ofl"), v.at("P1"), v.at("P2"), v.at("s_lin")};
-        p.K = v.at("K");
-        return std::make_shared<BlemkerMuscle>(p);
-    };
-    return s;
-}
-
-ParameterValues BlemkerMuscle::parameters() const {
-    return {{"C10", p_.matrix.C10},       {"C01", p_.matrix.C01},         {"C20", p_.matrix.C20},
-            {"C11", p_.matrix.C11},       {"C02", p_.matrix.C02},         {"sigma_max", p_.fibre.sigma_max},
-            {"lambda_ofl", p_.fibre.lambda_ofl}, {"P1", p_.fibre.P1},     {"P2", p_.fibre.P2},
-            {"s_lin", p_.fibre.s_lin},    {"K", p_.K}};
+    passive_at_rest_ = blemker_passive_integral(s0, p);
 }
 
 IsochoricEnergy BlemkerMuscle::isochoric(const Kinematics& k, double alpha) const {
-    PolynomialCoefficients c;
-    c.C10 = p_.matrix.C10;
-    c.C01 = p_.matrix.C01;
-    c.C20 = p_.matrix.C20;
-    c.C11 = p_.matrix.C11;
-    c.C02 = p_.matrix.C02;
-    IsochoricEnergy w = polynomial_energy(c, k.Ib1, k.Ib2);
+    IsochoricEnergy w = polynomial_energy(polynomial_of(p_), k.Ib1, k.Ib2);
 
-    const BlemkerFibreParameters& fp = p_.fibre;
+    const BlemkerFibreParameters& fp = p_;
     const double lb = std::sqrt(k.Ib4);
     const double lo = fp.lambda_ofl;
     const double ls = lb / lo;
@@ -136,5 +114,7 @@ IsochoricEnergy BlemkerMuscle::isochoric(const Kinematics& k, double alpha) cons
                  passive_at_rest_);
     return w;
 }
+
+LawSpec blemker_muscle_law() { return law_spec<BlemkerMuscle>(); }  // the registry entry (registry.cpp)
 
 }  // namespace myoscale::mechanics

@@ -6,36 +6,25 @@
 
 namespace myoscale::mechanics {
 
-namespace {
-constexpr double kPa = 0.1;  // 1 kPa = 0.1 N/cm² (SPEC.md §6.3(f))
+const StructTable<Guccione::Parameters>& Guccione::parameter_table() {
+    static const StructTable<Parameters> table = [] {
+        const std::string src = "SPEC.md 6.3(f)";
+        StructTable<Parameters> t("guccione",
+                                  "Guccione: (C_g/2)(exp(Q) - 1) + (K/2)(J-1)^2, Q = b_f E_ff^2 + b_t(transverse) + "
+                                  "b_fs(fibre-sheet shear); E non-isochoric",
+                                  "SPEC.md 6.3(f) (defaults converted from kPa: 1 kPa = 0.1 N/cm^2)");
+        t.add(&Parameters::C_g, "C_g", stress_unit(), "stiffness scale (2 kPa)", src, greater_than(0.0))
+            .add(&Parameters::b_f, "b_f", "1", "fibre exponent", src, greater_than(0.0))
+            .add(&Parameters::b_t, "b_t", "1", "transverse exponent", src, greater_than(0.0))
+            .add(&Parameters::b_fs, "b_fs", "1", "fibre-transverse shear exponent", src, greater_than(0.0))
+            .add(&Parameters::K, "K", stress_unit(), "volumetric penalty (10^3 kPa)", src, greater_than(0.0))
+            .with_set("guccione", "Guccione benchmark set, converted from kPa (1 kPa = 0.1 N/cm^2)", src, {});
+        return t;
+    }();
+    return table;
 }
 
 Guccione::Guccione(const Parameters& p) : p_(p) {}
-
-LawSpec Guccione::spec() {
-    LawSpec s;
-    s.name = "guccione";
-    s.description = "Guccione: (C_g/2)(exp(Q) - 1) + (K/2)(J-1)^2, Q = b_f E_ff^2 + b_t(transverse) + "
-                    "b_fs(fibre-sheet shear); E non-isochoric";
-    s.source = "SPEC.md 6.3(f) (defaults converted from kPa: 1 kPa = 0.1 N/cm^2)";
-    s.uses_fibre = true;
-    const std::string src = "SPEC.md 6.3(f)";
-    auto positive = [](ParameterSpec p) { return bounded_below(std::move(p), 0.0, true); };
-    s.parameters = {
-        positive(parameter_with_default("C_g", "N/cm^2", "stiffness scale (2 kPa)", src, 2.0 * kPa)),
-        positive(parameter_with_default("b_f", "1", "fibre exponent", src, 8.0)),
-        positive(parameter_with_default("b_t", "1", "transverse exponent", src, 2.0)),
-        positive(parameter_with_default("b_fs", "1", "fibre-transverse shear exponent", src, 4.0)),
-        positive(parameter_with_default("K", "N/cm^2", "volumetric penalty (10^3 kPa)", src, 1.0e3 * kPa))};
-    s.build = [](const ParameterValues& v) -> std::shared_ptr<const Material> {
-        return std::make_shared<Guccione>(Parameters{v.at("C_g"), v.at("b_f"), v.at("b_t"), v.at("b_fs"), v.at("K")});
-    };
-    return s;
-}
-
-ParameterValues Guccione::parameters() const {
-    return {{"C_g", p_.C_g}, {"b_f", p_.b_f}, {"b_t", p_.b_t}, {"b_fs", p_.b_fs}, {"K", p_.K}};
-}
 
 double Guccione::shear_modulus() const { return 0.5 * p_.C_g * std::max(p_.b_fs, p_.b_t); }
 
@@ -84,5 +73,7 @@ void Guccione::evaluate_kinematics(const Kinematics& k, double, MaterialResponse
                                 {-J * p, I, k.Cinv, k.Finv_t, k.Finv_t}};
     assemble_symmetric_tangent<3, 4>(out.A.m, Gb, a, odot, out.S);
 }
+
+LawSpec guccione_law() { return law_spec<Guccione>(); }  // the registry entry (registry.cpp)
 
 }  // namespace myoscale::mechanics

@@ -5,6 +5,7 @@
 #include <exception>
 #include <limits>
 
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/parallel.hpp"
 #include "myoscale/core/validate.hpp"
 
@@ -30,6 +31,7 @@ void evaluate_one(const Material& law, const PointArrays& in, const ResponseArra
     const double alpha = in.alpha ? in.alpha[p] : 0.0;
     const Vec3 n = check_material_point(F, N, alpha, law.uses_fibre(), p);
     law.evaluate_kinematics(compute_kinematics(F, n), alpha, r, out.A != nullptr);
+    check_material_response(r, out.A != nullptr, p);
     if (out.P) Eigen::Map<RowMat3>(out.P + 9 * p) = r.P;
     if (out.S) Eigen::Map<RowMat3>(out.S + 9 * p) = r.S;
     if (out.sigma) Eigen::Map<RowMat3>(out.sigma + 9 * p) = r.sigma;
@@ -38,14 +40,23 @@ void evaluate_one(const Material& law, const PointArrays& in, const ResponseArra
 }
 
 /// Run body(p, scratch) for p in [0, n) in parallel; rethrow the error of the
-/// lowest failing p. threads <= 0: the OpenMP default.
+/// lowest failing p. threads <= 0: the OpenMP default. Every block polls for an
+/// interrupt every kPollPoints points; on one, all blocks stop and Interrupted
+/// is thrown after the region (the outputs are then incomplete).
 template <class Body>
 void parallel_points(Index n, int threads, Body body) {
+    constexpr Index kPollPoints = 256;
     parallel_blocks(n, block_count(n, threads, 1), [&](int, Index begin, Index end) {
         MaterialResponse r;
-        for (Index p = begin; p < end; ++p) body(p, r);
+        for (Index p = begin; p < end; ++p) {
+            if ((p - begin) % kPollPoints == 0 && interrupt_requested()) return;
+            body(p, r);
+        }
     });
+    check_interrupt("material evaluation");
 }
+
+bool all_finite(const Mat3& m) { return m.allFinite(); }
 
 }  // namespace
 
@@ -55,6 +66,10 @@ Vec3 check_material_point(const Mat3& F, const Vec3& N, double alpha, bool uses_
             throw InputError("F has a non-finite entry" + at_point(point) + " (" + format_number(F.data()[a]) +
                              ")");
     const double J = F.determinant();
+    if (!std::isfinite(J))
+        throw NumericalError("det F = " + format_number(J) + at_point(point) +
+                             ": overflow (|F| too large for double precision, largest |F_ij| = " +
+                             format_number(F.cwiseAbs().maxCoeff()) + ")");
     if (!(J > 0.0))
         throw InvertedConfigurationError("det F = " + format_number(J) + " <= 0" + at_point(point) +
                                          ": the configuration is inverted; cut the load or Newton step");
@@ -71,16 +86,29 @@ Vec3 check_material_point(const Mat3& F, const Vec3& N, double alpha, bool uses_
     return N / len;
 }
 
+void check_material_response(const MaterialResponse& r, bool tangent, Index point) {
+    const char* bad = !all_finite(r.P)                ? "P"
+                      : !all_finite(r.S)              ? "S"
+                      : !all_finite(r.sigma)          ? "sigma"
+                      : !std::isfinite(r.W)           ? "W"
+                      : tangent && !r.A.m.allFinite() ? "A"
+                                                      : nullptr;
+    if (bad)
+        throw NumericalError(std::string("the material response ") + bad + " is not finite" + at_point(point) +
+                             ": overflow in the law's formulas (the deformation is too large for double precision)");
+}
+
 void Material::evaluate(const Mat3& F, const Vec3& N, double alpha, MaterialResponse& out, bool tangent) const {
     const Vec3 n = check_material_point(F, N, alpha, uses_fibre());
     evaluate_kinematics(compute_kinematics(F, n), alpha, out, tangent);
+    check_material_response(out, tangent);
 }
 
 void evaluate_points(const Material& law, const PointArrays& in, const ResponseArrays& out, int threads) {
     if (in.n < 0) throw InputError("number of points must be >= 0, got " + std::to_string(in.n));
     if (in.n > 0 && !in.F) throw InputError("F array is missing");
     if (in.n > 0 && law.uses_fibre() && !in.N)
-        throw InputError("law '" + law.law() + "' needs a fibre direction per point (N x 3 array)");
+        throw InputError("law '" + law.law() + "' needs fibres: a fibre direction per point (N x 3 array)");
     parallel_points(in.n, threads, [&](Index p, MaterialResponse& r) { evaluate_one(law, in, out, p, r); });
 }
 
@@ -135,7 +163,7 @@ void MaterialAssignment::evaluate(const std::int64_t* labels, const PointArrays&
         }
         if (last->uses_fibre() && !in.N)
             throw InputError("label " + std::to_string(labels[p]) + " uses law '" + last->law() +
-                             "', which needs a fibre direction per point (N x 3 array)");
+                             "', which needs fibres: a fibre direction per point (N x 3 array)");
         law[static_cast<std::size_t>(p)] = last;
     }
     parallel_points(in.n, threads, [&](Index p, MaterialResponse& r) {

@@ -1,51 +1,42 @@
-// SPEC.md §6.3(c): quadratic muscle matrix W̄ = Σ_{1≤i+j≤2} Cij (Ī1−3)^i (Ī2−3)^j (eq 3.54),
+// SPEC.md §6.3(c): quadratic muscle matrix W̄ = Σ_{1≤i+j≤2} Cij (Ī1−3)^i (Ī2−3)^j (eq 3.54).
 #include "myoscale/mechanics/materials/muscle_matrix.hpp"
 
 namespace myoscale::mechanics {
 
-namespace {
-const char* kStress = "N/cm^2";
+ParameterValues muscle_matrix_table_values(double K) {
+    // Tables 3-1 and 6-2, SPEC.md §6.3(c).
+    return {{"C10", 6.43}, {"C01", -3.80}, {"C20", 0.94}, {"C11", -0.43e-2}, {"C02", 0.5e-3}, {"K", K}};
 }
 
-// --- (c) quadratic muscle matrix ---------------------------------------------
+const StructTable<MuscleMatrix::Parameters>& MuscleMatrix::parameter_table() {
+    static const StructTable<Parameters> table = [] {
+        const std::string sets = "the named sets muscle_matrix_table3_1, muscle_matrix_table6_2, muscle_matrix_sec6_3";
+        StructTable<Parameters> t("muscle_matrix",
+                                  "Quadratic muscle matrix (passive, isotropic): sum_{1<=i+j<=2} Cij (I1b-3)^i "
+                                  "(I2b-3)^j + (K/2)(J-1)^2",
+                                  "SPEC.md 6.3(c); eq 3.54; Tables 3-1, 6-2");
+        add_muscle_matrix_parameters(t, sets);
+        t.add_required(&Parameters::K, "K", stress_unit(), "bulk modulus of U = (K/2)(J - 1)^2",
+                       "SPEC.md 6.3(c) table of K", greater_than(0.0), sets)
+            .with_set("muscle_matrix_table3_1", "passive muscle matrix, component scale (chapter 7)",
+                      "Table 3-1; SPEC.md 6.3(c)", muscle_matrix_table_values(5.0e3))
+            .with_set("muscle_matrix_table6_2", "passive muscle matrix of the 6.2 RVE", "Table 6-2; SPEC.md 6.3(c)",
+                      muscle_matrix_table_values(1.0e3))
+            .with_set("muscle_matrix_sec6_3", "passive muscle of 6.3 (HOM-1, HE-U: K = 500)",
+                      "SPEC.md 6.3(c), 6.4, 10", muscle_matrix_table_values(5.0e2));
+        return t;
+    }();
+    return table;
+}
 
 MuscleMatrix::MuscleMatrix(const Parameters& p) : DecoupledMaterial(p.K), p_(p) {
     require_positive_shear_modulus(law(), "2*(C10 + C01)", shear_modulus());
 }
 
-LawSpec MuscleMatrix::spec() {
-    LawSpec s;
-    s.name = "muscle_matrix";
-    s.description = "Quadratic muscle matrix (passive, isotropic): sum_{1<=i+j<=2} Cij (I1b-3)^i (I2b-3)^j "
-                    "+ (K/2)(J-1)^2";
-    s.source = "SPEC.md 6.3(c); eq 3.54; Tables 3-1, 6-2";
-    const std::string src = "SPEC.md 6.3(c)";
-    s.parameters = {required_parameter("C10", kStress, "(I1b-3) coefficient", src),
-                    required_parameter("C01", kStress, "(I2b-3) coefficient (mu = 2(C10 + C01) > 0)", src),
-                    parameter_with_default("C20", kStress, "(I1b-3)^2 coefficient", src, 0.0),
-                    parameter_with_default("C11", kStress, "(I1b-3)(I2b-3) coefficient", src, 0.0),
-                    parameter_with_default("C02", kStress, "(I2b-3)^2 coefficient", src, 0.0),
-                    bulk_modulus_parameter("SPEC.md 6.3(c) table of K")};
-    s.build = [](const ParameterValues& v) -> std::shared_ptr<const Material> {
-        return std::make_shared<MuscleMatrix>(Parameters{
-            {v.at("C10"), v.at("C01"), v.at("C20"), v.at("C11"), v.at("C02")}, v.at("K")});
-    };
-    return s;
-}
-
-ParameterValues MuscleMatrix::parameters() const {
-    return {{"C10", p_.c.C10}, {"C01", p_.c.C01}, {"C20", p_.c.C20},
-            {"C11", p_.c.C11}, {"C02", p_.c.C02}, {"K", p_.K}};
-}
-
 IsochoricEnergy MuscleMatrix::isochoric(const Kinematics& k, double) const {
-    PolynomialCoefficients c;
-    c.C10 = p_.c.C10;
-    c.C01 = p_.c.C01;
-    c.C20 = p_.c.C20;
-    c.C11 = p_.c.C11;
-    c.C02 = p_.c.C02;
-    return polynomial_energy(c, k.Ib1, k.Ib2);
+    return polynomial_energy(polynomial_of(p_), k.Ib1, k.Ib2);
 }
+
+LawSpec muscle_matrix_law() { return law_spec<MuscleMatrix>(); }  // the registry entry (registry.cpp)
 
 }  // namespace myoscale::mechanics

@@ -15,4 +15,14 @@ IsochoricEnergy polynomial_energy(const PolynomialCoefficients& c, double Ib1, d
     return w;
 }
 
+PolynomialCoefficients polynomial_of(const MuscleMatrixCoefficients& m) {
+    PolynomialCoefficients c;
+    c.C10 = m.C10;
+    c.C01 = m.C01;
+    c.C20 = m.C20;
+    c.C11 = m.C11;
+    c.C02 = m.C02;
+    return c;
+}
+
 }  // namespace myoscale::mechanics

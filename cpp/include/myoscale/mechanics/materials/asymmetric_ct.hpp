@@ -16,15 +16,17 @@ namespace myoscale::mechanics {
 class AsymmetricConnectiveTissue : public DecoupledMaterial {
 public:
     struct Parameters {
-        double A10_1, A20_1, A30_1;  ///< W1 (always on)
-        double A10_2, A20_2, A30_2;  ///< W2 (on in fibre tension, I4 > 1)
-        double K;
+        double A10_1, A20_1 = 0.0, A30_1 = 0.0;  ///< W1 (always on); A10_1 required
+        double A10_2, A20_2 = 0.0, A30_2 = 0.0;  ///< W2 (on in fibre tension, I4 > 1); A10_2 required
+        double K;                                ///< required
     };
+    static constexpr bool kUsesFibre = true, kUsesActivation = false;
+    static const StructTable<Parameters>& parameter_table();
+
     explicit AsymmetricConnectiveTissue(const Parameters& p);
-    static LawSpec spec();
-    std::string law() const override { return "asymmetric_ct"; }
-    ParameterValues parameters() const override;
-    bool uses_fibre() const override { return true; }
+    std::string law() const override { return parameter_table().model(); }
+    ParameterValues parameters() const override { return parameter_table().to_values(p_); }
+    bool uses_fibre() const override { return kUsesFibre; }
     double shear_modulus() const override { return 2.0 * p_.A10_1; }
     IsochoricEnergy isochoric(const Kinematics& k, double alpha) const override;
 

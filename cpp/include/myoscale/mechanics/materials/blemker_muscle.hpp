@@ -10,11 +10,12 @@
 
 #include "myoscale/mechanics/materials/decoupled.hpp"
 #include "myoscale/mechanics/materials/law_spec.hpp"
+#include "myoscale/mechanics/materials/muscle_matrix.hpp"
 #include "myoscale/mechanics/materials/polynomial.hpp"
 
 namespace myoscale::mechanics {
 
-/// Parameters of the fibre curves (SPEC.md §6.3(d)).
+/// Parameters of the fibre curves (SPEC.md §6.3(d)); these are THE defaults of the law.
 struct BlemkerFibreParameters {
     double sigma_max = 30.0;  ///< N/cm², maximal isometric stress
     double lambda_ofl = 1.4;  ///< optimal fibre stretch
@@ -38,19 +39,19 @@ double blemker_fibre_stress(double lambda_bar, double alpha, const BlemkerFibreP
 
 class BlemkerMuscle : public DecoupledMaterial {
 public:
-    struct Parameters {
-        MuscleMatrixCoefficients matrix;
-        BlemkerFibreParameters fibre;
-        double K;
+    struct Parameters : MuscleMatrixCoefficients, BlemkerFibreParameters {
+        double K;  // required
     };
+    static constexpr bool kUsesFibre = true, kUsesActivation = true;
+    static const StructTable<Parameters>& parameter_table();
+
     explicit BlemkerMuscle(const Parameters& p);
-    static LawSpec spec();
-    std::string law() const override { return "blemker_muscle"; }
-    ParameterValues parameters() const override;
-    bool uses_fibre() const override { return true; }
-    bool uses_activation() const override { return true; }
+    std::string law() const override { return parameter_table().model(); }
+    ParameterValues parameters() const override { return parameter_table().to_values(p_); }
+    bool uses_fibre() const override { return kUsesFibre; }
+    bool uses_activation() const override { return kUsesActivation; }
     /// Matrix shear modulus 2(C10 + C01) (the fibre term adds none in shear at λ̄ = 1).
-    double shear_modulus() const override { return 2.0 * (p_.matrix.C10 + p_.matrix.C01); }
+    double shear_modulus() const override { return 2.0 * (p_.C10 + p_.C01); }
     IsochoricEnergy isochoric(const Kinematics& k, double alpha) const override;
 
 private:

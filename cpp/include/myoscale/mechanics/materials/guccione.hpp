@@ -20,14 +20,19 @@ namespace myoscale::mechanics {
 
 class Guccione : public Material {
 public:
+    /// Defaults: the benchmark set of SPEC.md §6.3(f), converted from kPa (1 kPa = 0.1 N/cm²).
     struct Parameters {
-        double C_g, b_f, b_t, b_fs, K;
+        double C_g = 2.0 * 0.1;  ///< N/cm², 2 kPa
+        double b_f = 8.0, b_t = 2.0, b_fs = 4.0;
+        double K = 1.0e3 * 0.1;  ///< N/cm², 10^3 kPa
     };
+    static constexpr bool kUsesFibre = true, kUsesActivation = false;
+    static const StructTable<Parameters>& parameter_table();
+
     explicit Guccione(const Parameters& p);
-    static LawSpec spec();
-    std::string law() const override { return "guccione"; }
-    ParameterValues parameters() const override;
-    bool uses_fibre() const override { return true; }
+    std::string law() const override { return parameter_table().model(); }
+    ParameterValues parameters() const override { return parameter_table().to_values(p_); }
+    bool uses_fibre() const override { return kUsesFibre; }
     /// Largest small-strain shear modulus, (C_g/2) max(b_fs, b_t).
     double shear_modulus() const override;
     double bulk_modulus() const override { return p_.K; }

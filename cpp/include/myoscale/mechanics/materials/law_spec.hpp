@@ -1,58 +1,50 @@
-// Parameter declarations of the laws (DESIGN.md: "parameter sets are data with
-// units and a source"). Each law declares its parameters once, in its own
-// .cpp next to its formulas; the registry (registry.hpp) collects them, fills
-// defaults, checks names and ranges, and builds the law.
+// A law's declaration (DESIGN.md: "parameter sets are data with units and a
+// source"): its parameter table (core/parameters.hpp; the model name is the
+// law's registry name, e.g. "guccione"), the named sets of SPEC.md §6.3 as sets
+// of that table, and a builder. Each law declares all of it once, in its own
+// .cpp next to its formulas; the registry (registry.hpp) lists the laws.
+//
+// A law with a flat parameter struct P declares a StructTable<P> and gets its
+// spec from law_spec<Law>(): the builder fills defaults, checks names and
+// ranges (one message format), and the law checks cross-parameter conditions
+// (small-strain shear modulus > 0) in its constructor.
 #pragma once
 
 #include <functional>
-#include <limits>
 #include <memory>
 #include <string>
-#include <vector>
 
+#include "myoscale/core/parameters.hpp"
 #include "myoscale/mechanics/materials/material.hpp"
 
 namespace myoscale::mechanics {
 
-/// One parameter of a law.
-struct ParameterSpec {
-    std::string name;         ///< e.g. "C10"
-    std::string unit;         ///< e.g. "N/cm^2", "1"
-    std::string description;  ///< what it is
-    std::string source;       ///< SPEC.md / dissertation section or table
-    double default_value = std::numeric_limits<double>::quiet_NaN();  ///< NaN: required, no default
-    double lower = -std::numeric_limits<double>::infinity();
-    double upper = std::numeric_limits<double>::infinity();
-    bool lower_inclusive = true;
-    bool upper_inclusive = true;
-
-    bool has_default() const { return default_value == default_value; }
-    /// Is v finite and inside [lower, upper] (with the stated inclusiveness)?
-    bool accepts(double v) const;
-    /// Human-readable range, e.g. "(0, inf)" or "[0, 1]".
-    std::string range_text() const;
-};
-
-/// A law: its registry name, description, source, parameters and builder.
+/// A law: its table, what it reads, and its builder.
 struct LawSpec {
-    std::string name;
-    std::string description;
-    std::string source;
+    const ParameterTable* table = nullptr;  ///< lives for the program
     bool uses_fibre = false;
     bool uses_activation = false;
-    std::vector<ParameterSpec> parameters;
-    /// Build from a complete, range-checked set of values (the law checks
-    /// cross-parameter conditions such as μ > 0 itself).
+    /// Build from (partial) values: defaults filled, names and ranges checked.
     std::function<std::shared_ptr<const Material>(const ParameterValues&)> build;
+
+    const std::string& name() const { return table->model(); }
 };
 
-// Shorthand constructors used by the law declarations.
-ParameterSpec required_parameter(std::string name, std::string unit, std::string description, std::string source);
-ParameterSpec parameter_with_default(std::string name, std::string unit, std::string description,
-                                     std::string source, double default_value);
-/// The required bulk modulus K > 0 (N/cm²) of U = (K/2)(J − 1)², SPEC.md §6.2.
-ParameterSpec bulk_modulus_parameter(std::string source);
-/// Bounds: (lo, inf) if strict, [lo, inf) otherwise.
-ParameterSpec bounded_below(ParameterSpec p, double lo, bool strict);
+/// The spec of a law class Law with `static const StructTable<Law::Parameters>& parameter_table()`
+/// and `static constexpr bool kUsesFibre, kUsesActivation`.
+template <class Law>
+LawSpec law_spec() {
+    LawSpec s;
+    s.table = &Law::parameter_table();
+    s.uses_fibre = Law::kUsesFibre;
+    s.uses_activation = Law::kUsesActivation;
+    s.build = [](const ParameterValues& v) -> std::shared_ptr<const Material> {
+        return std::make_shared<Law>(Law::parameter_table().from_values(v));
+    };
+    return s;
+}
+
+/// The unit of stresses and moduli (SPEC.md §0).
+inline const char* stress_unit() { return "N/cm^2"; }
 
 }  // namespace myoscale::mechanics

@@ -10,6 +10,10 @@
 //                                             loop catches it and cuts its step)
 //  * |N| == 0 (laws that use the fibre)    -> InputError; other N are normalised
 //  * α outside [0, 1]                      -> InputError
+//  * det F or an output (P, S, σ, W, A) not finite (overflow, e.g. |F| ~ 1e120)
+//                                          -> NumericalError naming the point
+// The array loop polls for interrupts (Ctrl-C) between blocks of points and
+// throws Interrupted after the parallel region.
 #pragma once
 
 #include <cstdint>
@@ -19,13 +23,14 @@
 #include <vector>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/parameters.hpp"
 #include "myoscale/core/types.hpp"
 #include "myoscale/mechanics/kinematics.hpp"
 
 namespace myoscale::mechanics {
 
-/// Parameter values of a law by name, in the units of its registry entry.
-using ParameterValues = std::map<std::string, double>;
+/// Parameter values of a law by name, in the units of its table.
+using myoscale::ParameterValues;
 
 /// Everything one material point returns.
 struct MaterialResponse {
@@ -66,6 +71,10 @@ public:
 /// `point` is used in the messages (negative: no index).
 Vec3 check_material_point(const Mat3& F, const Vec3& N, double alpha, bool uses_fibre, Index point = -1);
 
+/// NumericalError (naming the point and the output) unless every output of r is
+/// finite; the tangent only if `tangent`.
+void check_material_response(const MaterialResponse& r, bool tangent, Index point = -1);
+
 /// Arrays of points (row-major, contiguous): F is n x 9, N is n x 3 (may be null:
 /// no fibres), alpha has n entries (may be null: α = 0).
 struct PointArrays {
@@ -86,7 +95,7 @@ struct ResponseArrays {
 
 /// Evaluate one law over all points (OpenMP parallel when available). On bad
 /// input nothing partial is trusted: the error of the lowest failing point is thrown.
-/// threads <= 0: the OpenMP default; 1: serial (per-core benchmarks).
+/// threads <= 0: the OpenMP default; 1: serial (per-core benchmarks); capped at max_threads().
 void evaluate_points(const Material& law, const PointArrays& in, const ResponseArrays& out, int threads = 0);
 
 /// Per-node material choice through labels (label -> law).

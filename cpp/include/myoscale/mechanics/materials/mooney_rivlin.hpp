@@ -11,12 +11,14 @@ namespace myoscale::mechanics {
 class MooneyRivlin : public DecoupledMaterial {
 public:
     struct Parameters {
-        double C10, C01, K;
+        double C10, C01, K;  // all required
     };
+    static constexpr bool kUsesFibre = false, kUsesActivation = false;
+    static const StructTable<Parameters>& parameter_table();
+
     explicit MooneyRivlin(const Parameters& p);
-    static LawSpec spec();
-    std::string law() const override { return "mooney_rivlin"; }
-    ParameterValues parameters() const override;
+    std::string law() const override { return parameter_table().model(); }
+    ParameterValues parameters() const override { return parameter_table().to_values(p_); }
     double shear_modulus() const override { return 2.0 * (p_.C10 + p_.C01); }
     IsochoricEnergy isochoric(const Kinematics& k, double alpha) const override;
 

@@ -17,7 +17,11 @@ IsochoricEnergy polynomial_energy(const PolynomialCoefficients& c, double Ib1, d
 
 /// Matrix coefficients of eq 3.54 (shared by the passive and the active muscle law).
 struct MuscleMatrixCoefficients {
-    double C10, C01, C20, C11, C02;
+    double C10, C01;  // required
+    double C20 = 0.0, C11 = 0.0, C02 = 0.0;
 };
+
+/// The polynomial of the matrix coefficients.
+PolynomialCoefficients polynomial_of(const MuscleMatrixCoefficients& m);
 
 }  // namespace myoscale::mechanics

@@ -12,12 +12,17 @@ namespace myoscale::mechanics {
 class ReducedPolynomial : public DecoupledMaterial {
 public:
     struct Parameters {
-        double C10, C20, C30, K;
+        double C10;  // required
+        double C20 = 0.0, C30 = 0.0;
+        double K;  // required
     };
+    static constexpr bool kUsesFibre = false, kUsesActivation = false;
+    /// The one declaration of the parameters and of the named sets (tendon, CT, rubber).
+    static const StructTable<Parameters>& parameter_table();
+
     explicit ReducedPolynomial(const Parameters& p);
-    static LawSpec spec();
-    std::string law() const override { return "reduced_polynomial"; }
-    ParameterValues parameters() const override;
+    std::string law() const override { return parameter_table().model(); }
+    ParameterValues parameters() const override { return parameter_table().to_values(p_); }
     double shear_modulus() const override { return 2.0 * p_.C10; }
     IsochoricEnergy isochoric(const Kinematics& k, double alpha) const override;
 

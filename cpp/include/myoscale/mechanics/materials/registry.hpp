@@ -1,8 +1,13 @@
 // Registry of the hyperelastic laws and of every named parameter set of
-// SPEC.md §6.3, keyed by name. Building a law checks, with messages naming
-// the parameter, its unit and range: unknown names, missing required values,
-// values outside the declared range; the law then checks cross-parameter
-// conditions (small-strain shear modulus > 0).
+// SPEC.md §6.3, keyed by name. Each law's parameter table (core/parameters.hpp,
+// model = law name) is registered, so myoscale.Parameters("<law>", set=...)
+// works for it. Building a law checks, with the one message format of the
+// tables, unknown names, missing required values and values outside the
+// declared range; the law then checks cross-parameter conditions
+// (small-strain shear modulus > 0).
+//
+// A new law: its header/source pair (with parameter_table() and its named
+// sets) and ONE line in the list of registry.cpp.
 #pragma once
 
 #include <memory>
@@ -13,26 +18,15 @@
 
 namespace myoscale::mechanics {
 
-/// A named parameter set: which law, the values (N/cm² etc.), the source.
-struct NamedParameterSet {
-    std::string name;
-    std::string law;
-    std::string description;
-    std::string source;
-    ParameterValues values;
-};
-
-/// All laws, in a fixed order.
+/// All laws, in a fixed order (their tables registered on first use).
 const std::vector<LawSpec>& material_laws();
 /// The law of that name; InputError listing the known names otherwise.
 const LawSpec& material_law(const std::string& name);
-/// All named sets of SPEC.md §6.3.
-const std::vector<NamedParameterSet>& named_parameter_sets();
-const NamedParameterSet& named_parameter_set(const std::string& name);
+/// All named sets of every law (NamedSet::model is the law), in law order.
+const std::vector<NamedSet>& named_parameter_sets();
+const NamedSet& named_parameter_set(const std::string& name);
 
-/// The complete value set (defaults filled in) after name and range checks.
-ParameterValues resolve_parameters(const LawSpec& law, const ParameterValues& given);
-/// Build a law from its name and parameter values.
+/// Build a law from its name and (partial) parameter values.
 std::shared_ptr<const Material> make_material(const std::string& law, const ParameterValues& values);
 /// Build a named set, optionally overriding some of its values.
 std::shared_ptr<const Material> make_named_material(const std::string& set, const ParameterValues& overrides = {});
