@@ -20,8 +20,10 @@ namespace myoscale::bindings {
 
 namespace py = pybind11;
 
-/// LinearSolverOptions from a dict of option names (InputError on an unknown name);
-/// shared by the linear-solver and mechanics bindings.
+/// LinearSolverOptions from the bound options object (_core.LinearSolverOptions) or a
+/// dict of its fields (InputError naming an unknown field or a wrong type); shared by
+/// the linear-solver and mechanics bindings.
+LinearSolverOptions linear_solver_options_from(py::handle options);
 LinearSolverOptions linear_solver_options_from_dict(const py::dict& d);
 
 using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/mechanics/linear_solvers.hpp"
 
 using namespace myoscale;
@@ -437,4 +438,27 @@ TEST_CASE("linear solvers: Newton's forcing term sets the Krylov tolerance; dire
     CHECK_FALSE(d->iterative());
     d->set_iterative_tolerance(1e-3);
     CHECK(relres(A, d->solve(b), b) < 1e-12);
+}
+
+TEST_CASE("An empty column is a clear SolverError naming the unknown, for every kind", "[linear_solvers][errors]") {
+    const SparseMatrixCSC A = from_triplets(3, {{0, 0, 1.0}, {2, 2, 1.0}});
+    for (const char* kind : {"auto", "cholmod", "ldlt", "umfpack", "krylov"}) {
+        INFO(kind);
+        auto s = make_linear_solver(kind);
+        CHECK_THROWS_WITH(s->factorize(A), Contains("column 1") && Contains("singular"));
+        CHECK_THROWS_AS(s->analyze(A), SolverError);
+    }
+}
+
+TEST_CASE("Krylov iterations stop on an interrupt request; the factorization stays usable", "[linear_solvers]") {
+    const SparseMatrixCSC A = laplacian(12);
+    const VectorXd b = random_rhs(A.rows());
+    LinearSolverOptions o;
+    o.krylov_method = "cg";
+    auto s = make_linear_solver("krylov", o);
+    s->factorize(A);
+    request_interrupt();
+    CHECK_THROWS_AS(s->solve(b), Interrupted);
+    clear_interrupt();
+    CHECK(relres(A, s->solve(b), b) <= 1e-10);
 }

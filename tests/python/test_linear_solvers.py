@@ -268,7 +268,7 @@ def test_bad_input_raises_input_error(spd):
         ls.solve(np.ones(3), np.ones(3))
     with pytest.raises(InputError, match="kind"):
         ls.make_solver("lu")
-    with pytest.raises(InputError, match="unknown solver option"):
+    with pytest.raises(InputError, match="no field 'tolerance'"):
         ls.make_solver(tolerance=1e-8)
     with pytest.raises(InputError, match="krylov_method"):
         ls.make_solver("krylov", krylov_method="minres")

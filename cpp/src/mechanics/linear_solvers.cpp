@@ -83,6 +83,14 @@ const char* advice_singular =
     "or an unconstrained unknown? Constrain the body (Dirichlet/penalty conditions that remove every "
     "rigid-body mode) or check for nodes with no support";
 
+/// SolverError if a column stores no entry (the backends would report only a status code).
+void require_no_empty_column(const SparseMatrixCSC& A) {
+    for (Index j = 0; j < A.outerSize(); ++j)
+        if (!SparseMatrixCSC::InnerIterator(A, j))
+            throw SolverError("column " + std::to_string(j) + " of the matrix stores no entry: it is structurally "
+                              "singular at " + describe_unknown(j) + "; " + advice_singular);
+}
+
 class PolicySolver final : public LinearSolver {
 public:
     PolicySolver(std::string kind, const LinearSolverOptions& opt) : kind_(std::move(kind)), opt_(opt) {
@@ -105,6 +113,7 @@ public:
 
     void analyze(const SparseMatrixCSC& A) override {
         require_square(A);
+        require_no_empty_column(A);
         require_finite_values(A);  // the values decide the symmetry and UMFPACK's strategy
         take_pattern(A);
         take_values(A);
@@ -122,6 +131,7 @@ public:
 
     void factorize(const SparseMatrixCSC& A) override {
         require_square(A);
+        require_no_empty_column(A);
         require_finite_values(A);
         factorized_ = false;
         const auto t0 = std::chrono::steady_clock::now();

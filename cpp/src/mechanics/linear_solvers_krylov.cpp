@@ -12,6 +12,7 @@
 
 #include "linear_solvers_backends.hpp"
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/validate.hpp"
 
 namespace myoscale::linsolve_detail {
@@ -81,6 +82,9 @@ public:
     Eigen::ComputationInfo info() const { return Eigen::Success; }
     template <class Rhs>
     VectorXd solve(const Eigen::MatrixBase<Rhs>& b) const {
+        // Applied once per Krylov iteration: the place to poll for Ctrl-C (a clock read;
+        // Interrupted leaves the factorization intact).
+        check_interrupt("Krylov iterations");
         VectorXd in = b, out;
         impl_->apply(in, out);
         return out;

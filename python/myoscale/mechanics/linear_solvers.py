@@ -25,7 +25,7 @@ modes), Krylov non-convergence (with the achieved residual) and unreliable solut
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
@@ -37,64 +37,25 @@ from ..errors import InputError
 
 KINDS = ("auto", "cholmod", "ldlt", "umfpack", "krylov")
 
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """Tuning of the backends (dimensionless; defaults chosen for SPEC.md §8 Newton tangents).
-
-    symmetry: "detect" (|A - A^T| <= symmetry_tol max|A|), "symmetric" (trust the caller) or
-        "general" (never use the symmetric backends in "auto").
-    pivot_tol: a pivot below pivot_tol times the largest entry of its column counts as zero
-        (singular to working precision).
-    backward_error_tol: a direct solution is accepted when
-        ||b - A x||_inf / (||A||_inf ||x||_inf + ||b||_inf) is below it, after at most
-        refinement_steps steps of iterative refinement; otherwise "auto" falls back.
-    max_factor_nnz: "auto" uses Krylov when a direct factor is predicted to hold more
-        nonzeros (0: no limit).
-    sticky_fallback: "auto" starts later factorizations at the backend that worked last.
-    indefinite_fallback: what "auto" does with a symmetric matrix that is not positive
-        definite: "umfpack" (default; LU with pivoting, 5x faster than simplicial LDL^T on
-        a 10^4-node active-muscle tangent) or "ldlt" (CHOLMOD simplicial LDL^T, then UMFPACK).
-    ordering: fill-reducing ordering: "default" (AMD, METIS when AMD's fill is high), "amd",
-        "metis" or "nesdis" (CHOLMOD only; UMFPACK then makes the "default" choice).
-    krylov_method: "cg" (SPD only), "bicgstab" or "gmres"; preconditioner: "ilut", "ic",
-        "jacobi" or "none"; tol: relative residual ||b - A x||_2 / ||b||_2; max_iterations;
-        gmres_restart; ilut_drop_tol, ilut_fill_factor: ILUT drop tolerance and fill bound.
-    """
-
-    symmetry: str = "detect"
-    symmetry_tol: float = 1e-12
-    pivot_tol: float = 1e-10
-    backward_error_tol: float = 1e-10
-    refinement_steps: int = 2
-    max_factor_nnz: float = 0.0
-    sticky_fallback: bool = False
-    indefinite_fallback: str = "umfpack"
-    ordering: str = "default"
-    krylov_method: str = "bicgstab"
-    preconditioner: str = "ilut"
-    tol: float = 1e-10
-    max_iterations: int = 2000
-    gmres_restart: int = 50
-    ilut_drop_tol: float = 1e-4
-    ilut_fill_factor: int = 10
-
-    def __post_init__(self):
-        v.choice("symmetry", self.symmetry, ("detect", "symmetric", "general"))
-        v.choice("krylov_method", self.krylov_method, ("cg", "bicgstab", "gmres"))
-        v.choice("preconditioner", self.preconditioner, ("ilut", "ic", "jacobi", "none"))
-        v.choice("ordering", self.ordering, ("default", "amd", "metis", "nesdis"))
-        v.choice("indefinite_fallback", self.indefinite_fallback, ("umfpack", "ldlt"))
-        for name in ("symmetry_tol", "pivot_tol", "max_factor_nnz", "ilut_drop_tol"):
-            v.nonnegative(name, getattr(self, name))
-        v.positive("backward_error_tol", self.backward_error_tol)
-        v.positive("tol", self.tol)
-        v.positive_int("refinement_steps", self.refinement_steps, minimum=0)
-        v.positive_int("max_iterations", self.max_iterations)
-        v.positive_int("gmres_restart", self.gmres_restart)
-        v.positive_int("ilut_fill_factor", self.ilut_fill_factor)
-        if not isinstance(self.sticky_fallback, (bool, np.bool_)):
-            raise InputError(f"sticky_fallback must be a bool, got {self.sticky_fallback!r}")
+#: Tuning of the backends, the bound C++ struct ``LinearSolverOptions``
+#: (dimensionless; defaults chosen for SPEC.md §8 Newton tangents). Keyword
+#: construction with strict types (an unknown or mistyped field is an
+#: InputError naming it); ranges are checked in C++ when a solver is made.
+#:
+#: symmetry: "detect" (|A - A^T| <= symmetry_tol max|A|), "symmetric" (trust the caller) or
+#:     "general" (never use the symmetric backends in "auto").
+#: pivot_tol: a pivot below pivot_tol times the largest entry of its column counts as zero.
+#: backward_error_tol: a direct solution is accepted when
+#:     ||b - A x||_inf / (||A||_inf ||x||_inf + ||b||_inf) is below it, after at most
+#:     refinement_steps steps of iterative refinement; otherwise "auto" falls back.
+#: max_factor_nnz: "auto" uses Krylov when a direct factor is predicted to hold more
+#:     nonzeros (0: no limit).
+#: sticky_fallback: "auto" starts later factorizations at the backend that worked last.
+#: indefinite_fallback: "umfpack" (default) or "ldlt" (CHOLMOD simplicial LDL^T, then UMFPACK).
+#: ordering: "default", "amd", "metis" or "nesdis" (CHOLMOD only).
+#: krylov_method: "cg" (SPD only), "bicgstab" or "gmres"; preconditioner: "ilut", "ic",
+#:     "jacobi" or "none"; tol; max_iterations; gmres_restart; ilut_drop_tol, ilut_fill_factor.
+SolverOptions = _core.LinearSolverOptions
 
 
 @dataclass(frozen=True)
@@ -165,24 +126,28 @@ class LinearSolver:
 
     def __init__(self, kind: str = "auto", options: Optional[SolverOptions] = None):
         self.kind = v.choice("kind", kind, KINDS)
-        self.options = options if options is not None else SolverOptions()
-        if not isinstance(self.options, SolverOptions):
-            raise InputError(f"options must be a SolverOptions, got {type(self.options).__name__}")
-        self._impl = _core.LinearSolver(self.kind, asdict(self.options))
+        if options is not None and not isinstance(options, SolverOptions):
+            raise InputError(f"options must be a SolverOptions, got {type(options).__name__}")
+        self.options = options.copy() if options is not None else SolverOptions()
+        self._impl = _core.LinearSolver(kind=self.kind, options=self.options)  # validates the options
         self.n: Optional[int] = None
 
     def analyze(self, A) -> "LinearSolver":
         """Symbolic analysis of A's sparsity pattern (optional: factorize does it when needed)."""
         M = _as_csr(A)
-        self._impl.analyze(M.shape[0], M.shape[1], M.indptr, M.indices, M.data)
+        self._impl.analyze(n_rows=M.shape[0], n_cols=M.shape[1], indptr=M.indptr, indices=M.indices, data=M.data)
         return self
 
     def factorize(self, A) -> "LinearSolver":
         """Numeric factorization of A (full matrix, both triangles); returns self."""
         M = _as_csr(A)
-        self.n = None
-        self._impl.factorize(M.shape[0], M.shape[1], M.indptr, M.indices, M.data)
-        self.n = M.shape[0]
+        try:
+            self._impl.factorize(n_rows=M.shape[0], n_cols=M.shape[1], indptr=M.indptr, indices=M.indices,
+                                 data=M.data)
+        except BaseException:
+            self.n = None
+            raise
+        self.n = M.shape[0]  # (the C++ object serializes calls from several threads)
         return self
 
     def solve(self, b) -> np.ndarray:
@@ -198,12 +163,12 @@ class LinearSolver:
                 raise InputError(f"b must have shape ({self.n}, k) with k >= 1 (one row per unknown), got {rhs.shape}")
         else:
             raise InputError(f"b must be 1D (n,) or 2D (n, k), got shape {a.shape}")
-        return self._impl.solve(rhs)
+        return self._impl.solve(b=rhs)
 
     def set_iterative_tolerance(self, tol: float) -> "LinearSolver":
         """Relative-residual target of a Krylov backend for the next solves (Newton's forcing
         term), in [options.tol, 1); direct backends ignore it."""
-        self._impl.set_iterative_tolerance(float(v.positive("tol", tol)))
+        self._impl.set_iterative_tolerance(tol=v.finite("tol", tol))  # range checked in C++
         return self
 
     @property
@@ -222,11 +187,7 @@ class LinearSolver:
 
 def make_solver(kind: str = "auto", **opts) -> LinearSolver:
     """A solver of the given kind ("auto", "cholmod", "ldlt", "umfpack", "krylov");
-    keyword options are the fields of :class:`SolverOptions`."""
-    valid = {f.name for f in fields(SolverOptions)}
-    unknown = sorted(set(opts) - valid)
-    if unknown:
-        raise InputError(f"unknown solver option(s) {', '.join(unknown)}; valid: {', '.join(sorted(valid))}")
+    keyword options are the fields of :class:`SolverOptions` (``SolverOptions.field_names``)."""
     return LinearSolver(kind, SolverOptions(**opts))
 
 

@@ -37,7 +37,7 @@ Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -493,7 +493,7 @@ class MechanicsModel:
                        options.max_cutbacks, self.spacing, options.linear_solver, options.threads,
                        options.store_states, options.progress, options.line_search,
                        int(options.line_search_max),
-                       asdict(options.solver_options) if options.solver_options is not None else {})
+                       options.solver_options.as_dict() if options.solver_options is not None else {})
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
         states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)

@@ -28,7 +28,8 @@
 // Row i / column i is unknown i (3 i + c for component c of node i in mechanics).
 //
 // A solver object keeps a copy of A (the residual check, refinement and the
-// lazy fallbacks need it) and its factors; it is not thread-safe (one per thread).
+// lazy fallbacks need it) and its factors; it is not thread-safe (one per thread; the
+// Python binding serializes the calls on one object with a mutex).
 //
 // Errors: InputError for non-square / empty / non-finite / wrong-size input;
 // SolverError for singular matrices (zero or tiny pivot: the message suggests a
