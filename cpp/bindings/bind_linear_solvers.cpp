@@ -17,6 +17,12 @@
 
 namespace myoscale::bindings {
 
+using mechanics::csc_from_csr;
+using mechanics::LinearSolver;
+using mechanics::LinearSolverInfo;
+using mechanics::LinearSolverOptions;
+using mechanics::make_linear_solver;
+
 LinearSolverOptions linear_solver_options_from(py::handle options) {
     py::object cls = py::type::of<LinearSolverOptions>();
     if (py::isinstance(options, cls)) return options.cast<LinearSolverOptions>();

@@ -23,8 +23,8 @@ namespace py = pybind11;
 /// LinearSolverOptions from the bound options object (_core.LinearSolverOptions) or a
 /// dict of its fields (InputError naming an unknown field or a wrong type); shared by
 /// the linear-solver and mechanics bindings.
-LinearSolverOptions linear_solver_options_from(py::handle options);
-LinearSolverOptions linear_solver_options_from_dict(const py::dict& d);
+mechanics::LinearSolverOptions linear_solver_options_from(py::handle options);
+mechanics::LinearSolverOptions linear_solver_options_from_dict(const py::dict& d);
 
 using ArrayD = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using ArrayI = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;

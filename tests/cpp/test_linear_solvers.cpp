@@ -14,6 +14,7 @@
 #include "myoscale/mechanics/linear_solvers.hpp"
 
 using namespace myoscale;
+using namespace myoscale::mechanics;
 using Catch::Matchers::Contains;
 
 namespace {

@@ -16,7 +16,7 @@
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale {
+namespace myoscale::mechanics {
 
 namespace linsolve_detail {
 std::string describe_unknown(Index i) {
@@ -495,4 +495,4 @@ SparseMatrixCSC csc_from_csr(Index n_rows, Index n_cols, const std::int64_t* ind
     return A;
 }
 
-}  // namespace myoscale
+}  // namespace myoscale::mechanics

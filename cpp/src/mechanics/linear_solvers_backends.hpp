@@ -11,7 +11,7 @@
 
 #include "myoscale/mechanics/linear_solvers.hpp"
 
-namespace myoscale::linsolve_detail {
+namespace myoscale::mechanics::linsolve_detail {
 
 enum class Failure {
     NotPositiveDefinite,  ///< LL^T met a pivot <= 0
@@ -66,4 +66,4 @@ std::unique_ptr<Backend> make_krylov_backend(const LinearSolverOptions& opt);
 /// "unknown 17 (node 5, component 2 if 3 unknowns per node)" style locator for messages.
 std::string describe_unknown(Index i);
 
-}  // namespace myoscale::linsolve_detail
+}  // namespace myoscale::mechanics::linsolve_detail

@@ -9,7 +9,7 @@
 #include "linear_solvers_backends.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale::linsolve_detail {
+namespace myoscale::mechanics::linsolve_detail {
 
 namespace {
 
@@ -223,4 +223,4 @@ std::unique_ptr<Backend> make_cholmod_backend(bool supernodal_llt, const LinearS
     return std::make_unique<CholmodBackend>(supernodal_llt, opt);
 }
 
-}  // namespace myoscale::linsolve_detail
+}  // namespace myoscale::mechanics::linsolve_detail

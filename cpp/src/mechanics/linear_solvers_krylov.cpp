@@ -15,7 +15,7 @@
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale::linsolve_detail {
+namespace myoscale::mechanics::linsolve_detail {
 
 namespace {
 
@@ -193,4 +193,4 @@ std::unique_ptr<Backend> make_krylov_backend(const LinearSolverOptions& opt) {
     return std::make_unique<KrylovBackend<BicgstabSolver>>("bicgstab", opt);
 }
 
-}  // namespace myoscale::linsolve_detail
+}  // namespace myoscale::mechanics::linsolve_detail

@@ -11,7 +11,7 @@
 #include "linear_solvers_backends.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale::linsolve_detail {
+namespace myoscale::mechanics::linsolve_detail {
 
 namespace {
 
@@ -147,4 +147,4 @@ std::unique_ptr<Backend> make_umfpack_backend(const LinearSolverOptions& opt) {
     return std::make_unique<UmfpackBackend>(opt);
 }
 
-}  // namespace myoscale::linsolve_detail
+}  // namespace myoscale::mechanics::linsolve_detail

@@ -42,7 +42,7 @@
 
 #include "myoscale/core/types.hpp"
 
-namespace myoscale {
+namespace myoscale::mechanics {
 
 /// Tuning of every backend; defaults suit Newton tangents of SPEC.md §8.
 struct LinearSolverOptions {
@@ -149,4 +149,4 @@ void validate(const LinearSolverOptions& options);
 SparseMatrixCSC csc_from_csr(Index n_rows, Index n_cols, const std::int64_t* indptr,
                              const std::int64_t* indices, const double* data);
 
-}  // namespace myoscale
+}  // namespace myoscale::mechanics
