@@ -53,7 +53,8 @@ def threads(name: str, value) -> int:
     """
     if value is None:
         return 0
-    return positive_int(name, value, minimum=1)
+    # capped to the C++ int range here, to the machine's cores in C++ (core/parallel.hpp)
+    return min(positive_int(name, value, minimum=1), 2**31 - 1)
 
 
 def step_count(duration: float, dt: float, what: str = "t_end") -> int:

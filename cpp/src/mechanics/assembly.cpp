@@ -30,13 +30,10 @@ void validate(const ScniModel& m, const MaterialAssignment& materials) {
         if (!(m.volumes[L] > 0.0) || !std::isfinite(m.volumes[L]))
             throw InputError("cell " + std::to_string(L) + " has volume " + std::to_string(m.volumes[L]) +
                              " (must be finite and > 0)");
-        if (!materials.has(m.labels[L]))
-            throw InputError("node " + std::to_string(L) + " has label " + std::to_string(m.labels[L]) +
-                             ", which has no material assigned");
-        if (m.fibres.empty() && materials.material(m.labels[L]).uses_fibre())
-            throw InputError("label " + std::to_string(m.labels[L]) + " uses law '" +
-                             materials.material(m.labels[L]).law() + "', which needs fibre directions");
     }
+    // labels, fibres and activation: the materials' one check (material.hpp)
+    materials.check_points(m.labels.data(), n, m.fibres.empty() ? nullptr : m.fibres.data(),
+                           m.activation.empty() ? nullptr : m.activation.data());
     for (double v : m.gradients.values)
         if (!std::isfinite(v)) throw InputError("smoothed gradients contain non-finite values");
     for (auto c : m.gradients.indices)

@@ -38,7 +38,7 @@ Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 from __future__ import annotations
 
 import threading
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -192,11 +192,7 @@ class NewtonOptions:
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
 
 
-def _solver_options_dict(options) -> dict:
-    """The linear-solver options as the dict MechanicsProblem.solve takes."""
-    if options is None:
-        return {}
-    return options.as_dict() if hasattr(options, "as_dict") else asdict(options)
+
 HISTORY_COLUMNS = ("step", "load", "iteration", "residual", "f_ref", "increment", "step_factor")
 
 
@@ -330,18 +326,11 @@ class MechanicsModel:
         lab = np.zeros(n, dtype=np.int64) if labels is None else np.asarray(labels)
         if lab.dtype.kind not in "iu" or lab.shape != (n,):
             raise InputError(f"labels must be ({n},) integers, got shape {lab.shape}, dtype {lab.dtype}")
-        unknown = sorted(set(np.unique(lab).tolist()) - set(self.materials.labels))
-        if unknown:
-            raise InputError(f"no material assigned to label {unknown[0]} (assigned labels: "
-                             f"{self.materials.labels})")
         self.labels = np.ascontiguousarray(lab, dtype=np.int64)
         self.fibres = None if fibres is None else v.array("fibres", fibres, shape=(n, 3))
         self.activation = None if activation is None else v.array("activation", activation, shape=(n,))
-        if self.activation is not None and ((self.activation < 0) | (self.activation > 1)).any():
-            raise InputError("activation must lie in [0, 1]")
-        needs = [lb for lb in np.unique(self.labels).tolist() if self.materials[lb].uses_fibre]
-        if needs and self.fibres is None:
-            raise InputError(f"label {needs[0]} uses law {self.materials[needs[0]].law!r}, which needs fibres")
+        # labels known, fibres where a law needs them, activation in [0, 1]: checked once, in C++
+        self.materials._core.check_points(self.labels, self.fibres, self.activation)
         self.nodeset = nodeset
         # rk_parameters: kernel, support shape, basis; the supports (dilation) come from the NodeSet
         if rk_parameters is not None and not isinstance(rk_parameters, RKParameters):
@@ -564,7 +553,7 @@ class MechanicsModel:
                            options.max_cutbacks, self.spacing, options.linear_solver,
                            v.threads("threads", options.threads), options.store_states, options.progress,
                            options.line_search, int(options.line_search_max),
-                           _solver_options_dict(options.solver_options))
+                           options.solver_options)
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
         states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)
