@@ -159,7 +159,8 @@ TEST_CASE("mechanics input: unknown material labels and bad boundary data are In
     Block b = make_block("rubber_5_3", {1, 1, 1}, 0.3);
     b.model.labels[5] = 99;
     CHECK_THROWS_AS(validate(b.model, b.materials), InputError);
-    CHECK_THROWS_WITH(validate(b.model, b.materials), Catch::Contains("label 99") && Catch::Contains("node 5"));
+    // the integration cell (here node 5, one-point SCNI) is named as the materials' point 5
+    CHECK_THROWS_WITH(validate(b.model, b.materials), Catch::Contains("label 99") && Catch::Contains("point 5"));
     Block c = make_block("rubber_5_3", {1, 1, 1}, 0.3);
     c.bc.beta = -1.0;
     CHECK_THROWS_WITH(validate(c.bc, c.model.n_nodes()), Catch::Contains("beta"));

@@ -154,6 +154,12 @@ void MaterialAssignment::check_points(const std::int64_t* labels, Index n, const
     std::int64_t last_label = 0;
     for (Index p = 0; p < n; ++p) {
         if (!last || labels[p] != last_label) {
+            if (!has(labels[p])) {
+                std::string known;
+                for (const auto& kv : laws_) known += (known.empty() ? "" : ", ") + std::to_string(kv.first);
+                throw InputError("no material assigned to label " + std::to_string(labels[p]) + at_point(p) +
+                                 " (assigned labels: " + (known.empty() ? "none" : known) + ")");
+            }
             last = &material(labels[p]);
             last_label = labels[p];
         }
