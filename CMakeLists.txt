@@ -7,6 +7,7 @@ option(MYOSCALE_BUILD_TESTS  "Build the C++ unit tests (Catch2, run by ctest)" O
 option(MYOSCALE_NATIVE       "Compile with -march=native (not portable)" OFF)
 option(MYOSCALE_OPENMP       "Use OpenMP when available" ON)
 option(MYOSCALE_INPLACE      "Also copy the built extension into python/myoscale (dev builds)" OFF)
+option(MYOSCALE_SANITIZE     "Build everything with AddressSanitizer + UBSan at -O1 (scripts/sanitize.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -17,6 +18,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+if(MYOSCALE_SANITIZE)
+  # Applies to every target below (core, extension, C++ tests); the -O1 comes after the
+  # build type's -O3. Python loads the extension with LD_PRELOAD=libasan.so (sanitize.sh).
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -O1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # --- dependencies ----------------------------------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

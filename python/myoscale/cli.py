@@ -1,29 +1,76 @@
-"""Command line: `myoscale demo` (the main job on a bundled default) and friends."""
+"""Command line: `myoscale demo` (the main job on a bundled default) and friends.
+
+Exit status: 0 on success, 2 for usage errors (bad arguments, an output folder that
+cannot be used -- checked before any computation), 1 when the model fails
+(``myoscale.Error``) or a file cannot be written, 130 on Ctrl-C. Expected errors are
+reported as one line on stderr, ``myoscale: error: ...``, never as a traceback.
+"""
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit status 2)."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        self.exit(EXIT_USAGE, f"myoscale: error: {message} (see '{self.prog} --help')\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="myoscale", description="Multi-scale skeletal-muscle simulation.")
+    ap.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = ap.add_subparsers(dest="command", parser_class=_Parser)
+    demo = sub.add_parser("demo", help="run the bundled default (FitzHugh-Nagumo stimulated cable) and write results")
+    demo.add_argument("--out", default="myoscale-out",
+                      help="output folder (default: myoscale-out); missing parent folders are created, "
+                           "existing result files in it are replaced")
+    return ap
+
+
+def _fail(message: str, status: int) -> int:
+    print(f"myoscale: error: {message}", file=sys.stderr)
+    return status
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="myoscale", description="Multi-scale skeletal-muscle simulation.")
-    ap.add_argument("--version", action="store_true", help="print the version and exit")
-    sub = ap.add_subparsers(dest="command")
-    demo = sub.add_parser("demo", help="run the bundled default (FitzHugh-Nagumo stimulated cable) and write results")
-    demo.add_argument("--out", default="myoscale-out", help="output folder (default: myoscale-out)")
-    args = ap.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    try:
+        return _run(args, "myoscale " + shlex.join(argv))
+    except KeyboardInterrupt:
+        print("myoscale: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _run(args, command: str) -> int:
     if args.version:
         from . import __version__
 
         print(__version__)
-        return 0
-    if args.command == "demo":
+        return EXIT_OK
+    if args.command != "demo":
+        _parser().print_help()
+        return EXIT_OK
+    from . import Error
+    from .output import OutputLocationError
+
+    try:
         from .demo import run_demo
 
-        run_demo(args.out)
-        return 0
-    ap.print_help()
-    return 0
+        run_demo(args.out, command=command)
+    except OutputLocationError as exc:
+        return _fail(str(exc), EXIT_USAGE)
+    except Error as exc:
+        return _fail(f"{type(exc).__name__}: {exc}", EXIT_FAILURE)
+    except OSError as exc:  # a write failed after the checks (disk full, folder removed meanwhile, ...)
+        where = f" {exc.filename!r}" if exc.filename else ""
+        return _fail(f"cannot write{where}: {exc.strerror or exc}", EXIT_FAILURE)
+    return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -10,22 +10,27 @@ Writes into the output folder:
 * ``fhn_cable.png``  V(x) snapshots and V(t) at the probes (matplotlib, Agg)
 * ``fhn_cable.json`` parameters, settings, arrival times at the probes, wave speed
 * ``fhn_cable_probes.csv`` t and V, W at every probe, one row per time level
+* ``manifest.json`` written last (sizes, SHA-256, version, command): a folder with a
+  manifest is complete (``myoscale.output``)
+
+The folder is checked before the solve (``output.check_output_folder``) and each file
+is written atomically; the figure comes from ``myoscale.plots.excitation``.
 """
 from __future__ import annotations
 
-import csv
-import json
-import os
-from typing import Dict
+from typing import Dict, Optional
 
 import numpy as np
 
+from . import output
 from .excitation import fitzhugh_nagumo as fhn
 
 #: The demo's set-up (SPEC §1.3 "Stimulated cable").
 DEMO_SETUP = dict(params="S1", length=20.0, dx=0.05, dt=0.02, t_end=30.0, scheme="pc", stim_current=-800.0,
                   stim_duration=0.1, stim_mode="end_node")
 PROBE_X = (0.0, 5.0, 10.0, 15.0, 20.0)
+#: kind -> file name, in the order they are written (the figure last: it takes longest).
+OUTPUT_FILES = {"csv": "fhn_cable_probes.csv", "json": "fhn_cable.json", "png": "fhn_cable.png"}
 SNAPSHOT_TIMES = (0.0, 2.0, 6.0, 10.0, 14.0, 18.0, 22.0, 26.0, 30.0)
 
 
@@ -38,23 +43,29 @@ def _wave_speed(probe_x: np.ndarray, arrival: np.ndarray) -> float:
     return float(np.polyfit(arrival[inner], probe_x[inner], 1)[0])
 
 
-def run_demo(out: str) -> Dict[str, str]:
-    """Run the stimulated FHN cable and write PNG, JSON and CSV into the folder `out` (created).
+def run_demo(out: str, command: Optional[str] = None) -> Dict[str, str]:
+    """Run the stimulated FHN cable and write CSV, JSON, PNG and the manifest into the folder `out`.
 
+    The folder is checked first (created with missing parents; output.OutputLocationError
+    before any work if it cannot be used). `command` is recorded in the manifest.
     Returns {"png": path, "json": path, "csv": path}.
     """
-    os.makedirs(out, exist_ok=True)
+    folder_path = output.check_output_folder(out, OUTPUT_FILES.values())
+    print(f"myoscale demo: solving the FitzHugh-Nagumo stimulated cable (SPEC.md §1.3); results into {folder_path}",
+          flush=True)
     setup = dict(DEMO_SETUP)
     params = fhn.parameter_set(setup.pop("params"))
     res = fhn.solve_cable(params, **setup, snapshot_times=SNAPSHOT_TIMES, probe_x=PROBE_X)
     arrival = res.arrival_times()
     speed = _wave_speed(res.probe_x, arrival)
-    paths = {k: os.path.join(out, name) for k, name in
-             (("png", "fhn_cable.png"), ("json", "fhn_cable.json"), ("csv", "fhn_cable_probes.csv"))}
 
-    _write_csv(paths["csv"], res)
-    _write_json(paths["json"], res, params, arrival, speed)
-    _write_png(paths["png"], res, arrival, speed)
+    from .plots.excitation import fhn_cable_figure
+
+    with output.ResultsFolder(out, OUTPUT_FILES.values(), command=command) as folder:
+        _write_csv(folder, OUTPUT_FILES["csv"], res)
+        _write_json(folder, OUTPUT_FILES["json"], res, params, arrival, speed)
+        folder.write_figure(OUTPUT_FILES["png"], fhn_cable_figure(res, arrival, speed), dpi=110)
+    paths = {kind: folder.file_path(name) for kind, name in OUTPUT_FILES.items()}
     for kind, path in paths.items():
         print(f"myoscale demo: wrote {kind.upper()} {path}")
     fired = np.isfinite(arrival)
@@ -65,16 +76,12 @@ def run_demo(out: str) -> Dict[str, str]:
     return paths
 
 
-def _write_csv(path: str, res: fhn.CableResult) -> None:
+def _write_csv(folder: output.ResultsFolder, name: str, res: fhn.CableResult) -> None:
     header = ["t"] + [f"V(x={x:g})" for x in res.probe_x] + [f"W(x={x:g})" for x in res.probe_x]
-    table = np.column_stack([res.t, res.probe_v, res.probe_w])
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows([[f"{val:.10g}" for val in row] for row in table])
+    folder.write_csv(name, header, np.column_stack([res.t, res.probe_v, res.probe_w]))
 
 
-def _write_json(path: str, res: fhn.CableResult, params: fhn.FhnParameters, arrival, speed) -> None:
+def _write_json(folder: output.ResultsFolder, name: str, res: fhn.CableResult, params: fhn.FhnParameters, arrival, speed) -> None:
     vr, wr = fhn.rest_state(params)
     doc = {
         "model": "FitzHugh-Nagumo cable, SPEC.md §1.3 'Stimulated cable' (FHN-ST)",
@@ -93,27 +100,4 @@ def _write_json(path: str, res: fhn.CableResult, params: fhn.FhnParameters, arri
         "corrector_iterations": {"max": int(res.iterations.max()), "mean": float(res.iterations.mean())},
         "snapshot_times": res.snapshot_times.tolist(),
     }
-    with open(path, "w") as fh:
-        json.dump(doc, fh, indent=2)
-
-
-def _write_png(path: str, res: fhn.CableResult, arrival, speed) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7), constrained_layout=True)
-    cmap = plt.get_cmap("viridis")
-    for k, (t, V) in enumerate(zip(res.snapshot_times, res.snapshots_v)):
-        ax1.plot(res.x, V, color=cmap(k / max(1, len(res.snapshot_times) - 1)), label=f"t = {t:g}")
-    ax1.set(xlabel="x (model units)", ylabel="V", title="FitzHugh-Nagumo cable (S1, Is = -800 at x = 0): V(x)")
-    ax1.legend(fontsize=7, ncol=3)
-    for j, x in enumerate(res.probe_x):
-        lab = f"x = {x:g}" + (f" (arrival {arrival[j]:.2f})" if np.isfinite(arrival[j]) else "")
-        ax2.plot(res.t, res.probe_v[:, j], label=lab)
-    ax2.axhline(0.0, color="0.6", lw=0.8, ls="--")
-    ax2.set(xlabel="t (model units)", ylabel="V", title=f"V(t) at the probes; wave speed {speed:.3f}")
-    ax2.legend(fontsize=7)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    folder.write_json(name, doc)
