@@ -56,8 +56,11 @@ def _run(args, command: str) -> int:
     if args.command != "demo":
         _parser().print_help()
         return EXIT_OK
-    from . import Error
+    from . import Error, InputError, NumericalError, SolverError
     from .output import OutputLocationError
+
+    # All of them: the C++ core's types do not all derive from Error (yet).
+    model_errors = (Error, InputError, NumericalError, SolverError)
 
     try:
         from .demo import run_demo
@@ -65,7 +68,7 @@ def _run(args, command: str) -> int:
         run_demo(args.out, command=command)
     except OutputLocationError as exc:
         return _fail(str(exc), EXIT_USAGE)
-    except Error as exc:
+    except model_errors as exc:
         return _fail(f"{type(exc).__name__}: {exc}", EXIT_FAILURE)
     except OSError as exc:  # a write failed after the checks (disk full, folder removed meanwhile, ...)
         where = f" {exc.filename!r}" if exc.filename else ""

@@ -1,0 +1,131 @@
+"""The command line: one-line errors on stderr, exit status 2 for usage errors (a bad --out is
+refused before the solve), 1 when the model or a write fails, 130 on Ctrl-C; never a traceback
+for an expected error."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+import myoscale
+from myoscale import cli
+from myoscale.excitation import fitzhugh_nagumo as fhn
+from myoscale.output import MANIFEST, ResultsFolder
+
+
+@pytest.fixture
+def no_solve(monkeypatch):
+    """Replace the demo's solve by a recorder: a usage error must be found before it runs."""
+    calls = []
+    monkeypatch.setattr(fhn, "solve_cable", lambda *a, **k: calls.append(1) or pytest.fail("solved"))
+    return calls
+
+
+def run(argv, capsys):
+    status = cli.main(argv)
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def assert_one_line_error(err, *fragments):
+    assert err.startswith("myoscale: error: ") and err.endswith("\n") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for f in fragments:
+        assert f in err, err
+
+
+def _read_only_folder(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    for cand in (str(ro), "/sys"):
+        try:
+            with open(os.path.join(cand, ".myoscale-write-test"), "w"):
+                pass
+            os.remove(os.path.join(cand, ".myoscale-write-test"))
+        except OSError:
+            return cand
+    return None
+
+
+def test_bad_output_locations_exit_2_with_one_line_before_the_solve(tmp_path, capsys, no_solve):
+    (tmp_path / "file").write_text("keep me")
+    (tmp_path / "taken" / "fhn_cable.png").mkdir(parents=True)
+    cases = [(tmp_path / "file", "exists and is not a folder"),
+             (tmp_path / "file" / "sub", "is a file, not a folder"),
+             (tmp_path / "taken", "fhn_cable.png': a folder of that name exists")]
+    ro = _read_only_folder(tmp_path)
+    if ro is not None:  # root can write into chmod-555 folders; /sys refuses even root
+        cases.append((ro, "writ"))
+    try:
+        for path, fragment in cases:
+            status, out, err = run(["demo", "--out", str(path)], capsys)
+            assert status == 2, (path, err)
+            assert_one_line_error(err, str(path), fragment)
+    finally:
+        os.chmod(tmp_path / "ro", 0o755)
+    assert no_solve == [] and (tmp_path / "file").read_text() == "keep me"
+
+
+def test_missing_parents_are_created_and_the_run_completes(tmp_path, capsys):
+    out = tmp_path / "a" / "b" / "c"
+    status, stdout, err = run(["demo", "--out", str(out)], capsys)
+    assert status == 0 and err == ""
+    assert sorted(os.listdir(out)) == sorted(["fhn_cable.json", "fhn_cable.png", "fhn_cable_probes.csv", MANIFEST])
+    assert "wave speed 0.81" in stdout
+
+
+def test_a_model_failure_exits_1_with_the_error_type(tmp_path, capsys, monkeypatch):
+    def diverge(*args, **kwargs):
+        raise myoscale.SolverError("the corrector did not converge in 50 iterations at step 7")
+
+    monkeypatch.setattr(fhn, "solve_cable", diverge)
+    status, _, err = run(["demo", "--out", str(tmp_path / "o")], capsys)
+    assert status == 1
+    assert_one_line_error(err, "SolverError: the corrector did not converge")
+    assert not (tmp_path / "o" / MANIFEST).exists()
+
+
+def test_a_write_failure_after_the_checks_exits_1(tmp_path, capsys, monkeypatch):
+    def disk_full(self, name, fig, **kwargs):
+        raise OSError(28, "No space left on device", os.path.join(self.path, name))
+
+    monkeypatch.setattr(ResultsFolder, "write_figure", disk_full)
+    status, _, err = run(["demo", "--out", str(tmp_path / "o")], capsys)
+    assert status == 1
+    assert_one_line_error(err, "No space left on device", "fhn_cable.png")
+    assert not (tmp_path / "o" / MANIFEST).exists()  # the CSV and JSON are there, whole; no manifest
+
+
+def test_ctrl_c_exits_130_with_one_line(tmp_path, capsys, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(fhn, "solve_cable", interrupted)
+    status, _, err = run(["demo", "--out", str(tmp_path / "o")], capsys)
+    assert status == 130 and err == "myoscale: interrupted\n"
+
+
+def test_unknown_arguments_exit_2_with_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["demo", "--bogus"])
+    assert exc.value.code == 2
+    assert_one_line_error(capsys.readouterr().err, "unrecognized arguments: --bogus")
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["demo", "--out"])
+    assert exc.value.code == 2
+    assert_one_line_error(capsys.readouterr().err, "--out", "expected one argument")
+
+
+def test_version_and_help(capsys):
+    assert run(["--version"], capsys)[1].strip() == myoscale.__version__
+    status, out, _ = run([], capsys)
+    assert status == 0 and "demo" in out
+
+
+def test_the_real_process_prints_no_traceback_for_a_file_in_the_way(tmp_path):
+    (tmp_path / "file").write_text("x")
+    proc = subprocess.run([sys.executable, "-m", "myoscale.cli", "demo", "--out", str(tmp_path / "file" / "sub")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert_one_line_error(proc.stderr, "is a file, not a folder")
