@@ -56,7 +56,7 @@ def test_bad_output_locations_exit_2_with_one_line_before_the_solve(tmp_path, ca
              (tmp_path / "taken", "fhn_cable.png': a folder of that name exists")]
     ro = _read_only_folder(tmp_path)
     if ro is not None:  # root can write into chmod-555 folders; /sys refuses even root
-        cases.append((ro, "writ"))
+        cases += [(ro, "writ"), (os.path.join(ro, "new-sub"), "writ")]
     try:
         for path, fragment in cases:
             status, out, err = run(["demo", "--out", str(path)], capsys)

@@ -175,39 +175,13 @@ def test_an_unwritable_folder_is_refused_by_os_access(tmp_path, monkeypatch):
 
 
 def test_a_folder_that_refuses_files_is_refused_even_if_os_access_says_yes(tmp_path, monkeypatch):
+    # (a really read-only folder: tests/python/test_cli.py)
     def no_files(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
     monkeypatch.setattr(output.tempfile, "mkstemp", no_files)
     with pytest.raises(OutputLocationError, match="cannot write into output folder .*Permission denied"):
         check_output_folder(tmp_path, [])
-
-
-def _really_read_only_folder(tmp_path):
-    """A folder this process cannot create files in: chmod 555 (not for root), else /sys."""
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
-    for cand in (str(ro), "/sys"):
-        try:
-            with open(os.path.join(cand, ".myoscale-write-test"), "w"):
-                pass
-            os.remove(os.path.join(cand, ".myoscale-write-test"))
-        except OSError:
-            return cand
-    return None
-
-
-def test_a_really_read_only_folder_is_refused(tmp_path):
-    ro = _really_read_only_folder(tmp_path)
-    if ro is None:
-        pytest.skip("no folder this process cannot write into (root without a read-only mount)")
-    try:
-        for target in (ro, os.path.join(ro, "new-sub")):
-            with pytest.raises(OutputLocationError, match="(not writable|cannot write into)"):
-                check_output_folder(target, ["a.txt"])
-    finally:
-        os.chmod(tmp_path / "ro", 0o755)
 
 
 def test_numerics_modules_do_not_import_matplotlib():
