@@ -15,6 +15,7 @@ root=$PWD
 build=${SANITIZE_BUILD_DIR:-build/asan}
 py=${PYTHON:-python3}
 command -v "$py" >/dev/null 2>&1 || py=python
+py=$("$py" -c "import sys; print(sys.executable)")  # the interpreter itself, not a shim script
 start=$(date +%s)
 # A full ASan build and run of every C++ test takes more than CI's budget on 2 cores;
 # these cover the excitation, chemistry, cross-bridge and signal kernels in ~1 min.
@@ -38,7 +39,7 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
   cmake -S . -B "$build" "${gen[@]}" -DMYOSCALE_SANITIZE=ON -DMYOSCALE_BUILD_TESTS=ON \
         -DMYOSCALE_BUILD_PYTHON=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
         -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-DNDEBUG" \
-        -DPython_EXECUTABLE="$(command -v "$py")" >/dev/null
+        -DPython_EXECUTABLE="$py" >/dev/null
 fi
 # shellcheck disable=SC2086
 cmake --build "$build" -j "${JOBS:-$(nproc)}" --target _core $cpp_tests
@@ -54,8 +55,8 @@ check_log() {  # belt and braces: a report that did not change an exit status st
   fi
 }
 
-# (a) C++ tests; tests of executables outside the subset are listed as *_NOT_BUILT.
-ctest_args=(--test-dir "$build" --output-on-failure -j "$(nproc)" -E "_NOT_BUILT$")
+# (a) C++ tests; tests of executables outside the subset are listed as *_NOT_BUILT-<hash>.
+ctest_args=(--test-dir "$build" --output-on-failure -j "$(nproc)" -E "_NOT_BUILT")
 n=$(ctest "${ctest_args[@]}" -N | awk '/^Total Tests:/ {print $3}')
 [ "${n:-0}" -gt 0 ] || { echo "sanitize: ctest found no tests in $build" >&2; exit 1; }
 ctest "${ctest_args[@]}" 2>&1 | tee -a "$log"
@@ -82,8 +83,10 @@ done
 if [ ${#present[@]} -eq 0 ]; then
   echo "sanitize: none of ${py_tests[*]} exists; the Python part was skipped"
 else
-  # -p no:cacheprovider: nothing written into the tree; exit status 5 (no tests) fails too.
-  run_py -m pytest -q -p no:cacheprovider "${present[@]}" 2>&1 | tee -a "$log"
+  # --capture=sys: pytest's default fd capture would swallow the report of a process the
+  # sanitizer ends. -p no:cacheprovider: nothing written into the tree. Exit status 5 (no
+  # tests) fails too.
+  run_py -m pytest -q -p no:cacheprovider --capture=sys "${present[@]}" 2>&1 | tee -a "$log"
   check_log pytest
 fi
 echo "== sanitize: done after $(( $(date +%s) - start )) s"
