@@ -20,7 +20,9 @@ start=$(date +%s)
 # A full ASan build and run of every C++ test takes more than CI's budget on 2 cores;
 # these cover the excitation, chemistry, cross-bridge and signal kernels in ~1 min.
 cpp_tests=${SANITIZE_CPP_TESTS:-"test_crossings test_fitzhugh_nagumo test_hodgkin_huxley test_calcium test_motor_units test_huxley test_meshfree"}
-py_tests=(tests/python/test_bad_input.py tests/python/test_reliability.py tests/python/test_concurrency.py)
+# test_bad_input.py, test_reliability.py, test_concurrency.py and their per-area parts
+# (test_bad_input_chemistry.py, ...): every file matching one of these patterns.
+py_patterns=(test_bad_input test_reliability test_concurrency)
 
 # Python leaks by design (interned objects, module state): leak checking stays off.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0}
@@ -77,12 +79,18 @@ case "$core" in
   *) echo "sanitize: python imported $core, not the sanitized build" >&2; exit 1 ;;
 esac
 present=()
-for t in "${py_tests[@]}"; do
-  if [ -f "$t" ]; then present+=("$t"); else echo "sanitize: $t does not exist yet, skipped"; fi
+for pat in "${py_patterns[@]}"; do
+  found=(tests/python/"$pat".py tests/python/"$pat"_*.py)
+  n_found=0
+  for t in "${found[@]}"; do
+    if [ -f "$t" ]; then present+=("$t"); n_found=$((n_found + 1)); fi
+  done
+  [ "$n_found" -gt 0 ] || echo "sanitize: no tests/python/$pat.py or ${pat}_*.py yet, skipped"
 done
 if [ ${#present[@]} -eq 0 ]; then
-  echo "sanitize: none of ${py_tests[*]} exists; the Python part was skipped"
+  echo "sanitize: none of the bad-input, reliability, concurrency modules exists; the Python part was skipped"
 else
+  echo "sanitize: pytest ${present[*]}"
   # --capture=sys: pytest's default fd capture would swallow the report of a process the
   # sanitizer ends. -p no:cacheprovider: nothing written into the tree. Exit status 5 (no
   # tests) fails too.

@@ -4,6 +4,7 @@
 // Newton loop. Arrays arrive as CSR pieces and plain NumPy arrays (the Python
 // layer, myoscale.mechanics.solver, has checked shapes and given clear messages).
 #include "common.hpp"
+#include "progress_binding.hpp"
 #include "myoscale/mechanics/newton.hpp"
 
 namespace myoscale::bindings {
@@ -150,7 +151,7 @@ void bind_mechanics(py::module_& m) {
             [](const Problem& p, const std::vector<std::vector<std::int64_t>>& sets, int load_steps, int max_iterations,
                double tol_R, double tol_u, int max_cutbacks, double spacing, const std::string& linear_solver,
                int threads, bool store_states, py::object progress, const std::string& line_search, int line_search_max,
-               const py::dict& solver_options) {
+               const py::object& solver_options) {
                 NewtonOptions o;
                 o.load_steps = load_steps;
                 o.max_iterations = max_iterations;
@@ -159,17 +160,12 @@ void bind_mechanics(py::module_& m) {
                 o.max_cutbacks = max_cutbacks;
                 o.spacing = spacing;
                 o.linear_solver = linear_solver;
-                o.solver_options = linear_solver_options_from_dict(solver_options);
+                if (!solver_options.is_none()) o.solver_options = linear_solver_options_from(solver_options);
                 o.threads = threads;
                 o.store_states = store_states;
                 o.line_search = line_search;
                 o.line_search_max = line_search_max;
-                if (!progress.is_none())
-                    o.progress = [progress](long done, long total) {
-                        py::gil_scoped_acquire gil;
-                        const py::object keep = progress(done, total);
-                        return keep.is_none() || keep.cast<bool>();
-                    };
+                o.progress = progress_from(progress);
                 NewtonResult r;
                 {
                     py::gil_scoped_release nogil;
@@ -177,6 +173,7 @@ void bind_mechanics(py::module_& m) {
                 }
                 py::dict d;
                 d["converged"] = r.converged;
+                d["interrupted"] = r.interrupted;
                 d["message"] = r.message;
                 d["u"] = to_numpy(r.u);
                 d["load"] = r.load;
@@ -206,7 +203,7 @@ void bind_mechanics(py::module_& m) {
             py::arg("reaction_sets"), py::arg("load_steps"), py::arg("max_iterations"), py::arg("tol_R"),
             py::arg("tol_u"), py::arg("max_cutbacks"), py::arg("spacing"), py::arg("linear_solver"),
             py::arg("threads"), py::arg("store_states"), py::arg("progress"), py::arg("line_search") = "safeguard",
-            py::arg("line_search_max") = 6, py::arg("solver_options") = py::dict());
+            py::arg("line_search_max") = 6, py::arg("solver_options") = py::none());
 }
 
 }  // namespace myoscale::bindings

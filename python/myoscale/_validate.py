@@ -6,6 +6,7 @@ argument, what was expected and what was given.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Optional, Sequence
 
 import numpy as np
@@ -45,6 +46,32 @@ def in_range(name: str, value, lo: float, hi: float) -> float:
     return v
 
 
+def threads(name: str, value) -> int:
+    """A thread count: None (all cores, passed to C++ as 0) or an integer >= 1.
+
+    Counts above the machine's are capped in C++ (core/parallel.hpp).
+    """
+    if value is None:
+        return 0
+    # capped to the C++ int range here, to the machine's cores in C++ (core/parallel.hpp)
+    return min(positive_int(name, value, minimum=1), 2**31 - 1)
+
+
+def step_count(duration: float, dt: float, what: str = "t_end") -> int:
+    """N = round(duration/dt), half away from zero: SPEC.md §0's rule, computed
+    by the one implementation in C++ (core/steps.hpp)."""
+    from . import _core
+
+    return int(_core.step_count(float(duration), float(dt), what))
+
+
+def memory(what: str, nbytes: float) -> None:
+    """Refuse a size whose estimate exceeds the package-wide memory budget."""
+    from . import _core
+
+    _core.require_memory(what, float(nbytes))
+
+
 def positive_int(name: str, value, minimum: int = 1) -> int:
     """An integer >= minimum (bools are rejected)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -52,6 +79,13 @@ def positive_int(name: str, value, minimum: int = 1) -> int:
     if value < minimum:
         raise InputError(f"{name} must be >= {minimum}, got {value}")
     return int(value)
+
+
+def flag(name: str, value) -> bool:
+    """A bool (numpy bools too); strings and numbers are refused, not truth-tested."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
 
 
 def choice(name: str, value, options: Sequence[str]) -> str:
@@ -106,8 +140,10 @@ def increasing(name: str, a: np.ndarray, strict: bool = True) -> np.ndarray:
 
 
 def _as_float(name: str, value) -> float:
-    if isinstance(value, bool):
-        raise InputError(f"{name} must be a number, got bool {value!r}")
+    # Numbers only: a numeric string ("0.1") is refused rather than converted.
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        if not (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"):
+            raise InputError(f"{name} must be a number, got {type(value).__name__} {value!r}")
     try:
         return float(value)
     except (TypeError, ValueError):

@@ -11,6 +11,8 @@ import argparse
 import shlex
 import sys
 
+__all__ = ["main", "EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_INTERRUPTED"]
+
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
@@ -56,11 +58,8 @@ def _run(args, command: str) -> int:
     if args.command != "demo":
         _parser().print_help()
         return EXIT_OK
-    from . import Error, InputError, NumericalError, SolverError
+    from . import Error
     from .output import OutputLocationError
-
-    # All of them: the C++ core's types do not all derive from Error (yet).
-    model_errors = (Error, InputError, NumericalError, SolverError)
 
     try:
         from .demo import run_demo
@@ -68,7 +67,7 @@ def _run(args, command: str) -> int:
         run_demo(args.out, command=command)
     except OutputLocationError as exc:
         return _fail(str(exc), EXIT_USAGE)
-    except model_errors as exc:
+    except Error as exc:
         return _fail(f"{type(exc).__name__}: {exc}", EXIT_FAILURE)
     except OSError as exc:  # a write failed after the checks (disk full, folder removed meanwhile, ...)
         where = f" {exc.filename!r}" if exc.filename else ""

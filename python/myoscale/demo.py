@@ -25,9 +25,11 @@ import numpy as np
 from . import output
 from .excitation import fitzhugh_nagumo as fhn
 
+__all__ = ["run_demo", "DEMO_SETUP", "PROBE_X", "SNAPSHOT_TIMES", "OUTPUT_FILES"]
+
 #: The demo's set-up (SPEC §1.3 "Stimulated cable").
-DEMO_SETUP = dict(params="S1", length=20.0, dx=0.05, dt=0.02, t_end=30.0, scheme="pc", stim_current=-800.0,
-                  stim_duration=0.1, stim_mode="end_node")
+DEMO_SETUP = dict(params="S1", length=20.0, dx=0.05, dt=0.02, t_end=30.0, scheme="pc", stimulus_current=-800.0,
+                  stimulus_duration=0.1, stimulus_mode="end_node")
 PROBE_X = (0.0, 5.0, 10.0, 15.0, 20.0)
 #: kind -> file name, in the order they are written (the figure last: it takes longest).
 OUTPUT_FILES = {"csv": "fhn_cable_probes.csv", "json": "fhn_cable.json", "png": "fhn_cable.png"}
@@ -69,7 +71,7 @@ def run_demo(out: str, command: Optional[str] = None) -> Dict[str, str]:
     for kind, path in paths.items():
         print(f"myoscale demo: wrote {kind.upper()} {path}")
     fired = np.isfinite(arrival)
-    print(f"myoscale demo: FHN cable S1, Is = {DEMO_SETUP['stim_current']}: "
+    print(f"myoscale demo: FHN cable S1, Is = {DEMO_SETUP['stimulus_current']}: "
           + ", ".join(f"x = {x:g}: {'t = %.2f' % t if f else 'no arrival'}"
                       for x, t, f in zip(res.probe_x, arrival, fired))
           + f"; wave speed {speed:.4f}")
@@ -86,11 +88,11 @@ def _write_json(folder: output.ResultsFolder, name: str, res: fhn.CableResult, p
     doc = {
         "model": "FitzHugh-Nagumo cable, SPEC.md §1.3 'Stimulated cable' (FHN-ST)",
         "units": "dimensionless V, W; model units for t and x (SPEC.md §0)",
-        "parameters": {"set": params.name, "source": params.source,
+        "parameters": {"set": DEMO_SETUP["params"], "source": f"SPEC.md §1.3 set {DEMO_SETUP['params']}",
                        **{k: getattr(params, k) for k in ("c1", "c2", "c3", "c4", "c5", "a", "b")}},
         "rest_state": {"V": vr, "W": wr},
         "setup": {**{k: v for k, v in DEMO_SETUP.items() if k != "params"},
-                  "stim_steps": res.settings["stim_steps"], "n_steps": res.n_steps, "n_nodes": int(res.x.size),
+                  "stim_steps": res.settings["stimulus_steps"], "n_steps": res.n_steps, "n_nodes": int(res.x.size),
                   "w_active": not res.frozen_w, "tol": res.settings["tol"]},
         "probes": [{"x": float(x), "arrival_time": (float(t) if np.isfinite(t) else None)}
                    for x, t in zip(res.probe_x, arrival)],

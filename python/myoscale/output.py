@@ -40,6 +40,9 @@ import numpy as np
 
 from .errors import InputError
 
+__all__ = ["ResultsFolder", "OutputLocationError", "check_output_folder", "verify_folder", "MANIFEST",
+           "MANIFEST_FORMAT"]
+
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "myoscale-results/1"
 _PART_SUFFIX = ".part"

@@ -12,9 +12,10 @@
 
 #include "linear_solvers_backends.hpp"
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/validate.hpp"
 
-namespace myoscale::linsolve_detail {
+namespace myoscale::mechanics::linsolve_detail {
 
 namespace {
 
@@ -81,6 +82,9 @@ public:
     Eigen::ComputationInfo info() const { return Eigen::Success; }
     template <class Rhs>
     VectorXd solve(const Eigen::MatrixBase<Rhs>& b) const {
+        // Applied once per Krylov iteration: the place to poll for Ctrl-C (a clock read;
+        // Interrupted leaves the factorization intact).
+        check_interrupt("Krylov iterations");
         VectorXd in = b, out;
         impl_->apply(in, out);
         return out;
@@ -189,4 +193,4 @@ std::unique_ptr<Backend> make_krylov_backend(const LinearSolverOptions& opt) {
     return std::make_unique<KrylovBackend<BicgstabSolver>>("bicgstab", opt);
 }
 
-}  // namespace myoscale::linsolve_detail
+}  // namespace myoscale::mechanics::linsolve_detail

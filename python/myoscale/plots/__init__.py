@@ -1,13 +1,15 @@
-"""Figures, kept out of the numerics (scikit-fem's ``visuals`` idea).
+"""Figures of the package (issue #11: numerics modules never import matplotlib).
 
-Numerics modules never import matplotlib; the functions here take their results and
-return matplotlib Figures, one module per scale (``plots.excitation`` for the demo's FHN
-cable). matplotlib is imported only when a figure is drawn, and figures are drawn on
-the Agg canvas without touching pyplot or the global backend, so plotting works on a
-headless machine and does not change an interactive session's backend. Save them with
+One module per area: :mod:`.excitation` (the demo's FHN cable), :mod:`.crossbridge`, ...
+The functions take a model's results and return matplotlib Figures (or draw on given
+axes); matplotlib is imported only when a figure is drawn. :func:`new_figure` draws on
+the Agg canvas without pyplot or a global backend change, so plotting works on a
+headless machine and leaves an interactive session's backend alone. Save figures with
 :meth:`myoscale.output.ResultsFolder.write_figure` (atomic) or ``fig.savefig``.
 """
 from __future__ import annotations
+
+__all__: list = ["new_figure", "colormap"]  # the submodules are imported by name
 
 
 def new_figure(**kwargs):

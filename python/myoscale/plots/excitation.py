@@ -6,6 +6,9 @@ import numpy as np
 from . import colormap, new_figure
 
 
+__all__ = ["fhn_cable_figure"]
+
+
 def fhn_cable_figure(res, arrival, speed: float, title: str = "FitzHugh-Nagumo cable (S1, Is = -800 at x = 0)"):
     """V(x) at the snapshot times (top) and V(t) at the probes (bottom) of a ``CableResult``.
 

@@ -28,7 +28,8 @@
 // Row i / column i is unknown i (3 i + c for component c of node i in mechanics).
 //
 // A solver object keeps a copy of A (the residual check, refinement and the
-// lazy fallbacks need it) and its factors; it is not thread-safe (one per thread).
+// lazy fallbacks need it) and its factors; it is not thread-safe (one per thread; the
+// Python binding serializes the calls on one object with a mutex).
 //
 // Errors: InputError for non-square / empty / non-finite / wrong-size input;
 // SolverError for singular matrices (zero or tiny pivot: the message suggests a
@@ -41,7 +42,7 @@
 
 #include "myoscale/core/types.hpp"
 
-namespace myoscale {
+namespace myoscale::mechanics {
 
 /// Tuning of every backend; defaults suit Newton tangents of SPEC.md §8.
 struct LinearSolverOptions {
@@ -148,4 +149,4 @@ void validate(const LinearSolverOptions& options);
 SparseMatrixCSC csc_from_csr(Index n_rows, Index n_cols, const std::int64_t* indptr,
                              const std::int64_t* indices, const double* data);
 
-}  // namespace myoscale
+}  // namespace myoscale::mechanics
