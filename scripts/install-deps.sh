@@ -5,7 +5,7 @@
 #   python3-venv and python3-dev: Debian 12's Python refuses `pip install` outside a
 #   virtual environment (PEP 668, "externally-managed-environment"), so README.md's
 #   commands create one (`python3 -m venv .venv`), and the extension needs Python.h.
-#   ccache is optional: when present, builds reuse compiled objects (CI builds twice).
+#   ccache: builds reuse compiled objects when CMAKE_CXX_COMPILER_LAUNCHER=ccache (.ci/run sets it; CI builds the extension twice).
 set -euo pipefail
 SUDO=""
 if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
@@ -13,5 +13,5 @@ export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends \
     g++ make libeigen3-dev libsuitesparse-dev libopenblas-dev catch2 \
-    python3-venv python3-dev >/dev/null
+    python3-venv python3-dev ccache >/dev/null
 echo "myoscale: Debian build dependencies installed"

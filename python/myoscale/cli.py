@@ -1,4 +1,5 @@
-"""Command line: `myoscale demo` (the main job on a bundled default) and friends.
+"""Command line: `myoscale demo` (the main job on a bundled default), `myoscale parameters
+[MODEL]` (the parameter tables: units, defaults, ranges, sources, named sets) and friends.
 
 Exit status: 0 on success, 2 for usage errors (bad arguments, an output folder that
 cannot be used -- checked before any computation), 1 when the model fails
@@ -31,7 +32,27 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="myoscale-out",
                       help="output folder (default: myoscale-out); missing parent folders are created, "
                            "existing result files in it are replaced")
+    params = sub.add_parser("parameters", help="list the models with parameter tables, or print one table "
+                                                  "(units, defaults, ranges, sources, named sets)")
+    params.add_argument("model", nargs="?", help="a model, e.g. fhn, hh, calcium, huxley, blemker_muscle")
+    params.add_argument("--set", dest="set_name", help="print the values of this named set (with --format)")
+    params.add_argument("--format", choices=("text", "json", "toml"), default="text",
+                        help="text (default), or a json/toml parameter file that myoscale.Parameters reads back")
     return ap
+
+
+def _parameters(args) -> int:
+    from .parameters import Parameters, describe
+
+    if args.model is None:
+        print(describe())
+        return EXIT_OK
+    if args.format == "text" and args.set_name is None:
+        print(describe(args.model))
+        return EXIT_OK
+    p = Parameters(args.model, set=args.set_name)
+    print(p.table() if args.format == "text" else p.to_json() if args.format == "json" else p.to_toml(), end="\n")
+    return EXIT_OK
 
 
 def _fail(message: str, status: int) -> int:
@@ -55,10 +76,16 @@ def _run(args, command: str) -> int:
 
         print(__version__)
         return EXIT_OK
+    from . import Error, InputError
+
+    if args.command == "parameters":
+        try:
+            return _parameters(args)
+        except InputError as exc:
+            return _fail(str(exc), EXIT_USAGE)
     if args.command != "demo":
         _parser().print_help()
         return EXIT_OK
-    from . import Error
     from .output import OutputLocationError
 
     try:

@@ -129,3 +129,29 @@ def test_the_real_process_prints_no_traceback_for_a_file_in_the_way(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stdout == ""
     assert_one_line_error(proc.stderr, "is a file, not a folder")
+
+
+def test_parameters_lists_the_models_and_prints_one_table(capsys):
+    code, out, err = run(["parameters"], capsys)
+    assert code == 0 and not err
+    for model in ("fhn", "hh", "calcium", "huxley", "blemker_muscle", "neo_hookean"):
+        assert model in out
+    code, out, _ = run(["parameters", "calcium"], capsys)
+    assert code == 0 and "tau1" in out and "set rat" in out
+
+
+def test_parameters_writes_a_file_that_parameters_reads_back(capsys):
+    code, out, _ = run(["parameters", "fhn", "--set", "S3", "--format", "toml"], capsys)
+    assert code == 0
+    assert myoscale.Parameters.from_toml(out) == myoscale.Parameters("fhn", set="S3")
+    code, out, _ = run(["parameters", "hh", "--format", "json"], capsys)
+    assert code == 0 and myoscale.Parameters.from_json(out) == myoscale.Parameters("hh")
+
+
+def test_parameters_of_an_unknown_model_or_set_exit_2_with_one_line(capsys):
+    code, _, err = run(["parameters", "nope"], capsys)
+    assert code == 2
+    assert_one_line_error(err, "unknown model 'nope'")
+    code, _, err = run(["parameters", "fhn", "--set", "S9"], capsys)
+    assert code == 2
+    assert_one_line_error(err, "S9")

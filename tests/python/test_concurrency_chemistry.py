@@ -1,31 +1,12 @@
 """Two Python threads on one object (issue #10): the calcium and Huxley runs
 release the GIL; sharing arrival lists or a parameter struct between threads
 gives the serial results."""
-import threading
-
 import numpy as np
 
 from myoscale import chemistry as ch
 from myoscale import crossbridge as cb
 from myoscale import motor_units as mu
-
-
-def _twice(fn):
-    out, errors = [None, None], []
-
-    def run(k):
-        try:
-            out[k] = fn()
-        except Exception as e:  # noqa: BLE001 - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    assert not errors, errors
-    return out
+from _concurrency import twice as _twice
 
 
 def test_two_threads_share_one_arrival_list_and_parameter_struct():

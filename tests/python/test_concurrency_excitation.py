@@ -1,30 +1,11 @@
 """Two Python threads on one excitation model at once (issue #10): the
 solvers release the GIL and share nothing mutable, so each thread gets the
 result of a serial run, bit for bit."""
-import threading
-
 import numpy as np
 
 from myoscale.excitation import fitzhugh_nagumo as fhn
 from myoscale.excitation import hodgkin_huxley as hh
-
-
-def _twice(fn):
-    out, errors = [None, None], []
-
-    def work(i):
-        try:
-            out[i] = fn()
-        except Exception as e:  # noqa: BLE001 - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    assert not errors, errors
-    return out
+from _concurrency import twice as _twice
 
 
 def test_two_threads_run_fhn_cables_with_one_parameter_object():

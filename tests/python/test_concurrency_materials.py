@@ -1,34 +1,19 @@
 """Two Python threads on one material object and one MaterialAssignment
 (issue #10): a law is immutable, so concurrent evaluations give the same
 numbers as serial ones."""
-import threading
-
 import numpy as np
 
 from myoscale.mechanics import MaterialAssignment, make_material
+from _concurrency import run_in_threads
+
+
+def _run_two(fn):
+    return run_in_threads([lambda: fn(0), lambda: fn(1)], timeout=60)
 
 
 def _random_F(n, seed):
     rng = np.random.default_rng(seed)
     return np.eye(3) + rng.uniform(-0.1, 0.1, (n, 3, 3))
-
-
-def _run_two(fn):
-    out, errors = [None, None], []
-
-    def work(t):
-        try:
-            out[t] = fn(t)
-        except Exception as e:  # noqa: BLE001
-            errors.append(e)
-
-    threads = [threading.Thread(target=work, args=(t,)) for t in range(2)]
-    for th in threads:
-        th.start()
-    for th in threads:
-        th.join(timeout=60)
-    assert not any(th.is_alive() for th in threads) and not errors, errors
-    return out
 
 
 def test_two_threads_evaluate_one_material():

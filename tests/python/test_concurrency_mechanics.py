@@ -7,7 +7,7 @@ import numpy as np
 from myoscale import meshfree as mf
 from myoscale.mechanics import MechanicsModel, NewtonOptions, Pressure, Traction, fixed
 
-from test_concurrency_meshfree import _run_in_threads
+from _concurrency import run_in_threads as _run_in_threads
 
 
 def left(x):

@@ -1,30 +1,10 @@
 """Two Python threads on one meshfree object (issue #10): RKApproximation is immutable
 after construction (the C++ evaluation is const and releases the GIL), so concurrent
 shape-function and SCNI evaluations give the results of serial ones."""
-import threading
-
 import numpy as np
 
 from myoscale import meshfree as mf
-
-
-def _run_in_threads(fns):
-    out, errors = [None] * len(fns), []
-
-    def run(k):
-        try:
-            out[k] = fns[k]()
-        except BaseException as e:  # noqa: BLE001 - reported below
-            errors.append(e)
-
-    threads = [threading.Thread(target=run, args=(k,)) for k in range(len(fns))]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(timeout=120)
-    assert not any(t.is_alive() for t in threads), "a thread hangs"
-    assert not errors, errors
-    return out
+from _concurrency import run_in_threads as _run_in_threads
 
 
 def test_two_threads_evaluate_one_rk_approximation():

@@ -103,7 +103,7 @@ def _interrupt_after(seconds, call):
 # from a thread mid-run; SCNI gradients (compute-bound) with SIGINT to a child process.
 def test_item12_shape_functions_poll_for_interrupts():
     rk = mf.RKApproximation(mf.grid_nodes((12, 12, 12), 0.1, dilation=2.0), mf.RKParameters(basis="quadratic"))
-    p = np.random.default_rng(0).uniform(0, 1.1, size=(20_000, 3))
+    p = np.random.default_rng(0).uniform(0.1, 1.0, size=(20_000, 3))  # interior: the corners are ill-conditioned
     elapsed = _interrupt_after(0.1, lambda: [rk.shape_functions(p, threads=1) for _ in range(50)])
     assert elapsed < 5.0
     assert rk.shape_functions(p[:10]).psi.shape == (10, 1728)  # the flag was cleared

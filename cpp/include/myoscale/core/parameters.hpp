@@ -124,30 +124,16 @@ public:
     /// value in a default-constructed S unless `required` is set.
     StructTable& add(double S::*m, std::string name, std::string unit, std::string description,
                      std::string source, Range range = any_finite()) {
-        ParameterSpec p;
-        p.name = std::move(name);
-        p.unit = std::move(unit);
-        p.description = std::move(description);
-        p.source = std::move(source);
-        p.range = range;
+        ParameterSpec p = spec(std::move(name), std::move(unit), std::move(description), std::move(source), range);
         p.default_value = S{}.*m;
-        add_parameter(std::move(p));
-        members_.push_back(m);
-        return *this;
+        return declare(m, std::move(p));
     }
     /// Declare a required member (no default; `required_by` names the sets that supply it).
     StructTable& add_required(double S::*m, std::string name, std::string unit, std::string description,
                               std::string source, Range range, std::string required_by) {
-        ParameterSpec p;
-        p.name = std::move(name);
-        p.unit = std::move(unit);
-        p.description = std::move(description);
-        p.source = std::move(source);
-        p.range = range;
+        ParameterSpec p = spec(std::move(name), std::move(unit), std::move(description), std::move(source), range);
         p.required_by = std::move(required_by);
-        add_parameter(std::move(p));
-        members_.push_back(m);
-        return *this;
+        return declare(m, std::move(p));
     }
     StructTable& with_set(std::string name, std::string description, std::string source, ParameterValues v) {
         add_set(NamedSet{std::move(name), model(), std::move(description), std::move(source), std::move(v)});
@@ -175,6 +161,21 @@ public:
     const std::vector<double S::*>& members() const { return members_; }
 
 private:
+    static ParameterSpec spec(std::string name, std::string unit, std::string description, std::string source,
+                              Range range) {
+        ParameterSpec p;
+        p.name = std::move(name);
+        p.unit = std::move(unit);
+        p.description = std::move(description);
+        p.source = std::move(source);
+        p.range = range;
+        return p;
+    }
+    StructTable& declare(double S::*m, ParameterSpec p) {
+        add_parameter(std::move(p));
+        members_.push_back(m);
+        return *this;
+    }
     std::vector<double S::*> members_;
 };
 
