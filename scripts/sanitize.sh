@@ -29,6 +29,11 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 libasan=$(gcc -print-file-name=libasan.so)
 [ -e "$libasan" ] || { echo "sanitize: libasan.so not found (gcc -print-file-name=libasan.so)" >&2; exit 1; }
+# libstdc++ is preloaded too: python does not link it, and ASan's __cxa_throw
+# interceptor resolves the real function when it starts, before the extension
+# loads libstdc++ ("CHECK failed: ... real___cxa_throw != 0" on the first C++ exception).
+libstdcxx=$(gcc -print-file-name=libstdc++.so)
+[ -e "$libstdcxx" ] || { echo "sanitize: libstdc++.so not found (gcc -print-file-name=libstdc++.so)" >&2; exit 1; }
 
 if ! "$py" -c "import pybind11" 2>/dev/null; then  # a build requirement, not installed by pip install .
   "$py" -m pip install --quiet "pybind11>=2.12"
@@ -72,7 +77,7 @@ rm -rf "$pkg" && mkdir -p "$pkg"
 so=$(find "$build" -maxdepth 1 -name "_core*.so" | head -n 1)
 [ -n "$so" ] || { echo "sanitize: no _core*.so in $build" >&2; exit 1; }
 cp "$so" "$pkg/myoscale/"
-run_py() { PYTHONPATH="$root/$pkg" LD_PRELOAD="$libasan" "$py" "$@"; }
+run_py() { PYTHONPATH="$root/$pkg" LD_PRELOAD="$libasan $libstdcxx" "$py" "$@"; }
 core=$(run_py -c "import myoscale._core as c; print(c.__file__)")
 case "$core" in
   "$root/$pkg/"*) echo "sanitize: python imports $core" ;;
