@@ -301,7 +301,9 @@ def test_demo_interrupted_with_sigint_exits_130_with_one_line_and_no_manifest(tm
         time.sleep(delay * wall)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
-        if proc.returncode == 0:  # it finished first: then the folder is complete
+        if proc.returncode == 0 or (proc.returncode == -signal.SIGINT and verify_folder(out) == []):
+            # it finished first (a SIGINT during interpreter shutdown, after main returned, ends the
+            # process by the signal itself): then the folder is complete
             assert verify_folder(out) == []
             continue
         assert proc.returncode == 130 and err == "myoscale: interrupted\n", err
