@@ -1,18 +1,24 @@
-// Bindings for the nonlinear mechanics solver (SPEC.md §8): one class,
-// MechanicsProblem, holding the SCNI model, the penalty boundary, the dead
-// loads and the materials; it assembles R and K at a state and runs the
-// Newton loop. Arrays arrive as CSR pieces and plain NumPy arrays (the Python
-// layer, myoscale.mechanics.solver, has checked shapes and given clear messages).
+// Bindings for the nonlinear mechanics solver (SPEC.md §8; mechanics/problem.hpp,
+// newton.hpp, sequence.hpp): MechanicsProblem (the discretization and its terms),
+// NewtonOptions (an options struct), the quasi-static sequence and the builders.
+// Sparse rows cross as CSR triples (indptr, indices, values); the Python layer
+// (myoscale.mechanics.solver) checks shapes and gives clear messages, C++ validates.
 #include "common.hpp"
 #include "progress_binding.hpp"
-#include "myoscale/mechanics/newton.hpp"
+#include "struct_binding.hpp"
+#include "myoscale/core/validate.hpp"
+#include "myoscale/mechanics/sequence.hpp"
 
 namespace myoscale::bindings {
 
 namespace {
 using namespace myoscale::mechanics;
 
-meshfree::CsrRows csr_in(ArrayI indptr, ArrayI indices, ArrayD values, Index n_cols, int width, const char* name) {
+meshfree::CsrRows csr_in(const py::tuple& t, Index n_cols, int width, const char* name) {
+    if (t.size() != 3) throw InputError(std::string(name) + ": a CSR triple (indptr, indices, values) is needed");
+    const auto indptr = t[0].cast<ArrayI>();
+    const auto indices = t[1].cast<ArrayI>();
+    const auto values = t[2].cast<ArrayD>();
     meshfree::CsrRows c;
     if (indptr.ndim() != 1 || indptr.shape(0) < 1) throw InputError(std::string(name) + ": bad indptr");
     c.n_rows = indptr.shape(0) - 1;
@@ -21,16 +27,22 @@ meshfree::CsrRows csr_in(ArrayI indptr, ArrayI indices, ArrayD values, Index n_c
     c.indptr.assign(indptr.data(), indptr.data() + indptr.shape(0));
     c.indices.assign(indices.data(), indices.data() + indices.size());
     if (values.size() != static_cast<py::ssize_t>(c.indices.size()) * width)
-        throw InputError(std::string(name) + ": values must have width entries per index");
+        throw InputError(std::string(name) + ": values must have " + std::to_string(width) + " entries per index");
     c.values.assign(values.data(), values.data() + values.size());
-    if (c.indptr.back() != static_cast<std::int64_t>(c.indices.size()))
-        throw InputError(std::string(name) + ": indptr[-1] must equal the number of indices");
+    if (c.indptr.front() != 0 || c.indptr.back() != static_cast<std::int64_t>(c.indices.size()))
+        throw InputError(std::string(name) + ": indptr must start at 0 and end at the number of indices");
+    for (std::size_t r = 1; r < c.indptr.size(); ++r)
+        if (c.indptr[r] < c.indptr[r - 1]) throw InputError(std::string(name) + ": indptr must not decrease");
     return c;
 }
 
 template <class T, class A>
 std::vector<T> vec_in(const A& a) {
     return std::vector<T>(a.data(), a.data() + a.size());
+}
+
+std::vector<double> optional_vec(const py::object& o) {
+    return o.is_none() ? std::vector<double>{} : vec_in<double>(o.cast<ArrayD>());
 }
 
 py::dict csc_out(const SparseMatrixCSC& K) {
@@ -50,73 +62,255 @@ py::dict csc_out(const SparseMatrixCSC& K) {
     return d;
 }
 
-struct Problem {
-    ScniModel model;
-    PenaltyBoundary bc;
-    MaterialAssignment materials;
-    VectorXd f_ext;
-    PressureLoad pressure;
-    TangentPattern pattern;
-};
+py::array_t<double> states_out(const std::vector<VectorXd>& states, Index n) {
+    py::array_t<double> out({static_cast<py::ssize_t>(states.size()), static_cast<py::ssize_t>(n)});
+    for (std::size_t s = 0; s < states.size(); ++s)
+        std::copy(states[s].data(), states[s].data() + n, out.mutable_data() + s * n);
+    return out;
+}
 
-VectorXd u_in(const Problem& p, ArrayD u) {
-    if (u.size() != 3 * p.model.n_nodes()) throw InputError("u must have 3 n_nodes entries");
+py::array_t<double> history_out(const std::vector<NewtonRecord>& h) {
+    py::array_t<double> out({static_cast<py::ssize_t>(h.size()), static_cast<py::ssize_t>(7)});
+    for (std::size_t k = 0; k < h.size(); ++k) {
+        const auto& e = h[k];
+        double* row = out.mutable_data() + 7 * k;
+        row[0] = e.step; row[1] = e.load; row[2] = e.iteration;
+        row[3] = e.residual; row[4] = e.f_ref; row[5] = e.increment; row[6] = e.step_factor;
+    }
+    return out;
+}
+
+VectorXd u_in(const MechanicsProblem& p, const ArrayD& u, const char* what = "u") {
+    if (u.size() != 3 * p.n_nodes())
+        throw InputError(std::string(what) + " must have 3 n_nodes = " + std::to_string(3 * p.n_nodes()) +
+                         " entries, got " + std::to_string(u.size()));
     return Eigen::Map<const VectorXd>(u.data(), u.size());
+}
+
+py::dict checkpoint_out(const SequenceCheckpoint& c) {
+    py::dict d;
+    d["fingerprint"] = py::int_(c.fingerprint);
+    d["next"] = c.next;
+    d["time"] = c.time;
+    d["load"] = c.load;
+    d["u"] = to_numpy(c.u);
+    d["activation"] = c.activation.empty() ? py::object(py::none()) : py::object(to_numpy(c.activation));
+    return d;
+}
+
+SequenceCheckpoint checkpoint_in(const py::dict& d) {
+    SequenceCheckpoint c;
+    for (const char* k : {"fingerprint", "next", "time", "load", "u", "activation"})
+        if (!d.contains(k)) throw InputError(std::string("checkpoint: the entry '") + k + "' is missing");
+    c.fingerprint = d["fingerprint"].cast<std::uint64_t>();
+    c.next = d["next"].cast<Index>();
+    c.time = d["time"].cast<double>();
+    c.load = d["load"].cast<double>();
+    const auto u = d["u"].cast<ArrayD>();
+    c.u = Eigen::Map<const VectorXd>(u.data(), u.size());
+    c.activation = optional_vec(d["activation"]);
+    return c;
+}
+
+/// The activation of a sequence: a (T, n_nodes) array or a callable t -> (n_nodes,).
+ActivationFn activation_in(const py::object& a, Index T, Index n_nodes) {
+    if (a.is_none()) return [](Index, double) { return std::vector<double>{}; };
+    if (PyCallable_Check(a.ptr())) {
+        return [a](Index, double t) {
+            py::gil_scoped_acquire gil;
+            py::object v;
+            try {
+                v = a(t);
+            } catch (py::error_already_set& e) {
+                if (e.matches(PyExc_KeyboardInterrupt)) throw Interrupted("activation callable interrupted");
+                throw InputError("activation(t) raised at t = " + format_number(t) + " ms: " + std::string(e.what()));
+            }
+            ArrayD arr;
+            try {
+                arr = v.cast<ArrayD>();
+            } catch (const std::exception&) {
+                throw InputError("activation(t) must return numbers (one per node), got " +
+                                 detail::python_type_name(v));
+            }
+            if (arr.ndim() != 1)
+                throw InputError("activation(t) must return a 1D array (one value per node), got " +
+                                 std::to_string(arr.ndim()) + " dimensions at t = " + format_number(t) + " ms");
+            return vec_in<double>(arr);
+        };
+    }
+    const auto arr = a.cast<ArrayD>();
+    if (arr.ndim() != 2 || arr.shape(0) != T || arr.shape(1) != n_nodes)
+        throw InputError("activation must be a callable of t or an array of shape (output times, n_nodes) = (" +
+                         std::to_string(T) + ", " + std::to_string(n_nodes) + ")");
+    auto data = std::make_shared<std::vector<double>>(vec_in<double>(arr));
+    return [data, n_nodes](Index k, double) {
+        return std::vector<double>(data->begin() + k * n_nodes, data->begin() + (k + 1) * n_nodes);
+    };
+}
+
+py::dict newton_out(const NewtonResult& r, Index n) {
+    py::dict d;
+    d["converged"] = r.converged;
+    d["interrupted"] = r.interrupted;
+    d["message"] = r.message;
+    d["u"] = to_numpy(r.u);
+    d["load"] = r.load;
+    d["step_loads"] = to_numpy(r.step_loads);
+    d["step_iterations"] = to_numpy(r.step_iterations);
+    d["states"] = states_out(r.states, n);
+    d["reactions"] = to_numpy(r.reactions);
+    d["history"] = history_out(r.history);
+    d["cutbacks"] = r.cutbacks;
+    d["linear_backend"] = r.linear_backend;
+    d["assembly_seconds"] = r.assembly_seconds;
+    d["factorize_seconds"] = r.factorize_seconds;
+    d["solve_seconds"] = r.solve_seconds;
+    return d;
+}
+
+py::dict sequence_out(const SequenceResult& r, Index n) {
+    py::dict d;
+    d["completed"] = r.completed;
+    d["interrupted"] = r.interrupted;
+    d["input_error"] = r.input_error;
+    d["message"] = r.message;
+    d["first"] = r.first;
+    d["times"] = to_numpy(r.times);
+    d["reactions"] = to_numpy(r.reactions);
+    d["reaction_names"] = r.reaction_names;
+    d["state_index"] = to_numpy(std::vector<std::int64_t>(r.state_index.begin(), r.state_index.end()));
+    d["states"] = states_out(r.states, n);
+    d["iterations"] = to_numpy(r.iterations);
+    d["cutbacks"] = to_numpy(r.cutbacks);
+    d["seconds"] = to_numpy(r.seconds);
+    d["history"] = history_out(r.history);
+    d["linear_backend"] = r.linear_backend;
+    d["checkpoint"] = checkpoint_out(r.checkpoint);
+    return d;
+}
+
+std::unique_ptr<MechanicsProblem> make_problem(const py::tuple& gradients, Index n_nodes, const ArrayD& volumes,
+                                               const ArrayI& labels, const py::object& fibres,
+                                               const py::object& activation, const MaterialAssignment& materials,
+                                               const py::object& cell_node, double gradient_drop_tol) {
+    ScniModel m;
+    m.gradients = drop_small_gradients(csr_in(gradients, n_nodes, 3, "gradients"), gradient_drop_tol);
+    m.volumes = vec_in<double>(volumes);
+    m.labels = vec_in<std::int64_t>(labels);
+    m.fibres = optional_vec(fibres);
+    std::vector<std::int64_t> cn;
+    if (!cell_node.is_none()) cn = vec_in<std::int64_t>(cell_node.cast<ArrayI>());
+    auto p = std::make_unique<MechanicsProblem>(std::move(m), materials, cn);
+    p->set_activation(optional_vec(activation));
+    return p;
 }
 }  // namespace
 
 void bind_mechanics(py::module_& m) {
-    py::class_<Problem>(m, "MechanicsProblem", "Total-Lagrangian SCNI problem with penalty BCs (SPEC.md §8).")
-        .def(py::init([](ArrayI g_ptr, ArrayI g_idx, ArrayD g_val, Index n_nodes, ArrayD volumes, ArrayI labels,
-                         py::object fibres, py::object activation, const MaterialAssignment& materials,
-                         ArrayI b_ptr, ArrayI b_idx, ArrayD b_val, ArrayD b_points, ArrayD b_areas,
-                         py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> b_mask, ArrayD b_g,
-                         double beta, ArrayD f_ext, py::object p_indptr, py::object p_indices, py::object p_values,
-                         py::object p_normals, py::object p_weights, py::object p_pressure) {
-                 auto p = std::make_unique<Problem>();
-                 p->model.gradients = csr_in(g_ptr, g_idx, g_val, n_nodes, 3, "gradients");
-                 p->model.volumes = vec_in<double>(volumes);
-                 p->model.labels = vec_in<std::int64_t>(labels);
-                 if (!fibres.is_none()) p->model.fibres = vec_in<double>(fibres.cast<ArrayD>());
-                 if (!activation.is_none()) p->model.activation = vec_in<double>(activation.cast<ArrayD>());
-                 p->materials = materials;
-                 p->bc.psi = csr_in(b_ptr, b_idx, b_val, n_nodes, 1, "boundary psi");
-                 p->bc.points = vec_in<double>(b_points);
-                 p->bc.areas = vec_in<double>(b_areas);
-                 p->bc.mask = vec_in<std::uint8_t>(b_mask);
-                 p->bc.g = vec_in<double>(b_g);
-                 p->bc.beta = beta;
-                 p->f_ext = Eigen::Map<const VectorXd>(f_ext.data(), f_ext.size());
-                 validate(p->model, p->materials);
-                 validate(p->bc, n_nodes);
-                 if (p->f_ext.size() != 3 * n_nodes) throw InputError("f_ext must have 3 n_nodes entries");
-                 if (!p_indptr.is_none()) {  // follower pressure points (pressure.hpp)
-                     p->pressure.shape = csr_in(p_indptr.cast<ArrayI>(), p_indices.cast<ArrayI>(),
-                                                p_values.cast<ArrayD>(), n_nodes, 4, "pressure shape functions");
-                     p->pressure.normals = vec_in<double>(p_normals.cast<ArrayD>());
-                     p->pressure.weights = vec_in<double>(p_weights.cast<ArrayD>());
-                     p->pressure.pressure = vec_in<double>(p_pressure.cast<ArrayD>());
-                     validate(p->pressure, n_nodes);
-                 }
-                 p->pattern = system_pattern(p->model, p->bc, &p->pressure);
-                 return p;
-             }),
-             py::arg("g_indptr"), py::arg("g_indices"), py::arg("g_values"), py::arg("n_nodes"), py::arg("volumes"),
-             py::arg("labels"), py::arg("fibres"), py::arg("activation"), py::arg("materials"), py::arg("b_indptr"),
-             py::arg("b_indices"), py::arg("b_values"), py::arg("b_points"), py::arg("b_areas"), py::arg("b_mask"),
-             py::arg("b_g"), py::arg("beta"), py::arg("f_ext"), py::arg("p_indptr") = py::none(),
-             py::arg("p_indices") = py::none(), py::arg("p_values") = py::none(), py::arg("p_normals") = py::none(),
-             py::arg("p_weights") = py::none(), py::arg("p_pressure") = py::none())
-        .def_property_readonly("tangent_nnz", [](const Problem& p) { return p.pattern.nnz(); })
+    OptionsBinder<NewtonOptions>(m, "NewtonOptions", "Newton options (mechanics/newton.hpp; SPEC.md §8 defaults).")
+        .field("load_steps", &NewtonOptions::load_steps, "load steps of a plain solve")
+        .field("max_iterations", &NewtonOptions::max_iterations, "linear solves per step")
+        .field("tol_R", &NewtonOptions::tol_R, "|R| <= tol_R F_ref")
+        .field("tol_u", &NewtonOptions::tol_u, "|du| <= tol_u max(|u|, spacing)")
+        .field("max_cutbacks", &NewtonOptions::max_cutbacks, "step halvings per load step")
+        .field("growth_limit", &NewtonOptions::growth_limit, "successive |R| increases that count as divergence")
+        .field("spacing", &NewtonOptions::spacing, "s (cm) of the increment test")
+        .field("linear_solver", &NewtonOptions::linear_solver, "auto, cholmod, ldlt, umfpack or krylov")
+        .nested("solver_options", &NewtonOptions::solver_options, "LinearSolverOptions")
+        .field("threads", &NewtonOptions::threads, "OpenMP threads (0: all)")
+        .field("store_states", &NewtonOptions::store_states, "keep u of every load step")
+        .field("line_search", &NewtonOptions::line_search, "off, safeguard or slope")
+        .field("line_search_max", &NewtonOptions::line_search_max, "halvings of eta")
+        .field("line_search_slope", &NewtonOptions::line_search_slope, "psi of the slope test");
+
+    m.def(
+        "point_loads",
+        [](const py::tuple& psi, Index n_nodes, const ArrayD& weights, const ArrayD& values) {
+            return to_numpy(point_loads(csr_in(psi, n_nodes, 1, "point-load shape functions"),
+                                        vec_in<double>(weights), vec_in<double>(values)));
+        },
+        py::arg("psi"), py::arg("n_nodes"), py::arg("weights"), py::arg("values"),
+        "f_I = sum_q Psi_I(x_q) w_q t_q (3 n_nodes): tractions on faces, body forces on cells.");
+
+    py::class_<MechanicsProblem>(m, "MechanicsProblem",
+                                 "The discretization and its terms (mechanics/problem.hpp, SPEC.md §8).")
+        .def(py::init(&make_problem), py::arg("gradients"), py::arg("n_nodes"), py::arg("volumes"), py::arg("labels"),
+             py::arg("fibres"), py::arg("activation"), py::arg("materials"), py::arg("cell_node") = py::none(),
+             py::arg("gradient_drop_tol") = 0.0)
+        .def_property_readonly("n_nodes", &MechanicsProblem::n_nodes)
+        .def_property_readonly("n_cells", &MechanicsProblem::n_cells)
+        .def_property_readonly("tangent_nnz", [](const MechanicsProblem& p) { return p.pattern().nnz(); })
+        .def_property_readonly("fingerprint", [](const MechanicsProblem& p) { return py::int_(p.fingerprint()); })
+        .def_property_readonly("terms", [](const MechanicsProblem& p) {
+            std::vector<std::string> out;
+            for (const auto& t : p.terms()) out.push_back(t->describe());
+            return out;
+        })
+        .def_property_readonly("reaction_names", &MechanicsProblem::reaction_names)
+        .def_property_readonly("gradients", [](const MechanicsProblem& p) {
+            const auto& g = p.model().gradients;
+            return py::make_tuple(to_numpy(g.indptr), to_numpy(g.indices), to_numpy(g.values));
+        })
+        .def("clear_terms", &MechanicsProblem::clear_terms)
+        .def(
+            "add_penalty",
+            [](MechanicsProblem& p, const py::tuple& psi, const ArrayD& points, const ArrayD& areas,
+               const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& mask, const ArrayD& g,
+               double beta, const std::vector<std::string>& names, const std::vector<std::vector<std::int64_t>>& sets) {
+                PenaltyBoundary bc;
+                bc.psi = csr_in(psi, p.n_nodes(), 1, "boundary psi");
+                bc.points = vec_in<double>(points);
+                bc.areas = vec_in<double>(areas);
+                bc.mask = vec_in<std::uint8_t>(mask);
+                bc.g = vec_in<double>(g);
+                bc.beta = beta;
+                p.add_term(std::make_shared<PenaltyTerm>(std::move(bc), names, sets));
+            },
+            py::arg("psi"), py::arg("points"), py::arg("areas"), py::arg("mask"), py::arg("g"), py::arg("beta"),
+            py::arg("names"), py::arg("sets"))
+        .def(
+            "add_dead_load",
+            [](MechanicsProblem& p, const ArrayD& f, const std::string& name) {
+                p.add_term(std::make_shared<DeadLoadTerm>(Eigen::Map<const VectorXd>(f.data(), f.size()), name));
+            },
+            py::arg("f"), py::arg("name") = "dead loads")
+        .def(
+            "add_pressure",
+            [](MechanicsProblem& p, const py::tuple& shape, const ArrayD& normals, const ArrayD& weights,
+               const ArrayD& pressure) {
+                PressureLoad L;
+                L.shape = csr_in(shape, p.n_nodes(), 4, "pressure shape functions");
+                L.normals = vec_in<double>(normals);
+                L.weights = vec_in<double>(weights);
+                L.pressure = vec_in<double>(pressure);
+                p.add_term(std::make_shared<FollowerPressureTerm>(std::move(L)));
+            },
+            py::arg("shape"), py::arg("normals"), py::arg("weights"), py::arg("pressure"))
+        .def(
+            "add_springs",
+            [](MechanicsProblem& p, const py::tuple& psi, const ArrayD& points, const ArrayD& stiffness) {
+                p.add_term(std::make_shared<SpringTerm>(csr_in(psi, p.n_nodes(), 1, "spring psi"),
+                                                        vec_in<double>(points), vec_in<double>(stiffness)));
+            },
+            py::arg("psi"), py::arg("points"), py::arg("stiffness"))
+        .def(
+            "set_activation",
+            [](MechanicsProblem& p, const py::object& a) { p.set_activation(optional_vec(a)); }, py::arg("activation"),
+            "Per-node activation in [0, 1] (None: none); the discretization and pattern are kept.")
+        .def_property_readonly("activation",
+                               [](const MechanicsProblem& p) {
+                                   return p.activation().empty() ? py::object(py::none())
+                                                                 : py::object(to_numpy(p.activation()));
+                               })
         .def(
             "assemble",
-            [](const Problem& p, ArrayD u, double load, bool tangent, int threads) {
+            [](const MechanicsProblem& p, const ArrayD& u, double load, bool tangent, int threads) {
                 const VectorXd uu = u_in(p, u);
+                const std::vector<double> alpha = scaled_activation(p.model(), load);
                 SystemState s;
                 {
                     py::gil_scoped_release nogil;
-                    assemble_system(p.model, p.materials, p.bc, p.f_ext, p.pattern, uu, load, tangent, s, threads,
-                                    &p.pressure);
+                    p.assemble(uu, LoadPoint{load, alpha.empty() ? nullptr : &alpha}, tangent, s, threads);
                 }
                 py::dict d;
                 d["R"] = to_numpy(s.R);
@@ -126,84 +320,73 @@ void bind_mechanics(py::module_& m) {
                 if (tangent) d["K"] = csc_out(s.K);
                 return d;
             },
-            py::arg("u"), py::arg("load"), py::arg("tangent") = true, py::arg("threads") = 0)
+            py::arg("u"), py::arg("load"), py::arg("tangent") = true, py::arg("threads") = 0,
+            "R, K at (u, load): loads x load, activation x load (a point of the plain solve's ramp).")
         .def(
             "cauchy",
-            [](const Problem& p, ArrayD u, double load, int threads) {
-                const auto s = cell_cauchy_stress(p.model, p.materials, u_in(p, u), load, threads);
-                return to_numpy(s);
+            [](const MechanicsProblem& p, const ArrayD& u, double load, int threads, const py::object& activation) {
+                if (activation.is_none())
+                    return to_numpy(cell_cauchy_stress(p.model(), p.materials(), u_in(p, u), load, threads));
+                std::vector<double> a = p.cell_activation(optional_vec(activation), "activation");
+                for (double& x : a) x = load * x;
+                return to_numpy(cell_cauchy_stress(p.model(), p.materials(), u_in(p, u), &a, threads));
             },
-            py::arg("u"), py::arg("load"), py::arg("threads") = 0)
+            py::arg("u"), py::arg("load"), py::arg("threads") = 0, py::arg("activation") = py::none(),
+            "Cauchy stress per cell at (u, load); activation (per node) x load, default the problem's field.")
         .def(
             "deformation_gradients",
-            [](const Problem& p, ArrayD u) { return to_numpy(smoothed_deformation_gradients(p.model.gradients, u_in(p, u))); },
-            py::arg("u"))
-        .def(
-            "reaction",
-            [](const Problem& p, ArrayD u, double load, ArrayI points) {
-                const Vec3 r = penalty_reaction(p.bc, u_in(p, u), load, vec_in<std::int64_t>(points));
-                return py::make_tuple(r[0], r[1], r[2]);
+            [](const MechanicsProblem& p, const ArrayD& u) {
+                return to_numpy(smoothed_deformation_gradients(p.model().gradients, u_in(p, u)));
             },
-            py::arg("u"), py::arg("load"), py::arg("points"))
-        .def("check_rigid_body_modes", [](const Problem& p) { check_rigid_body_modes(p.bc); })
+            py::arg("u"))
+        .def("check_rigid_body_modes", &MechanicsProblem::check_rigid_body_modes)
         .def(
             "solve",
-            [](const Problem& p, const std::vector<std::vector<std::int64_t>>& sets, int load_steps, int max_iterations,
-               double tol_R, double tol_u, int max_cutbacks, double spacing, const std::string& linear_solver,
-               int threads, bool store_states, py::object progress, const std::string& line_search, int line_search_max,
-               const py::object& solver_options) {
-                NewtonOptions o;
-                o.load_steps = load_steps;
-                o.max_iterations = max_iterations;
-                o.tol_R = tol_R;
-                o.tol_u = tol_u;
-                o.max_cutbacks = max_cutbacks;
-                o.spacing = spacing;
-                o.linear_solver = linear_solver;
-                if (!solver_options.is_none()) o.solver_options = linear_solver_options_from(solver_options);
-                o.threads = threads;
-                o.store_states = store_states;
-                o.line_search = line_search;
-                o.line_search_max = line_search_max;
+            [](const MechanicsProblem& p, const NewtonOptions& options, const py::object& progress,
+               const py::object& initial) {
+                NewtonOptions o = options;
                 o.progress = progress_from(progress);
+                const VectorXd u0 = initial.is_none() ? VectorXd() : u_in(p, initial.cast<ArrayD>(), "initial");
                 NewtonResult r;
                 {
                     py::gil_scoped_release nogil;
-                    r = solve_newton(p.model, p.materials, p.bc, p.f_ext, sets, o, &p.pressure);
+                    r = solve_newton(p, o, u0);
                 }
-                py::dict d;
-                d["converged"] = r.converged;
-                d["interrupted"] = r.interrupted;
-                d["message"] = r.message;
-                d["u"] = to_numpy(r.u);
-                d["load"] = r.load;
-                d["step_loads"] = to_numpy(r.step_loads);
-                d["step_iterations"] = to_numpy(r.step_iterations);
-                const Index ns = static_cast<Index>(r.states.size()), n = r.u.size();
-                py::array_t<double> states({static_cast<py::ssize_t>(ns), static_cast<py::ssize_t>(n)});
-                for (Index s = 0; s < ns; ++s) std::copy(r.states[s].data(), r.states[s].data() + n, states.mutable_data() + s * n);
-                d["states"] = states;
-                d["reactions"] = to_numpy(r.reactions);
-                const Index nh = static_cast<Index>(r.history.size());
-                py::array_t<double> hist({static_cast<py::ssize_t>(nh), static_cast<py::ssize_t>(7)});
-                for (Index h = 0; h < nh; ++h) {
-                    const auto& e = r.history[h];
-                    double* row = hist.mutable_data() + 7 * h;
-                    row[0] = e.step; row[1] = e.load; row[2] = e.iteration;
-                    row[3] = e.residual; row[4] = e.f_ref; row[5] = e.increment; row[6] = e.step_factor;
-                }
-                d["history"] = hist;
-                d["cutbacks"] = r.cutbacks;
-                d["linear_backend"] = r.linear_backend;
-                d["assembly_seconds"] = r.assembly_seconds;
-                d["factorize_seconds"] = r.factorize_seconds;
-                d["solve_seconds"] = r.solve_seconds;
-                return d;
+                return newton_out(r, 3 * p.n_nodes());
             },
-            py::arg("reaction_sets"), py::arg("load_steps"), py::arg("max_iterations"), py::arg("tol_R"),
-            py::arg("tol_u"), py::arg("max_cutbacks"), py::arg("spacing"), py::arg("linear_solver"),
-            py::arg("threads"), py::arg("store_states"), py::arg("progress"), py::arg("line_search") = "safeguard",
-            py::arg("line_search_max") = 6, py::arg("solver_options") = py::none());
+            py::arg("options"), py::arg("progress") = py::none(), py::arg("initial") = py::none(),
+            "The plain solve: loads and activation ramp from 0 over options.load_steps (newton.hpp).")
+        .def(
+            "sequence",
+            [](const MechanicsProblem& p, const std::vector<double>& times, const py::object& activation,
+               const NewtonOptions& options, const py::object& store, const py::object& initial,
+               const py::object& initial_activation, double initial_load, const py::object& checkpoint,
+               const py::object& progress) {
+                SequenceOptions so;
+                so.times = times;
+                so.newton = options;
+                so.initial_load = initial_load;
+                so.progress = progress_from(progress);
+                if (!store.is_none())
+                    so.store = vec_in<std::uint8_t>(
+                        store.cast<py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>>());
+                const ActivationFn fn = activation_in(activation, static_cast<Index>(times.size()), p.n_nodes());
+                const VectorXd u0 = initial.is_none() ? VectorXd() : u_in(p, initial.cast<ArrayD>(), "initial");
+                const std::vector<double> a0 = optional_vec(initial_activation);
+                SequenceCheckpoint ck;
+                const bool resume = !checkpoint.is_none();
+                if (resume) ck = checkpoint_in(checkpoint.cast<py::dict>());
+                SequenceResult r;
+                {
+                    py::gil_scoped_release nogil;
+                    r = solve_sequence(p, fn, so, u0, a0, resume ? &ck : nullptr);
+                }
+                return sequence_out(r, 3 * p.n_nodes());
+            },
+            py::arg("times"), py::arg("activation"), py::arg("options"), py::arg("store") = py::none(),
+            py::arg("initial") = py::none(), py::arg("initial_activation") = py::none(),
+            py::arg("initial_load") = 1.0, py::arg("checkpoint") = py::none(), py::arg("progress") = py::none(),
+            "Quasi-static sequence (mechanics/sequence.hpp); resumes from a checkpoint dict.");
 }
 
 }  // namespace myoscale::bindings

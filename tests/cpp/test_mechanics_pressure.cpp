@@ -4,6 +4,7 @@
 // and the line search rescues a step that inverts cells at eta = 1.
 #include <catch2/catch.hpp>
 
+#include "mechanics_problem.hpp"
 #include "scni_block.hpp"
 
 #include <cmath>
@@ -111,7 +112,8 @@ TEST_CASE("pressure: the non-symmetric tangent is the derivative of the residual
         const Index n = 3 * b.model.n_nodes();
         const VectorXd u = random_u(n, 0.08, 11);
         const VectorXd f_ext = VectorXd::Zero(n);
-        const TangentPattern pat = system_pattern(b.model, b.bc, &b.pressure);
+        const auto prob_pat = test::problem_of(b, f_ext, {}, &b.pressure);
+        const TangentPattern& pat = prob_pat->pattern();
         // the pressure part alone: FD of its residual against its tangent
         SparseMatrixCSC Kp = pat.zero_matrix();
         VectorXd Rp = VectorXd::Zero(n);
@@ -135,7 +137,7 @@ TEST_CASE("pressure: the non-symmetric tangent is the derivative of the residual
         CHECK(worst <= 1e-7 * K.cwiseAbs().maxCoeff());
         // the whole system (internal + penalty + pressure)
         SystemState s;
-        assemble_system(b.model, b.materials, b.bc, f_ext, pat, u, 0.8, true, s, 1, &b.pressure);
+        prob_pat->assemble(u, test::RampPoint(*prob_pat, 0.8).at, true, s, 1);
         const MatrixXd Ks = MatrixXd(s.K);
         double worst_s = 0.0;
         for (Index j = 0; j < n; j += 3) {
@@ -143,8 +145,8 @@ TEST_CASE("pressure: the non-symmetric tangent is the derivative of the residual
             up[j] += h;
             um[j] -= h;
             SystemState sp, sm;
-            assemble_system(b.model, b.materials, b.bc, f_ext, pat, up, 0.8, false, sp, 1, &b.pressure);
-            assemble_system(b.model, b.materials, b.bc, f_ext, pat, um, 0.8, false, sm, 1, &b.pressure);
+            prob_pat->assemble(up, test::RampPoint(*prob_pat, 0.8).at, false, sp, 1);
+            prob_pat->assemble(um, test::RampPoint(*prob_pat, 0.8).at, false, sm, 1);
             worst_s = std::max(worst_s, ((sp.R - sm.R) / (2 * h) - Ks.col(j)).cwiseAbs().maxCoeff());
         }
         INFO("system: max |K - K_fd| = " << worst_s << ", max |K| = " << Ks.cwiseAbs().maxCoeff());
@@ -158,7 +160,7 @@ TEST_CASE("pressure: Newton with a follower pressure converges quadratically thr
     NewtonOptions o;
     o.load_steps = 4;
     o.spacing = 0.5;
-    const NewtonResult r = solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o, &b.pressure);
+    const NewtonResult r = solve_newton(*test::problem_of(b, VectorXd(), {}, &b.pressure), o);
     REQUIRE(r.converged);
     CHECK(r.linear_backend.find("umfpack") != std::string::npos);
     for (int it : r.step_iterations) CHECK(it <= 8);
@@ -169,8 +171,8 @@ TEST_CASE("pressure: Newton with a follower pressure converges quadratically thr
     CHECK(ux < -0.01);
     NewtonOptions chol = o;
     chol.linear_solver = "cholmod";
-    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, chol, &b.pressure), InputError);
-    CHECK_THROWS_WITH(solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, chol, &b.pressure),
+    CHECK_THROWS_AS(solve_newton(*test::problem_of(b, VectorXd(), {}, &b.pressure), chol), InputError);
+    CHECK_THROWS_WITH(solve_newton(*test::problem_of(b, VectorXd(), {}, &b.pressure), chol),
                       Catch::Contains("non-symmetric"));
 }
 
@@ -210,24 +212,24 @@ TEST_CASE("line search: a dead load whose full Newton step inverts the block con
     o.spacing = 0.5;
     o.max_cutbacks = 0;
     o.line_search = "off";
-    const NewtonResult plain = solve_newton(b.model, b.materials, b.bc, f_ext, {}, o);
+    const NewtonResult plain = solve_newton(*test::problem_of(b, f_ext, {}), o);
     CHECK_FALSE(plain.converged);
     CHECK(plain.message.find("inverted") != std::string::npos);
     o.line_search = "safeguard";
-    const NewtonResult ls = solve_newton(b.model, b.materials, b.bc, f_ext, {}, o);
+    const NewtonResult ls = solve_newton(*test::problem_of(b, f_ext, {}), o);
     REQUIRE(ls.converged);
     CHECK(ls.cutbacks == 0);
     REQUIRE(!ls.history.empty());
     CHECK(ls.history.front().step_factor < 1.0);
     CHECK(ls.history.front().step_factor > 0.0);
     o.line_search = "slope";
-    const NewtonResult sl = solve_newton(b.model, b.materials, b.bc, f_ext, {}, o);
+    const NewtonResult sl = solve_newton(*test::problem_of(b, f_ext, {}), o);
     CHECK(sl.converged);
     CHECK(sl.cutbacks == 0);
     CHECK((sl.u - ls.u).cwiseAbs().maxCoeff() <= 1e-6 * ls.u.cwiseAbs().maxCoeff());
     o.line_search_max = -1;
-    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, f_ext, {}, o), InputError);
+    CHECK_THROWS_AS(solve_newton(*test::problem_of(b, f_ext, {}), o), InputError);
     o.line_search_max = 6;
     o.line_search = "wolfe";
-    CHECK_THROWS_WITH(solve_newton(b.model, b.materials, b.bc, f_ext, {}, o), Catch::Contains("line_search must be"));
+    CHECK_THROWS_WITH(solve_newton(*test::problem_of(b, f_ext, {}), o), Catch::Contains("line_search must be"));
 }

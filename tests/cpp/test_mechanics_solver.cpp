@@ -3,6 +3,7 @@
 // rigid-body-mode check, and the Newton failure path.
 #include <catch2/catch.hpp>
 
+#include "mechanics_problem.hpp"
 #include "scni_block.hpp"
 
 #include <cmath>
@@ -70,9 +71,9 @@ TEST_CASE("mechanics assembly: the tangent is the derivative of the residual (ce
         VectorXd u(n);
         for (Index i = 0; i < n; ++i) u[i] = U(gen);
         const VectorXd f_ext = VectorXd::Zero(n);
-        const TangentPattern pat = system_pattern(b.model, b.bc);
+        const auto prob_pat = test::problem_of(b);
         SystemState s;
-        assemble_system(b.model, b.materials, b.bc, f_ext, pat, u, 0.7, true, s, 1);
+        prob_pat->assemble(u, test::RampPoint(*prob_pat, 0.7).at, true, s, 1);
         const MatrixXd K = MatrixXd(s.K);
         CHECK((K - K.transpose()).cwiseAbs().maxCoeff() <= 1e-10 * K.cwiseAbs().maxCoeff());
         const double h = 1e-6;
@@ -82,8 +83,8 @@ TEST_CASE("mechanics assembly: the tangent is the derivative of the residual (ce
             up[j] += h;
             um[j] -= h;
             SystemState sp, sm;
-            assemble_system(b.model, b.materials, b.bc, f_ext, pat, up, 0.7, false, sp, 1);
-            assemble_system(b.model, b.materials, b.bc, f_ext, pat, um, 0.7, false, sm, 1);
+            prob_pat->assemble(up, test::RampPoint(*prob_pat, 0.7).at, false, sp, 1);
+            prob_pat->assemble(um, test::RampPoint(*prob_pat, 0.7).at, false, sm, 1);
             const VectorXd col = (sp.R - sm.R) / (2 * h);
             worst = std::max(worst, (col - K.col(j)).cwiseAbs().maxCoeff());
         }
@@ -118,7 +119,7 @@ TEST_CASE("mechanics penalty: free rigid-body modes are named before factorizing
     CHECK_NOTHROW(check_rigid_body_modes(ok.bc));
     NewtonOptions o;
     o.load_steps = 2;
-    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o), SolverError);
+    CHECK_THROWS_AS(solve_newton(*test::problem_of(b, VectorXd(), {}), o), SolverError);
 }
 
 TEST_CASE("mechanics Newton: uniaxial pull converges; reaction equals the internal force", "[mechanics][solver]") {
@@ -128,7 +129,7 @@ TEST_CASE("mechanics Newton: uniaxial pull converges; reaction equals the intern
     o.spacing = 0.5;
     std::vector<std::int64_t> left, right;
     for (Index B = 0; B < b.bc.n_points(); ++B) (b.bc.points[3 * B] == 0.0 ? left : right).push_back(B);
-    const NewtonResult r = solve_newton(b.model, b.materials, b.bc, VectorXd(), {left, right}, o);
+    const NewtonResult r = solve_newton(*test::problem_of(b, VectorXd(), {left, right}), o);
     REQUIRE(r.converged);
     CHECK(r.step_loads.size() == 4);
     CHECK(r.load == 1.0);
@@ -146,7 +147,7 @@ TEST_CASE("mechanics Newton: an inverting load fails with the last converged sta
     o.load_steps = 2;
     o.spacing = 0.5;
     o.max_cutbacks = 2;
-    const NewtonResult r = solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o);
+    const NewtonResult r = solve_newton(*test::problem_of(b, VectorXd(), {}), o);
     CHECK_FALSE(r.converged);
     CHECK(r.message.find("Newton failed") != std::string::npos);
     CHECK(r.cutbacks >= 2);
@@ -169,17 +170,17 @@ TEST_CASE("mechanics input: unknown material labels and bad boundary data are In
     CHECK_THROWS_WITH(validate(c.bc, c.model.n_nodes()), Catch::Contains("areas"));
     NewtonOptions o;
     o.load_steps = 0;
-    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o), InputError);
+    CHECK_THROWS_AS(solve_newton(*test::problem_of(b, VectorXd(), {}), o), InputError);
 }
 
 TEST_CASE("mechanics overflow: a huge state is a NumericalError naming the cell, not an inversion",
           "[mechanics][solver]") {
     Block b = make_block("rubber_5_3", {1, 1, 1}, 0.3);
-    const TangentPattern pattern = system_pattern(b.model, b.bc);
+    const auto prob_pattern = test::problem_of(b);
     VectorXd u = VectorXd::LinSpaced(3 * b.model.n_nodes(), 0.0, 1.0) * 1e200;
     SystemState s;
-    CHECK_THROWS_AS(assemble_system(b.model, b.materials, b.bc, VectorXd(), pattern, u, 1.0, true, s), NumericalError);
-    CHECK_THROWS_WITH(assemble_system(b.model, b.materials, b.bc, VectorXd(), pattern, u, 1.0, true, s),
+    CHECK_THROWS_AS(prob_pattern->assemble(u, test::RampPoint(*prob_pattern, 1.0).at, true, s, 0), NumericalError);
+    CHECK_THROWS_WITH(prob_pattern->assemble(u, test::RampPoint(*prob_pattern, 1.0).at, true, s, 0),
                       Catch::Contains("cell") && Catch::Contains("overflow"));
     // a huge dead load: Newton fails on the overflow and raises it
     NewtonOptions o;
@@ -187,7 +188,7 @@ TEST_CASE("mechanics overflow: a huge state is a NumericalError naming the cell,
     o.spacing = 0.5;
     o.max_cutbacks = 1;
     VectorXd f = VectorXd::Constant(3 * b.model.n_nodes(), 1e300);
-    CHECK_THROWS_AS(solve_newton(b.model, b.materials, b.bc, f, {}, o), NumericalError);
+    CHECK_THROWS_AS(solve_newton(*test::problem_of(b, f, {}), o), NumericalError);
 }
 
 TEST_CASE("mechanics interrupt: a pending interrupt returns the last converged state flagged",
@@ -197,7 +198,7 @@ TEST_CASE("mechanics interrupt: a pending interrupt returns the last converged s
     o.load_steps = 4;
     o.spacing = 0.5;
     request_interrupt();
-    const NewtonResult r = solve_newton(b.model, b.materials, b.bc, VectorXd(), {}, o);
+    const NewtonResult r = solve_newton(*test::problem_of(b, VectorXd(), {}), o);
     CHECK(r.interrupted);
     CHECK_FALSE(r.converged);
     CHECK(r.load == 0.0);

@@ -123,7 +123,9 @@ Index TangentPattern::neighbour_position(Index K, Index I) const {
 
 Index TangentPattern::offset(Index I, int i, Index K, int k) const {
     const Index p = neighbour_position(K, I);
-    if (p < 0) throw NumericalError("tangent entry outside the assembled sparsity pattern");
+    if (p < 0)
+        throw PatternError("tangent entry (node " + std::to_string(I) + ", node " + std::to_string(K) +
+                           ") outside the assembled sparsity pattern");
     const Index deg = adj_ptr_[K + 1] - adj_ptr_[K];
     return 9 * adj_ptr_[K] + 3 * k * deg + 3 * p + i;
 }
@@ -149,14 +151,15 @@ void check_no_overflow(const std::vector<double>& F, Index n) {
 }
 
 Evaluated evaluate_cells(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
-                         double alpha_scale, bool tangent, bool cauchy, int threads) {
+                         const std::vector<double>* given, bool tangent, bool cauchy, int threads) {
     const Index n = m.n_cells();
     const std::vector<double> F = smoothed_deformation_gradients(m.gradients, u);
     check_no_overflow(F, n);
     std::vector<double> alpha;
-    if (!m.activation.empty()) {
+    if (given && !given->empty()) {
+        if (static_cast<Index>(given->size()) != n) throw InputError("activation must have one entry per cell");
         alpha.resize(n);
-        for (Index L = 0; L < n; ++L) alpha[L] = std::min(1.0, std::max(0.0, alpha_scale * m.activation[L]));
+        for (Index L = 0; L < n; ++L) alpha[L] = std::min(1.0, std::max(0.0, (*given)[L]));
     }
     Evaluated e;
     e.P.resize(9 * n);
@@ -233,7 +236,7 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
                         continue;
                     }
                     pos[a] = pattern.neighbour_position(Kn, g.indices[p0 + a]);
-                    if (pos[a] < 0) throw NumericalError("tangent entry outside the assembled sparsity pattern");
+                    if (pos[a] < 0) throw PatternError("tangent entry outside the assembled sparsity pattern");
                 }
                 for (int k = 0; k < 3; ++k) {
                     double* col = val + base[k];
@@ -269,11 +272,24 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
 
 }  // namespace
 
+std::vector<double> scaled_activation(const ScniModel& m, double alpha_scale) {
+    std::vector<double> a(m.activation.size());
+    for (std::size_t L = 0; L < a.size(); ++L) a[L] = alpha_scale * m.activation[L];
+    return a;
+}
+
 double assemble_internal(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
                          double alpha_scale, const TangentPattern& pattern, VectorXd& R, SparseMatrixCSC* K,
                          int threads) {
+    const std::vector<double> alpha = scaled_activation(m, alpha_scale);
+    return assemble_internal(m, materials, u, &alpha, pattern, R, K, threads);
+}
+
+double assemble_internal(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
+                         const std::vector<double>* alpha, const TangentPattern& pattern, VectorXd& R,
+                         SparseMatrixCSC* K, int threads) {
     const Index n = m.n_cells();
-    const Evaluated e = evaluate_cells(m, materials, u, alpha_scale, K != nullptr, false, threads);
+    const Evaluated e = evaluate_cells(m, materials, u, alpha, K != nullptr, false, threads);
     const auto& g = m.gradients;
     if (R.size() != 3 * m.n_nodes()) R = VectorXd::Zero(3 * m.n_nodes());
     double energy = 0.0;
@@ -295,7 +311,13 @@ double assemble_internal(const ScniModel& m, const MaterialAssignment& materials
 
 std::vector<double> cell_cauchy_stress(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
                                        double alpha_scale, int threads) {
-    return evaluate_cells(m, materials, u, alpha_scale, false, true, threads).sigma;
+    const std::vector<double> alpha = scaled_activation(m, alpha_scale);
+    return cell_cauchy_stress(m, materials, u, &alpha, threads);
+}
+
+std::vector<double> cell_cauchy_stress(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
+                                       const std::vector<double>* alpha, int threads) {
+    return evaluate_cells(m, materials, u, alpha, false, true, threads).sigma;
 }
 
 }  // namespace myoscale::mechanics

@@ -12,56 +12,6 @@
 
 namespace myoscale::mechanics {
 
-TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc, const PressureLoad* pressure) {
-    if (pressure && !pressure->empty())  // rows Psi_I(x_q) x columns grad Psi_K(x_q): same node set per point
-        return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi, &pressure->shape});
-    return TangentPattern(model.n_nodes(), {&model.gradients, &bc.psi});
-}
-
-namespace {
-
-/// NumericalError naming the first node whose entry of v is not finite (an overflow of `what`).
-void require_finite(const VectorXd& v, const char* what) {
-    for (Index i = 0; i < v.size(); ++i)
-        if (!std::isfinite(v[i]))
-            throw NumericalError(std::string(what) + " is not finite at node " + std::to_string(i / 3) +
-                                 ", component " + std::to_string(i % 3) +
-                                 " (overflow: loads or displacements too large for double precision)");
-}
-
-}  // namespace
-
-void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
-                     const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
-                     bool tangent, SystemState& out, int threads, const PressureLoad* pressure) {
-    const Index n = 3 * model.n_nodes();
-    out.R = VectorXd::Zero(n);
-    out.f_pen = VectorXd::Zero(n);
-    out.f_ext = VectorXd::Zero(n);
-    if (tangent) out.K = pattern.zero_matrix();
-    out.energy = assemble_internal(model, materials, u, load, pattern, out.R, tangent ? &out.K : nullptr, threads);
-    require_finite(out.R, "the internal force");
-    add_penalty(bc, u, load, out.R, &out.f_pen, &pattern, tangent ? &out.K : nullptr);
-    require_finite(out.f_pen, "the penalty (Dirichlet) force");
-    if (f_ext.size() == n) {
-        out.R -= load * f_ext;
-        out.f_ext += load * f_ext;
-    }
-    if (pressure && !pressure->empty())
-        add_pressure(*pressure, u, load, out.R, &out.f_ext, &pattern, tangent ? &out.K : nullptr);
-    require_finite(out.f_ext, "the external force");
-    require_finite(out.R, "the residual");
-    if (tangent) {
-        const double* val = out.K.valuePtr();
-        for (Index c = 0; c < out.K.outerSize(); ++c)
-            for (auto p = out.K.outerIndexPtr()[c]; p < out.K.outerIndexPtr()[c + 1]; ++p)
-                if (!std::isfinite(val[p]))
-                    throw NumericalError("the tangent is not finite at node " + std::to_string(c / 3) +
-                                         " (column " + std::to_string(c) +
-                                         "; overflow: loads or displacements too large for double precision)");
-    }
-}
-
 namespace {
 
 /// Inexact Newton: a Krylov step need only bring the linearised residual a decade below
@@ -86,21 +36,21 @@ struct Attempt {
     std::string inverted;  ///< a line-search trial that inverted a cell (kept for the failure message)
 };
 
+/// The problem at one path position s: λ(s) and α(s) evaluated once per attempt.
 struct Problem {
-    const ScniModel& model;
-    const MaterialAssignment& materials;
-    const PenaltyBoundary& bc;
-    const VectorXd& f_ext;
-    const PressureLoad* pressure;
-    const TangentPattern& pattern;
+    const MechanicsProblem& problem;
+    double load;
+    std::vector<double> alpha;
+    bool activation_drives;
+    LoadPoint at() const { return {load, alpha.empty() ? nullptr : &alpha}; }
 };
 
-/// Assemble at (u, load); false (with reason) when a cell inverts.
-bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, double load, SystemState& s,
+/// Assemble at u; false (with reason) when a cell inverts.
+bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, double, SystemState& s,
                  NewtonResult& res, std::string& reason) {
     const auto t0 = Clock::now();
     try {
-        assemble_system(P.model, P.materials, P.bc, P.f_ext, P.pattern, u, load, true, s, o.threads, P.pressure);
+        P.problem.assemble(u, P.at(), true, s, o.threads);
     } catch (const InvertedConfigurationError& e) {
         res.assembly_seconds += seconds_since(t0);
         reason = std::string("inverted configuration (det F <= 0): ") + e.what();
@@ -157,14 +107,29 @@ bool line_search(const Problem& P, const NewtonOptions& o, double load, const Ve
     return true;
 }
 
+/// The exit test of newton.hpp, by step kind: full Newton (SPEC.md §8), or an inexact /
+/// linearly converging step whose increment test uses the contraction estimate ρ/(1−ρ)|Δu|.
+/// last_du and prev_du are the accepted increments (η Δu) of the last two steps.
+bool converged(const NewtonOptions& o, double rn, double f_ref, int it, double last_du, double prev_du,
+               bool inexact, const VectorXd& u) {
+    if (rn <= o.tol_R * f_ref) return true;
+    if (it == 0 || rn > 100.0 * o.tol_R * f_ref) return false;
+    const double scale_u = std::max(u.lpNorm<Eigen::Infinity>(), o.spacing);
+    if (!inexact) return last_du <= o.tol_u * scale_u;
+    if (it < 2 || !(prev_du > 0.0)) return false;
+    const double rho = last_du / prev_du;
+    return rho < 1.0 && rho / (1.0 - rho) * last_du <= o.tol_u * scale_u;
+}
+
 Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions& o, int step, double load,
                     const VectorXd& u0, NewtonResult& res) {
     Attempt a;
     a.u = u0;
     SystemState s;
     if (!assemble_at(P, o, a.u, load, s, res, a.reason)) return a;
-    double prev = 0.0, last_du = 0.0, r0 = 0.0;
+    double prev = 0.0, last_du = 0.0, prev_du = 0.0, r0 = 0.0;
     int growth = 0;
+    bool inexact = false;  // the last step came from an iterative (inexact) solve
     for (int it = 0;; ++it) {
         check_interrupt("Newton iteration");
         const double rn = s.R.lpNorm<Eigen::Infinity>();
@@ -175,7 +140,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
         // The external force includes the follower pressure at the current iterate.
         if (it == 0) r0 = rn;
         double f_ref = std::max(s.f_ext.lpNorm<Eigen::Infinity>(), s.f_pen.lpNorm<Eigen::Infinity>());
-        if (!P.model.activation.empty()) f_ref = std::max(f_ref, r0);
+        if (P.activation_drives) f_ref = std::max(f_ref, r0);
         NewtonRecord rec{step, load, it, rn, f_ref, 0.0, 0.0};
         a.iterations = it;
         if (!std::isfinite(rn)) {
@@ -188,9 +153,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
             a.converged = true;
             return a;
         }
-        const double scale_u = std::max(a.u.lpNorm<Eigen::Infinity>(), o.spacing);
-        if (rn <= o.tol_R * f_ref ||
-            (it > 0 && last_du <= o.tol_u * scale_u && rn <= 100.0 * o.tol_R * f_ref)) {
+        if (converged(o, rn, f_ref, it, last_du, prev_du, inexact, a.u)) {
             res.history.push_back(rec);
             a.converged = true;
             return a;
@@ -213,6 +176,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
             res.factorize_seconds += solver.info().factorize_seconds;
             if (solver.iterative()) solver.set_iterative_tolerance(forcing_term(o, f_ref, rn));
             du = solver.solve(-s.R);
+            inexact = solver.iterative();
             res.solve_seconds += solver.info().solve_seconds;
             res.linear_backend = solver.info().backend;
         } catch (const SolverError& e) {
@@ -220,6 +184,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
             a.reason = std::string("linear solve failed: ") + e.what();
             return a;
         }
+        prev_du = last_du;
         last_du = du.lpNorm<Eigen::Infinity>();
         rec.increment = last_du;
         if (!std::isfinite(last_du)) {
@@ -238,9 +203,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
 }
 }  // namespace
 
-NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
-                          const VectorXd& f_ext, const std::vector<std::vector<std::int64_t>>& reaction_sets,
-                          const NewtonOptions& o, const PressureLoad* pressure) {
+void validate(const NewtonOptions& o) {
     if (o.load_steps < 1) throw InputError("load_steps must be >= 1");
     if (o.max_iterations < 1) throw InputError("max_iterations must be >= 1");
     if (o.max_cutbacks < 0) throw InputError("max_cutbacks must be >= 0");
@@ -251,36 +214,76 @@ NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& mate
     if (o.line_search_max < 0) throw InputError("line_search_max must be >= 0");
     if (!(o.line_search_slope > 0.0) || !std::isfinite(o.line_search_slope))
         throw InputError("line_search_slope must be finite and > 0");
-    validate(model, materials);
-    validate(bc, model.n_nodes());
-    const Index n = 3 * model.n_nodes();
-    if (f_ext.size() != 0 && f_ext.size() != n) throw InputError("f_ext must have 3 n_nodes entries");
-    for (Index i = 0; i < f_ext.size(); ++i)
-        if (!std::isfinite(f_ext[i])) throw InputError("external loads contain non-finite values");
-    const bool follower = pressure && !pressure->empty();
-    if (follower) validate(*pressure, model.n_nodes());
+}
+
+LoadPath LoadPath::ramp(const MechanicsProblem& problem) {
+    LoadPath p;
+    p.alpha1 = problem.activation();
+    return p;
+}
+
+std::vector<double> LoadPath::alpha_at(double s) const {
+    std::vector<double> a(alpha1.size());
+    if (alpha0.empty()) {  // s α1: bit for bit the ramp α = t α of the plain solve
+        for (std::size_t L = 0; L < a.size(); ++L) a[L] = s * alpha1[L];
+    } else {
+        for (std::size_t L = 0; L < a.size(); ++L) a[L] = alpha0[L] + s * (alpha1[L] - alpha0[L]);
+    }
+    return a;
+}
+
+bool LoadPath::activation_drives() const {
+    if (alpha1.empty()) return false;
+    if (alpha0.empty()) return true;
+    for (std::size_t L = 0; L < alpha1.size(); ++L)
+        if (alpha0[L] != alpha1[L]) return true;
+    return false;
+}
+
+std::unique_ptr<LinearSolver> make_newton_solver(const MechanicsProblem& problem, const NewtonOptions& o) {
+    const bool follower = !problem.symmetric();
     if (follower && (o.linear_solver == "cholmod" || o.linear_solver == "ldlt"))
         throw InputError("a follower pressure makes the tangent non-symmetric; linear_solver '" + o.linear_solver +
                          "' needs a symmetric matrix: use 'auto', 'umfpack' or 'krylov'");
-    check_rigid_body_modes(bc);  // before any factorization
-
-    const TangentPattern pattern = system_pattern(model, bc, pressure);
     LinearSolverOptions lo = o.solver_options;
-    // The pressure tangent is non-symmetric: skip the symmetry test and go to UMFPACK directly
-    // (a nearly symmetric K with a tiny pressure part must not be sent to Cholesky).
+    // A non-symmetric term: skip the symmetry test and go to UMFPACK directly (a nearly
+    // symmetric K with a tiny pressure part must not be sent to Cholesky).
     if (follower && o.linear_solver == "auto") lo.symmetry = "general";
-    auto solver = make_linear_solver(o.linear_solver, lo);
-    const Problem P{model, materials, bc, f_ext, pressure, pattern};
+    return make_linear_solver(o.linear_solver, lo);
+}
+
+NewtonResult solve_newton(const MechanicsProblem& problem, const NewtonOptions& o, const VectorXd& u0) {
+    return solve_newton(problem, LoadPath::ramp(problem), o, u0);
+}
+
+NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path, const NewtonOptions& o,
+                          const VectorXd& u0, LinearSolver* shared_solver) {
+    validate(o);
+    const Index n = 3 * problem.n_nodes();
+    for (const auto* a : {&path.alpha0, &path.alpha1})
+        if (!a->empty() && static_cast<Index>(a->size()) != problem.n_cells())
+            throw InputError("load path: the activation must have one entry per cell");
+    if (!path.alpha0.empty() && path.alpha1.empty())
+        throw InputError("load path: alpha0 without alpha1");
+    if (!std::isfinite(path.load0) || !std::isfinite(path.load1))
+        throw InputError("load path: load factors must be finite");
+    if (u0.size() != 0 && u0.size() != n)
+        throw InputError("the initial state must have 3 n_nodes = " + std::to_string(n) + " entries, got " +
+                         std::to_string(u0.size()));
+    if (!u0.allFinite()) throw InputError("the initial state contains non-finite values");
+    problem.check_rigid_body_modes();  // before any factorization
+    std::unique_ptr<LinearSolver> own;
+    if (!shared_solver) own = make_newton_solver(problem, o);
+    LinearSolver& solver = shared_solver ? *shared_solver : *own;
+    const bool drives = path.activation_drives();
     NewtonResult res;
-    res.u = VectorXd::Zero(n);
+    res.u = u0.size() ? u0 : VectorXd::Zero(n);
     auto record_step = [&](int iterations) {
         res.step_loads.push_back(res.load);
         res.step_iterations.push_back(iterations);
         if (o.store_states) res.states.push_back(res.u);
-        for (const auto& set : reaction_sets) {
-            const Vec3 r = penalty_reaction(bc, res.u, res.load, set);
-            res.reactions.insert(res.reactions.end(), r.data(), r.data() + 3);
-        }
+        const auto r = problem.reactions(res.u, path.load_at(res.load));
+        res.reactions.insert(res.reactions.end(), r.begin(), r.end());
     };
     int step = 1;
     try {
@@ -290,7 +293,8 @@ NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& mate
             int cuts = 0, iterations = 0;
             while (res.load < target - 1e-14) {
                 const double t = std::min(target, res.load + dt);
-                Attempt a = newton_step(P, *solver, o, step, t, res.u, res);
+                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives};
+                Attempt a = newton_step(P, solver, o, step, t, res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {
                     res.u = a.u;

@@ -117,7 +117,7 @@ void add_pressure(const PressureLoad& L, const VectorXd& u, double t, VectorXd& 
             for (int k = 0; k < 3; ++k) {
                 const Index base = pattern->offset(Kn, 0, Kn, k) - 3 * self;
                 for (Index r = 0; r < nl; ++r) {
-                    if (pos[r] < 0) throw NumericalError("pressure tangent entry outside the assembled sparsity pattern");
+                    if (pos[r] < 0) throw PatternError("pressure tangent entry outside the assembled sparsity pattern");
                     const double psi = s.values[4 * (p0 + r)];
                     double* out = val + base + 3 * pos[r];
                     for (int i = 0; i < 3; ++i) out[i] += psi * DK[i][k];

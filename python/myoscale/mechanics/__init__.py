@@ -1,6 +1,6 @@
 """Mechanics: hyperelastic materials (SPEC.md §6), sparse linear solvers and the
 total-Lagrangian RKPM/SCNI solver with penalty conditions, dead and follower loads and
-Newton with load stepping (§8)."""
+Newton with load stepping (§8), quasi-static sequences with a changing activation field."""
 from .materials import (  # noqa: F401
     LawInfo,
     Material,
@@ -20,7 +20,10 @@ from .solver import (  # noqa: F401
     MechanicsModel,
     NewtonOptions,
     Pressure,
+    SequenceCheckpoint,
+    SequenceResult,
     SolveResult,
+    Spring,
     Traction,
     fixed,
     prescribed,

@@ -52,8 +52,8 @@ from ..meshfree.scni import IntegrationCells, box_cells, smoothed_gradients
 from .linear_solvers import SolverOptions
 from .materials import Material, MaterialAssignment
 
-__all__ = ["HISTORY_COLUMNS", "Dirichlet", "MechanicsModel", "NewtonOptions", "Pressure", "SolveResult",
-           "Traction", "fixed", "prescribed", "roller"]
+__all__ = ["HISTORY_COLUMNS", "Dirichlet", "MechanicsModel", "NewtonOptions", "Pressure", "SequenceCheckpoint",
+           "SequenceResult", "SolveResult", "Spring", "Traction", "fixed", "prescribed", "roller"]
 
 Where = Callable[[np.ndarray], np.ndarray]
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -130,6 +130,17 @@ class Pressure:
     value: Union[float, Callable]
 
 
+@dataclass
+class Spring:
+    """Linear springs to ground (N/cm per node and component) at the nodes where where(x) holds:
+    R_iI += k Psi_I(x_B) u^h_i(x_B) (an elastic support; not scaled by the load factor).
+    components: the directions it acts in ('xyz' by default)."""
+
+    where: Where
+    stiffness: float
+    components: Union[str, Sequence[int]] = "xyz"
+
+
 @dataclass(frozen=True)
 class NewtonOptions:
     """SPEC.md §8 defaults: tol_R 1e-8, tol_u 1e-10, 25 iterations, 5 step halvings.
@@ -189,6 +200,19 @@ class NewtonOptions:
                              f"{type(self.solver_options).__name__}")
 
 
+    def _core(self, spacing: float):
+        """The C++ NewtonOptions (mechanics/newton.hpp) with the model's node spacing s."""
+        o = _core.NewtonOptions(load_steps=int(self.load_steps), max_iterations=int(self.max_iterations),
+                                tol_R=float(self.tol_R), tol_u=float(self.tol_u),
+                                max_cutbacks=int(self.max_cutbacks), spacing=float(spacing),
+                                linear_solver=self.linear_solver, threads=v.threads("threads", self.threads),
+                                store_states=bool(self.store_states), line_search=self.line_search,
+                                line_search_max=int(self.line_search_max))
+        if self.solver_options is not None:
+            o.solver_options = self.solver_options
+        return o
+
+
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
 
 
@@ -223,6 +247,7 @@ class SolveResult:
     timings: Dict[str, float]
     model: "MechanicsModel" = field(repr=False)
     problem: object = field(default=None, repr=False)  #: the C++ problem this run solved
+    activation: Optional[np.ndarray] = field(default=None, repr=False)  #: the activation field it used
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
         """F~_L (n_cells, 3, 3) of a stored state (default: the last converged one)."""
@@ -232,7 +257,8 @@ class SolveResult:
         """Cauchy stress sigma(F~_L) (n_cells, 3, 3) of a stored state."""
         u = self._u(state)
         load = self.load if self.states.shape[0] == 0 else float(self.step_loads[state])
-        return self.model.cauchy_stress(u, load, problem=self.problem)
+        return self.model.cauchy_stress(u, load, problem=self.problem,
+                                        activation=self.activation)
 
     def _u(self, state: int) -> np.ndarray:
         if isinstance(state, (bool, np.bool_)) or not isinstance(state, (int, np.integer)):
@@ -246,6 +272,126 @@ class SolveResult:
         if not -n <= state < n:
             raise InputError(f"state must lie in [{-n}, {n - 1}] ({n} stored load steps), got {state}")
         return self.states[state]
+
+
+def _csr(m) -> tuple:
+    """A scipy CSR matrix as the (indptr, indices, values) triple the C++ problem takes."""
+    return (np.ascontiguousarray(m.indptr, dtype=np.int64), np.ascontiguousarray(m.indices, dtype=np.int64),
+            np.ascontiguousarray(m.data, dtype=float))
+
+
+def _store_mask(store, T: int) -> np.ndarray:
+    """Which output times keep their state: "last", "all", "none" or indices."""
+    mask = np.zeros(T, dtype=bool)
+    if isinstance(store, str):
+        v.choice("store", store, ("last", "all", "none"))
+        if store == "all":
+            mask[:] = True
+        elif store == "last":
+            mask[-1] = True
+        return mask
+    idx = np.asarray(store)
+    if idx.ndim != 1 or idx.dtype.kind not in "iu":
+        raise InputError(f"store must be 'last', 'all', 'none' or a 1D list of output indices, got {store!r}")
+    if idx.size and (idx.min() < -T or idx.max() >= T):
+        raise InputError(f"store: output indices must lie in [{-T}, {T - 1}] ({T} output times), got {idx.tolist()}")
+    mask[idx] = True
+    return mask
+
+
+@dataclass
+class SequenceCheckpoint:
+    """Where a quasi-static sequence can resume (myoscale/mechanics/sequence.hpp): the problem's
+    fingerprint, the index of the next output time, the time of the last completed one (ms),
+    the load factor, the converged state u (N, 3) and its activation (N,) or None."""
+
+    fingerprint: int
+    next: int
+    time: float
+    load: float
+    u: np.ndarray
+    activation: Optional[np.ndarray]
+
+    def save(self, path) -> str:
+        """Write the checkpoint to an .npz file atomically (a temporary name, then a rename)."""
+        import os
+        import tempfile
+        path = os.fspath(path)
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix=".checkpoint.", suffix=".npz.part", dir=folder)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, fingerprint=np.array(str(self.fingerprint)), next=self.next, time=self.time,
+                         load=self.load, u=self.u,
+                         activation=np.zeros(0) if self.activation is None else self.activation)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def read(cls, path) -> "SequenceCheckpoint":
+        """A checkpoint written by :meth:`save`."""
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                a = d["activation"]
+                return cls(fingerprint=int(str(d["fingerprint"])), next=int(d["next"]), time=float(d["time"]),
+                           load=float(d["load"]), u=np.array(d["u"]), activation=None if a.size == 0 else np.array(a))
+        except (OSError, KeyError, ValueError) as e:
+            raise InputError(f"{path}: not a sequence checkpoint ({e})") from None
+
+    def _core_dict(self, n_nodes: int) -> dict:
+        u = np.asarray(self.u, dtype=float)
+        if u.shape != (n_nodes, 3) or not np.all(np.isfinite(u)):
+            raise InputError(f"checkpoint: the state must be finite with shape ({n_nodes}, 3), got {u.shape} "
+                             "(a checkpoint from another problem?)")
+        return {"fingerprint": int(self.fingerprint), "next": int(self.next), "time": float(self.time),
+                "load": float(self.load), "u": np.ascontiguousarray(u.ravel()),
+                "activation": None if self.activation is None else np.ascontiguousarray(self.activation, dtype=float)}
+
+
+@dataclass
+class SequenceResult:
+    """Outcome of :meth:`MechanicsModel.sequence`: the output times completed by this run
+    (from index ``first``), reactions {condition: (k, 3) N} at each, states (m, N, 3) at the
+    stored output indices ``state_index``, Newton iterations, step halvings and wall seconds per
+    output time, the full Newton history (HISTORY_COLUMNS; step = output index + 1), the last
+    converged state u (N, 3) and the checkpoint to resume from."""
+
+    completed: bool
+    message: str
+    first: int
+    times: np.ndarray
+    reactions: Dict[str, np.ndarray]
+    state_index: np.ndarray
+    states: np.ndarray
+    iterations: np.ndarray
+    cutbacks: np.ndarray
+    seconds: np.ndarray
+    history: np.ndarray
+    linear_backend: str
+    u: np.ndarray
+    checkpoint: SequenceCheckpoint
+
+    @classmethod
+    def _from_core(cls, d: dict, n: int, times: np.ndarray) -> "SequenceResult":
+        k = d["times"].shape[0]
+        names = list(d["reaction_names"])
+        reac = np.asarray(d["reactions"]).reshape(k, len(names), 3)
+        c = d["checkpoint"]
+        ck = SequenceCheckpoint(fingerprint=int(c["fingerprint"]), next=int(c["next"]), time=float(c["time"]),
+                                load=float(c["load"]), u=np.asarray(c["u"]).reshape(n, 3),
+                                activation=None if c["activation"] is None else np.asarray(c["activation"]))
+        return cls(completed=bool(d["completed"]), message=d["message"], first=int(d["first"]), times=d["times"],
+                   reactions={nm: reac[:, j, :] for j, nm in enumerate(names)},
+                   state_index=np.asarray(d["state_index"], dtype=int),
+                   states=np.asarray(d["states"]).reshape(-1, n, 3), iterations=np.asarray(d["iterations"], dtype=int),
+                   cutbacks=np.asarray(d["cutbacks"], dtype=int), seconds=np.asarray(d["seconds"]),
+                   history=d["history"], linear_backend=d["linear_backend"], u=ck.u.copy(), checkpoint=ck)
 
 
 def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
@@ -353,25 +499,29 @@ class MechanicsModel:
         self._g_indptr = np.ascontiguousarray(g0.indptr, dtype=np.int64)
         self._g_indices = np.ascontiguousarray(g0.indices, dtype=np.int64)
         self._g_check()  # the three components share one pattern (one C++ CSR of width 3)
-        vals = np.stack([g.tocsr().data for g in self.gradients.grad], axis=1)
-        # Entries whose three components are round-off (|b~| <= gradient_drop_tol x the row's
-        # largest entry; exactly zero in exact arithmetic, by symmetry of the cell faces) are
-        # dropped: they would only widen the tangent's coupling and its factor.
-        rowmax = np.maximum.reduceat(np.abs(vals).max(axis=1), self._g_indptr[:-1]) \
-            if vals.shape[0] else np.zeros(0)
-        counts = np.diff(self._g_indptr)
-        keep = np.abs(vals).max(axis=1) > gradient_drop_tol * np.repeat(rowmax, counts)
-        self._g_values = np.ascontiguousarray(vals[keep])
-        self._g_indices = np.ascontiguousarray(self._g_indices[keep])
-        rows = np.repeat(np.arange(counts.size), counts)[keep]
-        self._g_indptr = np.ascontiguousarray(np.r_[0, np.cumsum(np.bincount(rows, minlength=counts.size))],
-                                              dtype=np.int64)
+        vals = np.ascontiguousarray(np.stack([g.tocsr().data for g in self.gradients.grad], axis=1))
+        # The C++ problem owns the discretization from here on: gradients (round-off entries
+        # dropped in C++: problem.hpp drop_small_gradients), volumes, labels, fibres per cell,
+        # the materials and the activation field (set_activation changes it, nothing is rebuilt).
+        self._core_problem = _core.MechanicsProblem(
+            (self._g_indptr, self._g_indices, vals), self.n_nodes, self.cells.volumes,
+            self._per_cell(self.labels), self._per_cell(self.fibres), self.activation, self.materials._core,
+            cell_node=None if self.cells.node is None else np.ascontiguousarray(self.cell_node, dtype=np.int64),
+            gradient_drop_tol=float(gradient_drop_tol))
         self._problem = None
         self._lock = threading.Lock()  # one solve at a time per model (the GIL is released inside)
 
     @property
     def n_nodes(self) -> int:
         return self.nodeset.n_nodes
+
+    def set_activation(self, activation) -> None:
+        """Set the activation field (N,) in [0, 1] per node (None: none) without rebuilding the
+        discretization (RK shape functions, SCNI gradients, sparsity pattern)."""
+        a = None if activation is None else v.array("activation", activation, shape=(self.n_nodes,))
+        with self._lock:
+            self._core_problem.set_activation(a)  # checks finite and in [0, 1], naming the node
+            self.activation = a
 
     @property
     def youngs_modulus_max(self) -> float:
@@ -425,14 +575,14 @@ class MechanicsModel:
                 raise InputError(f"traction {k} selects no boundary face")
             xq = self._face_points[on]
             t = _vector_field(f"traction {k}", tr.value, xq)
-            psi = self.rk.shape_functions(xq, gradients=False).psi
-            f += psi.T @ (self._face_weights[on][:, None] * t)
+            psi = self.rk.shape_functions(xq, gradients=False).psi.tocsr()
+            f += _core.point_loads(_csr(psi), self.n_nodes, self._face_weights[on], t).reshape(-1, 3)
         if nodal_forces is not None:
             f += v.array("nodal_forces", nodal_forces, shape=(self.n_nodes, 3))
         if body_force is not None:
             b = _vector_field("body_force", body_force, self.nodeset.nodes)
-            psi = self.rk.shape_functions(self.nodeset.nodes, gradients=False).psi
-            f += psi.T @ (self.cells.volumes[:, None] * b)
+            psi = self.rk.shape_functions(self.nodeset.nodes, gradients=False).psi.tocsr()
+            f += _core.point_loads(_csr(psi), self.n_nodes, self.cells.volumes, b).reshape(-1, 3)
         return f
 
     def pressure_points(self, pressures: Sequence[Pressure] = ()):
@@ -484,41 +634,58 @@ class MechanicsModel:
                 "indices": np.ascontiguousarray(psi.indices, dtype=np.int64), "values": np.ascontiguousarray(vals)}
 
     def problem(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
-                body_force=None, penalty: Optional[float] = None, pressures: Sequence[Pressure] = ()):
-        """Build the C++ problem (assembly and Newton); returns (problem, reaction sets, names)."""
+                body_force=None, penalty: Optional[float] = None, pressures: Sequence[Pressure] = (),
+                springs: Sequence["Spring"] = ()):
+        """Set the terms of the C++ problem (mechanics/problem.hpp): penalty conditions, dead loads,
+        follower pressures, springs; returns (problem, reaction sets, names). The discretization
+        is kept; only the terms are replaced."""
         tractions = _listed("tractions", tractions, Traction)
         for k, tr in enumerate(tractions):
             if isinstance(tr, Pressure):
                 raise InputError(f"traction {k} is a Pressure (a follower load): pass it as pressures=[...]")
         pq = self.pressure_points(pressures)
+        sp_terms = self._spring_points(springs)
         nodes, areas, masks, g, sets, names = self._penalty_points(conditions)
         psi = self.rk.shape_functions(self.nodeset.nodes[nodes], gradients=False).psi.tocsr()
         psi.sort_indices()
         beta = self.default_penalty() if penalty is None else v.positive("penalty", penalty)
         f = self.external_forces(tractions, nodal_forces, body_force)
-        prob = _core.MechanicsProblem(
-            self._g_indptr, self._g_indices, self._g_values, self.n_nodes, self.cells.volumes,
-            self._per_cell(self.labels), self._per_cell(self.fibres), self._per_cell(self.activation),
-            self.materials._core,
-            np.ascontiguousarray(psi.indptr, dtype=np.int64), np.ascontiguousarray(psi.indices, dtype=np.int64),
-            np.ascontiguousarray(psi.data), np.ascontiguousarray(self.nodeset.nodes[nodes]), areas, masks, g,
-            float(beta), np.ascontiguousarray(f.ravel()), **self._pressure_args(pq))
+        prob = self._core_problem
+        prob.clear_terms()
+        prob.add_penalty(_csr(psi), np.ascontiguousarray(self.nodeset.nodes[nodes]), areas, masks, g, float(beta),
+                         names, [list(map(int, s_)) for s_ in sets])
+        prob.add_dead_load(np.ascontiguousarray(f.ravel()))
+        if pq is not None:
+            prob.add_pressure((pq["indptr"], pq["indices"], pq["values"]), np.ascontiguousarray(pq["normals"]),
+                              np.ascontiguousarray(pq["weights"]), np.ascontiguousarray(pq["pressure"]))
+        for psi_s, pts, k in sp_terms:
+            prob.add_springs(psi_s, pts, k)
         self._problem = prob
         return prob, sets, names
+
+    def _spring_points(self, springs) -> list:
+        out = []
+        for k, spr in enumerate(_listed("springs", springs, Spring)):
+            if not isinstance(spr, Spring):
+                raise InputError(f"spring {k} must be a Spring(where, stiffness, components)")
+            comps = _components(spr.components)
+            x = self.nodeset.nodes
+            nodes = np.flatnonzero(_mask(f"spring {k}", spr.where, x))
+            if nodes.size == 0:
+                raise InputError(f"spring {k} selects no node")
+            stiff = v.nonnegative(f"spring {k} stiffness", spr.stiffness)
+            kk = np.zeros((nodes.size, 3))
+            kk[:, list(comps)] = stiff
+            psi = self.rk.shape_functions(x[nodes], gradients=False).psi.tocsr()
+            psi.sort_indices()
+            out.append((_csr(psi), np.ascontiguousarray(x[nodes]), kk))
+        return out
 
     def _per_cell(self, a):
         """A nodal array (labels, fibres, activation) at the integration cells."""
         if a is None or self.cells.node is None:
             return a
         return np.ascontiguousarray(a[self.cell_node])
-
-    @staticmethod
-    def _pressure_args(pq) -> dict:
-        if pq is None:
-            return {}
-        return {"p_indptr": pq["indptr"], "p_indices": pq["indices"], "p_values": pq["values"],
-                "p_normals": np.ascontiguousarray(pq["normals"]), "p_weights": np.ascontiguousarray(pq["weights"]),
-                "p_pressure": np.ascontiguousarray(pq["pressure"])}
 
     def _g_check(self):
         for g in self.gradients.grad[1:]:
@@ -529,11 +696,15 @@ class MechanicsModel:
     # -- solve -------------------------------------------------------------------------------
     def solve(self, conditions: Sequence[Dirichlet], tractions: Sequence[Traction] = (), nodal_forces=None,
               body_force=None, options: NewtonOptions = NewtonOptions(),
-              pressures: Sequence[Pressure] = ()) -> SolveResult:
-        """Newton with load stepping (SPEC.md §8). Raises SolverError before factorizing if the
-        conditions leave a rigid-body mode free; a Newton failure returns converged=False with
-        the last converged state and the residual history. pressures: follower loads
-        (:class:`Pressure`), ramped with the load factor like the other loads.
+              pressures: Sequence[Pressure] = (), springs: Sequence["Spring"] = (), initial=None) -> SolveResult:
+        """Newton with load stepping (SPEC.md §8): loads, prescribed displacements and the
+        activation ramp from 0 to full over options.load_steps. Raises SolverError before
+        factorizing if the conditions leave a rigid-body mode free; a Newton failure returns
+        converged=False with the last converged state and the residual history. pressures:
+        follower loads (:class:`Pressure`); springs: elastic supports (:class:`Spring`).
+        initial: the starting guess u (N, 3) (default zero); the result's ``u`` is the
+        converged state. Convergence criteria: myoscale/mechanics/newton.hpp (SPEC.md §8 for
+        full Newton; the contraction-corrected increment test for Krylov steps).
 
         Ctrl-C stops Newton between iterations and raises myoscale.Interrupted whose ``.result``
         is the SolveResult of the last converged load step. Two threads may call solve on one
@@ -543,17 +714,15 @@ class MechanicsModel:
         if pressures and options.linear_solver in ("cholmod", "ldlt"):
             raise InputError(f"a follower pressure makes the tangent non-symmetric; linear_solver "
                              f"{options.linear_solver!r} needs a symmetric matrix: use 'auto', 'umfpack' or 'krylov'")
+        u0 = None if initial is None else self._u(initial, "initial")
         if options.store_states:
             v.memory(f"{options.load_steps} stored load steps of {self.n_nodes} nodes",
                      2.0 * 8.0 * 3 * self.n_nodes * options.load_steps)
         with self._lock:
             prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
-                                             pressures)
-            d = prob.solve(sets, options.load_steps, options.max_iterations, options.tol_R, options.tol_u,
-                           options.max_cutbacks, self.spacing, options.linear_solver,
-                           v.threads("threads", options.threads), options.store_states, options.progress,
-                           options.line_search, int(options.line_search_max),
-                           options.solver_options)
+                                             pressures, springs)
+            activation = None if self.activation is None else self.activation.copy()
+            d = prob.solve(options._core(self.spacing), options.progress, u0)
         S = d["step_loads"].shape[0]
         reac = np.asarray(d["reactions"]).reshape(S, len(names), 3)
         states = np.asarray(d["states"]).reshape(-1, self.n_nodes, 3)
@@ -563,10 +732,79 @@ class MechanicsModel:
             states=states, reactions={nm: reac[:, k, :] for k, nm in enumerate(names)}, history=d["history"],
             cutbacks=int(d["cutbacks"]), linear_backend=d["linear_backend"],
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
-            model=self, problem=prob)
+            model=self, problem=prob, activation=activation)
         if d["interrupted"]:
             raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
                               result=result)
+        return result
+
+    def sequence(self, conditions: Sequence[Dirichlet], times, activation, *, tractions: Sequence[Traction] = (),
+                 nodal_forces=None, body_force=None, pressures: Sequence[Pressure] = (),
+                 springs: Sequence["Spring"] = (), options: NewtonOptions = NewtonOptions(), initial=None,
+                 initial_activation=None, initial_load: float = 1.0, store="last",
+                 checkpoint: Optional["SequenceCheckpoint"] = None,
+                 progress: Optional[Callable[[int, int], bool]] = None) -> "SequenceResult":
+        """Quasi-static sequence (myoscale/mechanics/sequence.hpp; SPEC.md §11 step 6).
+
+        times: output times (ms), strictly increasing. activation: an array (T, N) of per-node
+        activations in [0, 1], or a callable t -> (N,) (or None: no activation). At each output
+        time Newton solves from the previous state along α_prev -> α(t) with the loads and
+        prescribed displacements at full value (initial_load < 1 ramps them in the first output
+        time); a step Newton cannot take whole is halved (options.max_cutbacks times).
+        options.load_steps, store_states and progress are not used here. initial: the state
+        (N, 3) to start from (e.g. ``model.solve(...).u``; default zero) and initial_activation its
+        activation (default zero). store: "last", "all", "none", or output indices whose states
+        are kept. checkpoint: a :class:`SequenceCheckpoint` (``result.checkpoint``, or
+        ``SequenceCheckpoint.read(path)``) to resume from: the resumed run solves the output
+        times after it and equals the uninterrupted one bit for bit. progress(done, total) after
+        every output time; returning False stops (the result then holds what was completed).
+
+        Ctrl-C raises myoscale.Interrupted whose ``.result`` is the SequenceResult so far; a bad
+        activation field raises InputError with ``.result`` likewise. Memory: the model, the
+        tangent and its factor, plus 24 N bytes per stored state."""
+        if not isinstance(options, NewtonOptions):
+            raise InputError(f"options must be a NewtonOptions, got {type(options).__name__}")
+        t = v.array("times", times, ndim=1)
+        if t.size == 0:
+            raise InputError("times: at least one output time is needed")
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            k = int(bad[0]) + 1
+            raise InputError(f"times must increase: times[{k}] = {t[k]:g} ms follows times[{k - 1}] = {t[k - 1]:g} ms")
+        T = t.size
+        if activation is not None and not callable(activation):
+            activation = v.array("activation", activation, shape=(T, self.n_nodes))
+            out = np.flatnonzero((activation < 0) | (activation > 1))
+            if out.size:
+                k, i = divmod(int(out[0]), self.n_nodes)
+                raise InputError(f"activation[{k}, {i}] = {activation[k, i]:g} is outside [0, 1] "
+                                 f"(output time {t[k]:g} ms, node {i})")
+        store_mask = _store_mask(store, T)
+        v.memory(f"{int(store_mask.sum())} stored sequence states of {self.n_nodes} nodes",
+                 24.0 * self.n_nodes * store_mask.sum())
+        u0 = None if initial is None else self._u(initial, "initial")
+        a0 = None if initial_activation is None else v.array("initial_activation", initial_activation,
+                                                              shape=(self.n_nodes,))
+        ck = None
+        if checkpoint is not None:
+            if not isinstance(checkpoint, SequenceCheckpoint):
+                raise InputError(f"checkpoint must be a SequenceCheckpoint (result.checkpoint or "
+                                 f"SequenceCheckpoint.read(path)), got {type(checkpoint).__name__}")
+            ck = checkpoint._core_dict(self.n_nodes)
+        if progress is not None and not callable(progress):
+            raise InputError(f"progress must be a callable (done, total) -> bool or None, got {progress!r}")
+        with self._lock:
+            prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
+                                             pressures, springs)
+            d = prob.sequence(t.tolist(), activation, options._core(self.spacing), store_mask.astype(np.uint8), u0,
+                              a0, v.finite("initial_load", initial_load), ck, progress)
+        result = SequenceResult._from_core(d, self.n_nodes, t)
+        if d["interrupted"]:
+            raise interrupted(f"sequence {d['message']}; .result holds the completed output times", result=result)
+        if d["input_error"]:
+            err = InputError(d["message"])
+            err.result = result
+            raise err
         return result
 
     # -- state queries ------------------------------------------------------------------------
@@ -575,8 +813,8 @@ class MechanicsModel:
             raise InputError("build the problem first (solve() or problem())")
         return self._problem
 
-    def _u(self, u) -> np.ndarray:
-        return np.ascontiguousarray(v.array("u", u, shape=(self.n_nodes, 3)).ravel())
+    def _u(self, u, name: str = "u") -> np.ndarray:
+        return np.ascontiguousarray(v.array(name, u, shape=(self.n_nodes, 3)).ravel())
 
     def assemble(self, u, load: float = 1.0, tangent: bool = True):
         """(R (3N,), K (3N x 3N CSR) or None, f_pen (3N,)) of the last built problem at state u.
@@ -592,8 +830,11 @@ class MechanicsModel:
 
     def deformation_gradients(self, u, problem=None) -> np.ndarray:
         """F~_L (n_cells, 3, 3) at nodal coefficients u (N, 3)."""
-        return (problem or self._prob()).deformation_gradients(self._u(u)).reshape(-1, 3, 3)
+        return (problem or self._core_problem).deformation_gradients(self._u(u)).reshape(-1, 3, 3)
 
-    def cauchy_stress(self, u, load: float = 1.0, problem=None) -> np.ndarray:
-        """Cauchy stress (n_cells, 3, 3) at u (N, 3) and load factor load (activation ramp)."""
-        return (problem or self._prob()).cauchy(self._u(u), v.finite("load", load)).reshape(-1, 3, 3)
+    def cauchy_stress(self, u, load: float = 1.0, problem=None, activation=None) -> np.ndarray:
+        """Cauchy stress (n_cells, 3, 3) at u (N, 3) with the activation load x activation
+        (per node; default: the model's current field)."""
+        a = None if activation is None else v.array("activation", activation, shape=(self.n_nodes,))
+        return (problem or self._core_problem).cauchy(self._u(u), v.finite("load", load),
+                                                      activation=a).reshape(-1, 3, 3)

@@ -13,6 +13,7 @@
 #pragma once
 #include <cstdint>
 #include <vector>
+#include "myoscale/core/errors.hpp"
 #include "myoscale/core/types.hpp"
 #include "myoscale/meshfree/csr.hpp"
 #include "myoscale/mechanics/materials/material.hpp"
@@ -25,7 +26,7 @@ struct ScniModel {
     std::vector<double> volumes;        ///< V_L (cm^3)
     std::vector<std::int64_t> labels;   ///< material label of each cell
     std::vector<double> fibres;         ///< n_cells x 3 reference fibre directions, or empty
-    std::vector<double> activation;     ///< α of each cell at full load, or empty (α = 0)
+    std::vector<double> activation;     ///< α of each cell (the field a plain solve ramps), or empty (α = 0)
     Index n_nodes() const { return gradients.n_cols; }
     Index n_cells() const { return gradients.n_rows; }
 };
@@ -35,6 +36,12 @@ void validate(const ScniModel& model, const MaterialAssignment& materials);
 
 /// F~_L for every cell, n_cells x 9 row-major (F_iJ at 9L + 3i + J).
 std::vector<double> smoothed_deformation_gradients(const meshfree::CsrRows& gradients, const VectorXd& u);
+
+/// A term wrote a tangent entry outside the pattern it declared (a programming error of the term;
+/// MechanicsProblem::assemble names the term).
+struct PatternError : Error {
+    using Error::Error;
+};
 
 /// The 3x3-block sparsity pattern of the tangent: nodes I, K are coupled when
 /// they share a cell's gradient row, a penalty point's Psi row or a follower-pressure
@@ -73,9 +80,19 @@ private:
 double assemble_internal(const ScniModel& model, const MaterialAssignment& materials, const VectorXd& u,
                          double alpha_scale, const TangentPattern& pattern, VectorXd& R, SparseMatrixCSC* K,
                          int threads = 0);
+/// The same with the activation of every cell given (n_cells, clamped to [0, 1]; null: α = 0);
+/// model.activation is not read.
+double assemble_internal(const ScniModel& model, const MaterialAssignment& materials, const VectorXd& u,
+                         const std::vector<double>* alpha, const TangentPattern& pattern, VectorXd& R,
+                         SparseMatrixCSC* K, int threads = 0);
 
 /// Cauchy stress σ(F~_L) per cell (n_cells x 9), for output.
 std::vector<double> cell_cauchy_stress(const ScniModel& model, const MaterialAssignment& materials,
                                        const VectorXd& u, double alpha_scale, int threads = 0);
+std::vector<double> cell_cauchy_stress(const ScniModel& model, const MaterialAssignment& materials,
+                                       const VectorXd& u, const std::vector<double>* alpha, int threads = 0);
+
+/// α_scale x model.activation per cell (the ramp of a plain solve), empty when there is none.
+std::vector<double> scaled_activation(const ScniModel& model, double alpha_scale);
 
 }  // namespace myoscale::mechanics

@@ -1,14 +1,33 @@
-// Newton-Raphson with load stepping for the penalty-regularised total-Lagrangian
-// problem (SPEC.md §8, eq 5.19):
+// Newton-Raphson along a load path for the penalty-regularised total-Lagrangian
+// problem (SPEC.md §8, eq 5.19), on a MechanicsProblem (problem.hpp: the sum of
+// its terms is the one operator Newton sees):
 //
-//   K^ν Δu = −R^ν,  R = R_int(u) − t f_ext + R_pen(u; t g),  t = load factor
+//   K^ν Δu = −R^ν,  R = R(u; λ(s), α(s)),   s in [0, 1] the path parameter,
+//   λ(s) = λ0 + s (λ1 − λ0)                  (loads, prescribed displacements)
+//   α(s) = α0 + s (α1 − α0) per cell         (activation)
 //
-// The prescribed g, the dead loads f_ext and the activation α ramp linearly
-// over load_steps steps. Convergence (max-norms, §8): F_ref = max(|t f_ext|,
-// |f_pen|); converged when |R| <= tol_R F_ref, or |Δu| <= tol_u max(|u|, s)
-// and |R| <= 100 tol_R F_ref; F_ref = 0 is converged at u^n. Extension: when
-// the activation ramps (model.activation given), F_ref also includes the
-// predictor residual |R^0| of the step (the unbalanced active force). A step that does
+// A plain solve is the path λ 0 -> 1, α 0 -> the problem's activation, over
+// load_steps steps (s = step / load_steps: the SPEC.md §8 load stepping, where
+// the activation ramps with the load factor). A quasi-static sequence
+// (sequence.hpp) takes, at every output time, the path λ 1 -> 1, α_prev -> α_new
+// in one step from the previous state: loads stay at full value, the activation
+// is never ramped from zero.
+//
+// Convergence (max-norms), by step kind:
+// * full Newton (exact tangent, direct solve; SPEC.md §8): F_ref = max(|λ f_ext|,
+//   |f_pen|); converged when |R| <= tol_R F_ref, or |Δu| <= tol_u max(|u|, s) and
+//   |R| <= 100 tol_R F_ref; F_ref = 0 is converged at the predictor.
+// * inexact or linearly converging steps (Krylov solves with a forcing term;
+//   modified Newton with a reused factor, next issue): a small |Δu| does not mean
+//   a small error when the iteration contracts only linearly (error ≈ ρ/(1−ρ) |Δu|,
+//   ρ = |Δu_k| / |Δu_{k−1}|), so the increment test uses that estimate:
+//   ρ < 1 and ρ/(1−ρ) |Δu| <= tol_u max(|u|, s) and |R| <= 100 tol_R F_ref; before
+//   two increments exist only the residual test applies. The residual test
+//   |R| <= tol_R F_ref is the same for every step kind.
+// Extension: when the activation changes along the path (α1 given and α0 != α1),
+// F_ref also includes the predictor residual |R^0| of the step (the unbalanced
+// active force); otherwise a free contraction would be "converged" at the predictor
+// (F_ref = 0) or never converge (F_ref ~ round-off). A step that does
 // not converge in max_iterations, whose |R| grows over 3 iterations in a row,
 // whose linear solve fails, or that inverts a cell (det F <= 0,
 // InvertedConfigurationError) is cut in half, up to max_cutbacks times per
@@ -42,18 +61,15 @@
 // without line search). The full step is assembled with its tangent, so an
 // accepted η = 1 costs nothing extra.
 //
-// Follower pressure (pressure.hpp) enters R and K; its tangent is not
-// symmetric, so "auto" is told the matrix is general (UMFPACK) when the
-// problem has pressure points.
+// A term with a non-symmetric tangent (the follower pressure, pressure.hpp)
+// makes "auto" treat the matrix as general (UMFPACK); "cholmod"/"ldlt" are refused.
 #pragma once
 #include <cstdint>
 #include <string>
 #include <vector>
 #include "myoscale/core/progress.hpp"
-#include "myoscale/mechanics/assembly.hpp"
-#include "myoscale/mechanics/boundary.hpp"
 #include "myoscale/mechanics/linear_solvers.hpp"
-#include "myoscale/mechanics/pressure.hpp"
+#include "myoscale/mechanics/problem.hpp"
 
 namespace myoscale::mechanics {
 
@@ -75,10 +91,26 @@ struct NewtonOptions {
     double line_search_slope = 0.8; ///< ψ: accept η when g(η)/g(0) >= -ψ
 };
 
+/// InputError unless the options are in range.
+void validate(const NewtonOptions& options);
+
+/// The load path of one solve (see above). alpha0/alpha1 per cell; empty = 0.
+struct LoadPath {
+    double load0 = 0.0, load1 = 1.0;
+    std::vector<double> alpha0, alpha1;
+    /// The plain solve: λ 0 -> 1, α 0 -> the problem's activation.
+    static LoadPath ramp(const MechanicsProblem& problem);
+    double load_at(double s) const { return load0 + s * (load1 - load0); }
+    /// α(s) per cell (empty when alpha1 is empty).
+    std::vector<double> alpha_at(double s) const;
+    /// The activation changes along the path (F_ref then includes the predictor residual).
+    bool activation_drives() const;
+};
+
 /// One Newton iteration, for the history.
 struct NewtonRecord {
     int step = 0;            ///< load step (1-based)
-    double load = 0.0;       ///< load factor tried
+    double load = 0.0;       ///< path position s tried (= the load factor of a plain solve)
     int iteration = 0;       ///< 0 = residual at the predictor
     double residual = 0.0;   ///< |R|_inf
     double f_ref = 0.0;
@@ -91,34 +123,27 @@ struct NewtonResult {
     bool interrupted = false;             ///< stopped by Ctrl-C (core/interrupt.hpp); u is the last converged state
     std::string message;
     VectorXd u;                           ///< last converged state
-    double load = 0.0;                    ///< its load factor
-    std::vector<double> step_loads;       ///< load factor of each converged load step
+    double load = 0.0;                    ///< its path position s (= load factor of a plain solve)
+    std::vector<double> step_loads;       ///< s of each converged load step
     std::vector<int> step_iterations;     ///< Newton iterations of each (summed over substeps)
     std::vector<VectorXd> states;         ///< u of each converged load step (store_states)
-    std::vector<double> reactions;        ///< steps x sets x 3
+    std::vector<double> reactions;        ///< steps x sets x 3 (the problem's penalty sets, in order)
     std::vector<NewtonRecord> history;
     int cutbacks = 0;
     std::string linear_backend;
     double assembly_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;
 };
 
-/// Residual R (and tangent K if wanted) and penalty force at (u, t).
-struct SystemState {
-    VectorXd R, f_pen;
-    VectorXd f_ext;      ///< external force at (u, t): t f_ext + follower pressure force
-    SparseMatrixCSC K;
-    double energy = 0.0;
-};
-void assemble_system(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
-                     const VectorXd& f_ext, const TangentPattern& pattern, const VectorXd& u, double load,
-                     bool tangent, SystemState& out, int threads = 0, const PressureLoad* pressure = nullptr);
+/// The linear solver Newton would use for this problem and these options.
+std::unique_ptr<LinearSolver> make_newton_solver(const MechanicsProblem& problem, const NewtonOptions& options);
 
-/// Pattern of the full system (cells, penalty points and pressure points).
-TangentPattern system_pattern(const ScniModel& model, const PenaltyBoundary& bc,
-                              const PressureLoad* pressure = nullptr);
+/// Newton along `path` from u0 (empty: zero) in options.load_steps steps. solver: reuse one
+/// (its symbolic analysis) across calls, or null to make one.
+NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path, const NewtonOptions& options,
+                          const VectorXd& u0 = VectorXd(), LinearSolver* solver = nullptr);
 
-NewtonResult solve_newton(const ScniModel& model, const MaterialAssignment& materials, const PenaltyBoundary& bc,
-                          const VectorXd& f_ext, const std::vector<std::vector<std::int64_t>>& reaction_sets,
-                          const NewtonOptions& options, const PressureLoad* pressure = nullptr);
+/// The plain solve: path LoadPath::ramp(problem) from u0.
+NewtonResult solve_newton(const MechanicsProblem& problem, const NewtonOptions& options,
+                          const VectorXd& u0 = VectorXd());
 
 }  // namespace myoscale::mechanics

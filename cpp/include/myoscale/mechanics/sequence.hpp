@@ -1,0 +1,77 @@
+// Quasi-static sequences (issue 12; SPEC.md §11 step 6: a quasi-static solve at every
+// output time of the coupled pipeline, with a per-node activation that changes in time).
+//
+// At output time t_k the activation field α_k (per node) comes from the caller; the
+// problem is solved by Newton (newton.hpp) along the path λ_prev -> 1, α_{k-1} -> α_k
+// in one step from the converged state of t_{k-1} (cut back by halving when Newton
+// needs it, up to max_cutbacks times): loads and prescribed displacements stay at full
+// value (λ = 1; the first output time may start from initial_load < 1 to apply them),
+// and the activation is never ramped from zero. The discretization, the pattern and the
+// linear solver's symbolic analysis are built once for the whole sequence.
+//
+// Checkpoint: after every output time the sequence can be resumed from (fingerprint of
+// the problem, index of the next output time, the time of the last completed one, λ,
+// the converged u, the last activation per node). Nothing else is carried from one
+// output time to the next (each starts a fresh step with the full path; the linear
+// solver holds only its symbolic analysis, which depends on the pattern alone), so a
+// resumed sequence equals the uninterrupted one bit for bit (for linear solvers
+// without sticky_fallback, whose backend choice would otherwise be history).
+//
+// A Newton failure, a progress callback returning false, or Ctrl-C stops the sequence;
+// the result then holds every completed output time and the checkpoint of the last.
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+#include "myoscale/mechanics/newton.hpp"
+
+namespace myoscale::mechanics {
+
+struct SequenceCheckpoint {
+    std::uint64_t fingerprint = 0;     ///< MechanicsProblem::fingerprint() of the problem it belongs to
+    Index next = 0;                    ///< index of the next output time to solve
+    double time = 0.0;                 ///< output time of the last completed step (when next > 0)
+    double load = 1.0;                 ///< λ of the state
+    VectorXd u;                        ///< converged state (3 n_nodes)
+    std::vector<double> activation;    ///< α per node of the state (empty: zero)
+};
+
+/// α per node (n_nodes) at output index k, time t; must be finite and in [0, 1].
+using ActivationFn = std::function<std::vector<double>(Index k, double t)>;
+
+struct SequenceOptions {
+    std::vector<double> times;          ///< output times (ms), strictly increasing
+    std::vector<std::uint8_t> store;    ///< per output time: keep its state (empty: none)
+    double initial_load = 1.0;          ///< λ of the initial state (a fresh start)
+    NewtonOptions newton;               ///< load_steps, store_states and progress are not used
+    ProgressFn progress;                ///< (output times done, total) after each; false stops
+};
+
+struct SequenceResult {
+    bool completed = false;             ///< every output time converged
+    bool interrupted = false;
+    bool input_error = false;           ///< stopped by a bad activation field (message says why)
+    std::string message;
+    Index first = 0;                    ///< index of the first output time this run solved
+    std::vector<double> times;          ///< completed output times
+    std::vector<double> reactions;      ///< completed x sets x 3 (N)
+    std::vector<std::string> reaction_names;
+    std::vector<Index> state_index;     ///< output indices of the stored states
+    std::vector<VectorXd> states;
+    std::vector<int> iterations;        ///< Newton iterations per output time
+    std::vector<int> cutbacks;          ///< step halvings per output time
+    std::vector<double> seconds;        ///< wall time per output time
+    std::vector<NewtonRecord> history;  ///< every Newton iteration (step = output index + 1)
+    std::string linear_backend;
+    SequenceCheckpoint checkpoint;      ///< resume point: the last completed output time
+};
+
+/// Run (or resume, when resume != null) the sequence. The activation at output k comes from
+/// activation(k, times[k]).
+SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationFn& activation,
+                              const SequenceOptions& options, const VectorXd& initial_u = VectorXd(),
+                              const std::vector<double>& initial_activation = {},
+                              const SequenceCheckpoint* resume = nullptr);
+
+}  // namespace myoscale::mechanics

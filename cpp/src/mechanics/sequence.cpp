@@ -1,0 +1,150 @@
+// Quasi-static sequences; see sequence.hpp.
+#include "myoscale/mechanics/sequence.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
+#include "myoscale/core/validate.hpp"
+
+namespace myoscale::mechanics {
+
+namespace {
+void validate_times(const SequenceOptions& o) {
+    if (o.times.empty()) throw InputError("output times: at least one is needed");
+    for (std::size_t k = 0; k < o.times.size(); ++k) {
+        if (!std::isfinite(o.times[k]))
+            throw InputError("output time " + std::to_string(k) + " is " + format_number(o.times[k]) +
+                             ": it must be finite");
+        if (k > 0 && !(o.times[k] > o.times[k - 1]))
+            throw InputError("output times must increase: time " + std::to_string(k) + " = " +
+                             format_number(o.times[k]) + " ms follows " + format_number(o.times[k - 1]) + " ms");
+    }
+    if (!o.store.empty() && o.store.size() != o.times.size())
+        throw InputError("store must have one flag per output time (" + std::to_string(o.times.size()) + ")");
+    if (!std::isfinite(o.initial_load)) throw InputError("initial_load must be finite");
+}
+}  // namespace
+
+SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationFn& activation,
+                              const SequenceOptions& o, const VectorXd& initial_u,
+                              const std::vector<double>& initial_activation, const SequenceCheckpoint* resume) {
+    validate_times(o);
+    validate(o.newton);
+    const Index n = 3 * problem.n_nodes();
+    const Index T = static_cast<Index>(o.times.size());
+    SequenceCheckpoint state;
+    state.fingerprint = problem.fingerprint();
+    if (resume) {
+        if (resume->fingerprint != state.fingerprint)
+            throw InputError("the checkpoint belongs to another problem (its fingerprint differs: other nodes, "
+                             "cells, materials' labels, boundary conditions or loads)");
+        if (resume->next < 0 || resume->next > T)
+            throw InputError("the checkpoint's next output index " + std::to_string(resume->next) +
+                             " is outside the " + std::to_string(T) + " output times");
+        if (resume->next > 0 && o.times[resume->next - 1] != resume->time)
+            throw InputError("the checkpoint was taken at t = " + format_number(resume->time) +
+                             " ms, but output time " + std::to_string(resume->next - 1) + " is " +
+                             format_number(o.times[resume->next - 1]) + " ms: pass the same output times");
+        if (resume->u.size() != n || !resume->u.allFinite())
+            throw InputError("the checkpoint's state has the wrong size or non-finite values");
+        state = *resume;
+        if (!state.activation.empty()) problem.cell_activation(state.activation, "the checkpoint's activation");
+    } else {
+        if (initial_u.size() != 0 && initial_u.size() != n)
+            throw InputError("the initial state must have shape (n_nodes, 3) = (" + std::to_string(n / 3) +
+                             ", 3), got " + std::to_string(initial_u.size()) + " values");
+        if (!initial_u.allFinite()) throw InputError("the initial state contains non-finite values");
+        state.u = initial_u.size() ? initial_u : VectorXd::Zero(n);
+        state.load = o.initial_load;
+        if (!initial_activation.empty()) problem.cell_activation(initial_activation, "the initial activation");
+        state.activation = initial_activation;
+    }
+    Index stored = 0;
+    for (Index k = state.next; k < T; ++k) stored += !o.store.empty() && o.store[k];
+    require_memory("stored sequence states", 8.0 * static_cast<double>(n) * static_cast<double>(stored));
+
+    SequenceResult res;
+    res.first = state.next;
+    res.reaction_names = problem.reaction_names();
+    NewtonOptions no = o.newton;
+    no.load_steps = 1;
+    no.store_states = false;
+    no.progress = nullptr;
+    problem.check_rigid_body_modes();
+    auto solver = make_newton_solver(problem, no);
+    using Clock = std::chrono::steady_clock;
+    for (Index k = state.next; k < T; ++k) {
+        const auto t0 = Clock::now();
+        std::vector<double> a_new;
+        LoadPath path;
+        try {
+            a_new = activation(k, o.times[k]);
+            path.load0 = state.load;
+            path.load1 = 1.0;
+            if (!a_new.empty()) {
+                path.alpha1 =
+                    problem.cell_activation(a_new, "activation at t = " + format_number(o.times[k]) + " ms");
+                path.alpha0 = state.activation.empty() ? std::vector<double>(path.alpha1.size(), 0.0)
+                                                       : problem.cell_activation(state.activation, "activation");
+            } else if (!state.activation.empty()) {
+                path.alpha0 = problem.cell_activation(state.activation, "activation");
+                path.alpha1.assign(path.alpha0.size(), 0.0);
+            }
+        } catch (const Interrupted&) {
+            res.interrupted = true;
+            clear_interrupt();
+            res.message = "interrupted before output time " + std::to_string(k);
+            break;
+        } catch (const InputError& e) {  // a bad activation field: stop with what is complete
+            res.input_error = true;
+            res.message = e.what();
+            break;
+        }
+        NewtonResult r = solve_newton(problem, path, no, state.u, solver.get());
+        for (auto rec : r.history) {
+            rec.step = static_cast<int>(k) + 1;
+            res.history.push_back(rec);
+        }
+        if (!r.linear_backend.empty()) res.linear_backend = r.linear_backend;
+        if (r.interrupted) {
+            res.interrupted = true;
+            res.message = "interrupted at output time " + std::to_string(k) + " (t = " + format_number(o.times[k]) +
+                          " ms)";
+            break;
+        }
+        if (!r.converged) {
+            std::ostringstream msg;
+            msg << "output time " << k << " (t = " << o.times[k] << " ms): " << r.message;
+            res.message = msg.str();
+            break;
+        }
+        state.u = r.u;
+        state.load = 1.0;
+        state.activation = a_new;
+        state.next = k + 1;
+        state.time = o.times[k];
+        res.times.push_back(o.times[k]);
+        res.reactions.insert(res.reactions.end(), r.reactions.begin(), r.reactions.end());
+        if (!o.store.empty() && o.store[k]) {
+            res.state_index.push_back(k);
+            res.states.push_back(state.u);
+        }
+        res.iterations.push_back(r.step_iterations.empty() ? 0 : r.step_iterations.back());
+        res.cutbacks.push_back(r.cutbacks);
+        res.seconds.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+        if (o.progress && !o.progress(static_cast<long>(k + 1), static_cast<long>(T))) {
+            res.message = "stopped by the progress callback after output time " + std::to_string(k);
+            break;
+        }
+    }
+    res.checkpoint = state;
+    res.completed = state.next == T;
+    if (res.completed) res.message = "completed";
+    return res;
+}
+
+}  // namespace myoscale::mechanics
