@@ -48,23 +48,26 @@ struct UndeclaredTerm final : Term {
 };
 }  // namespace
 
-TEST_CASE("mechanics terms: springs to ground hold a free body; a body force translates it by F / (k n)",
+TEST_CASE("mechanics terms: springs to ground hold a free body; point forces at the springs translate it by f / k",
           "[mechanics][problem]") {
     Base b = make_base();
     const Index n = b.sb.n();
     const double k = 50.0, fx = 0.3;  // N/cm per node, N per node
     MechanicsProblem p(b.sb.model, b.materials);
     p.add_term(springs_at_nodes(b, k));
+    // a point force fx at each spring point x_B: f_I = fx sum_B Psi_I(x_B)
+    const CsrRows psi = b.sb.rk->evaluate(b.sb.nodes.data(), n, false, 1);
     VectorXd f = VectorXd::Zero(3 * n);
-    for (Index I = 0; I < n; ++I) f[3 * I] = fx;
+    for (Index B = 0; B < n; ++B)
+        for (auto q = psi.indptr[B]; q < psi.indptr[B + 1]; ++q) f[3 * psi.indices[q]] += fx * psi.values[q];
     p.add_term(std::make_shared<DeadLoadTerm>(f));
     NewtonOptions o;
     o.load_steps = 1;
     o.spacing = 0.5;
     const NewtonResult r = solve_newton(p, o);
     REQUIRE(r.converged);
-    // RK reproduces constants (sum_I Psi_I = 1): a uniform translation d has no strain, and the
-    // n springs carry the total force: n k d = n fx -> d = fx / k at every node.
+    // RK reproduces constants (sum_I Psi_I = 1): a uniform translation d has no strain, and
+    // every spring carries its point force: k d = fx -> d = fx / k at every node (exact).
     for (Index I = 0; I < n; ++I) {
         CHECK(r.u[3 * I] == Approx(fx / k).epsilon(1e-9));
         CHECK(std::abs(r.u[3 * I + 1]) <= 1e-12);

@@ -7,8 +7,8 @@ import pytest
 
 from myoscale import InputError, MemoryBudgetError
 from myoscale import meshfree as mf
-from myoscale.mechanics import (Dirichlet, MechanicsModel, NewtonOptions, Pressure, Traction, fixed, prescribed,
-                                roller)
+from myoscale.mechanics import (Dirichlet, MechanicsModel, NewtonOptions, Pressure, SequenceCheckpoint, Spring,
+                                Traction, fixed, prescribed, roller)
 
 from _bad_input import Case, run_case
 
@@ -97,11 +97,67 @@ CASES = [
     Case(P + "MechanicsModel", lambda: model().external_forces(nodal_forces=np.ones((36, 2))), InputError,
          "nodal_forces", "shape"),
     Case(P + "MechanicsModel", lambda: model().external_forces(body_force="g"), InputError, "body_force", "string"),
+    Case(P + "MechanicsModel", lambda: solve(initial=np.zeros((36, 2))), InputError, "initial", "initial shape"),
+    Case(P + "MechanicsModel", lambda: solve(initial=np.full((36, 3), np.nan)), InputError, "initial", "nan initial"),
+    Case(P + "MechanicsModel", lambda: model().set_activation(np.full(35, 0.5)), InputError, "activation",
+         "activation length"),
+    Case(P + "MechanicsModel", lambda: model().set_activation(np.full(36, 1.5)), InputError, "activation",
+         "activation 1.5"),
+    Case(P + "MechanicsModel", lambda: model().set_activation(np.full(36, np.nan)), InputError, "activation",
+         "nan activation"),
+    Case(P + "MechanicsModel", lambda: sequence(times=[1.0, 0.5]), InputError, "times must increase",
+         "decreasing times"),
+    Case(P + "MechanicsModel", lambda: sequence(times=[]), InputError, "times", "no times"),
+    Case(P + "MechanicsModel", lambda: sequence(times=[1.0, np.inf]), InputError, "times", "inf time"),
+    Case(P + "MechanicsModel", lambda: sequence(activation=np.zeros((2, 35))), InputError, "activation",
+         "activation shape"),
+    Case(P + "MechanicsModel", lambda: sequence(activation=lambda t: "a"), InputError, "activation",
+         "callable returning a string"),
+    Case(P + "MechanicsModel", lambda: sequence(activation=lambda t: np.zeros(3)), InputError, "activation",
+         "callable returning the wrong length"),
+    Case(P + "MechanicsModel", lambda: sequence(store=[5]), InputError, "store", "store index out of range"),
+    Case(P + "MechanicsModel", lambda: sequence(checkpoint={"next": 1}), InputError, "checkpoint",
+         "dict checkpoint"),
+    Case(P + "MechanicsModel", lambda: sequence(progress=3), InputError, "progress", "progress not callable"),
+    Case(P + "Spring", lambda: solve(springs=[Spring(left, -1.0)]), InputError, "stiffness", "negative stiffness"),
+    Case(P + "Spring", lambda: solve(springs=[Spring(left, 1.0, "w")]), InputError, "components", "bad axis"),
+    Case(P + "Spring", lambda: solve(springs=[Spring(lambda x: x[:, 0] > 99, 1.0)]), InputError, "selects no node",
+         "empty selection"),
+    Case(P + "Spring", lambda: solve(springs=["spring"]), InputError, "spring 0", "string"),
+    Case(P + "SequenceCheckpoint", lambda: sequence(checkpoint=SequenceCheckpoint(1, 1, 1.0, 1.0, np.zeros((3, 3)),
+                                                                                  None)),
+         InputError, "checkpoint", "state of another size"),
+    Case(P + "SequenceCheckpoint", lambda: SequenceCheckpoint.read("/nonexistent/ck.npz"), InputError,
+         "not a sequence checkpoint", "missing file"),
 ]
+
+
+def _figure(result=None, activation=None, condition="clamp"):
+    from myoscale.plots.mechanics import sequence_figure
+    res = sequence(times=[1.0, 2.0]) if result is None else result
+    return sequence_figure(res, np.zeros(2) if activation is None else activation, condition)
+
+
+CASES += [
+    Case("myoscale.plots.mechanics.sequence_figure", lambda: _figure(result="r"), InputError, "SequenceResult",
+         "not a result"),
+    Case("myoscale.plots.mechanics.sequence_figure", lambda: _figure(condition="top"), InputError, "condition",
+         "unknown condition"),
+    Case("myoscale.plots.mechanics.sequence_figure", lambda: _figure(activation=np.zeros(3)), InputError,
+         "activation", "wrong length"),
+]
+
+
+def sequence(**kw):
+    kw.setdefault("times", [1.0, 2.0])
+    kw.setdefault("activation", None)
+    kw.setdefault("options", NewtonOptions(load_steps=1))
+    return model().sequence([fixed(left, "clamp")], **kw)
 
 EXEMPT = {
     P + "SolveResult": "result container built by MechanicsModel.solve (its state queries: "
                        "test_reliability_mechanics.py)",
+    P + "SequenceResult": "result container built by MechanicsModel.sequence",
 }
 
 

@@ -15,7 +15,7 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = ("fhn_stability", "hh_conduction", "calcium_rate_coding", "huxley_force_velocity", "cantilever",
-         "pressurized_cylinder")
+         "pressurized_cylinder", "activation_sequence")
 
 
 def load_example(name):
@@ -306,3 +306,16 @@ def test_pressurized_cylinder_example_matches_incompressible_analytic(run_small)
     assert r["ur_dead_final"] == pytest.approx(u_dead, rel=0.02)
     assert r["ur_dead_final"] < 0.9 * r["ur_final"]
     assert "umfpack" in r["follower_linear_backend"]
+
+
+def test_activation_sequence_example_force_follows_the_twitch_and_resumes_bit_for_bit(run_small):
+    """Issue 12: a sequence from warm starts equals rebuilt models solved from zero, takes fewer
+    Newton iterations, and a run resumed from its written checkpoint equals the uninterrupted one."""
+    r, out = run_small("activation_sequence")
+    assert r["n_nodes"] == 4 * 4 * 6 and r["output_times"] == 12
+    assert r["peak_time"] == r["peak_alpha_time"] == pytest.approx(15.0)
+    assert r["peak_force"] > 0 and abs(r["force_final"]) <= 1e-6 * r["peak_force"]  # alpha(T) ~ 0
+    assert r["force_relative_difference"] <= 1e-6  # both converged to the Newton tolerance
+    assert r["sequence_iterations_mean"] < r["rebuilt_iterations_mean"]
+    assert r["resumed_identical"] is True
+    assert (out / "checkpoint.npz").stat().st_size > 0

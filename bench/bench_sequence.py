@@ -1,0 +1,104 @@
+"""Quasi-static mechanics sequences (issue 12; SPEC.md §11 step 6): per output time.
+
+mechanics_sequence: an isometric block of active muscle (blemker_muscle, fibres along z,
+both z faces fixed; voxel spacing 0.1 cm; full run 22^3 = 10,648 nodes, the 3D-1 size;
+--quick 6^3 = 216), activation uniform and rising by 5 % per output time from 0.1.
+
+* sequence: MechanicsModel.sequence from the state at alpha = 0.1, each output time from the
+  previous state (alpha_prev -> alpha_new, loads at full value); the model (RK shape
+  functions, SCNI gradients, sparsity pattern) is built once, outside the timing.
+* reference (same run): for some of the same output times, what the pipeline had to do
+  before: build the model with that activation and solve from u = 0, the activation ramped
+  over load steps (4, the examples' setting).
+
+Figures: seconds and Newton iterations per output time of both; ratios (> 1: the sequence
+faster): reference seconds / sequence seconds per output time, and iterations likewise.
+The per-solve cost itself (factorizations) is the next issue's (factor reuse).
+"""
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from myoscale.mechanics import MechanicsModel, NewtonOptions, fixed
+from myoscale.meshfree.rk import grid_nodes
+
+SPACING = 0.1  # cm
+LAW = "blemker_muscle"
+ALPHA0, GROWTH = 0.1, 1.05
+
+
+def _model(n_side: int, activation=None) -> MechanicsModel:
+    nodes = grid_nodes((n_side,) * 3, SPACING, dilation=1.5)
+    fib = np.tile([0.0, 0.0, 1.0], (nodes.n_nodes, 1))
+    return MechanicsModel(nodes, LAW, fibres=fib, activation=activation, threads=None)
+
+
+def _conditions(n_side: int):
+    top = SPACING * (n_side - 1)
+    return [fixed(lambda x: np.isclose(x[:, 2], 0.0), "base"), fixed(lambda x: np.isclose(x[:, 2], top), "top")]
+
+
+def sequence(quick: bool) -> dict:
+    n_side, n_out, n_ref = (6, 6, 2) if quick else (22, 4, 1)
+    opts = NewtonOptions(load_steps=4, store_states=False)
+    t0 = time.perf_counter()
+    model = _model(n_side, np.full(n_side ** 3, ALPHA0))
+    t_build = time.perf_counter() - t0
+    N = model.n_nodes
+    conds = _conditions(n_side)
+    start = model.solve(conds, options=opts)  # the state at alpha0 (not timed as part of the sequence)
+    if not start.converged:
+        raise RuntimeError(f"mechanics_sequence: the start solve failed: {start.message}")
+    alphas = ALPHA0 * GROWTH ** np.arange(1, n_out + 1)
+    fields = np.repeat(alphas[:, None], N, axis=1)
+    times = 0.3 * np.arange(1, n_out + 1)
+    t0 = time.perf_counter()
+    seq = model.sequence(conds, times, fields, options=opts, initial=start.u, initial_activation=np.full(N, ALPHA0),
+                         store="none")
+    t_seq = time.perf_counter() - t0
+    if not seq.completed:
+        raise RuntimeError(f"mechanics_sequence: the sequence stopped: {seq.message}")
+    ref_s, ref_it, diffs = [], [], []
+    for k in range(n_ref):
+        t0 = time.perf_counter()
+        ref = _model(n_side, fields[k]).solve(conds, options=opts)
+        ref_s.append(time.perf_counter() - t0)
+        ref_it.append(int(ref.step_iterations.sum()))
+        f_ref, f_seq = ref.reactions["top"][-1, 2], seq.reactions["top"][k, 2]
+        diffs.append(abs(f_ref - f_seq) / abs(f_ref))
+    seq_s = float(t_seq / n_out)
+    figures = {
+        "nodes": N,
+        "unknowns": 3 * N,
+        "model_build_s": t_build,
+        "sequence_s_per_output": seq_s,
+        "sequence_s_per_output_each": seq.seconds.tolist(),
+        "sequence_iterations_per_output": seq.iterations.tolist(),
+        "sequence_cutbacks": int(seq.cutbacks.sum()),
+        "reference_s_per_output": float(np.mean(ref_s)),
+        "reference_iterations_per_output": ref_it,
+        "reaction_relative_difference_max": float(max(diffs)),
+        "linear_backend": seq.linear_backend,
+        "load_average_1min_at_end": os.getloadavg()[0],
+    }
+    ratios = {
+        "reference_over_sequence_s_per_output": float(np.mean(ref_s)) / seq_s,
+        "reference_over_sequence_iterations_per_output": float(np.mean(ref_it)) / float(np.mean(seq.iterations)),
+    }
+    return {
+        "params": {"n_side": n_side, "law": LAW, "alpha0": ALPHA0, "growth_per_output": GROWTH,
+                   "output_times": n_out, "reference_solves": n_ref, "load_steps_reference": 4,
+                   "spacing_cm": SPACING},
+        "figures": figures,
+        "ratios": ratios,
+        "notes": (f"N = {N} nodes: sequence {seq_s:.2f} s and {np.mean(seq.iterations):.1f} Newton iterations per "
+                  f"output time ({seq.linear_backend}); rebuilt model + ramp from u = 0: {np.mean(ref_s):.2f} s and "
+                  f"{np.mean(ref_it):.0f} iterations. Memory: the model (RK + SCNI rows) and one tangent and factor "
+                  f"as for a plain solve; a stored state is 24 N bytes."),
+    }
+
+
+BENCHMARKS = {"mechanics_sequence": sequence}
