@@ -40,8 +40,8 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["ResultsFolder", "OutputLocationError", "check_output_folder", "verify_folder", "MANIFEST",
-           "MANIFEST_FORMAT"]
+__all__ = ["ResultsFolder", "OutputLocationError", "check_output_folder", "verify_folder", "write_atomic",
+           "MANIFEST", "MANIFEST_FORMAT"]
 
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "myoscale-results/1"
@@ -121,6 +121,43 @@ def _fsync_dir(path: str) -> None:
         os.close(fd)
 
 
+def write_atomic(path, writer: Callable[[str], None], mode: Optional[int] = None) -> tuple:
+    """Write one file whole or not at all: ``writer(tmp)`` fills a temporary file beside `path`
+    (``.<name>.<random>.part``), which is fsync'ed and moved onto `path` with ``os.replace``.
+
+    On any exception (or KeyboardInterrupt) the temporary file is removed and `path` is left
+    untouched. For single files outside a :class:`ResultsFolder` (no manifest); inside one use
+    :meth:`ResultsFolder.write_with`. Returns ``(bytes, sha256 hex digest)`` of the file.
+    """
+    if not isinstance(path, (str, os.PathLike)) or not os.fspath(path):
+        raise InputError(f"path must be a non-empty file path, got {path!r}")
+    final = os.path.abspath(os.fspath(path))
+    folder, name = os.path.split(final)
+    if not os.path.isdir(folder):
+        raise OutputLocationError(f"cannot write {final!r}: the folder {folder!r} does not exist")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=_PART_SUFFIX)
+    os.close(fd)
+    try:
+        writer(tmp)
+        digest, size = hashlib.sha256(), 0
+        with open(tmp, "rb+") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+                size += len(block)
+            os.fsync(fh.fileno())
+        os.chmod(tmp, _file_mode() if mode is None else mode)
+        if os.path.isdir(final):
+            raise OutputLocationError(f"cannot write output file {final!r}: a folder of that name exists")
+        os.replace(tmp, final)
+    except BaseException:
+        try:
+            os.remove(tmp)
+        except OSError:
+            pass
+        raise
+    return size, digest.hexdigest()
+
+
 class ResultsFolder:
     """A results folder written atomically file by file, manifest last (see the module docstring).
 
@@ -187,27 +224,8 @@ class ResultsFolder:
         return final
 
     def _commit(self, name: str, final: str, writer: Callable[[str], None]) -> None:
-        fd, tmp = tempfile.mkstemp(dir=self.path, prefix=f".{name}.", suffix=_PART_SUFFIX)
-        os.close(fd)
-        try:
-            writer(tmp)
-            digest, size = hashlib.sha256(), 0
-            with open(tmp, "rb+") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    digest.update(block)
-                    size += len(block)
-                os.fsync(fh.fileno())
-            os.chmod(tmp, self._mode)
-            if os.path.isdir(final):
-                raise OutputLocationError(f"cannot write output file {final!r}: a folder of that name exists")
-            os.replace(tmp, final)
-        except BaseException:
-            try:
-                os.remove(tmp)
-            except OSError:
-                pass
-            raise
-        self._files[name] = {"name": name, "bytes": size, "sha256": digest.hexdigest()}
+        size, sha256 = write_atomic(final, writer, mode=self._mode)
+        self._files[name] = {"name": name, "bytes": size, "sha256": sha256}
 
     def write_bytes(self, name: str, data: bytes) -> str:
         def writer(tmp):

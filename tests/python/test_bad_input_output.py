@@ -1,7 +1,12 @@
 """Bad-input cases of the results-folder writer, the demo, the command line and the figure helpers (issue #10)."""
 import pytest
 
-from myoscale import InputError, demo, output
+import tempfile
+
+import numpy as np
+
+import myoscale
+from myoscale import InputError, MemoryBudgetError, demo, output, vtk
 from myoscale.output import OutputLocationError, ResultsFolder
 
 from _bad_input import Case, run_case
@@ -16,6 +21,77 @@ CASES = [
     Case("myoscale.output.ResultsFolder", lambda: ResultsFolder(None), OutputLocationError, "output folder"),
     Case("myoscale.output.OutputLocationError", lambda: ResultsFolder(""), OutputLocationError, "non-empty"),
     Case("myoscale.demo.run_demo", lambda: demo.run_demo(""), OutputLocationError, "non-empty path"),
+    Case("myoscale.output.write_atomic", lambda: output.write_atomic("", print), InputError, "path"),
+    Case("myoscale.output.write_atomic", lambda: output.write_atomic("/nonexistent-dir/x.txt", print),
+         OutputLocationError, "does not exist"),
+]
+
+_P = np.zeros((3, 3))
+
+
+def _small_budget(call):
+    myoscale.set_memory_budget(10)
+    try:
+        return call()
+    finally:
+        myoscale.set_memory_budget(None)
+
+
+CASES += [
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.txt", _P), InputError, r"\.vtu", "extension"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points(3, _P), InputError, "path", "path type"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("/nonexistent-dir/a.vtu", _P), InputError, "folder"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", np.zeros((3, 4))), InputError, "points"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", [[0, 0, np.inf]]), InputError, "points",
+         "non-finite points"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, {"u": np.zeros(4)}), InputError,
+         r"point_data\['u'\]", "rows"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, {"u": np.full(3, np.nan)}),
+         InputError, r"point_data\['u'\]", "NaN field"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, {"t": np.array(["a", "b", "c"])}),
+         InputError, "integer codes", "strings"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, {"s": np.zeros((3, 2, 2))}),
+         InputError, "tensor", "tensor shape"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, [1, 2]), InputError, "point_data"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, {"": np.zeros(3)}), InputError,
+         "field name"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points(ResultsFolder(tempfile.mkdtemp()), _P), InputError, "name",
+         "folder without name"),
+    Case("myoscale.vtk.write_points", lambda: vtk.write_points("a.vtu", _P, name="b.vtu"), InputError, "name",
+         "name with a path"),
+    Case("myoscale.vtk.write_points", lambda: _small_budget(lambda: vtk.write_points("a.vtu", _P)),
+         MemoryBudgetError, "VTK point-cloud", "memory budget"),
+    Case("myoscale.vtk.write_voxels", lambda: _small_budget(lambda: vtk.write_voxels("a.vtu", (_P[:1], [1.0] * 3))),
+         MemoryBudgetError, "VTK voxel", "memory budget"),
+    Case("myoscale.vtk.write_polylines", lambda: vtk.write_polylines("a.vtu", _P, [[0, 5]]), InputError,
+         "outside", "index"),
+    Case("myoscale.vtk.write_polylines", lambda: vtk.write_polylines("a.vtu", _P, [[0]]), InputError,
+         r"lines\[0\]", "short polyline"),
+    Case("myoscale.vtk.write_polylines", lambda: vtk.write_polylines("a.vtu", _P, np.zeros((2, 3), int)),
+         InputError, "lines", "shape"),
+    Case("myoscale.vtk.write_polylines", lambda: vtk.write_polylines("a.vtu", _P, np.zeros((1, 2))),
+         InputError, "integer", "float indices"),
+    Case("myoscale.vtk.write_polylines", lambda: vtk.write_polylines("a.vtu", _P, "01"), InputError, "lines"),
+    Case("myoscale.vtk.write_polylines",
+         lambda: vtk.write_polylines("a.vtu", _P, [[0, 1]], cell_data={"r": np.zeros(2)}), InputError,
+         r"cell_data\['r'\]", "cell rows"),
+    Case("myoscale.vtk.write_voxels", lambda: vtk.write_voxels("a.vtu", (_P, [0.1, 0.1, 0.0])), InputError,
+         "spacing"),
+    Case("myoscale.vtk.write_voxels", lambda: vtk.write_voxels("a.vtu", (_P + [[0.0], [0.1], [0.25]], [0.1] * 3)),
+         InputError, "grid", "off grid"),
+    Case("myoscale.vtk.write_voxels", lambda: vtk.write_voxels("a.vtu", _P), InputError, "model", "not a model"),
+    Case("myoscale.vtk.write_voxels", lambda: vtk.write_voxels("a.vtu", (np.zeros((0, 3)), [1.0] * 3)),
+         InputError, "no nodes"),
+    Case("myoscale.vtk.write_voxels", lambda: vtk.write_voxels("a.vtu", (_P[:1], [1.0] * 3), {"a": [1, 2]}),
+         InputError, r"point_data\['a'\]"),
+    Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries("/nonexistent-dir", "s"), InputError, "folder"),
+    Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries(".", "s.pvd"), InputError, "name"),
+    Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries(".", "s").add(np.nan, "x.vtu"), InputError, "time"),
+    Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries(".", "s").add(0.0, "missing-file.vtu"), InputError,
+         "filename", "file not written"),
+    Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries(".", "s").add(0.0, "../x.vtu"), InputError, "filename",
+         "folder in name"),
+    Case("myoscale.vtk.read_pvd", lambda: vtk.read_pvd("/nonexistent.pvd"), InputError, "path"),
 ]
 
 EXEMPT = {
