@@ -1,5 +1,7 @@
 """Command line: `myoscale demo` (the main job on a bundled default), `myoscale parameters
-[MODEL]` (the parameter tables: units, defaults, ranges, sources, named sets) and friends.
+[MODEL]` (the parameter tables: units, defaults, ranges, sources, named sets), `myoscale run
+CONFIG.toml [--out DIR] [--resume]` (a study from a config file; `myoscale run --describe [KIND]`
+lists the study kinds and every config key) and friends.
 
 Exit status: 0 on success, 2 for usage errors (bad arguments, an output folder that
 cannot be used -- checked before any computation), 1 when the model fails
@@ -38,7 +40,32 @@ def _parser() -> argparse.ArgumentParser:
     params.add_argument("--set", dest="set_name", help="print the values of this named set (with --format)")
     params.add_argument("--format", choices=("text", "json", "toml"), default="text",
                         help="text (default), or a json/toml parameter file that myoscale.Parameters reads back")
+    run = sub.add_parser("run", help="run a study from a TOML config (myoscale run --describe lists the keys)")
+    run.add_argument("config", nargs="?", help="the config file (TOML)")
+    run.add_argument("--out", help="output folder (default: myoscale-out/<config name>); missing parents are "
+                                   "created, existing result files in it are replaced")
+    run.add_argument("--resume", action="store_true",
+                     help="do nothing if the folder already holds a complete run of this config "
+                          "(an incomplete one is run again from the start)")
+    run.add_argument("--describe", nargs="?", const="", metavar="KIND",
+                     help="print the study kinds, or every section and key of KIND (type, unit, default), and exit")
     return ap
+
+
+def _run_study(args, command: str) -> int:
+    import os
+
+    from .config import describe
+    from .runner import run_config
+
+    if args.describe is not None:
+        print(describe(args.describe or None))
+        return EXIT_OK
+    if args.config is None:
+        return _fail("run: give a config file (myoscale run CONFIG.toml) or --describe", EXIT_USAGE)
+    out = args.out or os.path.join("myoscale-out", os.path.splitext(os.path.basename(args.config))[0])
+    run_config(args.config, out, resume=args.resume, command=command)
+    return EXIT_OK
 
 
 def _parameters(args) -> int:
@@ -83,17 +110,23 @@ def _run(args, command: str) -> int:
             return _parameters(args)
         except InputError as exc:
             return _fail(str(exc), EXIT_USAGE)
-    if args.command != "demo":
+    if args.command not in ("demo", "run"):
         _parser().print_help()
         return EXIT_OK
     from .output import OutputLocationError
 
     try:
+        if args.command == "run":
+            return _run_study(args, command)
         from .demo import run_demo
 
         run_demo(args.out, command=command)
     except OutputLocationError as exc:
         return _fail(str(exc), EXIT_USAGE)
+    except InputError as exc:
+        if args.command == "run":  # a config or input-file problem: a usage error
+            return _fail(str(exc), EXIT_USAGE)
+        return _fail(f"{type(exc).__name__}: {exc}", EXIT_FAILURE)
     except Error as exc:
         return _fail(f"{type(exc).__name__}: {exc}", EXIT_FAILURE)
     except OSError as exc:  # a write failed after the checks (disk full, folder removed meanwhile, ...)
