@@ -6,7 +6,7 @@ import tempfile
 import numpy as np
 
 import myoscale
-from myoscale import InputError, MemoryBudgetError, demo, output, vtk
+from myoscale import InputError, MemoryBudgetError, config, demo, output, runner, vtk
 from myoscale.output import OutputLocationError, ResultsFolder
 
 from _bad_input import Case, run_case
@@ -94,7 +94,44 @@ CASES += [
     Case("myoscale.vtk.read_pvd", lambda: vtk.read_pvd("/nonexistent.pvd"), InputError, "path"),
 ]
 
+_CFG = {"study": {"kind": "voxel_mechanics"}, "model": {"source": "box", "shape": [2, 2, 2], "spacing": 0.1},
+        "materials": {"muscle": "blemker_muscle"}, "boundary": [{"set": "bottom", "type": "fixed"}]}
+CASES += [
+    Case("myoscale.config.convert", lambda: config.convert("model.spacing", "5 ms", "cm"), InputError,
+         r"model\.spacing.*5 ms.*cm", "wrong dimension"),
+    Case("myoscale.config.convert", lambda: config.convert("model.spacing", None, "cm"), InputError,
+         "model.spacing", "None"),
+    Case("myoscale.config.load_config", lambda: config.load_config("/nonexistent.toml"), InputError, "does not exist"),
+    Case("myoscale.config.load_config", lambda: config.load_config(None), InputError, "path"),
+    Case("myoscale.config.parse_config", lambda: config.parse_config({**_CFG, "solvr": {}}), config.ConfigError,
+         "did you mean 'solver'", "unknown section"),
+    Case("myoscale.config.parse_config", lambda: config.parse_config([1, 2]), config.ConfigError, "table of sections"),
+    Case("myoscale.config.parse_config", lambda: config.parse_config({"study": {"kind": 3}}), config.ConfigError,
+         "study.kind"),
+    Case("myoscale.config.parse_config",
+         lambda: config.parse_config({**_CFG, "model": {**_CFG["model"], "spacing": float("nan")}}),
+         config.ConfigError, "model.spacing", "NaN"),
+    Case("myoscale.config.ConfigError", lambda: config.parse_config({**_CFG, "boundary": 3}), config.ConfigError,
+         "boundary", "not an array"),
+    Case("myoscale.config.describe", lambda: config.describe("nope"), InputError, "kind"),
+    Case("myoscale.config.dumps_toml", lambda: config.dumps_toml({"x": float("inf")}), InputError, "non-finite"),
+    Case("myoscale.runner.study", lambda: runner.study("a b", sections=()), InputError, "study name"),
+    Case("myoscale.runner.study", lambda: runner.study("x", sections=("modle",)), InputError, "sections"),
+    Case("myoscale.runner.run_config", lambda: runner.run_config(config.parse_config(_CFG), "", report=None),
+         OutputLocationError, "output folder", "empty out"),
+    Case("myoscale.runner.run_config", lambda: runner.run_config(config.parse_config(_CFG), ".", resume="no"),
+         InputError, "resume"),
+    Case("myoscale.runner.run_config", lambda: runner.run_config(config.parse_config(_CFG), ".", report=3),
+         InputError, "report"),
+    Case("myoscale.runner.run_config", lambda: runner.run_config("/nonexistent.toml", "."), InputError, "config file"),
+]
+
 EXEMPT = {
+    "myoscale.config.Config": "the validated result of load_config/parse_config (their cases cover bad input)",
+    "myoscale.config.Key": "a schema declaration of the package (frozen dataclass), not user input",
+    "myoscale.config.Section": "a schema declaration of the package (frozen dataclass), not user input",
+    "myoscale.runner.StudyKind": "a registry record built by @study (its cases cover bad input)",
+    "myoscale.runner.study_kinds": "takes no arguments",
     "myoscale.cli.main": "exits with a status instead of raising; tests/python/test_cli.py covers its bad input",
     "myoscale.output.verify_folder": "reports problems as a list; tests/python/test_output.py",
     "myoscale.plots.new_figure": "passes its keywords to matplotlib's Figure, which checks them",

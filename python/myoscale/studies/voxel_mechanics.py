@@ -67,6 +67,8 @@ def _check(values: dict, problems: List[str]) -> None:
             problems.append("[tissues] is required with model.source = 'image': \"<label>\" = \"<tissue>\" for "
                             "every label of the volume")
         node_tissues = {t for t in values["tissues"].values() if t not in NON_NODE_TISSUES}
+        if source == "image":
+            _check_fibres(model, materials, node_tissues, problems)
     for t in sorted(node_tissues - set(materials)):
         problems.append(f"materials.{t} is missing: the model has {t} nodes (give a material set, e.g. "
                         f"{t} = \"{_suggest(t)}\")")
@@ -103,6 +105,22 @@ def _check(values: dict, problems: List[str]) -> None:
         if name in names:
             problems.append(f"{label}: two conditions are named {name!r} (give name = ...)")
         names.add(name)
+
+
+def _check_fibres(model: dict, materials: dict, node_tissues, problems: List[str]) -> None:
+    """Fibre laws need directions: an image model gets them from model.fibres, at muscle voxels only."""
+    from ..mechanics import make_material
+
+    for t in sorted(node_tissues & set(materials)):
+        entry = dict(materials[t])
+        if not make_material(entry.pop("set"), entry).uses_fibre:
+            continue
+        if t != "muscle":
+            problems.append(f"materials.{t}: {materials[t]['set']!r} needs fibre directions, which only muscle "
+                            "voxels get (model.fibres); choose an isotropic material for " + t)
+        elif "fibres" not in model:
+            problems.append(f"model.fibres is required: materials.muscle = {materials[t]['set']!r} needs a fibre "
+                            "direction at every muscle voxel (a vector or DTI tensor volume)")
 
 
 def _has_module(name: str) -> bool:
