@@ -158,7 +158,22 @@ def write_atomic(path, writer: Callable[[str], None], mode: Optional[int] = None
     return size, digest.hexdigest()
 
 
-class ResultsFolder:
+class _ClosedOnSuccess:
+    """A context manager that calls ``self.close()`` when its block ends without an exception
+    (a results folder's manifest, a series' .pvd: written only after everything they list)."""
+
+    _closed = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None and not self._closed:
+            self.close()
+        return False
+
+
+class ResultsFolder(_ClosedOnSuccess):
     """A results folder written atomically file by file, manifest last (see the module docstring).
 
     Parameters
@@ -187,15 +202,6 @@ class ResultsFolder:
                     os.remove(os.path.join(self.path, entry))
                 except OSError:
                     pass
-
-    # ------------------------------------------------------------------ context manager
-    def __enter__(self) -> "ResultsFolder":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        if exc_type is None and not self._closed:
-            self.close()
-        return False
 
     # ------------------------------------------------------------------ writers
     def file_path(self, name: str) -> str:

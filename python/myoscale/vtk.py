@@ -35,7 +35,7 @@ import numpy as np
 
 from . import _validate
 from .errors import InputError
-from .output import ResultsFolder, write_atomic
+from .output import ResultsFolder, _ClosedOnSuccess, write_atomic
 
 __all__ = ["write_points", "write_polylines", "write_voxels", "PvdSeries", "read_pvd", "VTK_FORMATS"]
 
@@ -264,7 +264,7 @@ def write_voxels(target, model, point_data: Optional[Mapping] = None, *, name: O
                                             cell_data={k: [v] for k, v in fields.items()}))
 
 
-class PvdSeries:
+class PvdSeries(_ClosedOnSuccess):
     """A time series as a ParaView ``.pvd`` collection, written by :meth:`close` -- after its files.
 
     Parameters
@@ -337,14 +337,6 @@ class PvdSeries:
             write_atomic(path, writer)
         self._closed = True
         return path
-
-    def __enter__(self) -> "PvdSeries":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        if exc_type is None and not self._closed:
-            self.close()
-        return False
 
 
 def read_pvd(path) -> List[Tuple[float, str]]:
