@@ -322,6 +322,7 @@ def _section(section: Section, doc, base_dir: str, problems: List[str]):
             return {}
         out = {}
         for name, value in doc.items():
+            name = str(name)  # TOML keys are strings; a mapping from Python may use ints (labels)
             x = section.entry(f"{label}.{name}", name, value, problems)
             if x is not None:
                 out[name] = x

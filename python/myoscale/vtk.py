@@ -207,8 +207,12 @@ def _voxel_input(model) -> Tuple[np.ndarray, np.ndarray, Dict[str, np.ndarray]]:
         if len(model) != 2:
             raise InputError(f"model must be a VoxelModel or a (nodes, spacing) pair, got a tuple of {len(model)}")
         nodes, spacing = model
-    elif hasattr(model, "nodes") and hasattr(model, "spacing"):
-        nodes, spacing = model.nodes, model.spacing
+    elif hasattr(model, "nodes") and (hasattr(model, "spacing") or hasattr(model, "voxel_index")):
+        nodes = model.nodes
+        spacing = getattr(model, "spacing", None)
+        if spacing is None:
+            spacing = _spacing_from_index(_validate.array("nodes", nodes, shape=(None, 3)),
+                                          np.asarray(model.voxel_index))
         for key in ("labels", "fibres"):
             value = getattr(model, key, None)
             if value is not None:
@@ -220,6 +224,17 @@ def _voxel_input(model) -> Tuple[np.ndarray, np.ndarray, Dict[str, np.ndarray]]:
     if np.any(h <= 0):
         raise InputError(f"spacing must be positive (cm), got {h.tolist()}")
     return nodes, h, defaults
+
+
+def _spacing_from_index(nodes: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Voxel spacing per axis from node centres and their voxel indices (a model without .spacing)."""
+    if index.shape != nodes.shape or index.dtype.kind not in "iu":
+        raise InputError(f"model.voxel_index must be ({len(nodes)}, 3) integers, got {index.dtype} {index.shape}")
+    span, steps = np.ptp(nodes, axis=0) if len(nodes) else np.zeros(3), np.ptp(index, axis=0) if len(index) else 0
+    if np.any(np.asarray(steps) == 0):
+        raise InputError("model has no spacing attribute and a single voxel layer along an axis: give "
+                         "(nodes, spacing) instead")
+    return span / steps
 
 
 def write_voxels(target, model, point_data: Optional[Mapping] = None, *, name: Optional[str] = None) -> str:

@@ -2,6 +2,7 @@
 import pytest
 
 import tempfile
+import types
 
 import numpy as np
 
@@ -84,6 +85,12 @@ CASES += [
          InputError, "no nodes"),
     Case("myoscale.vtk.write_voxels", lambda: vtk.write_voxels("a.vtu", (_P[:1], [1.0] * 3), {"a": [1, 2]}),
          InputError, r"point_data\['a'\]"),
+    Case("myoscale.vtk.write_voxels",
+         lambda: vtk.write_voxels("a.vtu", types.SimpleNamespace(nodes=_P, voxel_index=np.zeros((3, 3)))),
+         InputError, "voxel_index", "float voxel_index"),
+    Case("myoscale.vtk.write_voxels",
+         lambda: vtk.write_voxels("a.vtu", types.SimpleNamespace(nodes=_P, voxel_index=np.zeros((3, 3), int))),
+         InputError, "single voxel layer", "flat model"),
     Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries("/nonexistent-dir", "s"), InputError, "folder"),
     Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries(".", "s.pvd"), InputError, "name"),
     Case("myoscale.vtk.PvdSeries", lambda: vtk.PvdSeries(".", "s").add(np.nan, "x.vtu"), InputError, "time"),

@@ -142,6 +142,14 @@ def test_all_problems_are_reported_together():
     assert "model.spacing" in full and "solver.load_steps" in full and "solver.foo" in full
 
 
+def test_a_mapping_from_python_may_use_integer_labels():
+    doc = tomllib.loads(BASE)
+    doc["tissues"] = {1: "muscle", 3: "bone"}
+    cfg = parse_config(doc)
+    assert cfg["tissues"] == {"1": "muscle", "3": "bone"}
+    assert tomllib.loads(cfg.to_toml())["tissues"] == {"1": "muscle", "3": "bone"}
+
+
 def test_image_source_needs_existing_files_relative_to_the_config(tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text(BASE.replace('source = "box"\nshape = [2, 2, 3]\nspacing = 0.1',

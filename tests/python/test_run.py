@@ -155,13 +155,16 @@ def test_a_run_stopped_midway_leaves_no_folder_that_looks_complete(tmp_path, how
         for line in proc.stderr:
             if "load step 1/40" in line or time.monotonic() > deadline:
                 break
+        t0 = time.monotonic()
         proc.send_signal(signal.SIGKILL if how == "kill" else signal.SIGINT)
         rc = proc.wait(timeout=30)
+        elapsed = time.monotonic() - t0
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
     assert rc == (-signal.SIGKILL if how == "kill" else cli.EXIT_INTERRUPTED)
+    assert elapsed < 2.0  # Ctrl-C stops Newton between iterations (PATTERN.md: within 2 s)
     assert not (out / MANIFEST).exists()
     assert verify_folder(out) == [f"no {MANIFEST}: the folder is incomplete"]
     assert [p for p in os.listdir(out) if p.endswith(".part")] == [] or how == "kill"

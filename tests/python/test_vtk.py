@@ -84,6 +84,17 @@ def test_voxels_from_a_model_object_write_its_labels_and_fibres(tmp_path):
     np.testing.assert_array_equal(m.cell_data["p"][0], [3, 4])
 
 
+def test_voxels_of_a_model_without_spacing_use_its_voxel_index(tmp_path):
+    class Model:
+        voxel_index = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+        nodes = (voxel_index + 0.5) * [0.1, 0.2, 0.3]
+
+    m = meshio.read(write_voxels(tmp_path / "m.vtu", Model()))
+    corners = m.points[m.cells_dict["hexahedron"]]
+    np.testing.assert_allclose(corners.max(axis=1) - corners.min(axis=1), np.tile([0.1, 0.2, 0.3], (4, 1)),
+                               rtol=1e-14)
+
+
 def test_pvd_series_in_a_results_folder_is_written_after_its_files_and_listed(tmp_path):
     pts = np.zeros((3, 3))
     with ResultsFolder(tmp_path / "out") as folder:
