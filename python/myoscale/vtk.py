@@ -22,7 +22,8 @@ Formats: ``.vtu`` (XML, zlib-compressed binary; the default) or legacy ``.vtk``.
 Memory: meshio keeps the arrays and one encoded copy while writing: about 2.5x the bytes of the
 points and fields (a point cloud of N points with a vector and a tensor field: ~ 2.5 * 8 * 15 N
 = 300 N bytes); a voxel model of N voxels writes up to 8 N corner points and N hexahedra: about
-600 N bytes (checked against the memory budget before anything is built).
+600 N bytes (checked against the memory budget before anything is built). Time: 2x10^5 voxels
+with a vector field take ~4 s here, two thirds of it meshio's zlib compression.
 """
 from __future__ import annotations
 

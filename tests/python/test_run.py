@@ -13,6 +13,7 @@ import meshio
 import numpy as np
 import pytest
 
+import myoscale
 from myoscale import cli
 from myoscale.config import load_config
 from myoscale.output import MANIFEST, verify_folder
@@ -262,6 +263,17 @@ def test_image_source_refuses_labels_without_a_tissue_and_muscle_without_fibres(
     assert cli.main(["run", _config(tmp_path, text), "--out", str(out)]) == cli.EXIT_USAGE
     assert "labels without a tissue: 7 (1 voxels)" in capsys.readouterr().err
     assert not (out / MANIFEST).exists()
+    # no node tissue at all; a model too large for the memory budget (estimated before it is built)
+    text = VOXEL.format(model=model, tissues='1 = "background"\n7 = "bone"')
+    assert cli.main(["run", _config(tmp_path, text), "--out", str(out)]) == cli.EXIT_USAGE
+    assert "no label of the volume is a node tissue" in capsys.readouterr().err
+    text = VOXEL.format(model=model, tissues='1 = "muscle"\n7 = "muscle"')
+    myoscale.set_memory_budget(1e5)
+    try:
+        assert cli.main(["run", _config(tmp_path, text), "--out", str(out)]) == cli.EXIT_USAGE
+    finally:
+        myoscale.set_memory_budget(None)
+    assert "a mechanics model of 36 nodes" in capsys.readouterr().err
     # with the label named, the image model runs
     text = VOXEL.format(model=model, tissues='1 = "muscle"\n7 = "muscle"')
     assert cli.main(["run", _config(tmp_path, text), "--out", str(out)]) == 0

@@ -214,7 +214,9 @@ def _voxel(values: dict, report) -> _Built:
     missing = sorted({t for t in node_tissues.values()} - set(values["materials"]))
     if missing:
         raise InputError(f"materials.{missing[0]} is missing: the model has {missing[0]} nodes")
-    report(f"voxel model: {labels.shape} voxels, spacing {np.asarray(volume.spacing).tolist()} cm")
+    n = int(np.isin(labels, list(node_tissues)).sum())
+    _validate.memory(f"a mechanics model of {n} nodes (the node voxels of {labels.shape})", BYTES_PER_NODE * n)
+    report(f"voxel model: {labels.shape} voxels ({n} nodes), spacing {np.asarray(volume.spacing).tolist()} cm")
     vm = voxel_model.VoxelModel(labels, volume.spacing, node_tissues, fibres)
     sets = {}
     for name, idx in vm.boundary_sets.items():
