@@ -127,6 +127,11 @@ def test_material_overrides_take_units_of_the_parameter_table():
      "study.kind = 'voxel_mechanic' is not a study kind \\(did you mean 'voxel_mechanics'"),
     (BASE.replace('kind = "voxel_mechanics"', ''), "study.kind is required"),
     (BASE.replace("[materials]\nmuscle = \"blemker_muscle\"\n", ""), r"section \[materials\] is required"),
+    (BASE.replace('muscle = "blemker_muscle"', 'muscle = "tendon"') + "[activation]\nalpha = 0.5\n",
+     "the muscle material 'tendon' has no activation term"),
+    (BASE.replace('source = "box"', 'source = "box"\ntissue = "fat"').replace('muscle = "blemker_muscle"',
+                                                                            'fat = "ct_soft"')
+     + "[activation]\nalpha = 0.5\n", "activates \\['muscle'\\], but every node of the box is fat"),
     ("[study\nkind = 1", "not valid TOML"),
     (BASE.replace("shape = [2, 2, 3]", "shape = [2000, 2000, 2000]"), "memory budget"),
 ], ids=lambda x: x if len(x) < 80 else None)

@@ -72,9 +72,16 @@ def _check(values: dict, problems: List[str]) -> None:
     for t in sorted(node_tissues - set(materials)):
         problems.append(f"materials.{t} is missing: the model has {t} nodes (give a material set, e.g. "
                         f"{t} = \"{_suggest(t)}\")")
-    for t in values["activation"]["tissues"]:
+    act = values["activation"]
+    for t in act["tissues"]:
         if t not in _NODE_TISSUES:
             problems.append(f"activation.tissues: {t!r} is not a node tissue ({', '.join(_NODE_TISSUES)})")
+        elif act["alpha"] > 0 and t in materials and t in node_tissues and not _material(materials[t]).uses_activation:
+            problems.append(f"activation.tissues: the {t} material {materials[t]['set']!r} has no activation term "
+                            f"(activation.alpha = {act['alpha']:g} would be ignored)")
+    if act["alpha"] > 0 and source == "box" and model["tissue"] not in act["tissues"]:
+        problems.append(f"activation.alpha = {act['alpha']:g} activates {act['tissues']}, but every node of the "
+                        f"box is {model['tissue']} (model.tissue)")
     bcs = values["boundary"]
     if not bcs:
         problems.append("[[boundary]] is required: at least one condition (e.g. set = \"bottom\", type = \"fixed\"),"
@@ -107,13 +114,18 @@ def _check(values: dict, problems: List[str]) -> None:
         names.add(name)
 
 
-def _check_fibres(model: dict, materials: dict, node_tissues, problems: List[str]) -> None:
-    """Fibre laws need directions: an image model gets them from model.fibres, at muscle voxels only."""
+def _material(entry: dict):
+    """The material of a resolved [materials] entry ({"set": name, parameter: value, ...})."""
     from ..mechanics import make_material
 
+    values = dict(entry)
+    return make_material(values.pop("set"), values)
+
+
+def _check_fibres(model: dict, materials: dict, node_tissues, problems: List[str]) -> None:
+    """Fibre laws need directions: an image model gets them from model.fibres, at muscle voxels only."""
     for t in sorted(node_tissues & set(materials)):
-        entry = dict(materials[t])
-        if not make_material(entry.pop("set"), entry).uses_fibre:
+        if not _material(materials[t]).uses_fibre:
             continue
         if t != "muscle":
             problems.append(f"materials.{t}: {materials[t]['set']!r} needs fibre directions, which only muscle "
@@ -242,7 +254,7 @@ def _nearest_node_where(nodes: np.ndarray, spacing: np.ndarray, members: np.ndar
 @study("voxel_mechanics", sections=("model", "tissues", "materials", "boundary", "activation", "solver", "output"),
        check=_check, doc="quasi-static mechanics of a box / phantom / image voxel model: reactions and final state")
 def run(config, folder, report) -> dict:
-    from ..mechanics import MechanicsModel, NewtonOptions, make_material, prescribed
+    from ..mechanics import MechanicsModel, NewtonOptions, prescribed
     from ..vtk import PvdSeries, write_voxels
 
     t0 = time.perf_counter()
@@ -251,12 +263,12 @@ def run(config, folder, report) -> dict:
     built = _box(values["model"]) if values["model"]["source"] == "box" else _voxel(values, report)
     n = built.nodeset.n_nodes
     _validate.memory(f"a mechanics model of {n} nodes", BYTES_PER_NODE * n)
-    mats = {}
-    for label, tissue in built.tissue_of_label.items():
-        entry = dict(values["materials"][tissue])
-        mats[label] = make_material(entry.pop("set"), entry)
+    mats = {label: _material(values["materials"][tissue]) for label, tissue in built.tissue_of_label.items()}
     act = values["activation"]
     activation = np.where(np.isin(built.tissue, act["tissues"]), act["alpha"], 0.0) if act["alpha"] > 0 else None
+    if activation is not None and not np.any(activation):
+        raise InputError(f"activation.alpha = {act['alpha']:g}: the model has no node of activation.tissues = "
+                         f"{act['tissues']}")
     solver = values["solver"]
     threads = solver["threads"] or None
     mech = MechanicsModel(built.nodeset, mats, labels=built.labels, fibres=built.fibres, activation=activation,
