@@ -11,6 +11,11 @@ the C++ run before any time is reported.
 * ``hh_cable_node_steps``: node-steps per second on a 10^4-node cable (quick: 10^3).
 * ``hh_converged_time_to_solution``: the HH-1 (b) converged case, dx = 0.0025 cm,
   dt = 0.001 ms on [0, 3] cm to 12 ms (quick: the same run at dx = dt = 0.02).
+* ``hh_time_to_accuracy``: time to reach 0.2 % of the converged conduction speed
+  (SPEC.md §1.2 cable, speed between 1 and 2 cm) for myoscale's backward Euler
+  and Crank-Nicolson and NEURON's backward Euler and Crank-Nicolson
+  (``secondorder = 2``), all in the same run. NEURON (``pip install neuron``, the
+  ``bench`` extra) is optional: without it the benchmark says it skipped NEURON.
 """
 from __future__ import annotations
 
@@ -192,7 +197,252 @@ def converged_time_to_solution(quick: bool) -> dict:
     }
 
 
+# --- time to a given accuracy, against NEURON -----------------------------------------------
+
+ACCURACY = 2e-3  # 0.2 % of the converged speed (issue #14)
+SPEED_X = (1.0, 2.0)  # cm: c = 1 cm/(t(2) - t(1)) (SPEC.md §1.2)
+# Every dx divides 1 cm (nodes on 1 and 2 cm) and 3 cm; every dt divides Ts = 0.2 ms and 12 ms.
+DX_FULL = (0.02, 0.0125, 0.01, 0.008, 0.00625, 0.005)
+DT_FULL = (0.05, 0.04, 0.025, 0.02, 0.0125, 0.01, 0.008, 0.005, 0.004, 0.0025, 0.002, 0.001, 0.0005)
+DX_QUICK = (0.02, 0.01)
+DT_QUICK = (0.04, 0.02, 0.01, 0.005)
+NEURON_REST_MV = -65.0  # NEURON's hh.mod rates are SPEC.md §1.2's at V = v - (-65): rest 0 <-> -65 mV
+
+
+def _cpu(fn):
+    """(result, CPU seconds, wall seconds): the CPU time is the figure on a shared machine."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.process_time() - c0, time.perf_counter() - w0
+
+
+def _arrival(t0: float, dt: float, V: np.ndarray, level: float = 50.0) -> float:
+    """First V >= level, linearly interpolated between time levels (SPEC.md §1.2); NaN if never."""
+    k = np.flatnonzero(V >= level)
+    if k.size == 0 or k[0] == 0:
+        return float("nan")
+    k = int(k[0])
+    return t0 + (k - 1 + (level - V[k - 1]) / (V[k] - V[k - 1])) * dt
+
+
+class NeuronCable:
+    """The SPEC.md §1.2 cable in NEURON (one section, ``nseg = length/dx``).
+
+    Units: NEURON takes um, ms, mV, S/cm^2, uF/cm^2, Ohm cm, nA. kappa = u a/(2R) mS
+    (SPEC.md) equals NEURON's diam/(4 Ra) for diam = 2a and Ra = 1000 R/u Ohm cm;
+    g in mS/cm^2 -> S/cm^2 (x 1e-3); Is uA -> nA (x 1e3), an IClamp at x = 0 from
+    t = 0 for Ts. The built-in hh mechanism has the classic rates with rest at
+    -65 mV: every SPEC potential is shifted by -65 mV (E_Na 115 -> ena 50, E_K -12
+    -> ek -77, E_L -> el_hh = E_L - 65, v_init = -65); celsius = 6.3 makes its Q10
+    factor 1; usetable_hh = 0 evaluates the rates exactly (not from its 1 mV
+    table). NEURON's nodes are the segment centres (i + 1/2) dx plus zero-area end
+    nodes, so a V at position x is read at the segment whose centre is x, and the
+    arrival at 1 and 2 cm is interpolated linearly in x between the two centres
+    that bracket it.
+    """
+
+    def __init__(self, h, dx: float, params=None, length: float = 3.0, stimulus_current: float = 10.0,
+                 stimulus_duration: float = 0.2, probes=()):
+        p = HhParameters() if params is None else params
+        self.h, self.dx, self.length = h, dx, length
+        self.pc = h.ParallelContext()
+        h.celsius = 6.3
+        h.usetable_hh = 0
+        sec = h.Section(name="hh_cable")
+        sec.L = length * 1e4
+        sec.diam = 2.0 * p.a * 1e4
+        sec.nseg = round(length / dx)
+        sec.Ra = 1000.0 * p.R / p.cable_unit_factor
+        sec.cm = p.C
+        sec.insert("hh")
+        for seg in sec:
+            seg.hh.gnabar, seg.hh.gkbar, seg.hh.gl = p.g_Na * 1e-3, p.g_K * 1e-3, p.g_L * 1e-3
+            seg.hh.el = p.E_L + NEURON_REST_MV
+            seg.ena, seg.ek = p.E_Na + NEURON_REST_MV, p.E_K + NEURON_REST_MV
+        stim = h.IClamp(sec(0.0))
+        stim.delay, stim.dur, stim.amp = 0.0, stimulus_duration, stimulus_current * 1e3
+        self.sec, self.stim, self.nseg = sec, stim, sec.nseg
+        self._bracket = {}
+        for x in SPEED_X:  # the centres (i + 1/2) dx on either side of x
+            i0 = int(math.floor(x / dx - 0.5))
+            self._bracket[x] = [(i, (i + 0.5) * dx, self._record(i)) for i in (i0, i0 + 1)]
+        self.probe_x = []
+        self._probes = []
+        for x in probes:
+            i = int(round(x / dx - 0.5))
+            self.probe_x.append((i + 0.5) * dx)
+            self._probes.append(self._record(i))
+
+    def _record(self, i: int):
+        vec = self.h.Vector()
+        vec.record(self.sec((i + 0.5) / self.nseg)._ref_v)
+        return vec
+
+    def run(self, dt: float, secondorder: int, t_end: float = 12.0) -> float:
+        """Run from rest to t_end; returns the conduction speed between 1 and 2 cm (cm/ms)."""
+        h = self.h
+        h.dt, h.secondorder = dt, secondorder
+        h.finitialize(NEURON_REST_MV)
+        self.pc.set_maxstep(10.0)
+        self.pc.psolve(t_end)
+        self.dt = dt
+        return self.speed()
+
+    def arrival_time(self, x: float) -> float:
+        (_, x0, v0), (_, x1, v1) = self._bracket[x]
+        t0 = _arrival(0.0, self.dt, np.asarray(v0) - NEURON_REST_MV)
+        t1 = _arrival(0.0, self.dt, np.asarray(v1) - NEURON_REST_MV)
+        return t0 + (x - x0) / (x1 - x0) * (t1 - t0)
+
+    def speed(self) -> float:
+        x1, x2 = SPEED_X
+        return (x2 - x1) / (self.arrival_time(x2) - self.arrival_time(x1))
+
+    def probe_V(self) -> np.ndarray:
+        """(levels, probes): V at the probe centres in SPEC.md's convention (rest = 0)."""
+        return np.column_stack([np.asarray(v) for v in self._probes]) - NEURON_REST_MV
+
+    def close(self):
+        """Delete the section (NEURON simulates every section that exists)."""
+        self._bracket, self._probes, self.stim = {}, [], None
+        self.h.delete_section(sec=self.sec)
+        self.sec = None
+
+
+def import_neuron():
+    """NEURON's ``h``, or None if NEURON is not installed (its import prints a DISPLAY warning)."""
+    try:
+        import contextlib
+        import io
+
+        with contextlib.redirect_stdout(io.StringIO()):
+            from neuron import h
+    except ImportError:
+        return None
+    return h
+
+
+class _MyoscaleCable:
+    """solve_cable at one dx (the same interface as NeuronCable)."""
+
+    def __init__(self, dx: float, scheme: str):
+        self.dx, self.scheme = dx, scheme
+
+    def run(self, dt: float) -> float:
+        return solve_cable(length=3.0, dx=self.dx, dt=dt, t_end=12.0, arrival_positions=list(SPEED_X),
+                           scheme=self.scheme).conduction_speed(*SPEED_X)
+
+
+def _richardson(coarse: float, fine: float, ratio: float) -> float:
+    """Second-order Richardson extrapolation from steps h and h/ratio."""
+    return fine + (fine - coarse) / (ratio ** 2 - 1.0)
+
+
+def _sweep(run, dts, limit_ok, c_star):
+    """dt from coarse to fine until |c/c* - 1| <= ACCURACY: (dt, speed, cpu s, sweep rows) or None.
+
+    At one dx each scheme's error moves monotonically in dt towards the dx's dt -> 0 limit (checked in
+    the rows), so once both that limit (limit_ok) and the run are within the band every finer dt is too:
+    the accuracy is reached and kept, not hit by a lucky cancellation of dx and dt errors."""
+    rows = []
+    if not limit_ok:
+        return None, rows
+    for dt in dts:
+        c, cpu, _ = _cpu(lambda: run(dt))
+        err = c / c_star - 1.0
+        rows.append([dt, err, cpu])
+        if abs(err) <= ACCURACY:
+            return (dt, c, cpu), rows
+    return None, rows
+
+
+def time_to_accuracy(quick: bool) -> dict:
+    """Time to reach 0.2 % of the converged speed: myoscale BE/CN against NEURON BE/CN."""
+    dxs, dts = (DX_QUICK, DT_QUICK) if quick else (DX_FULL, DT_FULL)
+    dt_ref = dts[-2]  # the dt -> 0 limit at each dx: CN at dt_ref and dt_ref/2, Richardson
+    h = import_neuron()
+
+    # 1. The converged speed: Richardson in dt at each dx, then in dx (the two finest), of myoscale CN.
+    limits = {}
+    for dx in dxs:
+        cn = _MyoscaleCable(dx, "crank_nicolson")
+        limits[dx] = _richardson(cn.run(dt_ref), cn.run(dt_ref / 2), 2.0)
+    dx_c, dx_f = dxs[-2], dxs[-1]
+    c_star = _richardson(limits[dx_c], limits[dx_f], dx_c / dx_f)
+    ref = {"c_star_cm_per_ms": c_star, "dt_limit_per_dx": {str(dx): c for dx, c in limits.items()},
+           "from": f"myoscale CN, Richardson in dt (dt {dt_ref:g}, {dt_ref / 2:g}) then in dx ({dx_c:g}, {dx_f:g})"}
+
+    # 2. Each scheme: per dx whose dt -> 0 limit is within the band, the largest dt within it.
+    schemes = {"myoscale_be": ("myoscale", "backward_euler"), "myoscale_cn": ("myoscale", "crank_nicolson"),
+               "neuron_be": ("neuron", 0), "neuron_cn": ("neuron", 2)}
+    results = {name: {"candidates": [], "sweeps": {}} for name in schemes}
+    neuron_limits = {}
+    for dx in dxs:
+        cables = {"myoscale": None, "neuron": None}
+        ok = {"myoscale": abs(limits[dx] / c_star - 1.0) <= ACCURACY}
+        if h is not None:
+            nc = NeuronCable(h, dx)
+            neuron_limits[dx] = _richardson(nc.run(dt_ref, 2), nc.run(dt_ref / 2, 2), 2.0)
+            ok["neuron"] = abs(neuron_limits[dx] / c_star - 1.0) <= ACCURACY
+            cables["neuron"] = nc
+        for name, (code, scheme) in schemes.items():
+            if code == "neuron" and h is None:
+                continue
+            if code == "myoscale":
+                run = _MyoscaleCable(dx, scheme).run
+            else:
+                run = (lambda so: (lambda dt: cables["neuron"].run(dt, so)))(scheme)
+            hit, rows = _sweep(run, dts, ok[code], c_star)
+            results[name]["sweeps"][str(dx)] = rows
+            if hit is not None:
+                dt, c, _ = hit
+                cpu = min(_cpu(lambda: run(dt))[1] for _ in range(3))  # best of three
+                results[name]["candidates"].append({"dx": dx, "dt": dt, "speed": c, "rel_error": c / c_star - 1.0,
+                                                    "cpu_s": cpu})
+        if cables["neuron"] is not None:
+            cables["neuron"].close()
+
+    figures = {"reference": ref, "accuracy": ACCURACY, "dx_grid": list(dxs), "dt_grid": list(dts)}
+    best = {}
+    for name, res in results.items():
+        if name.startswith("neuron") and h is None:
+            continue
+        cands = res["candidates"]
+        best[name] = min(cands, key=lambda c: c["cpu_s"]) if cands else None
+        figures[name] = {"best": best[name], "candidates": cands, "sweeps": res["sweeps"]}
+    ratios = {}
+    if best.get("myoscale_be") and best.get("myoscale_cn"):
+        ratios["myoscale_be_vs_cn_time"] = best["myoscale_be"]["cpu_s"] / best["myoscale_cn"]["cpu_s"]
+    if h is not None:
+        import neuron
+
+        figures["neuron_version"] = neuron.__version__
+        figures["neuron_dt_limit_per_dx"] = {str(dx): c for dx, c in neuron_limits.items()}
+        mine = [b for k, b in best.items() if k.startswith("myoscale") and b]
+        theirs = [b for k, b in best.items() if k.startswith("neuron") and b]
+        if mine and theirs:
+            ratios["neuron_best_vs_myoscale_best_time"] = (min(b["cpu_s"] for b in theirs)
+                                                           / min(b["cpu_s"] for b in mine))
+        for a, b in (("cn", "cn"), ("be", "be")):
+            if best.get(f"neuron_{a}") and best.get(f"myoscale_{b}"):
+                ratios[f"neuron_{a}_vs_myoscale_{b}_time"] = best[f"neuron_{a}"]["cpu_s"] / best[f"myoscale_{b}"]["cpu_s"]
+        neuron_note = (f"NEURON {neuron.__version__} in the same process (psolve, fixed step, one thread; "
+                       "secondorder 0 = BE, 2 = CN; exact rates, usetable_hh = 0). ")
+    else:
+        neuron_note = "NEURON not installed (pip install neuron, or the bench extra): skipped NEURON. "
+    return {
+        "figures": figures,
+        "ratios": ratios,
+        "notes": "SPEC.md §1.2 cable [0, 3] cm to 12 ms, speed between 1 and 2 cm. Time (CPU seconds, best of "
+                 "three) of the cheapest run within 0.2 % of c_star among the dx whose dt -> 0 limit is within "
+                 "0.2 %, taking at each dx the largest dt of the grid within 0.2 % (errors move monotonically in "
+                 "dt, see the sweeps [dt, rel_error, cpu_s], so finer dt stay within). ratios > 1: myoscale "
+                 "faster. " + neuron_note + ("quick: a coarse grid, a smoke test only." if quick else ""),
+    }
+
+
 BENCHMARKS = {
     "hh_cable_node_steps": node_steps,
     "hh_converged_time_to_solution": converged_time_to_solution,
+    "hh_time_to_accuracy": time_to_accuracy,
 }

@@ -75,7 +75,12 @@ void bind_hodgkin_huxley(py::module_& m) {
         .field("t_end", &HhCableOptions::t_end, "end time, ms: N = round(t_end/dt) steps")
         .field("stimulus_current", &HhCableOptions::stimulus_current, "Is, uA")
         .field("stimulus_duration", &HhCableOptions::stimulus_duration, "Ts, ms: on for the steps n < round(Ts/dt)")
-        .nested("iteration", &HhCableOptions::iteration, "fixed-point iteration settings (HhIterationControl)")
+        .choice("scheme", &HhCableOptions::scheme,
+                {{"backward_euler", HhScheme::BackwardEuler}, {"crank_nicolson", HhScheme::CrankNicolson}},
+                "time scheme: SPEC.md §1.2 backward Euler (first order) or Hines' staggered Crank-Nicolson "
+                "(second order, extension)")
+        .nested("iteration", &HhCableOptions::iteration,
+                "fixed-point iteration settings (HhIterationControl; backward Euler only)")
         .field("probe_x", &HhCableOptions::probe_x, "history of V at the nearest nodes, cm")
         .field("snapshot_times", &HhCableOptions::snapshot_times, "V over the cable at the nearest time levels, ms")
         .field("arrival_x", &HhCableOptions::arrival_x, "first V >= arrival_level at the nearest nodes, cm")

@@ -322,3 +322,104 @@ TEST_CASE("HH: a progress callback that returns false stops the run early", "[hh
     CHECK(r.t.size() == 513);
     CHECK(r.probe_V.rows() == 513);
 }
+
+// --- Crank-Nicolson (Hines' staggered scheme, issue #14) ----------------------------
+
+namespace {
+
+// Independent reference for one staggered Crank-Nicolson step: a dense matrix
+// for the full CN equation (not the half-step form the kernel uses), Eigen LU,
+// then the exact exponential gate update with the one-function-per-rate
+// reference rates and std::exp.
+HhCableState dense_cn_step(const HhCableState& s0, const HhParameters& p, double dx, double dt, double Is) {
+    const Index N = s0.V.size();
+    const double k = cable_kappa(p) / (dx * dx);
+    MatrixXd L = MatrixXd::Zero(N, N);  // kappa V_xx with the ghost nodes
+    for (Index i = 0; i < N; ++i) {
+        L(i, i) = -2 * k;
+        if (i == 0) {
+            L(0, 1) = 2 * k;
+        } else if (i == N - 1) {
+            L(i, i - 1) = 2 * k;
+        } else {
+            L(i, i - 1) = L(i, i + 1) = k;
+        }
+    }
+    VectorXd pv(N), qv(N);
+    for (Index i = 0; i < N; ++i) {
+        const double gna = p.g_Na * std::pow(s0.m[i], 3) * s0.h[i], gk = p.g_K * std::pow(s0.n[i], 4);
+        pv[i] = gna + gk + p.g_L;
+        qv[i] = gna * p.E_Na + gk * p.E_K + p.g_L * p.E_L;
+    }
+    // C (V1 - V0)/dt = L (V1 + V0)/2 - p (V1 + V0)/2 + q + source
+    const MatrixXd A = (p.C / dt) * MatrixXd::Identity(N, N) - 0.5 * L + 0.5 * MatrixXd(pv.asDiagonal());
+    VectorXd b = (p.C / dt) * s0.V + 0.5 * (L * s0.V) - 0.5 * pv.cwiseProduct(s0.V) + qv;
+    b[0] += Is / (M_PI * p.a * dx);
+    HhCableState out = s0;
+    out.V = A.partialPivLu().solve(b);
+    auto gate = [dt](double y, double a, double bb) {
+        const double inf = a / (a + bb);
+        return inf + (y - inf) * std::exp(-dt * (a + bb));
+    };
+    for (Index i = 0; i < N; ++i) {
+        const double V = out.V[i];
+        out.n[i] = gate(s0.n[i], alpha_n(V), beta_n(V));
+        out.m[i] = gate(s0.m[i], alpha_m(V), beta_m(V));
+        out.h[i] = gate(s0.h[i], alpha_h(V), beta_h(V));
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("HH CN: one staggered Crank-Nicolson step matches a dense reference", "[hh][cn]") {
+    HhParameters p;
+    HhCableState s = resting_state(41);
+    for (Index i = 0; i < 41; ++i) {
+        s.V[i] = 60.0 * std::exp(-0.01 * i * i);  // a depolarised bump with gates off equilibrium
+        s.m[i] = 0.05 + 0.02 * i;
+        s.h[i] = 0.6 - 0.01 * i;
+    }
+    // dt = 0.05: the fast path; dt = 2: dt (alpha + beta) > 8 at some nodes, the exact path.
+    for (double dt : {0.05, 2.0}) {
+        HhCableState t = s;
+        const HhCableState ref = dense_cn_step(t, p, 0.01, dt, 10.0);
+        StepWorkspace w;
+        cable_step_cn(t, p, 0.01, dt, 10.0, w, 0);
+        CHECK((t.V - ref.V).cwiseAbs().maxCoeff() < 1e-9);
+        CHECK((t.n - ref.n).cwiseAbs().maxCoeff() < 1e-12);
+        CHECK((t.m - ref.m).cwiseAbs().maxCoeff() < 1e-12);
+        CHECK((t.h - ref.h).cwiseAbs().maxCoeff() < 1e-12);
+    }
+}
+
+TEST_CASE("HH CN: the exact half steps are inverse to each other and fix the equilibrium", "[hh][cn]") {
+    HhCableState s = resting_state(5);
+    const double V0[5] = {-20.0, 10.0, 25.0, 60.0, 110.0};
+    for (Index i = 0; i < 5; ++i) s.V[i] = V0[i];
+    const HhCableState s0 = s;
+    advance_gates_exactly(s, 0.005);
+    CHECK((s.m - s0.m).cwiseAbs().maxCoeff() > 1e-3);  // it moved
+    advance_gates_exactly(s, -0.005);
+    CHECK((s.n - s0.n).cwiseAbs().maxCoeff() < 1e-14);
+    CHECK((s.m - s0.m).cwiseAbs().maxCoeff() < 1e-14);
+    CHECK((s.h - s0.h).cwiseAbs().maxCoeff() < 1e-14);
+    HhCableState rest = resting_state(3);
+    advance_gates_exactly(rest, 0.5);
+    CHECK(rest.n[1] == Approx(gate_equilibrium(0.0).n).epsilon(1e-14));
+}
+
+TEST_CASE("HH CN: a run takes one solve per step, keeps the gates in [0, 1] and conducts at 0.2103",
+          "[hh][cn]") {
+    HhCableOptions o = hh1_options(0.01, 0.02);
+    o.scheme = HhScheme::CrankNicolson;
+    const HhCableResult r = solve_cable({}, o);
+    CHECK(r.steps_done == 600);
+    CHECK(std::all_of(r.iterations.begin(), r.iterations.end(), [](std::int32_t k) { return k == 1; }));
+    for (const VectorXd* g : {&r.final_state.n, &r.final_state.m, &r.final_state.h})
+        CHECK((g->minCoeff() >= 0.0 && g->maxCoeff() <= 1.0));
+    // Within 0.2 % of the converged 0.21029 cm/ms (Richardson limit, bench/bench_hh.py) at dt = 0.02,
+    // where backward Euler is +2 %.
+    const double c = 1.0 / (r.arrival_times[3] - r.arrival_times[2]);
+    CHECK(c == Approx(0.21029).epsilon(0.002));
+}

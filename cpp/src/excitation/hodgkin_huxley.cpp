@@ -273,7 +273,111 @@ __attribute__((noinline)) MYOSCALE_SIMD_CLONES void update_gates_and_assemble(
                          " ms), node " + std::to_string(i) + " (x = " + format_number(i * dx) + " cm)");
 }
 
+// --- Crank-Nicolson (Hines' staggered scheme; see the header) -------------------
+
+// exp(z) for |z| <= kExpRange without a libm call (so the gate pass
+// vectorizes): exp_taylor(z/32)^32, five squarings of a Taylor value
+// accurate to rounding; relative error ~32 ulp (< 1e-14).
+constexpr double kExpRange = 8.0;
+inline double exp_small(double z) {
+    double e = exp_taylor(z * (1.0 / 32.0));
+    e *= e;
+    e *= e;
+    e *= e;
+    e *= e;
+    return e * e;
+}
+
+/// Exact gate update over dt with frozen rates, given e = exp(-dt (alpha + beta)).
+inline double gate_exponential(double y_old, double alpha, double sigma, double e) {
+    const double y_inf = alpha / sigma;
+    return y_inf + (y_old - y_inf) * e;
+}
+
+inline double max3(double a, double b, double c) { return std::max(a, std::max(b, c)); }
+
+// The rates at V^{j+1} and the gates y^{j+3/2} from y^{j+1/2}, reference path.
+inline void cn_gates_exact(double dt, double V, double n_old, double m_old, double h_old, double& n_new,
+                           double& m_new, double& h_new) {
+    const GateRates r = gate_rates(V);
+    const double sn = r.alpha_n + r.beta_n, sm = r.alpha_m + r.beta_m, sh = r.alpha_h + r.beta_h;
+    n_new = gate_exponential(n_old, r.alpha_n, sn, std::exp(-dt * sn));
+    m_new = gate_exponential(m_old, r.alpha_m, sm, std::exp(-dt * sm));
+    h_new = gate_exponential(h_old, r.alpha_h, sh, std::exp(-dt * sh));
+}
+
+// The same written to vectorize (as update_node_fast); `arg` receives the
+// largest dt (alpha + beta) of the node, which must be <= kExpRange for exp_small.
+inline void cn_gates_fast(double dt, double V, double n_old, double m_old, double h_old, double& n_new,
+                          double& m_new, double& h_new, double& arg) {
+    const double b = exp_taylor(-V / 720.0);
+    const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
+    const double e80 = b8 * b, e18 = b32 * b8, e20 = b32 * b4, e10 = e20 * e20;
+    const double alpha_n = 0.1 * ((10.0 - V) / 10.0) / (kE1 * e10 - 1.0);
+    const double alpha_m = ((25.0 - V) / 10.0) / (kE25 * e10 - 1.0);
+    const double beta_h = 1.0 / (kE3 * e10 + 1.0);
+    const double beta_n = 0.125 * e80, beta_m = 4.0 * e18, alpha_h = 0.07 * e20;
+    const double sn = alpha_n + beta_n, sm = alpha_m + beta_m, sh = alpha_h + beta_h;
+    arg = dt * max3(sn, sm, sh);
+    n_new = gate_exponential(n_old, alpha_n, sn, exp_small(-dt * sn));
+    m_new = gate_exponential(m_old, alpha_m, sm, exp_small(-dt * sm));
+    h_new = gate_exponential(h_old, alpha_h, sh, exp_small(-dt * sh));
+}
+
+__attribute__((noinline)) MYOSCALE_SIMD_CLONES void cn_update_gates(
+    double dt, Index N, const double* __restrict__ V, const double* __restrict__ n_old,
+    const double* __restrict__ m_old, const double* __restrict__ h_old, double* __restrict__ n_new,
+    double* __restrict__ m_new, double* __restrict__ h_new, double* __restrict__ arg) {
+    for (Index i = 0; i < N; ++i)
+        cn_gates_fast(dt, V[i], n_old[i], m_old[i], h_old[i], n_new[i], m_new[i], h_new[i], arg[i]);
+    for (Index i = 0; i < N; ++i)
+        if (needs_exact_rates(V[i]) || !(arg[i] <= kExpRange))
+            cn_gates_exact(dt, V[i], n_old[i], m_old[i], h_old[i], n_new[i], m_new[i], h_new[i]);
+}
+
 }  // namespace
+
+void advance_gates_exactly(HhCableState& s, double tau) {
+    const Index N = s.V.size();
+    if (s.n.size() != N || s.m.size() != N || s.h.size() != N)
+        throw InputError("advance_gates_exactly: V, n, m, h must have the same length (" + std::to_string(N) + ")");
+    for (Index i = 0; i < N; ++i) cn_gates_exact(tau, s.V[i], s.n[i], s.m[i], s.h[i], s.n[i], s.m[i], s.h[i]);
+}
+
+void cable_step_cn(HhCableState& s, const HhParameters& p, double dx, double dt, double source_current,
+                   StepWorkspace& w, long step_index) {
+    const Index N = s.V.size();
+    if (N < 2) throw InputError("cable_step_cn: the cable needs at least 2 nodes, got " + std::to_string(N));
+    if (s.n.size() != N || s.m.size() != N || s.h.size() != N)
+        throw InputError("cable_step_cn: V, n, m, h must have the same length (" + std::to_string(N) + ")");
+    w.resize(N);
+    const double k = cable_kappa(p) / (dx * dx);
+    const double c2_dt = 2.0 * p.C / dt;  // the half step dt/2 to V^h = (V^j + V^{j+1})/2
+    w.sub.setConstant(-k);
+    w.sup.setConstant(-k);
+    w.sup[0] = -2.0 * k;
+    w.sub[N - 1] = -2.0 * k;
+
+    const double* V_old = s.V.data();
+    double *diag = w.diag.data(), *rhs = w.rhs.data(), *V_new = w.V_iter.data();
+    const RowParams prm{p.g_Na, p.g_K, p.g_L, p.E_Na, p.E_K, p.E_L};
+    for (Index i = 0; i < N; ++i)
+        assemble_row(prm, c2_dt, 2.0 * k, V_old[i], s.n[i], s.m[i], s.h[i], diag[i], rhs[i]);
+    rhs[0] += source_current / (kPi * p.a * dx);
+    thomas_solve(N, w.sub.data(), diag, w.sup.data(), rhs, rhs, w.work.data());  // rhs = V^h
+    bool finite = true;
+    for (Index i = 0; i < N; ++i) {
+        V_new[i] = 2.0 * rhs[i] - V_old[i];
+        finite = finite && std::isfinite(V_new[i]);
+    }
+    if (!finite) throw_non_finite(V_new, N, step_index, dx, dt);
+    cn_update_gates(dt, N, V_new, s.n.data(), s.m.data(), s.h.data(), w.n_new.data(), w.m_new.data(),
+                    w.h_new.data(), w.work.data());
+    s.V.swap(w.V_iter);
+    s.n.swap(w.n_new);
+    s.m.swap(w.m_new);
+    s.h.swap(w.h_new);
+}
 
 int cable_step(HhCableState& s, const HhParameters& p, double dx, double dt, double source_current,
                const IterationControl& ctl, StepWorkspace& w, long step_index) {

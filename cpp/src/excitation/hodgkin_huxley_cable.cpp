@@ -123,7 +123,9 @@ HhCableResult solve_cable(const HhParameters& p, const HhCableOptions& opt, cons
         detector.update(static_cast<double>(level) * opt.dt, V_arrival.data());
     };
 
+    const bool cn = opt.scheme == HhScheme::CrankNicolson;
     record(0);
+    if (cn) advance_gates_exactly(s, 0.5 * opt.dt);  // y^{1/2}: the gates live at the half steps
     long done = 0;
     for (long j = 0; j < N; ++j) {
         if (interrupt_requested()) {
@@ -132,11 +134,17 @@ HhCableResult solve_cable(const HhParameters& p, const HhCableOptions& opt, cons
             break;
         }
         const double Is = j < n_stim ? opt.stimulus_current : 0.0;  // evaluated at t_j (SPEC.md §0)
-        r.iterations.push_back(cable_step(s, p, opt.dx, opt.dt, Is, opt.iteration, w, j));
+        if (cn) {
+            cable_step_cn(s, p, opt.dx, opt.dt, Is, w, j);
+            r.iterations.push_back(1);
+        } else {
+            r.iterations.push_back(cable_step(s, p, opt.dx, opt.dt, Is, opt.iteration, w, j));
+        }
         done = j + 1;
         record(done);
         if (progress && (done % 256 == 0 || done == N) && !progress(done, N)) break;
     }
+    if (cn) advance_gates_exactly(s, -0.5 * opt.dt);  // back from t_{done+1/2} to t_done
     r.steps_done = done;
     if (done < N) r.probe_V.conservativeResize(done + 1, P);
     r.t.resize(done + 1);

@@ -15,6 +15,15 @@ the ghost node of eq 4.24, which leaves the source ``Is/(pi a dx)`` µA/cm² at
 node 0; x = L is zero-flux. The source is on for the steps n < round(Ts/dt) and
 is evaluated at t_n (SPEC.md §0). All loops run in C++ (``myoscale._core``).
 
+``scheme="crank_nicolson"`` (an extension, issue #14) is Hines' staggered
+method, NEURON's ``secondorder`` scheme: the gates live at the half steps and
+take the exact exponential step with the rates frozen at V^{j+1}; V takes a
+Crank-Nicolson step with the gates frozen, where I_ion is linear in V, so each
+step is one tridiagonal solve without iteration. It is second order in dt
+(backward Euler is first): on the §1.2 cable at dx = 0.01 cm it is within
+0.2 % of the converged speed from dt = 0.02 ms on, where backward Euler needs
+dt <= 0.001 ms (see bench/bench_hh.py for the time to solution against NEURON).
+
 Example (HH-1 (a))::
 
     from myoscale.excitation.hodgkin_huxley import solve_cable
@@ -208,7 +217,10 @@ class HodgkinHuxleyCableResult:
       linearly interpolated between time levels; NaN where it never did
     * ``peak_V`` -- max of V over the cable and the run; ``peak_per_node`` (nodes,)
     * ``iterations`` (steps,) -- linear solves per step (fixed-point iterations)
-    * ``final_state`` -- V, n, m, h at the last level (to continue a run)
+    * ``final_state`` -- V, n, m, h at the last level (to continue a run with
+      :func:`cable_step`; for ``scheme="crank_nicolson"`` the staggered gates are
+      brought back to that level by the exact half step)
+    * ``scheme`` -- the time scheme of the run
     * ``steps_requested``, ``steps_done`` -- differ only if ``progress`` (or Ctrl-C:
       ``interrupted``) stopped the run
     """
@@ -230,6 +242,7 @@ class HodgkinHuxleyCableResult:
     final_state: CableState
     params: HhParameters
     interrupted: bool = False
+    scheme: str = "backward_euler"
 
     @property
     def total_iterations(self) -> int:
@@ -263,6 +276,11 @@ class HodgkinHuxleyCableResult:
         return (x2 - x1) / (t2 - t1)
 
 
+#: The time schemes of :func:`solve_cable`: SPEC.md §1.2's backward Euler
+#: (first order, HH-1) and Hines' staggered Crank-Nicolson (second order).
+SCHEMES = ("backward_euler", "crank_nicolson")
+
+
 def _positions(name: str, value, upper: float, what: str) -> np.ndarray:
     a = v.array(name, np.atleast_1d(np.asarray(value)) if np.ndim(value) == 0 else value, ndim=1)
     bad = np.flatnonzero((a < 0.0) | (a > upper))
@@ -286,6 +304,7 @@ def solve_cable(
     tol: float = 1e-8,
     max_iterations: int = 100,
     progress: Optional[Callable[[int, int], Optional[bool]]] = None,
+    scheme: str = "backward_euler",
 ) -> HodgkinHuxleyCableResult:
     """Run the HH cable on [0, length] cm from rest to t_end ms (SPEC.md §1.2).
 
@@ -295,11 +314,16 @@ def solve_cable(
     ``dx``; the run takes N = round(t_end/dt) steps. ``probes``,
     ``arrival_positions`` (cm) and ``snapshot_times`` (ms) use the nearest node
     and time level. ``tol`` (mV) and ``max_iterations`` control the
-    fixed-point iteration on the gates. ``progress(done, total)`` is called
+    fixed-point iteration on the gates (backward Euler only). ``scheme`` is
+    ``"backward_euler"`` (SPEC.md §1.2, the default) or ``"crank_nicolson"``
+    (Hines' staggered scheme, second order; one linear solve per step; see
+    the module docstring). ``progress(done, total)`` is called
     every 256 steps; returning False stops the run early (the result says so).
     Ctrl-C raises :class:`myoscale.Interrupted` whose ``.result`` holds the run
     up to the last complete step. Runs above the memory budget are refused
-    (MemoryBudgetError) before anything is allocated.
+    (MemoryBudgetError) before anything is allocated. Memory: about
+    8 (19 + S) bytes per node (state, workspace, peak; S snapshots) plus
+    8 (1 + P) bytes per time level (P probes) and 4 bytes per step.
     """
     p = _params(params)
     length = v.positive("length", length)
@@ -316,7 +340,9 @@ def solve_cable(
     max_iterations = v.positive_int("max_iterations", max_iterations)
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be callable or None, got {type(progress).__name__}")
-    opts = _core.HhCableOptions(
+    if not isinstance(scheme, str) or scheme not in SCHEMES:
+        raise InputError(f"scheme must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
+    opts = _core.HhCableOptions(scheme=scheme,
         length=length, dx=dx, dt=dt, t_end=t_end, stimulus_current=Is, stimulus_duration=Ts,
         iteration=_core.HhIterationControl(tol=tol, max_iterations=max_iterations), probe_x=probe_x.tolist(),
         snapshot_times=snaps.tolist(), arrival_x=arrival_x.tolist(), arrival_level=level)
@@ -339,6 +365,7 @@ def solve_cable(
         final_state=CableState(d["final_V"], d["final_n"], d["final_m"], d["final_h"]),
         params=p,
         interrupted=bool(d["interrupted"]),
+        scheme=scheme,
     )
     if res.interrupted:
         raise interrupted(f"Hodgkin-Huxley cable interrupted at t = {res.steps_done * dt:g} ms (step "
@@ -365,5 +392,6 @@ __all__ = [
     "resting_state",
     "cable_step",
     "HodgkinHuxleyCableResult",
+    "SCHEMES",
     "solve_cable",
 ]

@@ -15,6 +15,31 @@
 // current through the ghost node V_{-1} = V_1 + 2 dx R Is/(pi a^2), which
 // turns into the source Is/(pi a dx) in uA/cm^2 (R cancels against kappa);
 // node M has the zero-flux ghost V_{M+1} = V_{M-1}.
+//
+// Extension (issue #14, not in the dissertation): a second-order scheme,
+// HhScheme::CrankNicolson, Hines' staggered method as NEURON's secondorder
+// option uses it (Hines 1984, Int J Biomed Comput 15:69). The gates live at
+// the half steps t_{j+1/2}; V at the time levels t_j.
+//   * V: with the gates y^{j+1/2} frozen, I_ion = p V - q is linear in V, so
+//     Crank-Nicolson needs no iteration: one tridiagonal solve per step,
+//       (2C/dt + 2kappa/dx^2 + p) V^h - (kappa/dx^2)(V^h_{m-1} + V^h_{m+1})
+//           = (2C/dt) V^j + q (+ Is/(pi a dx) at node 0),
+//     V^{j+1} = 2 V^h - V^j  (V^h = (V^j + V^{j+1})/2: the same rows as the
+//     backward-Euler ones with C/dt -> 2C/dt, so the same boundary rows).
+//   * Gates: the exact solution of dy/dt = alpha (1 - y) - beta y with the
+//     rates frozen at V^{j+1}, the midpoint of [t_{j+1/2}, t_{j+3/2}]:
+//       y^{j+3/2} = y_inf + (y^{j+1/2} - y_inf) exp(-dt (alpha + beta)),
+//     y_inf = alpha/(alpha + beta). Exact exponentials keep every gate in
+//     [0, 1] for any dt (the trapezoidal gate rule would not).
+// Both halves are midpoint rules on the staggered grid, so the scheme is
+// second order in dt (measured: tests/python/test_hodgkin_huxley_cn.py); it
+// is unconditionally stable for the linear part (CN is A-stable), though not
+// L-stable (|V| can ring for dt >> dx^2 C/kappa; not seen at the §1.2 grids).
+// The start: y^{1/2} = y^0 advanced by dt/2 at V^0; the end: the gates are
+// brought back to t_N by the exact half step backwards (rates at V^N), so
+// final_state is synchronous as for backward Euler. The stimulus of step j
+// (on for j < round(Ts/dt), SPEC.md §0) enters as its mean over the step,
+// which is exact when Ts is a multiple of dt.
 #pragma once
 
 #include <cstdint>
@@ -136,6 +161,25 @@ struct IterationControl {
 int cable_step(HhCableState& state, const HhParameters& p, double dx, double dt,
                double source_current, const IterationControl& ctl, StepWorkspace& w, long step_index = 0);
 
+/// Exact-exponential gate update over `tau` (ms; negative: backwards) with
+/// the rates frozen at the node's current V: y <- y_inf + (y - y_inf) e^{-tau (alpha + beta)}.
+/// The half steps of the Crank-Nicolson scheme (start and end of a run).
+void advance_gates_exactly(HhCableState& state, double tau);
+
+/// One Crank-Nicolson step of Hines' staggered scheme (see the top of this
+/// file): on entry V = V^j and the gates at t_{j+1/2}; on exit V = V^{j+1}
+/// and the gates at t_{j+3/2}. `source_current` is Is of step j, uA. One
+/// tridiagonal solve, no iteration. NumericalError (naming step and node) if
+/// V turns non-finite.
+void cable_step_cn(HhCableState& state, const HhParameters& p, double dx, double dt, double source_current,
+                   StepWorkspace& w, long step_index = 0);
+
+/// Time scheme of a cable run.
+enum class HhScheme {
+    BackwardEuler,  ///< SPEC.md §1.2: backward Euler + Mascagni fixed point (first order; HH-1)
+    CrankNicolson,  ///< extension: Hines' staggered Crank-Nicolson (second order; see the top of this file)
+};
+
 /// Largest |Is| accepted, uA: 100 times HH-1's 10 uA. At the HH-1 grid
 /// (a = 0.2 cm, dx = 0.01 cm) it injects Is/(pi a dx) = 1.6e5 uA/cm^2, which
 /// charges the membrane by 1.6e5 mV/ms: ~1 V across it within 10 us, past
@@ -150,7 +194,8 @@ struct HhCableOptions {
     double t_end = 12.0;               ///< ms; N = round(t_end/dt) steps
     double stimulus_current = 10.0;    ///< Is, uA, |Is| <= kMaxHhStimulus
     double stimulus_duration = 0.2;    ///< Ts, ms: on for steps n < round(Ts/dt)
-    IterationControl iteration;
+    HhScheme scheme = HhScheme::BackwardEuler;
+    IterationControl iteration;         ///< backward Euler only (Crank-Nicolson does not iterate)
     std::vector<double> probe_x;        ///< history of V at the nearest nodes
     std::vector<double> snapshot_times; ///< V over the cable at the nearest time levels
     std::vector<double> arrival_x;      ///< first V >= arrival_level at the nearest nodes
@@ -168,7 +213,7 @@ struct HhCableResult {
     VectorXd arrival_times;            ///< linearly interpolated; NaN where V never reached the level
     VectorXd peak_per_node;            ///< max over the run of V at each node
     double peak_V = 0.0;               ///< max over cable and run
-    std::vector<std::int32_t> iterations; ///< linear solves per step
+    std::vector<std::int32_t> iterations; ///< linear solves per step (1 for Crank-Nicolson)
     long steps_requested = 0;
     long steps_done = 0;               ///< < steps_requested only if progress or an interrupt stopped the run
     bool interrupted = false;          ///< stopped by an interrupt request (Ctrl-C)
