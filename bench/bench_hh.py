@@ -150,6 +150,7 @@ def node_steps(quick: bool) -> dict:
 
     cpp, _, cpu_cpp = _timed(lambda: solve_cable(**args, params=p, arrival_positions=[0.0]))
     t_cpp = best_time(lambda: solve_cable(**args, params=p), repeat=3)
+    t_cn = best_time(lambda: solve_cable(**args, params=p, scheme="crank_nicolson"), repeat=3)
     ref, t_np, cpu_np = _timed(lambda: numpy_solve_cable(p, length, dx, dt, t_end, arrival_x=[0.0]))
     dV = _compare(cpp, ref, "node_steps")
     ns = nodes * steps
@@ -161,13 +162,16 @@ def node_steps(quick: bool) -> dict:
             "cpp_node_steps_per_s": ns / t_cpp, "numpy_node_steps_per_s": ns / t_np,
             "cpp_node_iterations_per_s": nodes * iters / t_cpp,
             "cpp_ns_per_node_iteration": t_cpp / (nodes * iters) * 1e9,
+            "cpp_crank_nicolson_s": t_cn, "cpp_crank_nicolson_node_steps_per_s": ns / t_cn,
             "state_bytes_per_node": STATE_BYTES_PER_NODE, "workspace_bytes_per_node": WORK_BYTES_PER_NODE,
             "max_abs_dV_cpp_vs_numpy": dV,
         },
-        "ratios": {"cpp_vs_numpy_node_steps": t_np / t_cpp, "cpp_vs_numpy_cpu_time": cpu_np / cpu_cpp},
+        "ratios": {"cpp_vs_numpy_node_steps": t_np / t_cpp, "cpp_vs_numpy_cpu_time": cpu_np / cpu_cpp,
+                   "crank_nicolson_vs_backward_euler_node_steps": t_cpp / t_cn},
         "notes": "backward Euler + Mascagni fixed point (tol 1e-8 mV), dx = dt = 0.01, from rest with the "
                  "HH-1 stimulus; every fixed-point iteration is one Thomas solve plus one rate/gate pass over "
-                 "all nodes. NumPy/SciPy: solve_banded + ufuncs, one exp per iteration. Single thread.",
+                 "all nodes. NumPy/SciPy: solve_banded + ufuncs, one exp per iteration. Single thread. "
+                 "Crank-Nicolson (Hines): one Thomas solve and one rate/gate pass (3 more exponentials) per step.",
     }
 
 
@@ -338,12 +342,14 @@ def _richardson(coarse: float, fine: float, ratio: float) -> float:
     return fine + (fine - coarse) / (ratio ** 2 - 1.0)
 
 
-def _sweep(run, dts, limit_ok, c_star):
-    """dt from coarse to fine until |c/c* - 1| <= ACCURACY: (dt, speed, cpu s, sweep rows) or None.
+def _sweep(run, dts, limit_ok, c_star, budget):
+    """dt from coarse to fine until |c/c* - 1| <= ACCURACY: ((dt, speed, cpu s) or None, rows [dt, err, cpu]).
 
-    At one dx each scheme's error moves monotonically in dt towards the dx's dt -> 0 limit (checked in
-    the rows), so once both that limit (limit_ok) and the run are within the band every finer dt is too:
-    the accuracy is reached and kept, not hit by a lucky cancellation of dx and dt errors."""
+    At one dx each scheme's error moves monotonically in dt towards the dx's dt -> 0 limit (see the
+    rows), so once both that limit (limit_ok) and the run are within the band every finer dt is too:
+    the accuracy is reached and kept, not hit by a lucky cancellation of dx and dt errors. The sweep
+    stops early once a run costs more than `budget` CPU seconds (twice the scheme's best so far):
+    finer dt cost more still, so they cannot win."""
     rows = []
     if not limit_ok:
         return None, rows
@@ -353,6 +359,8 @@ def _sweep(run, dts, limit_ok, c_star):
         rows.append([dt, err, cpu])
         if abs(err) <= ACCURACY:
             return (dt, c, cpu), rows
+        if cpu > budget:
+            break
     return None, rows
 
 
@@ -392,12 +400,14 @@ def time_to_accuracy(quick: bool) -> dict:
                 run = _MyoscaleCable(dx, scheme).run
             else:
                 run = (lambda so: (lambda dt: cables["neuron"].run(dt, so)))(scheme)
-            hit, rows = _sweep(run, dts, ok[code], c_star)
+            cands = results[name]["candidates"]
+            budget = 2.0 * min((c["cpu_s"] for c in cands), default=float("inf"))
+            hit, rows = _sweep(run, dts, ok[code], c_star, budget)
             results[name]["sweeps"][str(dx)] = rows
             if hit is not None:
                 dt, c, _ = hit
                 cpu = min(_cpu(lambda: run(dt))[1] for _ in range(3))  # best of three
-                results[name]["candidates"].append({"dx": dx, "dt": dt, "speed": c, "rel_error": c / c_star - 1.0,
+                cands.append({"dx": dx, "dt": dt, "speed": c, "rel_error": c / c_star - 1.0,
                                                     "cpu_s": cpu})
         if cables["neuron"] is not None:
             cables["neuron"].close()
@@ -436,7 +446,8 @@ def time_to_accuracy(quick: bool) -> dict:
         "notes": "SPEC.md §1.2 cable [0, 3] cm to 12 ms, speed between 1 and 2 cm. Time (CPU seconds, best of "
                  "three) of the cheapest run within 0.2 % of c_star among the dx whose dt -> 0 limit is within "
                  "0.2 %, taking at each dx the largest dt of the grid within 0.2 % (errors move monotonically in "
-                 "dt, see the sweeps [dt, rel_error, cpu_s], so finer dt stay within). ratios > 1: myoscale "
+                 "dt, see the sweeps [dt, rel_error, cpu_s], so finer dt stay within; a sweep stops once a run costs "
+                 "twice the scheme's best so far). ratios > 1: myoscale "
                  "faster. " + neuron_note + ("quick: a coarse grid, a smoke test only." if quick else ""),
     }
 

@@ -100,6 +100,15 @@ def test_crank_nicolson_progress_can_stop_the_run():
     assert np.all(np.isfinite(r.final_state.m))
 
 
+def test_crank_nicolson_run_stops_within_2_s_of_sigint():
+    from _interrupt import check_interrupts
+
+    check_interrupts("""
+    from myoscale.excitation import hodgkin_huxley as hh
+    hh.solve_cable(length=3, dx=0.001, dt=0.001, t_end=1e4, scheme="crank_nicolson")
+    """, need_result=True)
+
+
 @pytest.mark.parametrize("scheme", ["cn", "Crank_Nicolson", "", 2, None, b"crank_nicolson"])
 def test_solve_cable_refuses_unknown_schemes(scheme):
     with pytest.raises(InputError, match="scheme must be one of 'backward_euler', 'crank_nicolson'"):

@@ -224,23 +224,32 @@ inline void update_node_exact(const RowParams& p, double dt, double c_dt, double
     assemble_row(p, c_dt, two_k, V_old, n, m, h, diag, rhs);
 }
 
-// The same for |V| <= kTaylorRange away from V = 10 and 25 (needs_exact_rates
-// false), written to vectorize: b from exp_taylor (no libm call) and the
-// plain quotients x/(e^x - 1) (no branch). A node whose result is not finite
+// The rates for |V| <= kTaylorRange away from V = 10 and 25
+// (needs_exact_rates false), written to vectorize: b from exp_taylor (no libm
+// call) and the plain quotients x/(e^x - 1) (no branch).
+inline GateRates rates_fast(double V) {
+    const double b = exp_taylor(-V / 720.0);
+    const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
+    const double e80 = b8 * b, e18 = b32 * b8, e20 = b32 * b4, e10 = e20 * e20;
+    GateRates r;
+    r.alpha_n = 0.1 * ((10.0 - V) / 10.0) / (kE1 * e10 - 1.0);
+    r.alpha_m = ((25.0 - V) / 10.0) / (kE25 * e10 - 1.0);
+    r.beta_h = 1.0 / (kE3 * e10 + 1.0);
+    r.beta_n = 0.125 * e80;
+    r.beta_m = 4.0 * e18;
+    r.alpha_h = 0.07 * e20;
+    return r;
+}
+
+// update_node_exact with rates_fast. A node whose result is not finite
 // anyway (an extreme dt) is redone on the exact path.
 inline void update_node_fast(const RowParams& p, double dt, double c_dt, double two_k, double V_old, double V,
                              double n_old, double m_old, double h_old, double& n_new, double& m_new,
                              double& h_new, double& diag, double& rhs) {
-    const double b = exp_taylor(-V / 720.0);
-    const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
-    const double e80 = b8 * b, e18 = b32 * b8, e20 = b32 * b4, e10 = e20 * e20;
-    const double alpha_n = 0.1 * ((10.0 - V) / 10.0) / (kE1 * e10 - 1.0);
-    const double alpha_m = ((25.0 - V) / 10.0) / (kE25 * e10 - 1.0);
-    const double beta_h = 1.0 / (kE3 * e10 + 1.0);
-    const double beta_n = 0.125 * e80, beta_m = 4.0 * e18, alpha_h = 0.07 * e20;
-    const double n = gate_backward_euler(n_old, dt, alpha_n, beta_n);
-    const double m = gate_backward_euler(m_old, dt, alpha_m, beta_m);
-    const double h = gate_backward_euler(h_old, dt, alpha_h, beta_h);
+    const GateRates r = rates_fast(V);
+    const double n = gate_backward_euler(n_old, dt, r.alpha_n, r.beta_n);
+    const double m = gate_backward_euler(m_old, dt, r.alpha_m, r.beta_m);
+    const double h = gate_backward_euler(h_old, dt, r.alpha_h, r.beta_h);
     n_new = n;
     m_new = m;
     h_new = h;
@@ -306,22 +315,16 @@ inline void cn_gates_exact(double dt, double V, double n_old, double m_old, doub
     h_new = gate_exponential(h_old, r.alpha_h, sh, std::exp(-dt * sh));
 }
 
-// The same written to vectorize (as update_node_fast); `arg` receives the
+// The same written to vectorize (rates_fast, exp_small); `arg` receives the
 // largest dt (alpha + beta) of the node, which must be <= kExpRange for exp_small.
 inline void cn_gates_fast(double dt, double V, double n_old, double m_old, double h_old, double& n_new,
                           double& m_new, double& h_new, double& arg) {
-    const double b = exp_taylor(-V / 720.0);
-    const double b2 = b * b, b4 = b2 * b2, b8 = b4 * b4, b16 = b8 * b8, b32 = b16 * b16;
-    const double e80 = b8 * b, e18 = b32 * b8, e20 = b32 * b4, e10 = e20 * e20;
-    const double alpha_n = 0.1 * ((10.0 - V) / 10.0) / (kE1 * e10 - 1.0);
-    const double alpha_m = ((25.0 - V) / 10.0) / (kE25 * e10 - 1.0);
-    const double beta_h = 1.0 / (kE3 * e10 + 1.0);
-    const double beta_n = 0.125 * e80, beta_m = 4.0 * e18, alpha_h = 0.07 * e20;
-    const double sn = alpha_n + beta_n, sm = alpha_m + beta_m, sh = alpha_h + beta_h;
+    const GateRates r = rates_fast(V);
+    const double sn = r.alpha_n + r.beta_n, sm = r.alpha_m + r.beta_m, sh = r.alpha_h + r.beta_h;
     arg = dt * max3(sn, sm, sh);
-    n_new = gate_exponential(n_old, alpha_n, sn, exp_small(-dt * sn));
-    m_new = gate_exponential(m_old, alpha_m, sm, exp_small(-dt * sm));
-    h_new = gate_exponential(h_old, alpha_h, sh, exp_small(-dt * sh));
+    n_new = gate_exponential(n_old, r.alpha_n, sn, exp_small(-dt * sn));
+    m_new = gate_exponential(m_old, r.alpha_m, sm, exp_small(-dt * sm));
+    h_new = gate_exponential(h_old, r.alpha_h, sh, exp_small(-dt * sh));
 }
 
 __attribute__((noinline)) MYOSCALE_SIMD_CLONES void cn_update_gates(
