@@ -338,6 +338,22 @@ __attribute__((noinline)) MYOSCALE_SIMD_CLONES void cn_update_gates(
             cn_gates_exact(dt, V[i], n_old[i], m_old[i], h_old[i], n_new[i], m_new[i], h_new[i]);
 }
 
+/// Check the state, size the workspace and set the off-diagonals -kappa/dx^2
+/// (doubled at the ends by the ghost nodes) of one step; returns kappa/dx^2.
+double prepare_step(const char* what, const HhCableState& s, const HhParameters& p, double dx, StepWorkspace& w) {
+    const Index N = s.V.size();
+    if (N < 2) throw InputError(std::string(what) + ": the cable needs at least 2 nodes, got " + std::to_string(N));
+    if (s.n.size() != N || s.m.size() != N || s.h.size() != N)
+        throw InputError(std::string(what) + ": V, n, m, h must have the same length (" + std::to_string(N) + ")");
+    w.resize(N);
+    const double k = cable_kappa(p) / (dx * dx);
+    w.sub.setConstant(-k);
+    w.sup.setConstant(-k);
+    w.sup[0] = -2.0 * k;
+    w.sub[N - 1] = -2.0 * k;
+    return k;
+}
+
 }  // namespace
 
 void advance_gates_exactly(HhCableState& s, double tau) {
@@ -349,17 +365,9 @@ void advance_gates_exactly(HhCableState& s, double tau) {
 
 void cable_step_cn(HhCableState& s, const HhParameters& p, double dx, double dt, double source_current,
                    StepWorkspace& w, long step_index) {
+    const double k = prepare_step("cable_step_cn", s, p, dx, w);
     const Index N = s.V.size();
-    if (N < 2) throw InputError("cable_step_cn: the cable needs at least 2 nodes, got " + std::to_string(N));
-    if (s.n.size() != N || s.m.size() != N || s.h.size() != N)
-        throw InputError("cable_step_cn: V, n, m, h must have the same length (" + std::to_string(N) + ")");
-    w.resize(N);
-    const double k = cable_kappa(p) / (dx * dx);
     const double c2_dt = 2.0 * p.C / dt;  // the half step dt/2 to V^h = (V^j + V^{j+1})/2
-    w.sub.setConstant(-k);
-    w.sup.setConstant(-k);
-    w.sup[0] = -2.0 * k;
-    w.sub[N - 1] = -2.0 * k;
 
     const double* V_old = s.V.data();
     double *diag = w.diag.data(), *rhs = w.rhs.data(), *V_new = w.V_iter.data();
@@ -384,22 +392,12 @@ void cable_step_cn(HhCableState& s, const HhParameters& p, double dx, double dt,
 
 int cable_step(HhCableState& s, const HhParameters& p, double dx, double dt, double source_current,
                const IterationControl& ctl, StepWorkspace& w, long step_index) {
+    const double k = prepare_step("cable_step", s, p, dx, w);
     const Index N = s.V.size();
-    if (N < 2) throw InputError("cable_step: the cable needs at least 2 nodes, got " + std::to_string(N));
-    if (s.n.size() != N || s.m.size() != N || s.h.size() != N)
-        throw InputError("cable_step: V, n, m, h must have the same length (" + std::to_string(N) + ")");
-    w.resize(N);
-    const double k = cable_kappa(p) / (dx * dx);
     const double c_dt = p.C / dt;
     // Eq 4.26: the ghost node V_{-1} = V_1 + 2 dx R Is/(pi a^2) with
     // kappa = a/(2R) leaves the source Is/(pi a dx) in uA/cm^2 at node 0.
     const double source = source_current / (kPi * p.a * dx);
-
-    // Off-diagonals: -kappa/dx^2, doubled at the ends by the ghost nodes.
-    w.sub.setConstant(-k);
-    w.sup.setConstant(-k);
-    w.sup[0] = -2.0 * k;
-    w.sub[N - 1] = -2.0 * k;
 
     const double* V_old = s.V.data();
     const double *n_old = s.n.data(), *m_old = s.m.data(), *h_old = s.h.data();
