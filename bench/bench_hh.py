@@ -439,6 +439,7 @@ def time_to_accuracy(quick: bool) -> dict:
         neuron_note = (f"NEURON {neuron.__version__} in the same process (psolve, fixed step, one thread; "
                        "secondorder 0 = BE, 2 = CN; exact rates, usetable_hh = 0). ")
     else:
+        figures["neuron"] = "skipped: not installed"
         neuron_note = "NEURON not installed (pip install neuron, or the bench extra): skipped NEURON. "
     return {
         "figures": figures,
