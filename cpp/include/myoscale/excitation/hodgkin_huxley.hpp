@@ -34,7 +34,9 @@
 // Both halves are midpoint rules on the staggered grid, so the scheme is
 // second order in dt (measured: tests/python/test_hodgkin_huxley_cn.py); it
 // is unconditionally stable for the linear part (CN is A-stable), though not
-// L-stable (|V| can ring for dt >> dx^2 C/kappa; not seen at the §1.2 grids).
+// L-stable: the shortest cable mode is multiplied by (1 - z/2)/(1 + z/2),
+// z = 4 kappa dt/(C dx^2), per step (-0.59 at dx = 0.01 cm, dt = 0.02 ms), so
+// sharp data ring while they decay; the §1.2 runs converge at second order.
 // The start: y^{1/2} = y^0 advanced by dt/2 at V^0; the end: the gates are
 // brought back to t_N by the exact half step backwards (rates at V^N), so
 // final_state is synchronous as for backward Euler. The stimulus of step j
