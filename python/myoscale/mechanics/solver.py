@@ -159,6 +159,13 @@ class NewtonOptions:
     solver_options: a linear_solvers.SolverOptions (Krylov method and preconditioner,
     ordering, indefinite_fallback, ...); with a Krylov backend Newton sets the Krylov
     tolerance per step (inexact Newton), never tighter than max(solver_options.tol, 1e-8).
+
+    Convergence (max-norms; myoscale/mechanics/newton.hpp): |R| <= tol_R F_ref with
+    F_ref = max(|t f_ext|, |f_pen|) (SPEC.md §8), plus the predictor residual when the
+    activation changes along the step; or, for full Newton steps (direct solves), |du| <=
+    tol_u max(|u|, s) with |R| <= 100 tol_R F_ref; for inexact (Krylov) steps the increment
+    test uses the contraction estimate rho/(1 - rho) |du| (rho = |du_k| / |du_k-1| < 1), since
+    a linearly converging iteration can take small steps far from the solution.
     """
 
     load_steps: int = 16
