@@ -124,7 +124,7 @@ class ImageVolume:
 def rotation_of(affine) -> np.ndarray:
     """The orthogonal part R of an affine (columns: unit voxel axes in the scanner frame).
 
-    Refuses sheared affines (R^T R != I to 1e-6): their voxel frame is not Cartesian.
+    Orthogonal to round-off (the polar factor of the normalized columns). Refuses sheared affines (R^T R != I to 1e-6): their voxel frame is not Cartesian.
     """
     a = _affine("affine", affine)
     m = a[:3, :3]
@@ -133,7 +133,8 @@ def rotation_of(affine) -> np.ndarray:
     if err > _ORTHO_TOL:
         raise InputError(f"affine has shear (voxel axes not orthogonal: max |R^T R - I| = {err:.3g}); "
                          "resample the image onto an orthogonal grid first")
-    return r
+    u, _, vt = np.linalg.svd(r)
+    return u @ vt  # the nearest orthogonal matrix: headers store float32 affines (R^T R = I to 1e-7 only)
 
 
 def to_voxel_frame(directions, affine) -> np.ndarray:
