@@ -226,6 +226,9 @@ def fibres_from_dwi(dwi: ImageVolume, bvals, bvecs, mask, *, frame: Optional[str
     (fibres, fa) with ``return_fa=True``: the fractional anisotropy
     (:func:`fractional_anisotropy` of the fitted eigenvalues; 0 outside the mask).
     """
+    from .io import _optional
+
+    _optional("dipy", "fitting tensors to diffusion-weighted images")
     from dipy.core.gradients import gradient_table
     from dipy.reconst.dti import TensorModel
 

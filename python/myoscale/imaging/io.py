@@ -72,7 +72,7 @@ def read_volume(path, *, spacing=None, kind: str = "auto", variable: Optional[st
               "mat": _read_mat, "npy": _read_npy, "npz": _read_npz}[kind]
     try:
         data, file_spacing, affine = reader(path, variable)
-    except (InputError, MemoryError):
+    except (InputError, MemoryError, ImportError):
         raise
     except Exception as e:  # noqa: BLE001 - each library's own error for a truncated or non-image file
         raise InputError(f"cannot read {path!r} as {kind}: {type(e).__name__}: {e}") from e
@@ -103,6 +103,16 @@ def _detect(path: str) -> str:
         return "png"
     raise InputError(f"cannot tell the format of {path!r} from its name; pass kind= one of "
                      f"{', '.join(KINDS[1:])}")
+
+
+def _optional(module: str, what: str):
+    """Import an optional dependency (extra ``images``) or say how to install it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        raise ImportError(f"{what} needs the optional package {module}: pip install 'myoscale[images]'") from e
 
 
 def _check_memory(path: str, shape, itemsize: int) -> None:
@@ -136,7 +146,7 @@ def _read_nifti(path, variable):
 
 
 def _read_dicom(path, variable):
-    import pydicom
+    pydicom = _optional("pydicom", "reading DICOM series")
 
     files = [os.path.join(path, n) for n in sorted(os.listdir(path))] if os.path.isdir(path) else [path]
     slices = []
