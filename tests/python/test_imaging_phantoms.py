@@ -108,3 +108,18 @@ def test_empty_selections_are_refused():
         t.mask(np.ones((2, 2, 2), np.uint8))
     with pytest.raises(InputError, match="no node tissue"):
         TissueTable({0: "background", 5: "bone"}).node_tissues()
+
+
+def test_slice_preview_draws_labels_legend_and_fibre_glyphs():
+    from myoscale.plots.imaging import slice_figure
+
+    vol, fib, table = calf_phantom(seed=0)
+    fig = slice_figure(vol, fib, axis="x", table=table, stride=4)
+    ax = fig.axes[0]
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend == ["0 background", "1 muscle", "2 aponeurosis", "3 tendon", "4 fat", "5 bone"]
+    (quiver,) = [c for c in ax.collections if type(c).__name__ == "Quiver"]
+    # one glyph per muscle voxel of the sampled slice, sign-free in-plane components (y, z)
+    sampled = vol.data[20, ::4, ::4] == 1
+    assert quiver.N == int(sampled.sum())
+    assert ax.get_xlabel() == "y (cm)" and ax.get_ylabel() == "z (cm)"
