@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from myoscale.imaging import honeycomb, read_volume
+from myoscale.imaging import honeycomb, read_roi_labels, read_volume
 from myoscale.imaging.segmentation import chan_vese, extrude, segment_micrograph, segmentation_scores
 from myoscale.output import ResultsFolder
 
@@ -58,19 +58,6 @@ def parse_args(argv=None):
                    help="the cell interfaces are bright (fluorescent border stain) or dark (brightfield)")
     p.add_argument("--spacing", type=float, default=None, help="pixel size in cm for --image files without one")
     return p.parse_args(argv)
-
-
-def reference_labels(name, shape):
-    """The reference fibre outlines (ImageJ ROIs) rasterised in voxel-index order."""
-    import roifile
-    from skimage import draw
-
-    lab = np.zeros(shape, np.int32)
-    for k, roi in enumerate(roifile.roiread(DATA / f"{name}_crop_fibers_RoiSet.zip"), 1):
-        c = roi.coordinates()
-        rr, cc = draw.polygon(c[:, 0], c[:, 1], shape)
-        lab[rr, cc] = k
-    return lab
 
 
 def main(argv=None) -> dict:
@@ -98,7 +85,7 @@ def main(argv=None) -> dict:
         # 3. Scores against the reference outlines (when there are any).
         ref = None
         if name is not None:
-            ref = reference_labels(name, image.shape)
+            ref = read_roi_labels(DATA / f"{name}_crop_fibers_RoiSet.zip", image.shape)
             row.update(segmentation_scores(seg.fibres, ref))
 
         # 4. The 3D model: the pixel model extruded along e3 and normalised to the unit cube.

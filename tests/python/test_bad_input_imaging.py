@@ -87,6 +87,12 @@ CASES = [
     Case("myoscale.imaging.io.read_volume", lambda: io.read_volume(__file__), InputError, "kind=", "python file"),
     Case("myoscale.imaging.io.read_volume", lambda: io.read_volume(__file__, kind="nifti"), InputError,
          "test_bad_input_imaging", "not NIfTI"),
+    Case("myoscale.imaging.io.read_roi_labels", lambda: io.read_roi_labels("/nonexistent.zip", (4, 4)), InputError,
+         "does not exist", "missing"),
+    Case("myoscale.imaging.io.read_roi_labels", lambda: io.read_roi_labels(__file__, (4, 4, 4)), InputError,
+         "shape", "3D shape"),
+    Case("myoscale.imaging.io.read_roi_labels", lambda: io.read_roi_labels(__file__, (4, 4)), InputError,
+         "ImageJ ROIs", "not a ROI file"),
     # tissues
     Case("myoscale.imaging.tissues.TissueTable", lambda: TissueTable({1: "bone marrow"}), InputError, "tissue",
          "unknown tissue"),

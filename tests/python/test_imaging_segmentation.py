@@ -10,23 +10,14 @@ import numpy as np
 import pytest
 
 from myoscale import InputError
-from myoscale.imaging import read_volume
+from myoscale.imaging import read_roi_labels, read_volume
 from myoscale.imaging.segmentation import extrude, fibre_instances, segment_micrograph, segmentation_scores
 
 DATA = Path(__file__).parent / "data" / "fibersight-histology"
 
 
 def reference_labels(name, shape):
-    """The ROI polygons rasterised in voxel-index order (x, y): ROI point (x, y) is pixel [x, y]."""
-    import roifile
-    from skimage import draw
-
-    lab = np.zeros(shape, np.int32)
-    for k, roi in enumerate(roifile.roiread(DATA / f"{name}_crop_fibers_RoiSet.zip"), 1):
-        c = roi.coordinates()
-        rr, cc = draw.polygon(c[:, 0], c[:, 1], shape)
-        lab[rr, cc] = k
-    return lab
+    return read_roi_labels(DATA / f"{name}_crop_fibers_RoiSet.zip", shape)
 
 
 @pytest.fixture(scope="module")

@@ -40,7 +40,7 @@ from .. import _validate
 from ..errors import InputError
 from .volume import ImageVolume
 
-__all__ = ["read_volume", "KINDS"]
+__all__ = ["read_volume", "read_roi_labels", "KINDS"]
 
 KINDS = ("auto", "nifti", "dicom", "tiff", "png", "mat", "npy", "npz")
 _UNIT_CM = {"meter": 100.0, "m": 100.0, "mm": 0.1, "millimeter": 0.1, "micron": 1e-4, "um": 1e-4,
@@ -344,3 +344,32 @@ def _read_npz(path, variable):
     if affine is not None and spacing is None:
         spacing = np.linalg.norm(affine[:3, :3], axis=0)
     return data, spacing, affine
+
+
+def read_roi_labels(path, shape) -> np.ndarray:
+    """ImageJ polygon ROIs (a ``.roi`` file or a RoiSet ``.zip``, e.g. reference fibre outlines)
+    rasterised into an int32 label image of ``shape`` (nx, ny): ROI k (1-based, file order)
+    fills the pixels inside its polygon; ROI point (x, y) is pixel [x, y] (voxel-index order,
+    as :func:`read_volume` returns images). Needs ``roifile`` (extra ``images``).
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"path must be a file name, got {type(path).__name__} {path!r}")
+    if not os.path.isfile(path):
+        raise InputError(f"path {os.fspath(path)!r} does not exist")
+    shp = np.asarray(shape)
+    if shp.shape != (2,) or shp.dtype.kind not in "iu" or np.any(shp < 1):
+        raise InputError(f"shape must be 2 integers >= 1 (nx, ny), got {shape!r}")
+    roifile = _optional("roifile", "reading ImageJ ROIs")
+    from skimage import draw
+
+    try:
+        rois = roifile.roiread(os.fspath(path))
+    except Exception as e:  # noqa: BLE001 - roifile's own error for a non-ROI file
+        raise InputError(f"cannot read {os.fspath(path)!r} as ImageJ ROIs: {type(e).__name__}: {e}") from e
+    rois = rois if isinstance(rois, list) else [rois]
+    lab = np.zeros(tuple(int(n) for n in shp), np.int32)
+    for k, roi in enumerate(rois, 1):  # one polygon per ROI (tens), rasterised by scikit-image
+        c = roi.coordinates()
+        rr, cc = draw.polygon(c[:, 0], c[:, 1], lab.shape)
+        lab[rr, cc] = k
+    return lab
