@@ -193,3 +193,25 @@ def test_dipy_tensor_fit_on_the_real_dwi_gives_fa_and_directions_in_range(name, 
 
 def test_fractional_anisotropy_limits():
     np.testing.assert_allclose(fractional_anisotropy([[1, 1, 1], [1, 0, 0], [0, 0, 0]]), [0.0, 1.0, 0.0])
+
+
+def test_phantom_fibres_survive_a_tensor_round_trip_through_an_oblique_nifti(tmp_path):
+    """calf phantom fibres n -> D = 1.7e-3 n n^T + 0.3e-3 (I - n n^T) in the scanner frame of an oblique
+    header -> NIfTI file (6 components, NIfTI order) -> read -> fibres_from_tensor(frame="scanner") -> n."""
+    import nibabel as nib
+
+    from myoscale.imaging import calf_phantom
+
+    labels, n, table = calf_phantom(shape=(12, 10, 16), seed=2)
+    muscle = table.mask(labels, "muscle")
+    r = oblique_rotation()
+    n_scan = n @ r.T
+    d = 1.4e-3 * n_scan[..., :, None] * n_scan[..., None, :] + 0.3e-3 * np.eye(3)
+    d[~muscle] = 0.0                                   # no tensor outside muscle: must not matter
+    aff_mm = affine_of(r, labels.spacing * 10.0, [5.0, -3.0, 2.0])
+    nib.save(nib.Nifti1Image(pack(d, "nifti").astype(np.float32), aff_mm), tmp_path / "dti.nii.gz")
+    tens = read_volume(tmp_path / "dti.nii.gz")
+    np.testing.assert_allclose(tens.spacing, labels.spacing, rtol=1e-6)
+    f = fibres_from_tensor(tens, muscle, frame="scanner")
+    assert_same_fibres(f[muscle], n[muscle], atol=1e-6)  # float32 storage
+    assert np.all(f[~muscle] == 0)

@@ -286,3 +286,29 @@ def test_resample_like_nearest_for_labels_and_linear_for_intensities():
     ramp = ImageVolume(np.broadcast_to(np.arange(4.0)[:, None, None], (4, 4, 4)).copy(), [0.2, 0.2, 0.2])
     lin = resample_like(ramp, fine_grid, kind="intensity")
     np.testing.assert_allclose(lin.data[:7, 3, 3], np.arange(7) * 0.5)
+
+
+def test_multichannel_imagej_tiff_puts_channels_last_and_ignores_a_default_dpi(tmp_path):
+    import tifffile
+
+    cyx = np.stack([DATA[:, :, 0].T + 100 * c for c in range(4)]).astype(np.uint16)   # like the FiberSight images
+    tifffile.imwrite(tmp_path / "c.tif", cyx, imagej=True, resolution=(1.0841, 1.0841),
+                     metadata={"unit": "micron", "axes": "CYX"})
+    vol = read_volume(tmp_path / "c.tif")
+    assert vol.data.shape == (4, 5, 1, 4)
+    np.testing.assert_array_equal(vol.data[:, :, 0, 2], DATA[:, :, 0] + 200)
+    np.testing.assert_allclose(vol.spacing[:2], 1e-4 / 1.0841, rtol=1e-6)
+    tifffile.imwrite(tmp_path / "dpi.tif", cyx[0], resolution=(72, 72), resolutionunit="INCH")
+    with pytest.raises(InputError, match="no voxel spacing"):
+        read_volume(tmp_path / "dpi.tif")
+    tifffile.imwrite(tmp_path / "cm.tif", cyx[0], resolution=(200, 200), resolutionunit="CENTIMETER")
+    np.testing.assert_allclose(read_volume(tmp_path / "cm.tif").spacing, [0.005, 0.005, 0.005])
+
+
+def test_scaled_nifti_is_read_as_float(tmp_path):
+    import nibabel as nib
+
+    img = nib.Nifti1Image(DATA, np.eye(4))
+    img.header.set_slope_inter(0.5, 3.0)
+    nib.save(img, tmp_path / "s.nii")
+    np.testing.assert_allclose(read_volume(tmp_path / "s.nii").data, DATA * 0.5 + 3.0)

@@ -11,7 +11,9 @@
   LPS frame); RescaleSlope/Intercept applied;
 * TIFF stacks and single TIFF/PNG images (tifffile / scikit-image): a
   multi-page TIFF, one 2D image, or a folder of 2D slices (sorted by file
-  name); ImageJ calibration (pixel size, unit, slice spacing) when present.
+  name); the ImageJ calibration (pixel size, unit, slice spacing) or a
+  centimetre ResolutionUnit when present (an inch resolution is taken as no
+  calibration: 72 dpi is many writers' default).
   Channels (C or RGB samples) become the trailing axis;
 * MATLAB ``.mat`` (scipy.io, formats v4-v7.2): the only numeric array of >= 2
   dimensions (or ``variable=``), axes as stored; an optional ``spacing``
@@ -130,7 +132,8 @@ def _read_nifti(path, variable):
     shape = img.shape
     if len(shape) < 2:
         raise InputError(f"{path!r}: NIfTI data of shape {shape} is not an image")
-    _check_memory(path, shape, np.dtype(img.get_data_dtype()).itemsize)
+    scaled = img.dataobj.slope != 1 or img.dataobj.inter != 0   # scl_slope/inter: read as float64
+    _check_memory(path, shape, 8 if scaled else np.dtype(img.get_data_dtype()).itemsize)
     space, _ = img.header.get_xyzt_units()
     factor = _UNIT_CM.get(str(space), 0.1)
     data = np.asanyarray(img.dataobj)
@@ -249,9 +252,9 @@ def _tiff_spacing(tif) -> Optional[np.ndarray]:
     if xr is None or yr is None:
         return None
     unit = ij.get("unit")
-    if unit is None:
+    if unit is None:  # only a centimetre ResolutionUnit counts: "72 dpi" is many writers' default, not a calibration
         ru = page.tags.get("ResolutionUnit")
-        unit = {2: "inch", 3: "cm"}.get(int(ru.value) if ru is not None else 0)
+        unit = "cm" if ru is not None and int(ru.value) == 3 else None
     if unit is None or str(unit).lower() not in _UNIT_CM or str(unit).lower() == "unknown":
         return None
     factor = _UNIT_CM[str(unit).lower()]
