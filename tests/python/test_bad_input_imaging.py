@@ -255,3 +255,10 @@ def test_the_package_namespace_names_the_same_functions():
 
     assert im.read_volume is io.read_volume and im.TissueTable is tissues.TissueTable
     assert im.phantom.calf_phantom is phantoms.calf_phantom
+
+
+def test_a_non_symmetric_tensor_is_refused():
+    d = TENS.data.copy()
+    d[1, 1, 1, 0, 2] = 0.5
+    with pytest.raises(InputError, match="1 voxels hold a non-symmetric"):
+        dti.fibres_from_tensor(ImageVolume(d, [0.1, 0.1, 0.1]), MASK)

@@ -60,7 +60,13 @@ _BYTES_PER_VOXEL = 200.0
 
 def _full_tensor(data: np.ndarray, components: str) -> np.ndarray:
     if data.shape[3:] == (3, 3):
-        return np.asarray(data, dtype=np.float64)
+        d = np.asarray(data, dtype=np.float64)
+        with np.errstate(invalid="ignore", over="ignore"):
+            asym = np.abs(d - np.swapaxes(d, -1, -2)).max(axis=(-1, -2)) > 1e-6 * np.abs(d).max(axis=(-1, -2))
+        if asym.any():
+            raise InputError(f"tensors: {int(asym.sum())} voxels hold a non-symmetric 3 x 3 tensor "
+                             "(a diffusion tensor is symmetric; check the component layout)")
+        return d
     if data.shape[3:] != (6,):
         raise InputError(f"tensors must have 6 components or 3 x 3 per voxel, got data shape {data.shape}")
     order = COMPONENT_ORDERS[_validate.choice("components", components, tuple(COMPONENT_ORDERS))]
@@ -106,11 +112,13 @@ def _mask_and_grid(mask, vol: ImageVolume, resample) -> Tuple[np.ndarray, ImageV
     return m != 0, vol
 
 
-def _pipeline(vol: ImageVolume, tensors_scanner: np.ndarray, mask, *, resample, on_bad, default_direction,
+def _pipeline(vol: ImageVolume, tensors_at, r_in: np.ndarray, mask, *, resample, on_bad, default_direction,
               smooth, check_pd: bool, what: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Common tail: resample, rotate into the output voxel frame, check, eigen-decompose.
 
-    Returns (fibres (nx, ny, nz, 3), eigenvalues (n_mask, 3) ascending, mask).
+    ``tensors_at(sel)``: the (n, 3, 3) tensors of the voxels ``sel`` (bool, vol's grid) in the
+    data's frame, or of the whole grid (..., 3, 3) for ``sel=None``; ``r_in``: data frame ->
+    scanner frame. Returns (fibres (nx, ny, nz, 3), eigenvalues (n_mask, 3) ascending, mask).
     """
     on_bad = _validate.choice("on_bad", on_bad, ("refuse", "default"))
     default = _validate.array("default_direction", default_direction, shape=(3,))
@@ -122,11 +130,21 @@ def _pipeline(vol: ImageVolume, tensors_scanner: np.ndarray, mask, *, resample, 
         raise InputError("mask selects no voxel")
     n = int(m.sum())
     _validate.memory(f"fibre field of {n} voxels", float(n) * _BYTES_PER_VOXEL + float(np.prod(grid.shape)) * 24.0)
-    if grid is not vol:
-        src = ImageVolume(tensors_scanner.reshape(*vol.shape, 9), vol.spacing, vol.affine, vol.source)
-        tensors_scanner = resample_like(src, grid, kind="intensity").data.reshape(*grid.shape, 3, 3)
     r_out = rotation_of(grid.affine)
-    d = np.einsum("ai,nab,bj->nij", r_out, tensors_scanner[m], r_out)   # voxel frame of the output grid
+    if grid is vol:   # same grid: only the mask's voxels are touched
+        d = np.array(tensors_at(m), dtype=np.float64)
+        q = r_out.T @ r_in                      # data frame -> output voxel frame
+        if not np.array_equal(q, np.eye(3)):
+            with np.errstate(invalid="ignore", over="ignore"):
+                d = q @ d @ q.T
+    else:
+        _validate.memory("resampled tensors", float(np.prod(vol.shape) + np.prod(grid.shape)) * 3 * 72.0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            scanner = r_in @ np.asarray(tensors_at(None), dtype=np.float64) @ r_in.T
+        src = ImageVolume(scanner.reshape(*vol.shape, 9), vol.spacing, vol.affine, vol.source)
+        res = resample_like(src, grid, kind="intensity").data.reshape(*grid.shape, 3, 3)
+        with np.errstate(invalid="ignore", over="ignore"):
+            d = r_out.T @ res[m] @ r_out         # voxel frame of the output grid
     idx = np.argwhere(m)
     nonfinite = ~np.all(np.isfinite(d), axis=(1, 2))
     d[nonfinite] = 0.0
@@ -185,11 +203,16 @@ def fibres_from_tensor(tensors: ImageVolume, mask, *, components: str = "nifti",
     ``on_bad``, ``default_direction``, ``resample`` and ``smooth``.
     """
     vol = _as_volume("tensors", tensors)
-    full = _full_tensor(vol.data, components)
+    if vol.data.shape[3:] not in ((6,), (3, 3)):
+        raise InputError(f"tensors must have 6 components or 3 x 3 per voxel, got data shape {vol.data.shape}")
     r = _frame_rotation("tensors", vol, frame)
-    scanner = np.einsum("ia,...ab,jb->...ij", r, full, r)
-    out, _, _ = _pipeline(vol, scanner, mask, resample=resample, on_bad=on_bad, default_direction=default_direction,
-                          smooth=smooth, check_pd=True, what="tensors")
+
+    def tensors_at(sel):
+        return _full_tensor(vol.data if sel is None else vol.data[sel][:, None, None], components).reshape(
+            (*vol.shape, 3, 3) if sel is None else (-1, 3, 3))
+
+    out, _, _ = _pipeline(vol, tensors_at, r, mask, resample=resample, on_bad=on_bad,
+                          default_direction=default_direction, smooth=smooth, check_pd=True, what="tensors")
     return out
 
 
@@ -206,11 +229,14 @@ def fibres_from_vectors(vectors: ImageVolume, mask, *, frame: Optional[str] = No
     if vol.data.shape[3:] != (3,):
         raise InputError(f"vectors must have 3 components per voxel, got data shape {vol.data.shape}")
     r = _frame_rotation("vectors", vol, frame)
-    v = np.asarray(vol.data, dtype=np.float64) @ r.T
-    with np.errstate(invalid="ignore", over="ignore"):
-        dyad = v[..., :, None] * v[..., None, :]
-    out, _, _ = _pipeline(vol, dyad, mask, resample=resample, on_bad=on_bad, default_direction=default_direction,
-                          smooth=smooth, check_pd=False, what="vectors")
+
+    def tensors_at(sel):
+        v = np.asarray(vol.data if sel is None else vol.data[sel], dtype=np.float64)
+        with np.errstate(invalid="ignore", over="ignore"):
+            return v[..., :, None] * v[..., None, :]
+
+    out, _, _ = _pipeline(vol, tensors_at, r, mask, resample=resample, on_bad=on_bad,
+                          default_direction=default_direction, smooth=smooth, check_pd=False, what="vectors")
     return out
 
 
@@ -272,9 +298,12 @@ def fibres_from_dwi(dwi: ImageVolume, bvals, bvecs, mask, *, frame: Optional[str
     data = np.asarray(vol.data, dtype=np.float64)
     fit = TensorModel(gtab).fit(data, mask=m_fit)
     q = np.asarray(fit.quadratic_form, dtype=np.float64)
-    scanner = np.einsum("ia,...ab,jb->...ij", r, q, r)
-    out, w, m = _pipeline(vol, scanner, mask, resample=resample, on_bad=on_bad, default_direction=default_direction,
-                          smooth=smooth, check_pd=True, what="dwi tensors")
+
+    def tensors_at(sel):
+        return q if sel is None else q[sel]
+
+    out, w, m = _pipeline(vol, tensors_at, r, mask, resample=resample, on_bad=on_bad,
+                          default_direction=default_direction, smooth=smooth, check_pd=True, what="dwi tensors")
     if not return_fa:
         return out
     fa = np.zeros(out.shape[:3])

@@ -13,7 +13,7 @@ nodes (they give the roller boundary).
 """
 from __future__ import annotations
 
-from typing import Dict, Iterable, Mapping, Optional, Tuple
+from typing import Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -120,7 +120,12 @@ class TissueTable:
         """The label array of ``labels`` (an ImageVolume or an integer array), after
         refusing labels the table does not know (their values and counts listed)."""
         a = _label_array(labels)
-        values, counts = np.unique(a, return_counts=True)
+        if a.dtype.kind in "bu" and a.dtype.itemsize <= 2:   # small unsigned labels: one counting pass
+            counts = np.bincount(a.ravel())
+            values = np.flatnonzero(counts)
+            counts = counts[values]
+        else:
+            values, counts = np.unique(a, return_counts=True)
         unknown = [(int(v), int(c)) for v, c in zip(values, counts) if int(v) not in self._tissue]
         if unknown:
             listed = ", ".join(f"{v} ({c} voxels)" for v, c in unknown[:20])
@@ -132,7 +137,12 @@ class TissueTable:
         """Boolean (nx, ny, nz) mask of the voxels of the given tissues; refuses an empty selection."""
         a = self.check(labels)
         sel = self.labels_of(*tissues)
-        m = np.isin(a, sel)
+        if a.dtype.kind in "bu" and a.dtype.itemsize <= 2:   # a lookup table instead of a sort
+            lut = np.zeros(int(a.max(initial=0)) + 1, dtype=bool)
+            lut[[s for s in sel if s <= a.max(initial=0) and s >= 0]] = True
+            m = lut[a]
+        else:
+            m = np.isin(a, sel)
         if not m.any():
             raise InputError(f"tissues: the selection {', '.join(tissues)} (labels {list(sel)}) has no voxel "
                              "in the volume")
