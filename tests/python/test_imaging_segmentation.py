@@ -107,3 +107,13 @@ def test_extrusion_to_the_unit_cube():
     assert np.all(fib[vol.data == 2] == 0)
     with pytest.raises(InputError, match="n_layers"):
         extrude(mask, 0)
+
+
+def test_ctrl_c_stops_chan_vese_with_the_last_level_set():
+    from _interrupt import check_interrupts
+
+    check_interrupts("""
+    import numpy as np
+    from myoscale.imaging.segmentation import chan_vese
+    chan_vese(np.random.default_rng(0).random((500, 500)), tol=0.0, max_iterations=10**6)
+    """, start_delay=2.0)

@@ -35,7 +35,7 @@ from typing import Dict, Tuple
 
 import numpy as np
 
-from .. import _validate
+from .. import _validate, errors
 from ..errors import InputError
 from .volume import ImageVolume
 
@@ -91,10 +91,9 @@ def chan_vese(image, *, mu=0.2, lambda1=1.0, lambda2=1.0, dt=0.5, reinit_every=2
 
     SPEC.md §9.3 defaults (see the module docstring); ``image`` is rescaled to [0, 1]
     by scikit-image. ``converged`` is False when ``max_iterations`` ran out first.
+    Ctrl-C raises :class:`myoscale.Interrupted` whose ``result`` holds the same triple
+    for the last re-initialised level set (None before the first one).
     """
-    from scipy import ndimage
-    from skimage import segmentation as sks
-
     u = _image2d("image", image)
     mu = _validate.nonnegative("mu", mu)
     lambda1 = _validate.positive("lambda1", lambda1)
@@ -104,22 +103,34 @@ def chan_vese(image, *, mu=0.2, lambda1=1.0, lambda2=1.0, dt=0.5, reinit_every=2
     tol = _validate.in_range("tol", tol, 0.0, 1.0)
     max_it = _validate.positive_int("max_iterations", max_iterations, minimum=1)
     phi, inside, done, converged = "checkerboard", None, 0, False
-    while done < max_it:
-        n = min(every, max_it - done)
-        _, phi, _ = sks.chan_vese(u, mu=mu, lambda1=lambda1, lambda2=lambda2, dt=dt, max_num_iter=n, tol=0.0,
-                                  init_level_set=phi, extended_output=True)
-        done += n
-        now = phi > 0
-        phi = ndimage.distance_transform_edt(now) - ndimage.distance_transform_edt(~now)  # re-initialise
-        if inside is not None and np.mean(now != inside) < tol:
-            converged = True
+    try:
+        from scipy import ndimage
+        from skimage import segmentation as sks
+
+        while done < max_it:
+            n = min(every, max_it - done)
+            _, phi, _ = sks.chan_vese(u, mu=mu, lambda1=lambda1, lambda2=lambda2, dt=dt, max_num_iter=n, tol=0.0,
+                                      init_level_set=phi, extended_output=True)
+            now = phi > 0
+            phi = ndimage.distance_transform_edt(now) - ndimage.distance_transform_edt(~now)  # re-initialise
+            done += n
+            changed = 1.0 if inside is None else np.mean(now != inside)
             inside = now
-            break
-        inside = now
+            if changed < tol:
+                converged = True
+                break
+    except KeyboardInterrupt:  # Ctrl-C: stop at the last re-initialised level set
+        partial = None if inside is None else (_fibre_phase(u, inside), done, False)
+        raise errors.interrupted(f"chan_vese interrupted after {done} iterations; .result holds (fibre mask, "
+                                 "iterations, False) of the last re-initialised level set", result=partial) from None
+    return _fibre_phase(u, inside), done, converged
+
+
+def _fibre_phase(u: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """The region of the higher mean intensity (all False / all True for a one-region result)."""
     if not inside.any() or inside.all():
-        return np.zeros(u.shape, dtype=bool) if not inside.any() else inside, done, converged
-    fibre = inside if u[inside].mean() >= u[~inside].mean() else ~inside
-    return fibre, done, converged
+        return inside.copy()
+    return inside if u[inside].mean() >= u[~inside].mean() else ~inside
 
 
 def fibre_instances(fibre_mask, *, separation=2, min_area=30) -> np.ndarray:
