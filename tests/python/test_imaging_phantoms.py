@@ -85,6 +85,7 @@ def test_tissue_table_masks_materials_and_node_tissues():
     assert t.node_tissues() == {1: "muscle", 2: "aponeurosis"}
     assert t.materials() == {1: "blemker_muscle", 2: "ct_stiff"}
     assert t.tissue(7) == "bone" and t.material(0) is None
+    assert t.tissues == {0: "background", 1: "muscle", 2: "aponeurosis", 7: "bone"}
     vol = ImageVolume(labels, [1, 1, 1])
     assert t.mask(vol, "bone").sum() == 1
 

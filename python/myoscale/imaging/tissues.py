@@ -82,6 +82,11 @@ class TissueTable:
         return f"TissueTable({{{rows}}})"
 
     @property
+    def tissues(self) -> Dict[int, str]:
+        """label -> tissue name of every label (a copy)."""
+        return dict(sorted(self._tissue.items()))
+
+    @property
     def labels(self) -> Tuple[int, ...]:
         """The labels of the table, sorted."""
         return tuple(sorted(self._tissue))
