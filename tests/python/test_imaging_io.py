@@ -232,7 +232,9 @@ def test_to_voxel_frame_undoes_an_oblique_affine_for_vectors_and_tensors():
     t_vox = rng.standard_normal((7, 3, 3))
     t_vox = t_vox + np.swapaxes(t_vox, 1, 2)
     t_scan = np.einsum("ia,nab,jb->nij", r, t_vox, r)
-    np.testing.assert_allclose(to_voxel_frame(t_scan, aff), t_vox, atol=1e-12)
+    np.testing.assert_allclose(to_voxel_frame(t_scan, aff, kind="tensors"), t_vox, atol=1e-12)
+    three = d_vox[:3] @ r.T                 # a (3, 3) array is three vectors unless told otherwise
+    np.testing.assert_allclose(to_voxel_frame(three, aff), d_vox[:3], atol=1e-12)
     np.testing.assert_allclose(rotation_of(aff), r, atol=1e-12)
 
 

@@ -137,25 +137,29 @@ def rotation_of(affine) -> np.ndarray:
     return u @ vt  # the nearest orthogonal matrix: headers store float32 affines (R^T R = I to 1e-7 only)
 
 
-def to_voxel_frame(directions, affine) -> np.ndarray:
+def to_voxel_frame(directions, affine, *, kind: str = "vectors") -> np.ndarray:
     """Rotate scanner-frame direction data into the voxel frame of ``affine``.
 
-    ``directions``: (..., 3) vectors (d = R^T v) or (..., 3, 3) tensors (R^T D R),
-    with R = :func:`rotation_of` (affine). Lengths and eigenvalues are kept; zero
-    vectors stay zero. Non-finite entries are refused.
+    ``kind="vectors"``: ``directions`` (..., 3), d = R^T v; ``kind="tensors"``:
+    (..., 3, 3), R^T D R; R = :func:`rotation_of` (affine). (A (3, 3) array is three
+    vectors unless ``kind="tensors"`` says otherwise.) Lengths and eigenvalues are
+    kept; zero vectors stay zero. Non-finite entries are refused.
     """
+    kind = _validate.choice("kind", kind, ("vectors", "tensors"))
     r = rotation_of(affine)
     d = np.asarray(directions)
     if d.dtype.kind not in "iuf":
         raise InputError(f"directions must be a real numeric array, got dtype {d.dtype}")
     d = np.asarray(d, dtype=np.float64)
-    if d.ndim >= 2 and d.shape[-2:] == (3, 3):
+    if kind == "tensors":
+        if d.ndim < 2 or d.shape[-2:] != (3, 3):
+            raise InputError(f"directions must be (..., 3, 3) tensors for kind='tensors', got shape {d.shape}")
         _finite("directions", d)
-        return np.einsum("ai,...ab,bj->...ij", r, d, r)
-    if d.ndim >= 1 and d.shape[-1] == 3:
-        _finite("directions", d)
-        return d @ r  # row vectors: (R^T v)^T = v^T R
-    raise InputError(f"directions must be (..., 3) vectors or (..., 3, 3) tensors, got shape {d.shape}")
+        return r.T @ d @ r
+    if d.ndim < 1 or d.shape[-1] != 3:
+        raise InputError(f"directions must be (..., 3) vectors, got shape {d.shape}")
+    _finite("directions", d)
+    return d @ r  # row vectors: (R^T v)^T = v^T R
 
 
 def _finite(name: str, a: np.ndarray) -> None:
