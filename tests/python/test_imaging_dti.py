@@ -215,3 +215,13 @@ def test_phantom_fibres_survive_a_tensor_round_trip_through_an_oblique_nifti(tmp
     f = fibres_from_tensor(tens, muscle, frame="scanner")
     assert_same_fibres(f[muscle], n[muscle], atol=1e-6)  # float32 storage
     assert np.all(f[~muscle] == 0)
+
+
+def test_a_mask_volume_on_the_same_grid_needs_no_resampling():
+    d, e1 = known_tensors(np.random.default_rng(9))
+    aff = affine_of(oblique_rotation(), [0.1, 0.1, 0.3], [1, 1, 1])
+    tens = ImageVolume(d, [0.1, 0.1, 0.3], aff)
+    mask = ImageVolume(np.ones(SHAPE, np.uint8), [0.1, 0.1, 0.3], aff)
+    f = fibres_from_tensor(tens, mask, frame="voxel")       # resample=False: the grids are the same
+    np.testing.assert_array_equal(f, fibres_from_tensor(tens, np.ones(SHAPE, bool), frame="voxel"))
+    assert_same_fibres(f, e1)

@@ -97,11 +97,12 @@ def _mask_and_grid(mask, vol: ImageVolume, resample) -> Tuple[np.ndarray, ImageV
         m = np.asarray(mask.data)
         if m.ndim != 3 or m.dtype.kind not in "biu":
             raise InputError(f"mask must be a boolean or integer (nx, ny, nz) volume, got {m.dtype} {m.shape}")
-        if not same_grid(mask, vol):
-            if not resample:
-                raise InputError(f"mask grid (shape {mask.shape}, spacing {mask.spacing.tolist()} cm) differs from "
-                                 f"the direction data's (shape {vol.shape}, spacing {vol.spacing.tolist()} cm, or "
-                                 "their affines); pass resample=True to interpolate the data onto the mask's grid")
+        if same_grid(mask, vol):
+            return m != 0, vol
+        if not resample:
+            raise InputError(f"mask grid (shape {mask.shape}, spacing {mask.spacing.tolist()} cm) differs from "
+                             f"the direction data's (shape {vol.shape}, spacing {vol.spacing.tolist()} cm, or "
+                             "their affines); pass resample=True to interpolate the data onto the mask's grid")
         return m != 0, mask
     m = np.asarray(mask)
     if m.dtype.kind not in "biu":
