@@ -428,6 +428,10 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
             default=None, only=("image",)),
         Key("fibres_kind", "choice", "what the fibres file holds", default="vectors", choices=("vectors", "tensor"),
             only=("image",)),
+        Key("fibres_frame", "choice", "frame of the fibre directions: 'voxel' (the image axes, as FSL's dtifit), "
+            "'scanner' (the header affine's) or 'auto' (only for axis-aligned headers, where both coincide; an "
+            "oblique header then needs one of the two)", default="auto", choices=("auto", "voxel", "scanner"),
+            only=("image",)),
     )),
     Section("tissues", "label -> tissue of the label volume (phantom and image sources; the phantom brings "
             "its own table, entries here replace its rows)", kind="map", entry=_tissue_entry,

@@ -204,7 +204,7 @@ def _fake_voxel_packages(monkeypatch, volume_data, spacing):
 
     imaging = types.ModuleType("myoscale.imaging")
     imaging.read_volume = read_volume
-    imaging.fibres_from_vectors = lambda vol, mask: np.where(mask[..., None], vol.data, 0.0)
+    imaging.fibres_from_vectors = lambda vol, mask, frame=None: np.where(mask[..., None], vol.data, 0.0)
     imaging.phantom = types.SimpleNamespace(calf_phantom=calf_phantom)
     model = types.ModuleType("myoscale.model")
     model.VoxelModel = VoxelModel

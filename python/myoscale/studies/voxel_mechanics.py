@@ -212,7 +212,8 @@ def _voxel(values: dict, report) -> _Built:
             fvol = imaging.read_volume(m["fibres"])
             mask = np.isin(volume.data, [k for k, t in tissues.items() if t == "muscle"])
             reader = imaging.fibres_from_vectors if m["fibres_kind"] == "vectors" else imaging.fibres_from_tensor
-            fibres = reader(fvol, mask)
+            frame = None if m.get("fibres_frame", "auto") == "auto" else m["fibres_frame"]
+            fibres = reader(fvol, mask, frame=frame)
     labels = np.asarray(volume.data)
     present, counts = np.unique(labels, return_counts=True)
     unknown = [(int(lb), int(c)) for lb, c in zip(present, counts) if int(lb) not in tissues]
