@@ -5,7 +5,9 @@
   BTCS-Newton cables, reaction-only phase-plane study (§1.3).
 * :mod:`myoscale.excitation.hodgkin_huxley` -- the HH cable with backward Euler
   and the Mascagni fixed-point iteration on the gates (§1.2).
+* :mod:`myoscale.excitation.cable_tree` -- FHN on branched neural trees, NMJ
+  events at the endings, Monte-Carlo tree growth (§1.4, §2.1, §2.2).
 """
-from . import fitzhugh_nagumo, hodgkin_huxley  # noqa: F401
+from . import cable_tree, fitzhugh_nagumo, hodgkin_huxley  # noqa: F401
 
-__all__ = ["fitzhugh_nagumo", "hodgkin_huxley"]
+__all__ = ["cable_tree", "fitzhugh_nagumo", "hodgkin_huxley"]
