@@ -228,9 +228,12 @@ def solve_tree(
     g = _grid(grid)
     p = as_struct(FhnParameters, params)
     lo, hi = _v_range(stability_v_range)
-    probes = v.array("probe_nodes", np.atleast_1d(np.asarray(probe_nodes, dtype=float)), ndim=1)
-    if probes.size and (np.any(probes != np.round(probes)) or np.any(probes < 0) or np.any(probes >= len(g))):
-        raise InputError(f"probe_nodes must be grid node indices in 0..{len(g) - 1}, got {probes.tolist()}")
+    probes = np.atleast_1d(np.asarray(probe_nodes))
+    if probes.size and (probes.dtype.kind not in "iu" or probes.ndim != 1 or np.any(probes < 0)
+                        or np.any(probes >= len(g))):
+        raise InputError(f"probe_nodes must be a 1D array of grid node indices in 0..{len(g) - 1}, "
+                         f"got {probes.tolist()!r:.200}")
+    probes = probes.astype(np.int64)
     opts = _core.TreeOptions(
         dt=v.positive("dt", dt), t_end=v.nonnegative("t_end", t_end),
         junction_area=v.positive("junction_area", junction_area),
@@ -248,7 +251,7 @@ def solve_tree(
     div = int(r["diverged_at_step"])
     res = TreeResult(
         grid=g, dt=opts.dt, arrival=r["arrival"], nmj_ending=r["nmj_ending"], nmj_time=r["nmj_time"],
-        probe_nodes=probes.astype(np.int64), probe_t=r["probe_t"], probe_v=r["probe_v"], v_final=r["v_final"],
+        probe_nodes=probes, probe_t=r["probe_t"], probe_v=r["probe_v"], v_final=r["v_final"],
         w_final=r["w_final"], n_steps=int(r["n_steps"]), steps_done=int(r["steps_done"]),
         stimulus_steps=int(r["stimulus_steps"]), interrupted=bool(r["interrupted"]),
         diverged_at_step=None if div < 0 else div)
