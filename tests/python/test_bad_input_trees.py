@@ -8,6 +8,7 @@ import pytest
 import myoscale
 from myoscale import InputError, MemoryBudgetError, StabilityError
 from myoscale.excitation import cable_tree as ct
+from myoscale.plots import trees as pt
 
 from _bad_input import Case, run_case
 
@@ -16,6 +17,9 @@ SQ = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
 PTS = np.random.default_rng(0).uniform(0, 5, (20, 3))
 Y = ct.y_tree()
 G = ct.resample(Y, 0.1)
+P = "myoscale.plots.trees."
+RUN = ct.solve_tree(G, t_end=1.0, probe_nodes=G.endings)
+RUN_NOPROBE = ct.solve_tree(G, t_end=1.0)
 
 
 def _budget(nbytes, call):
@@ -106,6 +110,14 @@ CASES = [
     # --- write_vtk
     Case(T + "write_vtk", lambda: ct.write_vtk("x.vtu", Y), InputError, "grid", "tree instead"),
     Case(T + "write_vtk", lambda: ct.write_vtk("x.vtu", G, result=3), InputError, "result"),
+    # --- plots.trees
+    Case(P + "tree_arrival_figure", lambda: pt.tree_arrival_figure(G), InputError, "result", "grid instead"),
+    Case(P + "tree_arrival_figure", lambda: pt.tree_arrival_figure(RUN, projection="xw"), InputError, "projection"),
+    Case(P + "ending_potentials_figure", lambda: pt.ending_potentials_figure("run"), InputError, "result"),
+    Case(P + "ending_potentials_figure", lambda: pt.ending_potentials_figure(RUN, endings=[5]), InputError,
+         "endings", "out of range"),
+    Case(P + "ending_potentials_figure", lambda: pt.ending_potentials_figure(RUN_NOPROBE), InputError,
+         "probe_nodes", "nothing recorded"),
 ]
 
 EXEMPT = {

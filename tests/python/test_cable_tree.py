@@ -151,3 +151,15 @@ def test_interrupt_returns_partial_result():
     g = ct.resample(ct.y_tree(length=50.0), 0.1)
     ct.solve_tree(g, "S1", t_end=1e6)
     """, need_result=True)
+
+
+def test_plots_draw_the_tree_and_the_endings(y_grid, y_run):
+    from myoscale.plots import trees as pt
+
+    for proj in ("3d", "xy"):
+        fig = pt.tree_arrival_figure(y_run, projection=proj)
+        assert len(fig.axes) == 2  # the tree and the colour bar
+    fig = pt.ending_potentials_figure(y_run)
+    lines = fig.axes[0].get_lines()
+    assert len(lines) == 2 * 2 + 1  # V(t) and event markers per ending, the threshold line
+    np.testing.assert_array_equal(lines[1].get_xdata(), y_run.events_at(0))

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <numeric>
 #include <string>
 
@@ -239,6 +241,9 @@ struct Layout {
     // Special-node couplings (CSR): neighbour work index and coefficient.
     std::vector<Index> cptr, cnbr;
     std::vector<double> ccoef;
+    /// dt c1/h_b^2 per work slot of the branch blocks (index - n_special), for the
+    /// one fused pass over all branch interiors (ghost slots get their branch's value).
+    std::vector<double> kn;
 };
 
 Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
@@ -284,6 +289,40 @@ Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
     return L;
 }
 
+void set_step(Layout& L, const FhnParameters& p, const TreeGrid& g, double dt) {
+    L.kn.assign(L.n_work - g.n_special, 0.0);
+    for (size_t b = 0; b < g.branches.size(); ++b) {
+        const auto& br = g.branches[b];
+        const double kn = dt * p.c1 / (br.h * br.h);
+        for (Index k = 0; k <= br.n_intervals; ++k) L.kn[L.offset[b] + k - g.n_special] = kn;
+    }
+}
+
+inline std::uint64_t non_finite_bits(double x) {  // sign bit set iff x is Inf or NaN (as in the cable kernel)
+    std::uint64_t u;
+    std::memcpy(&u, &x, sizeof u);
+    return (u & 0x7ff0000000000000ULL) + 0x0010000000000000ULL;
+}
+
+/// The FTCS interior update of eq 4.36 over the work slots [begin, end) in one
+/// pass, with the per-slot kn = dt c1/h^2 of its branch (ghost slots are
+/// updated too and overwritten before they are read). Returns true if a new V
+/// is non-finite.
+bool interior_pass(const FhnParameters& p, double dt, const double* __restrict kn, const double* __restrict v,
+                   const double* __restrict w, double* __restrict vo, double* __restrict wo, Index begin, Index end) {
+    const double k0 = 1.0 + dt * p.c2, kc = -dt * p.c3 / 3.0, kw = dt * p.c4;
+    const double ws = 1.0 - dt * p.b / p.c5, wv = -dt / p.c5, w0 = dt * p.a / p.c5;
+    std::uint64_t bad = 0;
+    for (Index m = begin; m < end; ++m) {
+        const double vm = v[m], k = kn[m];
+        const double out = (k0 - 2.0 * k) * vm + k * (v[m - 1] + v[m + 1]) + kc * (vm * vm * vm) + kw * w[m];
+        vo[m] = out;
+        wo[m] = ws * w[m] + wv * vm + w0;
+        bad |= non_finite_bits(out);
+    }
+    return (bad & 0x8000000000000000ULL) != 0;
+}
+
 /// One FTCS step x -> y in the work layout. Returns the work index of the
 /// first non-finite new V, or -1.
 Index tree_step(const FhnParameters& p, const TreeGrid& g, const Layout& L, double dt, double* x, double* xw,
@@ -296,12 +335,15 @@ Index tree_step(const FhnParameters& p, const TreeGrid& g, const Layout& L, doub
         x[o + br.n_intervals] = x[br.end];
     }
     Index bad = -1;
-    for (Index b = 0; b < nb; ++b) {
-        const auto& br = g.branches[b];
-        if (br.n_intervals < 2) continue;
-        const Index o = L.offset[b];
-        const Index r = fhn_ftcs_interior(p, dt, br.h, x, xw, y, yw, o + 1, o + br.n_intervals, nullptr);
-        if (r >= 0 && bad < 0) bad = r;
+    const Index ns = g.n_special;
+    // Branch blocks start at ns (a ghost) and end at n_work - 1 (a ghost): update the slots between.
+    if (interior_pass(p, dt, L.kn.data() - ns, x, xw, y, yw, ns + 1, L.n_work - 1)) {
+        for (Index b = 0; b < nb && bad < 0; ++b)
+            for (Index k = 1; k < g.branches[b].n_intervals; ++k)
+                if (!std::isfinite(y[L.offset[b] + k])) {
+                    bad = L.offset[b] + k;
+                    break;
+                }
     }
     for (Index s = 0; s < g.n_special; ++s) {
         const double vs = x[s], ws = xw[s];
@@ -425,7 +467,8 @@ TreeResult solve_tree_fhn(const FhnParameters& p, const TreeGrid& g, const TreeO
     require_memory("FHN tree run (" + std::to_string(g.size()) + " nodes, " + std::to_string(o.probe_nodes.size()) +
                        " probes)",
                    tree_run_memory_bytes(o, g));
-    const Layout L = make_layout(p, g, o.junction_area);
+    Layout L = make_layout(p, g, o.junction_area);
+    set_step(L, p, g, o.dt);
     TreeResult res;
     const Index N = res.n_steps = step_count(o.t_end, o.dt, "t_end");
     res.stimulus_steps = step_count(o.stimulus_duration, o.dt, "stimulus_duration");
@@ -525,7 +568,8 @@ Index tree_fhn_advance(const FhnParameters& p, const TreeGrid& g, double dt, dou
     require_positive("dt", dt);
     require_positive("junction_area", area);
     require_at_least("n_steps", n_steps, 0);
-    const Layout L = make_layout(p, g, area);
+    Layout L = make_layout(p, g, area);
+    set_step(L, p, g, dt);
     std::vector<double> x(L.n_work), xw(L.n_work), y(L.n_work), yw(L.n_work);
     for (Index i = 0; i < g.size(); ++i) {
         x[L.grid_to_work[i]] = v[i];
