@@ -163,3 +163,15 @@ def test_plots_draw_the_tree_and_the_endings(y_grid, y_run):
     lines = fig.axes[0].get_lines()
     assert len(lines) == 2 * 2 + 1  # V(t) and event markers per ending, the threshold line
     np.testing.assert_array_equal(lines[1].get_xdata(), y_run.events_at(0))
+
+
+def test_write_vtk_polylines_with_arrival_times(tmp_path, y_grid, y_run):
+    import meshio
+
+    path = ct.write_vtk(tmp_path / "tree.vtu", y_grid, y_run)
+    mesh = meshio.read(path)
+    np.testing.assert_allclose(mesh.points, y_grid.positions)
+    np.testing.assert_array_equal(mesh.cells_dict["line"], y_grid.edges)
+    np.testing.assert_array_equal(mesh.point_data["arrival"], y_run.arrival)
+    with pytest.raises(myoscale.InputError, match="result"):
+        ct.write_vtk(tmp_path / "x.vtu", ct.resample(ct.y_tree(), 0.05), y_run)  # result of another grid
