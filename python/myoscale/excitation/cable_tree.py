@@ -38,7 +38,7 @@ from .. import _core
 from .. import _validate as v
 from ..errors import InputError, interrupted
 from ..parameters import as_struct
-from .fitzhugh_nagumo import DEFAULT_BOUND_V_RANGE, FhnParameters
+from .fitzhugh_nagumo import DEFAULT_BOUND_V_RANGE, FhnParameters, _v_range
 
 __all__ = [
     "NeuralTree",
@@ -136,17 +136,6 @@ def _grid(grid) -> TreeGrid:
     if not isinstance(grid, TreeGrid):
         raise InputError(f"grid must be a TreeGrid (resample(tree, dx)), got {type(grid).__name__}")
     return grid
-
-
-def _v_range(v_range):
-    try:
-        lo, hi = v_range
-    except (TypeError, ValueError):
-        raise InputError(f"v_range must be a pair (v_lo, v_hi), got {v_range!r}") from None
-    lo, hi = v.finite("v_range[0]", lo), v.finite("v_range[1]", hi)
-    if not lo <= hi:
-        raise InputError(f"v_range must have v_lo <= v_hi, got {v_range!r}")
-    return lo, hi
 
 
 def stability_bound(grid: TreeGrid, params="S1", junction_area: float = 0.1,
