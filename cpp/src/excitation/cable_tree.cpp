@@ -244,6 +244,8 @@ struct Layout {
     /// dt c1/h_b^2 per work slot of the branch blocks (index - n_special), for the
     /// one fused pass over all branch interiors (ghost slots get their branch's value).
     std::vector<double> kn;
+    /// Ghost copies x[ghost_dst[k]] = x[ghost_src[k]] (two per branch), in one compact list.
+    std::vector<Index> ghost_dst, ghost_src;
 };
 
 Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
@@ -257,6 +259,12 @@ Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
         off += g.branches[b].n_intervals + 1;
     }
     L.n_work = off;
+    for (Index b = 0; b < nb; ++b) {
+        L.ghost_dst.push_back(L.offset[b]);
+        L.ghost_src.push_back(g.branches[b].start);
+        L.ghost_dst.push_back(L.offset[b] + g.branches[b].n_intervals);
+        L.ghost_src.push_back(g.branches[b].end);
+    }
     L.grid_to_work.resize(g.size());
     for (Index i = 0; i < ns; ++i) L.grid_to_work[i] = i;
     for (Index b = 0; b < nb; ++b) {
@@ -328,12 +336,8 @@ bool interior_pass(const FhnParameters& p, double dt, const double* __restrict k
 Index tree_step(const FhnParameters& p, const TreeGrid& g, const Layout& L, double dt, double* x, double* xw,
                 double* y, double* yw, Index source_node, double source) {
     const Index nb = static_cast<Index>(g.branches.size());
-    for (Index b = 0; b < nb; ++b) {
-        const auto& br = g.branches[b];
-        const Index o = L.offset[b];
-        x[o] = x[br.start];
-        x[o + br.n_intervals] = x[br.end];
-    }
+    const Index ng = static_cast<Index>(L.ghost_dst.size());
+    for (Index k = 0; k < ng; ++k) x[L.ghost_dst[k]] = x[L.ghost_src[k]];
     Index bad = -1;
     const Index ns = g.n_special;
     // Branch blocks start at ns (a ghost) and end at n_work - 1 (a ghost): update the slots between.
