@@ -109,3 +109,14 @@ def test_grown_tree_conducts_and_fires_the_endings_it_reaches():
     assert 10 <= fired.sum() < len(fired)  # 25 of 40 measured
     assert sorted(r.nmj_ending.tolist()) == np.flatnonzero(fired).tolist()
     np.testing.assert_array_equal(r.nmj_time[np.argsort(r.nmj_ending)], r.arrival[g.endings][fired])
+
+
+def test_growth_is_interruptible():
+    from _interrupt import check_interrupts
+
+    check_interrupts("""
+    import numpy as np
+    from myoscale.excitation import cable_tree as ct
+    P = np.random.default_rng(5).uniform(0.0, 20.0, (400_000, 3))
+    ct.grow_tree(P, seed=0, root=(10, 10, -1), direction=(0, 0, 1))
+    """)

@@ -323,10 +323,9 @@ NeuralTree grow_tree(const RowMatrixXd& P, const GrowthOptions& o, Pcg64& rng, G
         queue.push_back(std::move(t));
     }
     auto point = [&](std::int64_t i) { return V3{P(i, 0), P(i, 1), P(i, 2)}; };
-    Index processed = 0;
     std::vector<std::uint8_t> label, next_label;
     while (!queue.empty()) {
-        if ((++processed & 255) == 0) check_interrupt("tree growth");
+        check_interrupt("tree growth");  // a clock read; the top territories hold all the points
         Tip tip = std::move(queue.front());
         queue.pop_front();
         const auto& T = tip.territory;
@@ -343,6 +342,7 @@ NeuralTree grow_tree(const RowMatrixXd& P, const GrowthOptions& o, Pcg64& rng, G
         bool have = false;
         Index n1 = 0;
         for (int it = 0; it < o.max_lloyd; ++it) {
+            if (m > 10000) check_interrupt("tree growth (2-means)");
             ++st.lloyd_iterations;
             n1 = 0;
             for (Index i = 0; i < m; ++i) {
