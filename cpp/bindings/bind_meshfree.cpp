@@ -9,6 +9,7 @@
 #include "myoscale/meshfree/scni.hpp"
 #include "myoscale/meshfree/shape_functions.hpp"
 #include "myoscale/meshfree/voronoi.hpp"
+#include "myoscale/meshfree/voxel.hpp"
 
 namespace myoscale::bindings {
 
@@ -71,6 +72,34 @@ py::dict faces_to_python(const CellFaces& f) {
     d["neighbour"] = to_numpy(f.neighbour);
     d["volumes"] = to_numpy(f.volumes);
     return d;
+}
+
+using ArrayU8 = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+
+/// A voxel mask (dim-dimensional uint8 array, C order) with its spacing and origin.
+VoxelMask voxel_mask_from_python(const ArrayU8& mask, const std::vector<double>& spacing,
+                                 const std::vector<double>& origin) {
+    VoxelMask m;
+    m.grid.dim = static_cast<int>(mask.ndim());
+    if (m.grid.dim < 1 || m.grid.dim > 3 || spacing.size() != static_cast<std::size_t>(m.grid.dim) ||
+        origin.size() != spacing.size())
+        throw InputError("the voxel mask must be 1, 2 or 3-dimensional with one spacing and origin entry per "
+                         "direction, got a " + std::to_string(mask.ndim()) + "D mask, " +
+                         std::to_string(spacing.size()) + " spacings and " + std::to_string(origin.size()) +
+                         " origin entries");
+    for (int i = 0; i < m.grid.dim; ++i) {
+        m.grid.shape[i] = static_cast<Index>(mask.shape(i));
+        m.grid.spacing[i] = spacing[i];
+        m.grid.origin[i] = origin[i];
+    }
+    m.mask.assign(mask.data(), mask.data() + mask.size());
+    return m;
+}
+
+py::tuple pattern_rows_to_python(PatternRows&& r) {
+    const Index n = r.n_patterns;
+    py::tuple csr = csr_to_python(std::move(r.rows));
+    return py::make_tuple(csr[0], csr[1], csr[2], n);
 }
 
 }  // namespace
@@ -155,7 +184,52 @@ void bind_meshfree(py::module_& m) {
             },
             py::arg("points"), py::arg("normals"), py::arg("weights"), py::arg("owner"), py::arg("neighbour"),
             py::arg("volumes"), py::arg("threads") = 1,
-            "SCNI smoothed gradients (SPEC.md §7.3): CSR (n_cells x n_nodes) with dim values per entry.");
+            "SCNI smoothed gradients (SPEC.md §7.3): CSR (n_cells x n_nodes) with dim values per entry.")
+        .def(
+            "voxel_smoothed_gradients",
+            [](const ReproducingKernel& rk, ArrayU8 mask, std::vector<double> spacing, std::vector<double> origin,
+               int n_gauss, int threads) {
+                const VoxelMask vm = voxel_mask_from_python(mask, spacing, origin);
+                PatternRows r;
+                {
+                    py::gil_scoped_release nogil;
+                    r = voxel_smoothed_gradients(rk, vm, n_gauss, threads);
+                }
+                return pattern_rows_to_python(std::move(r));
+            },
+            py::arg("mask"), py::arg("spacing"), py::arg("origin"), py::arg("n_gauss"), py::arg("threads") = 1,
+            "SCNI smoothed gradients of the masked box cells, one computation per neighbourhood pattern: "
+            "(indptr, indices, values[nnz, dim], n_patterns).")
+        .def(
+            "voxel_node_shape_functions",
+            [](const ReproducingKernel& rk, ArrayU8 mask, std::vector<double> spacing, std::vector<double> origin,
+               int threads) {
+                const VoxelMask vm = voxel_mask_from_python(mask, spacing, origin);
+                PatternRows r;
+                {
+                    py::gil_scoped_release nogil;
+                    r = voxel_node_shape_functions(rk, vm, threads);
+                }
+                return pattern_rows_to_python(std::move(r));
+            },
+            py::arg("mask"), py::arg("spacing"), py::arg("origin"), py::arg("threads") = 1,
+            "Psi and grad Psi at the mask's nodes, one computation per neighbourhood pattern: "
+            "(indptr, indices, values[nnz, 1 + dim], n_patterns).");
+
+    m.def(
+        "meshfree_masked_box_cell_faces",
+        [](ArrayU8 mask, std::vector<double> spacing, std::vector<double> origin, int n_gauss) {
+            const VoxelMask vm = voxel_mask_from_python(mask, spacing, origin);
+            CellFaces f;
+            {
+                py::gil_scoped_release nogil;
+                f = masked_box_cell_faces(vm, n_gauss);
+            }
+            return faces_to_python(f);
+        },
+        py::arg("mask"), py::arg("spacing"), py::arg("origin"), py::arg("n_gauss"),
+        "Face quadrature of the SCNI box cells of the mask's voxels (boundary faces toward non-node voxels; "
+        "clipped to the image's box of voxel centres), SPEC.md §7.3, §9.1.");
 
     m.def(
         "meshfree_box_cell_faces",

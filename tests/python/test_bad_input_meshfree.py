@@ -16,6 +16,8 @@ CELLS = mf.box_cells(GRID)
 SQUARE = mf.PolytopeDomain.box([0, 0], [1, 1])
 G30 = mf.grid_nodes((30, 30), 0.1)
 X = np.random.default_rng(3).uniform(0.05, 0.95, size=(20, 2))
+VOX = mf.voxel_nodes(np.ones((4, 3, 3), dtype=bool), 0.5, dilation=1.5)
+VOX_RK = mf.RKApproximation(VOX)
 
 
 def with_budget(nbytes, call):
@@ -68,7 +70,31 @@ CASES = [
          MemoryBudgetError, "shape functions", "budget"),
     Case(P + "NodeSet", lambda: mf.RKApproximation(mf.NodeSet(X[:4], np.ones((3, 2)))), InputError, "support",
          "support rows"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.ones((3, 3)) * 0.5, 1.0), InputError, "mask", "float mask"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.full((3, 3), 2), 1.0), InputError, "mask", "values 2"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.ones((3, 1), bool), 1.0), InputError, "voxels per direction",
+         "one voxel thick"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.zeros((3, 3), bool), 1.0), InputError, "empty", "empty mask"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.ones((3, 3), bool), (1.0, -1.0)), InputError, "spacing",
+         "negative spacing"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.ones((3, 3), bool), 1.0, origin=[0, np.nan]), InputError,
+         "origin", "nan origin"),
+    Case(P + "voxel_nodes", lambda: mf.voxel_nodes(np.ones((3, 3), bool), 1.0, dilation=0), InputError, "dilation",
+         "zero dilation"),
+    Case(P + "voxel_nodes", lambda: with_budget(1000, lambda: mf.voxel_nodes(np.ones((30, 30), bool), 1.0)),
+         MemoryBudgetError, "voxel_nodes", "budget"),
+    Case(P + "VoxelGrid", lambda: mf.voxel_cells(GRID), InputError, "voxel nodes", "grid nodes"),
+    Case(P + "RKApproximation", lambda: VOX_RK.node_shape_functions(patterns="yes"), InputError, "patterns",
+         "string patterns"),
+    Case(P + "RKApproximation", lambda: VOX_RK.node_shape_functions(threads=0), InputError, "threads", "zero threads"),
     # scni
+    Case(P + "voxel_cells", lambda: mf.voxel_cells(VOX.nodes), InputError, "nodeset", "array"),
+    Case(P + "voxel_cells", lambda: mf.voxel_cells(VOX, n_gauss=1.5), InputError, "n_gauss", "float"),
+    Case(P + "voxel_cells", lambda: mf.voxel_cells(VOX, n_gauss=7), InputError, "n_gauss", "7"),
+    Case(P + "voxel_cells", lambda: with_budget(1000, lambda: mf.voxel_cells(VOX)), MemoryBudgetError,
+         "voxel cells", "budget"),
+    Case(P + "smoothed_gradients", lambda: mf.smoothed_gradients(VOX_RK, mf.voxel_cells(VOX), patterns=1),
+         InputError, "patterns", "int patterns"),
     Case(P + "box_cells", lambda: mf.box_cells(GRID.nodes), InputError, "nodeset", "array"),
     Case(P + "box_cells", lambda: mf.box_cells(GRID, n_gauss=0), InputError, "n_gauss", "zero"),
     Case(P + "box_cells", lambda: mf.box_cells(GRID, subcells=1.5), InputError, "subcells", "float"),
@@ -121,3 +147,12 @@ def test_parallel_entry_points_accept_huge_thread_counts():
     assert (a.psi != b.psi).nnz == 0
     g = mf.smoothed_gradients(RK, CELLS, threads=10 ** 5)
     assert (g.grad[0] != mf.smoothed_gradients(RK, CELLS, threads=1).grad[0]).nnz == 0
+
+
+def test_pattern_paths_accept_huge_thread_counts():
+    cells = mf.voxel_cells(VOX)
+    a = mf.smoothed_gradients(VOX_RK, cells, threads=10 ** 5)
+    b = mf.smoothed_gradients(VOX_RK, cells, threads=1)
+    assert a.patterns == b.patterns and (a.grad[0] != b.grad[0]).nnz == 0
+    s = VOX_RK.node_shape_functions(threads=10 ** 5)
+    assert (s.psi != VOX_RK.node_shape_functions(threads=1).psi).nnz == 0

@@ -9,7 +9,9 @@
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/validate.hpp"
+#include "myoscale/core/memory.hpp"
 #include "myoscale/meshfree/rk_evaluator.hpp"
+#include "myoscale/meshfree/voxel.hpp"
 
 namespace myoscale::meshfree {
 
@@ -33,96 +35,16 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
 }
 
 CellFaces box_cell_faces(const BoxGrid& g, int n_gauss) {
-    const int D = g.dim;
-    if (D < 1 || D > 3) throw InputError("box cells: dim must be 1, 2 or 3, got " + std::to_string(D));
-    for (int i = 0; i < D; ++i) {
-        if (g.shape[i] < 2)
-            throw InputError("box cells: the grid needs at least 2 nodes per direction, got " +
-                             std::to_string(g.shape[i]) + " in direction " + std::to_string(i));
-        require_positive("grid spacing", g.spacing[i]);
-        require_finite("grid origin", g.origin[i]);
-    }
-    std::vector<double> gx, gw;
-    gauss_legendre(n_gauss, gx, gw);
-    std::array<Index, 3> n{{1, 1, 1}};
-    for (int i = 0; i < D; ++i) n[i] = g.shape[i];
-    const Index n_nodes = n[0] * n[1] * n[2];
-    auto node_id = [&](const std::array<Index, 3>& c) { return (c[0] * n[1] + c[1]) * n[2] + c[2]; };
-    // Clipped cell extent of node index c in direction j: [lo, hi].
-    auto extent = [&](int j, Index c, double& lo, double& hi) {
-        const double x = g.origin[j] + c * g.spacing[j];
-        lo = c == 0 ? x : x - 0.5 * g.spacing[j];
-        hi = c == n[j] - 1 ? x : x + 0.5 * g.spacing[j];
-    };
-    CellFaces f;
-    f.dim = D;
-    f.n_cells = n_nodes;
-    f.volumes.assign(n_nodes, 1.0);
-    for (Index I = 0; I < n_nodes; ++I) {
-        const std::array<Index, 3> c{{I / (n[1] * n[2]), (I / n[2]) % n[1], I % n[2]}};
-        for (int j = 0; j < D; ++j) {
-            double lo, hi;
-            extent(j, c[j], lo, hi);
-            f.volumes[I] *= hi - lo;
-        }
-    }
-    const int per_face = D == 1 ? 1 : (D == 2 ? n_gauss : n_gauss * n_gauss);
-    Index total = 0;
-    for (int k = 0; k < D; ++k) total += (n[k] + 1) * (n_nodes / n[k]);
-    f.points.reserve(total * per_face * D);
-    f.normals.reserve(total * per_face * D);
-    f.weights.reserve(total * per_face);
-    f.owner.reserve(total * per_face);
-    f.neighbour.reserve(total * per_face);
-    for (int k = 0; k < D; ++k) {
-        const int t1 = (k + 1) % D, t2 = (k + 2) % D;  // tangential directions (3D)
-        for (Index I = 0; I < n_nodes; ++I) {
-            std::array<Index, 3> c{{I / (n[1] * n[2]), (I / n[2]) % n[1], I % n[2]}};
-            // Faces of node c on its +k side (interior or boundary), plus the -k boundary face at c_k = 0.
-            for (int side = (c[k] == 0 ? 0 : 1); side < 2; ++side) {
-                const bool low = side == 0;
-                const double xk = g.origin[k] + c[k] * g.spacing[k];
-                double pk;
-                Index nb = -1;
-                if (low) {
-                    pk = xk;  // clipped: the cell's -k face is the bounding box
-                } else if (c[k] == n[k] - 1) {
-                    pk = xk;
-                } else {
-                    pk = xk + 0.5 * g.spacing[k];
-                    std::array<Index, 3> cn = c;
-                    ++cn[k];
-                    nb = node_id(cn);
-                }
-                const double nk = low ? -1.0 : 1.0;
-                double lo1 = 0, hi1 = 0, lo2 = 0, hi2 = 0;
-                if (D >= 2) extent(t1, c[t1], lo1, hi1);
-                if (D >= 3) extent(t2, c[t2], lo2, hi2);
-                const int m1 = D >= 2 ? n_gauss : 1, m2 = D >= 3 ? n_gauss : 1;
-                for (int a = 0; a < m1; ++a)
-                    for (int b = 0; b < m2; ++b) {
-                        double x[3] = {0, 0, 0}, nrm[3] = {0, 0, 0};
-                        double w = 1.0;
-                        x[k] = pk;
-                        nrm[k] = nk;
-                        if (D >= 2) {
-                            x[t1] = 0.5 * (lo1 + hi1) + 0.5 * (hi1 - lo1) * gx[a];
-                            w *= 0.5 * (hi1 - lo1) * gw[a];
-                        }
-                        if (D >= 3) {
-                            x[t2] = 0.5 * (lo2 + hi2) + 0.5 * (hi2 - lo2) * gx[b];
-                            w *= 0.5 * (hi2 - lo2) * gw[b];
-                        }
-                        f.points.insert(f.points.end(), x, x + D);
-                        f.normals.insert(f.normals.end(), nrm, nrm + D);
-                        f.weights.push_back(w);
-                        f.owner.push_back(I);
-                        f.neighbour.push_back(nb);
-                    }
-            }
-        }
-    }
-    return f;
+    // The full mask: the masked cells (voxel.cpp) are these boxes, same faces, same order.
+    VoxelMask m;
+    m.grid = g;
+    double voxels = 1.0;
+    if (g.dim >= 1 && g.dim <= 3)
+        for (int i = 0; i < g.dim; ++i) voxels *= static_cast<double>(std::max<Index>(g.shape[i], 0));
+    require_memory("box cells of a grid of " + format_number(voxels) + " nodes", voxels);
+    for (int i = g.dim; i < 3 && g.dim >= 1; ++i) m.grid.shape[i] = 1;
+    m.mask.assign(static_cast<std::size_t>(voxels), 1);
+    return masked_box_cell_faces(m, n_gauss);
 }
 
 void validate(const CellFaces& f, Index n_nodes) {

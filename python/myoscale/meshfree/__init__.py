@@ -1,7 +1,7 @@
 """Meshfree discretization: B-spline kernels, RK shape functions, SCNI (SPEC.md §7).
 
 * rk:   kernels, node sets and support sizes, RK shape functions (CSR)      §7.1-7.2
-* scni: box and Voronoi integration cells, smoothed gradients (CSR)         §7.3
+* scni: box, voxel-mask and Voronoi integration cells, smoothed gradients (CSR)    §7.3
 
 The assemblies that use them are C++ (myoscale.mechanics.solver, SPEC.md §8).
 """
@@ -12,10 +12,12 @@ from .rk import (  # noqa: F401
     RKApproximation,
     RKParameters,
     ShapeFunctions,
+    VoxelGrid,
     check_nodes,
     grid_nodes,
     kernel,
     scattered_nodes,
+    voxel_nodes,
 )
 from .scni import (  # noqa: F401
     IntegrationCells,
@@ -24,6 +26,7 @@ from .scni import (  # noqa: F401
     box_cells,
     smoothed_gradients,
     voronoi_cells,
+    voxel_cells,
 )
 from . import rk as _rk, scni as _scni
 

@@ -30,7 +30,7 @@ from .. import _core, _validate
 from ..errors import InputError
 
 __all__ = ["SCATTERED_DILATION", "GridInfo", "NodeSet", "RKApproximation", "RKParameters", "ShapeFunctions",
-           "check_nodes", "grid_nodes", "kernel", "scattered_nodes"]
+           "VoxelGrid", "check_nodes", "grid_nodes", "kernel", "scattered_nodes", "voxel_nodes"]
 
 #: Dilation used for scattered (random) nodes in the tests and benchmarks.
 SCATTERED_DILATION = 2.5
@@ -53,13 +53,32 @@ class GridInfo:
     origin: tuple
 
 
+@dataclass(frozen=True, eq=False)
+class VoxelGrid:
+    """A voxel mask on an image grid: ``mask`` (shape) bool, C order; ``spacing`` and
+    ``origin`` (the centre of voxel (0, 0, 0)) per direction. Its nodes are the mask's
+    voxel centres in C order (numpy.argwhere order); see :func:`voxel_nodes`."""
+
+    mask: np.ndarray
+    spacing: tuple
+    origin: tuple
+
+    @property
+    def shape(self) -> tuple:
+        return tuple(self.mask.shape)
+
+
 @dataclass
 class NodeSet:
-    """Nodes (N, dim) and their support sizes a_Ii (N, dim)."""
+    """Nodes (N, dim) and their support sizes a_Ii (N, dim).
+
+    grid: the regular grid of grid nodes; voxels: the voxel mask of voxel nodes
+    (:func:`voxel_nodes`); None for scattered nodes."""
 
     nodes: np.ndarray
     support: np.ndarray
     grid: Optional[GridInfo] = None
+    voxels: Optional[VoxelGrid] = None
 
     @property
     def dim(self) -> int:
@@ -76,6 +95,8 @@ class ShapeFunctions:
 
     psi: sp.csr_matrix
     grad: List[sp.csr_matrix] = field(default_factory=list)
+    #: distinct neighbourhood patterns computed (pattern-cached voxel path), else None
+    patterns: Optional[int] = None
 
     @property
     def pairs(self) -> int:
@@ -103,6 +124,41 @@ def grid_nodes(shape: Sequence[int], spacing, origin=None, dilation: float = 1.5
     nodes = np.ascontiguousarray(np.stack([m.ravel() for m in mesh], axis=1))
     support = np.tile(d * np.asarray(spacing), (nodes.shape[0], 1))
     return NodeSet(nodes, support, GridInfo(shape, tuple(spacing), tuple(float(o) for o in origin)))
+
+
+def voxel_nodes(mask, spacing, origin=None, dilation: float = 1.5) -> NodeSet:
+    """Nodes at the centres of the mask's voxels (C order) with box supports a_i = d * s_i.
+
+    mask: (n_1[, n_2[, n_3]]) bool (or 0/1 integers), at least 2 voxels per direction;
+    spacing: one number or one per direction (> 0); origin: the centre of voxel
+    (0, ...) (default 0). The node set carries the mask (``voxels``), which
+    :func:`~myoscale.meshfree.scni.voxel_cells` and the pattern-cached paths use.
+    """
+    m = np.asarray(mask)
+    if m.dtype.kind not in "biu" or m.ndim not in (1, 2, 3):
+        raise InputError(f"mask must be a 1, 2 or 3-dimensional bool array, got shape {m.shape}, dtype {m.dtype}")
+    if m.dtype.kind != "b" and not np.isin(m, (0, 1)).all():
+        raise InputError("mask must hold only 0 and 1 (or bools)")
+    dim = m.ndim
+    for i, n in enumerate(m.shape):
+        if n < 2:
+            raise InputError(f"mask must have at least 2 voxels per direction, got {n} in direction {i}")
+    spacing = _per_direction("spacing", spacing, dim)
+    for s in spacing:
+        _validate.positive("spacing", s)
+    origin = np.zeros(dim) if origin is None else _validate.array("origin", origin, shape=(dim,))
+    d = _validate.positive("dilation", dilation)
+    m = np.ascontiguousarray(m, dtype=bool)
+    n = int(np.count_nonzero(m))
+    if n == 0:
+        raise InputError("mask selects no voxel (it is empty)")
+    # nodes, supports and the argwhere indices: (8 + 8 + 8) x dim bytes per node
+    _validate.memory(f"voxel_nodes of {n} voxels", 8.0 * 3 * dim * n)
+    idx = np.argwhere(m)
+    nodes = np.ascontiguousarray(origin[None, :] + idx * spacing[None, :])
+    support = np.tile(d * spacing, (n, 1))
+    return NodeSet(nodes, support, voxels=VoxelGrid(m, tuple(float(x) for x in spacing),
+                                                    tuple(float(x) for x in origin)))
 
 
 def check_nodes(nodes) -> np.ndarray:
@@ -159,8 +215,8 @@ class RKApproximation:
             raise InputError(f"params must be a myoscale.meshfree.RKParameters, got {type(params).__name__}")
         self.params = params
         self.nodeset = nodeset
-        if nodeset.grid is None:
-            check_nodes(nodeset.nodes)
+        if nodeset.grid is None and nodeset.voxels is None:
+            check_nodes(nodeset.nodes)  # grid and voxel nodes are distinct by construction
         nodes = _validate.array("nodeset.nodes", nodeset.nodes, ndim=2)
         sup = _validate.array("support", nodeset.support, shape=nodes.shape)
         self._core = _core.ReproducingKernel(nodes, sup, params)
@@ -198,10 +254,36 @@ class RKApproximation:
         _validate.memory(f"shape functions at {p.shape[0]} points",
                          3.0 * p.shape[0] * self.neighbour_estimate() * 8.0 * (1 + width))
         indptr, indices, values = self._core.evaluate(p, bool(gradients), nthreads)
-        shape = (p.shape[0], self.n_nodes)
-        mats = [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
-                for c in range(values.shape[1])]
+        mats = _csr_components(indptr, indices, values, (p.shape[0], self.n_nodes))
         return ShapeFunctions(mats[0], mats[1:])
+
+
+    def node_shape_functions(self, threads: Optional[int] = None, patterns: bool = True) -> ShapeFunctions:
+        """Psi and grad Psi at the nodes themselves (N x N). For voxel nodes with one support
+        size per direction, patterns=True computes each distinct neighbourhood pattern once
+        (``.patterns`` counts them; equal to the per-node values to round-off)."""
+        patterns = _validate.flag("patterns", patterns)
+        vox = self.nodeset.voxels
+        if not (patterns and vox is not None and _uniform(self.nodeset.support)):
+            return self.shape_functions(self.nodeset.nodes, gradients=True, threads=threads)
+        nthreads = _validate.threads("threads", threads)
+        _validate.memory(f"shape functions at {self.n_nodes} nodes",
+                         3.0 * self.n_nodes * self.neighbour_estimate() * 8.0 * (2 + self.dim))
+        indptr, indices, values, count = self._core.voxel_node_shape_functions(
+            vox.mask.view(np.uint8), list(vox.spacing), list(vox.origin), nthreads)
+        mats = _csr_components(indptr, indices, values, (self.n_nodes, self.n_nodes))
+        return ShapeFunctions(mats[0], mats[1:], patterns=int(count))
+
+
+def _uniform(support: np.ndarray) -> bool:
+    """One support size per direction for every node (the pattern paths' condition)."""
+    return bool(support.shape[0] > 0 and np.all(support == support[:1]))
+
+
+def _csr_components(indptr, indices, values, shape) -> List[sp.csr_matrix]:
+    """One csr_matrix per value column of a C++ CSR triplet."""
+    return [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
+            for c in range(values.shape[1])]
 
 
 def kernel(z, kind: str = "cubic"):

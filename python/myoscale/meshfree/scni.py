@@ -25,10 +25,10 @@ from scipy.spatial import QhullError
 
 from .. import _core, _validate
 from ..errors import InputError
-from .rk import NodeSet, RKApproximation, check_nodes
+from .rk import NodeSet, RKApproximation, VoxelGrid, _csr_components, _uniform, check_nodes
 
 __all__ = ["IntegrationCells", "PolytopeDomain", "SmoothedGradients", "box_cells", "smoothed_gradients",
-           "voronoi_cells"]
+           "voronoi_cells", "voxel_cells"]
 
 
 @dataclass
@@ -40,6 +40,8 @@ class IntegrationCells:
     boundary), volumes (n_cells,). node (n_cells,): the node each cell belongs
     to, for sub-cell SCNI (several smoothing cells per node, see
     :func:`box_cells`); None means one cell per node, cell L = node L.
+    voxels, n_gauss: the voxel mask and Gauss order of cells made by
+    :func:`voxel_cells` (they enable the pattern-cached smoothed gradients).
     """
 
     points: np.ndarray
@@ -49,6 +51,8 @@ class IntegrationCells:
     neighbour: np.ndarray
     volumes: np.ndarray
     node: Optional[np.ndarray] = None
+    voxels: Optional[VoxelGrid] = None
+    n_gauss: Optional[int] = None
 
     @property
     def cell_node(self) -> np.ndarray:
@@ -79,6 +83,8 @@ class SmoothedGradients:
 
     grad: List[sp.csr_matrix]
     volumes: np.ndarray
+    #: distinct neighbourhood patterns computed (pattern-cached voxel path), else None
+    patterns: Optional[int] = None
 
     def displacement_gradient(self, u: np.ndarray) -> np.ndarray:
         """Smoothed grad u per cell, (n_cells, ncomp, dim), for nodal values u (N, ncomp)."""
@@ -118,6 +124,32 @@ def box_cells(nodeset: NodeSet, n_gauss: int = 2, subcells: Union[int, Sequence[
         d = _core.meshfree_box_cell_faces(list(g.shape), list(g.spacing), list(g.origin), n_gauss)
         return IntegrationCells._from_core(d)
     return _sub_box_cells(g, n_gauss, m)
+
+
+def voxel_cells(nodeset: NodeSet, n_gauss: int = 2) -> IntegrationCells:
+    """SCNI box cells on the voxel mask of a :func:`~myoscale.meshfree.rk.voxel_nodes` node set.
+
+    The cell of a voxel is its box [x - s/2, x + s/2], clipped to the image's box
+    of voxel centres (SPEC.md §7.3: half and quarter cells on the image's outer
+    slices). A face between two mask voxels is an interior face, shared by both
+    cells; a face toward a voxel outside the mask (or the image edge) is a
+    boundary face with the cell's outward normal. n_gauss^(dim-1) Gauss points
+    per face. A full mask gives :func:`box_cells` exactly. Built in C++.
+    """
+    if not isinstance(nodeset, NodeSet):
+        raise InputError(f"nodeset must be a NodeSet (voxel_nodes), got {type(nodeset).__name__}")
+    vox = nodeset.voxels
+    if vox is None:
+        raise InputError("voxel cells need voxel nodes (made by voxel_nodes); use box_cells for grid nodes")
+    n_gauss = _validate.positive_int("n_gauss", n_gauss)
+    dim = vox.mask.ndim
+    # at most 2 dim faces per node of n_gauss^(dim-1) points, (2 dim + 3) numbers each, C++ and NumPy copies
+    _validate.memory(f"voxel cells of {nodeset.n_nodes} nodes",
+                     2.0 * 8.0 * (2 * dim + 3) * nodeset.n_nodes * 2 * dim * n_gauss ** (dim - 1))
+    d = _core.meshfree_masked_box_cell_faces(vox.mask.view(np.uint8), list(vox.spacing), list(vox.origin), n_gauss)
+    cells = IntegrationCells._from_core(d)
+    cells.voxels, cells.n_gauss = vox, n_gauss
+    return cells
 
 
 def _sub_box_cells(g, n_gauss: int, m: Sequence[int]) -> IntegrationCells:
@@ -302,15 +334,29 @@ def voronoi_cells(nodes, domain: PolytopeDomain, n_gauss: int = 2,
     return IntegrationCells._from_core(d)
 
 
-def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: Optional[int] = None) -> SmoothedGradients:
+def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: Optional[int] = None,
+                       patterns: bool = True) -> SmoothedGradients:
     """SCNI smoothed gradients b~_I(x_L) of every cell (SPEC.md §7.3), computed in C++.
 
-    threads: None for all cores, else >= 1. Ctrl-C stops the loop (myoscale.Interrupted)."""
+    threads: None for all cores, else >= 1. Ctrl-C stops the loop (myoscale.Interrupted).
+    patterns: for :func:`voxel_cells` on the same voxel nodes with one support size per
+    direction, compute each distinct neighbourhood pattern once and copy it to the cells
+    that share it (``.patterns`` counts them; equal to the per-cell path to round-off,
+    tested to 1e-13); False forces the per-cell path."""
     if not isinstance(rk, RKApproximation):
         raise InputError(f"rk must be an RKApproximation, got {type(rk).__name__}")
     if not isinstance(cells, IntegrationCells):
         raise InputError(f"cells must be an IntegrationCells (box_cells, voronoi_cells), got {type(cells).__name__}")
     nthreads = _validate.threads("threads", threads)
+    vox = cells.voxels
+    if _validate.flag("patterns", patterns) and vox is not None and vox is rk.nodeset.voxels and \
+            cells.node is None and _uniform(rk.nodeset.support):
+        per_cell = min(rk.n_nodes, (2 ** rk.dim) * rk.neighbour_estimate())
+        _validate.memory(f"smoothed gradients of {rk.n_nodes} cells", 3.0 * rk.n_nodes * per_cell * 8.0 * (1 + rk.dim))
+        indptr, indices, values, count = rk._core.voxel_smoothed_gradients(
+            vox.mask.view(np.uint8), list(vox.spacing), list(vox.origin), int(cells.n_gauss), nthreads)
+        return SmoothedGradients(_csr_components(indptr, indices, values, (rk.n_nodes, rk.n_nodes)),
+                                 cells.volumes, patterns=int(count))
     points = _validate.array("cells.points", cells.points, ndim=2)
     if points.shape[1] != rk.dim:
         raise InputError(f"the cells are {points.shape[1]}D but the nodes are {rk.dim}D")
@@ -332,10 +378,7 @@ def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: Op
     _validate.memory(f"smoothed gradients of {n_cells} cells", 3.0 * n_cells * per_cell * 8.0 * (1 + rk.dim))
     indptr, indices, values = rk._core.smoothed_gradients(points, normals, weights, owner, neighbour, volumes,
                                                           nthreads)
-    shape = (n_cells, rk.n_nodes)
-    grad = [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
-            for c in range(values.shape[1])]
-    return SmoothedGradients(grad, volumes)
+    return SmoothedGradients(_csr_components(indptr, indices, values, (n_cells, rk.n_nodes)), volumes)
 
 
 def _index_array(name: str, value, n: int) -> np.ndarray:
