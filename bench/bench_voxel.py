@@ -19,28 +19,14 @@ to the largest entry, must be <= 1e-13).
 from __future__ import annotations
 
 import os
-import resource
 import tempfile
-import time
 
 import numpy as np
 
 import myoscale.meshfree as mf
 from myoscale.model import VoxelModel
 
-
-class _Clock:
-    def __enter__(self):
-        self.w, self.c = time.perf_counter(), time.process_time()
-        return self
-
-    def __exit__(self, *exc):
-        self.wall = time.perf_counter() - self.w
-        self.cpu = time.process_time() - self.c
-
-
-def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+from .bench_meshfree import _Clock, _rss_mb
 
 
 def label_stack(shape, spacing):

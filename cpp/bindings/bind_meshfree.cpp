@@ -96,10 +96,13 @@ VoxelMask voxel_mask_from_python(const ArrayU8& mask, const std::vector<double>&
     return m;
 }
 
+/// (indptr, indices, [values of each component], n_patterns), all without copies.
 py::tuple pattern_rows_to_python(PatternRows&& r) {
-    const Index n = r.n_patterns;
-    py::tuple csr = csr_to_python(std::move(r.rows));
-    return py::make_tuple(csr[0], csr[1], csr[2], n);
+    const auto nnz = static_cast<py::ssize_t>(r.rows.nnz()), rows = static_cast<py::ssize_t>(r.rows.indptr.size());
+    py::list planes;
+    for (auto& p : r.planes) planes.append(move_to_numpy(std::move(p), {nnz}));
+    return py::make_tuple(move_to_numpy(std::move(r.rows.indptr), {rows}),
+                          move_to_numpy(std::move(r.rows.indices), {nnz}), planes, r.n_patterns);
 }
 
 }  // namespace
@@ -199,7 +202,7 @@ void bind_meshfree(py::module_& m) {
             },
             py::arg("mask"), py::arg("spacing"), py::arg("origin"), py::arg("n_gauss"), py::arg("threads") = 1,
             "SCNI smoothed gradients of the masked box cells, one computation per neighbourhood pattern: "
-            "(indptr, indices, values[nnz, dim], n_patterns).")
+            "(indptr, indices, [dim arrays of nnz values], n_patterns).")
         .def(
             "voxel_node_shape_functions",
             [](const ReproducingKernel& rk, ArrayU8 mask, std::vector<double> spacing, std::vector<double> origin,
@@ -214,7 +217,7 @@ void bind_meshfree(py::module_& m) {
             },
             py::arg("mask"), py::arg("spacing"), py::arg("origin"), py::arg("threads") = 1,
             "Psi and grad Psi at the mask's nodes, one computation per neighbourhood pattern: "
-            "(indptr, indices, values[nnz, 1 + dim], n_patterns).");
+            "(indptr, indices, [1 + dim arrays of nnz values], n_patterns).");
 
     m.def(
         "meshfree_masked_box_cell_faces",

@@ -88,7 +88,7 @@ class VoxelModel:
             raise InputError(f"rk_parameters must be a myoscale.meshfree.RKParameters, got "
                              f"{type(rk_parameters).__name__}")
         self.rk_parameters = rk_parameters
-        node_labels = np.array(sorted(node_tissue), dtype=lab.dtype) if node_tissue else np.zeros(0, lab.dtype)
+        node_labels = np.array(sorted(node_tissue), dtype=np.int64)
         mask = np.isin(lab, node_labels)
         n = int(np.count_nonzero(mask))
         if n == 0:
@@ -107,7 +107,7 @@ class VoxelModel:
         self.tissue = names[np.searchsorted(node_labels, self.labels)]
         self.fibres = _node_fibres(fibres, lab.shape, mask)
         self.cells: IntegrationCells = voxel_cells(self.nodeset, n_gauss)
-        self._bone = np.isin(lab, np.array(sorted(bone), dtype=lab.dtype)) if bone else None
+        self._bone = np.isin(lab, np.array(sorted(bone), dtype=np.int64)) if bone else None
         self.boundary_sets, self._set_faces = self._find_boundary_sets(lab, mask)
         self._rk = self._gradients = self._shape_functions = None
         #: label -> material set name (from a tissue table, :meth:`from_image`), else None
@@ -179,6 +179,8 @@ class VoxelModel:
         keys = _row_keys(np.concatenate([self.nodes[self.boundary_sets[name]],
                                          self.cells.points[self._set_faces[name]]]))
         keys.sort()
+        if keys.size == 0:  # an empty set selects nothing
+            return lambda x: np.zeros(np.shape(x)[0], dtype=bool)
 
         def where(x):
             k = _row_keys(np.ascontiguousarray(x, dtype=float))

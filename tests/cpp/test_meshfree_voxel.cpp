@@ -48,6 +48,15 @@ ReproducingKernel make_rk(const std::vector<double>& x, const VoxelMask& m, doub
     return ReproducingKernel(x.data(), support.data(), n, 3, RKParameters{});
 }
 
+/// The component-major values of a PatternRows interleaved into a CsrRows.
+CsrRows interleaved(const PatternRows& p) {
+    CsrRows c = p.rows;
+    c.values.resize(c.indices.size() * c.width);
+    for (std::size_t e = 0; e < c.indices.size(); ++e)
+        for (int w = 0; w < c.width; ++w) c.values[e * c.width + w] = p.planes[w][e];
+    return c;
+}
+
 /// Largest |A - B| over the union of the two CSR patterns, relative to max |A|.
 double csr_difference(const CsrRows& A, const CsrRows& B) {
     REQUIRE(A.n_rows == B.n_rows);
@@ -151,10 +160,10 @@ TEST_CASE("pattern-cached shape functions and SCNI gradients equal the per-node 
     for (double d : {2.0, 2.5}) {
         const ReproducingKernel rk = make_rk(x, m, d);
         const PatternRows sg = voxel_smoothed_gradients(rk, m, 2, 2);
-        CHECK(csr_difference(smoothed_gradients(rk, masked_box_cell_faces(m, 2), 1), sg.rows) < 1e-13);
+        CHECK(csr_difference(smoothed_gradients(rk, masked_box_cell_faces(m, 2), 1), interleaved(sg)) < 1e-13);
         CHECK(sg.n_patterns <= n);  // (a small mask at d >= 2: nearly every cell is its own pattern)
         const PatternRows sf = voxel_node_shape_functions(rk, m, 2);
-        CHECK(csr_difference(rk.evaluate(x.data(), n, true, 1), sf.rows) < 1e-13);
+        CHECK(csr_difference(rk.evaluate(x.data(), n, true, 1), interleaved(sf)) < 1e-13);
         CHECK(sf.n_patterns <= sg.n_patterns);
     }
     // A long block: the interior is one pattern.

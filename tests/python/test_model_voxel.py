@@ -236,3 +236,11 @@ def test_memory_budget_is_checked_before_building():
             VoxelModel(lab, 0.1, {1: "muscle"})
     finally:
         myoscale.set_memory_budget(None)
+
+
+def test_labels_above_the_volume_dtype_and_empty_sets():
+    lab = np.ones((4, 3, 3), dtype=np.uint8)
+    vm = VoxelModel(lab, 0.1, {1: "muscle", 300: "fat", 301: "bone"})  # 300 does not wrap to 44 in uint8
+    assert vm.n_nodes == lab.size and set(vm.tissue) == {"muscle"}
+    assert vm.boundary_sets["bone"].size == 0 and not vm.where("bone")(vm.nodes).any()
+    assert [c.name for c in vm.spec_conditions()] == ["top", "bottom"]

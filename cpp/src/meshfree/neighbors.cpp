@@ -28,11 +28,12 @@ NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const double* reach) :
         std::array<double, 3> r{{0.0, 0.0, 0.0}};
         for (Index k : m)
             for (int i = 0; i < dim; ++i) r[i] = std::max(r[i], reach[k * dim + i]);
-        levels_.push_back(build_level(nodes, m, dim, r));
+        levels_.push_back(build_level(nodes, reach, m, dim, r));
     }
 }
 
-NodeGrid::Level NodeGrid::build_level(const double* nodes, const std::vector<Index>& members, int dim,
+NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_reach,
+                                      const std::vector<Index>& members, int dim,
                                       const std::array<double, 3>& reach) {
     Level g;
     g.reach = reach;
@@ -76,7 +77,16 @@ NodeGrid::Level NodeGrid::build_level(const double* nodes, const std::vector<Ind
     for (Index b = 0; b < nbins; ++b) g.start[b + 1] += g.start[b];
     g.ids.resize(n);
     std::vector<std::int64_t> fill(g.start.begin(), g.start.end() - 1);
-    for (Index m = 0; m < n; ++m) g.ids[fill[bin[m]]++] = static_cast<std::int32_t>(members[m]);
+    g.data.resize(static_cast<std::size_t>(n) * 2 * dim);
+    for (Index m = 0; m < n; ++m) {
+        const std::int64_t k = fill[bin[m]]++;
+        const Index I = members[m];
+        g.ids[k] = static_cast<std::int32_t>(I);
+        for (int i = 0; i < dim; ++i) {
+            g.data[k * 2 * dim + i] = nodes[I * dim + i];
+            g.data[k * 2 * dim + dim + i] = node_reach[I * dim + i];
+        }
+    }
     return g;
 }
 

@@ -244,37 +244,38 @@ struct Patterns {
     }
 
     /// Copy each pattern's row (CSR over patterns, indices = voxel offsets) to its nodes.
-    /// The row lengths are known, so the result is written in place (no per-thread buffers).
-    CsrRows expand(const CsrRows& rows, Index n_cols, int threads, const char* what) const {
+    /// The row lengths are known, so the result is written in place (no per-thread
+    /// buffers), one value array per component (PatternRows).
+    void expand(const CsrRows& rows, Index n_cols, int threads, const char* what, PatternRows& out) const {
         const Index n = static_cast<Index>(voxel_of.size());
         const int W = rows.width;
-        CsrRows out;
-        out.n_rows = n;
-        out.n_cols = n_cols;
-        out.width = W;
-        out.indptr.assign(n + 1, 0);
+        CsrRows& o = out.rows;
+        o.n_rows = n;
+        o.n_cols = n_cols;
+        o.width = W;
+        o.indptr.assign(n + 1, 0);
         for (Index L = 0; L < n; ++L)
-            out.indptr[L + 1] = out.indptr[L] + (rows.indptr[pattern_of[L] + 1] - rows.indptr[pattern_of[L]]);
-        require_memory(std::string(what) + ": " + std::to_string(out.indptr[n]) + " entries",
-                       static_cast<double>(out.indptr[n]) * 8.0 * (1 + W));
-        out.indices.resize(out.indptr[n]);
-        out.values.resize(static_cast<std::size_t>(out.indptr[n]) * W);
+            o.indptr[L + 1] = o.indptr[L] + (rows.indptr[pattern_of[L] + 1] - rows.indptr[pattern_of[L]]);
+        const auto nnz = static_cast<std::size_t>(o.indptr[n]);
+        require_memory(std::string(what) + ": " + std::to_string(nnz) + " entries",
+                       static_cast<double>(nnz) * 8.0 * (1 + W));
+        o.indices.resize(nnz);
+        out.planes.assign(W, std::vector<double>(nnz));
         std::atomic<bool> missing{false};
         parallel_blocks(n, block_count(n, threads, 4096), [&](int, Index r0, Index r1) {
             for (Index L = r0; L < r1; ++L) {
                 if ((L - r0) % 4096 == 0) check_interrupt(what);
                 const Index p = pattern_of[L], v = voxel_of[L];
-                auto to = out.indptr[L];
+                auto to = o.indptr[L];
                 for (auto e = rows.indptr[p]; e < rows.indptr[p + 1]; ++e, ++to) {
                     const std::int64_t J = node[v + rows.indices[e]];
                     if (J < 0) missing = true;  // cannot happen: equal keys, equal occupied offsets
-                    out.indices[to] = J;
-                    std::copy_n(&rows.values[static_cast<std::size_t>(e) * W], W, &out.values[static_cast<std::size_t>(to) * W]);
+                    o.indices[to] = J;
+                    for (int c = 0; c < W; ++c) out.planes[c][to] = rows.values[static_cast<std::size_t>(e) * W + c];
                 }
             }
         });
         if (missing) throw std::logic_error("voxel patterns: a pattern's node is missing");
-        return out;
     }
 };
 
@@ -316,18 +317,39 @@ Index window(double reach, double s) { return std::max<Index>(0, static_cast<Ind
 
 }  // namespace
 
+namespace {
+
+/// The pattern groups of a voxel model: nodes within `extra` x spacing beyond the
+/// supports are in the window; flags: the key holds the clipping flags (cells).
+struct Grouped {
+    Index n;
+    Geometry geo;
+    std::vector<std::int64_t> node;
+    Patterns P;
+
+    Grouped(const ReproducingKernel& rk, const VoxelMask& m, int n_gauss, double extra, bool flags, int threads)
+        : n(validate(m)), geo(m.grid, n_gauss), node(numbers(m, geo, n)), P(geo, node, n) {
+        const std::array<double, 3> a = uniform_support(rk, m, P);
+        for (int i = 0; i < geo.D; ++i) P.w[i] = window(a[i] + extra * m.grid.spacing[i], m.grid.spacing[i]);
+        P.flags = flags;
+        P.build(threads);
+    }
+
+    static std::vector<std::int64_t> numbers(const VoxelMask& m, const Geometry& geo, Index n) {
+        require_memory("node numbers of a voxel grid of " + std::to_string(geo.voxels()) + " voxels",
+                       8.0 * static_cast<double>(geo.voxels()) + 8.0 * n);
+        return voxel_node_numbers(m);
+    }
+};
+
+}  // namespace
+
 PatternRows voxel_smoothed_gradients(const ReproducingKernel& rk, const VoxelMask& m, int n_gauss, int threads) {
-    const Index n = validate(m);
-    const Geometry geo(m.grid, n_gauss);
+    const Grouped G(rk, m, n_gauss, 0.5, true, threads);
+    const Geometry& geo = G.geo;
+    const Patterns& P = G.P;
+    const Index n = G.n;
     const int D = geo.D;
-    require_memory("node numbers of a voxel grid of " + std::to_string(geo.voxels()) + " voxels",
-                   8.0 * static_cast<double>(geo.voxels()) + 8.0 * n);
-    const std::vector<std::int64_t> node = voxel_node_numbers(m);
-    Patterns P(geo, node, n);
-    const std::array<double, 3> a = uniform_support(rk, m, P);
-    for (int i = 0; i < D; ++i) P.w[i] = window(a[i] + 0.5 * m.grid.spacing[i], m.grid.spacing[i]);
-    P.flags = true;
-    P.build(threads);
     PatternRows out;
     out.n_patterns = static_cast<Index>(P.reps.size());
     CsrRows rows;
@@ -371,21 +393,16 @@ PatternRows voxel_smoothed_gradients(const ReproducingKernel& rk, const VoxelMas
         };
         rows = build_csr_rows(out.n_patterns, n, D, threads, make, "SCNI smoothed gradients (patterns)");
     });
-    out.rows = P.expand(rows, n, threads, "SCNI smoothed gradients (patterns)");
+    P.expand(rows, n, threads, "SCNI smoothed gradients (patterns)", out);
     return out;
 }
 
 PatternRows voxel_node_shape_functions(const ReproducingKernel& rk, const VoxelMask& m, int threads) {
-    const Index n = validate(m);
-    const Geometry geo(m.grid, 1);
+    const Grouped G(rk, m, 1, 0.0, false, threads);
+    const Geometry& geo = G.geo;
+    const Patterns& P = G.P;
+    const Index n = G.n;
     const int D = geo.D;
-    require_memory("node numbers of a voxel grid of " + std::to_string(geo.voxels()) + " voxels",
-                   8.0 * static_cast<double>(geo.voxels()) + 8.0 * n);
-    const std::vector<std::int64_t> node = voxel_node_numbers(m);
-    Patterns P(geo, node, n);
-    const std::array<double, 3> a = uniform_support(rk, m, P);
-    for (int i = 0; i < D; ++i) P.w[i] = window(a[i], m.grid.spacing[i]);
-    P.build(threads);
     PatternRows out;
     out.n_patterns = static_cast<Index>(P.reps.size());
     CsrRows rows;
@@ -408,7 +425,7 @@ PatternRows voxel_node_shape_functions(const ReproducingKernel& rk, const VoxelM
         };
         rows = build_csr_rows(out.n_patterns, n, 1 + D, threads, make, "shape functions at the nodes (patterns)");
     });
-    out.rows = P.expand(rows, n, threads, "shape functions at the nodes (patterns)");
+    P.expand(rows, n, threads, "shape functions at the nodes (patterns)", out);
     return out;
 }
 

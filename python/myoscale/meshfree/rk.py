@@ -267,12 +267,18 @@ class RKApproximation:
         if not (patterns and vox is not None and _uniform(self.nodeset.support)):
             return self.shape_functions(self.nodeset.nodes, gradients=True, threads=threads)
         nthreads = _validate.threads("threads", threads)
-        _validate.memory(f"shape functions at {self.n_nodes} nodes",
-                         3.0 * self.n_nodes * self.neighbour_estimate() * 8.0 * (2 + self.dim))
-        indptr, indices, values, count = self._core.voxel_node_shape_functions(
+        per_node = min(self.n_nodes, _window_voxels(self.nodeset.support[0], vox.spacing, 0.0))
+        _validate.memory(f"shape functions at {self.n_nodes} nodes", self.n_nodes * per_node * (8.0 * (2 + self.dim) + 12.0))
+        indptr, indices, planes, count = self._core.voxel_node_shape_functions(
             vox.mask.view(np.uint8), list(vox.spacing), list(vox.origin), nthreads)
-        mats = _csr_components(indptr, indices, values, (self.n_nodes, self.n_nodes))
+        mats = _csr_planes(indptr, indices, planes, (self.n_nodes, self.n_nodes))
         return ShapeFunctions(mats[0], mats[1:], patterns=int(count))
+
+
+def _window_voxels(support, spacing, extra: float) -> int:
+    """Voxels of the pattern window: offsets o with |o_i| s_i < a_i + extra s_i (voxel.cpp window)."""
+    w = np.maximum(np.ceil(np.asarray(support) / np.asarray(spacing) + extra - 1e-9) - 1, 0)
+    return int(np.prod(2 * w + 1))
 
 
 def _uniform(support: np.ndarray) -> bool:
@@ -284,6 +290,11 @@ def _csr_components(indptr, indices, values, shape) -> List[sp.csr_matrix]:
     """One csr_matrix per value column of a C++ CSR triplet."""
     return [sp.csr_matrix((np.ascontiguousarray(values[:, c]), indices, indptr), shape=shape)
             for c in range(values.shape[1])]
+
+
+def _csr_planes(indptr, indices, planes, shape) -> List[sp.csr_matrix]:
+    """One csr_matrix per component array (the pattern paths' component-major values; no copies)."""
+    return [sp.csr_matrix((p, indices, indptr), shape=shape) for p in planes]
 
 
 def kernel(z, kind: str = "cubic"):

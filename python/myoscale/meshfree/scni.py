@@ -25,7 +25,8 @@ from scipy.spatial import QhullError
 
 from .. import _core, _validate
 from ..errors import InputError
-from .rk import NodeSet, RKApproximation, VoxelGrid, _csr_components, _uniform, check_nodes
+from .rk import (NodeSet, RKApproximation, VoxelGrid, _csr_components, _csr_planes, _uniform, _window_voxels,
+                 check_nodes)
 
 __all__ = ["IntegrationCells", "PolytopeDomain", "SmoothedGradients", "box_cells", "smoothed_gradients",
            "voronoi_cells", "voxel_cells"]
@@ -351,11 +352,12 @@ def smoothed_gradients(rk: RKApproximation, cells: IntegrationCells, threads: Op
     vox = cells.voxels
     if _validate.flag("patterns", patterns) and vox is not None and vox is rk.nodeset.voxels and \
             cells.node is None and _uniform(rk.nodeset.support):
-        per_cell = min(rk.n_nodes, (2 ** rk.dim) * rk.neighbour_estimate())
-        _validate.memory(f"smoothed gradients of {rk.n_nodes} cells", 3.0 * rk.n_nodes * per_cell * 8.0 * (1 + rk.dim))
-        indptr, indices, values, count = rk._core.voxel_smoothed_gradients(
+        # rows of at most the window's voxels (offsets within a + s/2): C++ CSR + int32 index copies
+        per_cell = min(rk.n_nodes, _window_voxels(rk.nodeset.support[0], vox.spacing, 0.5))
+        _validate.memory(f"smoothed gradients of {rk.n_nodes} cells", rk.n_nodes * per_cell * (8.0 * (1 + rk.dim) + 12.0))
+        indptr, indices, planes, count = rk._core.voxel_smoothed_gradients(
             vox.mask.view(np.uint8), list(vox.spacing), list(vox.origin), int(cells.n_gauss), nthreads)
-        return SmoothedGradients(_csr_components(indptr, indices, values, (rk.n_nodes, rk.n_nodes)),
+        return SmoothedGradients(_csr_planes(indptr, indices, planes, (rk.n_nodes, rk.n_nodes)),
                                  cells.volumes, patterns=int(count))
     points = _validate.array("cells.points", cells.points, ndim=2)
     if points.shape[1] != rk.dim:

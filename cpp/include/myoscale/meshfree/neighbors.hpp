@@ -10,6 +10,11 @@
 // with the largest support would visit ~(a_max / a_mean)^dim times too many
 // candidates. Nodes are therefore split into classes of similar support size
 // (ratio <= 1.5 within a class), each with its own bin grid and search reach.
+//
+// Each bin grid also keeps its nodes' coordinates and reach in bin order, so a
+// query streams through contiguous memory instead of gathering coordinates by
+// node index (on 10^5 scattered nodes that gather was half of the evaluation
+// time: a cache miss per candidate, found with perf).
 #pragma once
 
 #include <algorithm>
@@ -28,8 +33,9 @@ public:
     /// node per direction (its support size a_Ii).
     NodeGrid(const double* nodes, Index n, int dim, const double* reach);
 
-    /// Call f(node) for every node whose bin lies within its class's reach of
-    /// x (a superset of the nodes whose support covers x; the caller filters).
+    /// Call f(node, x_node, reach_node) (pointers to dim coordinates and dim
+    /// reaches) for every node whose bin lies within its class's reach of x (a
+    /// superset of the nodes whose support covers x; the caller filters).
     template <class F>
     void for_each_candidate(const double* x, F&& f) const {
         for (const Level& g : levels_) g.visit(dim_, x, f);
@@ -43,6 +49,7 @@ private:
         std::array<Index, 3> nb{{1, 1, 1}};
         std::vector<std::int64_t> start;
         std::vector<std::int32_t> ids;
+        std::vector<double> data;  ///< per entry of ids: dim coordinates, then dim reaches
 
         template <class F>
         void visit(int dim, const double* x, F& f) const {
@@ -58,13 +65,16 @@ private:
                 for (Index i1 = lo[1]; i1 <= hi[1]; ++i1)
                     for (Index i2 = lo[2]; i2 <= hi[2]; ++i2) {
                         const Index b = (i0 * nb[1] + i1) * nb[2] + i2;
-                        for (std::int64_t k = start[b]; k < start[b + 1]; ++k) f(static_cast<Index>(ids[k]));
+                        for (std::int64_t k = start[b]; k < start[b + 1]; ++k) {
+                            const double* d = &data[static_cast<std::size_t>(k) * 2 * dim];
+                            f(static_cast<Index>(ids[k]), d, d + dim);
+                        }
                     }
         }
     };
 
-    static Level build_level(const double* nodes, const std::vector<Index>& members, int dim,
-                             const std::array<double, 3>& reach);
+    static Level build_level(const double* nodes, const double* node_reach, const std::vector<Index>& members,
+                             int dim, const std::array<double, 3>& reach);
 
     int dim_;
     std::vector<Level> levels_;

@@ -119,14 +119,13 @@ private:
     template <bool Grad>
     void gather(const double* x) {
         nbr_.clear();
-        const double* nodes = rk_.nodes().data();
-        const double* sup = rk_.support().data();
         const bool box = rk_.parameters().support == SupportShape::Box;
         const KernelKind kind = rk_.parameters().kernel;
-        rk_.grid().for_each_candidate(x, [&](Index I) {
+        // xI, a: the node's coordinates and reach, stored in bin order by the grid (the reach
+        // is the support: a_Ii for box supports, a_I in every direction for radial ones)
+        rk_.grid().for_each_candidate(x, [&](Index I, const double* xI, const double* a) {
             double dx[Dim];
-            for (int i = 0; i < Dim; ++i) dx[i] = x[i] - nodes[I * Dim + i];
-            const double* a = sup + I * Dim;
+            for (int i = 0; i < Dim; ++i) dx[i] = x[i] - xI[i];
             if (box) {
                 for (int i = 0; i < Dim; ++i)
                     if (!(std::abs(dx[i]) < a[i])) return;
