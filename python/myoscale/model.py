@@ -33,9 +33,10 @@ __all__ = ["VoxelModel"]
 NOT_NODES = ("bone", "background")
 
 #: Bytes per node of a ready model (nodes, labels, fibres, cells, shape functions at the
-#: nodes and SCNI gradients; d = 1.5, 2 x 2 Gauss points; measured by bench/bench_voxel.py
-#: with headroom) and per image voxel (the mask and C++ node numbers).
-BYTES_PER_NODE = 6000.0
+#: nodes and SCNI gradients; d = 2, 2 x 2 Gauss points): 7.8 kB measured by
+#: bench/bench_voxel.py (2.1 x 10^5 nodes), with headroom; and per image voxel (the mask
+#: and the C++ node numbers).
+BYTES_PER_NODE = 10000.0
 BYTES_PER_VOXEL = 10.0
 
 
@@ -49,8 +50,11 @@ class VoxelModel:
     fibres: None or (nx, ny, nz, 3) directions in the voxel frame (normalised at the
     nodes; zero vectors mean "no fibre"). origin: centre of voxel (0, 0, 0) in cm.
     rk_parameters: a :class:`myoscale.meshfree.RKParameters` (default cubic, box,
-    linear); dilation: support size / spacing (default 1.5); n_gauss: Gauss points
-    per face direction (default 2); threads: None for all cores.
+    linear); dilation: support size / spacing (default 2, not SPEC's grid default 1.5:
+    a face toward a non-node voxel lies half a voxel beyond the last node layer, where
+    with d = 1.5 only that layer covers it and the linear moment matrix is singular;
+    one-voxel walls stay singular and are refused naming the face point); n_gauss:
+    Gauss points per face direction (default 2); threads: None for all cores.
 
     Attributes: ``nodes`` (N, 3) cm, ``labels`` (N,), ``tissue`` (N,) names,
     ``fibres`` (N, 3) (zeros where none), ``voxel_index`` (N, 3), ``nodeset``
@@ -63,14 +67,14 @@ class VoxelModel:
     the ``where`` callable of the mechanics boundary conditions (its nodes and
     their faces on that boundary).
 
-    Memory: a model of N nodes on an image of V voxels holds about
-    ``BYTES_PER_NODE`` = 6 kB per node once ready (nodes, labels, fibres,
-    voxel cells ~1.5 kB, shape functions at the nodes ~1.1 kB, SCNI gradients
-    ~1 kB, with headroom for the C++ buffers while they are built; measured by
-    bench/bench_voxel.py) plus 10 bytes per voxel; a MechanicsModel built by
-    :meth:`mechanics` adds its own gradients and tangent (SPEC.md §8). The
-    estimate is checked against the memory budget before anything is allocated
-    (MemoryBudgetError quoting both sizes).
+    Memory: a ready model of N nodes on an image of V voxels (d = 2, 2 x 2 Gauss points)
+    holds about 7.8 kB per node (measured, bench/bench_voxel.py, 2.1 x 10^5 nodes: 1.74
+    GB peak): SCNI gradients ~118 entries x (8 B index + 3 x 8 B) = 3.8 kB plus scipy's
+    index copies, voxel cells ~12 face points x 72 B = 0.9 kB, shape functions at the
+    nodes ~26 entries x 40 B = 1 kB, node arrays 0.2 kB; plus ~10 bytes per voxel. The
+    estimate ``BYTES_PER_NODE`` = 10 kB x N + 10 B x V is checked against the memory
+    budget before anything is allocated (MemoryBudgetError quoting both sizes). A
+    MechanicsModel built by :meth:`mechanics` adds its own gradients and tangent (SPEC.md §8).
     """
 
     def __init__(self, labels, spacing, tissues: Mapping[int, str], fibres=None, *, origin=(0.0, 0.0, 0.0),
