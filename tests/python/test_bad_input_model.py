@@ -2,24 +2,16 @@
 import numpy as np
 import pytest
 
-import myoscale
 from myoscale import InputError, MemoryBudgetError
 from myoscale.model import VoxelModel
 
 from _bad_input import Case, run_case
+from test_bad_input_meshfree import with_budget
 
 LAB = np.ones((4, 3, 3), dtype=np.int32)
 LAB[0, 0, :] = 4
 T = {1: "muscle", 4: "bone"}
 VM = VoxelModel(LAB, 0.1, T)
-
-
-def with_budget(nbytes, call):
-    myoscale.set_memory_budget(nbytes)
-    try:
-        return call()
-    finally:
-        myoscale.set_memory_budget(None)
 
 
 class _Volume:

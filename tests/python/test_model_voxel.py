@@ -244,3 +244,16 @@ def test_labels_above_the_volume_dtype_and_empty_sets():
     assert vm.n_nodes == lab.size and set(vm.tissue) == {"muscle"}
     assert vm.boundary_sets["bone"].size == 0 and not vm.where("bone")(vm.nodes).any()
     assert [c.name for c in vm.spec_conditions()] == ["top", "bottom"]
+
+
+def test_ctrl_c_stops_the_pattern_cached_gradients():
+    from _interrupt import check_interrupts
+
+    # d = 4, 5 x 5 Gauss points: 729 patterns of 600 face points covered by 512 nodes each (~20 s
+    # uninterrupted); the interrupt comes after the imports and the model's construction (3 s)
+    check_interrupts("""
+    import numpy as np
+    from myoscale.model import VoxelModel
+    vm = VoxelModel(np.ones((18, 18, 18), dtype=np.int8), 0.1, {1: "muscle"}, dilation=4.0, n_gauss=5, threads=1)
+    vm.gradients
+    """, start_delay=3.0)

@@ -344,89 +344,89 @@ struct Grouped {
 
 }  // namespace
 
+namespace {
+
+/// Each pattern's row by the worker make_row(evaluator) returns (one per thread; it
+/// pushes the row's entries with the voxel offsets as indices), copied to the nodes.
+template <class MakeRow>
+PatternRows pattern_rows(const ReproducingKernel& rk, const Grouped& G, int width, int threads, const char* what,
+                         MakeRow&& make_row) {
+    PatternRows out;
+    out.n_patterns = static_cast<Index>(G.P.reps.size());
+    CsrRows rows;
+    detail::dispatch(rk, [&](auto tag) {
+        using E = typename decltype(tag)::type;
+        rows = build_csr_rows(out.n_patterns, G.n, width, threads, [&] { return make_row(E(rk)); }, what);
+    });
+    G.P.expand(rows, G.n, threads, what, out);
+    return out;
+}
+
+}  // namespace
+
 PatternRows voxel_smoothed_gradients(const ReproducingKernel& rk, const VoxelMask& m, int n_gauss, int threads) {
     const Grouped G(rk, m, n_gauss, 0.5, true, threads);
     const Geometry& geo = G.geo;
     const Patterns& P = G.P;
-    const Index n = G.n;
     const int D = geo.D;
-    PatternRows out;
-    out.n_patterns = static_cast<Index>(P.reps.size());
-    CsrRows rows;
-    detail::dispatch(rk, [&](auto tag) {
-        using E = typename decltype(tag)::type;
-        auto make = [&] {
-            // One representative cell per row: Psi at every Gauss point of its 2 dim faces
-            // (interior faces included), accumulated as (1/V) w Psi n with n outward.
-            return [&, ev = E(rk), slot = std::vector<std::int32_t>(n, -1), touched = std::vector<Index>(),
-                    acc = std::vector<double>()](Index p, RowSink& sink) mutable {
-                const Index L = P.reps[p];
-                const Coord c = geo.coords(P.voxel_of[L]);
-                touched.clear();
-                acc.clear();
-                const double inv_v = 1.0 / geo.volume(c);
-                auto add = [&](const double* x, const double* nrm, double w) {
-                    ev.template eval<false, false>(x, L, "face point of cell");
-                    const double s = w * inv_v;
-                    for (std::size_t j = 0; j < ev.ids().size(); ++j) {
-                        const Index I = ev.ids()[j];
-                        if (!P.in_window(geo.coords(P.voxel_of[I]), c)) continue;  // round-off weight only
-                        if (slot[I] < 0) {
-                            slot[I] = static_cast<std::int32_t>(touched.size());
-                            touched.push_back(I);
-                            acc.resize(acc.size() + D, 0.0);
-                        }
-                        const double cq = s * ev.psi()[j];
-                        double* ai = &acc[static_cast<std::size_t>(slot[I]) * D];
-                        for (int i = 0; i < D; ++i) ai[i] += cq * nrm[i];
+    // One representative cell per row: Psi at every Gauss point of its 2 dim faces
+    // (interior faces included), accumulated as (1/V) w Psi n with n outward.
+    return pattern_rows(rk, G, D, threads, "SCNI smoothed gradients (patterns)", [&](auto evaluator) {
+        return [&, ev = std::move(evaluator), slot = std::vector<std::int32_t>(G.n, -1), touched = std::vector<Index>(),
+                acc = std::vector<double>()](Index p, RowSink& sink) mutable {
+            const Index L = P.reps[p];
+            const Coord c = geo.coords(P.voxel_of[L]);
+            touched.clear();
+            acc.clear();
+            const double inv_v = 1.0 / geo.volume(c);
+            auto add = [&](const double* x, const double* nrm, double w) {
+                ev.template eval<false, false>(x, L, "face point of cell");
+                const double s = w * inv_v;
+                for (std::size_t j = 0; j < ev.ids().size(); ++j) {
+                    const Index I = ev.ids()[j];
+                    if (!P.in_window(geo.coords(P.voxel_of[I]), c)) continue;  // round-off weight only
+                    if (slot[I] < 0) {
+                        slot[I] = static_cast<std::int32_t>(touched.size());
+                        touched.push_back(I);
+                        acc.resize(acc.size() + D, 0.0);
                     }
-                };
-                for (int k = 0; k < D; ++k) {
-                    geo.face(c, k, false, add);
-                    geo.face(c, k, true, add);
+                    const double cq = s * ev.psi()[j];
+                    double* ai = &acc[static_cast<std::size_t>(slot[I]) * D];
+                    for (int i = 0; i < D; ++i) ai[i] += cq * nrm[i];
                 }
-                std::vector<Index> sorted(touched);
-                std::sort(sorted.begin(), sorted.end());
-                for (Index I : sorted) sink.push(P.voxel_of[I] - P.voxel_of[L], &acc[static_cast<std::size_t>(slot[I]) * D]);
-                for (Index I : touched) slot[I] = -1;
             };
+            for (int k = 0; k < D; ++k) {
+                geo.face(c, k, false, add);
+                geo.face(c, k, true, add);
+            }
+            std::vector<Index> sorted(touched);
+            std::sort(sorted.begin(), sorted.end());
+            for (Index I : sorted) sink.push(P.voxel_of[I] - P.voxel_of[L], &acc[static_cast<std::size_t>(slot[I]) * D]);
+            for (Index I : touched) slot[I] = -1;
         };
-        rows = build_csr_rows(out.n_patterns, n, D, threads, make, "SCNI smoothed gradients (patterns)");
     });
-    P.expand(rows, n, threads, "SCNI smoothed gradients (patterns)", out);
-    return out;
 }
 
 PatternRows voxel_node_shape_functions(const ReproducingKernel& rk, const VoxelMask& m, int threads) {
     const Grouped G(rk, m, 1, 0.0, false, threads);
     const Geometry& geo = G.geo;
     const Patterns& P = G.P;
-    const Index n = G.n;
     const int D = geo.D;
-    PatternRows out;
-    out.n_patterns = static_cast<Index>(P.reps.size());
-    CsrRows rows;
-    detail::dispatch(rk, [&](auto tag) {
-        using E = typename decltype(tag)::type;
-        auto make = [&] {
-            return [&, ev = E(rk)](Index p, RowSink& sink) mutable {
-                const Index L = P.reps[p];
-                const Coord c = geo.coords(P.voxel_of[L]);
-                ev.template eval<true>(&rk.nodes()[L * D], L, "node");
-                double v[4];
-                for (std::size_t j = 0; j < ev.ids().size(); ++j) {
-                    const Index I = ev.ids()[j];
-                    if (!P.in_window(geo.coords(P.voxel_of[I]), c)) continue;  // round-off weight only
-                    v[0] = ev.psi()[j];
-                    for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
-                    sink.push(P.voxel_of[I] - P.voxel_of[L], v);
-                }
-            };
+    return pattern_rows(rk, G, 1 + D, threads, "shape functions at the nodes (patterns)", [&](auto evaluator) {
+        return [&, ev = std::move(evaluator)](Index p, RowSink& sink) mutable {
+            const Index L = P.reps[p];
+            const Coord c = geo.coords(P.voxel_of[L]);
+            ev.template eval<true>(&rk.nodes()[L * D], L, "node");
+            double v[4];
+            for (std::size_t j = 0; j < ev.ids().size(); ++j) {
+                const Index I = ev.ids()[j];
+                if (!P.in_window(geo.coords(P.voxel_of[I]), c)) continue;  // round-off weight only
+                v[0] = ev.psi()[j];
+                for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
+                sink.push(P.voxel_of[I] - P.voxel_of[L], v);
+            }
         };
-        rows = build_csr_rows(out.n_patterns, n, 1 + D, threads, make, "shape functions at the nodes (patterns)");
     });
-    P.expand(rows, n, threads, "shape functions at the nodes (patterns)", out);
-    return out;
 }
 
 }  // namespace myoscale::meshfree
