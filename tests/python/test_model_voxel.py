@@ -249,11 +249,12 @@ def test_labels_above_the_volume_dtype_and_empty_sets():
 def test_ctrl_c_stops_the_pattern_cached_gradients():
     from _interrupt import check_interrupts
 
-    # d = 4, 5 x 5 Gauss points: 729 patterns of 600 face points covered by 512 nodes each (~20 s
-    # uninterrupted); the interrupt comes after the imports and the model's construction (3 s)
+    # d = 5.5, 5 x 5 Gauss points on 24^3 voxels: ~9 s of pattern-cached gradients uninterrupted on an
+    # idle machine (d = 4 on 18^3 took 2 s there: done before the signal); the interrupt comes after
+    # the imports and the model's construction (~1.3 s idle)
     check_interrupts("""
     import numpy as np
     from myoscale.model import VoxelModel
-    vm = VoxelModel(np.ones((18, 18, 18), dtype=np.int8), 0.1, {1: "muscle"}, dilation=4.0, n_gauss=5, threads=1)
+    vm = VoxelModel(np.ones((24, 24, 24), dtype=np.int8), 0.1, {1: "muscle"}, dilation=5.5, n_gauss=5, threads=1)
     vm.gradients
     """, start_delay=3.0)

@@ -210,6 +210,9 @@ def _fake_voxel_packages(monkeypatch, volume_data, spacing):
     model.VoxelModel = VoxelModel
     monkeypatch.setitem(sys.modules, "myoscale.imaging", imaging)
     monkeypatch.setitem(sys.modules, "myoscale.model", model)
+    # `from .. import imaging` reads the package attribute once the real module has been imported
+    monkeypatch.setattr(myoscale, "imaging", imaging, raising=False)
+    monkeypatch.setattr(myoscale, "model", model, raising=False)
 
 
 VOXEL = """
@@ -283,3 +286,33 @@ def test_image_source_refuses_labels_without_a_tissue_and_muscle_without_fibres(
     # 0.1 cm apart, cells clipped to their hull: 0.2 x 0.2 cm)
     assert summary["reactions_at_final_load_N"]["top"][2] == pytest.approx(_blemker_fibre_stress(0.5) * 0.04,
                                                                             rel=5e-3)
+
+
+def test_image_source_through_the_real_readers_and_voxel_model(tmp_path):
+    """The merged myoscale.imaging and myoscale.model (no stand-ins): a full box of muscle voxels
+    read from .npy gives the isometric force of a box (fibre stress times the section)."""
+    data = np.ones((4, 4, 6), dtype=np.int32)
+    np.save(tmp_path / "labels.npy", data)
+    np.save(tmp_path / "fibres.npy", np.tile([0.0, 0.0, 1.0], data.shape + (1,)))
+    model = ('source = "image"\nlabels = "labels.npy"\nimage_spacing = ["1 mm", "1 mm", "2 mm"]\n'
+             'fibres = "fibres.npy"')
+    out = tmp_path / "out"
+    assert cli.main(["run", _config(tmp_path, VOXEL.format(model=model, tissues='1 = "muscle"')),
+                     "--out", str(out)]) == 0
+    assert verify_folder(out) == []
+    summary = json.load(open(out / "summary.json"))
+    assert summary["n_nodes"] == 96 and summary["patterns"] > 0
+    fz = summary["reactions_at_final_load_N"]["top"][2]
+    assert fz == pytest.approx(_blemker_fibre_stress(0.5) * 0.09, rel=5e-3)
+
+
+def test_phantom_source_through_the_real_phantom_completes(tmp_path):
+    out = tmp_path / "out"
+    text = VOXEL.format(model='source = "phantom"\nshape = [8, 8, 6]\nspacing = ["2 mm", "2 mm", "4 mm"]',
+                        tissues="").replace('muscle = "blemker_muscle"', 'muscle = "blemker_muscle"\n'
+                                            'aponeurosis = "ct_medium"\ntendon = "tendon"\nfat = "ct_soft"')
+    code = cli.main(["run", _config(tmp_path, text), "--out", str(out)])
+    assert code == 0
+    assert verify_folder(out) == []
+    summary = json.load(open(out / "summary.json"))
+    assert summary["n_nodes"] > 0

@@ -209,7 +209,8 @@ def _voxel(values: dict, report) -> _Built:
         volume = imaging.read_volume(m["labels"], spacing=m.get("image_spacing"))
         fibres = None
         if m.get("fibres"):
-            fvol = imaging.read_volume(m["fibres"])
+            # the fibres lie on the label grid: image_spacing overrides (or supplies) both headers' spacing
+            fvol = imaging.read_volume(m["fibres"], spacing=m.get("image_spacing"))
             mask = np.isin(volume.data, [k for k, t in tissues.items() if t == "muscle"])
             reader = imaging.fibres_from_vectors if m["fibres_kind"] == "vectors" else imaging.fibres_from_tensor
             frame = None if m.get("fibres_frame", "auto") == "auto" else m["fibres_frame"]
