@@ -165,6 +165,10 @@ py::dict newton_out(const NewtonResult& r, Index n) {
     d["assembly_seconds"] = r.assembly_seconds;
     d["factorize_seconds"] = r.factorize_seconds;
     d["solve_seconds"] = r.solve_seconds;
+    d["method"] = r.method;
+    d["refactorizations"] = r.refactorizations;
+    d["krylov_iterations"] = r.krylov_iterations;
+    d["projected_cells_max"] = r.projected_cells_max;
     return d;
 }
 
@@ -183,6 +187,8 @@ py::dict sequence_out(const SequenceResult& r, Index n) {
     d["iterations"] = to_numpy(r.iterations);
     d["cutbacks"] = to_numpy(r.cutbacks);
     d["seconds"] = to_numpy(r.seconds);
+    d["refactorizations"] = to_numpy(std::vector<std::int64_t>(r.refactorizations.begin(), r.refactorizations.end()));
+    d["krylov_iterations"] = to_numpy(std::vector<std::int64_t>(r.krylov_iterations.begin(), r.krylov_iterations.end()));
     d["history"] = history_out(r.history);
     d["linear_backend"] = r.linear_backend;
     d["checkpoint"] = checkpoint_out(r.checkpoint);
@@ -221,7 +227,19 @@ void bind_mechanics(py::module_& m) {
         .field("store_states", &NewtonOptions::store_states, "keep u of every load step")
         .field("line_search", &NewtonOptions::line_search, "off, safeguard or slope")
         .field("line_search_max", &NewtonOptions::line_search_max, "halvings of eta")
-        .field("line_search_slope", &NewtonOptions::line_search_slope, "psi of the slope test");
+        .field("line_search_slope", &NewtonOptions::line_search_slope, "psi of the slope test")
+        .field("method_auto_nodes", &NewtonOptions::method_auto_nodes, "auto: newton_krylov from this many nodes")
+        .field("method", &NewtonOptions::method,
+               "auto, direct (exact tangent), newton_krylov (GMRES preconditioned by the projected tangent's "
+               "factor) or modified (that factor as the Newton matrix)")
+        .field("refactor_krylov_iterations", &NewtonOptions::refactor_krylov_iterations,
+               "refactor the projected tangent after a GMRES solve needing more iterations")
+        .field("refactor_contraction", &NewtonOptions::refactor_contraction,
+               "modified: refactor when |R| contracts by less than this factor per iteration")
+        .field("max_iterations_modified", &NewtonOptions::max_iterations_modified,
+               "modified: linear solves per step")
+        .field("sequence_refactor_every", &NewtonOptions::sequence_refactor_every,
+               "sequences: refactor the projected tangent at output indices k % this == 0");
 
     m.def(
         "point_loads",
@@ -304,10 +322,11 @@ void bind_mechanics(py::module_& m) {
                                })
         .def(
             "assemble",
-            [](const MechanicsProblem& p, const ArrayD& u, double load, bool tangent, int threads) {
+            [](const MechanicsProblem& p, const ArrayD& u, double load, bool tangent, int threads, bool projected) {
                 const VectorXd uu = u_in(p, u);
                 const std::vector<double> alpha = scaled_activation(p.model(), load);
                 SystemState s;
+                s.projected = projected;
                 {
                     py::gil_scoped_release nogil;
                     p.assemble(uu, LoadPoint{load, alpha.empty() ? nullptr : &alpha}, tangent, s, threads);
@@ -318,10 +337,16 @@ void bind_mechanics(py::module_& m) {
                 d["f_ext"] = to_numpy(s.f_ext);
                 d["energy"] = s.energy;
                 if (tangent) d["K"] = csc_out(s.K);
+                if (tangent && projected) {
+                    d["K_spd"] = csc_out(s.K_spd);
+                    d["projected_cells"] = s.projected_cells;
+                }
                 return d;
             },
             py::arg("u"), py::arg("load"), py::arg("tangent") = true, py::arg("threads") = 0,
-            "R, K at (u, load): loads x load, activation x load (a point of the plain solve's ramp).")
+            py::arg("projected") = false,
+            "R, K at (u, load): loads x load, activation x load (a point of the plain solve's ramp); "
+            "projected: also K_spd, the tangent with each cell's material tangent clamped to its PSD part.")
         .def(
             "cauchy",
             [](const MechanicsProblem& p, const ArrayD& u, double load, int threads, const py::object& activation) {

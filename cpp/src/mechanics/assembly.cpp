@@ -7,6 +7,8 @@
 #include <cmath>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/validate.hpp"
@@ -188,8 +190,9 @@ Evaluated evaluate_cells(const ScniModel& m, const MaterialAssignment& materials
 /// then mirrored, which halves the work. Parallel over blocks of column nodes: no two threads write
 /// the same entry, and every entry gets its cell contributions in cell order whatever the
 /// thread count (bit-identical results).
+/// mask (optional): only cells with mask[L] != 0 contribute.
 void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const TangentPattern& pattern,
-                     double* val, int threads) {
+                     double* val, int threads, const std::vector<char>* mask = nullptr) {
     const auto& g = m.gradients;
     const Index n = m.n_cells();
     const Index n_nodes = m.n_nodes();
@@ -219,6 +222,7 @@ void scatter_tangent(const ScniModel& m, const std::vector<double>& Aall, const 
             for (auto e = tptr[Kn]; e < tptr[Kn + 1]; ++e) {
                 const auto pc = tentry[e];
                 const Index L = tcell[e];
+                if (mask && !(*mask)[L]) continue;
                 const auto p0 = g.indptr[L], p1 = g.indptr[L + 1];
                 const Index nl = p1 - p0;
                 const double V = m.volumes[L];
@@ -285,11 +289,33 @@ double assemble_internal(const ScniModel& m, const MaterialAssignment& materials
     return assemble_internal(m, materials, u, &alpha, pattern, R, K, threads);
 }
 
+bool psd_correction(const double* A, double* D) {
+    using M9 = Eigen::Matrix<double, 9, 9, Eigen::RowMajor>;
+    const Eigen::Map<const M9> a(A);
+    const M9 sym = 0.5 * (a + a.transpose());
+    Eigen::SelfAdjointEigenSolver<M9> es(sym);
+    if (es.info() != Eigen::Success) return false;
+    const auto& lam = es.eigenvalues();  // ascending
+    const double cut = -1e-12 * std::max(std::fabs(lam[0]), std::fabs(lam[8]));
+    if (!(lam[0] < cut)) return false;
+    M9 d = M9::Zero();
+    for (int q = 0; q < 9 && lam[q] < cut; ++q) d -= lam[q] * es.eigenvectors().col(q) * es.eigenvectors().col(q).transpose();
+    Eigen::Map<M9> out(D);
+    out = d;
+    return true;
+}
+
 double assemble_internal(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
                          const std::vector<double>* alpha, const TangentPattern& pattern, VectorXd& R,
                          SparseMatrixCSC* K, int threads) {
+    return assemble_internal(m, materials, u, alpha, pattern, R, K, nullptr, nullptr, threads);
+}
+
+double assemble_internal(const ScniModel& m, const MaterialAssignment& materials, const VectorXd& u,
+                         const std::vector<double>* alpha, const TangentPattern& pattern, VectorXd& R,
+                         SparseMatrixCSC* K, SparseMatrixCSC* K_delta, Index* projected_cells, int threads) {
     const Index n = m.n_cells();
-    const Evaluated e = evaluate_cells(m, materials, u, alpha, K != nullptr, false, threads);
+    const Evaluated e = evaluate_cells(m, materials, u, alpha, K != nullptr || K_delta != nullptr, false, threads);
     const auto& g = m.gradients;
     if (R.size() != 3 * m.n_nodes()) R = VectorXd::Zero(3 * m.n_nodes());
     double energy = 0.0;
@@ -306,6 +332,17 @@ double assemble_internal(const ScniModel& m, const MaterialAssignment& materials
         }
     }
     if (K) scatter_tangent(m, e.A, pattern, K->valuePtr(), threads);
+    if (K_delta) {
+        std::vector<double> D(e.A.size(), 0.0);
+        std::vector<char> changed(n, 0);
+        parallel_blocks(n, block_count(n, threads, 512), [&](int, Index lo, Index hi) {
+            for (Index L = lo; L < hi; ++L) changed[L] = psd_correction(&e.A[81 * L], &D[81 * L]) ? 1 : 0;
+        });
+        Index count = 0;
+        for (char c : changed) count += c;
+        if (projected_cells) *projected_cells = count;
+        if (count > 0) scatter_tangent(m, D, pattern, K_delta->valuePtr(), threads, &changed);
+    }
     return energy;
 }
 

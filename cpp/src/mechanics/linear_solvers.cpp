@@ -14,6 +14,7 @@
 
 #include "linear_solvers_backends.hpp"
 #include "myoscale/core/errors.hpp"
+#include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
 
 namespace myoscale::mechanics {
@@ -285,6 +286,20 @@ private:
                                                         " exceed max_factor_nnz " + format_number(opt_.max_factor_nnz));
     }
 
+    /// A direct factor whose predicted size (symbolic analysis) exceeds the memory budget is refused
+    /// before the numeric factorization allocates it ("auto" then switches to Krylov).
+    void check_predicted_memory(int id) {
+        Backend& be = backend(id);
+        const double bytes = be.predicted_memory_bytes();
+        const double budget = memory_budget_bytes();
+        if (!be.iterative() && bytes > budget)
+            throw BackendFailure(Failure::OverBudget,
+                                 be.name() + ": the factor needs about " + format_bytes(bytes) +
+                                     " (predicted by the symbolic analysis: " +
+                                     format_number(be.predicted_factor_nnz()) +
+                                     " nonzeros), above the memory budget of " + format_bytes(budget));
+    }
+
     /// Try the chain from position `start`; on success current_ holds the factor.
     void factorize_from(size_t start) {
         for (size_t pos = start; pos < chain_.size(); ++pos) {
@@ -292,12 +307,14 @@ private:
             try {
                 ensure_analyzed(id);
                 check_predicted_size(id);
+                check_predicted_memory(id);
                 backend(id).factorize(A_, col_max_);
                 succeed(id);
                 return;
             } catch (const BackendFailure& f) {
                 const bool last = pos + 1 >= chain_.size();
-                const bool memory = f.kind == Failure::OutOfMemory || f.kind == Failure::TooLarge;
+                const bool memory = f.kind == Failure::OutOfMemory || f.kind == Failure::TooLarge ||
+                                    f.kind == Failure::OverBudget;
                 if (kind_ == "auto" && memory && id != KRY) {
                     note_fallback(f.what());
                     chain_ = {KRY};
@@ -349,6 +366,10 @@ private:
                 throw SolverError(prefix + f.what() +
                                   "; kind='cholmod' needs a symmetric positive definite matrix: use kind='auto' "
                                   "(falls back to LDL^T / UMFPACK) or 'umfpack'");
+            case Failure::OverBudget:
+                throw MemoryBudgetError(prefix + f.what() +
+                                        "; options: kind='krylov' (no factor; slow near incompressibility), "
+                                        "a coarser model, or a larger budget (myoscale.set_memory_budget)");
             case Failure::OutOfMemory:
             case Failure::TooLarge:
                 throw SolverError(prefix + f.what() + "; use kind='krylov' (or 'auto', which switches to it)");

@@ -19,6 +19,7 @@ enum class Failure {
     TinyPivot,            ///< |pivot| < pivot_tol * column scale (singular to working precision)
     OutOfMemory,
     TooLarge,             ///< integer overflow of the factor size, or above max_factor_nnz
+    OverBudget,           ///< the symbolic analysis predicts a factor above the memory budget (core/memory.hpp)
     Other,
 };
 
@@ -43,6 +44,8 @@ public:
     virtual void analyze(const SparseMatrixCSC& A) = 0;
     /// Nonzeros of the factor predicted by analyze() (0 if unknown).
     virtual double predicted_factor_nnz() const = 0;
+    /// Bytes of the numeric factor predicted by analyze() (0 if unknown; issue 15).
+    virtual double predicted_memory_bytes() const { return 0.0; }
     /// col_max[j] = max_i |A_ij| (original numbering), for the pivot test.
     virtual void factorize(const SparseMatrixCSC& A, const VectorXd& col_max) = 0;
     /// X = A^{-1} B with the current factor; A is the factorized matrix (UMFPACK refines with it).

@@ -101,8 +101,15 @@ public:
         if (!L) throw BackendFailure(Failure::Other, name() + ": analysis failed");
         L_.reset(L);
         predicted_ = c->lnz;
+        // values (supernodal: xsize reals incl. the dense supernode blocks; simplicial: lnz
+        // values and row indices) plus the column structure
+        predicted_bytes_ = L->is_super ? 8.0 * static_cast<double>(L->xsize) + 4.0 * static_cast<double>(L->ssize)
+                                       : 12.0 * c->lnz;
+        predicted_bytes_ += 16.0 * static_cast<double>(A.rows());
         numeric_ok_ = false;
     }
+
+    double predicted_memory_bytes() const override { return predicted_bytes_; }
 
     double predicted_factor_nnz() const override { return predicted_; }
 
@@ -212,6 +219,7 @@ private:
     LinearSolverOptions opt_;
     CholmodCommon common_;
     FactorPtr L_;
+    double predicted_bytes_ = 0.0;
     double predicted_ = 0.0;
     bool numeric_ok_ = false;
     PivotReport pivots_;

@@ -64,6 +64,10 @@ public:
         predicted_ = info_[UMFPACK_LNZ_ESTIMATE] + info_[UMFPACK_UNZ_ESTIMATE];
     }
 
+    double predicted_memory_bytes() const override {
+        return info_[UMFPACK_PEAK_MEMORY_ESTIMATE] * info_[UMFPACK_SIZE_OF_UNIT];
+    }
+
     double predicted_factor_nnz() const override { return predicted_; }
 
     void factorize(const SparseMatrixCSC& A, const VectorXd& /*col_max*/) override {

@@ -9,6 +9,7 @@
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
+#include "myoscale/mechanics/newton_krylov.hpp"
 
 namespace myoscale::mechanics {
 
@@ -42,6 +43,7 @@ struct Problem {
     double load;
     std::vector<double> alpha;
     bool activation_drives;
+    bool projected = false;  ///< assemble K+ too (methods newton_krylov, modified)
     LoadPoint at() const { return {load, alpha.empty() ? nullptr : &alpha}; }
 };
 
@@ -49,8 +51,10 @@ struct Problem {
 bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, double, SystemState& s,
                  NewtonResult& res, std::string& reason) {
     const auto t0 = Clock::now();
+    s.projected = P.projected;
     try {
         P.problem.assemble(u, P.at(), true, s, o.threads);
+        res.projected_cells_max = std::max(res.projected_cells_max, s.projected_cells);
     } catch (const InvertedConfigurationError& e) {
         res.assembly_seconds += seconds_since(t0);
         reason = std::string("inverted configuration (det F <= 0): ") + e.what();
@@ -121,8 +125,48 @@ bool converged(const NewtonOptions& o, double rn, double f_ref, int it, double l
     return rho < 1.0 && rho / (1.0 - rho) * last_du <= o.tol_u * scale_u;
 }
 
-Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions& o, int step, double load,
-                    const VectorXd& u0, NewtonResult& res) {
+/// The step of methods newton_krylov / modified (newton.hpp): du from the K+ factor pf, kept
+/// or refreshed by the policy of newton.hpp. Throws SolverError when the linear solve fails.
+VectorXd projected_step(const NewtonOptions& o, const SystemState& s, double tol, ProjectedFactor& pf,
+                        NewtonResult& res) {
+    bool fresh = false;
+    const auto refactor = [&] {
+        const double before = pf.factorize_seconds;
+        pf.refactor(s.K_spd);
+        res.factorize_seconds += pf.factorize_seconds - before;
+        ++res.refactorizations;
+        fresh = true;
+    };
+    if (!pf.valid || pf.stale) refactor();
+    const auto t0 = Clock::now();
+    if (o.method == "modified") {
+        VectorXd du = pf.solve(-s.R);
+        res.solve_seconds += seconds_since(t0);
+        return du;
+    }
+    const auto M = [&](const VectorXd& v) { return pf.solve(v); };
+    const Index restart = o.solver_options.gmres_restart, max_it = o.solver_options.max_iterations;
+    VectorXd du;
+    GmresResult g = gmres_right(s.K, M, -s.R, du, tol, restart, max_it);
+    res.krylov_iterations += g.iterations;
+    if (!g.converged && !fresh) {  // a stale factor: refresh it and try once more
+        refactor();
+        g = gmres_right(s.K, M, -s.R, du, tol, restart, max_it);
+        res.krylov_iterations += g.iterations;
+    }
+    res.solve_seconds += seconds_since(t0);
+    if (!g.converged) {
+        std::ostringstream msg;
+        msg << "GMRES (preconditioned by the projected tangent's factor) did not reach " << tol << " in "
+            << g.iterations << " iterations (relative residual " << g.residual << ")";
+        throw SolverError(msg.str());
+    }
+    if (g.iterations > o.refactor_krylov_iterations) pf.stale = true;
+    return du;
+}
+
+Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf, const NewtonOptions& o,
+                    int step, double load, const VectorXd& u0, NewtonResult& res) {
     Attempt a;
     a.u = u0;
     SystemState s;
@@ -159,26 +203,34 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, const NewtonOptions&
             return a;
         }
         growth = (it > 0 && rn > prev) ? growth + 1 : 0;
+        if (pf && o.method == "modified" && it > 0 && rn > o.refactor_contraction * prev) pf->stale = true;
         prev = rn;
         if (growth >= o.growth_limit) {
             res.history.push_back(rec);
             a.reason = "residual grew over " + std::to_string(o.growth_limit) + " iterations";
             return a;
         }
-        if (it >= o.max_iterations) {
+        const int max_it = o.method == "modified" ? o.max_iterations_modified : o.max_iterations;
+        if (it >= max_it) {
             res.history.push_back(rec);
-            a.reason = "not converged in " + std::to_string(o.max_iterations) + " iterations";
+            a.reason = "not converged in " + std::to_string(max_it) + " iterations";
             return a;
         }
         VectorXd du;
         try {
-            solver.factorize(s.K);
-            res.factorize_seconds += solver.info().factorize_seconds;
-            if (solver.iterative()) solver.set_iterative_tolerance(forcing_term(o, f_ref, rn));
-            du = solver.solve(-s.R);
-            inexact = solver.iterative();
-            res.solve_seconds += solver.info().solve_seconds;
-            res.linear_backend = solver.info().backend;
+            if (pf) {
+                du = projected_step(o, s, forcing_term(o, f_ref, rn), *pf, res);
+                inexact = true;
+                res.linear_backend = pf->solver->info().backend;
+            } else {
+                solver.factorize(s.K);
+                res.factorize_seconds += solver.info().factorize_seconds;
+                if (solver.iterative()) solver.set_iterative_tolerance(forcing_term(o, f_ref, rn));
+                du = solver.solve(-s.R);
+                inexact = solver.iterative();
+                res.solve_seconds += solver.info().solve_seconds;
+                res.linear_backend = solver.info().backend;
+            }
         } catch (const SolverError& e) {
             res.history.push_back(rec);
             a.reason = std::string("linear solve failed: ") + e.what();
@@ -212,6 +264,14 @@ void validate(const NewtonOptions& o) {
     if (o.line_search != "off" && o.line_search != "safeguard" && o.line_search != "slope")
         throw InputError("line_search must be 'off', 'safeguard' or 'slope'; got '" + o.line_search + "'");
     if (o.line_search_max < 0) throw InputError("line_search_max must be >= 0");
+    if (o.method != "auto" && o.method != "direct" && o.method != "newton_krylov" && o.method != "modified")
+        throw InputError("method must be 'auto', 'direct', 'newton_krylov' or 'modified'; got '" + o.method + "'");
+    if (o.method_auto_nodes < 1) throw InputError("method_auto_nodes must be >= 1");
+    if (o.refactor_krylov_iterations < 1) throw InputError("refactor_krylov_iterations must be >= 1");
+    if (!(o.refactor_contraction > 0.0 && o.refactor_contraction < 1.0))
+        throw InputError("refactor_contraction must be in (0, 1)");
+    if (o.max_iterations_modified < 1) throw InputError("max_iterations_modified must be >= 1");
+    if (o.sequence_refactor_every < 1) throw InputError("sequence_refactor_every must be >= 1");
     if (!(o.line_search_slope > 0.0) || !std::isfinite(o.line_search_slope))
         throw InputError("line_search_slope must be finite and > 0");
 }
@@ -256,9 +316,17 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const NewtonOptions& 
     return solve_newton(problem, LoadPath::ramp(problem), o, u0);
 }
 
-NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path, const NewtonOptions& o,
-                          const VectorXd& u0, LinearSolver* shared_solver) {
-    validate(o);
+std::string resolved_method(const MechanicsProblem& problem, const NewtonOptions& o) {
+    if (o.method != "auto") return o.method;
+    const bool big = problem.n_nodes() >= o.method_auto_nodes;
+    return (big && o.linear_solver == "auto" && problem.symmetric()) ? "newton_krylov" : "direct";
+}
+
+NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path, const NewtonOptions& options,
+                          const VectorXd& u0, LinearSolver* shared_solver, ProjectedFactor* shared_factor) {
+    validate(options);
+    NewtonOptions o = options;
+    o.method = resolved_method(problem, options);
     const Index n = 3 * problem.n_nodes();
     for (const auto* a : {&path.alpha0, &path.alpha1})
         if (!a->empty() && static_cast<Index>(a->size()) != problem.n_cells())
@@ -276,7 +344,15 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
     if (!shared_solver) own = make_newton_solver(problem, o);
     LinearSolver& solver = shared_solver ? *shared_solver : *own;
     const bool drives = path.activation_drives();
+    const bool projected = o.method != "direct";
+    if (projected && !problem.symmetric())
+        throw InputError("method '" + o.method + "' needs a symmetric tangent; a follower pressure makes it "
+                         "non-symmetric: use method 'direct'");
+    std::unique_ptr<ProjectedFactor> own_factor;
+    if (projected && !shared_factor) own_factor = std::make_unique<ProjectedFactor>(o.solver_options);
+    ProjectedFactor* pf = projected ? (shared_factor ? shared_factor : own_factor.get()) : nullptr;
     NewtonResult res;
+    res.method = o.method;
     res.u = u0.size() ? u0 : VectorXd::Zero(n);
     auto record_step = [&](int iterations) {
         res.step_loads.push_back(res.load);
@@ -293,8 +369,8 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
             int cuts = 0, iterations = 0;
             while (res.load < target - 1e-14) {
                 const double t = std::min(target, res.load + dt);
-                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives};
-                Attempt a = newton_step(P, solver, o, step, t, res.u, res);
+                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, projected};
+                Attempt a = newton_step(P, solver, pf, o, step, t, res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {
                     res.u = a.u;

@@ -119,7 +119,7 @@ void check_rigid_body_modes(const PenaltyBoundary& bc, double rel_tol) {
 void InternalForceTerm::add(const VectorXd& u, const LoadPoint& at, const TangentPattern& pattern, bool tangent,
                             SystemState& s, int threads) const {
     s.energy += assemble_internal(model_, materials_, u, at.activation, pattern, s.R, tangent ? &s.K : nullptr,
-                                  threads);
+                                  (tangent && s.projected) ? &s.K_spd : nullptr, &s.projected_cells, threads);
     require_finite(s.R, "the internal force");
 }
 
@@ -321,6 +321,8 @@ void MechanicsProblem::assemble(const VectorXd& u, const LoadPoint& at, bool tan
     out.f_ext = VectorXd::Zero(n);
     out.energy = 0.0;
     if (tangent) out.K = pat.zero_matrix();
+    out.projected_cells = 0;
+    if (tangent && out.projected) out.K_spd = pat.zero_matrix();  // the projection's correction first
     for (const auto& t : terms_) {
         try {
             t->add(u, at, pat, tangent, out, threads);
@@ -339,6 +341,10 @@ void MechanicsProblem::assemble(const VectorXd& u, const LoadPoint& at, bool tan
                     throw NumericalError("the tangent is not finite at node " + std::to_string(c / 3) + " (column " +
                                          std::to_string(c) +
                                          "; overflow: loads or displacements too large for double precision)");
+        if (out.projected) {  // K_spd = correction + K (the same pattern: value arrays add)
+            double* d = out.K_spd.valuePtr();
+            for (Index p = 0; p < out.K.nonZeros(); ++p) d[p] += val[p];
+        }
     }
 }
 

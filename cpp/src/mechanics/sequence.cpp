@@ -9,6 +9,7 @@
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/memory.hpp"
 #include "myoscale/core/validate.hpp"
+#include "myoscale/mechanics/newton_krylov.hpp"
 
 namespace myoscale::mechanics {
 
@@ -76,6 +77,8 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
     no.progress = nullptr;
     problem.check_rigid_body_modes();
     auto solver = make_newton_solver(problem, no);
+    std::unique_ptr<ProjectedFactor> factor;  // kept across output times (newton.hpp, issue 15)
+    if (resolved_method(problem, no) != "direct") factor = std::make_unique<ProjectedFactor>(no.solver_options);
     using Clock = std::chrono::steady_clock;
     for (Index k = state.next; k < T; ++k) {
         const auto t0 = Clock::now();
@@ -104,7 +107,8 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             res.message = e.what();
             break;
         }
-        NewtonResult r = solve_newton(problem, path, no, state.u, solver.get());
+        if (factor && k % no.sequence_refactor_every == 0) factor->stale = true;
+        NewtonResult r = solve_newton(problem, path, no, state.u, solver.get(), factor.get());
         for (auto rec : r.history) {
             rec.step = static_cast<int>(k) + 1;
             res.history.push_back(rec);
@@ -135,6 +139,8 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         }
         res.iterations.push_back(r.step_iterations.empty() ? 0 : r.step_iterations.back());
         res.cutbacks.push_back(r.cutbacks);
+        res.refactorizations.push_back(r.refactorizations);
+        res.krylov_iterations.push_back(r.krylov_iterations);
         res.seconds.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
         if (o.progress && !o.progress(static_cast<long>(k + 1), static_cast<long>(T))) {
             res.message = "stopped by the progress callback after output time " + std::to_string(k);

@@ -159,6 +159,22 @@ class NewtonOptions:
     solver_options: a linear_solvers.SolverOptions (Krylov method and preconditioner,
     ordering, indefinite_fallback, ...); with a Krylov backend Newton sets the Krylov
     tolerance per step (inexact Newton), never tighter than max(solver_options.tol, 1e-8).
+    method: "auto" (default): "newton_krylov" when linear_solver is "auto", the tangent symmetric
+    (no follower pressure) and the model has at least method_auto_nodes nodes, else "direct";
+    "direct": the exact tangent solved by linear_solver, full Newton (SPEC.md §8);
+    "newton_krylov": GMRES on the exact tangent, right-preconditioned by the CHOLMOD factor of
+    the projected tangent K+ (each cell's 9x9 material tangent clamped to its positive
+    semidefinite part: SPD even on the descending limb, where the exact tangent is indefinite);
+    "modified": that factor as the Newton matrix (linear convergence; at most
+    max_iterations_modified iterations per step). Both take "inexact" steps for the exit test
+    (newton.hpp). The factor is kept across iterations and load steps and refreshed after a GMRES
+    solve of more than refactor_krylov_iterations iterations, a GMRES failure, or (modified) a
+    residual contraction worse than refactor_contraction; SolveResult.refactorizations counts them.
+    A sequence keeps the factor across output times and refactors at output indices
+    k % sequence_refactor_every == 0 (default 1: every one); a resumed sequence is bit-identical
+    when it resumes at such an index.
+    Memory (both): the exact and the projected tangent (2 x 9 x 8 B per coupled node pair) plus
+    the Cholesky factor (CHOLMOD's estimate: SolveResult.timings / linear_solvers.info).
     """
 
     load_steps: int = 16
@@ -174,9 +190,16 @@ class NewtonOptions:
     line_search: str = "safeguard"
     line_search_max: int = 6
     solver_options: Optional[SolverOptions] = None
+    method: str = "auto"
+    method_auto_nodes: int = 4096
+    refactor_krylov_iterations: int = 30
+    refactor_contraction: float = 0.5
+    max_iterations_modified: int = 200
+    sequence_refactor_every: int = 1
 
     def __post_init__(self):
-        for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max"):
+        for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max", "refactor_krylov_iterations",
+                     "max_iterations_modified", "method_auto_nodes", "sequence_refactor_every"):
             count = v.positive_int(name, getattr(self, name), minimum=0)
             if count > 2 ** 31 - 1:
                 raise InputError(f"{name} must be below 2^31, got {count}")
@@ -194,6 +217,14 @@ class NewtonOptions:
         if self.progress is not None and not callable(self.progress):
             raise InputError(f"progress must be a callable (done, total) -> bool or None, got {self.progress!r}")
         v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
+        v.choice("method", self.method, NEWTON_METHODS)
+        v.positive_int("refactor_krylov_iterations", self.refactor_krylov_iterations)
+        v.positive_int("max_iterations_modified", self.max_iterations_modified)
+        v.positive_int("method_auto_nodes", self.method_auto_nodes)
+        v.positive_int("sequence_refactor_every", self.sequence_refactor_every)
+        v.finite("refactor_contraction", self.refactor_contraction)
+        if not 0.0 < self.refactor_contraction < 1.0:
+            raise InputError(f"refactor_contraction must be in (0, 1), got {self.refactor_contraction!r}")
         v.positive_int("line_search_max", self.line_search_max, minimum=0)
         if self.solver_options is not None and not isinstance(self.solver_options, SolverOptions):
             raise InputError("solver_options must be a myoscale.mechanics.linear_solvers.SolverOptions, got "
@@ -207,13 +238,19 @@ class NewtonOptions:
                                 max_cutbacks=int(self.max_cutbacks), spacing=float(spacing),
                                 linear_solver=self.linear_solver, threads=v.threads("threads", self.threads),
                                 store_states=bool(self.store_states), line_search=self.line_search,
-                                line_search_max=int(self.line_search_max))
+                                line_search_max=int(self.line_search_max), method=self.method,
+                                method_auto_nodes=int(self.method_auto_nodes),
+                                sequence_refactor_every=int(self.sequence_refactor_every),
+                                refactor_krylov_iterations=int(self.refactor_krylov_iterations),
+                                refactor_contraction=float(self.refactor_contraction),
+                                max_iterations_modified=int(self.max_iterations_modified))
         if self.solver_options is not None:
             o.solver_options = self.solver_options
         return o
 
 
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
+NEWTON_METHODS = ("auto", "direct", "newton_krylov", "modified")
 
 
 
@@ -230,7 +267,9 @@ class SolveResult:
     rows (step, load, iteration, |R|_inf, F_ref, |du|_inf, step_factor) of every
     Newton iteration tried (also failed ones; HISTORY_COLUMNS): |du|_inf is the
     full Newton increment, step_factor the line-search eta applied to it (0 when
-    no step followed); converged False with message on failure.
+    no step followed); converged False with message on failure. method: NewtonOptions.method;
+    refactorizations: factorizations of the projected tangent and krylov_iterations: GMRES
+    iterations (methods newton_krylov / modified; 0 for direct).
     """
 
     converged: bool
@@ -248,6 +287,9 @@ class SolveResult:
     model: "MechanicsModel" = field(repr=False)
     problem: object = field(default=None, repr=False)  #: the C++ problem this run solved
     activation: Optional[np.ndarray] = field(default=None, repr=False)  #: the activation field it used
+    method: str = "direct"
+    refactorizations: int = 0
+    krylov_iterations: int = 0
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
         """F~_L (n_cells, 3, 3) of a stored state (default: the last converged one)."""
@@ -360,7 +402,10 @@ class SequenceResult:
     (from index ``first``), reactions {condition: (k, 3) N} at each, states (m, N, 3) at the
     stored output indices ``state_index``, Newton iterations, step halvings and wall seconds per
     output time, the full Newton history (HISTORY_COLUMNS; step = output index + 1), the last
-    converged state u (N, 3) and the checkpoint to resume from."""
+    converged state u (N, 3) and the checkpoint to resume from; refactorizations and
+    krylov_iterations per output time (NewtonOptions.method newton_krylov / modified; the factor
+    is refreshed at output indices k % options.sequence_refactor_every == 0, so a run resumed
+    there is bit-identical)."""
 
     completed: bool
     message: str
@@ -376,6 +421,8 @@ class SequenceResult:
     linear_backend: str
     u: np.ndarray
     checkpoint: SequenceCheckpoint
+    refactorizations: Optional[np.ndarray] = None
+    krylov_iterations: Optional[np.ndarray] = None
 
     @classmethod
     def _from_core(cls, d: dict, n: int, times: np.ndarray) -> "SequenceResult":
@@ -391,7 +438,9 @@ class SequenceResult:
                    state_index=np.asarray(d["state_index"], dtype=int),
                    states=np.asarray(d["states"]).reshape(-1, n, 3), iterations=np.asarray(d["iterations"], dtype=int),
                    cutbacks=np.asarray(d["cutbacks"], dtype=int), seconds=np.asarray(d["seconds"]),
-                   history=d["history"], linear_backend=d["linear_backend"], u=ck.u.copy(), checkpoint=ck)
+                   history=d["history"], linear_backend=d["linear_backend"], u=ck.u.copy(), checkpoint=ck,
+                   refactorizations=np.asarray(d["refactorizations"], dtype=int),
+                   krylov_iterations=np.asarray(d["krylov_iterations"], dtype=int))
 
 
 def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
@@ -732,7 +781,8 @@ class MechanicsModel:
             states=states, reactions={nm: reac[:, k, :] for k, nm in enumerate(names)}, history=d["history"],
             cutbacks=int(d["cutbacks"]), linear_backend=d["linear_backend"],
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
-            model=self, problem=prob, activation=activation)
+            model=self, problem=prob, activation=activation, method=d["method"],
+            refactorizations=int(d["refactorizations"]), krylov_iterations=int(d["krylov_iterations"]))
         if d["interrupted"]:
             raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
                               result=result)
@@ -821,12 +871,23 @@ class MechanicsModel:
 
         R includes the follower pressure (and K its non-symmetric tangent) when the
         problem has pressures."""
-        d = self._prob().assemble(self._u(u), v.finite("load", load), bool(tangent))
+        d = self._prob().assemble(self._u(u), v.finite("load", load), v.flag("tangent", tangent))
         K = None
         if tangent:
             k = d["K"]
             K = sp.csc_matrix((k["data"], k["indices"], k["indptr"]), shape=k["shape"]).tocsr()
         return d["R"], K, d["f_pen"]
+
+    def projected_tangent(self, u, load: float = 1.0):
+        """(K+ (3N x 3N CSR), cells) of the last built problem at state u: the tangent with every
+        cell's 9x9 material tangent projected onto its positive semidefinite part (negative
+        eigenvalues clamped; the Newton matrix of methods newton_krylov / modified), and the number
+        of cells whose material tangent had a negative eigenvalue. Where none has, K+ equals the
+        exact tangent bit for bit."""
+        d = self._prob().assemble(self._u(u), v.finite("load", load), True, projected=True)
+        k = d["K_spd"]
+        K = sp.csc_matrix((k["data"], k["indices"], k["indptr"]), shape=k["shape"]).tocsr()
+        return K, int(d["projected_cells"])
 
     def deformation_gradients(self, u, problem=None) -> np.ndarray:
         """F~_L (n_cells, 3, 3) at nodal coefficients u (N, 3)."""

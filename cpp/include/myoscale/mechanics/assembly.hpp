@@ -10,6 +10,16 @@
 // Materials are chosen per cell (= node) through labels (MaterialAssignment);
 // the material evaluation is OpenMP-parallel, the scatter into the fixed
 // sparsity pattern is serial (it is a small part of the time).
+//
+// The SPD Newton matrix (issue 15; an extension, not in SPEC.md): per cell the material
+// tangent A, a symmetric 9x9 in the index pairs r = (iJ) = 3i + J, c = (kL) = 3k + L,
+// is replaced by its positive semidefinite part A+ = A - sum_{λ_m < 0} λ_m v_m v_m^T
+// (symmetric eigen-decomposition of (A + A^T)/2, negative eigenvalues clamped to 0;
+// eigenvalues above -1e-12 max|λ| count as round-off and are kept). Assembled like the
+// exact tangent, K+ = K + sum_L b (A+ - A) b V_L: where every A is PSD, K+ = K bit for bit
+// (the correction is exactly zero); with penalty constraints that remove the rigid modes
+// K+ is positive definite, so Cholesky always applies (the descending limb of the fibre
+// force-length curve and compressive instabilities make K itself indefinite).
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -85,6 +95,17 @@ double assemble_internal(const ScniModel& model, const MaterialAssignment& mater
 double assemble_internal(const ScniModel& model, const MaterialAssignment& materials, const VectorXd& u,
                          const std::vector<double>* alpha, const TangentPattern& pattern, VectorXd& R,
                          SparseMatrixCSC* K, int threads = 0);
+
+/// As above, and, when K_delta != nullptr (a matrix carrying `pattern`), the correction
+/// sum_L b (A+_L - A_L) b V_L of the PSD projection added into K_delta (see the top of this
+/// file); *projected_cells (if given) counts the cells whose A had a negative eigenvalue.
+double assemble_internal(const ScniModel& model, const MaterialAssignment& materials, const VectorXd& u,
+                         const std::vector<double>* alpha, const TangentPattern& pattern, VectorXd& R,
+                         SparseMatrixCSC* K, SparseMatrixCSC* K_delta, Index* projected_cells, int threads = 0);
+
+/// A+ - A for one cell's 9x9 tangent (row-major, 81 values) into D; false (D untouched)
+/// when A is already positive semidefinite to round-off.
+bool psd_correction(const double* A, double* D);
 
 /// Cauchy stress σ(F~_L) per cell (n_cells x 9), for output.
 std::vector<double> cell_cauchy_stress(const ScniModel& model, const MaterialAssignment& materials,

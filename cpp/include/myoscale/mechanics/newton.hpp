@@ -61,6 +61,31 @@
 // without line search). The full step is assembled with its tangent, so an
 // accepted η = 1 costs nothing extra.
 //
+// Methods (NewtonOptions::method; issue 15, an extension):
+// * "auto" (default): "newton_krylov" when linear_solver is "auto", the tangent symmetric and the
+//   problem has at least method_auto_nodes nodes (where one factorization per Newton iteration
+//   dominates the time); "direct" otherwise (so small problems, and every test and golden
+//   result below that size, keep the exact-tangent numbers).
+// * "direct" (default): the exact tangent K, solved by linear_solver: full Newton steps.
+// * "newton_krylov": GMRES (newton_krylov.hpp, right-preconditioned) on the exact tangent K,
+//   preconditioned by the CHOLMOD LL^T factor of the projected tangent K+ (assembly.hpp: each
+//   cell's material tangent clamped to its positive semidefinite part; SPD with penalty
+//   constraints even where K is indefinite, e.g. fibres on the descending limb). GMRES stops
+//   at the forcing term of inexact Newton: the step kind is "inexact" for the exit test.
+// * "modified": the factor of K+ is the Newton matrix (modified Newton: linearly converging,
+//   a descent direction of the energy for potential problems): step kind "inexact"; its
+//   iteration limit is max_iterations_modified.
+// Factor reuse: the K+ factor is kept across Newton iterations and load steps of one solve and
+// refreshed when it has gone stale: a GMRES solve needing more than refactor_krylov_iterations
+// iterations (the next iteration refactors), a GMRES solve that fails to converge (refactor at
+// once and retry), or, for "modified", a residual contraction |R_k| / |R_{k-1}| above
+// refactor_contraction. A solve (solve_newton call) starts with a fresh factor unless the caller
+// passes one: a quasi-static sequence (sequence.hpp) keeps its factor across output times and
+// forces a refactorization at every output index k with k % sequence_refactor_every == 0 (1, the
+// default: every output time), so a run resumed from a checkpoint taken there (a fresh factor at
+// the same state) equals the uninterrupted one bit for bit.
+// Every refactorization is counted (NewtonResult::refactorizations).
+//
 // A term with a non-symmetric tangent (the follower pressure, pressure.hpp)
 // makes "auto" treat the matrix as general (UMFPACK); "cholmod"/"ldlt" are refused.
 #pragma once
@@ -89,7 +114,15 @@ struct NewtonOptions {
     std::string line_search = "safeguard";  ///< "off", "safeguard" or "slope" (see above)
     int line_search_max = 6;        ///< halvings of η: η >= 2^-line_search_max
     double line_search_slope = 0.8; ///< ψ: accept η when g(η)/g(0) >= -ψ
+    std::string method = "auto";    ///< "auto", "direct", "newton_krylov" or "modified" (see above)
+    int method_auto_nodes = 4096;   ///< "auto": newton_krylov from this many nodes
+    int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
+    double refactor_contraction = 0.5;     ///< "modified": refactor when |R_k| > this x |R_{k-1}|
+    int max_iterations_modified = 200;     ///< "modified": linear solves per step (linear convergence)
+    int sequence_refactor_every = 1;       ///< sequences: refactor K+ at output indices k % this == 0
 };
+
+struct ProjectedFactor;  // newton_krylov.hpp
 
 /// InputError unless the options are in range.
 void validate(const NewtonOptions& options);
@@ -132,15 +165,24 @@ struct NewtonResult {
     int cutbacks = 0;
     std::string linear_backend;
     double assembly_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;
+    std::string method;                   ///< NewtonOptions::method used
+    Index refactorizations = 0;           ///< factorizations of K+ ("newton_krylov", "modified")
+    Index krylov_iterations = 0;          ///< GMRES iterations, all solves ("newton_krylov")
+    Index projected_cells_max = 0;        ///< most cells whose material tangent was clamped, one assembly
 };
+
+/// The method "auto" resolves to for this problem ("direct", "newton_krylov" or "modified").
+std::string resolved_method(const MechanicsProblem& problem, const NewtonOptions& options);
 
 /// The linear solver Newton would use for this problem and these options.
 std::unique_ptr<LinearSolver> make_newton_solver(const MechanicsProblem& problem, const NewtonOptions& options);
 
 /// Newton along `path` from u0 (empty: zero) in options.load_steps steps. solver: reuse one
 /// (its symbolic analysis) across calls, or null to make one.
+/// factor: the K+ factor to use and keep (methods newton_krylov / modified), or null for a fresh one.
 NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path, const NewtonOptions& options,
-                          const VectorXd& u0 = VectorXd(), LinearSolver* solver = nullptr);
+                          const VectorXd& u0 = VectorXd(), LinearSolver* solver = nullptr,
+                          ProjectedFactor* factor = nullptr);
 
 /// The plain solve: path LoadPath::ramp(problem) from u0.
 NewtonResult solve_newton(const MechanicsProblem& problem, const NewtonOptions& options,

@@ -56,6 +56,11 @@ struct SystemState {
     VectorXd f_ext;      ///< external force at (u, λ): λ f + follower pressure force
     SparseMatrixCSC K;
     double energy = 0.0;
+    /// Input: also assemble K_spd, the tangent with every cell's material tangent projected onto
+    /// its positive semidefinite part (assembly.hpp; issue 15). The other terms add as to K.
+    bool projected = false;
+    SparseMatrixCSC K_spd;
+    Index projected_cells = 0;  ///< cells whose material tangent had a negative eigenvalue
 };
 
 /// Points that hold the body against rigid-body motion (rigid-mode check before factorizing).

@@ -17,6 +17,10 @@
 // resumed sequence equals the uninterrupted one bit for bit (for linear solvers
 // without sticky_fallback, whose backend choice would otherwise be history).
 //
+// Methods with a factor of the projected tangent (newton.hpp, issue 15) keep it across output
+// times and refactor at output indices k % newton.sequence_refactor_every == 0: a resumed run
+// is bit-identical when its checkpoint's next index is such a k (always, with the default 1).
+//
 // A Newton failure, a progress callback returning false, or Ctrl-C stops the sequence;
 // the result then holds every completed output time and the checkpoint of the last.
 #pragma once
@@ -62,6 +66,8 @@ struct SequenceResult {
     std::vector<int> iterations;        ///< Newton iterations per output time
     std::vector<int> cutbacks;          ///< step halvings per output time
     std::vector<double> seconds;        ///< wall time per output time
+    std::vector<Index> refactorizations;   ///< K+ factorizations per output time (issue 15 methods)
+    std::vector<Index> krylov_iterations;  ///< GMRES iterations per output time
     std::vector<NewtonRecord> history;  ///< every Newton iteration (step = output index + 1)
     std::string linear_backend;
     SequenceCheckpoint checkpoint;      ///< resume point: the last completed output time

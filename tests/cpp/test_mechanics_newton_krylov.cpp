@@ -1,0 +1,83 @@
+// mechanics issue 15: the PSD projection of a cell's 9x9 material tangent (assembly.hpp) and
+// the right-preconditioned GMRES of newton_krylov.hpp.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseLU>
+
+#include "myoscale/mechanics/assembly.hpp"
+#include "myoscale/mechanics/newton_krylov.hpp"
+
+using namespace myoscale;
+using namespace myoscale::mechanics;
+
+namespace {
+using M9 = Eigen::Matrix<double, 9, 9, Eigen::RowMajor>;
+
+/// Q diag(lam) Q^T with a fixed orthogonal Q.
+M9 with_eigenvalues(const Eigen::Matrix<double, 9, 1>& lam) {
+    M9 R;
+    for (int i = 0; i < 9; ++i)
+        for (int j = 0; j < 9; ++j) R(i, j) = std::sin(1.0 + 3.0 * i + 7.0 * j * j);
+    const Eigen::HouseholderQR<M9> qr(R);
+    const M9 Q = qr.householderQ();
+    return Q * lam.asDiagonal() * Q.transpose();
+}
+}  // namespace
+
+TEST_CASE("mechanics projection: negative eigenvalues of A are clamped, the rest kept", "[mechanics][newton_krylov]") {
+    Eigen::Matrix<double, 9, 1> lam;
+    lam << -3.0, -0.5, 0.0, 1.0, 2.0, 2.5, 4.0, 7.0, 10.0;
+    const M9 A = with_eigenvalues(lam);
+    M9 D;
+    REQUIRE(psd_correction(A.data(), D.data()));
+    const M9 P = A + D;
+    Eigen::SelfAdjointEigenSolver<M9> es(P);
+    Eigen::Matrix<double, 9, 1> want;
+    want << 0.0, 0.0, 0.0, 1.0, 2.0, 2.5, 4.0, 7.0, 10.0;
+    for (int q = 0; q < 9; ++q) CHECK(std::fabs(es.eigenvalues()[q] - want[q]) <= 1e-12 * 10.0);
+    // a PSD A (zero eigenvalues: the skew modes of an elasticity tensor) is left alone
+    lam << 0.0, 0.0, 0.0, 1.0, 2.0, 2.5, 4.0, 7.0, 10.0;
+    const M9 B = with_eigenvalues(lam);
+    M9 E = M9::Constant(42.0);
+    CHECK_FALSE(psd_correction(B.data(), E.data()));
+    CHECK(E(0, 0) == 42.0);
+}
+
+TEST_CASE("mechanics GMRES: right-preconditioned, converges on a non-symmetric system to its tolerance",
+          "[mechanics][newton_krylov]") {
+    const Index n = 200;
+    std::vector<Eigen::Triplet<double, int>> t;
+    for (int i = 0; i < n; ++i) {  // convection-diffusion-like: 2 on the diagonal, -1.3 / -0.7 off it
+        t.emplace_back(i, i, 2.0 + 0.01 * i);
+        if (i > 0) t.emplace_back(i, i - 1, -1.3);
+        if (i + 1 < n) t.emplace_back(i, i + 1, -0.7);
+    }
+    SparseMatrixCSC A(n, n);
+    A.setFromTriplets(t.begin(), t.end());
+    A.makeCompressed();
+    VectorXd x_true = VectorXd::LinSpaced(n, -1.0, 2.0), b = A * x_true, x;
+    const auto jacobi = [&](const VectorXd& v) {
+        VectorXd w = v;
+        for (Index i = 0; i < n; ++i) w[i] /= A.coeff(i, i);
+        return w;
+    };
+    const GmresResult g = gmres_right(A, jacobi, b, x, 1e-10, 30, 2000);
+    REQUIRE(g.converged);
+    CHECK((b - A * x).norm() <= 1e-10 * b.norm() * 1.0001);
+    CHECK((x - x_true).lpNorm<Eigen::Infinity>() <= 1e-7);
+    // the exact inverse as preconditioner: one iteration
+    Eigen::SparseLU<SparseMatrixCSC> lu(A);
+    VectorXd y;
+    const GmresResult one = gmres_right(A, [&](const VectorXd& v) { return VectorXd(lu.solve(v)); }, b, y, 1e-10, 30, 10);
+    CHECK(one.converged);
+    CHECK(one.iterations == 1);
+    // an iteration cap below what it needs: not converged, the residual reported
+    const GmresResult capped = gmres_right(A, jacobi, b, x, 1e-14, 5, 5);
+    CHECK_FALSE(capped.converged);
+    CHECK(capped.iterations == 5);
+    CHECK(capped.residual > 1e-14);
+}
