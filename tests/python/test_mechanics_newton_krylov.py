@@ -39,20 +39,22 @@ def close(a, b, rel=1e-8):
     return np.abs(a.u - b.u).max() <= rel * np.abs(b.u).max()
 
 
-@pytest.fixture(scope="module")
-def stretched():
+def exact_solution(conditions):
+    """The active block and its exact-tangent direct solution (tol_R = 1e-12)."""
     model = block()
-    exact = model.solve(stretched_conditions(), options=NewtonOptions(load_steps=10, **TIGHT))
+    exact = model.solve(conditions, options=NewtonOptions(load_steps=10, method="direct", **TIGHT))
     assert exact.converged, exact.message
     return model, exact
+
+
+@pytest.fixture(scope="module")
+def stretched():
+    return exact_solution(stretched_conditions())
 
 
 @pytest.fixture(scope="module")
 def isometric():
-    model = block()
-    exact = model.solve(isometric_conditions(), options=NewtonOptions(load_steps=10, **TIGHT))
-    assert exact.converged, exact.message
-    return model, exact
+    return exact_solution(isometric_conditions())
 
 
 def test_projected_tangent_is_spd_where_the_exact_tangent_is_indefinite(stretched):
