@@ -13,6 +13,7 @@ void bind_materials(py::module_& m);         // mechanics/materials (bind_materi
 void bind_meshfree(py::module_& m);          // meshfree: kernels, RK shape functions, SCNI (bind_meshfree.cpp)
 void bind_linear_solvers(py::module_& m);    // mechanics/linear_solvers: CHOLMOD, UMFPACK, Krylov (bind_linear_solvers.cpp)
 void bind_mechanics(py::module_& m);         // mechanics/assembly, newton: total-Lagrangian RKPM/SCNI solver (bind_mechanics.cpp)
+void bind_monodomain(py::module_& m);        // excitation/monodomain: 3D RK-Galerkin FHN (bind_monodomain.cpp)
 }  // namespace myoscale::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -35,4 +36,5 @@ PYBIND11_MODULE(_core, m) {
     bind_meshfree(m);
     bind_linear_solvers(m);
     bind_mechanics(m);
+    bind_monodomain(m);
 }

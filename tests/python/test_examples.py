@@ -15,7 +15,7 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = ("fhn_stability", "hh_conduction", "calcium_rate_coding", "huxley_force_velocity", "cantilever",
-         "pressurized_cylinder")
+         "pressurized_cylinder", "fhn_3d")
 
 
 def load_example(name):
@@ -306,3 +306,16 @@ def test_pressurized_cylinder_example_matches_incompressible_analytic(run_small)
     assert r["ur_dead_final"] == pytest.approx(u_dead, rel=0.02)
     assert r["ur_dead_final"] < 0.9 * r["ur_final"]
     assert "umfpack" in r["follower_linear_backend"]
+
+
+# ------------------------------------------------------------------ fhn_3d (SPEC §1.5, 3D-1)
+
+
+def test_fhn_3d_example_3D_1_speeds_ratio_and_train(run_small):
+    r, _ = run_small("fhn_3d")
+    assert r["dt"] == 0.003 and r["dt_bound"] > 0.003
+    assert r["c_par"] == pytest.approx(8.15, rel=0.10)
+    assert r["c_perp"] == pytest.approx(2.48, rel=0.15)
+    assert 2.8 <= r["ratio"] <= 3.7
+    assert r["imex_max_rel_arrival_error"] < 0.01
+    assert r["fires"] == {"15.0": 3}

@@ -1,0 +1,145 @@
+"""3D anisotropic FitzHugh-Nagumo, RK Galerkin (SPEC.md §1.5): node-steps per second of the
+lumped forward-Euler step, C++ vs a SciPy sparse implementation of the same step (same run),
+against the memory-bandwidth bound (STREAM triad, same run), and the IMEX option's time to
+the same arrival times.
+
+Step (per node-step, what both codes do): V^h at the 27 Gauss points of every cell (Ψ_q d),
+f(V^h, W) and forward-Euler W there, F = Ψ_q^T (w f), d' = d + dt (F - c1 K d) / M_L.
+C++ keeps Ψ_q as a dense 27 x n_loc block per cell (n_loc = 64 on a grid) and gathers F per
+node; SciPy holds Ψ_q and Ψ_q^T as CSR matrices (int32 indices) and K as CSR.
+
+Bytes per node-step (the bound's count, ``MonodomainSystem.step_bytes() / N``): the Ψ blocks
+(8 B x 27 x 64 per cell ~ 13.8 KB), the cell node lists, W read and written and the Gauss
+weights (24 B per point), the per-cell results written and gathered, the node slots, K's
+values and column indices (12 B x 343 per row ~ 4.1 KB) and the per-node vectors; about
+19 KB per node-step on a 3D grid. Sizes: --quick a 13 x 17 x 11 grid; full the 3D-1 box
+(21 x 29 x 17 = 10,353 nodes) and a 47^3 = 103,823-node box (~2 GB).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from myoscale import _core
+from myoscale.excitation import fitzhugh_nagumo as fhn
+from myoscale.excitation import monodomain as mono
+from myoscale.meshfree import RKApproximation
+
+from ._common import best_time, stream_bandwidth
+
+SPACING = (0.3, 0.5, 0.3)
+DT = 0.003
+
+
+class ScipyStep:
+    """The same lumped forward-Euler step with scipy.sparse products."""
+
+    def __init__(self, model: mono.Monodomain, params):
+        rk = RKApproximation(model.nodeset)
+        psi = rk.shape_functions(model.quadrature_points, gradients=False, threads=1).psi.tocsr()
+        psi.indices = psi.indices.astype(np.int32)
+        psi.indptr = psi.indptr.astype(np.int32)
+        self.psi, self.psiT = psi, psi.T.tocsr()
+        self.K = model.stiffness()
+        self.wq = model._sys.quadrature_weights
+        self.ml = model.lumped_mass
+        self.p = params
+
+    def step(self, d, w, n):
+        p, dt = self.p, DT
+        for _ in range(n):
+            vq = self.psi @ d
+            r = self.wq * (p.c2 * vq - p.c3 / 3.0 * vq * vq * vq + p.c4 * w)
+            w += dt * (-(vq - p.a + p.b * w) / p.c5)
+            d = d + dt * (self.psiT @ r - p.c1 * (self.K @ d)) / self.ml
+            if not np.isfinite(d.sum()):
+                raise FloatingPointError("non-finite state")
+        return d, w
+
+
+def _model(shape):
+    return mono.Monodomain.box(shape, SPACING, fibres=(0.0, 1.0, 0.0), threads=1)
+
+
+def _state(m, params):
+    vr, wr = fhn.rest_state(params)
+    d = np.full(m.n_nodes, vr)
+    d[m.nodes[:, 1] > m.nodes[:, 1].max() - 1.0] = -2.0  # an excited slab: the front moves
+    return d, np.full(m.n_quadrature, wr)
+
+
+def _rates(shape, steps_cpp, steps_np, with_numpy=True):
+    params = fhn.parameter_set("S3")
+    t0 = time.perf_counter()
+    m = _model(shape)
+    t_build = time.perf_counter() - t0
+    d, w = _state(m, params)
+    out = {"nodes": m.n_nodes, "assembly_s": t_build, "memory_bytes": m.memory_bytes,
+           "bytes_per_node_step": m._sys.step_bytes() / m.n_nodes}
+    t_cpp = best_time(lambda: _core.monodomain_euler_steps(m._sys, params, DT, steps_cpp, d, w, 1), 2)
+    out["cpp_node_steps_per_s"] = m.n_nodes * steps_cpp / t_cpp
+    if with_numpy:
+        ref = ScipyStep(m, params)
+        # same algorithm: 10 steps, max difference (round-off)
+        dc, wc = _core.monodomain_euler_steps(m._sys, params, DT, 10, d, w, 1)
+        dn, wn = ref.step(d.copy(), w.copy(), 10)
+        out["max_abs_diff_cpp_vs_scipy"] = float(max(np.abs(dc - dn).max(), np.abs(wc - wn).max()))
+        t_np = best_time(lambda: ref.step(d.copy(), w.copy(), steps_np), 2)
+        out["scipy_node_steps_per_s"] = m.n_nodes * steps_np / t_np
+    return m, out
+
+
+def monodomain(quick: bool) -> dict:
+    bw = stream_bandwidth(quick)
+    figures = {}
+    ratios = {}
+    sizes = [("quick", (13, 17, 11), 20, 5)] if quick else [("3d1", (21, 29, 17), 30, 5),
+                                                            ("1e5", (47, 47, 47), 5, 1)]
+    model = None
+    for label, shape, sc, sn in sizes:
+        m, f = _rates(shape, sc, sn)
+        model = model or m
+        bound = bw["triad_gbs"] * 1e9 / f["bytes_per_node_step"]
+        f["bandwidth_bound_node_steps_per_s"] = bound
+        figures[label] = f
+        ratios[f"{label}_cpp_over_scipy"] = f["cpp_node_steps_per_s"] / f["scipy_node_steps_per_s"]
+        ratios[f"{label}_cpp_over_bandwidth_bound"] = f["cpp_node_steps_per_s"] / bound
+        del m
+    # IMEX vs forward Euler: time to the same arrival times on a column along the fibres
+    col = mono.Monodomain.box((3, 29, 3) if quick else (7, 29, 7), SPACING,
+                              origin=(2.7 if quick else 2.1, 0.0, 2.1 if quick else 1.5), fibres=(0.0, 1.0, 0.0),
+                              threads=1)
+    zone = mono.slab(1, 11.5, 12.5)
+    t0 = time.perf_counter()
+    r_fe = col.run("S3", t_end=3.0, zones=zone)
+    t_fe = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r_im = col.run("S3", t_end=3.0, zones=zone, scheme="imex", dt=0.004)
+    t_im = time.perf_counter() - t0
+    ok = np.isfinite(r_fe.arrival) & (col.nodes[:, 1] <= 10.0)
+    figures["imex"] = {"nodes": col.n_nodes, "euler_s": t_fe, "imex_s": t_im, "imex_dt": 0.004, "euler_dt": r_fe.dt,
+                       "max_rel_arrival_error": float(np.max(np.abs(r_im.arrival[ok] - r_fe.arrival[ok]) /
+                                                             r_fe.arrival[ok])),
+                       "cg_iterations_per_step": r_im.cg_iterations / max(1, r_im.steps_done)}
+    ratios["imex_speedup_over_euler"] = t_fe / t_im
+    figures["stream_triad_GBps"] = bw["triad_gbs"]
+    return {
+        "figures": figures,
+        "ratios": ratios,
+        "notes": ("RK-Galerkin FHN, S3, fibres e_y, D_loc = diag(1, 0.1, 0.1), spacing (0.3, 0.5, 0.3) cm, "
+                  "lumped forward Euler dt = 0.003 ms, single thread both; C++ dense per-cell Psi blocks + per-node "
+                  "gather vs scipy.sparse CSR products (Psi_q, Psi_q^T, K); bound = STREAM triad / bytes per "
+                  "node-step (step_bytes). IMEX at dt = 0.004 (CG, Jacobi) vs forward Euler at 0.003 on a column."),
+    }
+
+
+BENCHMARKS = {"monodomain": monodomain}
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+    import sys
+
+    print(json.dumps(monodomain("--quick" in sys.argv), indent=1))

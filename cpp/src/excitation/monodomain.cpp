@@ -1,0 +1,527 @@
+// RK-Galerkin FitzHugh-Nagumo with rotated anisotropic conductivity
+// (SPEC.md §1.5): parameters, triad, quadrature, assembly, zones.
+// The time loop is in monodomain_run.cpp.
+#include "myoscale/excitation/monodomain.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
+#include "myoscale/core/parallel.hpp"
+#include "myoscale/core/validate.hpp"
+
+namespace myoscale::excitation {
+
+const StructTable<MonodomainParameters>& monodomain_parameter_table() {
+    static const StructTable<MonodomainParameters> table = [] {
+        const std::string src = "SPEC.md §1.5 [A] (ref [149] values lost; anisotropy ratio 10)";
+        StructTable<MonodomainParameters> t("monodomain",
+                                            "fibre-frame conductivity D_loc = diag(d11, d22, d33) of the 3D FHN "
+                                            "(c1 D in length^2/time)",
+                                            src);
+        t.add(&MonodomainParameters::d11, "d11", "1", "conductivity along the fibre (e1)", src, greater_than(0.0))
+            .add(&MonodomainParameters::d22, "d22", "1", "conductivity across the fibre (e2)", src, greater_than(0.0))
+            .add(&MonodomainParameters::d33, "d33", "1", "conductivity across the fibre (e3)", src, greater_than(0.0));
+        return t;
+    }();
+    return table;
+}
+
+void validate(const MonodomainParameters& p) { monodomain_parameter_table().validate(p); }
+
+void validate(const MonodomainAssemblyOptions& o) {
+    if (o.gauss < 1 || o.gauss > 16)
+        throw InputError("MonodomainAssemblyOptions.gauss = " + std::to_string(o.gauss) + " is outside [1, 16]");
+    if (!(o.unit_tolerance > 0.0 && o.unit_tolerance < 0.5))
+        throw InputError("MonodomainAssemblyOptions.unit_tolerance = " + format_number(o.unit_tolerance) +
+                         " is outside (0, 0.5)");
+}
+
+void fibre_triad(const double* e1, double* e2, double* e3) {
+    // the global axis least aligned with e1 (first one on ties)
+    int a = 0;
+    for (int i = 1; i < 3; ++i)
+        if (std::abs(e1[i]) < std::abs(e1[a])) a = i;
+    double ax[3] = {0.0, 0.0, 0.0};
+    ax[a] = 1.0;
+    double c[3] = {e1[1] * ax[2] - e1[2] * ax[1], e1[2] * ax[0] - e1[0] * ax[2], e1[0] * ax[1] - e1[1] * ax[0]};
+    const double n = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    for (int i = 0; i < 3; ++i) e2[i] = c[i] / n;
+    e3[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    e3[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    e3[2] = e1[0] * e2[1] - e1[1] * e2[0];
+}
+
+void rotated_conductivity(const MonodomainParameters& p, int dim, const double* e1, double* d) {
+    if (dim == 1) {
+        d[0] = p.d11;
+        return;
+    }
+    if (dim == 2) {
+        const double e2[2] = {-e1[1], e1[0]};
+        for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j) d[i * 2 + j] = p.d11 * e1[i] * e1[j] + p.d22 * e2[i] * e2[j];
+        return;
+    }
+    double e2[3], e3[3];
+    fibre_triad(e1, e2, e3);
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            d[i * 3 + j] = p.d11 * e1[i] * e1[j] + p.d22 * e2[i] * e2[j] + p.d33 * e3[i] * e3[j];
+}
+
+void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
+    if (n < 1) throw InputError("gauss_legendre: n must be >= 1, got " + std::to_string(n));
+    x.assign(n, 0.0);
+    w.assign(n, 0.0);
+    const double pi = std::acos(-1.0);
+    for (int i = 0; i < n; ++i) {
+        double z = std::cos(pi * (i + 0.75) / (n + 0.5)), dp = 1.0;
+        for (int it = 0; it < 100; ++it) {
+            double p0 = 1.0, p1 = z;  // Legendre recurrence
+            for (int k = 2; k <= n; ++k) {
+                const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
+                p0 = p1;
+                p1 = p2;
+            }
+            if (n == 1) p0 = 1.0, p1 = z;
+            dp = n * (z * p1 - p0) / (z * z - 1.0);
+            const double dz = p1 / dp;
+            z -= dz;
+            if (std::abs(dz) < 1e-16) break;
+        }
+        {  // derivative at the converged root
+            double p0 = 1.0, p1 = z;
+            for (int k = 2; k <= n; ++k) {
+                const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
+                p0 = p1;
+                p1 = p2;
+            }
+            dp = n * (z * p1 - p0) / (z * z - 1.0);
+        }
+        x[n - 1 - i] = z;
+        w[n - 1 - i] = 2.0 / ((1.0 - z * z) * dp * dp);
+    }
+    if (n == 1) x[0] = 0.0, w[0] = 2.0;
+}
+
+Csr32 to_csr32(const meshfree::CsrRows& c) {
+    if (c.n_cols > std::numeric_limits<std::int32_t>::max())
+        throw InputError("more nodes than 32-bit column indices hold (" + std::to_string(c.n_cols) + ")");
+    Csr32 o;
+    o.n_rows = c.n_rows;
+    o.n_cols = c.n_cols;
+    o.indptr = c.indptr;
+    o.indices.assign(c.indices.begin(), c.indices.end());
+    o.values.resize(c.indices.size());
+    for (std::size_t k = 0; k < c.indices.size(); ++k) o.values[k] = c.values[k * c.width];
+    return o;
+}
+
+double MonodomainSystem::memory_bytes() const {
+    return 8.0 * psi_blocks.size() + 4.0 * cell_nodes.size() + 8.0 * (cell_node_ptr.size() + cell_block_ptr.size()) +
+           8.0 * (quad_weights.size() + quad_points.size() + node_slot_ptr.size() + node_slots.size()) +
+           12.0 * stiffness.nnz() + 8.0 * stiffness.indptr.size() + 8.0 * mass_values.size() +
+           8.0 * lumped_mass.size() + 12.0 * psi_nodes.nnz() + 8.0 * nodes.size();
+}
+
+namespace {
+
+int ipow(int b, int e) {
+    int r = 1;
+    for (int i = 0; i < e; ++i) r *= b;
+    return r;
+}
+
+/// Tensor Gauss points of the box [lo, hi] (dim), C order, appended to pts / wts.
+void box_gauss(int dim, const double* lo, const double* hi, const std::vector<double>& gx,
+               const std::vector<double>& gw, std::vector<double>& pts, std::vector<double>& wts) {
+    const int g = static_cast<int>(gx.size());
+    const int q = ipow(g, dim);
+    for (int k = 0; k < q; ++k) {
+        int rem = k;
+        int idx[3] = {0, 0, 0};
+        for (int i = dim - 1; i >= 0; --i) {
+            idx[i] = rem % g;
+            rem /= g;
+        }
+        double w = 1.0;
+        for (int i = 0; i < dim; ++i) {
+            const double h = 0.5 * (hi[i] - lo[i]);
+            pts.push_back(lo[i] + h * (1.0 + gx[idx[i]]));
+            w *= gw[idx[i]] * h;
+        }
+        wts.push_back(w);
+    }
+}
+
+constexpr Index kBatchCells = 256;
+
+/// Lower Cholesky factor of the small SPD matrix d (dim x dim, row-major).
+Eigen::MatrixXd small_cholesky(const double* d, int dim) {
+    Eigen::MatrixXd L = Eigen::MatrixXd::Zero(dim, dim);
+    for (int j = 0; j < dim; ++j) {
+        double s = d[j * dim + j];
+        for (int k = 0; k < j; ++k) s -= L(j, k) * L(j, k);
+        if (!(s > 0.0)) throw InputError("the conductivity D is not positive definite (check d11, d22, d33)");
+        L(j, j) = std::sqrt(s);
+        for (int i = j + 1; i < dim; ++i) {
+            double t = d[i * dim + j];
+            for (int k = 0; k < j; ++k) t -= L(i, k) * L(j, k);
+            L(i, j) = t / L(j, j);
+        }
+    }
+    return L;
+}
+
+}  // namespace
+
+double monodomain_memory_bytes(const meshfree::ReproducingKernel& rk, Index n_cells, const MonodomainAssemblyOptions& o) {
+    const int dim = rk.dim();
+    const Index n = rk.n_nodes();
+    // nodes covering a point: evaluate at the centre of the node cloud's first node's neighbourhood
+    const double* x0 = rk.nodes().data();
+    const auto c = rk.evaluate(x0, 1, false, 1);
+    const double at_point = std::max<double>(1.0, static_cast<double>(c.nnz()));
+    const double n_loc = at_point * std::pow(2.0, dim);
+    const double q = std::pow(static_cast<double>(o.gauss), dim);
+    const double row = n_loc * std::pow(1.75, dim);
+    const double per_cell = q * n_loc * 8.0 + n_loc * (4.0 + 8.0 + 8.0) + q * 8.0 * (2.0 + dim);
+    const double batch = kBatchCells * (q * n_loc * 8.0 * (2.0 + dim) + n_loc * n_loc * 8.0 * 2.0);
+    return n_cells * per_cell + n * row * (12.0 + (o.mass == MassKind::Consistent ? 8.0 : 0.0)) +
+           n * (at_point * 12.0 + 8.0 * (4.0 + dim)) + batch;
+}
+
+MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, const double* cell_lo,
+                                     const double* cell_hi, Index n_cells, const double* fibres,
+                                     Index n_fibre_rows, const MonodomainParameters& D,
+                                     const MonodomainAssemblyOptions& o) {
+    validate(D);
+    validate(o);
+    const int dim = rk.dim();
+    const Index N = rk.n_nodes();
+    if (n_cells < 1) throw InputError("cells: at least one integration cell is needed");
+    if (N > std::numeric_limits<std::int32_t>::max()) throw InputError("too many nodes for 32-bit indices");
+    for (Index c = 0; c < n_cells; ++c)
+        for (int i = 0; i < dim; ++i) {
+            const double a = cell_lo[c * dim + i], b = cell_hi[c * dim + i];
+            if (!(std::isfinite(a) && std::isfinite(b) && a < b))
+                throw InputError("cell " + std::to_string(c) + ": cell_lo must be < cell_hi (finite) in every "
+                                 "direction, got [" + format_number(a) + ", " + format_number(b) + "] in direction " +
+                                 std::to_string(i));
+        }
+    std::vector<double> gx, gw;
+    gauss_legendre(o.gauss, gx, gw);
+    const int q = ipow(o.gauss, dim);
+    const Index Q = n_cells * q;
+    const bool at_quad = o.fibres_at == FibreLocation::Quadrature;
+    if (dim > 1) {
+        const Index want = at_quad ? Q : N;
+        if (fibres == nullptr || n_fibre_rows != want)
+            throw InputError(std::string("fibres must have one row per ") + (at_quad ? "quadrature point (" : "node (") +
+                             std::to_string(want) + "), got " + std::to_string(fibres ? n_fibre_rows : 0));
+        for (Index r = 0; r < n_fibre_rows; ++r) {
+            double s = 0.0;
+            for (int i = 0; i < dim; ++i) s += fibres[r * dim + i] * fibres[r * dim + i];
+            const double nrm = std::sqrt(s);
+            if (!(std::abs(nrm - 1.0) <= o.unit_tolerance))
+                throw InputError("fibres[" + std::to_string(r) + "] must be a unit vector, got norm " +
+                                 format_number(nrm) + (nrm == 0.0 ? " (a zero vector has no direction)" : ""));
+        }
+    }
+    require_memory("monodomain assembly of " + std::to_string(N) + " nodes, " + std::to_string(n_cells) + " cells",
+                   monodomain_memory_bytes(rk, n_cells, o));
+
+    MonodomainSystem s;
+    s.dim = dim;
+    s.n_nodes = N;
+    s.n_cells = n_cells;
+    s.n_quadrature = Q;
+    s.points_per_cell = q;
+    s.consistent = o.mass == MassKind::Consistent;
+    s.nodes = rk.nodes();
+    s.cell_node_ptr.assign(1, 0);
+    s.cell_block_ptr.assign(1, 0);
+    s.quad_weights.reserve(Q);
+    s.quad_points.reserve(Q * dim);
+    s.lumped_mass = VectorXd::Zero(N);
+    const int threads = o.threads;
+
+    // ---- pass 1: Ψ at the quadrature points -> node lists, blocks, lumped mass
+    for (Index c0 = 0; c0 < n_cells; c0 += kBatchCells) {
+        check_interrupt("monodomain assembly");
+        const Index c1 = std::min(n_cells, c0 + kBatchCells);
+        const std::size_t p0 = s.quad_weights.size();
+        for (Index c = c0; c < c1; ++c)
+            box_gauss(dim, cell_lo + c * dim, cell_hi + c * dim, gx, gw, s.quad_points, s.quad_weights);
+        const auto psi = rk.evaluate(s.quad_points.data() + p0 * dim, (c1 - c0) * q, false, threads);
+        for (Index c = c0; c < c1; ++c) {
+            const Index r0 = (c - c0) * q;
+            std::vector<std::int32_t> loc;
+            for (Index r = r0; r < r0 + q; ++r)
+                for (auto k = psi.indptr[r]; k < psi.indptr[r + 1]; ++k) loc.push_back(static_cast<std::int32_t>(psi.indices[k]));
+            std::sort(loc.begin(), loc.end());
+            loc.erase(std::unique(loc.begin(), loc.end()), loc.end());
+            const Index nl = static_cast<Index>(loc.size());
+            const std::size_t b0 = s.psi_blocks.size();
+            s.psi_blocks.resize(b0 + q * nl, 0.0);
+            for (Index r = r0; r < r0 + q; ++r) {
+                const double w = s.quad_weights[p0 + r];
+                for (auto k = psi.indptr[r]; k < psi.indptr[r + 1]; ++k) {
+                    const Index a = std::lower_bound(loc.begin(), loc.end(), psi.indices[k]) - loc.begin();
+                    s.psi_blocks[b0 + (r - r0) * nl + a] = psi.values[k];
+                    s.lumped_mass[psi.indices[k]] += w * psi.values[k];
+                }
+            }
+            s.cell_nodes.insert(s.cell_nodes.end(), loc.begin(), loc.end());
+            s.cell_node_ptr.push_back(static_cast<std::int64_t>(s.cell_nodes.size()));
+            s.cell_block_ptr.push_back(static_cast<std::int64_t>(s.psi_blocks.size()));
+        }
+    }
+    for (Index I = 0; I < N; ++I)
+        if (!(s.lumped_mass[I] > 0.0))
+            throw InputError(meshfree::describe_point("node", I, s.nodes.data() + I * dim, dim) +
+                             " has no positive mass (row sum " + format_number(s.lumped_mass[I]) +
+                             "): the integration cells do not cover its support");
+
+    // ---- node -> slots (counting sort; slots in cell order)
+    s.node_slot_ptr.assign(N + 1, 0);
+    for (auto I : s.cell_nodes) ++s.node_slot_ptr[I + 1];
+    for (Index I = 0; I < N; ++I) s.node_slot_ptr[I + 1] += s.node_slot_ptr[I];
+    s.node_slots.resize(s.cell_nodes.size());
+    {
+        std::vector<std::int64_t> fill(s.node_slot_ptr.begin(), s.node_slot_ptr.end() - 1);
+        for (std::size_t k = 0; k < s.cell_nodes.size(); ++k) s.node_slots[fill[s.cell_nodes[k]]++] = static_cast<std::int64_t>(k);
+    }
+    auto slot_cell = [&](std::int64_t slot) {
+        return static_cast<Index>(std::upper_bound(s.cell_node_ptr.begin(), s.cell_node_ptr.end(), slot) -
+                                  s.cell_node_ptr.begin() - 1);
+    };
+
+    // ---- the pattern of K (and M): rows = union of the node lists of the cells covering the node
+    Csr32& K = s.stiffness;
+    K.n_rows = K.n_cols = N;
+    K.indptr.assign(N + 1, 0);
+    {
+        const int T = block_count(N, threads, 256);
+        std::vector<std::vector<std::int32_t>> rows_idx(T);
+        std::vector<std::vector<std::int64_t>> rows_cnt(T);
+        parallel_blocks(N, T, [&](int t, Index r0, Index r1) {
+            std::vector<std::int32_t> buf;
+            for (Index I = r0; I < r1; ++I) {
+                if ((I - r0) % 256 == 0 && interrupt_requested()) return;
+                buf.clear();
+                for (auto k = s.node_slot_ptr[I]; k < s.node_slot_ptr[I + 1]; ++k) {
+                    const Index c = slot_cell(s.node_slots[k]);
+                    buf.insert(buf.end(), s.cell_nodes.begin() + s.cell_node_ptr[c], s.cell_nodes.begin() + s.cell_node_ptr[c + 1]);
+                }
+                std::sort(buf.begin(), buf.end());
+                buf.erase(std::unique(buf.begin(), buf.end()), buf.end());
+                rows_idx[t].insert(rows_idx[t].end(), buf.begin(), buf.end());
+                rows_cnt[t].push_back(static_cast<std::int64_t>(buf.size()));
+            }
+        });
+        check_interrupt("monodomain assembly");
+        Index r = 0;
+        for (int t = 0; t < T; ++t)
+            for (auto cnt : rows_cnt[t]) { K.indptr[r + 1] = K.indptr[r] + cnt; ++r; }
+        K.indices.reserve(K.indptr[N]);
+        for (auto& v : rows_idx) { K.indices.insert(K.indices.end(), v.begin(), v.end()); std::vector<std::int32_t>().swap(v); }
+    }
+    K.values.assign(K.indices.size(), 0.0);
+    if (s.consistent) s.mass_values.assign(K.indices.size(), 0.0);
+
+    // ---- pass 2: gradients -> element matrices -> scatter (rows owned by threads: deterministic)
+    for (Index c0 = 0; c0 < n_cells; c0 += kBatchCells) {
+        check_interrupt("monodomain assembly");
+        const Index c1 = std::min(n_cells, c0 + kBatchCells);
+        const Index nb = c1 - c0;
+        const auto gr = rk.evaluate(s.quad_points.data() + c0 * q * dim, nb * q, true, threads);
+        const int width = gr.width;
+        std::vector<std::int64_t> eptr(nb + 1, 0);
+        for (Index c = c0; c < c1; ++c) {
+            const Index nl = s.cell_node_ptr[c + 1] - s.cell_node_ptr[c];
+            eptr[c - c0 + 1] = eptr[c - c0] + nl * nl;
+        }
+        std::vector<double> ke(eptr[nb]), me(s.consistent ? eptr[nb] : 0);
+        const int TB = block_count(nb, threads, 8);
+        parallel_blocks(nb, TB, [&](int, Index b0, Index b1) {
+            for (Index b = b0; b < b1; ++b) {
+                const Index c = c0 + b;
+                const std::int32_t* loc = s.cell_nodes.data() + s.cell_node_ptr[c];
+                const Index nl = s.cell_node_ptr[c + 1] - s.cell_node_ptr[c];
+                RowMatrixXd A = RowMatrixXd::Zero(q * dim, nl);
+                for (int k = 0; k < q; ++k) {
+                    const Index r = b * q + k;
+                    const Index qi = c * q + k;
+                    const double w = s.quad_weights[qi];
+                    // local gradients
+                    RowMatrixXd G = RowMatrixXd::Zero(dim, nl);
+                    double e[3] = {0.0, 0.0, 0.0};
+                    for (auto j = gr.indptr[r]; j < gr.indptr[r + 1]; ++j) {
+                        const Index a = std::lower_bound(loc, loc + nl, static_cast<std::int32_t>(gr.indices[j])) - loc;
+                        for (int i = 0; i < dim; ++i) G(i, a) = gr.values[j * width + 1 + i];
+                        if (dim > 1 && !at_quad)
+                            for (int i = 0; i < dim; ++i) e[i] += gr.values[j * width] * fibres[gr.indices[j] * dim + i];
+                    }
+                    double Dm[9] = {0.0};
+                    if (dim == 1) {
+                        Dm[0] = D.d11;
+                    } else {
+                        if (at_quad)
+                            for (int i = 0; i < dim; ++i) e[i] = fibres[qi * dim + i];
+                        double nrm = 0.0;
+                        for (int i = 0; i < dim; ++i) nrm += e[i] * e[i];
+                        nrm = std::sqrt(nrm);
+                        if (!(nrm > 1e-8))
+                            throw InputError("the fibre field interpolated at quadrature point " + std::to_string(qi) +
+                                             " (cell " + std::to_string(c) + ") vanishes: neighbouring fibre vectors "
+                                             "cancel (give them a consistent sign)");
+                        for (int i = 0; i < dim; ++i) e[i] /= nrm;
+                        rotated_conductivity(D, dim, e, Dm);
+                    }
+                    // D = L L^T (Cholesky of a small SPD matrix), A rows = sqrt(w) L^T G
+                    const Eigen::MatrixXd L = small_cholesky(Dm, dim);
+                    A.middleRows(k * dim, dim) = std::sqrt(w) * (L.transpose() * G);
+                }
+                Eigen::Map<RowMatrixXd> Ke(ke.data() + eptr[b], nl, nl);
+                Ke.noalias() = A.transpose() * A;
+                if (s.consistent) {
+                    Eigen::Map<const RowMatrixXd> B(s.psi_blocks.data() + s.cell_block_ptr[c], q, nl);
+                    Eigen::Map<const Eigen::VectorXd> wq(s.quad_weights.data() + c * q, q);
+                    Eigen::Map<RowMatrixXd> Me(me.data() + eptr[b], nl, nl);
+                    Me.noalias() = B.transpose() * wq.asDiagonal() * B;
+                }
+            }
+        });
+        const int TR = block_count(N, threads, 1024);
+        parallel_blocks(N, TR, [&](int, Index r0, Index r1) {
+            for (Index c = c0; c < c1; ++c) {
+                const std::int32_t* loc = s.cell_nodes.data() + s.cell_node_ptr[c];
+                const Index nl = s.cell_node_ptr[c + 1] - s.cell_node_ptr[c];
+                for (Index a = 0; a < nl; ++a) {
+                    const Index I = loc[a];
+                    if (I < r0 || I >= r1) continue;
+                    auto p = K.indptr[I];
+                    const double* kr = ke.data() + eptr[c - c0] + a * nl;
+                    const double* mr = s.consistent ? me.data() + eptr[c - c0] + a * nl : nullptr;
+                    for (Index b = 0; b < nl; ++b) {
+                        while (K.indices[p] < loc[b]) ++p;
+                        K.values[p] += kr[b];
+                        if (mr) s.mass_values[p] += mr[b];
+                    }
+                }
+            }
+        });
+    }
+    // Ψ at the nodes: V^h(x_I)
+    s.psi_nodes = to_csr32(rk.evaluate(s.nodes.data(), N, false, threads));
+    return s;
+}
+
+std::vector<Index> zone_node_counts(const MonodomainSystem& s, const std::vector<StimulusZone>& zones) {
+    const int dim = s.dim;
+    std::vector<Index> counts(zones.size(), 0);
+    for (std::size_t z = 0; z < zones.size(); ++z) {
+        const StimulusZone& zn = zones[z];
+        for (Index I = 0; I < s.n_nodes; ++I) {
+            const double* x = s.nodes.data() + I * dim;
+            bool in = true;
+            if (zn.shape == ZoneShape::Box) {
+                for (int i = 0; i < dim; ++i) in = in && x[i] >= zn.lo[i] && x[i] <= zn.hi[i];
+            } else {
+                double r2 = 0.0;
+                for (int i = 0; i < dim; ++i) r2 += (x[i] - zn.center[i]) * (x[i] - zn.center[i]);
+                in = r2 <= zn.radius * zn.radius;
+            }
+            counts[z] += in ? 1 : 0;
+        }
+    }
+    return counts;
+}
+
+Csr32 zone_loads(const meshfree::ReproducingKernel& rk, const MonodomainSystem& s, const double* cell_lo,
+                 const double* cell_hi, const std::vector<StimulusZone>& zones, int zone_gauss, int threads) {
+    const int dim = s.dim;
+    if (zone_gauss < 1 || zone_gauss > 16)
+        throw InputError("zone_gauss = " + std::to_string(zone_gauss) + " is outside [1, 16]");
+    for (std::size_t z = 0; z < zones.size(); ++z) {
+        const StimulusZone& zn = zones[z];
+        const std::string name = "zones[" + std::to_string(z) + "]";
+        if (zn.shape == ZoneShape::Box) {
+            if (static_cast<int>(zn.lo.size()) != dim || static_cast<int>(zn.hi.size()) != dim)
+                throw InputError(name + ": a box zone needs lo and hi with " + std::to_string(dim) + " entries each");
+            for (int i = 0; i < dim; ++i)
+                if (!(zn.lo[i] <= zn.hi[i]) || std::isnan(zn.lo[i]) || std::isnan(zn.hi[i]))
+                    throw InputError(name + ": lo must be <= hi in every direction");
+        } else {
+            if (static_cast<int>(zn.center.size()) != dim)
+                throw InputError(name + ": a ball zone needs a centre with " + std::to_string(dim) + " entries");
+            for (double c : zn.center)
+                if (!std::isfinite(c)) throw InputError(name + ": the centre must be finite");
+            if (!(std::isfinite(zn.radius) && zn.radius > 0.0))
+                throw InputError(name + ": radius must be finite and > 0, got " + format_number(zn.radius));
+        }
+    }
+    const auto counts = zone_node_counts(s, zones);
+    for (std::size_t z = 0; z < zones.size(); ++z)
+        if (counts[z] == 0)
+            throw InputError("zones[" + std::to_string(z) + "] contains no node: move or enlarge it (the radius r_s "
+                             "or the slab width)");
+    std::vector<double> gx, gw;
+    gauss_legendre(zone_gauss, gx, gw);
+    Csr32 out;
+    out.n_rows = static_cast<Index>(zones.size());
+    out.n_cols = s.n_nodes;
+    out.indptr.assign(1, 0);
+    std::vector<double> dense(s.n_nodes);
+    for (std::size_t z = 0; z < zones.size(); ++z) {
+        check_interrupt("monodomain zone quadrature");
+        const StimulusZone& zn = zones[z];
+        double bl[3], bh[3];
+        for (int i = 0; i < dim; ++i) {
+            bl[i] = zn.shape == ZoneShape::Box ? zn.lo[i] : zn.center[i] - zn.radius;
+            bh[i] = zn.shape == ZoneShape::Box ? zn.hi[i] : zn.center[i] + zn.radius;
+        }
+        std::vector<double> pts, wts;
+        for (Index c = 0; c < s.n_cells; ++c) {
+            double lo[3], hi[3];
+            bool hit = true;
+            for (int i = 0; i < dim; ++i) {
+                lo[i] = std::max(bl[i], cell_lo[c * dim + i]);
+                hi[i] = std::min(bh[i], cell_hi[c * dim + i]);
+                hit = hit && lo[i] < hi[i];
+            }
+            if (!hit) continue;
+            const std::size_t k0 = wts.size();
+            box_gauss(dim, lo, hi, gx, gw, pts, wts);
+            if (zn.shape == ZoneShape::Ball)
+                for (std::size_t k = k0; k < wts.size(); ++k) {
+                    double r2 = 0.0;
+                    for (int i = 0; i < dim; ++i) r2 += (pts[k * dim + i] - zn.center[i]) * (pts[k * dim + i] - zn.center[i]);
+                    if (r2 > zn.radius * zn.radius) wts[k] = 0.0;
+                }
+        }
+        std::fill(dense.begin(), dense.end(), 0.0);
+        if (!wts.empty()) {
+            const auto psi = rk.evaluate(pts.data(), static_cast<Index>(wts.size()), false, threads);
+            for (Index r = 0; r < psi.n_rows; ++r)
+                for (auto k = psi.indptr[r]; k < psi.indptr[r + 1]; ++k) dense[psi.indices[k]] += wts[r] * psi.values[k];
+        }
+        for (Index I = 0; I < s.n_nodes; ++I)
+            if (dense[I] != 0.0) {
+                out.indices.push_back(static_cast<std::int32_t>(I));
+                out.values.push_back(dense[I]);
+            }
+        if (out.indices.size() == static_cast<std::size_t>(out.indptr.back()))
+            throw InputError("zones[" + std::to_string(z) + "] does not overlap the integration cells (zero measure)");
+        out.indptr.push_back(static_cast<std::int64_t>(out.indices.size()));
+    }
+    return out;
+}
+
+}  // namespace myoscale::excitation

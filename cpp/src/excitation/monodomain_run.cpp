@@ -1,0 +1,458 @@
+// Time loop of the RK-Galerkin FHN (SPEC.md §1.5): forward Euler (eq 8.9)
+// with lumped or consistent mass, the IMEX option, the power-iteration bound,
+// event-list stimulation and arrival detection (core/crossings).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "myoscale/core/crossings.hpp"
+#include "myoscale/core/errors.hpp"
+#include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/memory.hpp"
+#include "myoscale/core/parallel.hpp"
+#include "myoscale/core/steps.hpp"
+#include "myoscale/core/validate.hpp"
+#include "myoscale/excitation/monodomain.hpp"
+
+namespace myoscale::excitation {
+
+namespace {
+
+constexpr Index kRowBlock = 8192;  // rows per thread at least (a block of K rows is ~0.3 ms of work)
+
+/// parallel_blocks over [0, n) in blocks of at least min_block, without entering an OpenMP
+/// region when there is one block (small models take many cheap steps: CG iterations).
+template <class Body>
+void blocks(Index n, int threads, Index min_block, Body&& body) {
+    const int T = block_count(n, threads, min_block);
+    if (T == 1) {
+        body(0, Index(0), n);
+        return;
+    }
+    parallel_blocks(n, T, body);
+}
+
+/// y = Ψ x for a Csr32 (parallel over rows).
+void csr_apply(const Csr32& A, const double* x, double* y, int threads) {
+    blocks(A.n_rows, threads, kRowBlock, [&](int, Index r0, Index r1) {
+        for (Index r = r0; r < r1; ++r) {
+            double acc = 0.0;
+            for (auto k = A.indptr[r]; k < A.indptr[r + 1]; ++k) acc += A.values[k] * x[A.indices[k]];
+            y[r] = acc;
+        }
+    });
+}
+
+double dot(const VectorXd& a, const VectorXd& b) { return a.dot(b); }
+
+/// y = alpha M x + beta K x (M lumped or consistent on K's pattern).
+void operator_apply(const MonodomainSystem& s, bool consistent, double alpha, double beta, const double* x, double* y,
+                    int threads) {
+    const Csr32& K = s.stiffness;
+    blocks(s.n_nodes, threads, kRowBlock, [&](int, Index r0, Index r1) {
+        for (Index r = r0; r < r1; ++r) {
+            double kx = 0.0, mx = 0.0;
+            for (auto k = K.indptr[r]; k < K.indptr[r + 1]; ++k) {
+                kx += K.values[k] * x[K.indices[k]];
+                if (consistent) mx += s.mass_values[k] * x[K.indices[k]];
+            }
+            if (!consistent) mx = s.lumped_mass[r] * x[r];
+            y[r] = alpha * mx + beta * kx;
+        }
+    });
+}
+
+VectorXd operator_diagonal(const MonodomainSystem& s, bool consistent, double alpha, double beta) {
+    const Csr32& K = s.stiffness;
+    VectorXd d(s.n_nodes);
+    for (Index r = 0; r < s.n_nodes; ++r) {
+        double kd = 0.0, md = consistent ? 0.0 : s.lumped_mass[r];
+        for (auto k = K.indptr[r]; k < K.indptr[r + 1]; ++k)
+            if (K.indices[k] == r) {
+                kd = K.values[k];
+                if (consistent) md = s.mass_values[k];
+            }
+        d[r] = alpha * md + beta * kd;
+    }
+    return d;
+}
+
+/// Jacobi-preconditioned CG on (alpha M + beta K) x = b, warm start x. Returns iterations.
+int cg_solve(const MonodomainSystem& s, bool consistent, double alpha, double beta, const VectorXd& diag,
+             const VectorXd& b, VectorXd& x, double tol, int max_it, int threads, const char* what) {
+    const Index n = s.n_nodes;
+    VectorXd r(n), z(n), p(n), Ap(n);
+    operator_apply(s, consistent, alpha, beta, x.data(), Ap.data(), threads);
+    r = b - Ap;
+    const double bn = std::max(b.norm(), std::numeric_limits<double>::min());
+    if (r.norm() <= tol * bn) return 0;
+    z = r.cwiseQuotient(diag);
+    p = z;
+    double rz = dot(r, z);
+    for (int it = 1; it <= max_it; ++it) {
+        operator_apply(s, consistent, alpha, beta, p.data(), Ap.data(), threads);
+        const double pAp = dot(p, Ap);
+        if (!(pAp > 0.0)) throw SolverError(std::string(what) + ": CG broke down (p.Ap = " + format_number(pAp) + ")");
+        const double a = rz / pAp;
+        x += a * p;
+        r -= a * Ap;
+        const double rn = r.norm();
+        if (!std::isfinite(rn)) throw NumericalError(std::string(what) + ": CG residual turned non-finite");
+        if (rn <= tol * bn) return it;
+        z = r.cwiseQuotient(diag);
+        const double rz1 = dot(r, z);
+        p = z + (rz1 / rz) * p;
+        rz = rz1;
+    }
+    throw SolverError(std::string(what) + ": CG did not reach the relative residual " + format_number(tol) + " in " +
+                      std::to_string(max_it) + " iterations (raise cg_max_iterations)");
+}
+
+void validate_run_options(const MonodomainOptions& o) {
+    auto pos = [](const char* n, double v) {
+        if (!(std::isfinite(v) && v > 0.0))
+            throw InputError(std::string("MonodomainOptions.") + n + " = " + format_number(v) + " must be finite and > 0");
+    };
+    if (!(std::isfinite(o.dt) && o.dt >= 0.0))
+        throw InputError("MonodomainOptions.dt = " + format_number(o.dt) + " must be finite and >= 0 (0: automatic)");
+    pos("dt_max", o.dt_max);
+    if (!(std::isfinite(o.t_end) && o.t_end >= 0.0))
+        throw InputError("MonodomainOptions.t_end = " + format_number(o.t_end) + " must be finite and >= 0");
+    if (!(std::isfinite(o.stimulus_current) && std::abs(o.stimulus_current) <= kMaxFhnStimulus))
+        throw InputError("MonodomainOptions.stimulus_current = " + format_number(o.stimulus_current) +
+                         " must be finite with |Is| <= " + format_number(kMaxFhnStimulus));
+    if (!(std::isfinite(o.stimulus_duration) && o.stimulus_duration >= 0.0))
+        throw InputError("MonodomainOptions.stimulus_duration = " + format_number(o.stimulus_duration) +
+                         " must be finite and >= 0");
+    if (o.event_times.size() != o.event_zones.size())
+        throw InputError("MonodomainOptions.event_times and event_zones must have the same length (" +
+                         std::to_string(o.event_times.size()) + " vs " + std::to_string(o.event_zones.size()) + ")");
+    for (std::size_t e = 0; e < o.event_times.size(); ++e) {
+        if (!(std::isfinite(o.event_times[e]) && o.event_times[e] >= 0.0))
+            throw InputError("event_times[" + std::to_string(e) + "] = " + format_number(o.event_times[e]) +
+                             " must be finite and >= 0");
+        if (e > 0 && o.event_times[e] < o.event_times[e - 1])
+            throw InputError("event_times must be in time order: event " + std::to_string(e) + " at t = " +
+                             format_number(o.event_times[e]) + " comes after t = " + format_number(o.event_times[e - 1]));
+    }
+    if (!std::isfinite(o.level)) throw InputError("MonodomainOptions.level must be finite");
+    if (!(std::isfinite(o.bound_v_lo) && std::isfinite(o.bound_v_hi) && o.bound_v_lo <= o.bound_v_hi))
+        throw InputError("MonodomainOptions.bound_v_lo <= bound_v_hi (finite) is required");
+    if (o.power_iterations < 1) throw InputError("MonodomainOptions.power_iterations must be >= 1");
+    pos("power_tol", o.power_tol);
+    pos("cg_tol", o.cg_tol);
+    if (o.cg_max_iterations < 1) throw InputError("MonodomainOptions.cg_max_iterations must be >= 1");
+}
+
+}  // namespace
+
+StabilityInfo monodomain_stability(const MonodomainSystem& s, const FhnParameters& p, const MonodomainOptions& o) {
+    validate(p);
+    validate_run_options(o);
+    const Index n = s.n_nodes;
+    StabilityInfo info;
+    info.max_abs_fprime = max_abs_reaction_derivative(p, o.bound_v_lo, o.bound_v_hi);
+    // deterministic start vector (an LCG), mean removed (the constant mode has eigenvalue 0)
+    VectorXd x(n);
+    std::uint64_t state = 0x9E3779B97F4A7C15ull;
+    for (Index i = 0; i < n; ++i) {
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        x[i] = static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5;
+    }
+    x.array() -= x.mean();
+    // Lanczos on the operator A = M^-1 K, self-adjoint in the M inner product (lumped: on
+    // M_L^-1/2 K M_L^-1/2). The Krylov space after k steps contains the k-th power iterate, so
+    // its largest Ritz value is at least the power iteration's Rayleigh quotient and converges
+    // much faster where the top of the spectrum is dense (grids: λ_2/λ_1 -> 1). No
+    // reorthogonalisation: lost orthogonality only duplicates converged Ritz values.
+    const VectorXd inv_sqrt_m = s.lumped_mass.cwiseSqrt().cwiseInverse();
+    const VectorXd mdiag = s.consistent ? operator_diagonal(s, true, 1.0, 0.0) : VectorXd();
+    auto m_dot = [&](const VectorXd& a, const VectorXd& b) {
+        if (!s.consistent) return a.dot(b);
+        VectorXd mb(n);
+        operator_apply(s, true, 1.0, 0.0, b.data(), mb.data(), o.threads);
+        return a.dot(mb);
+    };
+    auto apply_a = [&](const VectorXd& v, VectorXd& out) {  // out = A v
+        if (!s.consistent) {
+            VectorXd tv = v.cwiseProduct(inv_sqrt_m);
+            csr_apply(s.stiffness, tv.data(), out.data(), o.threads);
+            out = out.cwiseProduct(inv_sqrt_m);
+        } else {
+            VectorXd kv(n);
+            csr_apply(s.stiffness, v.data(), kv.data(), o.threads);
+            out = v;  // warm start
+            cg_solve(s, true, 1.0, 0.0, mdiag, kv, out, 1e-12, o.cg_max_iterations, o.threads, "Lanczos (M solve)");
+        }
+    };
+    x /= std::sqrt(m_dot(x, x));
+    VectorXd v_prev = VectorXd::Zero(n), wv(n);
+    std::vector<double> alpha, beta;
+    double lambda = 0.0, beta_prev = 0.0;
+    for (int it = 1; it <= std::min<Index>(o.power_iterations, n); ++it) {
+        if (it % 16 == 0) check_interrupt("monodomain stability estimate");
+        apply_a(x, wv);
+        const double a = m_dot(x, wv);
+        wv -= a * x + beta_prev * v_prev;
+        const double b = std::sqrt(std::max(0.0, m_dot(wv, wv)));
+        alpha.push_back(a);
+        // largest eigenvalue of the tridiagonal T_k = -(smallest of -T_k)
+        std::vector<double> dneg(alpha.size()), eneg(beta.begin(), beta.end());
+        for (std::size_t i = 0; i < alpha.size(); ++i) dneg[i] = -alpha[i];
+        for (auto& e : eneg) e = -e;
+        const double lam = alpha.size() == 1 ? alpha[0] : -symmetric_tridiagonal_min_eigenvalue(dneg, eneg);
+        info.iterations = it;
+        if (!std::isfinite(lam)) throw NumericalError("monodomain stability estimate turned non-finite");
+        const bool converged = it > 2 && std::abs(lam - lambda) <= o.power_tol * std::abs(lam);
+        lambda = lam;
+        if (converged || !(b > 1e-14 * std::abs(lam))) break;  // converged, or an invariant subspace
+        beta.push_back(b);
+        v_prev = x;
+        x = wv / b;
+        beta_prev = b;
+    }
+    info.lambda_max = p.c1 * lambda;
+    info.dt_bound = o.scheme == MonodomainScheme::ForwardEuler ? 2.0 / (info.lambda_max + info.max_abs_fprime)
+                                                               : 2.0 / info.max_abs_fprime;
+    if (o.dt == 0.0) {
+        info.dt = std::min(o.dt_max, 0.9 * info.dt_bound);
+    } else {
+        if (o.dt > info.dt_bound)
+            throw StabilityError("dt = " + format_number(o.dt) + " is above the stability bound dt_c = " +
+                                 format_number(info.dt_bound) +
+                                 (o.scheme == MonodomainScheme::ForwardEuler
+                                      ? " = 2/(lambda_max(M^-1 c1 K) + max|f'|) with lambda_max = " + format_number(info.lambda_max)
+                                      : std::string(" = 2/max|f'| (IMEX: explicit reaction)")) +
+                                 " and max|f'| = " + format_number(info.max_abs_fprime) + "; use dt <= " +
+                                 format_number(info.dt_bound) + " (or dt = 0 for min(dt_max, 0.9 dt_c))");
+        info.dt = o.dt;
+    }
+    return info;
+}
+
+double monodomain_run_memory_bytes(const MonodomainSystem& s, const MonodomainOptions& o, Index n_probes, double dt) {
+    const double steps = std::min(o.t_end / dt, 9e15);
+    const double n = static_cast<double>(s.n_nodes);
+    return 8.0 * (12.0 * n + 2.0 * s.n_quadrature + static_cast<double>(s.cell_nodes.size())) +
+           8.0 * (steps + 1.0) * n_probes + 8.0 * n * static_cast<double>(o.snapshot_times.size()) +
+           48.0 * n;  // detector state and a few events per node
+}
+
+namespace {
+
+/// The explicit part: per cell v_q = B d_loc, r_q = w_q f(v_q, W_q), W_q += dt g, G_c = B^T r_c;
+/// then per node F_I = Σ slots G.
+void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
+                   double* gbuf, double* F, int threads) {
+    const int q = s.points_per_cell;
+    blocks(s.n_cells, threads, 256, [&](int, Index c0, Index c1) {
+        double dl[4096], vq[4096];
+        for (Index c = c0; c < c1; ++c) {
+            const auto n0 = s.cell_node_ptr[c];
+            const Index nl = s.cell_node_ptr[c + 1] - n0;
+            const double* B = s.psi_blocks.data() + s.cell_block_ptr[c];
+            std::vector<double> big_dl, big_vq;
+            double* dlp = dl;
+            double* vqp = vq;
+            if (nl > 4096 || q > 4096) {
+                big_dl.resize(nl);
+                big_vq.resize(q);
+                dlp = big_dl.data();
+                vqp = big_vq.data();
+            }
+            for (Index a = 0; a < nl; ++a) dlp[a] = d[s.cell_nodes[n0 + a]];
+            Eigen::Map<const RowMatrixXd> Bm(B, q, nl);
+            Eigen::Map<const Eigen::VectorXd> dv(dlp, nl);
+            Eigen::Map<Eigen::VectorXd> vv(vqp, q);
+            vv.noalias() = Bm * dv;
+            const Index qi0 = c * q;
+            for (int k = 0; k < q; ++k) {
+                const double v = vqp[k], wk = w[qi0 + k];
+                vqp[k] = s.quad_weights[qi0 + k] * fhn_reaction(p, v, wk);
+                w[qi0 + k] = wk + dt * fhn_recovery(p, v, wk);
+            }
+            Eigen::Map<Eigen::VectorXd> g(gbuf + n0, nl);
+            g.noalias() = Bm.transpose() * vv;
+        }
+    });
+    blocks(s.n_nodes, threads, kRowBlock, [&](int, Index r0, Index r1) {
+        for (Index I = r0; I < r1; ++I) {
+            double acc = 0.0;
+            for (auto k = s.node_slot_ptr[I]; k < s.node_slot_ptr[I + 1]; ++k) acc += gbuf[s.node_slots[k]];
+            F[I] = acc;
+        }
+    });
+}
+
+}  // namespace
+
+void monodomain_euler_steps(const MonodomainSystem& s, const FhnParameters& p, double dt, Index n_steps, VectorXd& d,
+                            VectorXd& w, std::vector<double>& scratch, int threads) {
+    const Index n = s.n_nodes;
+    if (d.size() != n || w.size() != s.n_quadrature) throw InputError("d / w have the wrong size");
+    scratch.resize(2 * n + s.cell_nodes.size());
+    double* F = scratch.data();
+    double* dn = F + n;
+    double* gbuf = dn + n;
+    const Csr32& K = s.stiffness;
+    for (Index step = 0; step < n_steps; ++step) {
+        check_interrupt("monodomain steps");
+        reaction_pass(s, p, dt, d.data(), w.data(), gbuf, F, threads);
+        blocks(n, threads, kRowBlock, [&](int, Index r0, Index r1) {
+            for (Index I = r0; I < r1; ++I) {
+                double kd = 0.0;
+                for (auto k = K.indptr[I]; k < K.indptr[I + 1]; ++k) kd += K.values[k] * d[K.indices[k]];
+                dn[I] = d[I] + dt * (F[I] - p.c1 * kd) / s.lumped_mass[I];
+            }
+        });
+        std::copy(dn, dn + n, d.data());
+    }
+}
+
+MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& p, const Csr32& loads,
+                                const Csr32& probes, const MonodomainOptions& o, const ProgressFn& progress) {
+    MonodomainResult res;
+    res.stability = monodomain_stability(s, p, o);  // validates p and o
+    const double dt = res.stability.dt;
+    const Index n = s.n_nodes;
+    const Index n_zones = loads.n_rows;
+    if (loads.n_cols != n && n_zones > 0) throw InputError("zone loads have the wrong number of columns");
+    if (probes.n_rows > 0 && probes.n_cols != n) throw InputError("probe shape functions have the wrong number of columns");
+    for (auto z : o.event_zones)
+        if (z < 0 || z >= n_zones)
+            throw InputError("event_zones: zone " + std::to_string(z) + " does not exist (" + std::to_string(n_zones) +
+                             " zones)");
+    const Index N = step_count(o.t_end, dt, "t_end");
+    res.n_steps = N;
+    const Index Ks = step_count(o.stimulus_duration, dt, "stimulus_duration");
+    // events -> (start, end) steps; default: every zone at t = 0
+    std::vector<Index> ev_zone, ev_start;
+    if (o.event_times.empty()) {
+        for (Index z = 0; z < n_zones; ++z) { ev_zone.push_back(z); ev_start.push_back(0); }
+    } else {
+        for (std::size_t e = 0; e < o.event_times.size(); ++e) {
+            ev_zone.push_back(o.event_zones[e]);
+            ev_start.push_back(step_count(o.event_times[e], dt, "event_times"));
+        }
+    }
+    std::vector<Index> snap_steps;
+    for (double t : o.snapshot_times) {
+        const Index k = step_count(t, dt, "snapshot_times");
+        if (k > N) throw InputError("snapshot_times: t = " + format_number(t) + " is after t_end = " + format_number(o.t_end));
+        snap_steps.push_back(k);
+    }
+    require_memory("monodomain run (" + std::to_string(N) + " steps, " + std::to_string(n) + " nodes)",
+                   monodomain_run_memory_bytes(s, o, probes.n_rows, dt));
+
+    const auto rest = rest_state(p);
+    VectorXd d = VectorXd::Constant(n, rest.v), dn(n), F(n), stim = VectorXd::Zero(n), vn(n), rhs(n), delta = VectorXd::Zero(n);
+    VectorXd w = VectorXd::Constant(s.n_quadrature, rest.w);
+    std::vector<double> gbuf(s.cell_nodes.size());
+    const bool imex = o.scheme == MonodomainScheme::Imex;
+    const bool cons = s.consistent;
+    const double beta_imex = dt * p.c1;
+    const VectorXd diag = imex ? operator_diagonal(s, cons, 1.0, beta_imex)
+                               : (cons ? operator_diagonal(s, true, 1.0, 0.0) : VectorXd());
+    const Index P = probes.n_rows;
+    std::vector<double> probe_hist;
+    probe_hist.reserve(static_cast<std::size_t>((N + 1) * P));
+    std::vector<double> pv(P);
+    auto record_probes = [&]() {
+        if (P == 0) return;
+        csr_apply(probes, d.data(), pv.data(), o.threads);
+        probe_hist.insert(probe_hist.end(), pv.begin(), pv.end());
+    };
+    std::vector<double> snaps;
+    auto record_snapshots = [&](Index step) {
+        for (Index k : snap_steps)
+            if (k == step) {
+                res.snapshot_steps.push_back(step);
+                snaps.insert(snaps.end(), vn.data(), vn.data() + n);
+            }
+    };
+    CrossingOptions co;
+    co.level = o.level;
+    co.direction = CrossingDirection::Down;
+    co.interpolate = o.interpolate;
+    CrossingDetector det(n, co);
+    csr_apply(s.psi_nodes, d.data(), vn.data(), o.threads);
+    det.update(0.0, vn.data());
+    record_probes();
+    record_snapshots(0);
+
+    std::vector<int> zone_on(n_zones, 0);
+    std::vector<int> zone_prev(n_zones, -1);
+    const Csr32& K = s.stiffness;
+    for (Index step = 0; step < N; ++step) {
+        if (interrupt_requested()) {
+            res.interrupted = true;
+            break;
+        }
+        if (progress && step % 256 == 0 && step > 0 && !progress(static_cast<long>(step), static_cast<long>(N))) break;
+        // stimulus of step n: zones with an event k_e <= n < k_e + Ks
+        std::fill(zone_on.begin(), zone_on.end(), 0);
+        for (std::size_t e = 0; e < ev_zone.size(); ++e) {
+            if (ev_start[e] > step) break;  // events are in time order
+            if (step < ev_start[e] + Ks) zone_on[ev_zone[e]] = 1;
+        }
+        if (zone_on != zone_prev) {
+            stim.setZero();
+            for (Index z = 0; z < n_zones; ++z)
+                if (zone_on[z])
+                    for (auto k = loads.indptr[z]; k < loads.indptr[z + 1]; ++k)
+                        stim[loads.indices[k]] += o.stimulus_current * loads.values[k];
+            zone_prev = zone_on;
+        }
+        reaction_pass(s, p, dt, d.data(), w.data(), gbuf.data(), F.data(), o.threads);
+        F += stim;
+        if (!imex && !cons) {
+            blocks(n, o.threads, kRowBlock, [&](int, Index r0, Index r1) {
+                for (Index I = r0; I < r1; ++I) {
+                    double kd = 0.0;
+                    for (auto k = K.indptr[I]; k < K.indptr[I + 1]; ++k) kd += K.values[k] * d[K.indices[k]];
+                    dn[I] = d[I] + dt * (F[I] - p.c1 * kd) / s.lumped_mass[I];
+                }
+            });
+        } else if (!imex) {  // consistent mass: M delta = F - c1 K d
+            csr_apply(K, d.data(), rhs.data(), o.threads);
+            rhs = F - p.c1 * rhs;
+            res.cg_iterations += cg_solve(s, true, 1.0, 0.0, diag, rhs, delta, o.cg_tol, o.cg_max_iterations, o.threads,
+                                          "consistent-mass step");
+            dn = d + dt * delta;
+        } else {  // IMEX: (M + dt c1 K) d' = M d + dt F
+            operator_apply(s, cons, 1.0, 0.0, d.data(), rhs.data(), o.threads);
+            rhs += dt * F;
+            dn = d;
+            res.cg_iterations += cg_solve(s, cons, 1.0, beta_imex, diag, rhs, dn, o.cg_tol, o.cg_max_iterations, o.threads,
+                                          "IMEX step");
+        }
+        csr_apply(s.psi_nodes, dn.data(), vn.data(), o.threads);
+        for (Index I = 0; I < n; ++I)
+            if (!std::isfinite(vn[I]))
+                throw NumericalError("monodomain: V turned non-finite at step " + std::to_string(step + 1) + " (t = " +
+                                     format_number((step + 1) * dt) + "), " +
+                                     meshfree::describe_point("node", I, s.nodes.data() + I * s.dim, s.dim) +
+                                     " (overflow: check dt against the bound " + format_number(res.stability.dt_bound) + ")");
+        d.swap(dn);
+        det.update(static_cast<double>(step + 1) * dt, vn.data());
+        record_probes();
+        record_snapshots(step + 1);
+        res.steps_done = step + 1;
+    }
+    res.arrival.assign(n, std::numeric_limits<double>::quiet_NaN());
+    for (const auto& e : det.events())
+        if (std::isnan(res.arrival[e.signal])) res.arrival[e.signal] = e.coordinate;
+    res.crossings.assign(det.counts().begin(), det.counts().end());
+    const Index rows = P > 0 ? static_cast<Index>(probe_hist.size()) / P : res.steps_done + 1;
+    res.probe_v = RowMatrixXd::Zero(rows, P);
+    if (P > 0) std::copy(probe_hist.begin(), probe_hist.end(), res.probe_v.data());
+    res.snapshots_v = RowMatrixXd::Zero(static_cast<Index>(res.snapshot_steps.size()), n);
+    if (!snaps.empty()) std::copy(snaps.begin(), snaps.end(), res.snapshots_v.data());
+    res.d_final = d;
+    res.w_final = w;
+    csr_apply(s.psi_nodes, d.data(), vn.data(), o.threads);
+    res.v_final = vn;
+    return res;
+}
+
+}  // namespace myoscale::excitation
