@@ -27,7 +27,18 @@ from myoscale.excitation import fitzhugh_nagumo as fhn
 from myoscale.excitation import monodomain as mono
 from myoscale.meshfree import RKApproximation
 
-from ._common import best_time, stream_bandwidth
+from ._common import stream_bandwidth
+
+
+def best_cpu_time(fn, repeat: int = 3) -> float:
+    """Best CPU (process) time of fn over `repeat` calls: both codes run on one thread, so CPU
+    time is core time and stays meaningful on a shared, oversubscribed machine."""
+    best = float("inf")
+    for _ in range(repeat):
+        c = time.process_time()
+        fn()
+        best = min(best, time.process_time() - c)
+    return best
 
 SPACING = (0.3, 0.5, 0.3)
 DT = 0.003
@@ -78,7 +89,7 @@ def _rates(shape, steps_cpp, steps_np, with_numpy=True):
     d, w = _state(m, params)
     out = {"nodes": m.n_nodes, "assembly_s": t_build, "memory_bytes": m.memory_bytes,
            "bytes_per_node_step": m._sys.step_bytes() / m.n_nodes}
-    t_cpp = best_time(lambda: _core.monodomain_euler_steps(m._sys, params, DT, steps_cpp, d, w, 1), 2)
+    t_cpp = best_cpu_time(lambda: _core.monodomain_euler_steps(m._sys, params, DT, steps_cpp, d, w, 1))
     out["cpp_node_steps_per_s"] = m.n_nodes * steps_cpp / t_cpp
     if with_numpy:
         ref = ScipyStep(m, params)
@@ -86,7 +97,7 @@ def _rates(shape, steps_cpp, steps_np, with_numpy=True):
         dc, wc = _core.monodomain_euler_steps(m._sys, params, DT, 10, d, w, 1)
         dn, wn = ref.step(d.copy(), w.copy(), 10)
         out["max_abs_diff_cpp_vs_scipy"] = float(max(np.abs(dc - dn).max(), np.abs(wc - wn).max()))
-        t_np = best_time(lambda: ref.step(d.copy(), w.copy(), steps_np), 2)
+        t_np = best_cpu_time(lambda: ref.step(d.copy(), w.copy(), steps_np))
         out["scipy_node_steps_per_s"] = m.n_nodes * steps_np / t_np
     return m, out
 
@@ -112,12 +123,12 @@ def monodomain(quick: bool) -> dict:
                               origin=(2.7 if quick else 2.1, 0.0, 2.1 if quick else 1.5), fibres=(0.0, 1.0, 0.0),
                               threads=1)
     zone = mono.slab(1, 11.5, 12.5)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     r_fe = col.run("S3", t_end=3.0, zones=zone)
-    t_fe = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t_fe = time.process_time() - t0
+    t0 = time.process_time()
     r_im = col.run("S3", t_end=3.0, zones=zone, scheme="imex", dt=0.004)
-    t_im = time.perf_counter() - t0
+    t_im = time.process_time() - t0
     ok = np.isfinite(r_fe.arrival) & (col.nodes[:, 1] <= 10.0)
     figures["imex"] = {"nodes": col.n_nodes, "euler_s": t_fe, "imex_s": t_im, "imex_dt": 0.004, "euler_dt": r_fe.dt,
                        "max_rel_arrival_error": float(np.max(np.abs(r_im.arrival[ok] - r_fe.arrival[ok]) /
@@ -129,7 +140,7 @@ def monodomain(quick: bool) -> dict:
         "figures": figures,
         "ratios": ratios,
         "notes": ("RK-Galerkin FHN, S3, fibres e_y, D_loc = diag(1, 0.1, 0.1), spacing (0.3, 0.5, 0.3) cm, "
-                  "lumped forward Euler dt = 0.003 ms, single thread both; C++ dense per-cell Psi blocks + per-node "
+                  "lumped forward Euler dt = 0.003 ms, single thread both, CPU time (best of 3); C++ dense per-cell Psi blocks + per-node "
                   "gather vs scipy.sparse CSR products (Psi_q, Psi_q^T, K); bound = STREAM triad / bytes per "
                   "node-step (step_bytes). IMEX at dt = 0.004 (CG, Jacobi) vs forward Euler at 0.003 on a column."),
     }

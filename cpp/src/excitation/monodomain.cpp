@@ -389,12 +389,14 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
                     A.middleRows(k * dim, dim) = std::sqrt(w) * (L.transpose() * G);
                 }
                 Eigen::Map<RowMatrixXd> Ke(ke.data() + eptr[b], nl, nl);
-                Ke.noalias() = A.transpose() * A;
+                // lazyProduct: coefficient-wise, not Eigen's GEMM kernel, which opens its own OpenMP
+                // team per call (nested in this block: spin-waiting threads took 95 % of the assembly)
+                Ke.noalias() = A.transpose().lazyProduct(A);
                 if (s.consistent) {
                     Eigen::Map<const RowMatrixXd> B(s.psi_blocks.data() + s.cell_block_ptr[c], q, nl);
                     Eigen::Map<const Eigen::VectorXd> wq(s.quad_weights.data() + c * q, q);
                     Eigen::Map<RowMatrixXd> Me(me.data() + eptr[b], nl, nl);
-                    Me.noalias() = B.transpose() * wq.asDiagonal() * B;
+                    Me.noalias() = B.transpose().lazyProduct(wq.asDiagonal() * B);
                 }
             }
         });
