@@ -14,6 +14,7 @@ void bind_meshfree(py::module_& m);          // meshfree: kernels, RK shape func
 void bind_linear_solvers(py::module_& m);    // mechanics/linear_solvers: CHOLMOD, UMFPACK, Krylov (bind_linear_solvers.cpp)
 void bind_mechanics(py::module_& m);         // mechanics/assembly, newton: total-Lagrangian RKPM/SCNI solver (bind_mechanics.cpp)
 void bind_cable_tree(py::module_& m);        // excitation/cable_tree: neural trees, growth, FHN on trees (bind_cable_tree.cpp)
+void bind_monodomain(py::module_& m);        // excitation/monodomain: 3D RK-Galerkin FHN (bind_monodomain.cpp)
 }  // namespace myoscale::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -37,4 +38,5 @@ PYBIND11_MODULE(_core, m) {
     bind_linear_solvers(m);
     bind_mechanics(m);
     bind_cable_tree(m);
+    bind_monodomain(m);
 }

@@ -15,7 +15,8 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = ("fhn_stability", "hh_conduction", "calcium_rate_coding", "huxley_force_velocity", "cantilever",
-         "pressurized_cylinder", "activation_sequence")
+         "pressurized_cylinder", "activation_sequence",
+         "fhn_3d")
 
 
 def load_example(name):
@@ -319,3 +320,16 @@ def test_activation_sequence_example_force_follows_the_twitch_and_resumes_bit_fo
     assert r["sequence_iterations_mean"] < r["rebuilt_iterations_mean"]
     assert r["resumed_identical"] is True
     assert (out / "checkpoint.npz").stat().st_size > 0
+
+
+# ------------------------------------------------------------------ fhn_3d (SPEC §1.5, 3D-1)
+
+
+def test_fhn_3d_example_3D_1_speeds_ratio_and_train(run_small):
+    r, _ = run_small("fhn_3d")
+    assert r["dt"] == 0.003 and r["dt_bound"] > 0.003
+    assert r["c_par"] == pytest.approx(8.15, rel=0.10)
+    assert r["c_perp"] == pytest.approx(2.48, rel=0.15)
+    assert 2.8 <= r["ratio"] <= 3.7
+    assert r["imex_max_rel_arrival_error"] < 0.01
+    assert r["fires"] == {"15.0": 3}

@@ -7,7 +7,9 @@
   and the Mascagni fixed-point iteration on the gates (§1.2).
 * :mod:`myoscale.excitation.cable_tree` -- FHN on branched neural trees, NMJ
   events at the endings, Monte-Carlo tree growth (§1.4, §2.1, §2.2).
+* :mod:`myoscale.excitation.monodomain` -- 3D anisotropic FHN in tissue by the RK
+  Galerkin method, fibre-aligned conductivity, forward Euler / IMEX (§1.5).
 """
-from . import cable_tree, fitzhugh_nagumo, hodgkin_huxley  # noqa: F401
+from . import cable_tree, fitzhugh_nagumo, hodgkin_huxley, monodomain  # noqa: F401
 
-__all__ = ["cable_tree", "fitzhugh_nagumo", "hodgkin_huxley"]
+__all__ = ["cable_tree", "fitzhugh_nagumo", "hodgkin_huxley", "monodomain"]
