@@ -148,7 +148,10 @@ def test_a_run_stopped_midway_leaves_no_folder_that_looks_complete(tmp_path, how
     # a complete earlier run in the same folder: its manifest must go before the new run writes
     assert cli.main(["run", str(EXAMPLE), "--out", str(out)]) == 0
     cfg = _config(tmp_path, _example(**SLOW))
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    # the child imports the myoscale this test imported (a developer tree's python/ or the installed
+    # package: the source tree has no compiled extension after `pip install`)
+    pkg_parent = str(pathlib.Path(myoscale.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": pkg_parent + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen([sys.executable, "-m", "myoscale.cli", "run", cfg, "--out", str(out)], env=env,
                             stderr=subprocess.PIPE, text=True)
     try:
