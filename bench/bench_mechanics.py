@@ -70,7 +70,10 @@ def numpy_tangent(model, u):
     """Reference assembly of R and K with scipy.sparse (same algorithm, vectorized)."""
     N = model.n_nodes
     # the same (pruned) smoothed gradients the C++ assembly uses
-    G = [sp.csr_matrix((model._g_values[:, c], model._g_indices, model._g_indptr), shape=(N, N)) for c in range(3)]
+    # the gradients the C++ problem assembles with (round-off entries dropped, problem.hpp)
+    g_ptr, g_idx, g_val = model._core_problem.gradients
+    g_val = np.asarray(g_val).reshape(-1, 3)
+    G = [sp.csr_matrix((g_val[:, c], g_idx, g_ptr), shape=(N, N)) for c in range(3)]
     V = model.cells.volumes
     H = np.stack([g @ u for g in G], axis=2)  # H[L, i, J] = du_i/dX_J
     F = np.eye(3)[None] + H
