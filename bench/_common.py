@@ -8,13 +8,14 @@ from typing import Callable
 from myoscale import _core
 
 
-def best_time(fn: Callable[[], object], repeat: int = 3) -> float:
-    """Best wall time of `repeat` calls of fn (seconds)."""
+def best_time(fn: Callable[[], object], repeat: int = 3, clock: Callable[[], float] = time.perf_counter) -> float:
+    """Best time of `repeat` calls of fn (seconds): wall time by default; clock=time.process_time
+    gives CPU time (meaningful for one-thread runs on a shared, oversubscribed machine)."""
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 

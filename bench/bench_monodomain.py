@@ -27,18 +27,13 @@ from myoscale.excitation import fitzhugh_nagumo as fhn
 from myoscale.excitation import monodomain as mono
 from myoscale.meshfree import RKApproximation
 
-from ._common import stream_bandwidth
+from ._common import best_time, stream_bandwidth
 
 
 def best_cpu_time(fn, repeat: int = 3) -> float:
-    """Best CPU (process) time of fn over `repeat` calls: both codes run on one thread, so CPU
-    time is core time and stays meaningful on a shared, oversubscribed machine."""
-    best = float("inf")
-    for _ in range(repeat):
-        c = time.process_time()
-        fn()
-        best = min(best, time.process_time() - c)
-    return best
+    """Best CPU time: both codes run on one thread, so CPU time is core time."""
+    return best_time(fn, repeat, clock=time.process_time)
+
 
 SPACING = (0.3, 0.5, 0.3)
 DT = 0.003
