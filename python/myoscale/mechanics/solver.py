@@ -38,6 +38,7 @@ Units (SPEC.md §0): lengths cm, stresses N/cm^2, forces N.
 from __future__ import annotations
 
 import threading
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Union
 
@@ -310,6 +311,12 @@ class SolveResult:
         return self.model.cauchy_stress(u, load, problem=self.problem,
                                         activation=self.activation)
 
+    def nodal_stress(self, state: int = -1) -> np.ndarray:
+        """Smoothed nodal Cauchy stress (N, 3, 3) of a stored state (MechanicsModel.nodal_stress)."""
+        u = self._u(state)
+        load = self.load if self.states.shape[0] == 0 else float(self.step_loads[state])
+        return self.model.nodal_stress(u, load, problem=self.problem, activation=self.activation)
+
     def _u(self, state: int) -> np.ndarray:
         if isinstance(state, (bool, np.bool_)) or not isinstance(state, (int, np.integer)):
             raise InputError(f"state must be an integer index of a stored state, got {type(state).__name__} {state!r}")
@@ -504,11 +511,30 @@ class MechanicsModel:
     for bending-dominated problems with few nodes through the thickness; the
     per-cell outputs (stresses, F) then have one row per sub-cell, and
     ``cell_node`` maps cells to nodes.
+
+    volumetric ("auto", True or False): the volumetric treatment of sub-cells (issue 16;
+    C++ myoscale/mechanics/volumetric.hpp): the dilatation J of every sub-cell is replaced
+    by the J of its node's whole cell (F averaged over the sub-cells), the isochoric part
+    stays on the sub-cells, Pi = sum_L V_L W_iso(F_L) + sum_c V_c U(det F_c). Without it
+    sub-cells lock in nearly incompressible bending (each sub-cell adds a volume constraint:
+    the NL-3 geometry at K = 10^4 comes out 8-9 % too stiff). "auto" (default) turns it on
+    when a node has more than one cell and every law has the decoupled split
+    (:func:`myoscale._core.volumetric_split_laws`); True requires such laws (InputError
+    naming them otherwise); False with sub-cells at K/mu > 100 warns (UserWarning: that
+    combination locks). With one cell per node the treatment is the identity and is not
+    added (results bit for bit as without it).
+
+    Memory of a model of N nodes and C cells (C = N for one-point SCNI): the RK shape
+    functions and smoothed gradients (about 4 x 8 x C x n_s bytes for n_s ~ 30-130
+    neighbours per cell), the tangent (9 x 8 x N x n_s bytes: 10^4 nodes ~ 340 MB) and its
+    factor; the volumetric treatment adds the coarse rows (at most 4 x 8 x C x n_s bytes)
+    and, in the tangent, the coupling of the nodes of one node's sub-cells.
     """
 
     def __init__(self, nodeset: NodeSet, materials, labels=None, fibres=None, activation=None,
                  cells: Optional[IntegrationCells] = None, rk_parameters: Optional[RKParameters] = None,
-                 n_gauss: int = 2, threads: Optional[int] = 1, gradient_drop_tol: float = 1e-12, subcells=1):
+                 n_gauss: int = 2, threads: Optional[int] = 1, gradient_drop_tol: float = 1e-12, subcells=1,
+                 volumetric="auto"):
         if not isinstance(nodeset, NodeSet):
             raise InputError(f"nodeset must be a NodeSet (meshfree.grid_nodes, scattered_nodes), got "
                              f"{type(nodeset).__name__}")
@@ -565,8 +591,40 @@ class MechanicsModel:
             self._per_cell(self.labels), self._per_cell(self.fibres), self.activation, self.materials._core,
             cell_node=None if self.cells.node is None else np.ascontiguousarray(self.cell_node, dtype=np.int64),
             gradient_drop_tol=float(gradient_drop_tol))
+        self.volumetric = self._volumetric_choice(volumetric)
         self._problem = None
+        self._psi_nodes = None
         self._lock = threading.Lock()  # one solve at a time per model (the GIL is released inside)
+
+    def _volumetric_choice(self, volumetric) -> bool:
+        """The volumetric keyword -> whether the coarse-cell dilatation term is added."""
+        if not (isinstance(volumetric, str) and volumetric == "auto"):
+            if isinstance(volumetric, str):
+                raise InputError(f"volumetric must be 'auto', True or False, got {volumetric!r}")
+            volumetric = v.flag("volumetric", volumetric)
+        sub = self.cells.node is not None and self.cells.volumes.shape[0] > self.n_nodes
+        laws = {lb: self.materials[lb] for lb in np.unique(self.labels).tolist()}
+        split = set(_core.volumetric_split_laws())
+        decoupled = all(m.law in split for m in laws.values())
+        if volumetric is True:
+            if not decoupled:
+                bad = sorted({m.law for m in laws.values() if m.law not in split})
+                raise InputError(f"volumetric=True: law(s) {', '.join(bad)} have no volumetric split "
+                                 f"W = W_iso(I1b, I2b, I4b) + U(J); the laws that support it: "
+                                 f"{', '.join(sorted(split))}")
+            return sub  # one cell per node: the treatment is the identity
+        ratio = max(m.bulk_modulus / m.shear_modulus for m in laws.values())
+        if volumetric == "auto" and sub and decoupled:
+            return True
+        if sub and ratio > 100.0:
+            why = ("volumetric=False" if volumetric is False else
+                   "the volumetric treatment needs laws with a volumetric split "
+                   f"({', '.join(sorted(split))})")
+            warnings.warn(f"sub-cells without the volumetric treatment at K/mu = {ratio:.3g} > 100 ({why}): "
+                          "each sub-cell adds a volume constraint and nearly incompressible bending locks "
+                          "(the NL-3 cantilever at K/mu = 250: 9 % too stiff in deflection, 17 % in shortening); "
+                          "use volumetric='auto' with a decoupled law or one-point SCNI (subcells=1)", UserWarning, stacklevel=3)
+        return False
 
     @property
     def n_nodes(self) -> int:
@@ -717,6 +775,8 @@ class MechanicsModel:
                               np.ascontiguousarray(pq["weights"]), np.ascontiguousarray(pq["pressure"]))
         for psi_s, pts, k in sp_terms:
             prob.add_springs(psi_s, pts, k)
+        if self.volumetric:
+            _core.add_volumetric_term(prob, self._cell_node_array())
         self._problem = prob
         return prob, sets, names
 
@@ -905,5 +965,34 @@ class MechanicsModel:
         """Cauchy stress (n_cells, 3, 3) at u (N, 3) with the activation load x activation
         (per node; default: the model's current field)."""
         a = None if activation is None else v.array("activation", activation, shape=(self.n_nodes,))
-        return (problem or self._core_problem).cauchy(self._u(u), v.finite("load", load),
-                                                      activation=a).reshape(-1, 3, 3)
+        prob = problem or self._core_problem
+        uu = self._u(u)
+        sigma = prob.cauchy(uu, v.finite("load", load), activation=a).reshape(-1, 3, 3)
+        if self.volumetric:  # the mean stress of the treatment: U'(J of the node's whole cell)
+            shift = _core.volumetric_pressure_shift(prob, self._cell_node_array(), uu)
+            sigma[:, [0, 1, 2], [0, 1, 2]] += shift[:, None]
+        return sigma
+
+    def nodal_stress(self, u, load: float = 1.0, problem=None, activation=None) -> np.ndarray:
+        """Smoothed Cauchy stress (N, 3, 3) at the nodes: the volume-weighted mean of
+        :meth:`cauchy_stress` over each node's cells, then the RK approximation of that nodal
+        field evaluated at the nodes, sigma(x_I) = sum_J Psi_J(x_I) sigma_J. The RK functions
+        reproduce linear fields (boundaries included), so a linear stress field is kept exactly,
+        while the cell-to-cell (ring-to-ring) oscillation of nodal integration in nearly
+        incompressible solids is averaged out over the support (issue 16). The stress output
+        for plots and field writers (myoscale.vtk)."""
+        sigma = self.cauchy_stress(u, load, problem=problem, activation=activation).reshape(-1, 9)
+        n = self.n_nodes
+        cn = self._cell_node_array()
+        vol = self.cells.volumes
+        per_node = np.zeros((n, 9))
+        np.add.at(per_node, cn, sigma * vol[:, None])
+        per_node /= np.bincount(cn, weights=vol, minlength=n)[:, None]
+        if self._psi_nodes is None:
+            self._psi_nodes = self.rk.shape_functions(self.nodeset.nodes, gradients=False).psi.tocsr()
+        return np.asarray(self._psi_nodes @ per_node).reshape(n, 3, 3)
+
+    def _cell_node_array(self) -> np.ndarray:
+        if self.cells.node is None:
+            return np.arange(self.n_nodes, dtype=np.int64)
+        return np.ascontiguousarray(self.cell_node, dtype=np.int64)
