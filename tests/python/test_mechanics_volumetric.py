@@ -175,3 +175,79 @@ def test_stress_outputs_carry_the_coarse_cell_pressure():
     sh = m.nodal_stress(xh)
     assert sh.shape == (m.n_nodes, 3, 3)
     np.testing.assert_allclose(sh, np.broadcast_to(m.cauchy_stress(xh)[0], sh.shape), rtol=1e-10, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- FE cross-check
+C10, C01, K_BULK = 10.0, 10.0, 1e4  # K / mu = 250 (mu = 2 (C10 + C01) = 40)
+MU = 2.0 * (C10 + C01)
+E_MOD = 9.0 * K_BULK * MU / (3.0 * K_BULK + MU)
+BEAM_L, BEAM_H = 20.0, 1.0
+
+
+def _fe_cantilever(nx, ny, ks):
+    """Plane-strain Q2 cantilever (scikit-fem, _skfem_reference's total-Lagrangian Newton pieces):
+    x = 0 clamped, dead shear traction -P/H e_y on x = L, P = k E I / L^2; tip (L, H/2) (u/L, v/L)."""
+    from skfem import FacetBasis, LinearForm, MeshQuad
+    from _skfem_reference import PlaneStrainFE, mooney_rivlin_pk1, solve_condensed
+
+    mesh = MeshQuad.init_tensor(np.linspace(0.0, BEAM_L, nx + 1), np.linspace(0.0, BEAM_H, ny + 1))
+    fe = PlaneStrainFE(mesh, lambda F: mooney_rivlin_pk1(F, C10, C01, K_BULK, block=2))
+    D = np.unique(np.concatenate([fe.dofs(lambda x: np.isclose(x[0], 0.0), c) for c in (0, 1)]))
+    free = np.setdiff1d(np.arange(fe.n_dofs), D)
+    tip_face = FacetBasis(mesh, fe.basis.elem, facets=mesh.facets_satisfying(lambda x: np.isclose(x[0], BEAM_L)),
+                          intorder=4)
+
+    @LinearForm
+    def shear(v, w):
+        return -v[1] / BEAM_H
+
+    f1 = shear.assemble(tip_face)
+    tip = fe.vertex_dofs([BEAM_L, 0.5 * BEAM_H])
+    u = np.zeros(fe.n_dofs)
+    out = {}
+    for k in ks:
+        P = k * E_MOD * BEAM_H ** 3 / 12.0 / BEAM_L ** 2
+        for _ in range(30):
+            Pk, A = fe._stress(u)
+            R = fe._residual.assemble(fe.basis, P=Pk) - P * f1
+            du = solve_condensed(fe._tangent.assemble(fe.basis, A=A), -R, D, np.zeros(fe.n_dofs))
+            u = fe._backtrack(u, du)
+            if np.abs(du[free]).max() <= 1e-10 * np.abs(u).max():
+                break
+        else:
+            raise RuntimeError(f"FE Newton did not converge at k = {k}")
+        out[k] = (-u[tip[0]] / BEAM_L, -u[tip[1]] / BEAM_L)
+    return out
+
+
+def test_volumetric_nl3_geometry_at_K_1e4_matches_q2_finite_elements():
+    """The NL-3 geometry (20 x 1 cm, plane strain, x = 0 clamped, dead tip shear P = k E I / L^2)
+    with a nearly incompressible Mooney-Rivlin material, C10 = C01 = 10, K = 10^4 (K / mu = 250).
+
+    Reference: scikit-fem Q2 (biquadratic, displacement only) on 80 x 4 elements, 4 load steps.
+    Q2's own error at K / mu = 250 (it locks mildly): against 160 x 8 elements, -0.37 % / -0.35 %
+    in v/L and -0.61 % / -0.58 % in u/L at k = 0.5 / 1 (measured; 40 x 2: -1.3 % / -2.1 %).
+    RK: 81 x 2 x 5 nodes (spacing 0.25, d = 1.65), sub-cells (1, 1, 2) with the volumetric treatment
+    (the default), 2 load steps. Within 2 % (v) and 3 % (u) of the reference (issue 16); measured
+    against 160 x 8 Q2: -0.73 % / -1.4 %. The NL-3 nodes themselves (161 x 2 x 9, spacing 0.125),
+    measured outside the suite: +0.09 % / +0.14 % at k = 0.5, +0.08 % / +0.13 % at k = 1 with the
+    treatment; -8.7 % / -16.7 % and -8.0 % / -15.8 % with sub-cells and no treatment (locking);
+    +1.6 % / +3.2 % and +1.5 % / +3.0 % with one-point SCNI."""
+    fe = _fe_cantilever(80, 4, (0.25, 0.5, 0.75, 1.0))
+    mat = make_material("mooney_rivlin", {"C10": C10, "C01": C01, "K": K_BULK})
+    s = 0.25
+    model = MechanicsModel(grid_nodes((81, 2, 5), s, dilation=1.65), mat, threads=2, subcells=(1, 1, 2))
+    assert model.volumetric
+    conds = [fixed(lambda x: np.isclose(x[:, 0], 0.0), "root"),
+             roller(lambda x: np.isclose(x[:, 1], 0.0) | np.isclose(x[:, 1], s), "y", "plane_strain")]
+    P = E_MOD * BEAM_H ** 3 / 12.0 / BEAM_L ** 2
+    res = model.solve(conds, [Traction(lambda x: np.isclose(x[:, 0], BEAM_L), (0.0, 0.0, -P / BEAM_H))],
+                      options=NewtonOptions(load_steps=2, threads=2))
+    assert res.converged, res.message
+    psi = model.rk.shape_functions(np.array([[BEAM_L, 0.5 * s, 0.5 * BEAM_H]]), gradients=False).psi
+    for k, u in zip((0.5, 1.0), res.states):
+        d = psi @ u
+        u_rk, v_rk = -d[0, 0] / BEAM_L, -d[0, 2] / BEAM_L
+        u_fe, v_fe = fe[k]
+        assert abs(v_rk / v_fe - 1.0) <= 0.02, (k, v_rk, v_fe)
+        assert abs(u_rk / u_fe - 1.0) <= 0.03, (k, u_rk, u_fe)
