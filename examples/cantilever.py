@@ -19,6 +19,18 @@ What it shows
       whose constant smoothed strain per cell loses about (s/H)^2 = 1.4 % of
       the bending stiffness, so u/L ~ (v/L)^2 is 2.6 % / 2.1 % too large at
       k = 0.5 / 1 (the rest within 1.4 %).
+    * ``--volumetric`` (auto, on, off): sub-cells come with the volumetric
+      treatment (issue 16; MechanicsModel(volumetric="auto"), the default): the
+      dilatation J is taken from the node's whole cell, the isochoric part from
+      the sub-cells. Each sub-cell would otherwise add a volume constraint: this
+      beam (K/mu = 1.4) does not mind, but a nearly incompressible one locks;
+      the same geometry with C10 = C01 = 10, K = 10^4 (K/mu = 250) comes out
+      9 % too stiff in deflection and 17 % in shortening with plain sub-cells,
+      within 0.2 % of a Q2 finite-element solution with the treatment, and
+      +1.6 % / +3.2 % with one-point SCNI (tests/python/test_mechanics_volumetric.py).
+      Advice: for bending with few nodes through the thickness use sub-cells
+      and keep volumetric="auto"; MechanicsModel warns when sub-cells run
+      without the treatment at K/mu > 100.
 
 Run it (from the repository root, after ``pip install .``, or with
 ``PYTHONPATH=python`` in a developer build)::
@@ -66,6 +78,8 @@ def parse_args(argv=None):
                    help="only the first 6 of the 24 load steps, to k = 1 (the test runs this)")
     p.add_argument("--subcells", type=int, nargs=3, default=(1, 1, 2), metavar=("SX", "SY", "SZ"),
                    help="SCNI smoothing cells per node in x, y, z (default 1 1 2; 1 1 1 = one-point SCNI)")
+    p.add_argument("--volumetric", choices=("auto", "on", "off"), default="auto",
+                   help="volumetric treatment of the sub-cells (default auto: on with sub-cells)")
     p.add_argument("--threads", type=int, default=2, help="threads for assembly (default 2)")
     return p.parse_args(argv)
 
@@ -89,7 +103,9 @@ def main(argv=None) -> dict:
 
     # 1. The discretization: 161 x 2 x 9 grid nodes, d = 1.65, box SCNI cells split into sub-cells.
     nodes = grid_nodes(SHAPE, SPACING, dilation=DILATION)
-    model = MechanicsModel(nodes, "mooney_rivlin_beam", threads=args.threads, subcells=subcells)
+    volumetric = {"auto": "auto", "on": True, "off": False}[args.volumetric]
+    model = MechanicsModel(nodes, "mooney_rivlin_beam", threads=args.threads, subcells=subcells,
+                           volumetric=volumetric)
 
     # 2. The load: a dead traction -P/H e_z on the tip face; the load factor ramps it linearly,
     #    so --small (k_max = 1 in 6 steps) visits exactly the first 6 load factors of the full run.
@@ -134,6 +150,7 @@ def main(argv=None) -> dict:
     result = {
         "n_nodes": int(nodes.n_nodes),
         "subcells": list(subcells),
+        "volumetric": bool(model.volumetric),
         "load_steps": int(steps),
         "k_max": float(k_max),
         "k": k.tolist(),
