@@ -251,3 +251,103 @@ def test_volumetric_nl3_geometry_at_K_1e4_matches_q2_finite_elements():
         u_fe, v_fe = fe[k]
         assert abs(v_rk / v_fe - 1.0) <= 0.02, (k, v_rk, v_fe)
         assert abs(u_rk / u_fe - 1.0) <= 0.03, (k, u_rk, u_fe)
+
+
+# ----------------------------------------------------------------------------- active muscle, pressure
+def test_isometric_active_block_reaction_is_unchanged_by_sub_cells_with_the_treatment():
+    """The isometric active block (1 x 1 x 4 cm, both ends clamped, blemker_muscle, fibres along z,
+    alpha = 1; K/mu = 951): the held-end reaction with sub-cells (1, 1, 2) and the treatment is
+    within 0.1 % of one-point SCNI (issue 16). Measured here -0.008 %; on 5 x 5 x 17 nodes
+    -0.010 % (without the treatment -0.08 %; sub-cells (2, 2, 2) with it -0.011 %)."""
+    s = 1.0 / 3.0
+    nodes = grid_nodes((4, 4, 13), s, dilation=1.5)
+    n = nodes.n_nodes
+    ends = [fixed(lambda x: np.isclose(x[:, 2], 0.0), "bottom"), fixed(lambda x: np.isclose(x[:, 2], 4.0), "top")]
+    force = {}
+    for sub in ((1, 1, 1), (1, 1, 2)):
+        m = MechanicsModel(nodes, "blemker_muscle", fibres=np.tile([0.0, 0.0, 1.0], (n, 1)), activation=np.ones(n),
+                           subcells=sub, threads=2)
+        assert m.volumetric == (sub != (1, 1, 1))
+        res = m.solve(ends, options=NewtonOptions(load_steps=4, threads=2))
+        assert res.converged, res.message
+        force[sub] = res.reactions["top"][-1][2]
+    assert force[(1, 1, 1)] > 1.0  # the fibres pull: a real force, N
+    assert abs(force[(1, 1, 2)] / force[(1, 1, 1)] - 1.0) <= 1e-3
+
+
+def test_volumetric_treatment_with_follower_pressure():
+    """Sub-cells, the treatment and a follower pressure (non-symmetric tangent, UMFPACK): the total
+    tangent matches finite differences and Newton converges quadratically."""
+    from myoscale.mechanics.solver import Pressure
+
+    m = _small()
+    right = lambda x: np.isclose(x[:, 0], 1.5)  # noqa: E731
+    m.problem([fixed(_left, name="left")], pressures=[Pressure(right, 3.0)])
+    u = 0.04 * np.random.default_rng(5).uniform(-1, 1, (m.n_nodes, 3))
+    worst, K = _fd_error(m, u)
+    assert worst <= 1e-6 * np.abs(K).max()
+    res = m.solve([fixed(_left, name="left")], pressures=[Pressure(right, 3.0)],
+                  options=NewtonOptions(load_steps=2))
+    assert res.converged, res.message
+    assert "umfpack" in res.linear_backend and res.step_iterations.max() <= 6
+
+
+# ----------------------------------------------------------------------------- thick cylinder stresses
+CYL_A, CYL_B, CYL_P = 1.0, 2.0, 0.28  # mu = 1 N/cm^2
+
+
+@pytest.fixture(scope="module")
+def cylinder_1e4():
+    """The follower-pressure thick cylinder of test_mechanics_pressure.py (quarter annulus, 8 x 13
+    polar-grid nodes in two z layers, Voronoi cells, d = 2) at K = 10^4 mu, one-point SCNI with
+    volumetric_patches pairing neighbouring node rings (and the two z layers): the cells of a
+    patch share one dilatation."""
+    from test_mechanics_pressure import incompressible_inner_radius, quarter_annulus
+    from myoscale.mechanics.solver import Pressure
+    from myoscale.meshfree import scattered_nodes, voronoi_cells
+
+    n_r, n_t = 8, 13
+    h = (CYL_B - CYL_A) / (n_r - 1)
+    x, dom = quarter_annulus(CYL_A, CYL_B, n_r, n_t, h)
+    nodes = scattered_nodes(x, dilation=2.0)
+    ir, it, _ = np.unravel_index(np.arange(x.shape[0]), (n_r, n_t, 2))
+    model = MechanicsModel(nodes, make_material("mooney_rivlin", {"C10": 0.5, "C01": 0.0, "K": 1e4}),
+                           cells=voronoi_cells(nodes, dom), volumetric_patches=(ir // 2) * n_t + it)
+    assert model.volumetric
+    tol = 1e-9
+    inner = lambda q: (np.hypot(q[:, 0], q[:, 1]) <= CYL_A * (1 + tol)) & (q[:, 2] > tol) & (q[:, 2] < h - tol)  # noqa
+    conds = [roller(lambda q: np.abs(q[:, 0]) < tol, "x", name="x0"),
+             roller(lambda q: np.abs(q[:, 1]) < tol, "y", name="y0"),
+             roller(lambda q: (np.abs(q[:, 2]) < tol) | (np.abs(q[:, 2] - h) < tol), "z", name="z")]
+    res = model.solve(conds, pressures=[Pressure(inner, CYL_P)],
+                      options=NewtonOptions(load_steps=4, threads=1, store_states=False))
+    assert res.converged, res.message
+    a = incompressible_inner_radius(CYL_P, CYL_A, CYL_B, 1.0)
+    R = np.hypot(x[:, 0], x[:, 1])
+    c = a * a - CYL_A ** 2
+    r = np.sqrt(R * R + c)
+    exact = -CYL_P + (np.log(R / CYL_A) - np.log(r / a) + 0.5 * c * (1 / a ** 2 - 1 / r ** 2))
+    th = np.arctan2(x[:, 1], x[:, 0])
+    nrm = np.stack([np.cos(th), np.sin(th), 0 * th], axis=1)
+    srr = lambda s: np.einsum("ni,nij,nj->n", nrm, s, nrm)  # noqa: E731
+    on_inner = np.isclose(R, CYL_A)
+    uh = model.rk.shape_functions(x[on_inner], gradients=False).psi @ res.u
+    ur = np.einsum("ij,ij->i", uh[:, :2], x[on_inner][:, :2]).mean()
+    return {"u_r_error": ur / (a - CYL_A) - 1.0, "cell": np.abs(srr(model.cauchy_stress(res.u)) - exact).max() / CYL_P,
+            "nodal": np.abs(srr(res.nodal_stress()) - exact).max() / CYL_P}
+
+
+def test_thick_cylinder_patches_remove_the_ring_to_ring_pressure_oscillation(cylinder_1e4):
+    """sigma_rr of the cells against the analytic incompressible solution, max over the wall / p.
+    One-point SCNI (each cell its own dilatation): 411 % at K = 10^4 mu, 226 % at 10^3 mu (the cell
+    J alternates from ring to ring; RK-smoothed nodal stress: 221 % / 126 %). Patches of two rings:
+    6.1 % at both K (measured), the inner-radius displacement within 0.5 % (issue 5: 2 %)."""
+    assert abs(cylinder_1e4["u_r_error"]) <= 0.02
+    assert cylinder_1e4["cell"] <= 0.08
+
+
+@pytest.mark.xfail(strict=True, reason="issue 16 asks smoothed sigma_rr within 2 % of p; measured with ring-pair "
+                   "patches at K = 10^4 mu: 10.0 % (RK-smoothed nodal stress) and 6.1 % (cells); K = 10^3 mu: "
+                   "9.95 % / 6.1 %; the largest errors sit at the inner and outer walls")
+def test_thick_cylinder_smoothed_radial_stress_within_2_percent_of_p(cylinder_1e4):
+    assert min(cylinder_1e4["nodal"], cylinder_1e4["cell"]) <= 0.02

@@ -512,6 +512,11 @@ class MechanicsModel:
     per-cell outputs (stresses, F) then have one row per sub-cell, and
     ``cell_node`` maps cells to nodes.
 
+    volumetric_patches (N,) ints (optional): patch labels per node; the cells of all the nodes of
+    a patch share one dilatation (for one-point SCNI of nearly incompressible solids: pairs of
+    neighbouring nodes remove the cell-to-cell pressure oscillation; "auto" then turns the
+    treatment on).
+
     volumetric ("auto", True or False): the volumetric treatment of sub-cells (issue 16;
     C++ myoscale/mechanics/volumetric.hpp): the dilatation J of every sub-cell is replaced
     by the J of its node's whole cell (F averaged over the sub-cells), the isochoric part
@@ -534,7 +539,7 @@ class MechanicsModel:
     def __init__(self, nodeset: NodeSet, materials, labels=None, fibres=None, activation=None,
                  cells: Optional[IntegrationCells] = None, rk_parameters: Optional[RKParameters] = None,
                  n_gauss: int = 2, threads: Optional[int] = 1, gradient_drop_tol: float = 1e-12, subcells=1,
-                 volumetric="auto"):
+                 volumetric="auto", volumetric_patches=None):
         if not isinstance(nodeset, NodeSet):
             raise InputError(f"nodeset must be a NodeSet (meshfree.grid_nodes, scattered_nodes), got "
                              f"{type(nodeset).__name__}")
@@ -591,18 +596,33 @@ class MechanicsModel:
             self._per_cell(self.labels), self._per_cell(self.fibres), self.activation, self.materials._core,
             cell_node=None if self.cells.node is None else np.ascontiguousarray(self.cell_node, dtype=np.int64),
             gradient_drop_tol=float(gradient_drop_tol))
-        self.volumetric = self._volumetric_choice(volumetric)
+        self._volumetric_groups = self._volumetric_patches(volumetric_patches)
+        self.volumetric = self._volumetric_choice(volumetric, volumetric_patches is not None)
         self._problem = None
         self._psi_nodes = None
         self._lock = threading.Lock()  # one solve at a time per model (the GIL is released inside)
 
-    def _volumetric_choice(self, volumetric) -> bool:
+    def _volumetric_patches(self, patches) -> np.ndarray:
+        """Per cell, the representative node of its dilatation group: the cell's node, or the
+        lowest-numbered node of its node's patch (volumetric_patches: one integer label per node)."""
+        cn = self._cell_node_array()
+        if patches is None:
+            return cn
+        lab = np.asarray(patches)
+        if lab.shape != (self.n_nodes,) or lab.dtype.kind not in "iu":
+            raise InputError(f"volumetric_patches must be ({self.n_nodes},) integers (a patch label per node), "
+                             f"got shape {lab.shape}, dtype {lab.dtype}")
+        _, first, inverse = np.unique(lab, return_index=True, return_inverse=True)
+        return np.ascontiguousarray(first[inverse][cn], dtype=np.int64)
+
+    def _volumetric_choice(self, volumetric, patches: bool = False) -> bool:
         """The volumetric keyword -> whether the coarse-cell dilatation term is added."""
         if not (isinstance(volumetric, str) and volumetric == "auto"):
             if isinstance(volumetric, str):
                 raise InputError(f"volumetric must be 'auto', True or False, got {volumetric!r}")
             volumetric = v.flag("volumetric", volumetric)
-        sub = self.cells.node is not None and self.cells.volumes.shape[0] > self.n_nodes
+        # more than one cell per dilatation group (sub-cells, or patches of nodes)
+        sub = np.unique(self._volumetric_groups).size < self.cells.volumes.shape[0]
         laws = {lb: self.materials[lb] for lb in np.unique(self.labels).tolist()}
         split = set(_core.volumetric_split_laws())
         decoupled = all(m.law in split for m in laws.values())
@@ -776,7 +796,7 @@ class MechanicsModel:
         for psi_s, pts, k in sp_terms:
             prob.add_springs(psi_s, pts, k)
         if self.volumetric:
-            _core.add_volumetric_term(prob, self._cell_node_array())
+            _core.add_volumetric_term(prob, self._volumetric_groups)
         self._problem = prob
         return prob, sets, names
 
@@ -969,7 +989,7 @@ class MechanicsModel:
         uu = self._u(u)
         sigma = prob.cauchy(uu, v.finite("load", load), activation=a).reshape(-1, 3, 3)
         if self.volumetric:  # the mean stress of the treatment: U'(J of the node's whole cell)
-            shift = _core.volumetric_pressure_shift(prob, self._cell_node_array(), uu)
+            shift = _core.volumetric_pressure_shift(prob, self._volumetric_groups, uu)
             sigma[:, [0, 1, 2], [0, 1, 2]] += shift[:, None]
         return sigma
 
