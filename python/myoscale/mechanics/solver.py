@@ -983,7 +983,9 @@ class MechanicsModel:
 
     def cauchy_stress(self, u, load: float = 1.0, problem=None, activation=None) -> np.ndarray:
         """Cauchy stress (n_cells, 3, 3) at u (N, 3) with the activation load x activation
-        (per node; default: the model's current field)."""
+        (per node; default: the model's current field). With the volumetric treatment the mean
+        stress of a cell is U'(J) of its node's whole cell (or patch), the stress the solve used.
+        Per cell it oscillates in nearly incompressible solids: :meth:`nodal_stress` smooths it."""
         a = None if activation is None else v.array("activation", activation, shape=(self.n_nodes,))
         prob = problem or self._core_problem
         uu = self._u(u)
