@@ -19,18 +19,20 @@ What it shows
       whose constant smoothed strain per cell loses about (s/H)^2 = 1.4 % of
       the bending stiffness, so u/L ~ (v/L)^2 is 2.6 % / 2.1 % too large at
       k = 0.5 / 1 (the rest within 1.4 %).
-    * ``--volumetric`` (auto, on, off): sub-cells come with the volumetric
-      treatment (issue 16; MechanicsModel(volumetric="auto"), the default): the
-      dilatation J is taken from the node's whole cell, the isochoric part from
-      the sub-cells. Each sub-cell would otherwise add a volume constraint: this
-      beam (K/mu = 1.4) does not mind, but a nearly incompressible one locks;
+    * ``--volumetric`` (auto, on, off): the volumetric treatment of sub-cells
+      (issue 16; MechanicsModel(volumetric="auto"), the default, turns it on for
+      K/mu >= 10): the dilatation J is taken from the node's whole cell, the
+      isochoric part from the sub-cells. Each sub-cell would otherwise add a
+      volume constraint: this beam (K/mu = 0.67) does not mind ("auto" leaves
+      it off; ``--volumetric on`` gives v/L within 0.64 % of the table instead of 0.5 %),
+      but a nearly incompressible one locks;
       the same geometry with C10 = C01 = 10, K = 10^4 (K/mu = 250) comes out
       9 % too stiff in deflection and 17 % in shortening with plain sub-cells,
       within 0.2 % of a Q2 finite-element solution with the treatment, and
       +1.6 % / +3.2 % with one-point SCNI (tests/python/test_mechanics_volumetric.py).
       Advice: for bending with few nodes through the thickness use sub-cells
-      and keep volumetric="auto"; MechanicsModel warns when sub-cells run
-      without the treatment at K/mu > 100.
+      and keep volumetric="auto" (on for nearly incompressible laws);
+      MechanicsModel warns when sub-cells run without it at K/mu > 100.
 
 Run it (from the repository root, after ``pip install .``, or with
 ``PYTHONPATH=python`` in a developer build)::
@@ -79,7 +81,7 @@ def parse_args(argv=None):
     p.add_argument("--subcells", type=int, nargs=3, default=(1, 1, 2), metavar=("SX", "SY", "SZ"),
                    help="SCNI smoothing cells per node in x, y, z (default 1 1 2; 1 1 1 = one-point SCNI)")
     p.add_argument("--volumetric", choices=("auto", "on", "off"), default="auto",
-                   help="volumetric treatment of the sub-cells (default auto: on with sub-cells)")
+                   help="volumetric treatment of the sub-cells (default auto: on for K/mu >= 10)")
     p.add_argument("--threads", type=int, default=2, help="threads for assembly (default 2)")
     return p.parse_args(argv)
 

@@ -265,7 +265,7 @@ NL3_V = (0.23595, 0.41180)              # SPEC.md §8 NL-3 v/L
 def test_cantilever_example_NL_3_subcell_scni_within_spec_at_small_load(run_small):
     r, _ = run_small("cantilever")
     assert r["n_nodes"] == 161 * 2 * 9 and r["subcells"] == [1, 1, 2]
-    assert r["volumetric"] is True  # sub-cells come with the volumetric treatment (issue 16)
+    assert r["volumetric"] is False  # K/mu = 0.67: "auto" keeps plain sub-cells (issue 16)
     # --small: the first 6 of the 24-step schedule to k = 4, so k = 1/6, ..., 1
     assert r["load_steps"] == 6 and r["k_max"] == pytest.approx(1.0, rel=1e-14)
     np.testing.assert_allclose(r["k"], np.arange(1, 7) / 6.0, rtol=1e-12)

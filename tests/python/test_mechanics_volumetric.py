@@ -139,8 +139,10 @@ def test_auto_turns_the_treatment_on_for_sub_cells_with_decoupled_laws_and_warns
         warnings.simplefilter("error")
         assert MechanicsModel(nodes, stiff, subcells=(1, 1, 2)).volumetric is True
         assert MechanicsModel(nodes, stiff).volumetric is False  # one-point: nothing to do
-        # a compressible material without the treatment: no warning (K / mu = 1.4)
+        # a compressible material (K / mu = 0.67): auto keeps plain sub-cells; off: no warning
+        assert MechanicsModel(nodes, "mooney_rivlin_beam", subcells=(1, 1, 2)).volumetric is False
         assert MechanicsModel(nodes, "mooney_rivlin_beam", subcells=(1, 1, 2), volumetric=False).volumetric is False
+        assert MechanicsModel(nodes, "mooney_rivlin_beam", subcells=(1, 1, 2), volumetric=True).volumetric is True
     with pytest.warns(UserWarning, match=r"K/mu = 250 > 100.*volumetric=False"):
         MechanicsModel(nodes, stiff, subcells=(1, 1, 2), volumetric=False)
     nh = make_material("neo_hookean", {"mu": 1.0, "lambda": 1e3})

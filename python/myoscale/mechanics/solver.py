@@ -58,6 +58,10 @@ __all__ = ["HISTORY_COLUMNS", "Dirichlet", "MechanicsModel", "NewtonOptions", "P
 
 Where = Callable[[np.ndarray], np.ndarray]
 _AXES = {"x": 0, "y": 1, "z": 2}
+#: volumetric="auto" turns the treatment on for sub-cells from this K/mu up (nearly incompressible).
+#: Below it plain sub-cells do not lock and bend slightly better: NL-3 (K/mu = 0.67) v/L within
+#: 0.5 % of SPEC's table plain (test_mechanics_nl3.py), 0.64 % with the treatment (issue 16).
+_AUTO_VOLUMETRIC_RATIO = 10.0
 
 
 def _components(components) -> tuple:
@@ -523,7 +527,8 @@ class MechanicsModel:
     stays on the sub-cells, Pi = sum_L V_L W_iso(F_L) + sum_c V_c U(det F_c). Without it
     sub-cells lock in nearly incompressible bending (each sub-cell adds a volume constraint:
     the NL-3 geometry at K = 10^4 comes out 8-9 % too stiff). "auto" (default) turns it on
-    when a node has more than one cell and every law has the decoupled split
+    when a node has more than one cell, K/mu >= 10 (below, plain sub-cells do not lock and
+    bend slightly better) and every law has the decoupled split
     (:func:`myoscale._core.volumetric_split_laws`); True requires such laws (InputError
     naming them otherwise); False with sub-cells at K/mu > 100 warns (UserWarning: that
     combination locks). With one cell per node the treatment is the identity and is not
@@ -634,7 +639,7 @@ class MechanicsModel:
                                  f"{', '.join(sorted(split))}")
             return sub  # one cell per node: the treatment is the identity
         ratio = max(m.bulk_modulus / m.shear_modulus for m in laws.values())
-        if volumetric == "auto" and sub and decoupled:
+        if volumetric == "auto" and sub and decoupled and ratio >= _AUTO_VOLUMETRIC_RATIO:
             return True
         if sub and ratio > 100.0:
             why = ("volumetric=False" if volumetric is False else
