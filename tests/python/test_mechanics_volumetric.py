@@ -350,6 +350,6 @@ def test_thick_cylinder_patches_remove_the_ring_to_ring_pressure_oscillation(cyl
 
 @pytest.mark.xfail(strict=True, reason="issue 16 asks smoothed sigma_rr within 2 % of p; measured with ring-pair "
                    "patches at K = 10^4 mu: 10.0 % (RK-smoothed nodal stress) and 6.1 % (cells); K = 10^3 mu: "
-                   "9.95 % / 6.1 %; the largest errors sit at the inner and outer walls")
+                   "9.95 % / 6.1 %")
 def test_thick_cylinder_smoothed_radial_stress_within_2_percent_of_p(cylinder_1e4):
     assert min(cylinder_1e4["nodal"], cylinder_1e4["cell"]) <= 0.02
