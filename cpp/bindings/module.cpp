@@ -15,6 +15,7 @@ void bind_linear_solvers(py::module_& m);    // mechanics/linear_solvers: CHOLMO
 void bind_mechanics(py::module_& m);         // mechanics/assembly, newton: total-Lagrangian RKPM/SCNI solver (bind_mechanics.cpp)
 void bind_cable_tree(py::module_& m);        // excitation/cable_tree: neural trees, growth, FHN on trees (bind_cable_tree.cpp)
 void bind_monodomain(py::module_& m);        // excitation/monodomain: 3D RK-Galerkin FHN (bind_monodomain.cpp)
+void bind_homogenization(py::module_& m);    // mechanics/homogenization: RVE averages and A^h (bind_homogenization.cpp)
 }  // namespace myoscale::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -39,4 +40,5 @@ PYBIND11_MODULE(_core, m) {
     bind_mechanics(m);
     bind_cable_tree(m);
     bind_monodomain(m);
+    bind_homogenization(m);
 }
