@@ -475,6 +475,27 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
             default=True),
         Key("series", "bool", "a .pvd series of every load step (state_00000.vtu, ...)", default=False),
     )),
+    # -- study kind "rve" (myoscale.studies.rve; SPEC.md §10): the RVE studies and their Dask sweep
+    Section("rve", "an RVE study of SPEC.md §10 on the honeycomb RVE (§9.4), one case per curve", keys=(
+        Key("study", "choice", "ct_stiffness (soft/medium/stiff), sigma_max (20/30/40), ct_thickness (thin/medium/"
+            "thick), ageing (Table 6-3 young/medium/old): two-step force curves; compression: eq 6.11 cases 1, 2 "
+            "with the eq 6.7 and the asymmetric CT", choices=("ct_stiffness", "sigma_max", "ct_thickness", "ageing",
+                                                             "compression")),
+        Key("n", "int", "honeycomb pixels per side (SPEC.md §9.4 default 81)", default=81, minimum=4, maximum=4096),
+        Key("n_layers", "int", "layers of the extrusion along e3", default=8, minimum=2, maximum=4096),
+        Key("seed", "int", "seed of the honeycomb", default=0, minimum=0),
+        Key("stretch_min", "quantity", "lowest stretch (two-step: 0.9; compression: 0.85)", default=0.9, above=0.0),
+        Key("stretch_max", "quantity", "highest stretch of the two-step loading", default=1.25, above=0.0),
+        Key("stretch_step", "quantity", "stretch increment (SPEC.md §10: 0.01)", default=0.01, above=0.0),
+        Key("activation_steps", "int", "load steps of step 1 (alpha 0 -> 1)", default=8, minimum=1, maximum=10000),
+        Key("tol_R", "quantity", "Newton residual tolerance (relative)", default=1e-8, above=0.0),
+        Key("plots", "bool", "write the figures (PNG) of the study", default=True),
+    )),
+    Section("sweep", "how the cases of a study run: Dask (dask.distributed) or serially", keys=(
+        Key("scheduler", "str", "a Dask scheduler address (tcp://host:8786); empty: a local cluster of "
+            "'workers' processes, one thread each", default=""),
+        Key("workers", "int", "local Dask workers (0: serial, no Dask)", default=2, minimum=0, maximum=1024),
+    )),
 ]}
 
 
