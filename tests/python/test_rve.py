@@ -223,3 +223,33 @@ def test_tabulated_fibre_stretch_reports_its_interpolation_error():
     assert np.max(np.abs(tab.stress(1.1)[0] - exact)) <= 1e-9 * np.max(np.abs(exact))
     with pytest.raises(InputError, match="outside the tabulated range"):
         tab.stress(1.2)
+
+
+def test_rve_study_runs_from_the_example_config_and_reuses_finished_cases(tmp_path):
+    """The runner kind 'rve' with examples/rve_ct_stiffness.toml at a small size (n = 5, two
+    layers, one stretch step each way, serial): force curves in results.json, one file per case
+    in cases/, and a re-run of the same folder recomputes nothing."""
+    import pathlib
+
+    from myoscale.config import load_config, parse_config
+    from myoscale.runner import run_config
+
+    path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "rve_ct_stiffness.toml"
+    cfg = load_config(path)
+    small = {"study": {"kind": "rve"}, "rve": {**dict(cfg["rve"]), "n": 5, "n_layers": 2, "stretch_min": 0.9,
+                                               "stretch_max": 1.1, "stretch_step": 0.1, "activation_steps": 2,
+                                               "plots": False},
+             "sweep": {"workers": 0}}
+    notes = []
+    out = run_config(parse_config(small), tmp_path / "run", report=notes.append)
+    assert out["summary"]["cases"] == ["ct_medium", "ct_soft", "ct_stiff"]
+    import json
+
+    curves = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert curves["ct_soft"]["stretch"] == pytest.approx([0.9, 1.0, 1.1])
+    assert curves["ct_soft"]["force"][0] > curves["ct_stiff"]["force"][0]  # RVE-1 ordering at λ = 0.9
+    assert sorted(p.name for p in (tmp_path / "run" / "cases").iterdir()) == [
+        "ct_medium.json", "ct_soft.json", "ct_stiff.json"]
+    notes.clear()
+    run_config(parse_config(small), tmp_path / "run", report=notes.append)
+    assert any("3 of 3 cases already done" in n for n in notes)
