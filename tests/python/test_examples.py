@@ -16,7 +16,7 @@ import pytest
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = ("fhn_stability", "hh_conduction", "calcium_rate_coding", "huxley_force_velocity", "cantilever",
          "pressurized_cylinder", "activation_sequence",
-         "fhn_3d")
+         "fhn_3d", "rve_fe2_bar")
 
 
 def load_example(name):
@@ -333,3 +333,19 @@ def test_fhn_3d_example_3D_1_speeds_ratio_and_train(run_small):
     assert 2.8 <= r["ratio"] <= 3.7
     assert r["imex_max_rel_arrival_error"] < 0.01
     assert r["fires"] == {"15.0": 3}
+
+
+# ------------------------------------------------------------------ rve_fe2_bar (SPEC §10, issue #20)
+
+
+def test_rve_fe2_bar_example_two_scales_with_the_exact_homogenized_tangent(run_small):
+    """Equal stress in the series elements, total stretch met, softer (thin-walled) elements
+    stretched most, and quadratic macroscopic Newton convergence from the exact A^h."""
+    res, _ = run_small("rve_fe2_bar")
+    lam = np.array(res["element_stretch"])
+    assert np.all(np.diff(lam) < 0) and abs(lam.mean() - 1.08) <= 1e-12
+    r = res["residuals"]
+    assert r[-1] <= 1e-9 and res["newton_iterations"] <= 5
+    assert r[-1] <= 10.0 * r[-2] ** 2  # quadratic
+    assert res["rve_evaluations"] == 3 * (res["newton_iterations"] + 1)
+
