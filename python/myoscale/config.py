@@ -140,7 +140,7 @@ class Key:
     kind: "quantity" (float in ``unit``; numbers or "<number> <unit>" strings), "int", "bool",
     "str", "choice" (one of ``choices``), "path" (a file or folder that must exist; relative to
     the config file) or "strings" (a list of strings). ``length``: a list of exactly that many
-    items (a single value is repeated when ``broadcast``). ``minimum``/``above``/``maximum``:
+    items (a single value is repeated when ``broadcast``; 0: any length >= 1). ``minimum``/``above``/``maximum``:
     inclusive/exclusive/inclusive bounds. ``only``: the values of the section's selector key
     for which the key applies (empty: always). default REQUIRED: must be given; None: optional.
     """
@@ -160,6 +160,8 @@ class Key:
 
     def type_text(self) -> str:
         base = {"quantity": "number", "choice": "|".join(self.choices)}.get(self.kind, self.kind)
+        if self.length == 0:
+            return f"{base}[]"
         return f"{base}[{self.length}]" if self.length else base
 
     def range_text(self) -> str:
@@ -247,6 +249,13 @@ def _value(key: Key, label: str, value, base_dir: str, problems: List[str]):
         return list(value)
     if key.length is None:
         return _scalar(key, label, value, base_dir, problems)
+    if key.length == 0:  # a list of any length >= 1 (a single value is a list of one)
+        items = value if isinstance(value, list) else [value]
+        if not items:
+            problems.append(f"{label} = []: expected at least one value")
+            return None
+        out = [_scalar(key, f"{label}[{i}]", x, base_dir, problems) for i, x in enumerate(items)]
+        return None if any(x is None for x in out) else out
     if not isinstance(value, list):
         if key.broadcast:
             x = _scalar(key, label, value, base_dir, problems)
@@ -475,7 +484,57 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
             default=True),
         Key("series", "bool", "a .pvd series of every load step (state_00000.vtu, ...)", default=False),
     )),
+    # ---- study kind "pipeline" (myoscale.studies.pipeline; SPEC.md §11, the coupled chain) ----
+    Section("excitation", "3D FitzHugh-Nagumo in the muscle (SPEC.md §1.5: RK-Galerkin, lumped mass, forward "
+            "Euler) and the §2.1 detector that turns V at every node into calcium pulse times", keys=(
+        Key("fhn_set", "choice", "FHN parameter set (S3: t in ms, x in cm)", default="S3", choices=("S1", "S2", "S3")),
+        Key("conductivity", "quantity", "D_loc = diag(d11, d22, d33) in the fibre frame (§1.5 [A])", length=3,
+            default=[1.0, 0.1, 0.1], above=0.0),
+        Key("dt", "quantity", "explicit step (default min(dt_max, 0.9 dt_c)); above the bound dt_c it is refused",
+            unit="ms", default=None, above=0.0),
+        Key("dt_max", "quantity", "cap of the automatic step (§1.5: 0.003 ms)", unit="ms", default=0.003, above=0.0),
+        Key("stimulus_current", "quantity", "Is per event in the zone (§1.5 [A] Is_muscle)", default=-20.0),
+        Key("stimulus_duration", "quantity", "Ts per event", unit="ms", default=1.0, above=0.0),
+        Key("threshold", "quantity", "V_th: a pulse time is a downward crossing of it (§2.1)", default=0.0),
+        Key("rearm_level", "quantity", "V_re: the detector re-arms above it (§2.1)", default=0.5),
+        Key("checkpoint_every", "int", "excitation steps between checkpoints", default=4096, minimum=1),
+    )),
+    Section("stimulation", "standalone stimulus (§11 step 3): the slab |y - junction_y| <= radius fires at "
+            "t_i = k T_int, t_i < stop, for each interval T_int", keys=(
+        Key("junction_y", "quantity", "the junction plane y (§1.5: y = 12 cm)", unit=_LEN, default=12.0),
+        Key("radius", "quantity", "zone half-width r_s (§1.5: 0.5 cm)", unit=_LEN, default=0.5, above=0.0),
+        Key("intervals", "quantity", "stimulation intervals T_int (§11 step 7)", unit="ms", length=0,
+            default=[5.0, 10.0, 15.0], above=0.0),
+        Key("stop", "quantity", "stimuli at t_i < stop", unit="ms", default=40.0, above=0.0),
+        Key("t_end", "quantity", "end of the run", unit="ms", default=60.0, above=0.0),
+    )),
+    Section("calcium", "calcium and activation per node (§3, §3.4)", keys=(
+        Key("set", "choice", "calcium parameter set (§8.5: pipeline)", default="pipeline", choices=("pipeline", "rat")),
+        Key("time_scale", "quantity", "s_c: t_calcium[s] = s_c t[ms] (§3.4)", default=1e-3, above=0.0),
+        Key("dt", "quantity", "the calcium ODE's own step (§3.4: 0.003 ms)", unit="ms", default=0.003, above=0.0),
+    )),
+    Section("mechanics", "quasi-static mechanics at the output times with per-node activation (§11 step 6)", keys=(
+        Key("output_interval", "quantity", "time between output-time solves (§11: 0.3 ms)", unit="ms", default=0.3,
+            above=0.0),
+        Key("fixed", "strings", "fixed planes (box node sets: y_min, y_max, x_min, ...)", default=["y_min", "y_max"]),
+        Key("force_plane", "str", "the plane whose reaction (fibre component) is F(t)", default="y_max"),
+        Key("checkpoint_every", "int", "output times between checkpoints", default=20, minimum=1),
+    )),
+    Section("probes", "points (cm) where V, [Ca] and alpha are recorded and plotted (the nearest node)",
+            kind="array", keys=(
+        Key("point", "quantity", "the probe point", unit=_LEN, length=3),
+        Key("name", "str", "its name in the outputs (default p<index>)", default=None),
+    )),
+    Section("recording", "what the pipeline writes besides force.csv/json, probes.csv, timing.json and the "
+            "stage files", keys=(
+        Key("vtk", "bool", "VTK series (pipeline_T<interval>.pvd) of V, [Ca], alpha, displacement and stress",
+            default=True),
+        Key("vtk_every", "int", "output times between VTK frames", default=10, minimum=1),
+        Key("figures", "bool", "PNG figures (rate coding, probes, arrival map)", default=True),
+    )),
+    # ---- end of study kind "pipeline" ----
 ]}
+
 
 
 # ------------------------------------------------------------------------------------ the config

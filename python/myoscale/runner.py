@@ -15,7 +15,9 @@ calls ``report(message)`` for progress.
 :func:`run_config` validates the config, checks the output folder, writes the resolved
 ``config.toml`` first and the manifest last (a run killed midway leaves no ``manifest.json``,
 so its folder does not look complete). ``resume=True`` skips a run whose folder is complete
-and holds the same resolved config; an incomplete folder is run again from the start.
+and holds the same resolved config; an incomplete folder is run again from the start, or, for a
+study registered with ``resumable=True``, continued from its checkpoints (refused if the folder
+holds another config).
 """
 from __future__ import annotations
 
@@ -31,7 +33,8 @@ __all__ = ["StudyKind", "study", "study_kinds", "run_config", "RESOLVED_CONFIG"]
 
 RESOLVED_CONFIG = "config.toml"
 #: modules that register the built-in study kinds (imported on first use)
-_BUILTIN = ("myoscale.studies.voxel_mechanics",)
+_BUILTIN = ("myoscale.studies.voxel_mechanics",
+            "myoscale.studies.pipeline")
 
 
 @dataclass(frozen=True)
@@ -41,13 +44,14 @@ class StudyKind:
     sections: Tuple[str, ...]
     check: Optional[Callable] = None
     doc: str = ""
+    resumable: bool = False  #: run(config, folder, report, resume=bool): continues from its checkpoints
 
 
 _KINDS: Dict[str, StudyKind] = {}
 _loaded = False
 
 
-def study(name: str, *, sections, check: Optional[Callable] = None, doc: str = ""):
+def study(name: str, *, sections, check: Optional[Callable] = None, doc: str = "", resumable: bool = False):
     """Register a study kind (a decorator; see the module docstring)."""
     from .config import SECTIONS
 
@@ -60,7 +64,7 @@ def study(name: str, *, sections, check: Optional[Callable] = None, doc: str = "
     def register(func):
         if name in _KINDS and _KINDS[name].run is not func:
             raise InputError(f"study kind {name!r} is already registered")
-        _KINDS[name] = StudyKind(name, func, tuple(sections), check, doc)
+        _KINDS[name] = StudyKind(name, func, tuple(sections), check, doc, resumable)
         return func
     return register
 
@@ -110,11 +114,18 @@ def run_config(config, out, *, resume: bool = False, report: Optional[Callable[[
             return {"folder": path, "skipped": True, "summary": None}
         report(f"{cfg.kind}: {path} has a manifest but {problems[0]}; running again")
     elif resume and os.path.isdir(path):
-        report(f"{cfg.kind}: {path} holds no complete run; starting from the beginning")
+        saved = os.path.join(path, RESOLVED_CONFIG)
+        if study_kinds()[cfg.kind].resumable and os.path.isfile(saved):
+            if open(saved, encoding="utf-8").read() != resolved:
+                raise InputError(f"--resume: {path!r} holds an incomplete run of a different config; "
+                                 "use another --out, or run without --resume to start it afresh")
+            report(f"{cfg.kind}: resuming the incomplete run in {path} from its checkpoints")
+        else:
+            report(f"{cfg.kind}: {path} holds no complete run; starting from the beginning")
     kind = study_kinds()[cfg.kind]
     folder = ResultsFolder(path, [RESOLVED_CONFIG], command=command)
     folder.write_text(RESOLVED_CONFIG, resolved)
-    summary = kind.run(cfg, folder, report)
+    summary = kind.run(cfg, folder, report, resume=resume) if kind.resumable else kind.run(cfg, folder, report)
     folder.close()
     report(f"{cfg.kind}: wrote {path} ({len(folder.files)} files, manifest last)")
     return {"folder": path, "skipped": False, "summary": summary}

@@ -1,0 +1,439 @@
+"""Study kind ``pipeline`` (``myoscale run CONFIG.toml``): the coupled chain of SPEC.md §11 --
+stimulation -> 3D excitation -> per-node pulse times -> calcium -> activation -> quasi-static
+mechanics -> force -- for every stimulation interval T_int of the config (rate coding, PIPE-1).
+
+Stages (hand-over decided in :mod:`myoscale.coupling`), per interval ``T<interval>``:
+
+1. excitation: 3D FHN (S3, lumped mass, forward Euler, dt = min(0.003, 0.9 dt_c)) on the box,
+   the slab |y - junction_y| <= r_s stimulated at t_i = k T_int (t_i < stop) with Is for Ts;
+   the §2.1 detector at every node gives its pulse times.
+2. calcium: §3 at every node with its pulse times (s_c = 1e-3, dt_c = 0.003 ms), alpha at the
+   output times t_k = k * output_interval (0.3 ms).
+3. mechanics: ``MechanicsModel.sequence`` at the output times with alpha per node (the Blemker
+   muscle, fixed planes y_min and y_max), each from the previous state; F(t) = the y reaction of
+   the force plane (N).
+
+Results folder (the runner adds the resolved ``config.toml`` first and ``manifest.json`` last):
+``force.csv`` / ``force.json`` (F(t) per interval, max F over the run, mean F over [0, stop],
+PIPE-1's ordering, pulse counts at the probes, which stimuli fired), ``probes.csv`` (V, [Ca],
+alpha at the probes), ``timing.json`` (seconds per stage and interval), the stage outputs
+``excitation_T5.npz`` (pulse lists ``indptr``/``times`` in ms, V at the output times, V at the
+probes every step), ``calcium_T5.npz`` ([Ca], alpha at the output times) and
+``mechanics_T5.npz`` (F, reactions, Newton iterations, states at the VTK frames) -- each stage can
+be rerun alone from the previous one's file (e.g. ``coupling.activation_at_outputs(
+ArrivalLists(f["indptr"], f["times"]), t_end)``), VTK series ``pipeline_T5.pvd`` (V, [Ca], alpha,
+displacement, Cauchy stress per voxel, arrival time and pulse count) and PNG figures
+(``rate_coding.png``, ``probes.png``, ``arrival.png``).
+
+Checkpoints (``<folder>/checkpoints/``): every finished stage, the excitation every
+``excitation.checkpoint_every`` steps and the mechanics every ``mechanics.checkpoint_every``
+output times. ``myoscale run CONFIG --out DIR --resume`` (or ``myoscale run --resume DIR``)
+continues an interrupted run from them; the result is bit-identical to an uninterrupted run
+(the excitation state is saved exactly; every mechanics output time refactorizes the tangent
+with the default ``sequence_refactor_every = 1``). A run without --resume starts afresh.
+
+Memory (N nodes, T output times): the monodomain ~18 kB per node, the mechanics ~60 kB per node,
+the histories (V, [Ca], alpha) 24 B N T per interval, the stored VTK states 24 B N per frame.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from typing import Dict, List
+
+import numpy as np
+
+from .. import _validate
+from .. import coupling
+from ..errors import InputError, SolverError
+from ..runner import study
+
+__all__: list = []  # reached through the runner (myoscale run / myoscale.runner.run_config)
+
+_SECTIONS = ("model", "materials", "solver", "excitation", "stimulation", "calcium", "mechanics", "probes",
+             "recording")
+_BOX_PLANES = {"x_min": (0, 0), "x_max": (0, 1), "y_min": (1, 0), "y_max": (1, 1), "z_min": (2, 0),
+               "z_max": (2, 1), "bottom": (2, 0), "top": (2, 1)}
+BYTES_PER_NODE = 80e3  #: monodomain (~18 kB) + mechanics (~60 kB) per node, checked before the model is built
+CHECKPOINTS = "checkpoints"
+#: test hook: called as _stop_hook(stage, tag, done) right after each checkpoint is saved
+_stop_hook = None
+
+
+def _extent(model: dict):
+    h = np.asarray(model["spacing"], dtype=float)
+    return np.zeros(3), (np.asarray(model["shape"]) - 1) * h, h
+
+
+def _check(values: dict, problems: List[str]) -> None:
+    """Cross-key checks of a pipeline config (before any work)."""
+    model = values["model"]
+    if model["source"] != "box":
+        problems.append(f"model.source = {model['source']!r}: the pipeline runs on a box of grid nodes "
+                        "(source = 'box', the §11 standalone muscle)")
+        return
+    if "spacing" not in model:
+        problems.append("model.spacing is required with source = 'box' (node spacing, cm; §1.5: [0.3, 0.5, 0.3])")
+        return
+    fd = np.asarray(model["fibre_direction"], dtype=float)
+    if not (fd[1] != 0 and fd[0] == 0 and fd[2] == 0):
+        problems.append(f"model.fibre_direction = {model['fibre_direction']} must be along y ([0, 1, 0]): the "
+                        "§11 set-up has the fibres along y, the junction plane y = const and F along y")
+    if min(model["shape"]) < 2:
+        problems.append(f"model.shape = {model['shape']} needs at least 2 nodes per axis")
+    lo, hi, h = _extent(model)
+    n = int(np.prod(model["shape"]))
+    try:
+        _validate.memory(f"model.shape = {model['shape']}: a pipeline model of {n} nodes", BYTES_PER_NODE * n)
+    except InputError as exc:
+        problems.append(str(exc))
+    tissue = model["tissue"]
+    if tissue not in values["materials"]:
+        problems.append(f"materials.{tissue} is missing: every node of the box is {tissue} (model.tissue)")
+    else:
+        from .voxel_mechanics import _material
+
+        if not _material(values["materials"][tissue]).uses_activation:
+            problems.append(f"materials.{tissue} = {values['materials'][tissue]['set']!r} has no activation term: "
+                            "the pipeline's force comes from alpha (use blemker_muscle)")
+    box = " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(lo, hi))
+    st = values["stimulation"]
+    jy, r = st["junction_y"], st["radius"]
+    if not lo[1] <= jy <= hi[1]:
+        problems.append(f"stimulation.junction_y = {jy:g} cm is outside the muscle (y in [{lo[1]:g}, {hi[1]:g}] cm)")
+    elif not np.any(np.abs(np.arange(model["shape"][1]) * h[1] - jy) <= r):
+        problems.append(f"stimulation.radius = {r:g} cm: the slab |y - {jy:g}| <= {r:g} cm holds no node (y spacing "
+                        f"{h[1]:g} cm)")
+    if st["stop"] > st["t_end"]:
+        problems.append(f"stimulation.stop = {st['stop']:g} ms is after stimulation.t_end = {st['t_end']:g} ms")
+    if len(set(st["intervals"])) != len(st["intervals"]):
+        problems.append(f"stimulation.intervals = {st['intervals']} repeats an interval")
+    exc = values["excitation"]
+    if exc["rearm_level"] <= exc["threshold"]:
+        problems.append(f"excitation.rearm_level = {exc['rearm_level']:g} must be above excitation.threshold = "
+                        f"{exc['threshold']:g} (§2.1: downward crossings re-arm above V_re)")
+    if exc.get("dt") is not None and exc["dt"] > exc["dt_max"]:
+        problems.append(f"excitation.dt = {exc['dt']:g} ms is above excitation.dt_max = {exc['dt_max']:g} ms")
+    mech, ca = values["mechanics"], values["calcium"]
+    oi = mech["output_interval"]
+    for what, step in (("calcium.dt", ca["dt"]), ("excitation.dt", exc.get("dt") or exc["dt_max"])):
+        k = round(oi / step)
+        if k < 1 or abs(k * step - oi) > 1e-9 * oi:
+            problems.append(f"mechanics.output_interval = {oi:g} ms must be a multiple of {what} = {step:g} ms")
+    k = round(st["t_end"] / oi)
+    if abs(k * oi - st["t_end"]) > 1e-9 * st["t_end"]:
+        problems.append(f"stimulation.t_end = {st['t_end']:g} ms must be a multiple of mechanics.output_interval = "
+                        f"{oi:g} ms")
+    for s in mech["fixed"]:
+        if s not in _BOX_PLANES:
+            problems.append(f"mechanics.fixed: {s!r} is not a plane of the box ({', '.join(_BOX_PLANES)})")
+    if not mech["fixed"]:
+        problems.append("mechanics.fixed is empty: the rigid-body modes would be free")
+    if mech["force_plane"] not in mech["fixed"]:
+        problems.append(f"mechanics.force_plane = {mech['force_plane']!r} is not one of mechanics.fixed "
+                        f"{mech['fixed']} (its reaction is F)")
+    tol = 1e-9 * float(np.max(hi) + 1)
+    for i, pr in enumerate(values["probes"]):
+        x = np.asarray(pr["point"])
+        if np.any(x < lo - tol) or np.any(x > hi + tol):
+            problems.append(f"probes[{i}].point = {pr['point']} cm is outside the muscle {box} cm")
+
+
+# --------------------------------------------------------------------------------------- run
+@study("pipeline", sections=_SECTIONS, check=_check, resumable=True,
+       doc="the coupled chain of SPEC.md §11 (excitation -> calcium -> activation -> mechanics -> force) "
+           "for every stimulation interval (rate coding, PIPE-1)")
+def run(config, folder, report, resume: bool = False) -> dict:
+    from ..excitation import monodomain as md
+    from ..mechanics import MechanicsModel, NewtonOptions, fixed
+    from .voxel_mechanics import _box, _material, _per_node
+
+    t_start = time.perf_counter()
+    values = config.values
+    model, exc, st, ca = values["model"], values["excitation"], values["stimulation"], values["calcium"]
+    mech_cfg, rec, solver = values["mechanics"], values["recording"], values["solver"]
+    threads = solver["threads"] or None
+    built = _box(model)
+    n = built.nodeset.n_nodes
+    _validate.memory(f"a pipeline model of {n} nodes", BYTES_PER_NODE * n)
+    fd = np.asarray(model["fibre_direction"], dtype=float)
+    fd = fd / np.linalg.norm(fd)
+    d11, d22, d33 = exc["conductivity"]
+    mono = md.Monodomain.box(tuple(model["shape"]), built.spacing, fibres=fd, dilation=model["dilation"],
+                             conductivity={"d11": d11, "d22": d22, "d33": d33}, threads=threads)
+    stab = mono.stability(exc["fhn_set"], dt=exc.get("dt"), dt_max=exc["dt_max"])  # StabilityError before work
+    oi = mech_cfg["output_interval"]
+    k_out = _validate.step_count(oi, stab.dt, "mechanics.output_interval")
+    if abs(k_out * stab.dt - oi) > 1e-9 * oi:
+        raise InputError(f"mechanics.output_interval = {oi:g} ms must be a multiple of the excitation step "
+                         f"dt = {stab.dt:g} ms (= min(dt_max, 0.9 dt_c), dt_c = {stab.dt_bound:g} ms)")
+    report(f"pipeline: {n} nodes {tuple(model['shape'])}, excitation dt = {stab.dt:g} ms (bound {stab.dt_bound:g}), "
+           f"intervals {st['intervals']} ms")
+    ckdir = os.path.join(folder.path, CHECKPOINTS)
+    if not resume and os.path.isdir(ckdir):
+        shutil.rmtree(ckdir)
+    os.makedirs(ckdir, exist_ok=True)
+    material = _material(values["materials"][model["tissue"]])
+    mech = MechanicsModel(built.nodeset, {1: material}, labels=built.labels, fibres=built.fibres, threads=threads)
+    conditions = [fixed(built.sets[s], s) for s in mech_cfg["fixed"]]
+    times = coupling.output_times(st["t_end"], oi)
+    T = times.size
+    frames = sorted(set(range(0, T, rec["vtk_every"])) | {T - 1}) if rec["vtk"] else []
+    options = NewtonOptions(max_iterations=solver["max_iterations"], tol_R=solver["tol_R"], tol_u=solver["tol_u"],
+                            max_cutbacks=solver["max_cutbacks"], penalty=solver.get("penalty"),
+                            linear_solver=solver["linear_solver"], line_search=solver["line_search"], threads=threads)
+    probe_pts = np.array([p["point"] for p in values["probes"]], dtype=float).reshape(-1, 3)
+    probe_names = [p.get("name") or f"p{i}" for i, p in enumerate(values["probes"])]
+    probe_nodes = np.array([int(np.argmin(np.linalg.norm(built.nodeset.nodes - x, axis=1))) for x in probe_pts],
+                           dtype=np.int64)
+    zone = md.slab(1, st["junction_y"] - st["radius"], st["junction_y"] + st["radius"])
+    runs: Dict[str, dict] = {}
+    timing: Dict[str, Dict[str, float]] = {}
+    for T_int in st["intervals"]:
+        tag = _tag(T_int)
+        sec = timing.setdefault(tag, {})
+        ev = coupling.stimulus_times(T_int, st["stop"])
+        # 1. excitation
+        t0 = time.perf_counter()
+        path = os.path.join(ckdir, f"excitation_{tag}.npz")
+        if not os.path.isfile(path):
+            bar = _bar(f"{tag} excitation", _validate.step_count(st["t_end"], stab.dt, "t_end"))
+
+            def progress(done, total, _bar=bar, _tag=tag):
+                _bar.update(done - _bar.n)
+                _stop("excitation", _tag, done)
+            try:
+                res = coupling.excite(
+                    mono, [zone], t_end=st["t_end"], event_times=ev, event_zones=np.zeros(ev.size, dtype=np.int64),
+                    params=exc["fhn_set"], dt=exc.get("dt"), dt_max=exc["dt_max"],
+                    stimulus_current=exc["stimulus_current"], stimulus_duration=exc["stimulus_duration"],
+                    threshold=exc["threshold"], rearm_level=exc["rearm_level"], output_interval=oi,
+                    probes=probe_pts if probe_pts.size else None,
+                    checkpoint_path=os.path.join(ckdir, f"excitation_{tag}.partial.npz"),
+                    checkpoint_every=exc["checkpoint_every"], progress=progress, threads=threads)
+            finally:
+                bar.close()
+            coupling._save_npz(path, dict(indptr=res.pulses.indptr, times=res.pulses.times,
+                                          output_times=res.output_times, v_outputs=res.v_outputs,
+                                          probe_times=res.probe_times, probe_v=res.probe_v, dt=res.dt,
+                                          dt_bound=res.dt_bound, event_times=ev, fired=res.fired))
+            _remove(os.path.join(ckdir, f"excitation_{tag}.partial.npz"))
+            _stop("excitation_done", tag, 0)
+        sec["excitation"] = time.perf_counter() - t0
+        with np.load(path) as f:
+            e = {k: np.array(f[k]) for k in f.files}
+        pulses = coupling.ArrivalLists(e["indptr"], e["times"])
+        counts = np.diff(e["indptr"])
+        report(f"pipeline {tag}: {ev.size} stimuli ({int(e['fired'].sum())} fired), pulses per node "
+               f"{int(counts.min())}..{int(counts.max())} ({sec['excitation']:.1f} s)")
+        # 2. calcium and activation
+        t0 = time.perf_counter()
+        path = os.path.join(ckdir, f"calcium_{tag}.npz")
+        if not os.path.isfile(path):
+            act = coupling.activation_at_outputs(pulses, st["t_end"], output_interval=oi, dt=ca["dt"],
+                                                 time_scale=ca["time_scale"], params=ca["set"], threads=threads)
+            coupling._save_npz(path, dict(times=act.times, calcium=act.calcium, alpha=act.alpha))
+            _stop("calcium_done", tag, 0)
+        with np.load(path) as f:
+            c = {k: np.array(f[k]) for k in f.files}
+        sec["calcium"] = time.perf_counter() - t0
+        # 3. mechanics
+        t0 = time.perf_counter()
+        path = os.path.join(ckdir, f"mechanics_{tag}.npz")
+        if not os.path.isfile(path):
+            _mechanics(mech, conditions, times, c["alpha"], options, frames, mech_cfg, ckdir, tag, path)
+        with np.load(path) as f:
+            m = {k: np.array(f[k]) for k in f.files}
+        sec["mechanics"] = time.perf_counter() - t0
+        report(f"pipeline {tag}: F max {m['force'].max():.4g} N, mean over [0, {st['stop']:g}] ms "
+               f"{_mean_force(times, m['force'], st['stop']):.4g} N ({sec['mechanics']:.1f} s mechanics)")
+        runs[tag] = {"interval": T_int, "excitation": e, "calcium": c, "mechanics": m}
+    # 4. outputs
+    t0 = time.perf_counter()
+    summary = _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab,
+                             _per_node, timing)
+    timing["outputs"] = {"seconds": time.perf_counter() - t0}
+    timing["total"] = {"seconds": time.perf_counter() - t_start}
+    folder.write_json("timing.json", {"units": "s (wall clock of this run; a resumed run counts only its own "
+                                               "work)", "stages": timing})
+    shutil.rmtree(ckdir, ignore_errors=True)
+    report(f"pipeline: PIPE-1 (max F and mean F strictly decreasing in T_int): "
+           f"{summary['pipe1_strictly_decreasing']}; {timing['total']['seconds']:.1f} s")
+    return summary
+
+
+def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag, path) -> None:
+    """The quasi-static sequence in chunks of cfg["checkpoint_every"] output times, checkpointed."""
+    from ..mechanics import SequenceCheckpoint
+
+    T = times.size
+    partial = os.path.join(ckdir, f"mechanics_{tag}.partial.npz")
+    seq_ck = os.path.join(ckdir, f"mechanics_{tag}.sequence.npz")
+    names = list(cfg["fixed"])
+    acc = {"reactions": np.zeros((0, len(names), 3)), "iterations": np.zeros(0, dtype=np.int64),
+           "cutbacks": np.zeros(0, dtype=np.int64), "state_index": np.zeros(0, dtype=np.int64),
+           "states": np.zeros((0, mech.n_nodes, 3))}
+    ck = None
+    if os.path.isfile(partial) and os.path.isfile(seq_ck):
+        with np.load(partial) as f:
+            acc = {k: np.array(f[k]) for k in f.files}
+        ck = SequenceCheckpoint.read(seq_ck)
+        if ck.next != acc["iterations"].size:  # a torn pair (killed between the two saves): start again
+            ck, acc = None, {k: a[:0] for k, a in acc.items()}
+    every = cfg["checkpoint_every"] * max(1, options.sequence_refactor_every)
+    bar = _bar(f"{tag} mechanics", T)
+    bar.update(acc["iterations"].size)
+    try:
+        while acc["iterations"].size < T:
+            stop_at = min(acc["iterations"].size + every, T)
+
+            def progress(done, total, _stop_at=stop_at):
+                bar.update(done - bar.n)
+                return done < _stop_at
+            r = mech.sequence(conditions, times, alpha, options=options, store=frames or "none", checkpoint=ck,
+                              progress=progress)
+            if r.checkpoint.next != stop_at:
+                raise SolverError(f"pipeline {tag}: the mechanics failed at output time {r.checkpoint.next} "
+                                  f"(t = {times[min(r.checkpoint.next, T - 1)]:g} ms): {r.message}")
+            acc["reactions"] = np.concatenate([acc["reactions"], np.stack([r.reactions[nm] for nm in names], axis=1)])
+            acc["iterations"] = np.concatenate([acc["iterations"], r.iterations.astype(np.int64)])
+            acc["cutbacks"] = np.concatenate([acc["cutbacks"], r.cutbacks.astype(np.int64)])
+            acc["state_index"] = np.concatenate([acc["state_index"], r.state_index.astype(np.int64)])
+            acc["states"] = np.concatenate([acc["states"], r.states])
+            ck = r.checkpoint
+            if stop_at < T:
+                coupling._save_npz(partial, acc)
+                ck.save(seq_ck)
+                _stop("mechanics", tag, stop_at)
+    finally:
+        bar.close()
+    j = names.index(cfg["force_plane"])
+    force = coupling.reaction_force(acc["reactions"][:, j, :], axis=1)
+    coupling._save_npz(path, dict(times=times, force=force, reaction_names=np.array(names), **acc))
+    _remove(partial)
+    _remove(seq_ck)
+
+
+def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab, per_node,
+                   timing) -> dict:
+    tags = list(runs)
+    intervals = [runs[t]["interval"] for t in tags]
+    forces = {t: runs[t]["mechanics"]["force"] for t in tags}
+    max_f = {t: float(forces[t].max()) for t in tags}
+    mean_f = {t: _mean_force(times, forces[t], st["stop"]) for t in tags}
+    order = np.argsort(intervals)
+    mx = np.array([max_f[tags[i]] for i in order])
+    mn = np.array([mean_f[tags[i]] for i in order])
+    pipe1 = bool(len(order) > 1 and np.all(np.diff(mx) < 0) and np.all(np.diff(mn) < 0))
+    folder.write_csv("force.csv", ["t_ms"] + [f"F_{t}_N" for t in tags],
+                     np.column_stack([times] + [forces[t] for t in tags]))
+    pulses = {name: {t: int(np.diff(runs[t]["excitation"]["indptr"])[node]) for t in tags}
+              for name, node in zip(probe_names, probe_nodes)}
+    summary = {
+        "kind": "pipeline", "spec": "SPEC.md §11 (PIPE-1)", "units": {"time": "ms", "force": "N"},
+        "n_nodes": int(built.nodeset.n_nodes), "excitation_dt_ms": stab.dt, "excitation_dt_bound_ms": stab.dt_bound,
+        "intervals_ms": intervals, "stop_ms": st["stop"], "t_end_ms": st["t_end"],
+        "max_force_N": max_f, "mean_force_N": mean_f, "mean_force_window_ms": [0.0, st["stop"]],
+        "pipe1_strictly_decreasing": pipe1,
+        "stimuli_fired": {t: runs[t]["excitation"]["fired"].astype(bool).tolist() for t in tags},
+        "probe_pulses": pulses,
+        "probe_nodes": {name: {"node": int(i), "x": built.nodeset.nodes[i].tolist()}
+                        for name, i in zip(probe_names, probe_nodes)},
+        "newton_iterations": {t: int(runs[t]["mechanics"]["iterations"].sum()) for t in tags},
+    }
+    folder.write_json("force.json", {**summary, "times_ms": times.tolist(),
+                                     "force_N": {t: forces[t].tolist() for t in tags}})
+    if len(probe_nodes):
+        cols, head = [times], ["t_ms"]
+        for t in tags:
+            e, c = runs[t]["excitation"], runs[t]["calcium"]
+            for name, node in zip(probe_names, probe_nodes):
+                cols += [e["v_outputs"][:, node], c["calcium"][:, node], c["alpha"][:, node]]
+                head += [f"V_{name}_{t}", f"Ca_{name}_{t}", f"alpha_{name}_{t}"]
+        folder.write_csv("probes.csv", head, np.column_stack(cols))
+    for t in tags:
+        for stage in ("excitation", "calcium", "mechanics"):
+            arrays = runs[t][stage]
+            folder.write_with(f"{stage}_{t}.npz", lambda tmp, a=arrays: _savez_to(tmp, a))
+    if rec["vtk"]:
+        _write_vtk(folder, runs, times, built, mech, frames, per_node)
+    if rec["figures"]:
+        from ..plots import pipeline as plots
+
+        folder.write_figure("rate_coding.png", plots.rate_coding_figure(times, forces, intervals, max_f, mean_f,
+                                                                         st["stop"]), dpi=110)
+        if len(probe_nodes):
+            folder.write_figure("probes.png", plots.probes_figure(
+                times, {t: (runs[t]["calcium"]["calcium"][:, probe_nodes[0]], runs[t]["calcium"]["alpha"][:,
+                            probe_nodes[0]]) for t in tags}, probe_names[0]), dpi=110)
+        first = tags[0]
+        folder.write_figure("arrival.png", plots.arrival_figure(
+            built.nodeset.nodes, _first_pulse(runs[first]["excitation"]), first), dpi=110)
+    return summary
+
+
+def _write_vtk(folder, runs, times, built, mech, frames, per_node) -> None:
+    from ..vtk import PvdSeries, write_voxels
+
+    nodes = built.nodeset.nodes
+    psi = mech.rk.shape_functions(nodes, gradients=False).psi
+    geometry = (nodes, built.spacing)
+    for t, r in runs.items():
+        e, c, m = r["excitation"], r["calcium"], r["mechanics"]
+        static = {"arrival": np.nan_to_num(_first_pulse(e), nan=-1.0),
+                  "pulses": np.diff(e["indptr"]).astype(np.int64)}
+        where = {int(k): j for j, k in enumerate(m["state_index"])}
+        with PvdSeries(folder, f"pipeline_{t}") as series:
+            for k in frames:
+                if k not in where:
+                    continue
+                u = m["states"][where[k]]
+                sigma = per_node(mech.cauchy_stress(u, 1.0, activation=c["alpha"][k]), mech.cell_node,
+                                 mech.cells.volumes, len(nodes))
+                name = series.next_name()
+                write_voxels(folder, geometry, {"V": e["v_outputs"][k], "calcium": c["calcium"][k],
+                                                "alpha": c["alpha"][k], "displacement": psi @ u,
+                                                "cauchy_stress": sigma, **static}, name=name)
+                series.add(float(times[k]), name)
+
+
+def _first_pulse(e) -> np.ndarray:
+    ip = e["indptr"]
+    c = np.diff(ip)
+    out = np.full(c.size, np.nan)
+    out[c > 0] = e["times"][ip[:-1][c > 0]]
+    return out
+
+
+def _savez_to(tmp: str, arrays: dict) -> None:
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+def _mean_force(times: np.ndarray, force: np.ndarray, stop: float) -> float:
+    """Time average of F over [0, stop] (trapezoid rule on the output times)."""
+    sel = times <= stop + 1e-12
+    t, f = times[sel], force[sel]
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)) / (t[-1] - t[0]))
+
+
+def _tag(interval: float) -> str:
+    return "T" + f"{interval:g}".replace(".", "p")
+
+
+def _remove(path: str) -> None:
+    if os.path.exists(path):
+        os.remove(path)
+
+
+def _stop(stage: str, tag: str, done: int) -> None:
+    if _stop_hook is not None:
+        _stop_hook(stage, tag, done)
+
+
+def _bar(desc: str, total: int):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=f"pipeline {desc}", unit="step" if "excitation" in desc else "solve",
+                leave=False, disable=None, mininterval=0.5)
