@@ -1,7 +1,9 @@
-"""Command line: `myoscale demo` (the main job on a bundled default), `myoscale parameters
-[MODEL]` (the parameter tables: units, defaults, ranges, sources, named sets), `myoscale run
-CONFIG.toml [--out DIR] [--resume]` (a study from a config file; `myoscale run --describe [KIND]`
-lists the study kinds and every config key) and friends.
+"""Command line: `myoscale demo` (the main job: the coupled pipeline's rate-coding study on a
+bundled small muscle, SPEC.md §11), `myoscale parameters [MODEL]` (the parameter tables: units,
+defaults, ranges, sources, named sets), `myoscale run CONFIG.toml [--out DIR] [--resume]` (a
+study from a config file; `myoscale run --resume DIR` continues the interrupted run in DIR from
+its saved config and checkpoints; `myoscale run --describe [KIND]` lists the study kinds and
+every config key) and friends.
 
 Exit status: 0 on success, 2 for usage errors (bad arguments, an output folder that
 cannot be used -- checked before any computation), 1 when the model fails
@@ -30,7 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="myoscale", description="Multi-scale skeletal-muscle simulation.")
     ap.add_argument("--version", action="store_true", help="print the version and exit")
     sub = ap.add_subparsers(dest="command", parser_class=_Parser)
-    demo = sub.add_parser("demo", help="run the bundled default (FitzHugh-Nagumo stimulated cable) and write results")
+    demo = sub.add_parser("demo", help="run the main job on a bundled small muscle: the coupled pipeline "
+                                       "(excitation -> calcium -> activation -> mechanics -> force) for stimulus "
+                                       "trains every 5, 10, 15 ms (rate coding, SPEC.md §11); about 2 minutes")
     demo.add_argument("--out", default="myoscale-out",
                       help="output folder (default: myoscale-out); missing parent folders are created, "
                            "existing result files in it are replaced")
@@ -44,9 +48,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("config", nargs="?", help="the config file (TOML)")
     run.add_argument("--out", help="output folder (default: myoscale-out/<config name>); missing parents are "
                                    "created, existing result files in it are replaced")
-    run.add_argument("--resume", action="store_true",
-                     help="do nothing if the folder already holds a complete run of this config "
-                          "(an incomplete one is run again from the start)")
+    run.add_argument("--resume", nargs="?", const=True, default=False, metavar="DIR",
+                     help="do nothing if the folder already holds a complete run of this config; continue an "
+                          "incomplete one from its checkpoints (studies that have them, e.g. pipeline; others run "
+                          "again from the start). --resume DIR without a config resumes DIR with its saved "
+                          "config.toml")
     run.add_argument("--describe", nargs="?", const="", metavar="KIND",
                      help="print the study kinds, or every section and key of KIND (type, unit, default), and exit")
     return ap
@@ -56,15 +62,27 @@ def _run_study(args, command: str) -> int:
     import os
 
     from .config import describe
-    from .runner import run_config
+    from .runner import RESOLVED_CONFIG, run_config
 
     if args.describe is not None:
         print(describe(args.describe or None))
         return EXIT_OK
+    resume = args.resume
+    if isinstance(resume, str):  # --resume DIR
+        if args.config is None and os.path.isdir(resume):
+            args.config, args.out = os.path.join(resume, RESOLVED_CONFIG), args.out or resume
+            if not os.path.isfile(args.config):
+                return _fail(f"run --resume {resume}: no {RESOLVED_CONFIG} in it (not a results folder)", EXIT_USAGE)
+        elif args.config is None:  # --resume CONFIG.toml
+            args.config = resume
+        else:
+            return _fail(f"run: give either CONFIG.toml --resume or --resume DIR, not both ({args.config}, "
+                         f"{resume})", EXIT_USAGE)
+        resume = True
     if args.config is None:
         return _fail("run: give a config file (myoscale run CONFIG.toml) or --describe", EXIT_USAGE)
     out = args.out or os.path.join("myoscale-out", os.path.splitext(os.path.basename(args.config))[0])
-    run_config(args.config, out, resume=args.resume, command=command)
+    run_config(args.config, out, resume=resume, command=command)
     return EXIT_OK
 
 

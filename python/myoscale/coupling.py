@@ -38,7 +38,7 @@ import numpy as np
 from . import _core
 from . import _validate as v
 from .chemistry import ArrivalLists
-from .errors import InputError
+from .errors import InputError, Interrupted, interrupted
 
 __all__ = [
     "S1_TIME_PER_MS",
@@ -248,62 +248,68 @@ def excite(model, zones, *, t_end: float, event_times, event_zones, params="S3",
     block = np.empty((_BLOCK, n))
     s = start_step
     fake = np.array([thr + 1.0, thr - 1.0])
-    while s < n_steps:
-        b = min(_BLOCK, n_steps - s)
-        for j in range(b):
-            k = s + j
-            d, w = _core.monodomain_euler_steps(sysm, p, step, 1, d, w, threads_)
-            on = (starts <= k) & (k < starts + Ks)
-            for z in np.unique(ez[on]):
-                d += inc_zone[z]
-            block[j] = d
-        vb = (psi @ block[:b].T).T  # V^h at the nodes, (b, N)
-        if not np.all(np.isfinite(vb)):
-            j, i = np.argwhere(~np.isfinite(vb))[0]
-            raise _nonfinite(s + j + 1, step, i, model, st.dt_bound)
-        # the detector over [fake above, fake below, V(t_s), block]: disarmed nodes see one fake event first
-        pre = np.where(armed[None, :], v_prev[None, :], fake[:, None])
-        y = np.vstack([pre, v_prev[None, :], vb])
-        t0 = s * step
-        sc = np.concatenate([[t0 - 2 * step, t0 - step], step * np.arange(s, s + b + 1, dtype=float)])
-        from .signals import _detect
+    try:
+        while s < n_steps:
+            b = min(_BLOCK, n_steps - s)
+            for j in range(b):
+                k = s + j
+                d, w = _core.monodomain_euler_steps(sysm, p, step, 1, d, w, threads_)
+                on = (starts <= k) & (k < starts + Ks)
+                for z in np.unique(ez[on]):
+                    d += inc_zone[z]
+                block[j] = d
+            vb = (psi @ block[:b].T).T  # V^h at the nodes, (b, N)
+            if not np.all(np.isfinite(vb)):
+                j, i = np.argwhere(~np.isfinite(vb))[0]
+                raise _nonfinite(s + j + 1, step, i, model, st.dt_bound)
+            # the detector over [fake above, fake below, V(t_s), block]: disarmed nodes see one fake event first
+            pre = np.where(armed[None, :], v_prev[None, :], fake[:, None])
+            y = np.vstack([pre, v_prev[None, :], vb])
+            t0 = s * step
+            sc = np.concatenate([[t0 - 2 * step, t0 - step], step * np.arange(s, s + b + 1, dtype=float)])
+            from .signals import _detect
 
-        ip, vals = _detect(sc, y, thr, "down", True, rearm, 0.0, None)
-        counts = np.diff(ip)
-        node_of = np.repeat(np.arange(n), counts)
-        real = vals >= t0  # drop the fake events of the disarmed nodes
-        ev_node = np.concatenate([ev_node, node_of[real]])
-        ev_time = np.concatenate([ev_time, vals[real]])
-        # armed at the block end (§2.1): no event, or back above rearm after the node's last event
-        has = np.zeros(n, dtype=bool)
-        has[node_of[real]] = True
-        last = np.full(n, -np.inf)
-        np.maximum.at(last, node_of[real], vals[real])
-        above = vb > rearm
-        k_last = np.searchsorted(sc[3:], last[has], side="left")
-        back = np.zeros(n, dtype=bool)
-        if has.any():
-            idx = np.flatnonzero(has)
-            # any sample at or after the event sample above rearm (the event sample itself is <= threshold)
-            cum = np.flip(np.logical_or.accumulate(np.flip(above, axis=0), axis=0), axis=0)
-            kk = np.minimum(k_last, b - 1)
-            back[idx] = cum[kk, idx] & (k_last < b)
-        armed = np.where(has, back, armed | above.any(axis=0))
-        for j in range(b):
-            k = s + j + 1
-            if k % k_out == 0:
-                v_out[k // k_out] = vb[j]
-        if pm is not None:
-            probe_hist.append((pm @ block[:b].T).T)
-        v_prev = vb[b - 1].copy()
-        s += b
-        if checkpoint_path is not None and s < n_steps and s % every == 0:
-            _save_npz(checkpoint_path, dict(
-                n_nodes=n, dt=step, n_steps=n_steps, step=s, d=d, w=w, armed=armed, v_prev=v_prev, v_out=v_out,
-                ev_node=ev_node, ev_time=ev_time,
-                probe_v=np.vstack(probe_hist) if pm is not None else np.zeros((0, 0))))
-        if progress is not None:  # after the checkpoint: a progress that stops the run finds it saved
-            progress(s, n_steps)
+            ip, vals = _detect(sc, y, thr, "down", True, rearm, 0.0, None)
+            counts = np.diff(ip)
+            node_of = np.repeat(np.arange(n), counts)
+            real = vals >= t0  # drop the fake events of the disarmed nodes
+            ev_node = np.concatenate([ev_node, node_of[real]])
+            ev_time = np.concatenate([ev_time, vals[real]])
+            # armed at the block end (§2.1): no event, or back above rearm after the node's last event
+            has = np.zeros(n, dtype=bool)
+            has[node_of[real]] = True
+            last = np.full(n, -np.inf)
+            np.maximum.at(last, node_of[real], vals[real])
+            above = vb > rearm
+            k_last = np.searchsorted(sc[3:], last[has], side="left")
+            back = np.zeros(n, dtype=bool)
+            if has.any():
+                idx = np.flatnonzero(has)
+                # any sample at or after the event sample above rearm (the event sample itself is <= threshold)
+                cum = np.flip(np.logical_or.accumulate(np.flip(above, axis=0), axis=0), axis=0)
+                kk = np.minimum(k_last, b - 1)
+                back[idx] = cum[kk, idx] & (k_last < b)
+            armed = np.where(has, back, armed | above.any(axis=0))
+            for j in range(b):
+                k = s + j + 1
+                if k % k_out == 0:
+                    v_out[k // k_out] = vb[j]
+            if pm is not None:
+                probe_hist.append((pm @ block[:b].T).T)
+            v_prev = vb[b - 1].copy()
+            s += b
+            if checkpoint_path is not None and s < n_steps and s % every == 0:
+                _save_npz(checkpoint_path, dict(
+                    n_nodes=n, dt=step, n_steps=n_steps, step=s, d=d, w=w, armed=armed, v_prev=v_prev, v_out=v_out,
+                    ev_node=ev_node, ev_time=ev_time,
+                    probe_v=np.vstack(probe_hist) if pm is not None else np.zeros((0, 0))))
+            if progress is not None:  # after the checkpoint: a progress that stops the run finds it saved
+                progress(s, n_steps)
+    except KeyboardInterrupt as exc:  # Ctrl-C in C++ (Interrupted) or between the steps (Python's)
+        if isinstance(exc, Interrupted):
+            raise
+        raise interrupted(f"excitation interrupted at t = {s * step:g} ms (the last checkpoint, if any, holds a "
+                          "complete state)") from None
     order = np.lexsort((ev_time, ev_node))
     indptr = np.zeros(n + 1, dtype=np.int64)
     indptr[1:] = np.cumsum(np.bincount(ev_node, minlength=n))

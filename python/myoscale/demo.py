@@ -1,105 +1,73 @@
-"""The main job until the coupled pipeline exists: the FitzHugh-Nagumo
-stimulated cable of SPEC.md §1.3 ("Stimulated cable", FHN-ST).
+"""The main job: ``myoscale demo`` runs the coupled pipeline of SPEC.md §11 -- the rate-coding study
+(stimulus trains every T_int = 5, 10, 15 ms) -- on a bundled small muscle.
 
-Set S1, domain [0, 20], h = 0.05, k = 0.02, stimulus Is = -800 at x = 0 for
-Ts = 0.1 ([A] end-node form, on for the steps n < 5 at t_n), W active,
-predictor-corrector scheme with W iterated, run to t = 30 from rest.
+The muscle is the §11 standalone component model shrunk to a 0.9 x 7 x 0.9 cm box (4 x 15 x 4
+nodes at the §1.5 spacing 0.3 x 0.5 x 0.3 cm, fibres along y), with the junction slab
+|y - 6| <= 0.5 cm instead of y = 12. Everything else is the real physics at the real steps: 3D
+FitzHugh-Nagumo (S3, RK-Galerkin, lumped mass, forward Euler at dt = 0.003 ms) stimulated with
+Is = -20 for 1 ms at t_i = k T_int < 40 ms, run to 60 ms; the §2.1 detector at every node gives
+its calcium pulse times; calcium and activation per node (§3.4: s_c = 1e-3, dt_c = 0.003 ms);
+the quasi-static mechanics of the Blemker muscle held at y = 0 and y = 7 at every 0.3 ms (201
+solves per interval), each from the previous state; F(t) = the reaction at y = 7.
 
-Writes into the output folder:
-
-* ``fhn_cable.png``  V(x) snapshots and V(t) at the probes (matplotlib, Agg)
-* ``fhn_cable.json`` parameters, settings, arrival times at the probes, wave speed
-* ``fhn_cable_probes.csv`` t and V, W at every probe, one row per time level
-* ``manifest.json`` written last (sizes, SHA-256, version, command): a folder with a
-  manifest is complete (``myoscale.output``)
-
-The folder is checked before the solve (``output.check_output_folder``) and each file
-is written atomically; the figure comes from ``myoscale.plots.excitation``.
+Writes into the output folder (``myoscale-out`` by default) what ``myoscale run`` writes for a
+pipeline config (:mod:`myoscale.studies.pipeline`): ``rate_coding.png`` (F(t) for the three
+intervals; max F and mean F against T_int: both fall as the interval grows, PIPE-1),
+``probes.png``, ``arrival.png``, ``force.csv``/``force.json``, ``probes.csv``, ``timing.json``,
+the stage files, VTK series for ParaView, the resolved ``config.toml`` first and
+``manifest.json`` last. About 2 minutes on the shared 2-core machine.
 """
 from __future__ import annotations
 
+import os
 from typing import Dict, Optional
 
-import numpy as np
+__all__ = ["run_demo", "DEMO_CONFIG", "OUTPUT_FILES"]
 
-from . import output
-from .excitation import fitzhugh_nagumo as fhn
+#: The bundled config (a pipeline study; ``myoscale run`` reads the same format).
+DEMO_CONFIG = """\
+[study]
+kind = "pipeline"
+name = "myoscale demo: rate coding on a small muscle (SPEC.md §11)"
 
-__all__ = ["run_demo", "DEMO_SETUP", "PROBE_X", "SNAPSHOT_TIMES", "OUTPUT_FILES"]
+[model]
+source = "box"
+shape = [4, 15, 4]
+spacing = [0.3, 0.5, 0.3]
+fibre_direction = [0.0, 1.0, 0.0]
 
-#: The demo's set-up (SPEC §1.3 "Stimulated cable").
-DEMO_SETUP = dict(params="S1", length=20.0, dx=0.05, dt=0.02, t_end=30.0, scheme="pc", stimulus_current=-800.0,
-                  stimulus_duration=0.1, stimulus_mode="end_node")
-PROBE_X = (0.0, 5.0, 10.0, 15.0, 20.0)
-#: kind -> file name, in the order they are written (the figure last: it takes longest).
-OUTPUT_FILES = {"csv": "fhn_cable_probes.csv", "json": "fhn_cable.json", "png": "fhn_cable.png"}
-SNAPSHOT_TIMES = (0.0, 2.0, 6.0, 10.0, 14.0, 18.0, 22.0, 26.0, 30.0)
+[materials]
+muscle = "blemker_muscle"
 
+[stimulation]
+junction_y = 6.0
+intervals = [5.0, 10.0, 15.0]
 
-def _wave_speed(probe_x: np.ndarray, arrival: np.ndarray) -> float:
-    """Least-squares slope dx/dt of the arrivals at the interior probes (ends excluded: the
-    stimulus and the zero-flux end distort the front there); NaN if fewer than two arrived."""
-    inner = (probe_x > probe_x.min()) & (probe_x < probe_x.max()) & np.isfinite(arrival)
-    if inner.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(arrival[inner], probe_x[inner], 1)[0])
-
-
-def run_demo(out: str, command: Optional[str] = None) -> Dict[str, str]:
-    """Run the stimulated FHN cable and write CSV, JSON, PNG and the manifest into the folder `out`.
-
-    The folder is checked first (created with missing parents; output.OutputLocationError
-    before any work if it cannot be used). `command` is recorded in the manifest.
-    Returns {"png": path, "json": path, "csv": path}.
-    """
-    folder_path = output.check_output_folder(out, OUTPUT_FILES.values())
-    print(f"myoscale demo: solving the FitzHugh-Nagumo stimulated cable (SPEC.md §1.3); results into {folder_path}",
-          flush=True)
-    setup = dict(DEMO_SETUP)
-    params = fhn.parameter_set(setup.pop("params"))
-    res = fhn.solve_cable(params, **setup, snapshot_times=SNAPSHOT_TIMES, probe_x=PROBE_X)
-    arrival = res.arrival_times()
-    speed = _wave_speed(res.probe_x, arrival)
-
-    from .plots.excitation import fhn_cable_figure
-
-    with output.ResultsFolder(out, OUTPUT_FILES.values(), command=command) as folder:
-        _write_csv(folder, OUTPUT_FILES["csv"], res)
-        _write_json(folder, OUTPUT_FILES["json"], res, params, arrival, speed)
-        folder.write_figure(OUTPUT_FILES["png"], fhn_cable_figure(res, arrival, speed), dpi=110)
-    paths = {kind: folder.file_path(name) for kind, name in OUTPUT_FILES.items()}
-    for kind, path in paths.items():
-        print(f"myoscale demo: wrote {kind.upper()} {path}")
-    fired = np.isfinite(arrival)
-    print(f"myoscale demo: FHN cable S1, Is = {DEMO_SETUP['stimulus_current']}: "
-          + ", ".join(f"x = {x:g}: {'t = %.2f' % t if f else 'no arrival'}"
-                      for x, t, f in zip(res.probe_x, arrival, fired))
-          + f"; wave speed {speed:.4f}")
-    return paths
+[[probes]]
+point = [0.3, 3.0, 0.3]
+name = "probe"
+"""
+#: kind -> the main files the demo writes
+OUTPUT_FILES = {"png": "rate_coding.png", "json": "force.json", "csv": "force.csv"}
 
 
-def _write_csv(folder: output.ResultsFolder, name: str, res: fhn.CableResult) -> None:
-    header = ["t"] + [f"V(x={x:g})" for x in res.probe_x] + [f"W(x={x:g})" for x in res.probe_x]
-    folder.write_csv(name, header, np.column_stack([res.t, res.probe_v, res.probe_w]))
+def run_demo(out: str = "myoscale-out", command: Optional[str] = None) -> Dict[str, str]:
+    """Run the rate-coding pipeline into the folder `out` (checked first; created with missing
+    parents). `command` is recorded in the manifest. Returns {"png": ..., "json": ..., "csv": ...}."""
+    from .config import parse_config
+    from .output import check_output_folder
+    from .runner import run_config
 
-
-def _write_json(folder: output.ResultsFolder, name: str, res: fhn.CableResult, params: fhn.FhnParameters, arrival, speed) -> None:
-    vr, wr = fhn.rest_state(params)
-    doc = {
-        "model": "FitzHugh-Nagumo cable, SPEC.md §1.3 'Stimulated cable' (FHN-ST)",
-        "units": "dimensionless V, W; model units for t and x (SPEC.md §0)",
-        "parameters": {"set": DEMO_SETUP["params"], "source": f"SPEC.md §1.3 set {DEMO_SETUP['params']}",
-                       **{k: getattr(params, k) for k in ("c1", "c2", "c3", "c4", "c5", "a", "b")}},
-        "rest_state": {"V": vr, "W": wr},
-        "setup": {**{k: v for k, v in DEMO_SETUP.items() if k != "params"},
-                  "stim_steps": res.settings["stimulus_steps"], "n_steps": res.n_steps, "n_nodes": int(res.x.size),
-                  "w_active": not res.frozen_w, "tol": res.settings["tol"]},
-        "probes": [{"x": float(x), "arrival_time": (float(t) if np.isfinite(t) else None)}
-                   for x, t in zip(res.probe_x, arrival)],
-        "arrival_rule": "t_{n+1} of the first step with V < 0 (SPEC.md §0)",
-        "wave_speed": speed if np.isfinite(speed) else None,
-        "wave_speed_rule": "least-squares slope of x vs arrival time over the interior probes",
-        "corrector_iterations": {"max": int(res.iterations.max()), "mean": float(res.iterations.mean())},
-        "snapshot_times": res.snapshot_times.tolist(),
-    }
-    folder.write_json(name, doc)
+    path = check_output_folder(out, OUTPUT_FILES.values())
+    print(f"myoscale demo: the coupled pipeline of SPEC.md §11 (excitation -> calcium -> activation -> "
+          f"mechanics -> force) for stimulus trains every 5, 10, 15 ms; results into {path}", flush=True)
+    cfg = parse_config(DEMO_CONFIG, source="myoscale demo")
+    res = run_config(cfg, path, report=lambda m: print(m, flush=True), command=command)
+    s = res["summary"]
+    for kind, name in OUTPUT_FILES.items():
+        print(f"myoscale demo: wrote {kind.upper()} {os.path.join(path, name)}")
+    print("myoscale demo: " + ", ".join(
+        f"T_int = {T:g} ms: max F {s['max_force_N'][t]:.3f} N, mean F {s['mean_force_N'][t]:.3f} N"
+        for T, t in zip(s["intervals_ms"], s["max_force_N"]))
+          + f"; rate coding (both fall with T_int): {s['pipe1_strictly_decreasing']}")
+    return {kind: os.path.join(path, name) for kind, name in OUTPUT_FILES.items()}

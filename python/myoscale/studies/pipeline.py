@@ -243,6 +243,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
         path = os.path.join(ckdir, f"mechanics_{tag}.npz")
         if not os.path.isfile(path):
             _mechanics(mech, conditions, times, c["alpha"], options, frames, mech_cfg, ckdir, tag, path)
+            _stop("mechanics_done", tag, 0)
         with np.load(path) as f:
             m = {k: np.array(f[k]) for k in f.files}
         sec["mechanics"] = time.perf_counter() - t0
@@ -412,10 +413,11 @@ def _savez_to(tmp: str, arrays: dict) -> None:
 
 
 def _mean_force(times: np.ndarray, force: np.ndarray, stop: float) -> float:
-    """Time average of F over [0, stop] (trapezoid rule on the output times)."""
-    sel = times <= stop + 1e-12
-    t, f = times[sel], force[sel]
-    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)) / (t[-1] - t[0]))
+    """Time average over [0, stop] of F(t) interpolated linearly between the output times."""
+    sel = times < stop
+    t = np.append(times[sel], stop)
+    f = np.append(force[sel], np.interp(stop, times, force))
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)) / (stop - times[0]))
 
 
 def _tag(interval: float) -> str:

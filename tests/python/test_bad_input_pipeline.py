@@ -1,0 +1,107 @@
+"""Bad-input cases of the coupled pipeline: myoscale.coupling and myoscale.plots.pipeline (issue #10)."""
+import numpy as np
+import pytest
+
+from myoscale import InputError, MemoryBudgetError, StabilityError, coupling, set_memory_budget
+from myoscale.chemistry import ArrivalLists
+from myoscale.excitation import monodomain as md
+from myoscale.plots import pipeline as plots
+
+from _bad_input import Case, run_case
+
+_M = {}
+
+
+def _model():
+    if "m" not in _M:
+        _M["m"] = md.Monodomain.box((3, 5, 3), (0.3, 0.5, 0.3), fibres=[0, 1, 0], threads=1)
+    return _M["m"]
+
+
+def _excite(**kw):
+    args = dict(t_end=0.3, event_times=[0.0], event_zones=[0])
+    args.update(kw)
+    return coupling.excite(_model(), [md.slab(1, 0.5, 1.5)], **args)
+
+
+def _budget(call):
+    set_memory_budget(100)
+    try:
+        return call()
+    finally:
+        set_memory_budget(None)
+
+
+_AL = ArrivalLists(np.array([0, 1]), np.array([1.0]))
+_T = np.arange(3.0)
+
+CASES = [
+    Case("myoscale.coupling.stimulus_times", lambda: coupling.stimulus_times(0.0), InputError, "interval"),
+    Case("myoscale.coupling.stimulus_times", lambda: coupling.stimulus_times(5.0, stop=np.nan), InputError, "stop"),
+    Case("myoscale.coupling.stimulus_times", lambda: coupling.stimulus_times("5"), InputError, "interval", "string"),
+    Case("myoscale.coupling.s1_to_ms", lambda: coupling.s1_to_ms([np.inf]), InputError, "t_s1"),
+    Case("myoscale.coupling.nmj_events_to_zones", lambda: coupling.nmj_events_to_zones("ab", [0]), InputError,
+         "ending_events"),
+    Case("myoscale.coupling.nmj_events_to_zones", lambda: coupling.nmj_events_to_zones([[1.0]], [0, 1]), InputError,
+         "ending_zone", "length"),
+    Case("myoscale.coupling.nmj_events_to_zones", lambda: coupling.nmj_events_to_zones([[1.0]], [-1]), InputError,
+         "ending_zone", "negative"),
+    Case("myoscale.coupling.nmj_events_to_zones", lambda: coupling.nmj_events_to_zones([[np.nan]], [0]), InputError,
+         r"ending_events\[0\]", "non-finite"),
+    Case("myoscale.coupling.output_times", lambda: coupling.output_times(-1.0), InputError, "t_end"),
+    Case("myoscale.coupling.output_times", lambda: coupling.output_times(60.0, 0.0), InputError, "interval"),
+    Case("myoscale.coupling.excite", lambda: coupling.excite("model", [], t_end=1.0, event_times=[], event_zones=[]),
+         InputError, "model"),
+    Case("myoscale.coupling.excite", lambda: _excite(t_end=np.nan), InputError, "t_end"),
+    Case("myoscale.coupling.excite", lambda: _excite(dt=0.5), StabilityError, "dt", "explicit step above the bound"),
+    Case("myoscale.coupling.excite", lambda: _excite(event_zones=[3]), InputError, "event_zones", "zone index"),
+    Case("myoscale.coupling.excite", lambda: _excite(event_zones=[0.5]), InputError, "event_zones", "float zone"),
+    Case("myoscale.coupling.excite", lambda: _excite(event_times=[2.0, 1.0], event_zones=[0, 0]), InputError,
+         "event_times", "unsorted"),
+    Case("myoscale.coupling.excite", lambda: _excite(rearm_level=-1.0), InputError, "rearm_level"),
+    Case("myoscale.coupling.excite", lambda: _excite(output_interval=0.0045), InputError, "output_interval",
+         "not a multiple"),
+    Case("myoscale.coupling.excite", lambda: _excite(probes=[[0.0, 0.0]]), InputError, "probes", "shape"),
+    Case("myoscale.coupling.excite", lambda: _excite(threads=-1), InputError, "threads"),
+    Case("myoscale.coupling.excite", lambda: _excite(checkpoint_every=0), InputError, "checkpoint_every"),
+    Case("myoscale.coupling.excite", lambda: _budget(lambda: _excite()), MemoryBudgetError, "excitation",
+         "memory budget"),
+    Case("myoscale.coupling.activation_at_outputs", lambda: coupling.activation_at_outputs([[1.0]], 1.0), InputError,
+         "pulses"),
+    Case("myoscale.coupling.activation_at_outputs", lambda: coupling.activation_at_outputs(_AL, 1.0, dt=0.007),
+         InputError, "output_interval", "not a multiple"),
+    Case("myoscale.coupling.activation_at_outputs", lambda: coupling.activation_at_outputs(_AL, -1.0), InputError,
+         "t_end"),
+    Case("myoscale.coupling.activation_at_outputs", lambda: coupling.activation_at_outputs(_AL, 1.0, params="frog"),
+         InputError, "frog|set"),
+    Case("myoscale.coupling.reaction_force", lambda: coupling.reaction_force(np.zeros((3, 2))), InputError,
+         "reactions"),
+    Case("myoscale.coupling.reaction_force", lambda: coupling.reaction_force(np.zeros((3, 3)), axis=3), InputError,
+         "axis"),
+    Case("myoscale.plots.pipeline.rate_coding_figure",
+         lambda: plots.rate_coding_figure(_T, {"a": _T[:2]}, [5.0], {"a": 1.0}, {"a": 1.0}), InputError,
+         r"forces\['a'\]"),
+    Case("myoscale.plots.pipeline.rate_coding_figure",
+         lambda: plots.rate_coding_figure(_T, {}, [5.0], {}, {}), InputError, "forces", "empty"),
+    Case("myoscale.plots.pipeline.rate_coding_figure",
+         lambda: plots.rate_coding_figure(_T, {"a": _T}, [5.0, 10.0], {"a": 1.0}, {"a": 1.0}), InputError,
+         "intervals"),
+    Case("myoscale.plots.pipeline.probes_figure", lambda: plots.probes_figure(_T, {"a": _T}), InputError,
+         r"series\['a'\]"),
+    Case("myoscale.plots.pipeline.probes_figure", lambda: plots.probes_figure(_T, {"a": (_T, _T[:1])}), InputError,
+         "alpha"),
+    Case("myoscale.plots.pipeline.arrival_figure", lambda: plots.arrival_figure(np.zeros((3, 2)), _T), InputError,
+         "nodes"),
+    Case("myoscale.plots.pipeline.arrival_figure", lambda: plots.arrival_figure(np.zeros((3, 3)), _T[:2]), InputError,
+         "arrival"),
+]
+
+EXEMPT = {
+    "myoscale.coupling.ExcitationResult": "result container built by coupling.excite",
+    "myoscale.coupling.ActivationHistory": "result container built by coupling.activation_at_outputs",
+}
+
+
+@pytest.mark.parametrize("case", CASES, ids=str)
+def test_bad_input(case):
+    run_case(case)
