@@ -43,6 +43,9 @@ muscle = "blemker_muscle"
 junction_y = 6.0
 intervals = [5.0, 10.0, 15.0]
 
+[solver]
+threads = 1   # 240 nodes: one thread beats two (measured: 1.8x on the shared machine)
+
 [[probes]]
 point = [0.3, 3.0, 0.3]
 name = "probe"

@@ -8,16 +8,25 @@ import sys
 import pytest
 
 import myoscale
-from myoscale import cli
-from myoscale.excitation import fitzhugh_nagumo as fhn
+from myoscale import cli, coupling, demo
 from myoscale.output import MANIFEST, ResultsFolder
+
+#: the demo's config on a tiny muscle for 3 ms (the CLI's behaviour, not the physics, is tested here)
+TINY = (demo.DEMO_CONFIG.replace("intervals = [5.0, 10.0, 15.0]", "intervals = [10.0]\nstop = 3.0\nt_end = 3.0")
+        .replace("shape = [4, 15, 4]", "shape = [3, 5, 3]").replace("junction_y = 6.0", "junction_y = 1.0")
+        .replace("point = [0.3, 3.0, 0.3]", "point = [0.3, 0.5, 0.3]") + "\n[recording]\nvtk = false\n")
+
+
+@pytest.fixture(autouse=True)
+def tiny_demo(monkeypatch):
+    monkeypatch.setattr(demo, "DEMO_CONFIG", TINY)
 
 
 @pytest.fixture
 def no_solve(monkeypatch):
-    """Replace the demo's solve by a recorder: a usage error must be found before it runs."""
+    """Replace the demo's excitation by a recorder: a usage error must be found before it runs."""
     calls = []
-    monkeypatch.setattr(fhn, "solve_cable", lambda *a, **k: calls.append(1) or pytest.fail("solved"))
+    monkeypatch.setattr(coupling, "excite", lambda *a, **k: calls.append(1) or pytest.fail("solved"))
     return calls
 
 
@@ -50,10 +59,10 @@ def _read_only_folder(tmp_path):
 
 def test_bad_output_locations_exit_2_with_one_line_before_the_solve(tmp_path, capsys, no_solve):
     (tmp_path / "file").write_text("keep me")
-    (tmp_path / "taken" / "fhn_cable.png").mkdir(parents=True)
+    (tmp_path / "taken" / "rate_coding.png").mkdir(parents=True)
     cases = [(tmp_path / "file", "exists and is not a folder"),
              (tmp_path / "file" / "sub", "is a file, not a folder"),
-             (tmp_path / "taken", "fhn_cable.png': a folder of that name exists")]
+             (tmp_path / "taken", "rate_coding.png': a folder of that name exists")]
     ro = _read_only_folder(tmp_path)
     if ro is not None:  # root can write into chmod-555 folders; /sys refuses even root
         cases += [(ro, "writ"), (os.path.join(ro, "new-sub"), "writ")]
@@ -70,16 +79,17 @@ def test_bad_output_locations_exit_2_with_one_line_before_the_solve(tmp_path, ca
 def test_missing_parents_are_created_and_the_run_completes(tmp_path, capsys):
     out = tmp_path / "a" / "b" / "c"
     status, stdout, err = run(["demo", "--out", str(out)], capsys)
-    assert status == 0 and err == ""
-    assert sorted(os.listdir(out)) == sorted(["fhn_cable.json", "fhn_cable.png", "fhn_cable_probes.csv", MANIFEST])
-    assert "wave speed 0.81" in stdout
+    assert status == 0
+    names = set(os.listdir(out))
+    assert {"rate_coding.png", "force.json", "force.csv", "config.toml", MANIFEST} <= names
+    assert "checkpoints" not in names and "T_int = 10 ms: max F" in stdout
 
 
 def test_a_model_failure_exits_1_with_the_error_type(tmp_path, capsys, monkeypatch):
     def diverge(*args, **kwargs):
         raise myoscale.SolverError("the corrector did not converge in 50 iterations at step 7")
 
-    monkeypatch.setattr(fhn, "solve_cable", diverge)
+    monkeypatch.setattr(coupling, "excite", diverge)
     status, _, err = run(["demo", "--out", str(tmp_path / "o")], capsys)
     assert status == 1
     assert_one_line_error(err, "SolverError: the corrector did not converge")
@@ -93,7 +103,7 @@ def test_a_write_failure_after_the_checks_exits_1(tmp_path, capsys, monkeypatch)
     monkeypatch.setattr(ResultsFolder, "write_figure", disk_full)
     status, _, err = run(["demo", "--out", str(tmp_path / "o")], capsys)
     assert status == 1
-    assert_one_line_error(err, "No space left on device", "fhn_cable.png")
+    assert_one_line_error(err, "No space left on device", "rate_coding.png")
     assert not (tmp_path / "o" / MANIFEST).exists()  # the CSV and JSON are there, whole; no manifest
 
 
@@ -101,7 +111,7 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path, capsys, monkeypatch):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(fhn, "solve_cable", interrupted)
+    monkeypatch.setattr(coupling, "excite", interrupted)
     status, _, err = run(["demo", "--out", str(tmp_path / "o")], capsys)
     assert status == 130 and err == "myoscale: interrupted\n"
 

@@ -1,54 +1,63 @@
-"""The main job: `myoscale demo` runs the FHN stimulated cable (SPEC.md §1.3) and writes PNG/JSON/CSV."""
-import csv
+"""The main job: `myoscale demo` runs the coupled pipeline's rate-coding study (SPEC.md §11) on the
+bundled small muscle and writes the figure, the data and the manifest.
+
+The bundled config keeps the §1.5 spacing and the §11 steps (checked here); the full demo run
+(about 2 minutes) is what the README command and .ci/run execute, so the tests here run the
+demo's code path on a shortened copy of its config (3 x 9 x 3 nodes, 12 ms instead of 60 ms,
+two intervals) and assert what it writes."""
 import json
 import os
 
 import numpy as np
 import pytest
 
-from myoscale import cli
-from myoscale.demo import run_demo
+from myoscale import demo
+from myoscale.config import parse_config
+from myoscale.output import MANIFEST, verify_folder
+
+SHORT = (demo.DEMO_CONFIG.replace("intervals = [5.0, 10.0, 15.0]", "intervals = [5.0, 10.0]\nstop = 10.0\nt_end = 12.0")
+         .replace("shape = [4, 15, 4]", "shape = [3, 9, 3]").replace("junction_y = 6.0", "junction_y = 3.0")
+         .replace("point = [0.3, 3.0, 0.3]", "point = [0.3, 1.0, 0.3]"))
+
+
+def test_the_bundled_demo_config_is_the_11_physics_on_a_small_muscle():
+    cfg = parse_config(demo.DEMO_CONFIG)
+    assert cfg.kind == "pipeline" and cfg["model"]["spacing"] == [0.3, 0.5, 0.3]  # §1.5 spacing
+    assert cfg["excitation"]["dt_max"] == 0.003 and cfg["calcium"]["dt"] == 0.003  # §1.5, §3.4 steps
+    assert cfg["mechanics"]["output_interval"] == 0.3 and cfg["stimulation"]["t_end"] == 60.0  # §11 step 6
+    assert cfg["stimulation"]["intervals"] == [5.0, 10.0, 15.0] and cfg["stimulation"]["stop"] == 40.0
+    assert cfg["excitation"]["stimulus_current"] == -20.0 and cfg["materials"]["muscle"]["set"] == "blemker_muscle"
+    assert np.prod(cfg["model"]["shape"]) == 240
 
 
 @pytest.fixture(scope="module")
 def demo_out(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("demo") / "results")  # not yet existing: the demo creates it
-    assert cli.main(["demo", "--out", out]) == 0
+    mp = pytest.MonkeyPatch()
+    mp.setattr(demo, "DEMO_CONFIG", SHORT)
+    try:
+        paths = demo.run_demo(out)
+    finally:
+        mp.undo()
+    assert set(paths) == {"png", "json", "csv"} and all(os.path.exists(p) for p in paths.values())
     return out
 
 
-def test_demo_writes_png_json_csv(demo_out):
-    for name in ("fhn_cable.png", "fhn_cable.json", "fhn_cable_probes.csv"):
+def test_demo_writes_the_rate_coding_figure_data_and_manifest_last(demo_out):
+    assert verify_folder(demo_out) == []
+    for name in demo.OUTPUT_FILES.values():
         assert os.path.getsize(os.path.join(demo_out, name)) > 100, name
-    with open(os.path.join(demo_out, "fhn_cable.png"), "rb") as fh:
+    with open(os.path.join(demo_out, "rate_coding.png"), "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+    with open(os.path.join(demo_out, MANIFEST)) as fh:
+        listed = {f["name"] for f in json.load(fh)["files"]}
+    assert {"rate_coding.png", "force.json", "force.csv", "config.toml", "timing.json"} <= listed
 
 
-def test_demo_wave_arrives_at_sensible_times(demo_out):
-    with open(os.path.join(demo_out, "fhn_cable.json")) as fh:
+def test_demo_force_rises_from_zero_and_json_matches_csv(demo_out):
+    with open(os.path.join(demo_out, "force.json")) as fh:
         doc = json.load(fh)
-    assert doc["parameters"]["set"] == "S1" and doc["setup"]["stim_steps"] == 5
-    arrival = {p["x"]: p["arrival_time"] for p in doc["probes"]}
-    assert arrival[10.0] == pytest.approx(12.48, abs=0.3)  # FHN-ST
-    times = [arrival[x] for x in sorted(arrival)]
-    assert all(t is not None for t in times) and np.all(np.diff(times) > 0)  # travels left to right
-    # Full FHN (W active) plane-wave speed is ~0.815 (SPEC §1.3 (a), documented value).
-    assert doc["wave_speed"] == pytest.approx(0.815, abs=0.02)
-
-
-def test_demo_csv_matches_json_arrivals(demo_out):
-    with open(os.path.join(demo_out, "fhn_cable_probes.csv")) as fh:
-        rows = list(csv.reader(fh))
-    header, data = rows[0], np.array(rows[1:], dtype=float)
-    assert header[0] == "t" and "V(x=10)" in header and data.shape == (1501, 11)
-    t, v10 = data[:, 0], data[:, header.index("V(x=10)")]
-    first = t[np.flatnonzero(v10 < 0)[0]]
-    with open(os.path.join(demo_out, "fhn_cable.json")) as fh:
-        doc = json.load(fh)
-    assert first == pytest.approx([p for p in doc["probes"] if p["x"] == 10.0][0]["arrival_time"])
-
-
-def test_run_demo_returns_the_paths(tmp_path, capsys):
-    paths = run_demo(str(tmp_path / "again"))
-    assert set(paths) == {"png", "json", "csv"} and all(os.path.exists(p) for p in paths.values())
-    assert "fhn_cable.json" in capsys.readouterr().out
+    assert doc["intervals_ms"] == [5.0, 10.0] and doc["probe_pulses"]["probe"] == {"T5": 2, "T10": 1}
+    table = np.loadtxt(os.path.join(demo_out, "force.csv"), delimiter=",", skiprows=1)
+    assert table[0, 1] == 0.0 and table[:, 1].max() > 0.1  # N: the contraction pulls on the support
+    assert table[:, 1].max() == pytest.approx(doc["max_force_N"]["T5"], rel=1e-9)
