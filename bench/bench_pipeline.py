@@ -1,0 +1,147 @@
+"""The coupled pipeline of SPEC.md §11 (study kind "pipeline", ``myoscale demo``).
+
+pipeline_demo: the demo end to end (``myoscale.demo.DEMO_CONFIG``: 240 nodes, three intervals,
+20000 excitation steps and 201 output-time solves each; --quick: a 3 x 5 x 3 box for 3 ms, one
+interval) through the runner, with the per-stage seconds of its ``timing.json``. The mechanics
+share is measured against the reference the pipeline replaces, IN THE SAME RUN: independent
+solves from u = 0 (the model built with that output time's activation field, ramped over 4
+load steps) at a few of the same output times; ratio = reference seconds per output time /
+sequence seconds per output time (> 1: the sequence is faster), and the reactions agree to the
+Newton tolerance.
+
+pipeline_full_estimate: the full §11 standalone case (the 3D-1 box, 21 x 29 x 17 = 10353 nodes;
+--quick 4 x 9 x 4) measured on a fraction -- the excitation for 1 ms (333 steps) and a few
+output-time solves of the sequence -- and extrapolated to the whole run (3 x 20000 steps,
+3 x 201 solves): an estimate, stated as such; the goal is <= 15 min.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+
+import numpy as np
+
+from myoscale import coupling
+from myoscale.config import parse_config
+from myoscale.demo import DEMO_CONFIG
+from myoscale.excitation import monodomain as md
+from myoscale.mechanics import MechanicsModel, NewtonOptions, fixed, make_material
+from myoscale.meshfree.rk import grid_nodes
+from myoscale.runner import run_config
+
+ALPHA0 = 0.4  # the state the full-size estimate's timed solves start from
+
+QUICK = (DEMO_CONFIG.replace("intervals = [5.0, 10.0, 15.0]", "intervals = [10.0]\nstop = 3.0\nt_end = 3.0")
+         .replace("shape = [4, 15, 4]", "shape = [3, 5, 3]").replace("junction_y = 6.0", "junction_y = 1.0")
+         .replace("point = [0.3, 3.0, 0.3]", "point = [0.3, 0.5, 0.3]"))
+
+
+def _model(shape, spacing, activation=None, threads=1):
+    ns = grid_nodes(shape, spacing, dilation=1.5)
+    return MechanicsModel(ns, make_material("blemker_muscle", {}), fibres=np.tile([0.0, 1.0, 0.0], (ns.n_nodes, 1)),
+                          activation=activation, threads=threads)
+
+
+def _conditions(model):
+    y = model.nodeset.nodes[:, 1]
+    lo, hi = y.min(), y.max()
+    return [fixed(lambda x: np.isclose(x[:, 1], lo), "y_min"), fixed(lambda x: np.isclose(x[:, 1], hi), "y_max")]
+
+
+def demo(quick: bool) -> dict:
+    text = QUICK if quick else DEMO_CONFIG
+    cfg = parse_config(text, source="bench")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = run_config(cfg, os.path.join(tmp, "out"), report=None)
+        wall = time.perf_counter() - t0
+        out = os.path.join(tmp, "out")
+        with open(os.path.join(out, "timing.json")) as fh:
+            stages = json.load(fh)["stages"]
+        tag = next(iter(res["summary"]["max_force_N"]))
+        with np.load(os.path.join(out, f"calcium_{tag}.npz")) as f:
+            alpha = np.array(f["alpha"])
+        with np.load(os.path.join(out, f"mechanics_{tag}.npz")) as f:
+            force, times = np.array(f["force"]), np.array(f["times"])
+    T = times.size
+    seq_s = stages[tag]["mechanics"] / T
+    # reference in the same run: independent solves from u = 0 at some of the same output times
+    shape, spacing = tuple(cfg["model"]["shape"]), tuple(cfg["model"]["spacing"])
+    picks = sorted({T // 4, T // 2, T - 1})
+    ref_s, diffs = [], []
+    for k in picks:
+        t1 = time.perf_counter()
+        model = _model(shape, spacing, activation=alpha[k], threads=cfg["solver"]["threads"] or None)
+        r = model.solve(_conditions(model), options=NewtonOptions(load_steps=4, store_states=False,
+                                                                   threads=cfg["solver"]["threads"] or None))
+        ref_s.append(time.perf_counter() - t1)
+        diffs.append(abs(r.reactions["y_max"][-1, 1] - force[k]) / max(abs(force[k]), 1e-300))
+    per_stage = {s: float(sum(stages[t][s] for t in stages if s in stages[t])) for s in ("excitation", "calcium",
+                                                                                            "mechanics")}
+    return {
+        "params": {"config": "myoscale.demo.DEMO_CONFIG" + (" (quick: 3 x 5 x 3, 3 ms)" if quick else ""),
+                   "nodes": int(np.prod(shape)), "intervals_ms": cfg["stimulation"]["intervals"],
+                   "output_times": T, "reference_output_times": picks},
+        "figures": {"end_to_end_s": wall, "stage_s": per_stage, "outputs_s": stages["outputs"]["seconds"],
+                    "sequence_s_per_output": seq_s, "reference_s_per_output": float(np.mean(ref_s)),
+                    "reference_relative_force_difference_max": float(max(diffs)),
+                    "pipe1_strictly_decreasing": res["summary"]["pipe1_strictly_decreasing"],
+                    "load_average_1min_at_end": os.getloadavg()[0]},
+        "ratios": {"reference_over_sequence_s_per_output": float(np.mean(ref_s)) / seq_s,
+                   "mechanics_share_of_stages": per_stage["mechanics"] / sum(per_stage.values())},
+        "notes": (f"demo end to end {wall:.1f} s: excitation {per_stage['excitation']:.1f} s, calcium "
+                  f"{per_stage['calcium']:.2f} s, mechanics {per_stage['mechanics']:.1f} s ({seq_s * 1e3:.0f} ms per "
+                  f"output time; an independent solve from u = 0 takes {np.mean(ref_s) * 1e3:.0f} ms)."),
+    }
+
+
+def full_estimate(quick: bool) -> dict:
+    shape = (4, 9, 4) if quick else (21, 29, 17)
+    spacing = (0.3, 0.5, 0.3)
+    n_exc_ms, n_solves = 1.0, 3
+    t0 = time.perf_counter()
+    mono = md.Monodomain.box(shape, spacing, fibres=[0.0, 1.0, 0.0])
+    t_mono = time.perf_counter() - t0
+    ymax = (shape[1] - 1) * spacing[1]
+    jy = min(12.0, ymax - 1.0)
+    t0 = time.perf_counter()
+    ex = coupling.excite(mono, [md.slab(1, jy - 0.5, jy + 0.5)], t_end=n_exc_ms, event_times=[0.0], event_zones=[0])
+    t_exc = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    model = _model(shape, spacing, threads=None)
+    t_mech_build = time.perf_counter() - t0
+    n = model.n_nodes
+    y = model.nodeset.nodes[:, 1]
+    # output times in the rising phase of a run: alpha ~ 0.4, +0.02 per 0.3 ms, a gentle gradient along
+    # the fibres (the pipeline's alpha rises by ~0.02 per output time there; the wave crosses in ~2 ms)
+    alpha0 = np.full(n, ALPHA0)
+    conds = _conditions(model)
+    start = model.solve(conds, options=NewtonOptions(load_steps=4, store_states=False, threads=None))
+    times = 0.3 * np.arange(1, n_solves + 1)
+    alpha = np.stack([ALPHA0 + 0.02 * (k + 1) * (1.0 - 0.2 * np.abs(y - jy) / ymax) for k in range(n_solves)])
+    t0 = time.perf_counter()
+    seq = model.sequence(conds, times, alpha, options=NewtonOptions(threads=None), initial=start.u,
+                         initial_activation=alpha0, store="none")
+    t_seq = time.perf_counter() - t0
+    steps_full, solves_full = 3 * 20000, 3 * 201
+    est = {"excitation_s": t_exc * steps_full / ex.n_steps, "mechanics_s": t_seq * solves_full / n_solves,
+           "setup_s": t_mono + t_mech_build}
+    total = sum(est.values())
+    return {
+        "params": {"shape": shape, "nodes": int(np.prod(shape)), "measured_excitation_ms": n_exc_ms,
+                   "measured_solves": n_solves, "full_steps": steps_full, "full_solves": solves_full},
+        "figures": {"excitation_s_per_step": t_exc / ex.n_steps, "mechanics_s_per_solve": t_seq / n_solves,
+                    "newton_iterations": seq.iterations.tolist(), "linear_backend": seq.linear_backend,
+                    "estimated_full_run_s": est, "estimated_full_run_total_s": total,
+                    "load_average_1min_at_end": os.getloadavg()[0]},
+        "ratios": {"estimated_total_over_15_min_goal": total / 900.0,
+                   "mechanics_share_of_estimate": est["mechanics_s"] / total},
+        "notes": (f"{n} nodes: excitation {t_exc / ex.n_steps * 1e3:.2f} ms per step, mechanics "
+                  f"{t_seq / n_solves:.2f} s per output-time solve; the full §11 run (60000 steps, 603 solves) is "
+                  f"ESTIMATED at {total / 60:.1f} min from this measured fraction (goal 15 min)."),
+    }
+
+
+BENCHMARKS = {"pipeline_demo": demo, "pipeline_full_estimate": full_estimate}
