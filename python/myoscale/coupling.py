@@ -29,7 +29,6 @@ the state (d: 8 B N, W: 8 B per quadrature point) and what was recorded so far.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Callable, Dict, Optional, Sequence
 
@@ -140,20 +139,19 @@ class ExcitationResult:
         return out
 
 
+def _npz_writer(arrays: Dict[str, np.ndarray]) -> Callable[[str], None]:
+    """A writer(tmp_path) of an .npz (for output.write_atomic / ResultsFolder.write_with)."""
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+    return write
+
+
 def _save_npz(path: str, arrays: Dict[str, np.ndarray]) -> None:
     """Atomically (temporary name, fsync, rename): an interrupted save never leaves a torn checkpoint."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".checkpoint.", suffix=".npz.part", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from .output import write_atomic
+
+    write_atomic(path, _npz_writer(arrays))
 
 
 def excite(model, zones, *, t_end: float, event_times, event_zones, params="S3", dt: Optional[float] = None,

@@ -3,7 +3,6 @@ size (examples/pipeline_small.toml: the §1.5 spacing and time steps on a 0.6 x 
 the per-node pulse counts 8/4/3, the §3.4 activation maxima, resumed == uninterrupted bit for bit,
 each stage rerun alone from the previous stage's file, and config errors before any work."""
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -121,10 +120,6 @@ def test_nmj_events_map_to_zones_in_the_muscle_clock():
     assert coupling.stimulus_times(10.0).tolist() == [0.0, 10.0, 20.0, 30.0]  # 40 itself excluded
 
 
-class _Stop(Exception):
-    pass
-
-
 def _stop_at(stage, tag, done=None):
     def hook(s, t, d):
         if s == stage and t == tag and (done is None or d >= done):
@@ -208,3 +203,14 @@ from myoscale.excitation import monodomain as md
 m = md.Monodomain.box((3, 9, 3), (0.3, 0.5, 0.3), fibres=[0, 1, 0], threads=1)
 coupling.excite(m, [md.slab(1, 2.5, 3.5)], t_end=1e5, event_times=[0.0], event_zones=[0], output_interval=3.0)
 """)
+
+
+def test_cli_resume_dir_uses_the_saved_config_and_skips_a_complete_run(small, tmp_path, capsys):
+    from myoscale import cli
+
+    out, _ = small
+    assert cli.main(["run", "--resume", str(out)]) == 0
+    assert "nothing to do" in capsys.readouterr().err
+    assert verify_folder(out) == []
+    assert cli.main(["run", "--resume", str(tmp_path)]) == cli.EXIT_USAGE  # no config.toml in it
+    assert "no config.toml" in capsys.readouterr().err

@@ -356,7 +356,7 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
     for t in tags:
         for stage in ("excitation", "calcium", "mechanics"):
             arrays = runs[t][stage]
-            folder.write_with(f"{stage}_{t}.npz", lambda tmp, a=arrays: _savez_to(tmp, a))
+            folder.write_with(f"{stage}_{t}.npz", coupling._npz_writer(arrays))
     if rec["vtk"]:
         _write_vtk(folder, runs, times, built, mech, frames, per_node)
     if rec["figures"]:
@@ -405,11 +405,6 @@ def _first_pulse(e) -> np.ndarray:
     out = np.full(c.size, np.nan)
     out[c > 0] = e["times"][ip[:-1][c > 0]]
     return out
-
-
-def _savez_to(tmp: str, arrays: dict) -> None:
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
 
 
 def _mean_force(times: np.ndarray, force: np.ndarray, stop: float) -> float:
