@@ -107,8 +107,11 @@ def full_estimate(quick: bool) -> dict:
     ymax = (shape[1] - 1) * spacing[1]
     jy = min(12.0, ymax - 1.0)
     t0 = time.perf_counter()
+    mono.stability("S3")  # lambda_max by power/Lanczos iteration: once per interval, not per step
+    t_stab = time.perf_counter() - t0
+    t0 = time.perf_counter()
     ex = coupling.excite(mono, [md.slab(1, jy - 0.5, jy + 0.5)], t_end=n_exc_ms, event_times=[0.0], event_zones=[0])
-    t_exc = time.perf_counter() - t0
+    t_exc = max(time.perf_counter() - t0 - t_stab, 0.0)  # the steps alone
     t0 = time.perf_counter()
     model = _model(shape, spacing, threads=None)
     t_mech_build = time.perf_counter() - t0
@@ -127,12 +130,13 @@ def full_estimate(quick: bool) -> dict:
     t_seq = time.perf_counter() - t0
     steps_full, solves_full = 3 * 20000, 3 * 201
     est = {"excitation_s": t_exc * steps_full / ex.n_steps, "mechanics_s": t_seq * solves_full / n_solves,
-           "setup_s": t_mono + t_mech_build}
+           "setup_s": t_mono + t_mech_build + 3 * t_stab}
     total = sum(est.values())
     return {
         "params": {"shape": shape, "nodes": int(np.prod(shape)), "measured_excitation_ms": n_exc_ms,
                    "measured_solves": n_solves, "full_steps": steps_full, "full_solves": solves_full},
         "figures": {"excitation_s_per_step": t_exc / ex.n_steps, "mechanics_s_per_solve": t_seq / n_solves,
+                    "monodomain_assembly_s": t_mono, "stability_s": t_stab, "mechanics_build_s": t_mech_build,
                     "newton_iterations": seq.iterations.tolist(), "linear_backend": seq.linear_backend,
                     "estimated_full_run_s": est, "estimated_full_run_total_s": total,
                     "load_average_1min_at_end": os.getloadavg()[0]},
