@@ -65,7 +65,7 @@ def probes_figure(times, series: Mapping[str, Tuple[np.ndarray, np.ndarray]], pr
         ax1.plot(t, v.array("calcium", pair[0], shape=t.shape), label=label)
         ax2.plot(t, v.array("alpha", pair[1], shape=t.shape), label=label)
     ax1.set_ylabel("[Ca] (µmol/mg)")
-    ax1.set_title(f"calcium and activation at probe {probe} (SPEC.md §3.4)")
+    ax1.set_title(f"calcium and activation at the probe node '{probe}' (SPEC.md §3.4)")
     ax2.set_ylabel("activation α")
     ax2.set_xlabel("t (ms)")
     ax1.legend()
@@ -86,5 +86,5 @@ def arrival_figure(nodes, arrival, label: str = ""):
     ax.set_xlabel("y (cm, along the fibres)")
     ax.set_ylabel("z (cm)")
     ax.set_aspect("equal")
-    ax.set_title(f"arrival time on the plane x = {mid:g} cm {label}".strip())
+    ax.set_title(f"first pulse time on the plane x = {mid:g} cm" + (f" ({label})" if label else ""))
     return fig
