@@ -1,6 +1,6 @@
 """myoscale.output: results folders written file by file atomically, the manifest last.
 
-Unit tests of ResultsFolder and check_output_folder, then `myoscale demo` killed (SIGKILL at
+Unit tests of ResultsFolder and check_output_folder, then `myoscale demo` (on a tiny muscle) killed (SIGKILL at
 random moments and at chosen points inside the writer, SIGINT) with the folder invariant
 checked each time: no truncated file under a final name, no manifest next to missing or
 different files.
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import myoscale
-from myoscale import output
+from myoscale import demo, output
 from myoscale.output import MANIFEST, OutputLocationError, ResultsFolder, check_output_folder, verify_folder
 
 
@@ -196,26 +196,40 @@ def test_numerics_modules_do_not_import_matplotlib():
 
 # ------------------------------------------------------------------ `myoscale demo`, interrupted
 
-DEMO_FILES = ("fhn_cable.json", "fhn_cable.png", "fhn_cable_probes.csv")
+#: the demo's code path on a tiny muscle (3 x 5 x 3 nodes, 6 ms, two intervals): the files and
+#: their write order are the real demo's, the run takes seconds
+TINY = (demo.DEMO_CONFIG
+        .replace("intervals = [5.0, 10.0, 15.0]", "intervals = [3.0, 6.0]\nstop = 6.0\nt_end = 6.0")
+        .replace("shape = [4, 15, 4]", "shape = [3, 5, 3]").replace("junction_y = 6.0", "junction_y = 1.0")
+        .replace("point = [0.3, 3.0, 0.3]", "point = [0.3, 0.5, 0.3]") + "\n[recording]\nvtk_every = 10\n")
+SETUP = f"import sys, myoscale.demo as d; d.DEMO_CONFIG = {TINY!r}; from myoscale.cli import main\n"
 
 
 def demo_cmd(out):
-    return [sys.executable, "-c", "import sys; from myoscale.cli import main; sys.exit(main())", "demo", "--out", out]
+    return [sys.executable, "-c", SETUP + "sys.exit(main())", "demo", "--out", out]
 
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    """One complete run: the bytes of each file (the demo is deterministic) and its wall time."""
+    """One complete run: each file's content (bytes; arrays for .npz, whose zip headers carry the
+    time; keys for timing.json, which holds seconds) and the run's wall time."""
     out = str(tmp_path_factory.mktemp("ref") / "out")
     t0 = time.perf_counter()
     subprocess.run(demo_cmd(out), check=True, capture_output=True)
     wall = time.perf_counter() - t0
     assert verify_folder(out) == []
-    files = {}
-    for name in DEMO_FILES:
-        with open(os.path.join(out, name), "rb") as fh:
-            files[name] = fh.read()
+    files = {f["name"]: _content(os.path.join(out, f["name"])) for f in read_manifest(out)["files"]}
+    assert {"config.toml", "force.csv", "force.json", "rate_coding.png", "excitation_T3.npz"} <= set(files)
     return files, wall
+
+
+def _content(path):
+    if path.endswith(".npz"):
+        with np.load(path) as f:
+            return {k: np.array(f[k]).tobytes() for k in f.files}
+    with open(path, "rb") as fh:
+        data = fh.read()
+    return sorted(json.loads(data)) if os.path.basename(path) == "timing.json" else data
 
 
 def assert_folder_invariant(out, reference_files):
@@ -224,38 +238,37 @@ def assert_folder_invariant(out, reference_files):
         return
     for name in os.listdir(out):
         if name in reference_files:
-            with open(os.path.join(out, name), "rb") as fh:
-                assert fh.read() == reference_files[name], f"{name} is truncated or differs"
+            assert _content(os.path.join(out, name)) == reference_files[name], f"{name} is truncated or differs"
         else:
-            assert name == MANIFEST or name.endswith(".part"), name
+            assert name in (MANIFEST, "checkpoints") or name.endswith(".part"), name
     if os.path.exists(os.path.join(out, MANIFEST)):
         assert verify_folder(out) == []
         assert sorted(f["name"] for f in read_manifest(out)["files"]) == sorted(reference_files)
 
 
-# the writes of the demo, in order: CSV, JSON, PNG, manifest (os.replace calls 1..4)
+# where the demo is killed: (hook, file name) -- inside a write, just before or just after a rename
 HOOKS = {
-    "half-written temporary of the JSON": "write", "just before the PNG's rename": "before",
-    "just after the JSON's rename": "after", "just before the manifest's rename": "before-manifest",
+    "half-written temporary of the JSON": ("write", "force.json"),
+    "just before the PNG's rename": ("before", "rate_coding.png"),
+    "just after the JSON's rename": ("after", "force.json"),
+    "just before the manifest's rename": ("before", MANIFEST),
 }
-HOOK_CODE = r"""
-import os, signal, sys
+HOOK_CODE = SETUP + r"""
+import os, signal
 from myoscale import output
-from myoscale.cli import main
-hook = sys.argv.pop(1)
+hook, target = sys.argv.pop(1), sys.argv.pop(1)
 die = lambda: os.kill(os.getpid(), signal.SIGKILL)
-real_replace, count = os.replace, [0]
+real_replace = os.replace
 def replace(src, dst):
-    count[0] += 1
-    if (hook, count[0]) in (("before", 3), ("before-manifest", 4)):
+    if hook == "before" and os.path.basename(dst) == target:
         die()
     real_replace(src, dst)
-    if (hook, count[0]) == ("after", 2):
+    if hook == "after" and os.path.basename(dst) == target:
         die()
 output.os.replace = replace
 real_with = output.ResultsFolder.write_with
 def write_with(self, name, writer):
-    if hook == "write" and name.endswith(".json"):
+    if hook == "write" and name == target:
         def half(tmp):
             writer(tmp)
             os.truncate(tmp, os.path.getsize(tmp) // 2)
@@ -270,14 +283,14 @@ sys.exit(main())
 @pytest.mark.parametrize("moment", list(HOOKS))
 def test_demo_killed_inside_the_writer_leaves_a_consistent_folder(tmp_path, reference, moment):
     out = str(tmp_path / "out")
-    proc = subprocess.run([sys.executable, "-c", HOOK_CODE, HOOKS[moment], "demo", "--out", out],
+    hook, target = HOOKS[moment]
+    proc = subprocess.run([sys.executable, "-c", HOOK_CODE, hook, target, "demo", "--out", out],
                           capture_output=True, text=True)
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     assert not os.path.exists(os.path.join(out, MANIFEST))
     assert_folder_invariant(out, reference[0])
-    written = {"write": 1, "before": 2, "after": 2, "before-manifest": 3}[HOOKS[moment]]
-    assert sorted(n for n in os.listdir(out) if n in DEMO_FILES) == sorted(
-        ["fhn_cable_probes.csv", "fhn_cable.json", "fhn_cable.png"][:written])
+    assert os.path.exists(os.path.join(out, target)) == (hook == "after")
+    assert os.path.exists(os.path.join(out, "config.toml"))  # written first
 
 
 def test_demo_sigkilled_at_random_moments_leaves_a_consistent_folder(tmp_path, reference):
@@ -297,7 +310,7 @@ def test_demo_interrupted_with_sigint_exits_130_with_one_line_and_no_manifest(tm
     out = str(tmp_path / "out")
     for delay in (0.05, 0.5):
         proc = subprocess.Popen(demo_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert proc.stdout.readline().startswith("myoscale demo: solving")  # imports done, handler in place
+        assert proc.stdout.readline().startswith("myoscale demo: the coupled pipeline")  # imports done
         time.sleep(delay * wall)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
