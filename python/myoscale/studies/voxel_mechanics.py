@@ -191,9 +191,11 @@ def _tissue_rows(table) -> Dict[int, str]:
     raise InputError(f"cannot read the phantom's tissue table ({type(table).__name__}); give [tissues]")
 
 
-def _voxel(values: dict, report) -> _Built:
-    from .. import model as voxel_model
-
+def volume_inputs(values: dict):
+    """(labels (nx, ny, nz), spacing (3,) cm, fibres (nx, ny, nz, 3) or None, tissues {label: tissue}
+    of every label, node tissues {label: tissue}) of a resolved phantom / image [model] with its
+    [tissues] (SPEC.md §9.1);
+    InputError for labels without a tissue, no node tissue, or a node tissue without a material."""
     m, tissues = values["model"], {int(k): v for k, v in values["tissues"].items()}
     if m["source"] == "phantom":
         from ..imaging import phantom
@@ -228,17 +230,23 @@ def _voxel(values: dict, report) -> _Built:
     missing = sorted({t for t in node_tissues.values()} - set(values["materials"]))
     if missing:
         raise InputError(f"materials.{missing[0]} is missing: the model has {missing[0]} nodes")
+    return labels, np.asarray(volume.spacing, dtype=float), fibres, tissues, node_tissues
+
+
+def _voxel(values: dict, report) -> _Built:
+    from .. import model as voxel_model
+
+    labels, spacing, fibres, _, node_tissues = volume_inputs(values)
     n = int(np.isin(labels, list(node_tissues)).sum())
     _validate.memory(f"a mechanics model of {n} nodes (the node voxels of {labels.shape})", BYTES_PER_NODE * n)
-    report(f"voxel model: {labels.shape} voxels ({n} nodes), spacing {np.asarray(volume.spacing).tolist()} cm")
-    vm = voxel_model.VoxelModel(labels, volume.spacing, node_tissues, fibres)
+    report(f"voxel model: {labels.shape} voxels ({n} nodes), spacing {spacing.tolist()} cm")
+    vm = voxel_model.VoxelModel(labels, spacing, node_tissues, fibres)
     sets = {}
     for name, idx in vm.boundary_sets.items():
-        sets[name] = _nearest_node_where(vm.nodes, np.asarray(volume.spacing, dtype=float), np.asarray(idx))
+        sets[name] = _nearest_node_where(vm.nodes, spacing, np.asarray(idx))
     vm_fibres = np.asarray(vm.fibres)
     return _Built(vm.nodeset, np.asarray(vm.labels, dtype=np.int64), node_tissues,
-                  vm_fibres if np.any(vm_fibres) else None, np.asarray(volume.spacing, dtype=float), vm.cells, sets,
-                  getattr(vm, "patterns", None))
+                  vm_fibres if np.any(vm_fibres) else None, spacing, vm.cells, sets, getattr(vm, "patterns", None))
 
 
 def _nearest_node_where(nodes: np.ndarray, spacing: np.ndarray, members: np.ndarray):
@@ -256,7 +264,7 @@ def _nearest_node_where(nodes: np.ndarray, spacing: np.ndarray, members: np.ndar
 @study("voxel_mechanics", sections=("model", "tissues", "materials", "boundary", "activation", "solver", "output"),
        check=_check, doc="quasi-static mechanics of a box / phantom / image voxel model: reactions and final state")
 def run(config, folder, report) -> dict:
-    from ..mechanics import MechanicsModel, NewtonOptions, prescribed
+    from ..mechanics import MechanicsModel, prescribed
     from ..vtk import PvdSeries, write_voxels
 
     t0 = time.perf_counter()
@@ -290,10 +298,7 @@ def run(config, folder, report) -> dict:
         report(f"  load step {done}/{total}")
         return True
 
-    options = NewtonOptions(load_steps=solver["load_steps"], max_iterations=solver["max_iterations"],
-                            tol_R=solver["tol_R"], tol_u=solver["tol_u"], max_cutbacks=solver["max_cutbacks"],
-                            penalty=solver.get("penalty"), linear_solver=solver["linear_solver"],
-                            line_search=solver["line_search"], threads=threads, progress=progress)
+    options = newton_options(solver, progress)
     res = mech.solve(conditions, options=options)
     out = values["output"]
     names = list(res.reactions)
@@ -339,6 +344,16 @@ def run(config, folder, report) -> dict:
     report(f"voxel_mechanics: converged in {S} load steps, {int(res.step_iterations.sum())} Newton iterations "
            f"({time.perf_counter() - t0:.1f} s)")
     return summary
+
+
+def newton_options(solver: dict, progress=None):
+    """The myoscale.mechanics.NewtonOptions of a resolved [solver] section."""
+    from ..mechanics import NewtonOptions
+
+    return NewtonOptions(load_steps=solver["load_steps"], max_iterations=solver["max_iterations"],
+                         tol_R=solver["tol_R"], tol_u=solver["tol_u"], max_cutbacks=solver["max_cutbacks"],
+                         penalty=solver.get("penalty"), linear_solver=solver["linear_solver"],
+                         line_search=solver["line_search"], threads=solver["threads"] or None, progress=progress)
 
 
 def _per_node(per_cell: np.ndarray, cell_node: np.ndarray, volumes: np.ndarray, n: int) -> np.ndarray:
