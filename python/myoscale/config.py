@@ -475,6 +475,33 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
             default=True),
         Key("series", "bool", "a .pvd series of every load step (state_00000.vtu, ...)", default=False),
     )),
+    # -- the image-based continuum studies (issue 18; myoscale.studies.image_studies, SPEC.md §9.1-9.2)
+    Section("tendon", "IMG-1: the voxel tendon cylinder stretched axially (SPEC.md §9.2)", keys=(
+        Key("radius", "quantity", "cylinder radius", unit=_LEN, default=0.5, above=0.0),
+        Key("length", "quantity", "cylinder length (the boundary nodes are the end voxels' centres: the "
+            "stretched length is length - s_z)", unit=_LEN, default=19.0, above=0.0),
+        Key("spacing", "quantity", "voxel spacing (s_x = s_y)", unit=_LEN, length=3, broadcast=True, above=0.0,
+            default=[0.1, 0.1, 0.5]),
+        Key("stretch", "quantity", "axial displacement of the top slice at full load", unit=_LEN, default=2.0,
+            above=0.0),
+    )),
+    Section("isometric", "SPEC.md §9.1 isometric conditions: top and bottom slices fixed, bone contact on "
+            "rollers", keys=(
+        Key("rollers", "bool", "hold x and y at the nodes next to bone (the model must have bone contact)",
+            default=True),
+    )),
+    Section("stiffness", "IMG-3: aponeurosis stiffness scaling (SPEC.md §9.2)", keys=(
+        Key("scales", "quantity", "the scales s of C10, C20, C30, K of the scaled tissue, increasing",
+            length=4, default=[0.1, 1.0, 10.0, 100.0], above=0.0),
+        Key("tissue", "choice", "the scaled tissue", default="aponeurosis",
+            choices=tuple(t for t in TISSUES if t not in NON_NODE_TISSUES + ("muscle", "fat"))),
+        Key("fat_factor", "quantity", "fat = fat_factor x the unscaled parameters of the scaled tissue",
+            default=0.1, above=0.0),
+    )),
+    Section("convergence", "IMG-2: in-plane resolution convergence (SPEC.md §9.2)", keys=(
+        Key("refine", "int", "every voxel split refine x refine in plane for the fine model", default=2,
+            minimum=2, maximum=8),
+    )),
 ]}
 
 

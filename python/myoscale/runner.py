@@ -31,7 +31,7 @@ __all__ = ["StudyKind", "study", "study_kinds", "run_config", "RESOLVED_CONFIG"]
 
 RESOLVED_CONFIG = "config.toml"
 #: modules that register the built-in study kinds (imported on first use)
-_BUILTIN = ("myoscale.studies.voxel_mechanics",)
+_BUILTIN = ("myoscale.studies.voxel_mechanics", "myoscale.studies.image_studies")
 
 
 @dataclass(frozen=True)
