@@ -403,8 +403,8 @@ def aponeurosis_stiffness(model, materials: Mapping, scales: Sequence[float] = (
     """IMG-3 (SPEC.md §9.2): :func:`isometric_contraction` once per scale s, with the labels of
     ``tissue`` given their material scaled by s (:func:`scaled_material`: C10, C20, C30, K)
     and the fat labels ``fat_factor`` x the unscaled one (independent of s). scales: at least
-    2 values > 0, increasing. progress(done, total) after each case (False stops: InputError
-    is not raised, the cases done are returned)."""
+    2 values > 0, increasing. progress(done, total) after each case (returning False stops:
+    the result holds the cases done)."""
     sc = v.array("scales", scales, ndim=1)
     if sc.size < 2 or np.any(sc <= 0) or np.any(np.diff(sc) <= 0):
         raise InputError(f"scales must be at least 2 increasing stiffness scales > 0, got {sc.tolist()}")
@@ -515,8 +515,6 @@ def _check_stiffness(values: dict, problems) -> None:
         if missing:
             problems.append(f"materials.{t} = {materials[t]['set']!r} has no {', '.join(missing)}: IMG-3 scales "
                             f"{', '.join(SCALED_PARAMETERS)} of a reduced-polynomial set (e.g. 'ct_medium')")
-    if "fat" in materials:
-        pass  # replaced by stiffness.fat_factor x the unscaled tissue parameters (SPEC.md §9.2)
 
 
 def _build(values: dict, report, refine: int = 1):
