@@ -234,3 +234,70 @@ def test_fibre_stretch_statistics_of_a_known_field():
     assert (s["min"], s["max"]) == pytest.approx((0.9, 1.2))
     assert (s["q1"], s["q3"]) == pytest.approx(tuple(np.percentile(lam, [25, 75])))
     assert s["std"] == pytest.approx(lam.std())
+
+
+# ------------------------------------------------------------------------------------- IMG-1
+def _fe_tendon(mask, spacing, stretch, steps):
+    """The same voxels as 27-node hexahedra (tests/python/_skfem_reference.HexFE, mean dilatation),
+    Table 3-2 tendon written independently (yeoh_pk1). Both end layers are held from their outer
+    face to their mid-plane, where the RK boundary nodes (the voxel centres) sit: the bottom
+    fixed, the top moved along z with x, y held."""
+    from _skfem_reference import HexFE, voxel_hex_mesh, yeoh_pk1
+
+    sz = spacing[2]
+    fe = HexFE(voxel_hex_mesh(mask, spacing), lambda F: yeoh_pk1(F, 30.0, 80.0, 800.0, 0.0), 5e5)
+    lo, hi = 0.5 * sz + 1e-9, (mask.shape[2] - 0.5) * sz - 1e-9
+    bottom, top = (lambda x: x[2] <= lo), (lambda x: x[2] >= hi)
+    held = {"bottom": np.concatenate([fe.plane_dofs(bottom, c) for c in range(3)]),
+            "top_xy": np.concatenate([fe.plane_dofs(top, c) for c in range(2)])}
+    return fe.solve(held, fe.plane_dofs(top, 2), stretch, steps, points=[], tol=1e-8)
+
+
+IMG1 = {"radius": 0.5, "length": 3.0, "spacing": (0.25, 0.25, 0.5), "steps": 4}
+
+
+@pytest.fixture(scope="module")
+def img1(tmp_path_factory):
+    """IMG-1 reduced, through `myoscale run`: the §9.2 cylinder (radius 0.5 cm, 0.5 cm slices)
+    shortened to 3 cm with 0.25 cm in-plane voxels (12 per slice: 72 nodes), stretched by the
+    §9.2 strain (2 cm over 19 cm: 0.316 cm) in 4 steps."""
+    p = IMG1
+    stretch = 2.0 * p["length"] / 19.0
+    sx, _, sz = p["spacing"]
+    text = _example("tendon_stretch", {'length = "19 cm"': f'length = {p["length"]}',
+                                       'spacing = ["1 mm", "1 mm", "5 mm"]': f"spacing = [{sx}, {sx}, {sz}]",
+                                       'stretch = "2 cm"': f"stretch = {stretch!r}",
+                                       "load_steps = 10": f"load_steps = {p['steps']}"})
+    code, out = _run(tmp_path_factory.mktemp("img1"), text)
+    assert code == 0
+    return out, stretch
+
+
+def test_tendon_stretch_study_folder_is_complete(img1):
+    out, stretch = img1
+    _complete(out, ["tendon.csv", "tendon.json", "final.vtu", "tendon.png"])
+    doc = json.loads((out / "tendon.json").read_text())
+    assert doc["n_nodes"] == 72 and doc["area_cm2"] == pytest.approx(12 * 0.0625)
+    assert doc["displacement_cm"] == pytest.approx(stretch * np.arange(1, 5) / 4)
+    assert np.all(np.diff(doc["force_N"]) > 0) and doc["force_N"][0] > 0
+
+
+@pytest.mark.xfail(strict=True, reason="IMG-1 not reproduced: RK / FE - 1 = -35.3, -35.3, -35.1, -34.6 % at the 4 "
+                   "steps of this reduced cylinder (RK 3.10, 6.47, 10.85, 17.55 N; 27-node mean-dilatation FE 4.79, "
+                   "9.99, 16.72, 26.85 N). Finer in-plane voxels close the gap but not to 3 %: 0.125 cm (312 nodes) "
+                   "RK 24.17 N vs FE 29.21 N at full stretch (-17 %); 0.1 cm (the §9.2 spacing, 480 nodes) RK 25.30 N "
+                   "(FE not run: ~10 min). The RK force is also below the free-lateral homogeneous one at 0.25 cm "
+                   "(17.55 vs 21.19 N): one-point SCNI on 4 x 4 nodes per section is too soft")
+def test_IMG_1_tendon_reaction_matches_hexahedral_fe_at_every_step(img1):
+    """Effect of the reduction: the clamped ends (no lateral contraction there) weigh more in a 2.5 cm
+    stretched length (5 x the radius instead of 37 x), which raises the force above the homogeneous
+    uniaxial one; the comparison is of the same voxels, so it stays like for like."""
+    out, stretch = img1
+    p = IMG1
+    doc = json.loads((out / "tendon.json").read_text())
+    rk = np.array(doc["force_N"])
+    fe = _fe_tendon(st.tendon_cylinder(p["radius"], p["length"], p["spacing"]), p["spacing"], stretch, p["steps"])
+    rel = rk / fe.reaction - 1.0
+    assert np.all(np.abs(rel) <= 0.03), (rk, fe.reaction, rel)
+    # the fixed ends make the force somewhat higher than the free-lateral homogeneous one (§9.2)
+    assert np.all(rk > np.array(doc["homogeneous_force_N"]))
