@@ -285,8 +285,8 @@ def test_tendon_stretch_study_folder_is_complete(img1):
 @pytest.mark.xfail(strict=True, reason="IMG-1 not reproduced: RK / FE - 1 = -35.3, -35.3, -35.1, -34.6 % at the 4 "
                    "steps of this reduced cylinder (RK 3.10, 6.47, 10.85, 17.55 N; 27-node mean-dilatation FE 4.79, "
                    "9.99, 16.72, 26.85 N). Finer in-plane voxels close the gap but not to 3 %: 0.125 cm (312 nodes) "
-                   "RK 24.17 N vs FE 29.21 N at full stretch (-17 %); 0.1 cm (the §9.2 spacing, 480 nodes) RK 25.30 N "
-                   "(FE not run: ~10 min). The RK force is also below the free-lateral homogeneous one at 0.25 cm "
+                   "RK 24.17 N vs FE 29.21 N at full stretch (-17 %); 0.1 cm (the §9.2 spacing, 480 nodes) RK 4.49, 9.35, "
+                   "15.67, 25.30 N vs FE 5.13, 10.69, 17.88, 28.74 N (-12.5, -12.5, -12.4, -12.0 %). The RK force is also below the free-lateral homogeneous one at 0.25 cm "
                    "(17.55 vs 21.19 N): one-point SCNI on 4 x 4 nodes per section is too soft")
 def test_IMG_1_tendon_reaction_matches_hexahedral_fe_at_every_step(img1):
     """Effect of the reduction: the clamped ends (no lateral contraction there) weigh more in a 2.5 cm
