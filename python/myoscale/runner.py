@@ -35,7 +35,8 @@ RESOLVED_CONFIG = "config.toml"
 #: modules that register the built-in study kinds (imported on first use)
 _BUILTIN = ("myoscale.studies.voxel_mechanics",
             "myoscale.studies.rve",
-            "myoscale.studies.pipeline")
+            "myoscale.studies.pipeline",
+            "myoscale.studies.image_studies")
 
 
 @dataclass(frozen=True)
