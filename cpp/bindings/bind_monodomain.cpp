@@ -83,15 +83,11 @@ void bind_monodomain(py::module_& m) {
         .def_readonly("n_quadrature", &MonodomainSystem::n_quadrature)
         .def_readonly("consistent", &MonodomainSystem::consistent)
         .def("memory_bytes", &MonodomainSystem::memory_bytes)
-        .def("step_bytes", [](const MonodomainSystem& s) {
-            // bytes one lumped forward-Euler step reads and writes (no write-allocate, as STREAM):
-            // Ψ blocks, cell node lists (gather), W read + write, weights, per-cell results write + gather,
-            // node slots, K values + indices + row pointers, and per node d, M_L, F, d' (read/write).
-            const double slots = static_cast<double>(s.cell_nodes.size());
-            return 8.0 * s.psi_blocks.size() + 4.0 * slots + 24.0 * s.n_quadrature + 16.0 * slots + 8.0 * slots +
-                   12.0 * s.stiffness.nnz() + 16.0 * (s.n_nodes + 1) + 8.0 * s.n_cells * 2 + 48.0 * s.n_nodes;
-        }, "bytes a lumped forward-Euler step touches (the bandwidth bound's count)")
-        .def_property_readonly("psi_entries", [](const MonodomainSystem& s) { return s.psi_blocks.size(); })
+        .def("step_bytes", &MonodomainSystem::step_bytes,
+             "bytes a lumped forward-Euler step touches (the bandwidth bound's count)")
+        .def_property_readonly("psi_entries", [](const MonodomainSystem& s) { return s.block_values.size(); },
+                               "stored entries of the shared Ψ blocks")
+        .def_property_readonly("n_blocks", &MonodomainSystem::n_blocks, "distinct Ψ blocks shared by the cells")
         .def_property_readonly("lumped_mass", [](const MonodomainSystem& s) { return to_numpy(s.lumped_mass); })
         .def_property_readonly("quadrature_points", [](const MonodomainSystem& s) {
             py::array_t<double> a({static_cast<py::ssize_t>(s.n_quadrature), static_cast<py::ssize_t>(s.dim)});

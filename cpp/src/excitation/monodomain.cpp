@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <unordered_map>
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
@@ -123,10 +124,23 @@ Csr32 to_csr32(const meshfree::CsrRows& c) {
 }
 
 double MonodomainSystem::memory_bytes() const {
-    return 8.0 * psi_blocks.size() + 4.0 * cell_nodes.size() + 8.0 * (cell_node_ptr.size() + cell_block_ptr.size()) +
-           8.0 * (quad_weights.size() + quad_points.size() + node_slot_ptr.size() + node_slots.size()) +
+    return 12.0 * block_values.size() + 8.0 * (block_entry_ptr.size() + block_weights.size()) +
+           4.0 * (cell_nodes.size() + node_slots.size() + cell_block.size() + block_cells.size()) +
+           8.0 * (cell_node_ptr.size() + quad_weights.size() + quad_points.size() + node_slot_ptr.size()) +
            12.0 * stiffness.nnz() + 8.0 * stiffness.indptr.size() + 8.0 * mass_values.size() +
            8.0 * lumped_mass.size() + 12.0 * psi_nodes.nnz() + 8.0 * nodes.size();
+}
+
+double MonodomainSystem::step_bytes() const {
+    // no write-allocate (as STREAM). Per cell: its node list (gathering d), block index and
+    // position in block_cells, W read + written, the per-cell results written (gbuf); per node:
+    // the slots and gbuf entries gathered into F, K's values + column indices + row pointer, d
+    // and M_L read, d' written and copied back (read + write). The shared blocks are read once
+    // per step (they stay in cache: a few hundred KB on a grid; counted once).
+    const double slots = static_cast<double>(cell_nodes.size());
+    return 4.0 * slots + 8.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + 4.0 * slots + 8.0 * slots +
+           12.0 * stiffness.nnz() + 8.0 * (n_nodes + 1) * 2 + 8.0 * n_nodes * 5 + 12.0 * block_values.size() +
+           8.0 * block_weights.size();
 }
 
 namespace {
@@ -160,6 +174,60 @@ void box_gauss(int dim, const double* lo, const double* hi, const std::vector<do
 }
 
 constexpr Index kBatchCells = 256;
+constexpr Index kReservedBlocks = 64;  // shared Ψ blocks the first memory check allows for (a 3D grid needs 27)
+
+/// Upper bound of the bytes of `blocks` shared Ψ blocks (all q x n_loc entries nonzero).
+double psi_block_bytes(double blocks, int q, double n_loc) { return blocks * (q * n_loc * 12.0 + (q + 1) * 8.0 + q * 8.0); }
+
+/// The cells' shared Ψ blocks: a cell's entries (point-major, local node order) join the block
+/// they match within kPsiBlockTolerance (Ψ) and relatively (weights), or start a new one.
+class BlockTable {
+public:
+    BlockTable(MonodomainSystem& s, int q) : s_(s), q_(q) { s_.block_entry_ptr.clear(); }
+
+    /// Block of a cell given its entries row by row: ptr (q + 1, from 0), local indices, values, weights (q).
+    std::int32_t add(Index nl, const std::vector<std::int64_t>& ptr, const std::vector<std::int32_t>& loc,
+                     const std::vector<double>& val, const double* w) {
+        std::uint64_t h = 1469598103934665603ull ^ static_cast<std::uint64_t>(nl);
+        auto mix = [&](std::uint64_t x) { h = (h ^ x) * 1099511628211ull; };
+        for (int k = 0; k <= q_; ++k) mix(static_cast<std::uint64_t>(ptr[k]));
+        for (std::size_t e = 0; e < loc.size(); ++e) {
+            mix(static_cast<std::uint64_t>(loc[e]));
+            mix(static_cast<std::uint64_t>(std::llround(val[e] * 1048576.0)));  // 2^20 >> 1 / tolerance
+        }
+        auto& cands = buckets_[h];
+        for (std::int32_t b : cands) {
+            if (nl_[b] != nl) continue;
+            const std::int64_t* bp = s_.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q_ + 1);
+            bool same = true;
+            for (int k = 0; k <= q_ && same; ++k) same = bp[k] - bp[0] == ptr[k];
+            for (std::size_t e = 0; e < loc.size() && same; ++e)
+                same = s_.block_local[bp[0] + e] == loc[e] &&
+                       std::abs(s_.block_values[bp[0] + e] - val[e]) <= kPsiBlockTolerance;
+            for (int k = 0; k < q_ && same; ++k) {
+                const double wb = s_.block_weights[static_cast<std::size_t>(b) * q_ + k];
+                same = std::abs(wb - w[k]) <= kPsiBlockTolerance * std::abs(wb);
+            }
+            if (same) return b;
+        }
+        const auto b = static_cast<std::int32_t>(nl_.size());
+        const auto e0 = static_cast<std::int64_t>(s_.block_values.size());
+        for (int k = 0; k <= q_; ++k) s_.block_entry_ptr.push_back(e0 + ptr[k]);
+        s_.block_local.insert(s_.block_local.end(), loc.begin(), loc.end());
+        s_.block_values.insert(s_.block_values.end(), val.begin(), val.end());
+        s_.block_weights.insert(s_.block_weights.end(), w, w + q_);
+        nl_.push_back(nl);
+        cands.push_back(b);
+        return b;
+    }
+    Index size() const { return static_cast<Index>(nl_.size()); }
+
+private:
+    MonodomainSystem& s_;
+    int q_;
+    std::vector<Index> nl_;
+    std::unordered_map<std::uint64_t, std::vector<std::int32_t>> buckets_;
+};
 
 /// Lower Cholesky factor of the small SPD matrix d (dim x dim, row-major).
 Eigen::MatrixXd small_cholesky(const double* d, int dim) {
@@ -190,10 +258,11 @@ double monodomain_memory_bytes(const meshfree::ReproducingKernel& rk, Index n_ce
     const double n_loc = at_point * std::pow(2.0, dim);
     const double q = std::pow(static_cast<double>(o.gauss), dim);
     const double row = n_loc * std::pow(1.75, dim);
-    const double per_cell = q * n_loc * 8.0 + n_loc * (4.0 + 8.0 + 8.0) + q * 8.0 * (2.0 + dim);
+    const double per_cell = n_loc * (4.0 + 4.0) + 8.0 * 3 + q * 8.0 * (2.0 + dim);
     const double batch = kBatchCells * (q * n_loc * 8.0 * (2.0 + dim) + n_loc * n_loc * 8.0 * 2.0);
     return n_cells * per_cell + n * row * (12.0 + (o.mass == MassKind::Consistent ? 8.0 : 0.0)) +
-           n * (at_point * 12.0 + 8.0 * (4.0 + dim)) + batch;
+           n * (at_point * 12.0 + 8.0 * (4.0 + dim)) + batch +
+           psi_block_bytes(std::min<double>(n_cells, kReservedBlocks), q, n_loc);
 }
 
 MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, const double* cell_lo,
@@ -245,13 +314,19 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
     s.consistent = o.mass == MassKind::Consistent;
     s.nodes = rk.nodes();
     s.cell_node_ptr.assign(1, 0);
-    s.cell_block_ptr.assign(1, 0);
+    s.cell_block.reserve(n_cells);
     s.quad_weights.reserve(Q);
     s.quad_points.reserve(Q * dim);
     s.lumped_mass = VectorXd::Zero(N);
     const int threads = o.threads;
 
-    // ---- pass 1: Ψ at the quadrature points -> node lists, blocks, lumped mass
+    // ---- pass 1: Ψ at the quadrature points -> node lists, shared blocks, lumped mass
+    BlockTable table(s, q);
+    double reserved_blocks = std::min<double>(n_cells, kReservedBlocks);
+    std::vector<std::int64_t> eptr_row(q + 1);
+    std::vector<std::int32_t> eloc;
+    std::vector<double> eval;
+    std::vector<std::pair<std::int32_t, double>> row;
     for (Index c0 = 0; c0 < n_cells; c0 += kBatchCells) {
         check_interrupt("monodomain assembly");
         const Index c1 = std::min(n_cells, c0 + kBatchCells);
@@ -267,21 +342,47 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
             std::sort(loc.begin(), loc.end());
             loc.erase(std::unique(loc.begin(), loc.end()), loc.end());
             const Index nl = static_cast<Index>(loc.size());
-            const std::size_t b0 = s.psi_blocks.size();
-            s.psi_blocks.resize(b0 + q * nl, 0.0);
+            eloc.clear();
+            eval.clear();
+            eptr_row[0] = 0;
             for (Index r = r0; r < r0 + q; ++r) {
                 const double w = s.quad_weights[p0 + r];
+                row.clear();
                 for (auto k = psi.indptr[r]; k < psi.indptr[r + 1]; ++k) {
-                    const Index a = std::lower_bound(loc.begin(), loc.end(), psi.indices[k]) - loc.begin();
-                    s.psi_blocks[b0 + (r - r0) * nl + a] = psi.values[k];
+                    const auto a = static_cast<std::int32_t>(std::lower_bound(loc.begin(), loc.end(), psi.indices[k]) - loc.begin());
+                    if (std::abs(psi.values[k]) > kPsiBlockDrop) row.emplace_back(a, psi.values[k]);
                     s.lumped_mass[psi.indices[k]] += w * psi.values[k];
                 }
+                std::sort(row.begin(), row.end());
+                for (const auto& [a, val] : row) {
+                    eloc.push_back(a);
+                    eval.push_back(val);
+                }
+                eptr_row[r - r0 + 1] = static_cast<std::int64_t>(eloc.size());
+            }
+            s.cell_block.push_back(table.add(nl, eptr_row, eloc, eval, s.quad_weights.data() + p0 + r0));
+            if (table.size() > reserved_blocks) {  // more distinct cells than reserved: check again before growing
+                reserved_blocks = std::min<double>(n_cells, 2.0 * reserved_blocks);
+                require_memory("monodomain assembly of " + std::to_string(N) + " nodes, " + std::to_string(n_cells) +
+                                   " cells (" + format_number(reserved_blocks) + " distinct cells)",
+                               monodomain_memory_bytes(rk, n_cells, o) +
+                                   psi_block_bytes(reserved_blocks - std::min<double>(n_cells, kReservedBlocks), q,
+                                                   static_cast<double>(nl)));
             }
             s.cell_nodes.insert(s.cell_nodes.end(), loc.begin(), loc.end());
             s.cell_node_ptr.push_back(static_cast<std::int64_t>(s.cell_nodes.size()));
-            s.cell_block_ptr.push_back(static_cast<std::int64_t>(s.psi_blocks.size()));
         }
     }
+    // the cells grouped by block (counting sort: cell order within a block)
+    {
+        std::vector<std::int64_t> start(table.size() + 1, 0);
+        for (auto b : s.cell_block) ++start[b + 1];
+        for (Index b = 0; b < table.size(); ++b) start[b + 1] += start[b];
+        s.block_cells.resize(n_cells);
+        for (Index c = 0; c < n_cells; ++c) s.block_cells[start[s.cell_block[c]]++] = static_cast<std::int32_t>(c);
+    }
+    if (s.cell_nodes.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+        throw InputError("too many cell-node pairs for 32-bit slots (" + std::to_string(s.cell_nodes.size()) + ")");
     for (Index I = 0; I < N; ++I)
         if (!(s.lumped_mass[I] > 0.0))
             throw InputError(meshfree::describe_point("node", I, s.nodes.data() + I * dim, dim) +
@@ -295,7 +396,7 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
     s.node_slots.resize(s.cell_nodes.size());
     {
         std::vector<std::int64_t> fill(s.node_slot_ptr.begin(), s.node_slot_ptr.end() - 1);
-        for (std::size_t k = 0; k < s.cell_nodes.size(); ++k) s.node_slots[fill[s.cell_nodes[k]]++] = static_cast<std::int64_t>(k);
+        for (std::size_t k = 0; k < s.cell_nodes.size(); ++k) s.node_slots[fill[s.cell_nodes[k]]++] = static_cast<std::int32_t>(k);
     }
     auto slot_cell = [&](std::int64_t slot) {
         return static_cast<Index>(std::upper_bound(s.cell_node_ptr.begin(), s.cell_node_ptr.end(), slot) -
@@ -393,7 +494,10 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
                 // team per call (nested in this block: spin-waiting threads took 95 % of the assembly)
                 Ke.noalias() = A.transpose().lazyProduct(A);
                 if (s.consistent) {
-                    Eigen::Map<const RowMatrixXd> B(s.psi_blocks.data() + s.cell_block_ptr[c], q, nl);
+                    RowMatrixXd B = RowMatrixXd::Zero(q, nl);  // the cell's (shared) block
+                    const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(s.cell_block[c]) * (q + 1);
+                    for (int k = 0; k < q; ++k)
+                        for (auto e = bp[k]; e < bp[k + 1]; ++e) B(k, s.block_local[e]) = s.block_values[e];
                     Eigen::Map<const Eigen::VectorXd> wq(s.quad_weights.data() + c * q, q);
                     Eigen::Map<RowMatrixXd> Me(me.data() + eptr[b], nl, nl);
                     Me.noalias() = B.transpose().lazyProduct(wq.asDiagonal() * B);
@@ -419,6 +523,31 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
                 }
             }
         });
+    }
+    // drop the couplings that are exactly zero (nodes of one cell list whose supports only touch:
+    // no Gauss point sees both): the products skip only exact zeros, so K d is unchanged
+    {
+        std::int64_t out = 0, begin = 0;
+        for (Index I = 0; I < N; ++I) {
+            const std::int64_t end = K.indptr[I + 1];
+            for (auto k = begin; k < end; ++k)
+                if (K.values[k] != 0.0 || (s.consistent && s.mass_values[k] != 0.0) || K.indices[k] == I) {
+                    K.indices[out] = K.indices[k];
+                    K.values[out] = K.values[k];
+                    if (s.consistent) s.mass_values[out] = s.mass_values[k];
+                    ++out;
+                }
+            begin = end;
+            K.indptr[I + 1] = out;
+        }
+        K.indices.resize(out);
+        K.indices.shrink_to_fit();
+        K.values.resize(out);
+        K.values.shrink_to_fit();
+        if (s.consistent) {
+            s.mass_values.resize(out);
+            s.mass_values.shrink_to_fit();
+        }
     }
     // Ψ at the nodes: V^h(x_I)
     s.psi_nodes = to_csr32(rk.evaluate(s.nodes.data(), N, false, threads));

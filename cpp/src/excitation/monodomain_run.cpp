@@ -240,46 +240,143 @@ double monodomain_run_memory_bytes(const MonodomainSystem& s, const MonodomainOp
 
 namespace {
 
-/// The explicit part: per cell v_q = B d_loc, r_q = w_q f(v_q, W_q), W_q += dt g, G_c = B^T r_c;
-/// then per node F_I = Σ slots G.
+constexpr int kLanes = 8;  // cells of one shared block processed together (the inner loops run over them)
+
+/// Buffers of the explicit step, sized once per run (no allocation per step).
+struct StepWork {
+    std::vector<double> gbuf;   ///< per-cell results G_c = B^T r_c in the cell_nodes layout
+    std::vector<double> lanes;  ///< per thread: d_loc, G (n_loc_max x kLanes), v, r (q x kLanes)
+    Index lane_stride = 0;
+    int threads = 1;
+};
+
+StepWork step_work(const MonodomainSystem& s, int threads) {
+    StepWork wk;
+    Index nl_max = 0;
+    for (Index c = 0; c < s.n_cells; ++c) nl_max = std::max<Index>(nl_max, s.cell_node_ptr[c + 1] - s.cell_node_ptr[c]);
+    wk.threads = block_count(s.n_cells, threads, 256);
+    wk.lane_stride = kLanes * (2 * nl_max + 2 * s.points_per_cell);
+    wk.gbuf.assign(s.cell_nodes.size(), 0.0);
+    wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * wk.threads, 0.0);
+    return wk;
+}
+
+/// The explicit part, per cell: v_q = B d_loc, r_q = w_q f(v_q, W_q), W_q += dt g(v_q, W_q),
+/// G_c = B^T r (into wk.gbuf). Cells of one block go kLanes at a time (a short last group is
+/// padded: every cell runs the same arithmetic, so the result does not depend on the grouping
+/// or the threads).
 void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
-                   double* gbuf, double* F, int threads) {
+                   StepWork& wk) {
     const int q = s.points_per_cell;
-    blocks(s.n_cells, threads, 256, [&](int, Index c0, Index c1) {
-        double dl[4096], vq[4096];
-        for (Index c = c0; c < c1; ++c) {
-            const auto n0 = s.cell_node_ptr[c];
-            const Index nl = s.cell_node_ptr[c + 1] - n0;
-            const double* B = s.psi_blocks.data() + s.cell_block_ptr[c];
-            std::vector<double> big_dl, big_vq;
-            double* dlp = dl;
-            double* vqp = vq;
-            if (nl > 4096 || q > 4096) {
-                big_dl.resize(nl);
-                big_vq.resize(q);
-                dlp = big_dl.data();
-                vqp = big_vq.data();
+    const Index C = s.n_cells;
+    const int T = wk.threads;
+    auto body = [&](int t, Index i0, Index i1) {
+        double* buf = wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * t;
+        const Index nl_max = (wk.lane_stride / kLanes - 2 * q) / 2;
+        double* dl = buf;                      // nl x kLanes
+        double* gl = dl + nl_max * kLanes;     // nl x kLanes
+        double* vq = gl + nl_max * kLanes;     // q x kLanes
+        double* rq = vq + q * kLanes;          // q x kLanes
+        Index i = i0;
+        while (i < i1) {
+            const std::int32_t b = s.cell_block[s.block_cells[i]];
+            int L = 1;
+            while (L < kLanes && i + L < i1 && s.cell_block[s.block_cells[i + L]] == b) ++L;
+            const Index c_first = s.block_cells[i];
+            const Index nl = s.cell_node_ptr[c_first + 1] - s.cell_node_ptr[c_first];
+            for (int j = 0; j < kLanes; ++j) {
+                const Index c = s.block_cells[i + std::min(j, L - 1)];  // padded lanes repeat the last cell
+                const std::int32_t* nodes = s.cell_nodes.data() + s.cell_node_ptr[c];
+                for (Index a = 0; a < nl; ++a) dl[a * kLanes + j] = d[nodes[a]];
             }
-            for (Index a = 0; a < nl; ++a) dlp[a] = d[s.cell_nodes[n0 + a]];
-            Eigen::Map<const RowMatrixXd> Bm(B, q, nl);
-            Eigen::Map<const Eigen::VectorXd> dv(dlp, nl);
-            Eigen::Map<Eigen::VectorXd> vv(vqp, q);
-            vv.noalias() = Bm * dv;
-            const Index qi0 = c * q;
-            for (int k = 0; k < q; ++k) {
-                const double v = vqp[k], wk = w[qi0 + k];
-                vqp[k] = s.quad_weights[qi0 + k] * fhn_reaction(p, v, wk);
-                w[qi0 + k] = wk + dt * fhn_recovery(p, v, wk);
+            const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q + 1);
+            const double* bw = s.block_weights.data() + static_cast<std::size_t>(b) * q;
+            const std::int32_t* loc = s.block_local.data();
+            const double* val = s.block_values.data();
+            for (int k = 0; k < q; ++k) {  // v = B d_loc (the lanes are independent: SIMD over them)
+                double acc[kLanes] = {};
+                for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                    const double bv = val[e];
+                    const double* __restrict x = dl + loc[e] * kLanes;
+#pragma omp simd
+                    for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
+                }
+                for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
             }
-            Eigen::Map<Eigen::VectorXd> g(gbuf + n0, nl);
-            g.noalias() = Bm.transpose() * vv;
+            for (int j = 0; j < L; ++j) {
+                double* wc = w + static_cast<Index>(s.block_cells[i + j]) * q;
+                for (int k = 0; k < q; ++k) {
+                    const double v = vq[k * kLanes + j], wq = wc[k];
+                    rq[k * kLanes + j] = bw[k] * fhn_reaction(p, v, wq);
+                    wc[k] = wq + dt * fhn_recovery(p, v, wq);
+                }
+            }
+            for (int j = L; j < kLanes; ++j)
+                for (int k = 0; k < q; ++k) rq[k * kLanes + j] = 0.0;
+            std::fill(gl, gl + nl * kLanes, 0.0);
+            for (int k = 0; k < q; ++k) {  // G = B^T r
+                double r[kLanes];
+                for (int j = 0; j < kLanes; ++j) r[j] = rq[k * kLanes + j];
+                for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                    const double bv = val[e];
+                    double* __restrict g = gl + loc[e] * kLanes;
+#pragma omp simd
+                    for (int j = 0; j < kLanes; ++j) g[j] += bv * r[j];
+                }
+            }
+            for (int j = 0; j < L; ++j) {
+                double* out = wk.gbuf.data() + s.cell_node_ptr[s.block_cells[i + j]];
+                for (Index a = 0; a < nl; ++a) out[a] = gl[a * kLanes + j];
+            }
+            i += L;
         }
+    };
+    if (T == 1) body(0, 0, C);
+    else parallel_blocks(C, T, body);
+}
+
+/// Σ_k x[idx[k]] (times a[k]) for k in [k0, k1) with four partial sums (entry k into sum k mod 4,
+/// added as (s0 + s1) + (s2 + s3)): the sums are independent chains, not one add latency per entry.
+template <bool Weighted>
+inline double sum4(const double* a, const std::int32_t* idx, const double* x, std::int64_t k0, std::int64_t k1) {
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    auto term = [&](std::int64_t k) { return Weighted ? a[k] * x[idx[k]] : x[idx[k]]; };
+    std::int64_t k = k0;
+    for (; k + 4 <= k1; k += 4) {
+        s0 += term(k);
+        s1 += term(k + 1);
+        s2 += term(k + 2);
+        s3 += term(k + 3);
+    }
+    if (k < k1) s0 += term(k++);
+    if (k < k1) s1 += term(k++);
+    if (k < k1) s2 += term(k++);
+    return (s0 + s1) + (s2 + s3);
+}
+
+/// F_I = Σ over the slots of node I (cell order) of the per-cell results.
+inline double gather_node(const MonodomainSystem& s, const double* gbuf, Index I) {
+    return sum4<false>(nullptr, s.node_slots.data(), gbuf, s.node_slot_ptr[I], s.node_slot_ptr[I + 1]);
+}
+
+void gather(const MonodomainSystem& s, const StepWork& wk, double* F, int threads) {
+    blocks(s.n_nodes, threads, kRowBlock, [&](int, Index r0, Index r1) {
+        for (Index I = r0; I < r1; ++I) F[I] = gather_node(s, wk.gbuf.data(), I);
     });
+}
+
+/// The lumped forward-Euler update fused with the gather of F and the product K d:
+/// d'_I = d_I + dt (F_I + stim_I - c1 (K d)_I) / M_L,I (stim may be null).
+void lumped_update(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
+                   const StepWork& wk, double* dn, int threads) {
+    const Csr32& K = s.stiffness;
+    const double* gbuf = wk.gbuf.data();
     blocks(s.n_nodes, threads, kRowBlock, [&](int, Index r0, Index r1) {
         for (Index I = r0; I < r1; ++I) {
-            double acc = 0.0;
-            for (auto k = s.node_slot_ptr[I]; k < s.node_slot_ptr[I + 1]; ++k) acc += gbuf[s.node_slots[k]];
-            F[I] = acc;
+            double F = gather_node(s, gbuf, I);
+            if (stim) F += stim[I];
+            const double kd = sum4<true>(K.values.data(), K.indices.data(), d, K.indptr[I], K.indptr[I + 1]);
+            dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
         }
     });
 }
@@ -290,21 +387,13 @@ void monodomain_euler_steps(const MonodomainSystem& s, const FhnParameters& p, d
                             VectorXd& w, std::vector<double>& scratch, int threads) {
     const Index n = s.n_nodes;
     if (d.size() != n || w.size() != s.n_quadrature) throw InputError("d / w have the wrong size");
-    scratch.resize(2 * n + s.cell_nodes.size());
-    double* F = scratch.data();
-    double* dn = F + n;
-    double* gbuf = dn + n;
-    const Csr32& K = s.stiffness;
+    scratch.resize(n);
+    double* dn = scratch.data();
+    StepWork wk = step_work(s, threads);
     for (Index step = 0; step < n_steps; ++step) {
         check_interrupt("monodomain steps");
-        reaction_pass(s, p, dt, d.data(), w.data(), gbuf, F, threads);
-        blocks(n, threads, kRowBlock, [&](int, Index r0, Index r1) {
-            for (Index I = r0; I < r1; ++I) {
-                double kd = 0.0;
-                for (auto k = K.indptr[I]; k < K.indptr[I + 1]; ++k) kd += K.values[k] * d[K.indices[k]];
-                dn[I] = d[I] + dt * (F[I] - p.c1 * kd) / s.lumped_mass[I];
-            }
-        });
+        reaction_pass(s, p, dt, d.data(), w.data(), wk);
+        lumped_update(s, p, dt, d.data(), nullptr, wk, dn, threads);
         std::copy(dn, dn + n, d.data());
     }
 }
@@ -347,7 +436,7 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
     const auto rest = rest_state(p);
     VectorXd d = VectorXd::Constant(n, rest.v), dn(n), F(n), stim = VectorXd::Zero(n), vn(n), rhs(n), delta = VectorXd::Zero(n);
     VectorXd w = VectorXd::Constant(s.n_quadrature, rest.w);
-    std::vector<double> gbuf(s.cell_nodes.size());
+    StepWork wk = step_work(s, o.threads);
     const bool imex = o.scheme == MonodomainScheme::Imex;
     const bool cons = s.consistent;
     const double beta_imex = dt * p.c1;
@@ -382,7 +471,6 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
 
     std::vector<int> zone_on(n_zones, 0);
     std::vector<int> zone_prev(n_zones, -1);
-    const Csr32& K = s.stiffness;
     for (Index step = 0; step < N; ++step) {
         if (interrupt_requested()) {
             res.interrupted = true;
@@ -403,23 +491,20 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
                         stim[loads.indices[k]] += o.stimulus_current * loads.values[k];
             zone_prev = zone_on;
         }
-        reaction_pass(s, p, dt, d.data(), w.data(), gbuf.data(), F.data(), o.threads);
-        F += stim;
-        if (!imex && !cons) {
-            blocks(n, o.threads, kRowBlock, [&](int, Index r0, Index r1) {
-                for (Index I = r0; I < r1; ++I) {
-                    double kd = 0.0;
-                    for (auto k = K.indptr[I]; k < K.indptr[I + 1]; ++k) kd += K.values[k] * d[K.indices[k]];
-                    dn[I] = d[I] + dt * (F[I] - p.c1 * kd) / s.lumped_mass[I];
-                }
-            });
-        } else if (!imex) {  // consistent mass: M delta = F - c1 K d
-            csr_apply(K, d.data(), rhs.data(), o.threads);
+        reaction_pass(s, p, dt, d.data(), w.data(), wk);
+        if (!imex && !cons) {  // lumped mass: gather, K d and update in one pass
+            lumped_update(s, p, dt, d.data(), stim.data(), wk, dn.data(), o.threads);
+        } else {
+            gather(s, wk, F.data(), o.threads);
+            F += stim;
+        }
+        if (!imex && cons) {  // consistent mass: M delta = F - c1 K d
+            csr_apply(s.stiffness, d.data(), rhs.data(), o.threads);
             rhs = F - p.c1 * rhs;
             res.cg_iterations += cg_solve(s, true, 1.0, 0.0, diag, rhs, delta, o.cg_tol, o.cg_max_iterations, o.threads,
                                           "consistent-mass step");
             dn = d + dt * delta;
-        } else {  // IMEX: (M + dt c1 K) d' = M d + dt F
+        } else if (imex) {  // IMEX: (M + dt c1 K) d' = M d + dt F
             operator_apply(s, cons, 1.0, 0.0, d.data(), rhs.data(), o.threads);
             rhs += dt * F;
             dn = d;

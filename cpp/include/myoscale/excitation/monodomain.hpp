@@ -22,11 +22,25 @@
 //
 // Storage (memory of a model of N nodes, C cells, q = gauss^dim points per
 // cell, n_loc nodes covering a cell (64 on a 3D grid with dilation 1.5), r
-// entries per matrix row (343 on a 3D grid)): Ψ at the quadrature points as a
-// dense q x n_loc block per cell (8 B per entry: 13.8 KB per cell in 3D) plus
-// its node list; K (and M if consistent) as CSR with 32-bit column indices
-// (12 B, 20 B with M, per entry); W (8 B per quadrature point); Ψ at the nodes
-// (CSR, for V^h(x_I)). About 18 KB per node on a 3D grid (lumped mass).
+// entries per matrix row): Ψ at the quadrature points as blocks shared by the
+// cells whose q x n_loc block (in their sorted node order) and Gauss weights
+// agree within kPsiBlockTolerance (1e-12 absolute; equal up to the round-off of
+// the node coordinates): on a box grid or a voxel mask the interior cells share
+// one block and each boundary class one more (27 in 3D), so the blocks cost a
+// few hundred KB in all; cells of an irregular node set keep their own. A block
+// keeps only its nonzero entries (512 of 27 x 64 on a 3D grid: a Gauss point
+// sees 2 or 3 nodes per direction), as rows per quadrature point. Per cell: its
+// node list (4 B x n_loc) and block index; per node the slots of its cells
+// (4 B x 64) for the deterministic gather of F. K (and M if consistent) as CSR
+// with 32-bit column indices (12 B, 20 B with M, per entry) without the
+// couplings that are exactly zero (r = 125 on a 3D grid: nodes two spacings
+// apart; the cell lists pair nodes three apart, whose supports only touch);
+// W (8 B per quadrature point); Ψ at the nodes (CSR, for V^h(x_I)). About
+// 3.5 KB per node on a 3D grid with the lumped mass, 4.5 KB with the
+// consistent mass (assembly peaks higher: the cell-list pattern, 343 per row).
+// Sharing a block replaces a cell's Ψ values by the representative's, a change
+// below 1e-12 (round-off of the coordinates is ~1e-15): arrival times move by
+// less than 1e-9 ms (measured in the benchmark's notes).
 //
 // Time stepping (d^n, W^n -> d^{n+1}, W^{n+1}; t_n = n dt; §0 step counts):
 //   forward Euler (eq 8.9):  M (d^{n+1} - d^n)/dt + c1 K d^n = F^n,
@@ -49,6 +63,7 @@
 // number of crossings per node is reported (re-excitation by trains).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -106,28 +121,40 @@ struct Csr32 {
     Index nnz() const { return static_cast<Index>(indices.size()); }
 };
 
+/// Two cells share a Ψ block when their entries agree within this (absolute; and their Gauss
+/// weights within it relatively); entries below kPsiBlockDrop are left out of the blocks.
+constexpr double kPsiBlockTolerance = 1e-12;
+constexpr double kPsiBlockDrop = 1e-14;
+
 /// Everything the time loop reads: built once by assemble_monodomain.
 struct MonodomainSystem {
     int dim = 0;
     Index n_nodes = 0, n_cells = 0, n_quadrature = 0;
     int points_per_cell = 0;
     bool consistent = false;
-    // Ψ at the quadrature points, one dense block per cell.
+    // Ψ at the quadrature points: blocks shared by cells (see Storage above).
     std::vector<std::int64_t> cell_node_ptr;   ///< C + 1: cell c covers cell_nodes[ptr[c]..ptr[c+1])
     std::vector<std::int32_t> cell_nodes;      ///< sorted per cell
-    std::vector<std::int64_t> cell_block_ptr;  ///< C + 1: offsets of the q x n_loc blocks in psi_blocks
-    std::vector<double> psi_blocks;            ///< row-major q x n_loc per cell
+    std::vector<std::int32_t> cell_block;      ///< C: the block of each cell
+    std::vector<std::int32_t> block_cells;     ///< C: the cells grouped by block (cell order within a block)
+    std::vector<std::int64_t> block_entry_ptr; ///< U (q + 1): entries of block b, point k at [b (q+1) + k, + 1)
+    std::vector<std::int32_t> block_local;     ///< local node index (into the cell's node list) of each entry
+    std::vector<double> block_values;          ///< Ψ value of each entry
+    std::vector<double> block_weights;         ///< U x q: Gauss weight x cell volume of the block's points
     std::vector<double> quad_weights;          ///< Q (Gauss weight x cell volume)
     std::vector<double> quad_points;           ///< Q x dim
     // node -> its slots in the per-cell local vectors (for the deterministic gather of F)
     std::vector<std::int64_t> node_slot_ptr;   ///< N + 1
-    std::vector<std::int64_t> node_slots;      ///< flat indices into the cell_nodes layout
+    std::vector<std::int32_t> node_slots;      ///< flat indices into the cell_nodes layout, in cell order
     Csr32 stiffness;                           ///< K without c1 (symmetric)
     std::vector<double> mass_values;           ///< consistent M on the stiffness pattern (empty if lumped)
     VectorXd lumped_mass;                      ///< row sums of M = ∫ Ψ_I
     Csr32 psi_nodes;                           ///< Ψ_J(x_I): V^h at the nodes
     std::vector<double> nodes;                 ///< N x dim (copy, for zones)
+    Index n_blocks() const { return static_cast<Index>(block_weights.size()) / std::max(1, points_per_cell); }
     double memory_bytes() const;
+    /// Bytes one lumped forward-Euler step reads and writes (the bandwidth bound's count).
+    double step_bytes() const;
 };
 
 /// Bytes assemble_monodomain needs, estimated before any allocation.
@@ -230,8 +257,8 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
                                 const Csr32& probes, const MonodomainOptions& o,
                                 const ProgressFn& progress = nullptr);
 
-/// One forward-Euler lumped-mass step without stimulus, in place (the benchmark kernel);
-/// `scratch` holds >= 2 N + C n_loc doubles (resized).
+/// One forward-Euler lumped-mass step without stimulus, in place (the benchmark kernel: the
+/// same code as run_monodomain's lumped step); `scratch` holds >= N + C n_loc doubles (resized).
 void monodomain_euler_steps(const MonodomainSystem& s, const FhnParameters& p, double dt, Index n_steps,
                             VectorXd& d, VectorXd& w, std::vector<double>& scratch, int threads);
 
