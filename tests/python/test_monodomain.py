@@ -238,3 +238,35 @@ def test_ctrl_c_stops_a_run():
     m.run("S3", t_end=1e4, zones=mono.slab(1, 11.5, 12.5))
     """, start_delay=5.0, need_result=True)  # the imports take a few seconds on a loaded machine
     assert "INTERRUPTED" in out
+
+
+def test_voxel_mask_block_fires_and_its_travel_times_match_the_box_grid():
+    """A 3 x 21 x 3 block of muscle voxels inside background (myoscale.model.VoxelModel's node set,
+    Monodomain.voxels: the voxel boxes are the cells) against the box grid on the same nodes (cells
+    between the nodes). The voxel domain reaches half a voxel beyond the outer nodes, so the slab
+    zone holds more charge there and the whole voxel wave runs ~0.06 ms earlier; the travel times
+    from the layer y = 3 (away from the stimulus, up to y = 8, clear of the far end) agree within
+    0.003 ms, a twentieth of the time the front takes per 0.5 cm layer (measured 0.0013 ms), and
+    the front speed over y = 3..8 within 1 % (measured 0.07 %)."""
+    from myoscale.model import VoxelModel
+    labels = np.zeros((5, 23, 5), dtype=np.int64)
+    labels[1:4, 1:22, 1:4] = 1
+    vm = VoxelModel(labels, S_3D, {1: "muscle"})
+    mv = mono.Monodomain.voxels(vm.nodes, vm.spacing, fibres=(0.0, 1.0, 0.0))
+    mb = mono.Monodomain.box((3, 21, 3), S_3D, origin=vm.nodes.min(axis=0), fibres=(0.0, 1.0, 0.0))
+    assert mv.n_nodes == mb.n_nodes == 189
+    zone = mono.slab(1, -1.0, vm.nodes[:, 1].min() + 0.5)
+    rv, rb = mv.run("S3", t_end=2.5, zones=zone), mb.run("S3", t_end=2.5, zones=zone)
+    iv, ib = np.lexsort(mv.nodes.T[::-1]), np.lexsort(mb.nodes.T[::-1])  # the same nodes, matched
+    np.testing.assert_allclose(mv.nodes[iv], mb.nodes[ib], atol=1e-12)
+    tv, tb, y = rv.arrival[iv], rb.arrival[ib], mb.nodes[ib][:, 1]
+    assert np.isfinite(tv).all() and np.isfinite(tb).all()  # the masked block fires everywhere
+    ref = y == 3.0
+    sel = (y > 3.0) & (y <= 8.0)
+    travel_v, travel_b = tv[sel] - tv[ref].mean(), tb[sel] - tb[ref].mean()
+    assert travel_b.min() > 0.05
+    np.testing.assert_allclose(travel_v, travel_b, rtol=0.0, atol=0.003)
+    far = y == 8.0
+    c_v = 5.0 / (tv[far].mean() - tv[ref].mean())
+    c_b = 5.0 / (tb[far].mean() - tb[ref].mean())
+    assert c_v == pytest.approx(c_b, rel=0.01)
