@@ -125,7 +125,7 @@ Csr32 to_csr32(const meshfree::CsrRows& c) {
 
 double MonodomainSystem::memory_bytes() const {
     return 12.0 * block_values.size() + 8.0 * (block_entry_ptr.size() + block_weights.size()) +
-           4.0 * (cell_nodes.size() + node_slots.size() + cell_block.size() + block_cells.size()) +
+           4.0 * (cell_nodes.size() + slot_position.size() + cell_block.size() + block_cells.size()) +
            8.0 * (cell_node_ptr.size() + quad_weights.size() + quad_points.size() + node_slot_ptr.size()) +
            12.0 * stiffness.nnz() + 8.0 * stiffness.indptr.size() + 8.0 * mass_values.size() +
            8.0 * lumped_mass.size() + 12.0 * psi_nodes.nnz() + 8.0 * nodes.size();
@@ -133,13 +133,13 @@ double MonodomainSystem::memory_bytes() const {
 
 double MonodomainSystem::step_bytes() const {
     // no write-allocate (as STREAM). Per cell: its node list (gathering d), block index and
-    // position in block_cells, W read + written, the per-cell results written (gbuf); per node:
-    // the slots and gbuf entries gathered into F, K's values + column indices + row pointer, d
+    // position in block_cells, W read + written, the per-cell results and their positions
+    // (written node-major); per node: its run of results summed into F, K's values + column indices + row pointer, d
     // and M_L read, d' written and copied back (read + write). The shared blocks are read once
     // per step (they stay in cache: a few hundred KB on a grid; counted once).
     const double slots = static_cast<double>(cell_nodes.size());
-    return 4.0 * slots + 8.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + 4.0 * slots + 8.0 * slots +
-           12.0 * stiffness.nnz() + 8.0 * (n_nodes + 1) * 2 + 8.0 * n_nodes * 5 + 12.0 * block_values.size() +
+    // slots: node index 4 + d 8 + position 4 + result written 8 + read 8
+    return 32.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + 12.0 * stiffness.nnz() + 8.0 * (n_nodes + 1) * 2 + 8.0 * n_nodes * 5 + 12.0 * block_values.size() +
            8.0 * block_weights.size();
 }
 
@@ -393,10 +393,10 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
     s.node_slot_ptr.assign(N + 1, 0);
     for (auto I : s.cell_nodes) ++s.node_slot_ptr[I + 1];
     for (Index I = 0; I < N; ++I) s.node_slot_ptr[I + 1] += s.node_slot_ptr[I];
-    s.node_slots.resize(s.cell_nodes.size());
+    std::vector<std::int32_t> node_slots(s.cell_nodes.size());  // per node its slots in the cell_nodes layout
     {
         std::vector<std::int64_t> fill(s.node_slot_ptr.begin(), s.node_slot_ptr.end() - 1);
-        for (std::size_t k = 0; k < s.cell_nodes.size(); ++k) s.node_slots[fill[s.cell_nodes[k]]++] = static_cast<std::int32_t>(k);
+        for (std::size_t k = 0; k < s.cell_nodes.size(); ++k) node_slots[fill[s.cell_nodes[k]]++] = static_cast<std::int32_t>(k);
     }
     auto slot_cell = [&](std::int64_t slot) {
         return static_cast<Index>(std::upper_bound(s.cell_node_ptr.begin(), s.cell_node_ptr.end(), slot) -
@@ -417,7 +417,7 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
                 if ((I - r0) % 256 == 0 && interrupt_requested()) return;
                 buf.clear();
                 for (auto k = s.node_slot_ptr[I]; k < s.node_slot_ptr[I + 1]; ++k) {
-                    const Index c = slot_cell(s.node_slots[k]);
+                    const Index c = slot_cell(node_slots[k]);
                     buf.insert(buf.end(), s.cell_nodes.begin() + s.cell_node_ptr[c], s.cell_nodes.begin() + s.cell_node_ptr[c + 1]);
                 }
                 std::sort(buf.begin(), buf.end());
@@ -433,6 +433,10 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
         K.indices.reserve(K.indptr[N]);
         for (auto& v : rows_idx) { K.indices.insert(K.indices.end(), v.begin(), v.end()); std::vector<std::int32_t>().swap(v); }
     }
+    // the per-cell results go to node-major positions: node I's at [node_slot_ptr[I], node_slot_ptr[I+1])
+    s.slot_position.resize(node_slots.size());
+    for (std::size_t k = 0; k < node_slots.size(); ++k) s.slot_position[node_slots[k]] = static_cast<std::int32_t>(k);
+    std::vector<std::int32_t>().swap(node_slots);
     K.values.assign(K.indices.size(), 0.0);
     if (s.consistent) s.mass_values.assign(K.indices.size(), 0.0);
 

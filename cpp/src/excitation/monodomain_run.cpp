@@ -244,7 +244,7 @@ constexpr int kLanes = 8;  // cells of one shared block processed together (the 
 
 /// Buffers of the explicit step, sized once per run (no allocation per step).
 struct StepWork {
-    std::vector<double> gbuf;   ///< per-cell results G_c = B^T r_c in the cell_nodes layout
+    std::vector<double> gbuf;   ///< per-cell results G_c = B^T r_c, node-major (slot_position)
     std::vector<double> lanes;  ///< per thread: d_loc, G (n_loc_max x kLanes), v, r (q x kLanes)
     Index lane_stride = 0;
     int threads = 1;
@@ -325,8 +325,8 @@ void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt,
                 }
             }
             for (int j = 0; j < L; ++j) {
-                double* out = wk.gbuf.data() + s.cell_node_ptr[s.block_cells[i + j]];
-                for (Index a = 0; a < nl; ++a) out[a] = gl[a * kLanes + j];
+                const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[s.block_cells[i + j]];
+                for (Index a = 0; a < nl; ++a) wk.gbuf[pos[a]] = gl[a * kLanes + j];
             }
             i += L;
         }
@@ -337,10 +337,11 @@ void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt,
 
 /// Σ_k x[idx[k]] (times a[k]) for k in [k0, k1) with four partial sums (entry k into sum k mod 4,
 /// added as (s0 + s1) + (s2 + s3)): the sums are independent chains, not one add latency per entry.
+/// (Without idx: x[k], a contiguous run.)
 template <bool Weighted>
 inline double sum4(const double* a, const std::int32_t* idx, const double* x, std::int64_t k0, std::int64_t k1) {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-    auto term = [&](std::int64_t k) { return Weighted ? a[k] * x[idx[k]] : x[idx[k]]; };
+    auto term = [&](std::int64_t k) { return Weighted ? a[k] * x[idx[k]] : x[k]; };
     std::int64_t k = k0;
     for (; k + 4 <= k1; k += 4) {
         s0 += term(k);
@@ -356,7 +357,7 @@ inline double sum4(const double* a, const std::int32_t* idx, const double* x, st
 
 /// F_I = Σ over the slots of node I (cell order) of the per-cell results.
 inline double gather_node(const MonodomainSystem& s, const double* gbuf, Index I) {
-    return sum4<false>(nullptr, s.node_slots.data(), gbuf, s.node_slot_ptr[I], s.node_slot_ptr[I + 1]);
+    return sum4<false>(nullptr, nullptr, gbuf, s.node_slot_ptr[I], s.node_slot_ptr[I + 1]);
 }
 
 void gather(const MonodomainSystem& s, const StepWork& wk, double* F, int threads) {

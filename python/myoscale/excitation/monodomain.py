@@ -21,10 +21,12 @@ The forward-Euler bound dt_c = 2/(λ_max(M^-1 c1 K) + max|f'|) comes from a powe
 iteration at start-up; ``dt=None`` takes min(dt_max, 0.9 dt_c) (§1.5), a given
 dt above the bound is a ``StabilityError`` naming it.
 
-Memory (3D grid, dilation 1.5: 64 nodes cover a cell, 343 entries per matrix
-row): about 18 KB per node with the lumped mass (Ψ at the 27 quadrature points
-of a cell as a dense 27 x 64 block, 13.8 KB; K 4.1 KB; W, slots, Ψ at the
-nodes), 25 KB with the consistent mass; a 10^4-node model ~ 0.2 GB, 10^5 ~ 2 GB.
+Memory (3D grid, dilation 1.5: 64 nodes cover a cell, 125 nonzero entries per
+matrix row): about 3 KB per node with the lumped mass (measured 2.8 KB on the
+3D-1 box, 3.1 KB on a 47^3 grid: K 1.5 KB, the cells' node lists and result
+positions 0.5 KB, W 0.2 KB, Ψ at the nodes; the Ψ values at the quadrature
+points are shared by the cells whose blocks agree, 27 blocks on a box grid),
+1 KB more with the consistent mass; a 10^4-node model ~ 30 MB, 10^5 ~ 330 MB.
 The C++ core checks the estimate against the memory budget before allocating.
 
 All loops are C++ (``myoscale._core.monodomain_*``); this module checks types

@@ -30,17 +30,20 @@
 // few hundred KB in all; cells of an irregular node set keep their own. A block
 // keeps only its nonzero entries (512 of 27 x 64 on a 3D grid: a Gauss point
 // sees 2 or 3 nodes per direction), as rows per quadrature point. Per cell: its
-// node list (4 B x n_loc) and block index; per node the slots of its cells
-// (4 B x 64) for the deterministic gather of F. K (and M if consistent) as CSR
+// node list (4 B x n_loc), block index and the node-major positions of its
+// results (4 B x n_loc, for the deterministic gather of F). K (and M if consistent) as CSR
 // with 32-bit column indices (12 B, 20 B with M, per entry) without the
 // couplings that are exactly zero (r = 125 on a 3D grid: nodes two spacings
 // apart; the cell lists pair nodes three apart, whose supports only touch);
 // W (8 B per quadrature point); Ψ at the nodes (CSR, for V^h(x_I)). About
-// 3.5 KB per node on a 3D grid with the lumped mass, 4.5 KB with the
-// consistent mass (assembly peaks higher: the cell-list pattern, 343 per row).
+// 3 KB per node on a 3D grid with the lumped mass (measured: 2.8 KB on the 3D-1
+// box, 3.1 KB on a 47^3 grid; it was 18 KB with dense per-cell blocks), 1 KB
+// more with the consistent mass (assembly peaks higher: the cell-list pattern,
+// 343 per row, before the exact zeros are dropped).
 // Sharing a block replaces a cell's Ψ values by the representative's, a change
 // below 1e-12 (round-off of the coordinates is ~1e-15): arrival times move by
-// less than 1e-9 ms (measured in the benchmark's notes).
+// less than 1e-9 ms (measured against the dense blocks: 2e-16 relative with the
+// lumped mass, 4e-13 with the consistent mass).
 //
 // Time stepping (d^n, W^n -> d^{n+1}, W^{n+1}; t_n = n dt; §0 step counts):
 //   forward Euler (eq 8.9):  M (d^{n+1} - d^n)/dt + c1 K d^n = F^n,
@@ -143,9 +146,10 @@ struct MonodomainSystem {
     std::vector<double> block_weights;         ///< U x q: Gauss weight x cell volume of the block's points
     std::vector<double> quad_weights;          ///< Q (Gauss weight x cell volume)
     std::vector<double> quad_points;           ///< Q x dim
-    // node -> its slots in the per-cell local vectors (for the deterministic gather of F)
-    std::vector<std::int64_t> node_slot_ptr;   ///< N + 1
-    std::vector<std::int32_t> node_slots;      ///< flat indices into the cell_nodes layout, in cell order
+    // the per-cell results G_c (one per cell_nodes entry) are written node-major, so that F_I is
+    // the sum of a contiguous run (the deterministic gather of F, in cell order)
+    std::vector<std::int64_t> node_slot_ptr;   ///< N + 1: node I's results at [ptr[I], ptr[I+1])
+    std::vector<std::int32_t> slot_position;   ///< cell_nodes layout -> position of that result
     Csr32 stiffness;                           ///< K without c1 (symmetric)
     std::vector<double> mass_values;           ///< consistent M on the stiffness pattern (empty if lumped)
     VectorXd lumped_mass;                      ///< row sums of M = ∫ Ψ_I
