@@ -6,16 +6,16 @@ the same arrival times.
 Step (per node-step, what both codes do): V^h at the 27 Gauss points of every cell (Ψ_q d),
 f(V^h, W) and forward-Euler W there, F = Ψ_q^T (w f), d' = d + dt (F - c1 K d) / M_L.
 C++ keeps Ψ_q as blocks shared by the cells whose blocks agree (27 on a box grid; only the
-nonzero entries, 512 per cell), works through the cells of a block four at a time, gathers F
+nonzero entries, 512 per cell), works through the cells of a block eight at a time, gathers F
 per node and fuses the gather, K d and the update in one pass over the nodes; SciPy holds Ψ_q
 and Ψ_q^T as CSR matrices (int32 indices) and K (the same CSR, 125 entries per row) and does
 the elementwise parts with NumPy.
 
 Bytes per node-step (the bound's count, ``MonodomainSystem.step_bytes() / N``): per cell its
 node list (4 B x 64, gathering d: 8 B x 64), block index and position, W read and written
-(16 B x 27), the per-cell results written (8 B x 64); per node the slots and results gathered
-(12 B x 64), K's values and column indices (12 B x 125) and row pointer, d, M_L, d' (and d'
-copied back); the shared blocks once (they stay in cache). About 4.5 KB per node-step on a 3D
+(16 B x 27), the per-cell results and their node-major positions (12 B x 64); per node its
+contiguous run of results summed (8 B x 64), K's values and column indices (12 B x 125) and row pointer, d, M_L, d' (and d'
+copied back); the shared blocks once (they stay in cache). About 3.4 KB per node-step on a 3D
 grid (it was 19 KB with dense per-cell blocks and K's 343-entry cell-list pattern). Sizes:
 --quick a 13 x 17 x 11 grid; full the 3D-1 box (21 x 29 x 17 = 10,353 nodes) and a 47^3 =
 103,823-node box (memory in ``memory_bytes``).
@@ -144,7 +144,7 @@ def monodomain(quick: bool) -> dict:
         "ratios": ratios,
         "notes": ("RK-Galerkin FHN, S3, fibres e_y, D_loc = diag(1, 0.1, 0.1), spacing (0.3, 0.5, 0.3) cm, "
                   "lumped forward Euler dt = 0.003 ms, single thread both, CPU time (best of 3); C++ shared sparse Psi "
-                  "blocks (4 cells at a time) + fused gather/K/update vs scipy.sparse CSR products (Psi_q, Psi_q^T, "
+                  "blocks (8 cells at a time) + fused gather/K/update vs scipy.sparse CSR products (Psi_q, Psi_q^T, "
                   "K); bound = STREAM triad / bytes per node-step (step_bytes). IMEX at dt = 0.004 (CG, Jacobi) vs forward Euler at 0.003 on a column."),
     }
 
