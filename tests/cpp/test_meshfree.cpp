@@ -135,6 +135,70 @@ TEST_CASE("RK: a singular moment matrix and a point outside every support throw 
     CHECK_THROWS_WITH(ReproducingKernel(bad.data(), ok.data(), 81, 3, RKParameters{}), Catch::Contains("node 1"));
 }
 
+TEST_CASE("RK: with several bad points the first in input order is reported (points run in Z-curve order)",
+          "[meshfree][RK]") {
+    const auto nodes = rk1_nodes();
+    std::vector<double> ok(81 * 3, 0.75);
+    const ReproducingKernel rk(nodes.data(), ok.data(), 81, 3, RKParameters{});
+    std::mt19937_64 gen(3);
+    std::vector<double> p = uniform_points(300, gen);
+    // point 2 far on the +x side (last along the Z-curve), point 5 far on the -x side (first)
+    p[2 * 3] = 10.0;
+    p[5 * 3] = -6.0;
+    CHECK_THROWS_WITH(rk.evaluate(p.data(), 300, true), Catch::Contains("point 2 at"));
+    CHECK_THROWS_WITH(rk.evaluate(p.data(), 300, false, 4), Catch::Contains("point 2 at"));
+}
+
+TEST_CASE("NodeGrid: a radial query visits every node whose ball covers the point, each once (brute force)",
+          "[meshfree][RK]") {
+    std::mt19937_64 gen(11);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int dim : {2, 3}) {
+        const int n = dim == 2 ? 3000 : 6000;
+        std::vector<double> x(n * dim), reach(n * dim);
+        for (int I = 0; I < n; ++I) {
+            const double a = 0.02 + 0.1 * u(gen) * u(gen);  // several support classes
+            for (int i = 0; i < dim; ++i) {
+                x[I * dim + i] = u(gen);
+                reach[I * dim + i] = a;
+            }
+        }
+        const NodeGrid grid(x.data(), n, dim, reach.data(), true), cube(x.data(), n, dim, reach.data(), false);
+        std::vector<int> seen(n, 0);
+        long visited = 0, in_cube = 0;
+        for (int q = 0; q < 400; ++q) {
+            // half the queries just inside the ball of a random node, in a random direction
+            double p[3] = {0, 0, 0};
+            if (q % 2 == 0) {
+                for (int i = 0; i < dim; ++i) p[i] = 1.2 * u(gen) - 0.1;
+            } else {
+                const int J = static_cast<int>(u(gen) * n);
+                double d[3] = {0, 0, 0}, r = 0.0;
+                for (int i = 0; i < dim; ++i) { d[i] = u(gen) - 0.5; r += d[i] * d[i]; }
+                for (int i = 0; i < dim; ++i) p[i] = x[J * dim + i] + d[i] / std::sqrt(r) * reach[J * dim] * (1.0 - 1e-14);
+            }
+            std::fill(seen.begin(), seen.end(), 0);
+            grid.for_each_candidate(p, [&](Index I, const double* xI, const double* a) {
+                ++seen[I];
+                ++visited;
+                for (int i = 0; i < dim; ++i) REQUIRE(xI[i] == x[I * dim + i]);
+                REQUIRE(a[0] == reach[I * dim]);
+            });
+            cube.for_each_candidate(p, [&](Index, const double*, const double*) { ++in_cube; });
+            for (int I = 0; I < n; ++I) {
+                REQUIRE(seen[I] <= 1);
+                double r2 = 0.0;
+                for (int i = 0; i < dim; ++i) r2 += (p[i] - x[I * dim + i]) * (p[i] - x[I * dim + i]);
+                if (r2 < reach[I * dim] * reach[I * dim]) REQUIRE(seen[I] == 1);
+            }
+        }
+        // the bins outside the ball are skipped (measured: 0.89 of the candidates without
+        // skipping in 2D, 0.78 in 3D, with bins of 2/3 of the reach)
+        INFO("dim " << dim << ": " << visited << " candidates, " << in_cube << " without skipping");
+        CHECK(static_cast<double>(visited) < (dim == 2 ? 0.95 : 0.85) * static_cast<double>(in_cube));
+    }
+}
+
 TEST_CASE("SCNI_1: box cells of the RK-1 grid: volumes, sum b = 0 and sum b x = I per cell", "[meshfree][SCNI-1]") {
     const auto nodes = rk1_nodes();
     std::vector<double> support(81 * 3, 0.75);

@@ -1,13 +1,15 @@
 // Uniform bin grids for bounded-support neighbour queries; see neighbors.hpp.
 #include "myoscale/meshfree/neighbors.hpp"
 
+#include <algorithm>
 #include <limits>
+#include <utility>
 
 #include "myoscale/core/errors.hpp"
 
 namespace myoscale::meshfree {
 
-NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const double* reach) : dim_(dim) {
+NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const double* reach, bool radial) : dim_(dim) {
     if (n > std::numeric_limits<std::int32_t>::max())
         throw InputError("meshfree: more than 2^31 - 1 nodes are not supported");
     // Support classes: class c holds nodes whose largest normalised reach
@@ -28,15 +30,16 @@ NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const double* reach) :
         std::array<double, 3> r{{0.0, 0.0, 0.0}};
         for (Index k : m)
             for (int i = 0; i < dim; ++i) r[i] = std::max(r[i], reach[k * dim + i]);
-        levels_.push_back(build_level(nodes, reach, m, dim, r));
+        levels_.push_back(build_level(nodes, reach, m, dim, r, radial));
     }
 }
 
 NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_reach,
                                       const std::vector<Index>& members, int dim,
-                                      const std::array<double, 3>& reach) {
+                                      const std::array<double, 3>& reach, bool radial) {
     Level g;
     g.reach = reach;
+    g.radial = radial && dim > 1;
     const Index n = static_cast<Index>(members.size());
     std::array<double, 3> lo{}, hi{};
     for (int i = 0; i < dim; ++i) {
@@ -51,6 +54,8 @@ NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_re
     // Bin width 2/3 of the reach: a query then spans about four bins per
     // direction and visits about (2 reach + h)^d / h^d candidates; the bin
     // count is capped at ~4 n so the grid never outweighs the nodes.
+    // (Radial queries skip the bins outside the ball; finer bins would skip more, but
+    // measured on 10^5 random nodes h = reach/2 or reach/3 were no faster.)
     double scale = 2.0 / 3.0;
     for (int attempt = 0; attempt < 64; ++attempt) {
         double total = 1.0;
@@ -88,6 +93,31 @@ NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_re
         }
     }
     return g;
+}
+
+std::vector<Index> NodeGrid::morton_order(const double* x, Index n, int dim) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (Index I = 0; I < n; ++I)
+        for (int i = 0; i < dim; ++i) {
+            lo[i] = std::min(lo[i], x[I * dim + i]);
+            hi[i] = std::max(hi[i], x[I * dim + i]);
+        }
+    std::vector<std::pair<std::uint64_t, Index>> key(n);
+    for (Index I = 0; I < n; ++I) {
+        std::uint64_t k = 0;
+        std::uint32_t c[3] = {0, 0, 0};
+        for (int i = 0; i < dim; ++i) {
+            const double t = hi[i] > lo[i] ? (x[I * dim + i] - lo[i]) / (hi[i] - lo[i]) : 0.0;
+            c[i] = static_cast<std::uint32_t>(std::min(1023.0, std::max(0.0, t * 1024.0)));
+        }
+        for (int b = 9; b >= 0; --b)
+            for (int i = 0; i < dim; ++i) k = (k << 1) | ((c[i] >> b) & 1u);
+        key[I] = {k, I};
+    }
+    std::sort(key.begin(), key.end());
+    std::vector<Index> order(n);
+    for (Index r = 0; r < n; ++r) order[r] = key[r].second;
+    return order;
 }
 
 }  // namespace myoscale::meshfree

@@ -77,57 +77,6 @@ void validate(const CellFaces& f, Index n_nodes) {
     }
 }
 
-namespace {
-
-/// Node indices sorted along a Z-curve (10 bits per direction): consecutive
-/// runs are spatially compact.
-std::vector<Index> morton_order(const double* x, Index n, int dim) {
-    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    for (Index I = 0; I < n; ++I)
-        for (int i = 0; i < dim; ++i) {
-            lo[i] = std::min(lo[i], x[I * dim + i]);
-            hi[i] = std::max(hi[i], x[I * dim + i]);
-        }
-    std::vector<std::pair<std::uint64_t, Index>> key(n);
-    for (Index I = 0; I < n; ++I) {
-        std::uint64_t k = 0;
-        std::uint32_t c[3] = {0, 0, 0};
-        for (int i = 0; i < dim; ++i) {
-            const double t = hi[i] > lo[i] ? (x[I * dim + i] - lo[i]) / (hi[i] - lo[i]) : 0.0;
-            c[i] = static_cast<std::uint32_t>(std::min(1023.0, std::max(0.0, t * 1024.0)));
-        }
-        for (int b = 9; b >= 0; --b)
-            for (int i = 0; i < dim; ++i) k = (k << 1) | ((c[i] >> b) & 1u);
-        key[I] = {k, I};
-    }
-    std::sort(key.begin(), key.end());
-    std::vector<Index> order(n);
-    for (Index r = 0; r < n; ++r) order[r] = key[r].second;
-    return order;
-}
-
-/// Row r of `p` is row order[r] of the result.
-CsrRows unpermute_rows(CsrRows p, const std::vector<Index>& order) {
-    CsrRows out;
-    out.n_rows = p.n_rows;
-    out.n_cols = p.n_cols;
-    out.width = p.width;
-    out.indptr.assign(p.n_rows + 1, 0);
-    for (Index r = 0; r < p.n_rows; ++r) out.indptr[order[r] + 1] = p.indptr[r + 1] - p.indptr[r];
-    for (Index L = 0; L < p.n_rows; ++L) out.indptr[L + 1] += out.indptr[L];
-    out.indices.resize(p.indices.size());
-    out.values.resize(p.values.size());
-    const int w = p.width;
-    for (Index r = 0; r < p.n_rows; ++r) {
-        const auto a = p.indptr[r], b = p.indptr[r + 1], to = out.indptr[order[r]];
-        std::copy(p.indices.begin() + a, p.indices.begin() + b, out.indices.begin() + to);
-        std::copy(p.values.begin() + a * w, p.values.begin() + b * w, out.values.begin() + to * w);
-    }
-    return out;
-}
-
-}  // namespace
-
 CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int threads) {
     if (f.dim != rk.dim())
         throw InputError("cell faces are " + std::to_string(f.dim) + "D but the nodes are " + std::to_string(rk.dim()) + "D");
@@ -160,7 +109,7 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
         }
     }
     const std::vector<Index> order =
-        morton_order(where.empty() ? rk.nodes().data() : where.data(), f.n_cells, f.dim);
+        NodeGrid::morton_order(where.empty() ? rk.nodes().data() : where.data(), f.n_cells, f.dim);
     CsrRows out;
     detail::dispatch(rk, [&](auto tag) {
         using E = typename decltype(tag)::type;

@@ -56,7 +56,7 @@ ReproducingKernel::ReproducingKernel(const double* nodes, const double* support,
       nodes_(checked(nodes, support, n, dim, p.support), nodes + n * dim),
       support_(support, support + n * dim),
       reach_(node_reach(support, n, dim, p.support)),
-      grid_(nodes, n, dim, reach_.data()) {
+      grid_(nodes, n, dim, reach_.data(), p.support == SupportShape::Radial) {
     validate(p);
     for (int i = 0; i < dim; ++i) {
         double s = 0.0;
@@ -71,30 +71,46 @@ CsrRows ReproducingKernel::evaluate(const double* points, Index n_points, bool g
             throw InputError(describe_point("point", q / dim_, points + (q / dim_) * dim_, dim_) +
                              " has a non-finite coordinate");
     const int width = gradients ? 1 + dim_ : 1;
-    CsrRows out;
-    detail::dispatch(*this, [&](auto tag) {
-        using E = typename decltype(tag)::type;
-        constexpr int D = decltype(E::dim_tag())::value;
-        auto make = [&] {
-            return [ev = E(*this), gradients, points](Index r, RowSink& sink) mutable {
-                const double* x = points + r * D;
-                double v[1 + D];
-                if (gradients) {
-                    ev.template eval<true>(x, r, "point");
-                    for (std::size_t j = 0; j < ev.ids().size(); ++j) {
-                        v[0] = ev.psi()[j];
-                        for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
-                        sink.push(ev.ids()[j], v);
+    // Points are evaluated in Z-curve order (rows put back in place at the end): points in
+    // input order may jump around the domain, and each query then misses the cache on the
+    // bins and node data the previous one loaded (on 10^5 scattered nodes in random order
+    // the neighbour search was ~3/4 of the time, nearly all of it waiting for memory).
+    // Each point's row does not depend on the order, so the result is the same bit for bit.
+    const std::vector<Index> order = NodeGrid::morton_order(points, n_points, dim_);
+    auto run = [&](const std::vector<Index>* perm) {
+        CsrRows out;
+        detail::dispatch(*this, [&](auto tag) {
+            using E = typename decltype(tag)::type;
+            constexpr int D = decltype(E::dim_tag())::value;
+            auto make = [&] {
+                return [ev = E(*this), gradients, points, perm](Index r, RowSink& sink) mutable {
+                    const Index q = perm ? (*perm)[r] : r;
+                    const double* x = points + q * D;
+                    double v[1 + D];
+                    if (gradients) {
+                        ev.template eval<true>(x, q, "point");
+                        for (std::size_t j = 0; j < ev.ids().size(); ++j) {
+                            v[0] = ev.psi()[j];
+                            for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
+                            sink.push(ev.ids()[j], v);
+                        }
+                    } else {
+                        ev.template eval<false>(x, q, "point");
+                        for (std::size_t j = 0; j < ev.ids().size(); ++j) sink.push(ev.ids()[j], &ev.psi()[j]);
                     }
-                } else {
-                    ev.template eval<false>(x, r, "point");
-                    for (std::size_t j = 0; j < ev.ids().size(); ++j) sink.push(ev.ids()[j], &ev.psi()[j]);
-                }
+                };
             };
-        };
-        out = build_csr_rows(n_points, n_, width, threads, make, "shape-function evaluation");
-    });
-    return out;
+            out = build_csr_rows(n_points, n_, width, threads, make, "shape-function evaluation");
+        });
+        return out;
+    };
+    try {
+        return unpermute_rows(run(&order), order);
+    } catch (const InputError&) {
+        // Report the first bad point in input order, as an evaluation in that order does.
+        run(nullptr);
+        throw;
+    }
 }
 
 }  // namespace myoscale::meshfree

@@ -179,6 +179,7 @@ struct Patterns {
     const Geometry& geo;
     const std::vector<std::int64_t>& node;
     std::vector<Index> voxel_of;  ///< node -> voxel
+    std::vector<std::array<std::int32_t, 3>> coord_of;  ///< node -> voxel coordinates (no divisions in the row loops)
     Coord w{{0, 0, 0}};           ///< window half-widths (voxels)
     int words = 1;                ///< key words per node
     bool flags = false;           ///< clipping flags in the key (cells), not for points
@@ -187,13 +188,20 @@ struct Patterns {
 
     Patterns(const Geometry& g, const std::vector<std::int64_t>& nd, Index n_nodes) : geo(g), node(nd) {
         voxel_of.resize(n_nodes);
+        coord_of.resize(n_nodes);
         for (Index v = 0; v < g.voxels(); ++v)
-            if (nd[v] >= 0) voxel_of[nd[v]] = v;
+            if (nd[v] >= 0) {
+                voxel_of[nd[v]] = v;
+                const Coord c = g.coords(v);
+                coord_of[nd[v]] = {static_cast<std::int32_t>(c[0]), static_cast<std::int32_t>(c[1]),
+                                   static_cast<std::int32_t>(c[2])};
+            }
     }
 
-    bool in_window(const Coord& a, const Coord& b) const {
+    /// Node I lies within the window around voxel coordinates b.
+    bool in_window(Index I, const Coord& b) const {
         for (int i = 0; i < geo.D; ++i)
-            if (std::abs(a[i] - b[i]) > w[i]) return false;
+            if (std::abs(static_cast<Index>(coord_of[I][i]) - b[i]) > w[i]) return false;
         return true;
     }
 
@@ -337,7 +345,7 @@ struct Grouped {
 
     static std::vector<std::int64_t> numbers(const VoxelMask& m, const Geometry& geo, Index n) {
         require_memory("node numbers of a voxel grid of " + std::to_string(geo.voxels()) + " voxels",
-                       8.0 * static_cast<double>(geo.voxels()) + 8.0 * n);
+                       8.0 * static_cast<double>(geo.voxels()) + 20.0 * n);  // + voxel_of, coord_of
         return voxel_node_numbers(m);
     }
 };
@@ -384,7 +392,7 @@ PatternRows voxel_smoothed_gradients(const ReproducingKernel& rk, const VoxelMas
                 const double s = w * inv_v;
                 for (std::size_t j = 0; j < ev.ids().size(); ++j) {
                     const Index I = ev.ids()[j];
-                    if (!P.in_window(geo.coords(P.voxel_of[I]), c)) continue;  // round-off weight only
+                    if (!P.in_window(I, c)) continue;  // round-off weight only
                     if (slot[I] < 0) {
                         slot[I] = static_cast<std::int32_t>(touched.size());
                         touched.push_back(I);
@@ -420,7 +428,7 @@ PatternRows voxel_node_shape_functions(const ReproducingKernel& rk, const VoxelM
             double v[4];
             for (std::size_t j = 0; j < ev.ids().size(); ++j) {
                 const Index I = ev.ids()[j];
-                if (!P.in_window(geo.coords(P.voxel_of[I]), c)) continue;  // round-off weight only
+                if (!P.in_window(I, c)) continue;  // round-off weight only
                 v[0] = ev.psi()[j];
                 for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
                 sink.push(P.voxel_of[I] - P.voxel_of[L], v);

@@ -42,6 +42,17 @@ struct RowSink {
     }
 };
 
+/// After the first 64 rows of a block of `rows`: room for the whole block at their mean
+/// row length + 1/16 (one allocation instead of repeated doubling and copying).
+inline void reserve_for(RowSink& sink, Index rows) {
+    const double per_row = static_cast<double>(sink.indices.size()) / 64.0;
+    const auto want = static_cast<std::size_t>(per_row * static_cast<double>(rows) * (17.0 / 16.0));
+    if (want > sink.indices.capacity()) {
+        sink.indices.reserve(want);
+        sink.values.reserve(want * static_cast<std::size_t>(sink.width));
+    }
+}
+
 /// Build a CSR matrix row by row. make_worker() is called once per thread and
 /// returns a callable worker(row, sink) that appends the row's entries (sorted
 /// by column) to sink. Threads take contiguous row blocks, so the result is
@@ -61,6 +72,7 @@ CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeW
         auto worker = make_worker();
         for (Index r = r0; r < r1; ++r) {
             if ((r - r0) % 64 == 0 && interrupt_requested()) return;
+            if (r - r0 == 64) reserve_for(sink, r1 - r0);
             const std::size_t before = sink.indices.size();
             worker(r, sink);
             sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
@@ -90,6 +102,27 @@ CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeW
         out.values.insert(out.values.end(), s.values.begin(), s.values.end());
         std::vector<std::int64_t>().swap(s.indices);
         std::vector<double>().swap(s.values);
+    }
+    return out;
+}
+
+/// The rows of `p` put back in place: row r of `p` becomes row order[r] of the result
+/// (for rows computed in a spatial order, e.g. NodeGrid::morton_order).
+inline CsrRows unpermute_rows(CsrRows p, const std::vector<Index>& order) {
+    CsrRows out;
+    out.n_rows = p.n_rows;
+    out.n_cols = p.n_cols;
+    out.width = p.width;
+    out.indptr.assign(p.n_rows + 1, 0);
+    for (Index r = 0; r < p.n_rows; ++r) out.indptr[order[r] + 1] = p.indptr[r + 1] - p.indptr[r];
+    for (Index L = 0; L < p.n_rows; ++L) out.indptr[L + 1] += out.indptr[L];
+    out.indices.resize(p.indices.size());
+    out.values.resize(p.values.size());
+    const int w = p.width;
+    for (Index r = 0; r < p.n_rows; ++r) {
+        const auto a = p.indptr[r], b = p.indptr[r + 1], to = out.indptr[order[r]];
+        std::copy(p.indices.begin() + a, p.indices.begin() + b, out.indices.begin() + to);
+        std::copy(p.values.begin() + a * w, p.values.begin() + b * w, out.values.begin() + to * w);
     }
     return out;
 }

@@ -30,8 +30,9 @@ namespace myoscale::meshfree {
 class NodeGrid {
 public:
     /// nodes: n x dim row-major; reach: n x dim, the search half-width of each
-    /// node per direction (its support size a_Ii).
-    NodeGrid(const double* nodes, Index n, int dim, const double* reach);
+    /// node per direction (its support size a_Ii). radial: the supports are balls of
+    /// radius reach(I, 0) (all columns equal); bins outside the ball are not visited.
+    NodeGrid(const double* nodes, Index n, int dim, const double* reach, bool radial = false);
 
     /// Call f(node, x_node, reach_node) (pointers to dim coordinates and dim
     /// reaches) for every node whose bin lies within its class's reach of x (a
@@ -43,6 +44,11 @@ public:
 
     Index n_levels() const { return static_cast<Index>(levels_.size()); }
 
+    /// Indices 0..n-1 of the n points x (n x dim) sorted along a Z-curve (10 bits per
+    /// direction over their bounding box): consecutive runs are spatially compact, so
+    /// queries made in this order reuse the bins (and cache lines) of the previous one.
+    static std::vector<Index> morton_order(const double* x, Index n, int dim);
+
 private:
     struct Level {
         std::array<double, 3> origin{}, h{{1.0, 1.0, 1.0}}, reach{};
@@ -50,6 +56,8 @@ private:
         std::vector<std::int64_t> start;
         std::vector<std::int32_t> ids;
         std::vector<double> data;  ///< per entry of ids: dim coordinates, then dim reaches
+
+        bool radial = false;  ///< spherical reach: bins beyond the sphere are skipped
 
         template <class F>
         void visit(int dim, const double* x, F& f) const {
@@ -61,20 +69,57 @@ private:
                 lo[i] = std::max<Index>(0, static_cast<Index>(std::floor(a)));
                 hi[i] = std::min<Index>(nb[i] - 1, static_cast<Index>(std::floor(b)));
             }
-            for (Index i0 = lo[0]; i0 <= hi[0]; ++i0)
-                for (Index i1 = lo[1]; i1 <= hi[1]; ++i1)
-                    for (Index i2 = lo[2]; i2 <= hi[2]; ++i2) {
-                        const Index b = (i0 * nb[1] + i1) * nb[2] + i2;
-                        for (std::int64_t k = start[b]; k < start[b + 1]; ++k) {
-                            const double* d = &data[static_cast<std::size_t>(k) * 2 * dim];
-                            f(static_cast<Index>(ids[k]), d, d + dim);
-                        }
-                    }
+            // The bins of one (i0, i1) column are consecutive in `start`, so a run of
+            // them is one contiguous stretch of entries (same order as bin by bin).
+            auto run = [&](Index i0, Index i1, Index j_lo, Index j_hi) {
+                const Index b = (i0 * nb[1] + i1) * nb[2];
+                const std::int64_t k1 = start[b + j_hi + 1];
+                for (std::int64_t k = start[b + j_lo]; k < k1; ++k) {
+                    const double* d = &data[static_cast<std::size_t>(k) * 2 * dim];
+                    f(static_cast<Index>(ids[k]), d, d + dim);
+                }
+            };
+            if (!radial || dim == 1) {
+                for (Index i0 = lo[0]; i0 <= hi[0]; ++i0)
+                    for (Index i1 = lo[1]; i1 <= hi[1]; ++i1) run(i0, i1, lo[2], hi[2]);
+                return;
+            }
+            // Radial reach R: skip the bins whose box is at least R from x. gap() is the
+            // distance from x_i to bin j's slab, made slightly smaller and the remaining
+            // half-width slightly larger, so that round-off never drops a node within R
+            // (the visit order of the bins kept is unchanged: same results bit for bit).
+            const double R2 = reach[0] * reach[0];
+            auto gap = [&](int i, Index j) {
+                const double l = origin[i] + static_cast<double>(j) * h[i];
+                const double g = std::max(0.0, std::max(l - x[i], x[i] - (l + h[i])) - 1e-9 * h[i]);
+                return g * g;
+            };
+            auto span = [&](int i, double r2, Index& j_lo, Index& j_hi) {
+                const double s = std::sqrt(r2) * (1.0 + 1e-12) + 1e-9 * h[i];
+                j_lo = std::max<Index>(lo[i], static_cast<Index>(std::floor((x[i] - s - origin[i]) / h[i])));
+                j_hi = std::min<Index>(hi[i], static_cast<Index>(std::floor((x[i] + s - origin[i]) / h[i])));
+            };
+            Index j_lo, j_hi;
+            for (Index i0 = lo[0]; i0 <= hi[0]; ++i0) {
+                const double r0 = R2 - gap(0, i0);
+                if (!(r0 > 0.0)) continue;
+                if (dim == 2) {
+                    span(1, r0, j_lo, j_hi);
+                    for (Index i1 = j_lo; i1 <= j_hi; ++i1) run(i0, i1, 0, 0);
+                    continue;
+                }
+                for (Index i1 = lo[1]; i1 <= hi[1]; ++i1) {
+                    const double r1 = r0 - gap(1, i1);
+                    if (!(r1 > 0.0)) continue;
+                    span(2, r1, j_lo, j_hi);
+                    if (j_lo <= j_hi) run(i0, i1, j_lo, j_hi);
+                }
+            }
         }
     };
 
     static Level build_level(const double* nodes, const double* node_reach, const std::vector<Index>& members,
-                             int dim, const std::array<double, 3>& reach);
+                             int dim, const std::array<double, 3>& reach, bool radial);
 
     int dim_;
     std::vector<Level> levels_;
