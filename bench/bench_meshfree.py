@@ -109,7 +109,7 @@ def _reference_ratio(nodeset, params, points, box):
 
 
 def _morton_rank(x):
-    """Position of each node along the Z-curve the C++ SCNI visits cells in (scni.cpp morton_order)."""
+    """Position of each node along the Z-curve the C++ SCNI visits cells in (NodeGrid::morton_order, neighbors.cpp)."""
     lo, hi = x.min(axis=0), x.max(axis=0)
     t = np.where(hi > lo, (x - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
     c = np.clip(np.floor(t * 1024.0), 0, 1023).astype(np.uint64)

@@ -244,13 +244,18 @@ class RKApproximation:
     def shape_functions(self, points, gradients: bool = True, threads: Optional[int] = None) -> ShapeFunctions:
         """Psi_I(x) (and grad Psi_I) at the points (P, dim): sparse P x N matrices.
 
-        threads: None for all cores, else >= 1. Ctrl-C stops the evaluation (myoscale.Interrupted)."""
+        threads: None for all cores, else >= 1. Ctrl-C stops the evaluation (myoscale.Interrupted).
+        Memory: the result holds 12 width bytes per (point, covering node) pair (an int32 index and
+        a float64 value in each of the width = 1, or 1 + dim with gradients, matrices; about 48
+        pairs per point for 3D scattered nodes at d = 2); while it is built, at most two copies
+        at 8 (1 + width) bytes per pair exist at a time (the points run in Z-curve order and
+        their rows are then put back in input order)."""
         p = _points("points", points, self.dim)
         if not isinstance(gradients, (bool, np.bool_)):
             raise InputError(f"gradients must be a bool, got {type(gradients).__name__} {gradients!r}")
         nthreads = _validate.threads("threads", threads)
         width = 1 + self.dim if gradients else 1
-        # C++ row buffers, the merged CSR and the per-component SciPy copies
+        # two of: C++ row buffers, the merged CSR, the rows back in input order, the SciPy copies
         _validate.memory(f"shape functions at {p.shape[0]} points",
                          3.0 * p.shape[0] * self.neighbour_estimate() * 8.0 * (1 + width))
         indptr, indices, values = self._core.evaluate(p, bool(gradients), nthreads)
