@@ -95,6 +95,10 @@ py::dict checkpoint_out(const SequenceCheckpoint& c) {
     d["load"] = c.load;
     d["u"] = to_numpy(c.u);
     d["activation"] = c.activation.empty() ? py::object(py::none()) : py::object(to_numpy(c.activation));
+    d["factor_u"] = c.factor_u.size() ? py::object(to_numpy(c.factor_u)) : py::object(py::none());
+    d["factor_load"] = c.factor_load;
+    d["factor_alpha"] = c.factor_alpha.empty() ? py::object(py::none()) : py::object(to_numpy(c.factor_alpha));
+    d["factor_stale"] = c.factor_stale;
     return d;
 }
 
@@ -109,6 +113,13 @@ SequenceCheckpoint checkpoint_in(const py::dict& d) {
     const auto u = d["u"].cast<ArrayD>();
     c.u = Eigen::Map<const VectorXd>(u.data(), u.size());
     c.activation = optional_vec(d["activation"]);
+    if (d.contains("factor_u") && !d["factor_u"].is_none()) {  // optional: older checkpoints have none
+        const auto fu = d["factor_u"].cast<ArrayD>();
+        c.factor_u = Eigen::Map<const VectorXd>(fu.data(), fu.size());
+        c.factor_load = d["factor_load"].cast<double>();
+        c.factor_alpha = optional_vec(d["factor_alpha"]);
+        c.factor_stale = d["factor_stale"].cast<bool>();
+    }
     return c;
 }
 
@@ -169,6 +180,7 @@ py::dict newton_out(const NewtonResult& r, Index n) {
     d["refactorizations"] = r.refactorizations;
     d["krylov_iterations"] = r.krylov_iterations;
     d["projected_cells_max"] = r.projected_cells_max;
+    d["fallback_steps"] = r.fallback_steps;
     return d;
 }
 

@@ -1,5 +1,6 @@
-// mechanics issue 15: the PSD projection of a cell's 9x9 material tangent (assembly.hpp) and
-// the right-preconditioned GMRES of newton_krylov.hpp.
+// mechanics issue 15: the PSD projection of a cell's 9x9 material tangent (assembly.hpp),
+// the right-preconditioned GMRES of newton_krylov.hpp, and Newton's fallback when the projected
+// tangent is not positive definite (newton.hpp).
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -8,7 +9,11 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SparseLU>
 
+#include "scni_block.hpp"
+
 #include "myoscale/mechanics/assembly.hpp"
+#include "myoscale/mechanics/materials/registry.hpp"
+#include "myoscale/mechanics/newton.hpp"
 #include "myoscale/mechanics/newton_krylov.hpp"
 
 using namespace myoscale;
@@ -26,6 +31,23 @@ M9 with_eigenvalues(const Eigen::Matrix<double, 9, 1>& lam) {
     const M9 Q = qr.householderQ();
     return Q * lam.asDiagonal() * Q.transpose();
 }
+
+/// R_iI -= c u_iI, K -= c I: a negative stiffness no cell projection removes (the projected
+/// tangent K+ = K_cells+ + ... - c I is indefinite once c exceeds its smallest eigenvalue).
+struct NegativeStiffnessTerm final : Term {
+    double c;
+    explicit NegativeStiffnessTerm(double c_) : c(c_) {}
+    std::string describe() const override { return "negative stiffness (test)"; }
+    void validate(Index) const override {}
+    void add(const VectorXd& u, const LoadPoint&, const TangentPattern& pattern, bool tangent, SystemState& s,
+             int) const override {
+        s.R -= c * u;
+        if (!tangent) return;
+        for (Index I = 0; I < pattern.n_nodes(); ++I)
+            for (int i = 0; i < 3; ++i) s.K.valuePtr()[pattern.offset(I, i, I, i)] -= c;  // K+ gets it too
+    }
+    void fingerprint(std::uint64_t&) const override {}
+};
 }  // namespace
 
 TEST_CASE("mechanics projection: negative eigenvalues of A are clamped, the rest kept", "[mechanics][newton_krylov]") {
@@ -80,4 +102,45 @@ TEST_CASE("mechanics GMRES: right-preconditioned, converges on a non-symmetric s
     CHECK_FALSE(capped.converged);
     CHECK(capped.iterations == 5);
     CHECK(capped.residual > 1e-14);
+}
+
+TEST_CASE("mechanics Newton: a projected tangent that is not positive definite falls back to the exact tangent",
+          "[mechanics][newton_krylov]") {
+    test::ScniBlock b = test::make_scni_block();
+    const Index n = b.n();
+    b.model.labels.assign(n, 0);
+    MaterialAssignment materials;
+    materials.assign(0, make_named_material("rubber_5_3"));
+    const auto springs = std::make_shared<SpringTerm>(b.rk->evaluate(b.nodes.data(), n, false, 1), b.nodes,
+                                                      std::vector<double>(3 * n, 1.0));
+    VectorXd f = VectorXd::Zero(3 * n);
+    for (Index I = 0; I < n; ++I) f[3 * I + 2] = 1e-3 * (1.0 + 0.1 * I);
+    // c between the two smallest eigenvalues of K (u = 0, where K = K+): one negative eigenvalue
+    MechanicsProblem probe(b.model, materials);
+    probe.add_term(springs);
+    SystemState s0;
+    probe.assemble(VectorXd::Zero(3 * n), LoadPoint{}, true, s0);
+    const Eigen::SelfAdjointEigenSolver<MatrixXd> es{MatrixXd(s0.K)};
+    const double c = 0.5 * (es.eigenvalues()[0] + es.eigenvalues()[1]);
+    REQUIRE(es.eigenvalues()[1] > 1.01 * es.eigenvalues()[0]);
+    MechanicsProblem p(b.model, materials);
+    p.add_term(springs);
+    p.add_term(std::make_shared<NegativeStiffnessTerm>(c));
+    p.add_term(std::make_shared<DeadLoadTerm>(f));
+    NewtonOptions o;
+    o.load_steps = 2;
+    o.spacing = 0.5;
+    o.tol_R = 1e-12;
+    o.method = "direct";
+    const NewtonResult exact = solve_newton(p, o);
+    REQUIRE(exact.converged);
+    for (const char* method : {"newton_krylov", "modified"}) {
+        o.method = method;
+        const NewtonResult r = solve_newton(p, o);
+        INFO(method << ": " << r.message);
+        CHECK(r.converged);
+        CHECK(r.fallback_steps >= 1);        // every step: CHOLMOD refuses K+ and the exact tangent serves
+        CHECK(r.refactorizations == 0);      // no factor of K+ ever succeeded
+        CHECK((r.u - exact.u).lpNorm<Eigen::Infinity>() <= 1e-8 * exact.u.lpNorm<Eigen::Infinity>());
+    }
 }

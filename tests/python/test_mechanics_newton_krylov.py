@@ -8,6 +8,7 @@ import pytest
 import myoscale
 from myoscale import InputError
 from myoscale.mechanics import MechanicsModel, NewtonOptions, Pressure, SequenceCheckpoint, fixed, prescribed, roller
+from myoscale.mechanics.linear_solvers import SolverOptions
 from myoscale.meshfree.rk import grid_nodes
 
 N_SIDE, S = 5, 0.25
@@ -83,10 +84,7 @@ def test_projected_tangent_equals_the_exact_tangent_where_the_material_tangent_i
         assert np.array_equal(Kp.indptr, K.indptr) and np.array_equal(Kp.data, K.data)
 
 
-@pytest.mark.parametrize("method", ["newton_krylov", pytest.param("modified", marks=pytest.mark.xfail(
-    strict=True, reason="measured: modified Newton (K+ factor as the Newton matrix, refactored on poor "
-    "contraction: 144 factorizations) fails at load 0.728 (step 8 of 10) after 5 cut-backs, the residual "
-    "growing over 3 iterations; newton_krylov converges"))])
+@pytest.mark.parametrize("method", ["newton_krylov"])  # modified: no SPD Newton matrix converges here (below)
 def test_projected_methods_converge_to_the_exact_tangent_solution_on_the_descending_limb(stretched, method):
     model, exact = stretched
     r = model.solve(stretched_conditions(), options=NewtonOptions(load_steps=10, method=method, **TIGHT))
@@ -95,9 +93,51 @@ def test_projected_methods_converge_to_the_exact_tangent_solution_on_the_descend
     assert close(r, exact)
     assert np.abs(r.reactions["top"][-1] - exact.reactions["top"][-1]).max() <= \
         1e-8 * np.abs(exact.reactions["top"][-1]).max()
+    assert r.cutbacks == 0
     assert 1 <= r.refactorizations
-    if method == "newton_krylov":
-        assert r.krylov_iterations >= r.step_iterations.sum()
+    assert r.krylov_iterations >= r.step_iterations.sum()
+    assert r.fallback_steps == 0
+
+
+def test_no_spd_newton_matrix_converges_to_the_descending_limb_equilibrium(stretched, isometric):
+    """Modified Newton u <- u - eta M^-1 R with an SPD M converges to an equilibrium only if the
+    eigenvalues mu of M^-1 K are positive there (the iteration matrix is I - eta M^-1 K). M^-1 K
+    has the inertia of K (Sylvester): on the descending limb K is indefinite at the solution (a
+    saddle of the energy), so 1 - eta mu > 1 for every step length: no line search helps. Measured
+    with M = K+: 8 negative mu, the smallest -8.86; on the isometric block all mu > 0."""
+    import scipy.linalg as sl
+    for (model, exact), diverges in ((stretched, True), (isometric, False)):
+        _, K, _ = model.assemble(exact.u, 1.0)
+        Kp, _ = model.projected_tangent(exact.u, 1.0)
+        mu = sl.eigh(K.toarray(), Kp.toarray(), eigvals_only=True)
+        assert mu[-1] <= 1.0 + 1e-9  # K+ >= K: the projection only adds stiffness
+        if diverges:
+            assert mu[0] < -1.0 and (mu < 0).sum() >= 1
+            assert np.abs(1.0 - mu).max() > 1.0  # spectral radius of I - K+^-1 K (eta = 1)
+        else:
+            assert mu[0] > 0.0
+
+
+def test_a_gmres_failure_falls_back_to_the_descent_direction(isometric):
+    model, exact = isometric
+    starved = SolverOptions(max_iterations=1)  # GMRES stops after one iteration, short of the forcing term
+    r = model.solve(isometric_conditions(), options=NewtonOptions(load_steps=10, method="newton_krylov",
+                                                                   solver_options=starved, **TIGHT))
+    assert r.converged, r.message
+    assert r.fallback_steps >= 1
+    assert close(r, exact)
+
+
+def test_failed_fallbacks_are_reported_with_the_last_converged_state(stretched):
+    model, exact = stretched
+    starved = SolverOptions(max_iterations=1)
+    r = model.solve(stretched_conditions(), options=NewtonOptions(load_steps=10, method="newton_krylov",
+                                                                   solver_options=starved, max_cutbacks=1))
+    assert not r.converged
+    assert "GMRES" in r.message and "descent direction" in r.message and "last converged load factor" in r.message
+    assert r.fallback_steps >= 1
+    # the last converged state is returned (a converged sub-step after a cut-back counts)
+    assert r.step_loads[-1] <= r.load < 1.0 and np.all(np.isfinite(r.u)) and np.abs(r.u).max() > 0
 
 
 @pytest.mark.parametrize("method", ["newton_krylov", "modified"])
@@ -143,6 +183,33 @@ def test_resumed_newton_krylov_sequence_equals_the_uninterrupted_one_bit_for_bit
     assert np.array_equal(rest.states, full.states[2:])
     assert np.array_equal(rest.reactions["top"], full.reactions["top"][2:])
     assert np.array_equal(rest.refactorizations, full.refactorizations[2:])
+
+
+def test_a_sequence_reusing_its_factor_resumes_bit_for_bit_at_any_index(tmp_path):
+    m = block(activation=None)
+    n = m.n_nodes
+    # no forced refactorization: the factor made at output 0 serves the later ones (the policy may
+    # refresh it); the checkpoint carries the state it was made at
+    opts = NewtonOptions(load_steps=2, method="newton_krylov", sequence_refactor_every=1000)
+    levels = np.array([0.1, 0.15, 0.2, 0.25, 0.3])
+    times = 0.3 * np.arange(1, levels.size + 1)
+    acts = np.stack([np.full(n, a) for a in levels])
+    conds = isometric_conditions()
+    full = m.sequence(conds, times, acts, options=opts, store="all")
+    assert full.completed, full.message
+    assert full.refactorizations[0] >= 1 and full.refactorizations[1:].sum() < levels.size - 1  # reused
+    assert full.checkpoint.factor_u is not None
+    for stop_at in (1, 3):
+        stop = m.sequence(conds, times, acts, options=opts, store="all",
+                          progress=lambda done, total: done < stop_at)
+        ck = SequenceCheckpoint.read(stop.checkpoint.save(tmp_path / f"ck{stop_at}.npz"))
+        assert np.array_equal(ck.factor_u, stop.checkpoint.factor_u)
+        rest = block(activation=None).sequence(conds, times, acts, options=opts, checkpoint=ck, store="all")
+        assert rest.completed and rest.first == stop_at
+        assert np.array_equal(rest.states, full.states[stop_at:])
+        assert np.array_equal(rest.reactions["top"], full.reactions["top"][stop_at:])
+        assert np.array_equal(rest.krylov_iterations, full.krylov_iterations[stop_at:])
+        assert np.array_equal(rest.refactorizations, full.refactorizations[stop_at:])
 
 
 def test_projected_methods_refuse_bad_options_and_a_follower_pressure():

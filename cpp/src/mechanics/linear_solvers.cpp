@@ -123,6 +123,13 @@ public:
         analysis_this_call_ = 0.0;
         try {
             ensure_analyzed(chain_.front());
+            // the symbolic analysis' predictions until a factorization reports the real figures
+            const Backend& be = backend(chain_.front());
+            if (!be.iterative() && be.predicted_factor_nnz() > 0.0) {
+                info_.factor_nnz = be.predicted_factor_nnz();
+                info_.factor_memory_bytes = be.predicted_memory_bytes();
+                info_.factor_flops = be.flops();
+            }
         } catch (const BackendFailure& f) {
             if (kind_ != "auto") give_up(f, chain_.front());
             // "auto": factorize() meets the same failure and switches backend there.

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <sstream>
 
@@ -35,6 +36,7 @@ struct Attempt {
     VectorXd u;
     int iterations = 0;
     std::string inverted;  ///< a line-search trial that inverted a cell (kept for the failure message)
+    std::string fallback;  ///< what the fallbacks of newton.hpp replaced in this attempt (for the message)
 };
 
 /// The problem at one path position s: λ(s) and α(s) evaluated once per attempt.
@@ -43,15 +45,21 @@ struct Problem {
     double load;
     std::vector<double> alpha;
     bool activation_drives;
-    bool projected = false;  ///< assemble K+ too (methods newton_krylov, modified)
+    ProjectedFactor* pf = nullptr;  ///< methods newton_krylov / modified: the K+ factor
     LoadPoint at() const { return {load, alpha.empty() ? nullptr : &alpha}; }
+    /// K+ is assembled only when a factorization is due (no factor yet, or the policy marked
+    /// it stale): its per-cell eigen-decompositions cost as much as the rest of the assembly.
+    bool projection_due() const { return pf && (!pf->valid || pf->stale); }
 };
 
-/// Assemble at u; false (with reason) when a cell inverts.
+bool has_projection(const SystemState& s) { return s.projected && s.K_spd.rows() > 0; }
+
+/// Assemble at u (with K+ when due, or when force_projection); false (with reason) when a cell inverts.
 bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, double, SystemState& s,
-                 NewtonResult& res, std::string& reason) {
+                 NewtonResult& res, std::string& reason, bool force_projection = false) {
     const auto t0 = Clock::now();
-    s.projected = P.projected;
+    s.projected = force_projection || P.projection_due();
+    if (!s.projected) s.K_spd = SparseMatrixCSC();  // never a K+ left over from another state
     try {
         P.problem.assemble(u, P.at(), true, s, o.threads);
         res.projected_cells_max = std::max(res.projected_cells_max, s.projected_cells);
@@ -72,10 +80,13 @@ bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, do
 /// {1, 1/2, ...} whose trial assembles (no inverted cell) with a finite residual and, in mode
 /// "slope", whose slope ratio g(eta)/g(0), g(eta) = R(u + eta du)·du, is >= -line_search_slope.
 /// On success u and s hold the accepted trial and eta its step factor; false when every trial
-/// inverted a cell or had a non-finite residual.
+/// inverted a cell or had a non-finite residual. descent: the step is the descent-direction
+/// fallback (newton.hpp), which takes the "slope" test whatever the mode.
 bool line_search(const Problem& P, const NewtonOptions& o, double load, const VectorXd& du, VectorXd& u,
-                 SystemState& s, double& eta, NewtonResult& res, std::string& reason, std::string& inverted) {
-    const bool off = o.line_search == "off", slope = o.line_search == "slope";
+                 SystemState& s, double& eta, NewtonResult& res, std::string& reason, std::string& inverted,
+                 bool descent = false) {
+    // a descent-direction fallback step always takes the slope test (energy along du)
+    const bool off = o.line_search == "off" && !descent, slope = o.line_search == "slope" || descent;
     const double g0 = s.R.dot(du);
     double best_score = std::numeric_limits<double>::infinity(), best_eta = 0.0, trial_eta = 1.0;
     SystemState best, trial;
@@ -125,21 +136,41 @@ bool converged(const NewtonOptions& o, double rn, double f_ref, int it, double l
     return rho < 1.0 && rho / (1.0 - rho) * last_du <= o.tol_u * scale_u;
 }
 
+/// How the step of an iteration is taken: the method's own step (Krylov: GMRES on K
+/// preconditioned by the K+ factor; Modified: the K+ factor as the Newton matrix; Direct: the
+/// exact tangent by the linear solver) or a fallback of newton.hpp (Descent: -K+^-1 R).
+enum class Step { Krylov, Modified, Descent, Direct };
+
+/// The K+ factorization failed (not positive definite): the attempt falls back to Direct.
+struct ProjectionFailed : SolverError {
+    using SolverError::SolverError;
+};
+
 /// The step of methods newton_krylov / modified (newton.hpp): du from the K+ factor pf, kept
-/// or refreshed by the policy of newton.hpp. Throws SolverError when the linear solve fails.
-VectorXd projected_step(const NewtonOptions& o, const SystemState& s, double tol, ProjectedFactor& pf,
-                        NewtonResult& res) {
-    bool fresh = false;
+/// or refreshed by the policy of newton.hpp; fresh = the factor was made at this state.
+/// kind: Krylov or Modified on entry; Descent on return when GMRES failed with a fresh
+/// factor (the fallback step -K+^-1 R; why says what failed). ensure() gives s its K+ when
+/// the assembly skipped it. Throws ProjectionFailed when K+ is not positive definite.
+VectorXd projected_step(const NewtonOptions& o, SystemState& s, double tol, ProjectedFactor& pf,
+                        NewtonResult& res, Step& kind, bool& fresh, std::string& why,
+                        const std::function<void()>& ensure) {
+    fresh = false;
     const auto refactor = [&] {
+        ensure();
         const double before = pf.factorize_seconds;
-        pf.refactor(s.K_spd);
+        try {
+            pf.refactor(s.K_spd);
+        } catch (const SolverError& e) {
+            throw ProjectionFailed(std::string("the projected tangent K+ is not positive definite (") + e.what() +
+                                   ")");
+        }
         res.factorize_seconds += pf.factorize_seconds - before;
         ++res.refactorizations;
         fresh = true;
     };
     if (!pf.valid || pf.stale) refactor();
     const auto t0 = Clock::now();
-    if (o.method == "modified") {
+    if (kind == Step::Modified) {
         VectorXd du = pf.solve(-s.R);
         res.solve_seconds += seconds_since(t0);
         return du;
@@ -150,16 +181,25 @@ VectorXd projected_step(const NewtonOptions& o, const SystemState& s, double tol
     GmresResult g = gmres_right(s.K, M, -s.R, du, tol, restart, max_it);
     res.krylov_iterations += g.iterations;
     if (!g.converged && !fresh) {  // a stale factor: refresh it and try once more
+        res.solve_seconds += seconds_since(t0);
         refactor();
+        const auto t1 = Clock::now();
         g = gmres_right(s.K, M, -s.R, du, tol, restart, max_it);
         res.krylov_iterations += g.iterations;
+        res.solve_seconds += seconds_since(t1);
+    } else {
+        res.solve_seconds += seconds_since(t0);
     }
-    res.solve_seconds += seconds_since(t0);
-    if (!g.converged) {
+    if (!g.converged) {  // fallback: the descent direction of the energy (K+ SPD: R.du < 0)
         std::ostringstream msg;
         msg << "GMRES (preconditioned by the projected tangent's factor) did not reach " << tol << " in "
             << g.iterations << " iterations (relative residual " << g.residual << ")";
-        throw SolverError(msg.str());
+        why = msg.str();
+        kind = Step::Descent;
+        const auto t2 = Clock::now();
+        du = pf.solve(-s.R);
+        res.solve_seconds += seconds_since(t2);
+        return du;
     }
     if (g.iterations > o.refactor_krylov_iterations) pf.stale = true;
     return du;
@@ -174,6 +214,13 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
     double prev = 0.0, last_du = 0.0, prev_du = 0.0, r0 = 0.0;
     int growth = 0;
     bool inexact = false;  // the last step came from an iterative (inexact) solve
+    // the method's step, switched by the fallbacks of newton.hpp for the rest of this attempt
+    Step mode = !pf ? Step::Direct : o.method == "modified" ? Step::Modified : Step::Krylov;
+    bool fresh = false;   // the last step's K+ factor was made at the state it started from
+    const auto note = [&](const std::string& what, const std::string& detail) {  // each kind once, first detail
+        if (a.fallback.find(what) == std::string::npos)
+            a.fallback += (a.fallback.empty() ? "" : "; ") + what + (detail.empty() ? "" : " (" + detail + ")");
+    };
     for (int it = 0;; ++it) {
         check_interrupt("Newton iteration");
         const double rn = s.R.lpNorm<Eigen::Infinity>();
@@ -203,7 +250,19 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             return a;
         }
         growth = (it > 0 && rn > prev) ? growth + 1 : 0;
-        if (pf && o.method == "modified" && it > 0 && rn > o.refactor_contraction * prev) pf->stale = true;
+        if (mode == Step::Modified && it > 0) {
+            if (fresh && rn > prev) {
+                // a factor of K+ made at the last state did not reduce the residual: K has
+                // directions of negative curvature that K+ clamps, where the modified iteration
+                // diverges (I - K+^-1 K has eigenvalues > 1): GMRES on K for the rest of the step
+                mode = Step::Krylov;
+                growth = 0;
+                note("modified Newton: Krylov steps where a fresh factor of the projected tangent did not reduce "
+                     "the residual", "");
+            } else if (rn > o.refactor_contraction * prev) {
+                pf->stale = true;
+            }
+        }
         prev = rn;
         if (growth >= o.growth_limit) {
             res.history.push_back(rec);
@@ -217,12 +276,33 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             return a;
         }
         VectorXd du;
+        Step kind = mode;
         try {
-            if (pf) {
-                du = projected_step(o, s, forcing_term(o, f_ref, rn), *pf, res);
-                inexact = true;
-                res.linear_backend = pf->solver->info().backend;
-            } else {
+            if (mode != Step::Direct) {
+                const auto ensure = [&] {  // K+ at this state when its assembly was skipped
+                    std::string why;
+                    if (!has_projection(s) && !assemble_at(P, o, a.u, load, s, res, why, true))
+                        throw SolverError("re-assembly with the projected tangent failed: " + why);
+                };
+                try {
+                    std::string why;
+                    du = projected_step(o, s, forcing_term(o, f_ref, rn), *pf, res, kind, fresh, why, ensure);
+                    if (fresh) {  // where this factor was made (a sequence checkpoint re-makes it there)
+                        pf->made_u = a.u;
+                        pf->made_load = P.load;
+                        pf->made_alpha = P.alpha;
+                    }
+                    if (kind == Step::Descent) note("descent direction -K+^-1 R where GMRES failed", why);
+                    inexact = true;
+                    res.linear_backend = pf->solver->info().backend;
+                } catch (const ProjectionFailed& e) {
+                    // no SPD Newton matrix at this state: the exact tangent, solved directly, for the
+                    // rest of the attempt (the next attempt tries K+ again)
+                    mode = kind = Step::Direct;
+                    note("exact tangent (direct solve) where K+ was not positive definite", e.what());
+                }
+            }
+            if (kind == Step::Direct) {
                 solver.factorize(s.K);
                 res.factorize_seconds += solver.info().factorize_seconds;
                 if (solver.iterative()) solver.set_iterative_tolerance(forcing_term(o, f_ref, rn));
@@ -236,6 +316,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             a.reason = std::string("linear solve failed: ") + e.what();
             return a;
         }
+        if (pf && kind != (o.method == "modified" ? Step::Modified : Step::Krylov)) ++res.fallback_steps;
         prev_du = last_du;
         last_du = du.lpNorm<Eigen::Infinity>();
         rec.increment = last_du;
@@ -246,7 +327,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             return a;
         }
         double eta = 1.0;
-        const bool ok = line_search(P, o, load, du, a.u, s, eta, res, a.reason, a.inverted);
+        const bool ok = line_search(P, o, load, du, a.u, s, eta, res, a.reason, a.inverted, kind == Step::Descent);
         rec.step_factor = ok ? eta : 0.0;
         res.history.push_back(rec);
         if (!ok) return a;
@@ -369,7 +450,7 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
             int cuts = 0, iterations = 0;
             while (res.load < target - 1e-14) {
                 const double t = std::min(target, res.load + dt);
-                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, projected};
+                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf};
                 Attempt a = newton_step(P, solver, pf, o, step, t, res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {
@@ -383,6 +464,7 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
                         << " step cut-backs: " << a.reason;
                     if (!a.inverted.empty() && a.reason.find("inverted") == std::string::npos)
                         msg << " (the line search backed off an " << a.inverted << ")";
+                    if (!a.fallback.empty()) msg << " (fallbacks: " << a.fallback << ")";
                     msg << "; last converged load factor " << res.load;
                     res.message = msg.str();
                     // An overflow (loads or displacements beyond double precision) is not a

@@ -28,6 +28,26 @@ void validate_times(const SequenceOptions& o) {
         throw InputError("store must have one flag per output time (" + std::to_string(o.times.size()) + ")");
     if (!std::isfinite(o.initial_load)) throw InputError("initial_load must be finite");
 }
+
+/// The K+ factor of the uninterrupted run, made again at the checkpoint's factor state.
+void remake_factor(const MechanicsProblem& problem, const SequenceCheckpoint& c, const NewtonOptions& no,
+                   ProjectedFactor& factor) {
+    if (c.factor_u.size() != 3 * problem.n_nodes() || !c.factor_u.allFinite() || !std::isfinite(c.factor_load))
+        throw InputError("the checkpoint's factor state has the wrong size or non-finite values");
+    if (!c.factor_alpha.empty() && static_cast<Index>(c.factor_alpha.size()) != problem.n_cells())
+        throw InputError("the checkpoint's factor activation must have one entry per cell");
+    for (double a : c.factor_alpha)
+        if (!std::isfinite(a)) throw InputError("the checkpoint's factor activation has non-finite values");
+    SystemState s;
+    s.projected = true;
+    problem.assemble(c.factor_u, LoadPoint{c.factor_load, c.factor_alpha.empty() ? nullptr : &c.factor_alpha},
+                     true, s, no.threads);
+    factor.refactor(s.K_spd);
+    factor.made_u = c.factor_u;
+    factor.made_load = c.factor_load;
+    factor.made_alpha = c.factor_alpha;
+    factor.stale = c.factor_stale;
+}
 }  // namespace
 
 SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationFn& activation,
@@ -79,6 +99,8 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
     auto solver = make_newton_solver(problem, no);
     std::unique_ptr<ProjectedFactor> factor;  // kept across output times (newton.hpp, issue 15)
     if (resolved_method(problem, no) != "direct") factor = std::make_unique<ProjectedFactor>(no.solver_options);
+    if (factor && resume && resume->factor_u.size() && state.next < T && state.next % no.sequence_refactor_every != 0)
+        remake_factor(problem, *resume, no, *factor);
     using Clock = std::chrono::steady_clock;
     for (Index k = state.next; k < T; ++k) {
         const auto t0 = Clock::now();
@@ -131,6 +153,15 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         state.activation = a_new;
         state.next = k + 1;
         state.time = o.times[k];
+        if (factor && factor->valid) {
+            state.factor_u = factor->made_u;
+            state.factor_load = factor->made_load;
+            state.factor_alpha = factor->made_alpha;
+            state.factor_stale = factor->stale;
+        } else {
+            state.factor_u = VectorXd();
+            state.factor_alpha.clear();
+        }
         res.times.push_back(o.times[k]);
         res.reactions.insert(res.reactions.end(), r.reactions.begin(), r.reactions.end());
         if (!o.store.empty() && o.store[k]) {

@@ -178,9 +178,16 @@ class NewtonOptions:
     (newton.hpp). The factor is kept across iterations and load steps and refreshed after a GMRES
     solve of more than refactor_krylov_iterations iterations, a GMRES failure, or (modified) a
     residual contraction worse than refactor_contraction; SolveResult.refactorizations counts them.
-    A sequence keeps the factor across output times and refactors at output indices
-    k % sequence_refactor_every == 0 (default 1: every one); a resumed sequence is bit-identical
-    when it resumes at such an index.
+    K+ is assembled only when a factorization is due. Fallbacks (SolveResult.fallback_steps):
+    "modified" switches to Krylov steps for the rest of a load step when a fresh factor does not
+    reduce the residual (where the exact tangent has negative curvature, e.g. the descending limb,
+    no SPD Newton matrix converges: the equilibrium is a saddle of the energy); "newton_krylov"
+    takes the descent direction -K+^-1 R when GMRES fails with a fresh factor; a K+ that is not
+    positive definite makes the step use the exact tangent. A failed run returns the last
+    converged state with the reason (and the fallbacks tried) in its message.
+    A sequence keeps the factor across output times (refreshed by the same policy) and also
+    refactors at output indices k % sequence_refactor_every == 0; its checkpoints carry the state
+    the factor was made at, so a resumed sequence is bit-identical at any index.
     Memory (both): the exact and the projected tangent (2 x 9 x 8 B per coupled node pair) plus
     the Cholesky factor (CHOLMOD's estimate: SolveResult.timings / linear_solvers.info).
     """
@@ -277,7 +284,10 @@ class SolveResult:
     full Newton increment, step_factor the line-search eta applied to it (0 when
     no step followed); converged False with message on failure. method: NewtonOptions.method;
     refactorizations: factorizations of the projected tangent and krylov_iterations: GMRES
-    iterations (methods newton_krylov / modified; 0 for direct).
+    iterations (methods newton_krylov / modified; 0 for direct); fallback_steps: Newton steps a
+    fallback took instead of the method (modified -> Krylov steps where a fresh factor does not
+    reduce the residual; newton_krylov -> the descent direction -K+^-1 R when GMRES fails; either ->
+    the exact tangent when K+ is not positive definite; NewtonOptions.method).
     """
 
     converged: bool
@@ -298,6 +308,7 @@ class SolveResult:
     method: str = "direct"
     refactorizations: int = 0
     krylov_iterations: int = 0
+    fallback_steps: int = 0
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
         """F~_L (n_cells, 3, 3) of a stored state (default: the last converged one)."""
@@ -353,7 +364,11 @@ def _store_mask(store, T: int) -> np.ndarray:
 class SequenceCheckpoint:
     """Where a quasi-static sequence can resume (myoscale/mechanics/sequence.hpp): the problem's
     fingerprint, the index of the next output time, the time of the last completed one (ms),
-    the load factor, the converged state u (N, 3) and its activation (N,) or None."""
+    the load factor, the converged state u (N, 3) and its activation (N,) or None; for
+    NewtonOptions.method newton_krylov / modified also the state the projected tangent's factor
+    was made at (factor_u (N, 3), factor_load, factor_alpha per cell or None; factor_u None: no
+    factor) and its stale flag, so that a resumed run re-makes that factor and equals the
+    uninterrupted run bit for bit at any output index."""
 
     fingerprint: int
     next: int
@@ -361,6 +376,10 @@ class SequenceCheckpoint:
     load: float
     u: np.ndarray
     activation: Optional[np.ndarray]
+    factor_u: Optional[np.ndarray] = None
+    factor_load: float = 1.0
+    factor_alpha: Optional[np.ndarray] = None
+    factor_stale: bool = False
 
     def save(self, path) -> str:
         """Write the checkpoint to an .npz file atomically (a temporary name, then a rename)."""
@@ -371,9 +390,13 @@ class SequenceCheckpoint:
         fd, tmp = tempfile.mkstemp(prefix=".checkpoint.", suffix=".npz.part", dir=folder)
         try:
             with os.fdopen(fd, "wb") as fh:
+                none = np.zeros(0)
                 np.savez(fh, fingerprint=np.array(str(self.fingerprint)), next=self.next, time=self.time,
                          load=self.load, u=self.u,
-                         activation=np.zeros(0) if self.activation is None else self.activation)
+                         activation=none if self.activation is None else self.activation,
+                         factor_u=none if self.factor_u is None else self.factor_u, factor_load=self.factor_load,
+                         factor_alpha=none if self.factor_alpha is None else self.factor_alpha,
+                         factor_stale=bool(self.factor_stale))
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, path)
@@ -389,8 +412,15 @@ class SequenceCheckpoint:
         try:
             with np.load(path, allow_pickle=False) as d:
                 a = d["activation"]
+                extra = {}
+                if "factor_u" in d.files and d["factor_u"].size:  # older checkpoints have no factor state
+                    fa = d["factor_alpha"]
+                    extra = dict(factor_u=np.array(d["factor_u"]), factor_load=float(d["factor_load"]),
+                                 factor_alpha=None if fa.size == 0 else np.array(fa),
+                                 factor_stale=bool(d["factor_stale"]))
                 return cls(fingerprint=int(str(d["fingerprint"])), next=int(d["next"]), time=float(d["time"]),
-                           load=float(d["load"]), u=np.array(d["u"]), activation=None if a.size == 0 else np.array(a))
+                           load=float(d["load"]), u=np.array(d["u"]), activation=None if a.size == 0 else np.array(a),
+                           **extra)
         except (OSError, KeyError, ValueError) as e:
             raise InputError(f"{path}: not a sequence checkpoint ({e})") from None
 
@@ -399,9 +429,17 @@ class SequenceCheckpoint:
         if u.shape != (n_nodes, 3) or not np.all(np.isfinite(u)):
             raise InputError(f"checkpoint: the state must be finite with shape ({n_nodes}, 3), got {u.shape} "
                              "(a checkpoint from another problem?)")
-        return {"fingerprint": int(self.fingerprint), "next": int(self.next), "time": float(self.time),
-                "load": float(self.load), "u": np.ascontiguousarray(u.ravel()),
-                "activation": None if self.activation is None else np.ascontiguousarray(self.activation, dtype=float)}
+        d = {"fingerprint": int(self.fingerprint), "next": int(self.next), "time": float(self.time),
+             "load": float(self.load), "u": np.ascontiguousarray(u.ravel()),
+             "activation": None if self.activation is None else np.ascontiguousarray(self.activation, dtype=float)}
+        if self.factor_u is not None:
+            fu = np.asarray(self.factor_u, dtype=float)
+            if fu.shape != (n_nodes, 3):
+                raise InputError(f"checkpoint: factor_u must have shape ({n_nodes}, 3), got {fu.shape}")
+            d.update(factor_u=np.ascontiguousarray(fu.ravel()), factor_load=float(self.factor_load),
+                     factor_alpha=None if self.factor_alpha is None else
+                     np.ascontiguousarray(self.factor_alpha, dtype=float), factor_stale=bool(self.factor_stale))
+        return d
 
 
 @dataclass
@@ -412,8 +450,8 @@ class SequenceResult:
     output time, the full Newton history (HISTORY_COLUMNS; step = output index + 1), the last
     converged state u (N, 3) and the checkpoint to resume from; refactorizations and
     krylov_iterations per output time (NewtonOptions.method newton_krylov / modified; the factor
-    is refreshed at output indices k % options.sequence_refactor_every == 0, so a run resumed
-    there is bit-identical)."""
+    is kept across output times, and the checkpoint carries the state it was made at, so a
+    resumed run is bit-identical at any index)."""
 
     completed: bool
     message: str
@@ -440,7 +478,11 @@ class SequenceResult:
         c = d["checkpoint"]
         ck = SequenceCheckpoint(fingerprint=int(c["fingerprint"]), next=int(c["next"]), time=float(c["time"]),
                                 load=float(c["load"]), u=np.asarray(c["u"]).reshape(n, 3),
-                                activation=None if c["activation"] is None else np.asarray(c["activation"]))
+                                activation=None if c["activation"] is None else np.asarray(c["activation"]),
+                                factor_u=None if c["factor_u"] is None else np.asarray(c["factor_u"]).reshape(n, 3),
+                                factor_load=float(c["factor_load"]),
+                                factor_alpha=None if c["factor_alpha"] is None else np.asarray(c["factor_alpha"]),
+                                factor_stale=bool(c["factor_stale"]))
         return cls(completed=bool(d["completed"]), message=d["message"], first=int(d["first"]), times=d["times"],
                    reactions={nm: reac[:, j, :] for j, nm in enumerate(names)},
                    state_index=np.asarray(d["state_index"], dtype=int),
@@ -790,7 +832,8 @@ class MechanicsModel:
             cutbacks=int(d["cutbacks"]), linear_backend=d["linear_backend"],
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
             model=self, problem=prob, activation=activation, method=d["method"],
-            refactorizations=int(d["refactorizations"]), krylov_iterations=int(d["krylov_iterations"]))
+            refactorizations=int(d["refactorizations"]), krylov_iterations=int(d["krylov_iterations"]),
+            fallback_steps=int(d["fallback_steps"]))
         if d["interrupted"]:
             raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
                               result=result)

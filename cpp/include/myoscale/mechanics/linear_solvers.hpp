@@ -92,7 +92,7 @@ struct LinearSolverInfo {
     Index n = 0;                 ///< unknowns
     Index nnz = 0;               ///< stored entries of A (both triangles)
     bool symmetric = false;      ///< A was treated as symmetric
-    double factor_nnz = 0.0;     ///< nonzeros of L (CHOLMOD), L+U (UMFPACK), preconditioner (Krylov)
+    double factor_nnz = 0.0;     ///< nonzeros of L (CHOLMOD), L+U (UMFPACK), preconditioner (Krylov); after analyze() alone: the prediction
     double factor_memory_bytes = 0.0;  ///< backend's own peak memory estimate
     double factor_flops = 0.0;   ///< floating-point operations of one numeric factorization (direct)
     Index analyses = 0;          ///< symbolic analyses done (all backends)

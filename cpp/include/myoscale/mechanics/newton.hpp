@@ -80,11 +80,30 @@
 // iterations (the next iteration refactors), a GMRES solve that fails to converge (refactor at
 // once and retry), or, for "modified", a residual contraction |R_k| / |R_{k-1}| above
 // refactor_contraction. A solve (solve_newton call) starts with a fresh factor unless the caller
-// passes one: a quasi-static sequence (sequence.hpp) keeps its factor across output times and
-// forces a refactorization at every output index k with k % sequence_refactor_every == 0 (1, the
-// default: every output time), so a run resumed from a checkpoint taken there (a fresh factor at
-// the same state) equals the uninterrupted one bit for bit.
-// Every refactorization is counted (NewtonResult::refactorizations).
+// passes one: a quasi-static sequence (sequence.hpp) keeps its factor across output times (the
+// policy above refreshes it) and forces a refactorization at every output index k with
+// k % sequence_refactor_every == 0; its checkpoints carry the state the factor was made at, so a
+// resumed run re-makes the same factor and equals the uninterrupted one bit for bit.
+// Every refactorization is counted (NewtonResult::refactorizations). K+ is assembled only when a
+// factorization is due (no factor yet, or the policy marked it stale before the assembly; when the
+// policy decides after it, the state is re-assembled with K+): the per-cell eigen-decompositions
+// cost about as much as the rest of the assembly.
+// Fallbacks (each step taken by one is counted in NewtonResult::fallback_steps, and a failing
+// attempt's message names them):
+// * "modified": when a factor made at the last state does not reduce the residual, the rest of
+//   the attempt takes Krylov steps (GMRES on K, as "newton_krylov"). Where K has negative
+//   curvature (fibres on the descending limb: the equilibrium is a saddle of the energy) the
+//   modified iteration cannot converge with any SPD matrix M: M^-1 K has the inertia of K
+//   (Sylvester), so I - η M^-1 K has eigenvalues 1 + η|μ| > 1 for every step length η
+//   (measured on the 125-node stretched block: 8 negative μ, the smallest -8.9).
+// * "newton_krylov": a GMRES solve that fails with a fresh factor takes the descent direction
+//   -K+^-1 R instead (R.Δu < 0 for the SPD K+: downhill in the energy of a potential problem),
+//   with the "slope" line-search test whatever line_search says.
+// * both: a K+ that CHOLMOD finds not positive definite (rigid modes are checked before, so a
+//   term or material with negative stiffness no cell projection removes) makes the rest of the
+//   attempt use the exact tangent and linear_solver (the "direct" step).
+// When every fallback fails, the step is cut back as any failed attempt; the run then returns the
+// last converged state (converged = false) with the reason and the fallbacks in the message.
 //
 // A term with a non-symmetric tangent (the follower pressure, pressure.hpp)
 // makes "auto" treat the matrix as general (UMFPACK); "cholmod"/"ldlt" are refused.
@@ -168,7 +187,8 @@ struct NewtonResult {
     std::string method;                   ///< NewtonOptions::method used
     Index refactorizations = 0;           ///< factorizations of K+ ("newton_krylov", "modified")
     Index krylov_iterations = 0;          ///< GMRES iterations, all solves ("newton_krylov")
-    Index projected_cells_max = 0;        ///< most cells whose material tangent was clamped, one assembly
+    Index projected_cells_max = 0;        ///< most cells whose material tangent was clamped, one K+ assembly
+    Index fallback_steps = 0;             ///< Newton steps taken by a fallback (newton.hpp), not the method
 };
 
 /// The method "auto" resolves to for this problem ("direct", "newton_krylov" or "modified").

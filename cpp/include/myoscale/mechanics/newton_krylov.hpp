@@ -37,6 +37,10 @@ struct ProjectedFactor {
     std::unique_ptr<LinearSolver> solver;
     bool valid = false;   ///< a factor exists
     bool stale = false;   ///< the policy asks for a new one at the next iteration
+    // the state the factor was made at (set by Newton; sequence checkpoints carry it)
+    VectorXd made_u;
+    double made_load = 1.0;
+    std::vector<double> made_alpha;  ///< per cell (empty: zero)
     Index refactorizations = 0;
     double factorize_seconds = 0.0;
 };

@@ -18,8 +18,10 @@
 // without sticky_fallback, whose backend choice would otherwise be history).
 //
 // Methods with a factor of the projected tangent (newton.hpp, issue 15) keep it across output
-// times and refactor at output indices k % newton.sequence_refactor_every == 0: a resumed run
-// is bit-identical when its checkpoint's next index is such a k (always, with the default 1).
+// times, refresh it when Newton's policy says it is stale, and refactor at output indices
+// k % newton.sequence_refactor_every == 0. The checkpoint carries the state that factor was made
+// at (u, λ, α per cell) and its stale flag: a resumed run re-makes the same factor there (not
+// counted in refactorizations), so it equals the uninterrupted run bit for bit at any index.
 //
 // A Newton failure, a progress callback returning false, or Ctrl-C stops the sequence;
 // the result then holds every completed output time and the checkpoint of the last.
@@ -39,6 +41,11 @@ struct SequenceCheckpoint {
     double load = 1.0;                 ///< λ of the state
     VectorXd u;                        ///< converged state (3 n_nodes)
     std::vector<double> activation;    ///< α per node of the state (empty: zero)
+    // methods with a K+ factor (see above): the state it was made at; factor_u empty: none
+    VectorXd factor_u;
+    double factor_load = 1.0;
+    std::vector<double> factor_alpha;  ///< α per cell (empty: zero)
+    bool factor_stale = false;
 };
 
 /// α per node (n_nodes) at output index k, time t; must be finite and in [0, 1].
