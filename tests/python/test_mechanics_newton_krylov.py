@@ -162,17 +162,22 @@ def test_a_stale_factor_triggers_a_refactorization(isometric):
     assert np.abs(eager.u - lazy.u).max() <= 1e-6 * np.abs(lazy.u).max()
 
 
-def test_resumed_newton_krylov_sequence_equals_the_uninterrupted_one_bit_for_bit(tmp_path):
+def isometric_sequence(levels, refactor_every):
+    """The isometric block through uniform activation levels by newton_krylov (all states kept)."""
     m = block(activation=None)
-    n = m.n_nodes
-    # the factor is kept across output times and refreshed at even output indices; resume at 2
-    opts = NewtonOptions(load_steps=2, method="newton_krylov", sequence_refactor_every=2)
-    levels = np.array([0.0, 0.1, 0.2, 0.3, 0.25])
-    times = 0.3 * np.arange(1, levels.size + 1)
-    acts = np.stack([np.full(n, a) for a in levels])
-    conds = isometric_conditions()
-    full = m.sequence(conds, times, acts, options=opts, store="all")
+    acts = np.stack([np.full(m.n_nodes, a) for a in levels])
+    times = 0.3 * np.arange(1, len(levels) + 1)
+    opts = NewtonOptions(load_steps=2, method="newton_krylov", sequence_refactor_every=refactor_every)
+    full = m.sequence(isometric_conditions(), times, acts, options=opts, store="all")
     assert full.completed, full.message
+    return m, times, acts, opts, full
+
+
+def test_resumed_newton_krylov_sequence_equals_the_uninterrupted_one_bit_for_bit(tmp_path):
+    # the factor is kept across output times and refreshed at even output indices; resume at 2
+    levels = np.array([0.0, 0.1, 0.2, 0.3, 0.25])
+    m, times, acts, opts, full = isometric_sequence(levels, 2)
+    conds = isometric_conditions()
     assert full.refactorizations.shape == (levels.size,)
     assert np.all(full.refactorizations[2::2] >= 1)  # forced at the refresh indices (0 converges at once)
     assert full.refactorizations.sum() < full.iterations.sum()  # and reused in between
@@ -186,17 +191,11 @@ def test_resumed_newton_krylov_sequence_equals_the_uninterrupted_one_bit_for_bit
 
 
 def test_a_sequence_reusing_its_factor_resumes_bit_for_bit_at_any_index(tmp_path):
-    m = block(activation=None)
-    n = m.n_nodes
     # no forced refactorization: the factor made at output 0 serves the later ones (the policy may
     # refresh it); the checkpoint carries the state it was made at
-    opts = NewtonOptions(load_steps=2, method="newton_krylov", sequence_refactor_every=1000)
     levels = np.array([0.1, 0.15, 0.2, 0.25, 0.3])
-    times = 0.3 * np.arange(1, levels.size + 1)
-    acts = np.stack([np.full(n, a) for a in levels])
+    m, times, acts, opts, full = isometric_sequence(levels, 1000)
     conds = isometric_conditions()
-    full = m.sequence(conds, times, acts, options=opts, store="all")
-    assert full.completed, full.message
     assert full.refactorizations[0] >= 1 and full.refactorizations[1:].sum() < levels.size - 1  # reused
     assert full.checkpoint.factor_u is not None
     for stop_at in (1, 3):
