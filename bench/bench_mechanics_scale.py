@@ -1,63 +1,89 @@
 """Whole-muscle-scale mechanics (issue 15): the projected (SPD) Newton matrix, Newton-Krylov and
 factor reuse, against the exact-tangent direct path IN THE SAME RUN.
 
-mechanics_scale, three parts (spacing 0.1 cm, blemker_muscle, fibres along z):
+Spacing 0.1 cm, blemker_muscle, fibres along z, both z faces clamped, activation ramped 0 -> 1
+in 10 load steps, default options (method "auto", linear_solver "auto") unless a method is named.
 
-* ramp: isometric active blocks (both z faces clamped), activation ramped 0 -> 1 in 10 load
-  steps; n^3 nodes for n in (15, 21, 31) (29,791 nodes; --quick: 6, 8). method "newton_krylov"
-  at every size; "direct" (exact tangent, "auto") at the sizes up to 21^3 (--quick: all).
+mechanics_scale (one process):
+* ramp: isometric active blocks n^3 for n in (10, 12, 15, 21, 31) (29,791 nodes; --quick: 6, 8).
+  method "newton_krylov" at every size; "direct" (exact tangent) up to 21^3 (--quick: all), so
+  the direct / newton_krylov ratio per size is the evidence for NewtonOptions.method_auto_nodes.
   Figures N<nodes>_ramp_s, _newton_iterations, _refactorizations, _krylov_iterations,
-  _peak_rss_mb (ru_maxrss of the process after that size: sizes run smallest first, so it is
-  the largest so far) and the growth exponent of the ramp time in N (least squares in log-log).
-* stretched: the descending-limb block (fibres stretched 50 %: the exact tangent is indefinite),
-  11^3 nodes (--quick 5^3), 10 load steps: direct vs newton_krylov; iterations, cut-backs, s.
+  _peak_rss_mb (ru_maxrss after that size: sizes run smallest first, so it is that size's),
+  _factorize_s, _assembly_s, _solve_s, and "auto"'s choice per size.
+* stretched: the descending-limb block (stretched 50 % along the fibres: the exact tangent is
+  indefinite at the solution), 11^3 nodes (--quick 5^3): direct vs newton_krylov ("modified"
+  cannot converge there: no SPD Newton matrix does, newton.hpp).
 * sequence: the isometric block at 22^3 = 10,648 nodes (the 3D-1 size; --quick 6^3), activation
-  rising 5 % per output time from 0.1: seconds per output time, direct vs newton_krylov.
+  rising 5 % per output time from 0.1: seconds per output-time solve, direct vs "auto".
+
+mechanics_scale_large (its own process, so its peak memory is its own):
+* the 72,900-node block (54 x 54 x 25, the spacing of the dissertation's coarse calf; --quick
+  12 x 12 x 6): the "auto" ramp, s per Newton iteration and per refactorization, peak RSS.
+* growth in N: CHOLMOD's symbolic analysis (factor nonzeros, predicted bytes, flops) of the
+  projected tangent at u = 0 for every size, and one numeric factorization + solve up to 31^3;
+  exponents by least squares in log-log. The 294,584-node size (the fine calf model): the node
+  graph of a 109 x 108 x 25 block (294,300 nodes), from the interior stencil of the measured
+  tangent, analysed as a scalar matrix; nonzeros x 9 and flops x 27 for the 3 dof per node,
+  calibrated against the real 3-dof analysis at the measured sizes (the ratio is reported).
+* pyamg smoothed aggregation (rigid-body modes as near-null space) on the projected tangent at
+  the converged ramp state as GMRES's preconditioner on the exact tangent, vs the CHOLMOD factor
+  (setup s, iterations, solve s to 1e-8), when pyamg (the bench extra) is installed.
 
 Ratios (> 1: the new path faster): direct / newton_krylov seconds per size and part, and the
 max-norm relative difference of u and of the top reaction between the two (same answer).
 """
 from __future__ import annotations
 
-import math
 import os
 import resource
 import time
 
 import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
 
 from myoscale.mechanics import MechanicsModel, NewtonOptions, fixed, prescribed
+from myoscale.mechanics.linear_solvers import LinearSolver, SolverOptions
 from myoscale.meshfree.rk import grid_nodes
 
 SPACING = 0.1  # cm
 LAW = "blemker_muscle"
+FINE_CALF = (109, 108, 25)  # 294,300 nodes, the nearest block to the fine model's 294,584
 
 
 def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _model(n_side: int, activation=1.0) -> MechanicsModel:
-    nodes = grid_nodes((n_side,) * 3, SPACING, dilation=1.5)
-    n = nodes.n_nodes
-    act = None if activation is None else np.full(n, activation)
-    return MechanicsModel(nodes, LAW, fibres=np.tile([0.0, 0.0, 1.0], (n, 1)), activation=act)
+def _shape(n) -> tuple:
+    return (n,) * 3 if np.isscalar(n) else tuple(n)
 
 
-def _isometric(n_side: int):
-    top = SPACING * (n_side - 1)
+def _model(n, activation=1.0) -> MechanicsModel:
+    nodes = grid_nodes(_shape(n), SPACING, dilation=1.5)
+    N = nodes.n_nodes
+    act = None if activation is None else np.full(N, activation)
+    return MechanicsModel(nodes, LAW, fibres=np.tile([0.0, 0.0, 1.0], (N, 1)), activation=act)
+
+
+def _isometric(n):
+    top = SPACING * (_shape(n)[2] - 1)
     return [fixed(lambda x: np.isclose(x[:, 2], 0.0), "base"), fixed(lambda x: np.isclose(x[:, 2], top), "top")]
 
 
-def _stretched(n_side: int):
-    top = SPACING * (n_side - 1)
+def _stretched(n):
+    top = SPACING * (_shape(n)[2] - 1)
     return [fixed(lambda x: np.isclose(x[:, 2], 0.0), "base"),
             prescribed(lambda x: np.isclose(x[:, 2], top), (0.0, 0.0, 0.5 * top), "z", "top")]
 
 
 def _timed_solve(model, conds, method: str):
-    t0 = time.perf_counter()
+    """(result, wall s); the process CPU time (all threads) goes into result.cpu_s: on a shared,
+    oversubscribed machine it is the fairer measure of the work."""
+    t0, c0 = time.perf_counter(), time.process_time()
     r = model.solve(conds, options=NewtonOptions(load_steps=10, method=method, store_states=False))
+    r.cpu_s = time.process_time() - c0
     return r, time.perf_counter() - t0
 
 
@@ -67,17 +93,28 @@ def _difference(a, b) -> dict:
     return {"u": du, "reaction": float(np.abs(fa - fb).max() / max(np.abs(fb).max(), 1e-300))}
 
 
-def _exponent(ns, ts) -> float:
-    if len(ns) < 2:
+def _exponent(ns, ys) -> float:
+    ok = [(n, y) for n, y in zip(ns, ys) if y > 0]
+    if len(ok) < 2:
         return float("nan")
-    return float(np.polyfit(np.log(ns), np.log(ts), 1)[0])
+    return float(np.polyfit(np.log([n for n, _ in ok]), np.log([y for _, y in ok]), 1)[0])
+
+
+def _run_figures(key: str, r, t: float) -> dict:
+    it = int(r.step_iterations.sum())
+    return {f"{key}_ramp_s": t, f"{key}_ramp_cpu_s": r.cpu_s, f"{key}_newton_iterations": it, f"{key}_cutbacks": r.cutbacks,
+            f"{key}_refactorizations": r.refactorizations, f"{key}_krylov_iterations": r.krylov_iterations,
+            f"{key}_fallback_steps": r.fallback_steps, f"{key}_method": r.method,
+            f"{key}_factorize_s": r.timings["factorize_seconds"], f"{key}_assembly_s": r.timings["assembly_seconds"],
+            f"{key}_solve_s": r.timings["solve_seconds"], f"{key}_s_per_newton_iteration": t / max(it, 1),
+            f"{key}_s_per_refactorization": r.timings["factorize_seconds"] / max(r.refactorizations, 1)}
 
 
 def scale(quick: bool) -> dict:
-    sides, direct_max = ((6, 8), 8) if quick else ((15, 21, 31), 21)
+    sides, direct_max = ((6, 8), 8) if quick else ((10, 12, 15, 21, 31), 21)
     stretched_side = 5 if quick else 11
     seq_side, n_out = (6, 4) if quick else (22, 6)
-    figures, ratios, notes = {}, {}, []
+    figures, ratios, notes = {"load_average_1min_at_start": os.getloadavg()[0]}, {}, []
     ns, ts = [], []
     for n_side in sides:
         model = _model(n_side)
@@ -87,19 +124,18 @@ def scale(quick: bool) -> dict:
         if not nk.converged:
             raise RuntimeError(f"mechanics_scale: newton_krylov failed at N = {N}: {nk.message}")
         key = f"N{N}"
-        figures.update({f"{key}_ramp_s": t_nk, f"{key}_newton_iterations": int(nk.step_iterations.sum()),
-                        f"{key}_refactorizations": nk.refactorizations,
-                        f"{key}_krylov_iterations": nk.krylov_iterations, f"{key}_peak_rss_mb": _rss_mb(),
-                        f"{key}_factorize_s": nk.timings["factorize_seconds"],
-                        f"{key}_assembly_s": nk.timings["assembly_seconds"],
-                        f"{key}_solve_s": nk.timings["solve_seconds"]})
+        figures.update(_run_figures(key, nk, t_nk))
+        figures[f"{key}_peak_rss_mb"] = _rss_mb()
+        figures[f"{key}_auto_method"] = "newton_krylov" if N >= NewtonOptions().method_auto_nodes else "direct"
         ns.append(N)
         ts.append(t_nk)
         if n_side <= direct_max:
             ex, t_ex = _timed_solve(model, conds, "direct")
-            figures.update({f"{key}_direct_ramp_s": t_ex, f"{key}_direct_newton_iterations":
+            figures.update({f"{key}_direct_ramp_s": t_ex, f"{key}_direct_ramp_cpu_s": ex.cpu_s,
+                            f"{key}_direct_newton_iterations":
                             int(ex.step_iterations.sum()), f"{key}_direct_backend": ex.linear_backend})
             ratios[f"{key}_direct_over_newton_krylov_s"] = t_ex / t_nk
+            ratios[f"{key}_direct_over_newton_krylov_cpu_s"] = ex.cpu_s / nk.cpu_s
             d = _difference(nk, ex)
             ratios[f"{key}_u_relative_difference"] = d["u"]
             ratios[f"{key}_reaction_relative_difference"] = d["reaction"]
@@ -110,16 +146,18 @@ def scale(quick: bool) -> dict:
     model = _model(stretched_side)
     N = model.n_nodes
     conds = _stretched(stretched_side)
-    nk, t_nk = _timed_solve(model, conds, "newton_krylov")
-    ex, t_ex = _timed_solve(model, conds, "direct")
-    for tag, r, t in (("newton_krylov", nk, t_nk), ("direct", ex, t_ex)):
-        figures.update({f"stretched_N{N}_{tag}_s": t, f"stretched_N{N}_{tag}_newton_iterations":
+    runs = {m: _timed_solve(model, conds, m) for m in ("newton_krylov", "direct")}
+    for tag, (r, t) in runs.items():
+        figures.update({f"stretched_N{N}_{tag}_s": t, f"stretched_N{N}_{tag}_cpu_s": r.cpu_s,
+                        f"stretched_N{N}_{tag}_newton_iterations":
                         int(r.step_iterations.sum()), f"stretched_N{N}_{tag}_cutbacks": r.cutbacks,
-                        f"stretched_N{N}_{tag}_converged": bool(r.converged)})
-    figures[f"stretched_N{N}_refactorizations"] = nk.refactorizations
+                        f"stretched_N{N}_{tag}_converged": bool(r.converged),
+                        f"stretched_N{N}_{tag}_refactorizations": r.refactorizations,
+                        f"stretched_N{N}_{tag}_fallback_steps": r.fallback_steps})
+    (nk, t_nk), (ex, t_ex) = runs["newton_krylov"], runs["direct"]
     ratios[f"stretched_N{N}_direct_over_newton_krylov_s"] = t_ex / t_nk
     if nk.converged and ex.converged:
-        ratios[f"stretched_N{N}_u_relative_difference"] = _difference(nk, ex)["u"]
+        ratios[f"stretched_N{N}_newton_krylov_u_relative_difference"] = _difference(nk, ex)["u"]
 
     model = _model(seq_side, 0.1)
     N = model.n_nodes
@@ -128,29 +166,203 @@ def scale(quick: bool) -> dict:
     alphas = 0.1 * 1.05 ** np.arange(1, n_out + 1)
     fields = np.repeat(alphas[:, None], N, axis=1)
     times = 0.3 * np.arange(1, n_out + 1)
-    per = {}
-    for method in ("newton_krylov", "direct"):
-        t0 = time.perf_counter()
+    per, last = {}, {}
+    for method in ("auto", "direct"):
+        t0, c0 = time.perf_counter(), time.process_time()
         seq = model.sequence(conds, times, fields, options=NewtonOptions(load_steps=1, method=method),
                              initial=start.u, initial_activation=np.full(N, 0.1), store="last")
         per[method] = (time.perf_counter() - t0) / n_out
+        figures[f"sequence_N{N}_{method}_cpu_s_per_output"] = (time.process_time() - c0) / n_out
         if not seq.completed:
             raise RuntimeError(f"mechanics_scale: the {method} sequence stopped: {seq.message}")
+        last[method] = seq
         figures[f"sequence_N{N}_{method}_s_per_output"] = per[method]
         figures[f"sequence_N{N}_{method}_iterations_per_output"] = float(np.mean(seq.iterations))
-        if method == "newton_krylov":
-            figures[f"sequence_N{N}_refactorizations_per_output"] = float(np.mean(seq.refactorizations))
-    ratios[f"sequence_N{N}_direct_over_newton_krylov_s_per_output"] = per["direct"] / per["newton_krylov"]
+        figures[f"sequence_N{N}_{method}_refactorizations_per_output"] = float(np.mean(seq.refactorizations))
+    ratios[f"sequence_N{N}_direct_over_auto_s_per_output"] = per["direct"] / per["auto"]
+    ra, rd = last["auto"].reactions["top"][-1], last["direct"].reactions["top"][-1]
+    ratios[f"sequence_N{N}_reaction_relative_difference"] = float(np.abs(ra - rd).max() / np.abs(rd).max())
     figures["load_average_1min_at_end"] = os.getloadavg()[0]
     return {
         "params": {"sides": list(sides), "direct_up_to": direct_max, "stretched_side": stretched_side,
                    "sequence_side": seq_side, "output_times": n_out, "law": LAW, "spacing_cm": SPACING,
-                   "load_steps": 10},
+                   "load_steps": 10, "method_auto_nodes": NewtonOptions().method_auto_nodes},
         "figures": figures,
         "ratios": ratios,
-        "notes": "; ".join(notes) + (". Memory: the exact and the projected tangent (2 x 72 B per coupled node "
-                                     "pair) plus the Cholesky factor of the projected one."),
+        "notes": "; ".join(notes) + (". Memory: the exact tangent, the projected one while it is assembled "
+                                     "(2 x 72 B per coupled node pair) and the Cholesky factor of the projected one."),
     }
 
 
-BENCHMARKS = {"mechanics_scale": scale}
+# -- mechanics_scale_large ------------------------------------------------------------------------
+
+def _analysis(K) -> dict:
+    """CHOLMOD's symbolic analysis of K (supernodal LL^T): predicted factor nonzeros, bytes, flops."""
+    s = LinearSolver("cholmod", SolverOptions(symmetry="symmetric")).analyze(K)
+    i = s.info
+    return {"factor_nnz": float(i.factor_nnz), "factor_bytes": float(i.factor_memory_bytes),
+            "flops": float(i.factor_flops), "analyze_s": float(i.analyze_seconds)}
+
+
+def _node_graph(K) -> sps.csr_matrix:
+    """The scalar node graph of K (3 dof per node) for a grid of `shape` nodes, x fastest."""
+    n = K.shape[0] // 3
+    C = K.tocoo()
+    G = sps.csr_matrix((np.ones(C.nnz), (C.row // 3, C.col // 3)), shape=(n, n))
+    G.data[:] = 1.0
+    return G
+
+
+def _stencil(G, shape) -> np.ndarray:
+    """Grid offsets (di, dj, dk) coupled to the most central node of G."""
+    nx, ny, nz = shape
+    c = (nx // 2) + nx * ((ny // 2) + ny * (nz // 2))
+    cols = G.indices[G.indptr[c]:G.indptr[c + 1]]
+    ijk = np.stack([cols % nx, (cols // nx) % ny, cols // (nx * ny)], axis=1)
+    return ijk - np.array([nx // 2, ny // 2, nz // 2])
+
+
+def _graph_from_stencil(shape, offsets) -> sps.csr_matrix:
+    """Scalar SPD matrix (diagonally dominant) with the pattern of `offsets` on a grid of `shape`."""
+    nx, ny, nz = shape
+    idx = np.arange(nx * ny * nz)
+    i, j, k = idx % nx, (idx // nx) % ny, idx // (nx * ny)
+    rows, cols = [], []
+    for di, dj, dk in offsets:
+        ok = (i + di >= 0) & (i + di < nx) & (j + dj >= 0) & (j + dj < ny) & (k + dk >= 0) & (k + dk < nz)
+        r = idx[ok]
+        rows.append(r)
+        cols.append(r + di + nx * (dj + ny * dk))
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    A = sps.csr_matrix((-np.ones(rows.size), (rows, cols)), shape=(idx.size, idx.size))
+    return A + sps.identity(idx.size, format="csr") * (2.0 * len(offsets))
+
+
+def _rigid_modes(model) -> np.ndarray:
+    x = model.nodeset.nodes
+    N = x.shape[0]
+    B = np.zeros((3 * N, 6))
+    for d in range(3):
+        B[d::3, d] = 1.0
+    c = x - x.mean(axis=0)
+    B[0::3, 3], B[1::3, 3] = -c[:, 1], c[:, 0]
+    B[1::3, 4], B[2::3, 4] = -c[:, 2], c[:, 1]
+    B[0::3, 5], B[2::3, 5] = c[:, 2], -c[:, 0]
+    return B
+
+
+def _pyamg(model, r) -> dict:
+    try:
+        import pyamg
+    except ImportError:
+        return {"pyamg": "not installed (pip install 'myoscale[bench]')"}
+    _, K, _ = model.assemble(r.u, 1.0)
+    Kp, _ = model.projected_tangent(r.u, 1.0)
+    b = -model.assemble(np.zeros_like(r.u), 1.0, tangent=False)[0]  # the ramp's first right-hand side
+    b = b if np.abs(b).max() > 0 else np.ones(K.shape[0])
+    out = {}
+    t0 = time.perf_counter()
+    ml = pyamg.smoothed_aggregation_solver(Kp.tocsr(), B=_rigid_modes(model), symmetry="symmetric",
+                                           max_coarse=500)
+    out["pyamg_setup_s"] = time.perf_counter() - t0
+    out["pyamg_levels"] = len(ml.levels)
+    out["pyamg_operator_complexity"] = float(ml.operator_complexity())
+    M = ml.aspreconditioner(cycle="V")
+    for tag, A in (("projected_cg", Kp), ("exact_gmres", K)):
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+        t0 = time.perf_counter()
+        if tag == "projected_cg":
+            x, info = spla.cg(A, b, rtol=1e-8, maxiter=2000, M=M, callback=cb)
+        else:
+            x, info = spla.gmres(A, b, rtol=1e-8, restart=50, maxiter=40, M=M, callback=cb,
+                                 callback_type="pr_norm")
+        out[f"pyamg_{tag}_s"] = time.perf_counter() - t0
+        out[f"pyamg_{tag}_iterations"] = count[0]
+        out[f"pyamg_{tag}_relative_residual"] = float(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
+        out[f"pyamg_{tag}_converged"] = info == 0
+    s = LinearSolver("cholmod", SolverOptions(symmetry="symmetric"))
+    t0 = time.perf_counter()
+    s.factorize(Kp)
+    out["cholmod_factorize_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    s.solve(b)
+    out["cholmod_solve_s"] = time.perf_counter() - t0
+    return out
+
+
+def scale_large(quick: bool) -> dict:
+    big = (12, 12, 6) if quick else (54, 54, 25)
+    measured = (6, 8, 10) if quick else (15, 21, 31)
+    fine = (24, 24, 10) if quick else FINE_CALF
+    figures, ratios = {"load_average_1min_at_start": os.getloadavg()[0]}, {}
+    model = _model(big)
+    N = model.n_nodes
+    conds = _isometric(big)
+    r, t = _timed_solve(model, conds, "auto")
+    if not r.converged:
+        raise RuntimeError(f"mechanics_scale_large: the ramp failed at N = {N}: {r.message}")
+    figures.update(_run_figures(f"N{N}", r, t))
+    figures[f"N{N}_peak_rss_mb"] = _rss_mb()
+    figures.update({f"N{N}_{k}": v for k, v in _pyamg(model, r).items()})
+
+    # growth in N: symbolic analysis at every size, factor + solve up to the measured sizes
+    ns, rows = [], []
+    calib = []
+    for shape in [_shape(n) for n in measured] + [big]:
+        m = model if shape == big else _model(shape)
+        m.problem(_isometric(shape))  # the terms, without a solve
+        Kp, _ = m.projected_tangent(np.zeros((m.n_nodes, 3)), 1.0)
+        a = _analysis(Kp)
+        G = _node_graph(Kp)
+        g = _analysis(_graph_from_stencil(shape, _stencil(G, shape)))
+        calib.append((a["factor_nnz"] / g["factor_nnz"], a["flops"] / g["flops"]))
+        if shape != big:
+            s = LinearSolver("cholmod", SolverOptions(symmetry="symmetric"))
+            t0 = time.perf_counter()
+            s.factorize(Kp)
+            a["factorize_s"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            s.solve(np.ones(Kp.shape[0]))
+            a["solve_s"] = time.perf_counter() - t0
+        else:
+            a["factorize_s"] = figures[f"N{N}_s_per_refactorization"]
+            a["solve_s"] = float("nan")
+        if shape == big:
+            offsets = _stencil(G, shape)
+        ns.append(m.n_nodes)
+        rows.append(a)
+        key = f"N{m.n_nodes}"
+        figures.update({f"{key}_{k}": v for k, v in a.items()})
+        del Kp, G
+    for what in ("factor_nnz", "factor_bytes", "flops", "factorize_s", "solve_s"):
+        ys = [a[what] for a in rows]
+        figures[f"{what}_exponent_in_N"] = _exponent([n for n, y in zip(ns, ys) if np.isfinite(y)],
+                                                     [y for y in ys if np.isfinite(y)])
+    nnz_ratio = float(np.mean([c[0] for c in calib]))
+    flop_ratio = float(np.mean([c[1] for c in calib]))
+    ratios["dof_block_over_node_graph_factor_nnz"] = nnz_ratio
+    ratios["dof_block_over_node_graph_flops"] = flop_ratio
+    g = _analysis(_graph_from_stencil(fine, offsets))
+    Nf = int(np.prod(fine))
+    rate = rows[-2]["flops"] / rows[-2]["factorize_s"]  # flop/s of the largest measured K+ factorization
+    figures.update({f"N{Nf}_estimated_factor_nnz": g["factor_nnz"] * nnz_ratio,
+                    f"N{Nf}_estimated_factor_gb": g["factor_nnz"] * nnz_ratio * 8.0 / 1e9,
+                    f"N{Nf}_estimated_flops": g["flops"] * flop_ratio,
+                    f"N{Nf}_estimated_factorize_s": g["flops"] * flop_ratio / rate,
+                    f"N{Nf}_node_graph_analyze_s": g["analyze_s"]})
+    figures["load_average_1min_at_end"] = os.getloadavg()[0]
+    return {
+        "params": {"block": list(big), "measured": list(measured), "fine_calf_block": list(fine), "law": LAW,
+                   "spacing_cm": SPACING, "load_steps": 10},
+        "figures": figures,
+        "ratios": ratios,
+        "notes": (f"N{Nf}: estimated from the scalar node graph's symbolic analysis (x the 3-dof calibration "
+                  "ratios measured at the smaller sizes; the factorize time at the flop rate of the "
+                  f"N{ns[-2]} factorization). pyamg: smoothed aggregation on K+ at the converged state."),
+    }
+
+
+BENCHMARKS = {"mechanics_scale": scale, "mechanics_scale_large": scale_large}
