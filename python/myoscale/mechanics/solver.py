@@ -211,7 +211,7 @@ class NewtonOptions:
     line_search_max: int = 6
     solver_options: Optional[SolverOptions] = None
     method: str = "auto"
-    method_auto_nodes: int = 4096
+    method_auto_nodes: int = 1000
     refactor_krylov_iterations: int = 30
     refactor_contraction: float = 0.5
     max_iterations_modified: int = 200
