@@ -282,16 +282,14 @@ def test_tendon_stretch_study_folder_is_complete(img1):
     assert np.all(np.diff(doc["force_N"]) > 0) and doc["force_N"][0] > 0
 
 
-@pytest.mark.xfail(strict=True, reason="IMG-1 not reproduced: RK / FE - 1 = -35.3, -35.3, -35.1, -34.6 % at the 4 "
-                   "steps of this reduced cylinder (RK 3.10, 6.47, 10.85, 17.55 N; 27-node mean-dilatation FE 4.79, "
-                   "9.99, 16.72, 26.85 N). Finer in-plane voxels close the gap but not to 3 %: 0.125 cm (312 nodes) "
-                   "RK 24.17 N vs FE 29.21 N at full stretch (-17 %); 0.1 cm (the §9.2 spacing, 480 nodes) RK 4.49, 9.35, "
-                   "15.67, 25.30 N vs FE 5.13, 10.69, 17.88, 28.74 N (-12.5, -12.5, -12.4, -12.0 %). The RK force is also below the free-lateral homogeneous one at 0.25 cm "
-                   "(17.55 vs 21.19 N): one-point SCNI on 4 x 4 nodes per section is too soft")
 def test_IMG_1_tendon_reaction_matches_hexahedral_fe_at_every_step(img1):
     """Effect of the reduction: the clamped ends (no lateral contraction there) weigh more in a 2.5 cm
     stretched length (5 x the radius instead of 37 x), which raises the force above the homogeneous
-    uniaxial one; the comparison is of the same voxels, so it stays like for like."""
+    uniaxial one; the comparison is of the same voxels, so it stays like for like.
+
+    Measured: RK / FE - 1 = -2.5, -2.7, -2.5, -2.0 % (RK 4.67, 9.72, 16.29, 26.30 N; FE 4.79, 9.99,
+    16.72, 26.85 N). Before the cylinder had its background margin (tendon_cylinder) the image's
+    bounding box clipped the outer voxels to half cells and RK came out 35 % low."""
     out, stretch = img1
     p = IMG1
     doc = json.loads((out / "tendon.json").read_text())

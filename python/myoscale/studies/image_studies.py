@@ -146,9 +146,13 @@ class ConvergenceResult:
 
 # ---------------------------------------------------------------------------------- geometry
 def tendon_cylinder(radius: float = 0.5, length: float = 19.0, spacing=(0.1, 0.1, 0.5)) -> np.ndarray:
-    """The IMG-1 voxel cylinder (SPEC.md §9.2): a (n, n, n_z) bool mask, True where the voxel
-    centre lies within ``radius`` (cm) of the axis; n = round(2 radius / s_x) voxels across
-    (s_x = s_y required), n_z = round(length / s_z). Memory: 1 byte per voxel."""
+    """The IMG-1 voxel cylinder (SPEC.md §9.2): a (n + 2, n + 2, n_z) bool mask, True where the
+    voxel centre lies within ``radius`` (cm) of the axis; n = round(2 radius / s_x) voxels across
+    (s_x = s_y required), n_z = round(length / s_z), with one background voxel around the section,
+    as in an image: SCNI clips the cells at the image's bounding box (SPEC.md §7.3), so without
+    the margin the outermost voxels would be half cells and the section too small by half a voxel
+    on each side (the RK force came out 35 % below FE on 4 x 4 voxels per section). Memory: 1 byte
+    per voxel."""
     r = v.positive("radius", radius)
     ell = v.positive("length", length)
     sp = _spacing(spacing)
@@ -159,9 +163,9 @@ def tendon_cylinder(radius: float = 0.5, length: float = 19.0, spacing=(0.1, 0.1
     if n < 2 or nz < 2:
         raise InputError(f"radius = {r:g} cm, length = {ell:g} cm with spacing {sp.tolist()} cm give {n} x {n} x "
                          f"{nz} voxels: at least 2 per direction are needed")
-    v.memory(f"tendon cylinder of {n} x {n} x {nz} voxels", float(n) * n * nz)
+    v.memory(f"tendon cylinder of {n + 2} x {n + 2} x {nz} voxels", float(n + 2) * (n + 2) * nz)
     c = (np.arange(n) + 0.5) * sp[0] - 0.5 * n * sp[0]
-    disk = c[:, None] ** 2 + c[None, :] ** 2 <= r * r
+    disk = np.pad(c[:, None] ** 2 + c[None, :] ** 2 <= r * r, 1)
     return np.repeat(disk[:, :, None], nz, axis=2)
 
 
