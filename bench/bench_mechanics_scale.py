@@ -110,6 +110,17 @@ def _run_figures(key: str, r, t: float) -> dict:
             f"{key}_s_per_refactorization": r.timings["factorize_seconds"] / max(r.refactorizations, 1)}
 
 
+def _measured_ramp(n_side, method: str, bench: str):
+    """Model, conditions and a timed ramp of one size: (model, conds, result, seconds, figures)."""
+    model = _model(n_side)
+    conds = _isometric(n_side)
+    r, t = _timed_solve(model, conds, method)
+    if not r.converged:
+        raise RuntimeError(f"{bench}: {method} failed at N = {model.n_nodes}: {r.message}")
+    key = f"N{model.n_nodes}"
+    return model, conds, r, t, {**_run_figures(key, r, t), f"{key}_peak_rss_mb": _rss_mb()}
+
+
 def scale(quick: bool) -> dict:
     sides, direct_max = ((6, 8), 8) if quick else ((10, 12, 15, 21, 31), 21)
     stretched_side = 5 if quick else 11
@@ -117,15 +128,10 @@ def scale(quick: bool) -> dict:
     figures, ratios, notes = {"load_average_1min_at_start": os.getloadavg()[0]}, {}, []
     ns, ts = [], []
     for n_side in sides:
-        model = _model(n_side)
+        model, conds, nk, t_nk, measured_figures = _measured_ramp(n_side, "newton_krylov", "mechanics_scale")
         N = model.n_nodes
-        conds = _isometric(n_side)
-        nk, t_nk = _timed_solve(model, conds, "newton_krylov")
-        if not nk.converged:
-            raise RuntimeError(f"mechanics_scale: newton_krylov failed at N = {N}: {nk.message}")
         key = f"N{N}"
-        figures.update(_run_figures(key, nk, t_nk))
-        figures[f"{key}_peak_rss_mb"] = _rss_mb()
+        figures.update(measured_figures)
         figures[f"{key}_auto_method"] = "newton_krylov" if N >= NewtonOptions().method_auto_nodes else "direct"
         ns.append(N)
         ts.append(t_nk)
@@ -298,14 +304,9 @@ def scale_large(quick: bool) -> dict:
     measured = (6, 8, 10) if quick else (15, 21, 31)
     fine = (24, 24, 10) if quick else FINE_CALF
     figures, ratios = {"load_average_1min_at_start": os.getloadavg()[0]}, {}
-    model = _model(big)
+    model, conds, r, t, measured_figures = _measured_ramp(big, "auto", "mechanics_scale_large")
     N = model.n_nodes
-    conds = _isometric(big)
-    r, t = _timed_solve(model, conds, "auto")
-    if not r.converged:
-        raise RuntimeError(f"mechanics_scale_large: the ramp failed at N = {N}: {r.message}")
-    figures.update(_run_figures(f"N{N}", r, t))
-    figures[f"N{N}_peak_rss_mb"] = _rss_mb()
+    figures.update(measured_figures)
     figures.update({f"N{N}_{k}": v for k, v in _pyamg(model, r).items()})
 
     # growth in N: symbolic analysis at every size, factor + solve up to the measured sizes
