@@ -95,6 +95,25 @@ def incompressible_cylinder_pressure(a, A, B, mu):
     return mu * (np.log(B / A) - np.log(b / a) + 0.5 * c * (1.0 / a**2 - 1.0 / b**2))
 
 
+def solve_pressurized_quarter(model, A, h, p):
+    """The quarter cylinder slab under inner pressure p: symmetry rollers on x = 0 and y = 0, plane
+    strain (u_z = 0 on z = 0 and z = h), follower pressure on the inner faces r = A (not on the z
+    faces of the inner cells); 4 load steps. Returns the converged SolveResult."""
+    tol = 1e-9
+
+    def inner(xq):
+        rq = np.hypot(xq[:, 0], xq[:, 1])
+        return (rq <= A * (1 + tol)) & (xq[:, 2] > tol) & (xq[:, 2] < h - tol)
+
+    conds = [roller(lambda q: np.abs(q[:, 0]) < tol, "x", name="x0"),
+             roller(lambda q: np.abs(q[:, 1]) < tol, "y", name="y0"),
+             roller(lambda q: (np.abs(q[:, 2]) < tol) | (np.abs(q[:, 2] - h) < tol), "z", name="z")]
+    res = model.solve(conds, pressures=[Pressure(inner, p)],
+                      options=NewtonOptions(load_steps=4, threads=1, store_states=False))
+    assert res.converged, res.message
+    return res
+
+
 def incompressible_inner_radius(p, A, B, mu):
     return brentq(lambda a: incompressible_cylinder_pressure(a, A, B, mu) - p, A, 50.0 * A, xtol=1e-14)
 
@@ -130,18 +149,7 @@ def test_follower_pressure_thick_cylinder_matches_incompressible_analytic():
     cells = voronoi_cells(nodes, dom)
     mat = make_material("mooney_rivlin", {"C10": 0.5 * mu, "C01": 0.0, "K": K})
     model = MechanicsModel(nodes, mat, cells=cells)
-    tol = 1e-9
-
-    def inner(xq):  # the inner polygon's faces (not the z faces of the inner cells)
-        rq = np.hypot(xq[:, 0], xq[:, 1])
-        return (rq <= A * (1 + tol)) & (xq[:, 2] > tol) & (xq[:, 2] < h - tol)
-
-    conds = [roller(lambda q: np.abs(q[:, 0]) < tol, "x", name="x0"),
-             roller(lambda q: np.abs(q[:, 1]) < tol, "y", name="y0"),
-             roller(lambda q: (np.abs(q[:, 2]) < tol) | (np.abs(q[:, 2] - h) < tol), "z", name="z")]
-    res = model.solve(conds, pressures=[Pressure(inner, p)],
-                      options=NewtonOptions(load_steps=4, threads=1, store_states=False))
-    assert res.converged, res.message
+    res = solve_pressurized_quarter(model, A, h, p)
     on_inner = np.isclose(np.hypot(x[:, 0], x[:, 1]), A)
     xi = x[on_inner]
     uh = model.rk.shape_functions(xi, gradients=False).psi @ res.u
@@ -157,7 +165,7 @@ def test_follower_pressure_thick_cylinder_matches_incompressible_analytic():
     # The load follows the surface: the x-reaction of the plane x = 0 balances the pressure
     # on the current inner wall, p h y_top with y_top the deformed height of the wall's end
     # at (0, A) (a dead load on the reference wall would give p h A, 25 % less).
-    top = on_inner & (np.abs(x[:, 0]) < tol)
+    top = on_inner & (np.abs(x[:, 0]) < 1e-9)
     y_top = float(np.mean(xi[top[on_inner], 1] + uh[top[on_inner], 1]))
     rx = res.reactions["x0"][-1][0]
     print(f"x-reaction {rx:.6f} vs -p h y_top {-p * h * y_top:.6f}")

@@ -304,8 +304,7 @@ def cylinder_1e4():
     polar-grid nodes in two z layers, Voronoi cells, d = 2) at K = 10^4 mu, one-point SCNI with
     volumetric_patches pairing neighbouring node rings (and the two z layers): the cells of a
     patch share one dilatation."""
-    from test_mechanics_pressure import incompressible_inner_radius, quarter_annulus
-    from myoscale.mechanics.solver import Pressure
+    from test_mechanics_pressure import incompressible_inner_radius, quarter_annulus, solve_pressurized_quarter
     from myoscale.meshfree import scattered_nodes, voronoi_cells
 
     n_r, n_t = 8, 13
@@ -316,14 +315,7 @@ def cylinder_1e4():
     model = MechanicsModel(nodes, make_material("mooney_rivlin", {"C10": 0.5, "C01": 0.0, "K": 1e4}),
                            cells=voronoi_cells(nodes, dom), volumetric_patches=(ir // 2) * n_t + it)
     assert model.volumetric
-    tol = 1e-9
-    inner = lambda q: (np.hypot(q[:, 0], q[:, 1]) <= CYL_A * (1 + tol)) & (q[:, 2] > tol) & (q[:, 2] < h - tol)  # noqa
-    conds = [roller(lambda q: np.abs(q[:, 0]) < tol, "x", name="x0"),
-             roller(lambda q: np.abs(q[:, 1]) < tol, "y", name="y0"),
-             roller(lambda q: (np.abs(q[:, 2]) < tol) | (np.abs(q[:, 2] - h) < tol), "z", name="z")]
-    res = model.solve(conds, pressures=[Pressure(inner, CYL_P)],
-                      options=NewtonOptions(load_steps=4, threads=1, store_states=False))
-    assert res.converged, res.message
+    res = solve_pressurized_quarter(model, CYL_A, h, CYL_P)
     a = incompressible_inner_radius(CYL_P, CYL_A, CYL_B, 1.0)
     R = np.hypot(x[:, 0], x[:, 1])
     c = a * a - CYL_A ** 2
