@@ -314,8 +314,12 @@ def test_phantom_source_through_the_real_phantom_completes(tmp_path):
     text = VOXEL.format(model='source = "phantom"\nshape = [8, 8, 6]\nspacing = ["2 mm", "2 mm", "4 mm"]',
                         tissues="").replace('muscle = "blemker_muscle"', 'muscle = "blemker_muscle"\n'
                                             'aponeurosis = "ct_medium"\ntendon = "tendon"\nfat = "ct_soft"')
+    # the §9.1 rollers: the phantom's bone labels are no nodes but define the "bone" set
+    text = text.replace("[activation]", '[[boundary]]\nset = "bone"\ntype = "held"\ncomponents = "xy"\n[activation]')
     code = cli.main(["run", _config(tmp_path, text), "--out", str(out)])
     assert code == 0
     assert verify_folder(out) == []
     summary = json.load(open(out / "summary.json"))
     assert summary["n_nodes"] > 0
+    assert set(summary["reactions_at_final_load_N"]) == {"bottom", "top", "bone"}
+    assert np.all(np.isfinite(summary["reactions_at_final_load_N"]["bone"]))

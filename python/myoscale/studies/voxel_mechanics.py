@@ -236,11 +236,13 @@ def volume_inputs(values: dict):
 def _voxel(values: dict, report) -> _Built:
     from .. import model as voxel_model
 
-    labels, spacing, fibres, _, node_tissues = volume_inputs(values)
+    labels, spacing, fibres, tissues, node_tissues = volume_inputs(values)
     n = int(np.isin(labels, list(node_tissues)).sum())
     _validate.memory(f"a mechanics model of {n} nodes (the node voxels of {labels.shape})", BYTES_PER_NODE * n)
     report(f"voxel model: {labels.shape} voxels ({n} nodes), spacing {spacing.tolist()} cm")
-    vm = voxel_model.VoxelModel(labels, spacing, node_tissues, fibres)
+    # the bone labels go in too: they are no nodes, but they define the "bone" (roller) set of §9.1
+    bone = {lb: t for lb, t in tissues.items() if t == "bone" and lb in set(np.unique(labels).tolist())}
+    vm = voxel_model.VoxelModel(labels, spacing, {**node_tissues, **bone}, fibres)
     sets = {}
     for name, idx in vm.boundary_sets.items():
         sets[name] = _nearest_node_where(vm.nodes, spacing, np.asarray(idx))
