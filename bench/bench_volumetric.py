@@ -8,7 +8,10 @@ time with all threads): one assembly of R and K without the treatment (volumetri
 and with it (volumetric=True), and the projected (SPD) tangent both ways. Reported: the
 ratios with / without (issue 16 goal: <= 1.3 for the assembly), the tangent nonzeros both
 ways and the CHOLMOD factor nonzeros of the SPD tangent both ways (issue 16: no
-change in factor size).
+change in factor size). The smoothed nodal stress (MechanicsModel.nodal_stress with the
+treatment) with the wall traction imposed and without (walls=False), timed in the same run,
+over one assembly with the treatment (the RK functions at the nodes are built in a warm-up
+call and kept).
 """
 from __future__ import annotations
 
@@ -64,6 +67,13 @@ def volumetric_assembly(quick: bool) -> dict:
             figures[f"assembly_{label}_{key}_s"] = t[key]
             figures[f"spd_assembly_{label}_{key}_s"] = t[key + "_spd"]
         ratios[f"assembly_{label}_with_over_without"] = t["with"] / t["without"]
+        m = models[True]
+        m.nodal_stress(u)  # warm-up: the RK functions at the nodes
+        for key, walls in (("walls", True), ("plain", False)):
+            t["stress_" + key] = best_time(lambda: m.nodal_stress(u, walls=walls), 3, clock)
+            figures[f"nodal_stress_{label}_{key}_s"] = t["stress_" + key]
+        ratios[f"nodal_stress_{label}_walls_over_assembly"] = t["stress_walls"] / t["with"]
+        ratios[f"nodal_stress_{label}_walls_over_plain"] = t["stress_walls"] / t["stress_plain"]
         ratios[f"spd_assembly_{label}_with_over_without"] = t["with_spd"] / t["without_spd"]
     for vol, m in models.items():
         key = "with" if vol else "without"
@@ -84,7 +94,10 @@ def volumetric_assembly(quick: bool) -> dict:
                   f"<= 1.3), {ratios['assembly_all_threads_wall_with_over_without']:.2f} (all threads, wall); "
                   f"tangent nnz ratio {ratios['tangent_nnz_with_over_without']:.3f}, CHOLMOD factor nnz ratio "
                   f"{ratios['factor_nnz_with_over_without']:.3f} (the coarse rows couple the nodes of one "
-                  f"node's sub-cells; on this block they add no new pairs)."),
+                  f"node's sub-cells; on this block they add no new pairs). Smoothed nodal stress with the "
+                  f"wall traction imposed: {ratios['nodal_stress_1thread_cpu_walls_over_assembly']:.2f} x one "
+                  f"assembly, {ratios['nodal_stress_1thread_cpu_walls_over_plain']:.2f} x the plain smoothing "
+                  f"(1 thread, CPU time)."),
     }
 
 

@@ -36,6 +36,8 @@ CASES = [
          "non-finite"),
     Case(P + "MechanicsModel", lambda: _model().cauchy_stress(np.zeros((24, 3)), load="1"), InputError, "load",
          "string load"),
+    Case(P + "MechanicsModel", lambda: _model().nodal_stress(np.zeros((24, 3)), walls="no"), InputError, "walls",
+         "string walls flag"),
 ]
 
 

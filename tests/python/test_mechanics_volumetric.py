@@ -154,8 +154,8 @@ def test_auto_turns_the_treatment_on_for_sub_cells_with_decoupled_laws_and_warns
 
 def test_stress_outputs_carry_the_coarse_cell_pressure():
     """cauchy_stress: the sub-cells' mean stress is U'(J of the node's cell), equal in the
-    sub-cells of one node; nodal_stress averages them and smooths with the RK functions (a
-    homogeneous state is reproduced exactly)."""
+    sub-cells of one node; nodal_stress averages them and smooths with the RK functions (walls=False:
+    a homogeneous state is reproduced exactly; by default the free-face traction is imposed)."""
     m = _small()
     m.problem([fixed(_left, name="left")])
     u = 0.05 * np.random.default_rng(4).uniform(-1, 1, (m.n_nodes, 3))
@@ -174,9 +174,18 @@ def test_stress_outputs_carry_the_coarse_cell_pressure():
                                atol=1e-10 * np.abs(s).max())
     Hm = np.array([[0.05, 0.02, 0.0], [0.0, -0.03, 0.02], [0.01, 0.0, 0.04]])
     xh = m.nodeset.nodes @ Hm.T
-    sh = m.nodal_stress(xh)
+    sh = m.nodal_stress(xh, walls=False)
     assert sh.shape == (m.n_nodes, 3, 3)
     np.testing.assert_allclose(sh, np.broadcast_to(m.cauchy_stress(xh)[0], sh.shape), rtol=1e-10, atol=1e-12)
+    # walls=True (default): on the free face x = 1.5 sigma n = 0 (n = F^-T e_x), at its corners on
+    # the y and z faces too; the left face is fixed (nothing known there)
+    sw = m.nodal_stress(xh)
+    Fh = np.eye(3) + Hm
+    for axis, side in ((0, 1.5), (1, 0.5), (2, 1.0)):
+        on = np.isclose(m.nodeset.nodes[:, axis], side)
+        nrm = np.linalg.inv(Fh).T[:, axis]
+        assert np.abs(np.einsum("nij,j->ni", sw[on], nrm)).max() <= 1e-12 * np.abs(sh).max()
+        assert np.abs(np.einsum("nij,j->ni", sh[on], nrm)).max() >= 0.01 * np.abs(sh).max()  # it was not zero
 
 
 # ----------------------------------------------------------------------------- FE cross-check
@@ -298,21 +307,20 @@ def test_volumetric_treatment_with_follower_pressure():
 CYL_A, CYL_B, CYL_P = 1.0, 2.0, 0.28  # mu = 1 N/cm^2
 
 
-@pytest.fixture(scope="module")
-def cylinder_1e4():
-    """The follower-pressure thick cylinder of test_mechanics_pressure.py (quarter annulus, 8 x 13
-    polar-grid nodes in two z layers, Voronoi cells, d = 2) at K = 10^4 mu, one-point SCNI with
+def _cylinder(K, n_r, n_t):
+    """The follower-pressure thick cylinder of test_mechanics_pressure.py (quarter annulus, n_r x n_t
+    polar-grid nodes in two z layers, Voronoi cells, d = 2) at K = K mu, one-point SCNI with
     volumetric_patches pairing neighbouring node rings (and the two z layers): the cells of a
-    patch share one dilatation."""
+    patch share one dilatation. Max over the wall of |sigma_rr - exact| / p of the cells, the
+    smoothed nodal stress (walls imposed) and the plain smoothing (walls=False)."""
     from test_mechanics_pressure import incompressible_inner_radius, quarter_annulus, solve_pressurized_quarter
     from myoscale.meshfree import scattered_nodes, voronoi_cells
 
-    n_r, n_t = 8, 13
     h = (CYL_B - CYL_A) / (n_r - 1)
     x, dom = quarter_annulus(CYL_A, CYL_B, n_r, n_t, h)
     nodes = scattered_nodes(x, dilation=2.0)
     ir, it, _ = np.unravel_index(np.arange(x.shape[0]), (n_r, n_t, 2))
-    model = MechanicsModel(nodes, make_material("mooney_rivlin", {"C10": 0.5, "C01": 0.0, "K": 1e4}),
+    model = MechanicsModel(nodes, make_material("mooney_rivlin", {"C10": 0.5, "C01": 0.0, "K": K}),
                            cells=voronoi_cells(nodes, dom), volumetric_patches=(ir // 2) * n_t + it)
     assert model.volumetric
     res = solve_pressurized_quarter(model, CYL_A, h, CYL_P)
@@ -323,25 +331,42 @@ def cylinder_1e4():
     exact = -CYL_P + (np.log(R / CYL_A) - np.log(r / a) + 0.5 * c * (1 / a ** 2 - 1 / r ** 2))
     th = np.arctan2(x[:, 1], x[:, 0])
     nrm = np.stack([np.cos(th), np.sin(th), 0 * th], axis=1)
-    srr = lambda s: np.einsum("ni,nij,nj->n", nrm, s, nrm)  # noqa: E731
+    err = lambda s: np.abs(np.einsum("ni,nij,nj->n", nrm, s, nrm) - exact).max() / CYL_P  # noqa: E731
     on_inner = np.isclose(R, CYL_A)
     uh = model.rk.shape_functions(x[on_inner], gradients=False).psi @ res.u
     ur = np.einsum("ij,ij->i", uh[:, :2], x[on_inner][:, :2]).mean()
-    return {"u_r_error": ur / (a - CYL_A) - 1.0, "cell": np.abs(srr(model.cauchy_stress(res.u)) - exact).max() / CYL_P,
-            "nodal": np.abs(srr(res.nodal_stress()) - exact).max() / CYL_P}
+    return {"u_r_error": ur / (a - CYL_A) - 1.0, "cell": err(model.cauchy_stress(res.u)),
+            "nodal": err(res.nodal_stress()), "plain": err(res.nodal_stress(walls=False))}
+
+
+@pytest.fixture(scope="module")
+def cylinder_1e4():
+    """8 x 13 nodes at K = 10^4 mu."""
+    return _cylinder(1e4, 8, 13)
 
 
 def test_thick_cylinder_patches_remove_the_ring_to_ring_pressure_oscillation(cylinder_1e4):
     """sigma_rr of the cells against the analytic incompressible solution, max over the wall / p.
     One-point SCNI (each cell its own dilatation): 411 % at K = 10^4 mu, 226 % at 10^3 mu (the cell
     J alternates from ring to ring; RK-smoothed nodal stress: 221 % / 126 %). Patches of two rings:
-    6.1 % at both K (measured), the inner-radius displacement within 0.5 % (issue 5: 2 %)."""
+    6.1 % at both K (measured), the inner-radius displacement within 0.5 % (issue 5: 2 %). The
+    smoothed nodal stress: 3.98 % with the wall traction imposed (the plain smoothing 9.95 %: its
+    one-sided reach at the inner wall, deviatoric part +12 %, pressure -4 %; the interior rings
+    within 3 %); at these 8 x 13 nodes the cells of the second ring near the inner corners are
+    themselves 4.9 % off (deviatoric 3.3 %, pressure 1.6 %), which no recovery removes."""
     assert abs(cylinder_1e4["u_r_error"]) <= 0.02
     assert cylinder_1e4["cell"] <= 0.08
+    assert cylinder_1e4["nodal"] <= 0.045
+    assert cylinder_1e4["plain"] >= 2.0 * cylinder_1e4["nodal"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 16 asks smoothed sigma_rr within 2 % of p; measured with ring-pair "
-                   "patches at K = 10^4 mu: 10.0 % (RK-smoothed nodal stress) and 6.1 % (cells); K = 10^3 mu: "
-                   "9.95 % / 6.1 %")
-def test_thick_cylinder_smoothed_radial_stress_within_2_percent_of_p(cylinder_1e4):
-    assert min(cylinder_1e4["nodal"], cylinder_1e4["cell"]) <= 0.02
+@pytest.mark.parametrize("K", [1e3, 1e4], ids=["K1e3", "K1e4"])
+def test_thick_cylinder_smoothed_radial_stress_within_2_percent_of_p(K):
+    """Issue 16: smoothed sigma_rr within 2 % of p (max over the radius) at K = 10^3 mu and 10^4 mu,
+    at 15 x 25 nodes (spacing halved). Measured 1.77 % at both K (the wall traction imposed; plain
+    smoothing 3.61 %, cells 4.0 %). The error sits at the second node ring from the inner wall;
+    with halved spacing the smoothed error goes 3.98 % -> 1.77 % (plain smoothing 9.95 % -> 3.61 %,
+    cells 6.1 % -> 4.0 %)."""
+    out = _cylinder(K, 15, 25)
+    assert abs(out["u_r_error"]) <= 0.02
+    assert out["nodal"] <= 0.02

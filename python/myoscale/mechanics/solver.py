@@ -51,6 +51,7 @@ from ..errors import InputError, interrupted
 from ..meshfree.rk import NodeSet, RKApproximation, RKParameters
 from ..meshfree.scni import IntegrationCells, box_cells, smoothed_gradients
 from .linear_solvers import SolverOptions
+from . import _recovery
 from .materials import Material, MaterialAssignment
 
 __all__ = ["HISTORY_COLUMNS", "Dirichlet", "MechanicsModel", "NewtonOptions", "Pressure", "SequenceCheckpoint",
@@ -314,6 +315,7 @@ class SolveResult:
     refactorizations: int = 0
     krylov_iterations: int = 0
     fallback_steps: int = 0
+    walls: object = field(default=None, repr=False)  #: the wall tractions of its problem (nodal_stress)
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
         """F~_L (n_cells, 3, 3) of a stored state (default: the last converged one)."""
@@ -326,11 +328,13 @@ class SolveResult:
         return self.model.cauchy_stress(u, load, problem=self.problem,
                                         activation=self.activation)
 
-    def nodal_stress(self, state: int = -1) -> np.ndarray:
-        """Smoothed nodal Cauchy stress (N, 3, 3) of a stored state (MechanicsModel.nodal_stress)."""
+    def nodal_stress(self, state: int = -1, walls: bool = True) -> np.ndarray:
+        """Smoothed nodal Cauchy stress (N, 3, 3) of a stored state (MechanicsModel.nodal_stress;
+        walls: impose the known wall traction of this run's loads and conditions)."""
         u = self._u(state)
         load = self.load if self.states.shape[0] == 0 else float(self.step_loads[state])
-        return self.model.nodal_stress(u, load, problem=self.problem, activation=self.activation)
+        return self.model._nodal_stress(u, load, self.problem, self.activation,
+                                        self.walls if v.flag("walls", walls) else None)
 
     def _u(self, state: int) -> np.ndarray:
         if isinstance(state, (bool, np.bool_)) or not isinstance(state, (int, np.integer)):
@@ -646,6 +650,7 @@ class MechanicsModel:
         self._volumetric_groups = self._volumetric_patches(volumetric_patches)
         self.volumetric = self._volumetric_choice(volumetric, volumetric_patches is not None)
         self._problem = None
+        self._walls = None  # the wall tractions of the last built problem (_recovery.Walls)
         self._psi_nodes = None
         self._lock = threading.Lock()  # one solve at a time per model (the GIL is released inside)
 
@@ -772,7 +777,7 @@ class MechanicsModel:
         reference), weights (Q,) dA0, pressure (Q,) p at full load, and the shape functions
         (CSR Psi with grad Psi) at the points; None when there is no pressure."""
         pressures = _listed("pressures", pressures, Pressure)
-        pts, nrm, wts, pv = [], [], [], []
+        pts, nrm, wts, pv, face = [], [], [], [], []
         normals = self.cells.normals[self.cells.boundary]
         for k, pr in enumerate(pressures):
             if isinstance(pr, Traction):
@@ -802,6 +807,7 @@ class MechanicsModel:
             if not np.all(np.isfinite(p)):
                 raise InputError(f"pressure {k} has non-finite values")
             pts.append(xq)
+            face.append(np.flatnonzero(on))
             nrm.append(normals[on])
             wts.append(self._face_weights[on])
             pv.append(p)
@@ -811,7 +817,7 @@ class MechanicsModel:
         sf = self.rk.shape_functions(x, gradients=True)
         psi = sf.psi.tocsr()
         vals = np.stack([psi.data] + [g.tocsr().data for g in sf.grad], axis=1)
-        return {"points": x, "normals": np.concatenate(nrm), "weights": np.concatenate(wts),
+        return {"points": x, "face": np.concatenate(face), "normals": np.concatenate(nrm), "weights": np.concatenate(wts),
                 "pressure": np.concatenate(pv), "indptr": np.ascontiguousarray(psi.indptr, dtype=np.int64),
                 "indices": np.ascontiguousarray(psi.indices, dtype=np.int64), "values": np.ascontiguousarray(vals)}
 
@@ -845,7 +851,24 @@ class MechanicsModel:
         if self.volumetric:
             _core.add_volumetric_term(prob, self._volumetric_groups)
         self._problem = prob
+        self._walls = self._wall_tractions(conditions, tractions, pq)
         return prob, sets, names
+
+    def _wall_tractions(self, conditions, tractions, pq) -> _recovery.Walls:
+        """Where the traction is known for the stress recovery: per boundary face point the
+        components no Dirichlet condition holds there, the follower pressure (NaN under a dead
+        Traction: not imposed; 0 free)."""
+        fp = self._face_points
+        known = np.ones((fp.shape[0], 3), dtype=bool)
+        for k, bc in enumerate(conditions):
+            known[np.ix_(_mask(bc.name or f"bc{k}", bc.where, fp), list(_components(bc.components)))] = False
+        p = np.zeros(fp.shape[0])
+        if pq is not None:
+            np.add.at(p, pq["face"], pq["pressure"])
+        for k, tr in enumerate(tractions):
+            p[_mask(f"traction {k}", tr.where, fp)] = np.nan
+        return _recovery.walls(self._face_owner, self.cells.normals[self.cells.boundary], self._face_weights,
+                               known, p)
 
     def _spring_points(self, springs) -> list:
         out = []
@@ -905,6 +928,7 @@ class MechanicsModel:
         with self._lock:
             prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
                                              pressures, springs)
+            walls = self._walls
             activation = None if self.activation is None else self.activation.copy()
             d = prob.solve(options._core(self.spacing), options.progress, u0)
         S = d["step_loads"].shape[0]
@@ -918,7 +942,7 @@ class MechanicsModel:
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
             model=self, problem=prob, activation=activation, method=d["method"],
             refactorizations=int(d["refactorizations"]), krylov_iterations=int(d["krylov_iterations"]),
-            fallback_steps=int(d["fallback_steps"]))
+            fallback_steps=int(d["fallback_steps"]), walls=walls)
         if d["interrupted"]:
             raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
                               result=result)
@@ -1043,24 +1067,45 @@ class MechanicsModel:
             sigma[:, [0, 1, 2], [0, 1, 2]] += shift[:, None]
         return sigma
 
-    def nodal_stress(self, u, load: float = 1.0, problem=None, activation=None) -> np.ndarray:
+    def nodal_stress(self, u, load: float = 1.0, problem=None, activation=None, walls: bool = True) -> np.ndarray:
         """Smoothed Cauchy stress (N, 3, 3) at the nodes: the volume-weighted mean of
         :meth:`cauchy_stress` over each node's cells, then the RK approximation of that nodal
         field evaluated at the nodes, sigma(x_I) = sum_J Psi_J(x_I) sigma_J. The RK functions
         reproduce linear fields (boundaries included), so a linear stress field is kept exactly,
         while the cell-to-cell (ring-to-ring) oscillation of nodal integration in nearly
         incompressible solids is averaged out over the support (issue 16). The stress output
-        for plots and field writers (myoscale.vtk)."""
+        for plots and field writers (myoscale.vtk).
+
+        walls (default True): at the boundary nodes the known part of the wall traction of the
+        last built problem (:meth:`problem` / :meth:`solve`) is imposed, before and after the
+        smoothing: sigma n = -p n on follower-pressure faces and 0 on free faces, in the
+        components no Dirichlet condition holds there (myoscale/mechanics/_recovery.py; faces
+        under a dead Traction are not imposed). Without it the one-sided smoothing at a wall is
+        the largest error (thick cylinder, K = 10^4 mu, 8 x 13 nodes: sigma_rr 10 % of p off at
+        the inner wall; with it 4.2 %, 1.9 % at 15 x 25 nodes). walls=False (or no problem
+        built yet): the plain smoothing, exact for any linear field. Memory: 9 doubles per node
+        and cell, the RK functions at the nodes (kept), and with walls the cells' F."""
+        return self._nodal_stress(u, load, problem, activation, self._walls if v.flag("walls", walls) else None)
+
+    def _nodal_stress(self, u, load, problem, activation, walls) -> np.ndarray:
         sigma = self.cauchy_stress(u, load, problem=problem, activation=activation).reshape(-1, 9)
         n = self.n_nodes
-        cn = self._cell_node_array()
-        vol = self.cells.volumes
-        per_node = np.zeros((n, 9))
-        np.add.at(per_node, cn, sigma * vol[:, None])
-        per_node /= np.bincount(cn, weights=vol, minlength=n)[:, None]
+        per_node = self._per_node_mean(sigma).reshape(n, 3, 3)
+        if walls is not None:
+            F = self._per_node_mean(self.deformation_gradients(u, problem).reshape(-1, 9)).reshape(n, 3, 3)
+            per_node = _recovery.impose(per_node, walls, F, float(load))
         if self._psi_nodes is None:
             self._psi_nodes = self.rk.shape_functions(self.nodeset.nodes, gradients=False).psi.tocsr()
-        return np.asarray(self._psi_nodes @ per_node).reshape(n, 3, 3)
+        smooth = np.asarray(self._psi_nodes @ per_node.reshape(n, 9)).reshape(n, 3, 3)
+        return smooth if walls is None else _recovery.impose(smooth, walls, F, float(load))
+
+    def _per_node_mean(self, a) -> np.ndarray:
+        """The volume-weighted mean over each node's cells of a per-cell array (n_cells, k)."""
+        cn = self._cell_node_array()
+        vol = self.cells.volumes
+        out = np.zeros((self.n_nodes, a.shape[1]))
+        np.add.at(out, cn, a * vol[:, None])
+        return out / np.bincount(cn, weights=vol, minlength=self.n_nodes)[:, None]
 
     def _cell_node_array(self) -> np.ndarray:
         if self.cells.node is None:
