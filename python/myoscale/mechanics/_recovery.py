@@ -24,8 +24,9 @@ known part of the wall traction is imposed on the recovered stress of every boun
 It is applied to the per-node cell averages before the RK smoothing (so the wall error is not
 spread inward) and to the smoothed field again (the smoothing mixes interior values into the
 wall nodes). Measured (thick cylinder, ring-pair volumetric patches, max over the wall of
-|sigma_rr - exact| / p): 8 x 13 nodes 4.2 % (without the correction 10.0 %), 15 x 25 nodes 1.9 %
-(3.6 %), at K = 10^3 mu and 10^4 mu alike.
+|sigma_rr - exact| / p): 8 x 13 nodes 3.98 % (without the correction 9.95 %), 13 x 21 2.11 % (4.59 %),
+15 x 25 nodes 1.77 % (3.61 %), at K = 10^3 mu and 10^4 mu alike; the largest error is then at the
+second ring of nodes from the inner wall, near the symmetry planes, where the cells themselves are off.
 
 Memory: per boundary face point a group index; per boundary node at most 27 constraint rows
 (27 x 6 doubles) while the correction runs.

@@ -1082,7 +1082,7 @@ class MechanicsModel:
         components no Dirichlet condition holds there (myoscale/mechanics/_recovery.py; faces
         under a dead Traction are not imposed). Without it the one-sided smoothing at a wall is
         the largest error (thick cylinder, K = 10^4 mu, 8 x 13 nodes: sigma_rr 10 % of p off at
-        the inner wall; with it 4.2 %, 1.9 % at 15 x 25 nodes). walls=False (or no problem
+        the inner wall; with it 4.0 %, 1.8 % at 15 x 25 nodes). walls=False (or no problem
         built yet): the plain smoothing, exact for any linear field. Memory: 9 doubles per node
         and cell, the RK functions at the nodes (kept), and with walls the cells' F."""
         return self._nodal_stress(u, load, problem, activation, self._walls if v.flag("walls", walls) else None)
