@@ -339,7 +339,7 @@ def run(config, folder, report) -> dict:
                     write_voxels(folder, geometry, {"displacement": psi @ res.states[k], **static}, name=name)
                     series.add(float(res.step_loads[k]), name)
         if out["vtk"]:
-            sigma = _per_node(res.cauchy_stress(), mech.cell_node, mech.cells.volumes, n)
+            sigma = res.nodal_stress()  # the smoothed stress with the wall tractions (issue 16)
             write_voxels(folder, geometry, {"displacement": psi @ res.u, "cauchy_stress": sigma, **static},
                          name="final.vtu")
     folder.write_json("summary.json", summary)
