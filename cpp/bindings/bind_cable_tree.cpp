@@ -47,6 +47,8 @@ void bind_options(py::module_& m) {
         .field("junction_area", &TreeOptions::junction_area, "A of the junction equation 8.3 (SPEC 0.1)")
         .field("stimulus_current", &TreeOptions::stimulus_current, "Is at the root (negative excites)")
         .field("stimulus_duration", &TreeOptions::stimulus_duration, "on for the steps n < round(Ts/dt)")
+        .field("stimulus_onsets", &TreeOptions::stimulus_onsets,
+               "root stimulus train onsets (strictly increasing, in [0, t_end)); empty: one pulse at 0")
         .field("v_initial", &TreeOptions::v_initial, "initial V everywhere")
         .field("w_initial", &TreeOptions::w_initial, "initial W everywhere")
         .field("arrival_level", &TreeOptions::arrival_level, "arrival = first downward crossing of this level")
@@ -174,6 +176,7 @@ void bind_cable_tree(py::module_& m) {
             py::dict d;
             d["n_steps"] = r.n_steps;
             d["stimulus_steps"] = r.stimulus_steps;
+            d["n_stimuli"] = r.n_stimuli;
             d["steps_done"] = r.steps_done;
             d["diverged_at_step"] = r.diverged_at_step;
             d["interrupted"] = r.interrupted;

@@ -120,3 +120,28 @@ TEST_CASE("TREEGEN-1 (C++): tree property and every point served once", "[cable_
     const NeuralTree u = grow_tree(P, o, rng2);
     CHECK(u.points == t.points);
 }
+
+TEST_CASE("Root stimulus train: one NMJ event per pulse and ending; {0} equals the single pulse", "[cable_tree]") {
+    const TreeGrid g = resample_tree(y_tree(), 0.1);
+    TreeOptions o;
+    o.t_end = 120.0;
+    const TreeResult single = solve_tree_fhn(S1, g, o);
+    o.stimulus_onsets = {0.0};
+    const TreeResult same = solve_tree_fhn(S1, g, o);
+    REQUIRE(same.nmj_time == single.nmj_time);
+    CHECK((same.v_final.array() == single.v_final.array()).all());
+    CHECK(same.n_stimuli == 1);
+    o.stimulus_onsets = {0.0, 50.0};  // 50 S1 units = the 5 ms interval of §11 in the tree clock
+    const TreeResult two = solve_tree_fhn(S1, g, o);
+    CHECK(two.n_stimuli == 2);
+    REQUIRE(two.nmj_time.size() == 4);  // both endings fire after each pulse
+    CHECK(two.nmj_time[0] == single.nmj_time[0]);
+    // The second wave starts 50 later from a recovered tree: its delay is within 5 % of the first one's.
+    CHECK(two.nmj_time[2] - 50.0 == Approx(two.nmj_time[0]).epsilon(0.05));
+    for (double t : {-1.0, 120.0, static_cast<double>(NAN)}) {
+        o.stimulus_onsets = {t};
+        CHECK_THROWS_AS(solve_tree_fhn(S1, g, o), InputError);
+    }
+    o.stimulus_onsets = {10.0, 5.0};
+    CHECK_THROWS_WITH(solve_tree_fhn(S1, g, o), Contains("strictly increasing"));
+}

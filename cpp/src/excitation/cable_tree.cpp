@@ -248,6 +248,17 @@ struct Layout {
     std::vector<Index> ghost_dst, ghost_src;
 };
 
+/// Per special node: the area of the branch into it (the root: its largest branch); the junction
+/// capacitance is junction_area times this (1 for unit areas: the SPEC's A exactly).
+std::vector<double> junction_capacity(const TreeGrid& g) {
+    std::vector<double> cap(g.n_special, 0.0);
+    for (const auto& br : g.branches) {
+        cap[br.end] = br.area;
+        if (br.start == g.root) cap[br.start] = std::max(cap[br.start], br.area);
+    }
+    return cap;
+}
+
 Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
     Layout L;
     const Index ns = g.n_special;
@@ -277,6 +288,7 @@ Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
         inc[g.branches[b].start].push_back({b, 0});
         inc[g.branches[b].end].push_back({b, 1});
     }
+    const std::vector<double> cap = junction_capacity(g);
     L.cptr.assign(ns + 1, 0);
     for (Index s = 0; s < ns; ++s) {
         const bool free_end = inc[s].size() == 1;
@@ -288,7 +300,7 @@ Layout make_layout(const FhnParameters& p, const TreeGrid& g, double area) {
             else
                 nbr = side == 0 ? br.end : br.start;
             // Free end: Neumann ghost c1 2 (V_1 - V_0)/h^2. Junction (eq 8.3): c1 A_b (V_nb - V_O)/(A h_b).
-            const double coef = free_end ? 2.0 * p.c1 / (br.h * br.h) : p.c1 * br.area / (area * br.h);
+            const double coef = free_end ? 2.0 * p.c1 / (br.h * br.h) : p.c1 * br.area / (area * cap[s] * br.h);
             L.cnbr.push_back(nbr);
             L.ccoef.push_back(coef);
         }
@@ -388,9 +400,10 @@ TreeBound tree_stability_bound(const FhnParameters& p, const TreeGrid& g, double
     }
     std::vector<double> rate(g.n_special, 0.0);
     std::vector<int> degree(g.n_special, 0);
+    const std::vector<double> cap = junction_capacity(g);
     for (const auto& br : g.branches) {
         for (Index s : {br.start, br.end}) {
-            rate[s] += p.c1 * br.area / (area * br.h);
+            rate[s] += p.c1 * br.area / (area * cap[s] * br.h);
             ++degree[s];
         }
     }
@@ -419,6 +432,21 @@ void validate(const FhnParameters& p, const TreeOptions& o, const TreeGrid& g) {
     if (!(std::abs(o.stimulus_current) <= kMaxFhnStimulus))
         throw InputError("stimulus_current = " + format_number(o.stimulus_current) + " is outside [" +
                          format_number(-kMaxFhnStimulus) + ", " + format_number(kMaxFhnStimulus) + "] (model units)");
+    {
+        const Index n_total = step_count(o.t_end, o.dt, "t_end");
+        for (size_t k = 0; k < o.stimulus_onsets.size(); ++k) {
+            const double t = o.stimulus_onsets[k];
+            const std::string name = "stimulus_onsets[" + std::to_string(k) + "]";
+            if (!std::isfinite(t) || t < 0.0)
+                throw InputError(name + " = " + format_number(t) + " must be a finite time >= 0");
+            if (k > 0 && !(t > o.stimulus_onsets[k - 1]))
+                throw InputError("stimulus_onsets must be strictly increasing: " + name + " = " + format_number(t) +
+                                 " follows " + format_number(o.stimulus_onsets[k - 1]));
+            if (!(t < o.t_end) || step_count(t, o.dt, name) >= n_total)
+                throw InputError(name + " = " + format_number(t) + " is not before t_end = " + format_number(o.t_end) +
+                                 " (the pulse would never be applied)");
+        }
+    }
     require_finite("v_initial", o.v_initial);
     require_finite("w_initial", o.w_initial);
     require_finite("arrival_level", o.arrival_level);
@@ -476,6 +504,13 @@ TreeResult solve_tree_fhn(const FhnParameters& p, const TreeGrid& g, const TreeO
     TreeResult res;
     const Index N = res.n_steps = step_count(o.t_end, o.dt, "t_end");
     res.stimulus_steps = step_count(o.stimulus_duration, o.dt, "stimulus_duration");
+    // Onset steps of the root stimulus train (validated strictly increasing; empty: one pulse at 0).
+    std::vector<Index> onset_steps;
+    for (size_t k = 0; k < o.stimulus_onsets.size(); ++k)
+        onset_steps.push_back(step_count(o.stimulus_onsets[k], o.dt, "stimulus_onsets"));
+    if (onset_steps.empty()) onset_steps.push_back(0);
+    res.n_stimuli = static_cast<Index>(onset_steps.size());
+    size_t next_onset = 0;  // onset_steps[next_onset - 1] is the latest onset <= step
     const Index nw = L.n_work;
     std::vector<double> x(nw, o.v_initial), xw(nw, o.w_initial), y(nw, o.v_initial), yw(nw, o.w_initial);
 
@@ -514,7 +549,9 @@ TreeResult solve_tree_fhn(const FhnParameters& p, const TreeGrid& g, const TreeO
             res.interrupted = true;
             break;
         }
-        const bool on = step < res.stimulus_steps;
+        while (next_onset < onset_steps.size() && onset_steps[next_onset] <= step) ++next_onset;
+        // On iff the latest onset so far started less than Ts ago (equal durations: it ends last).
+        const bool on = next_onset > 0 && step < onset_steps[next_onset - 1] + res.stimulus_steps;
         const Index bad = tree_step(p, g, L, o.dt, x.data(), xw.data(), y.data(), yw.data(), on ? g.root : -1,
                                     on ? o.stimulus_current : 0.0);
         if (bad >= 0) {

@@ -19,14 +19,23 @@
 //   free ends (endings, a root with one branch): Neumann ghost, c1 2(V_1 - V_0)/h^2
 //   junctions (and a root with >= 2 branches) [R] eq 8.3:
 //     V_O' = V_O + dt [c1 sum_b A_b (V^b_nb - V_O)/(A h_b) + f(V_O, W_O)]
-//   (A = junction_area, default 0.1 = dx; with h_b = dx and A_b = 1 this is the
-//   SPEC's (V^p_last + sum_c V^c_1 - (1 + N_c) V_O)/(A dx)); W by forward Euler.
+//   (A = junction_area x A_in, A_in the area of the branch into O (the root: its
+//   largest branch), default junction_area 0.1 = dx; with h_b = dx and A_b = 1 this is
+//   the SPEC's (V^p_last + sum_c V^c_1 - (1 + N_c) V_O)/(A dx)); W by forward Euler.
+//   Scaling the junction capacitance with A_in (an extension: the SPEC has unit
+//   areas, where it changes nothing) makes a junction whose children's areas sum
+//   to the parent's (myoscale.excitation.cable_tree.area_matched) a plain cable
+//   point: without it a dense grown tree blocks conduction at its junctions.
 //   Root stimulus: Is added to the root's nodal equation for the steps
 //   n < round(Ts/dt), evaluated at t_n (§1.3 "end node" form; TREE-1).
+//   Stimulus train (§11 step 1, extension of §1.4's single pulse): with
+//   stimulus_onsets t_1 < t_2 < ... (0 <= t_k < t_end) the root is on for the
+//   steps k_e <= n < k_e + round(Ts/dt), k_e = round(t_k/dt), for any pulse
+//   (overlapping pulses are not added twice); empty = one pulse at t = 0.
 // Stability (checked before the run, StabilityError naming the bound unless
 // allow_unstable): every branch's cable bound dt <= 2/(4 c1/h_b^2 + max|f'|)
 // (§1.3 eq 4.44) and every junction's bound
-//   dt (c1 sum_b A_b/(A h_b) + max|f'|) <= 2,
+//   dt (c1 sum_b A_b/(A h_b) + max|f'|) <= 2 (A = junction_area x A_in),
 // the SPEC's (1 + N_c) dt c1/(A dx) + 3 dt <= 2 for h_b = dx, A_b = 1, S1.
 // Arrival at a node: the package crossing detector (core/crossings), downward
 // through `arrival_level` (default 0), t_{n+1} of the crossing step (§0).
@@ -132,6 +141,7 @@ struct TreeOptions {
     double junction_area = 0.1;         ///< A of eq 8.3 (the "nodal area", SPEC default 0.1 = dx)
     double stimulus_current = -100.0;   ///< Is at the root (negative excites), |Is| <= kMaxFhnStimulus
     double stimulus_duration = 0.5;     ///< Ts: on for the steps n < step_count(Ts, dt)
+    std::vector<double> stimulus_onsets;///< root stimulus train onsets (strictly increasing, in [0, t_end)); empty: {0}
     double v_initial = 1.2;             ///< §1.4: V = 1.2, W = -0.625 everywhere (rounded rest state)
     double w_initial = -0.625;
     double arrival_level = 0.0;         ///< arrival = first downward crossing of this level
@@ -162,7 +172,8 @@ TreeBound tree_stability_bound(const FhnParameters& p, const TreeGrid& g, double
 
 struct TreeResult {
     Index n_steps = 0;
-    Index stimulus_steps = 0;
+    Index stimulus_steps = 0;             ///< steps per pulse, round(Ts/dt)
+    Index n_stimuli = 1;                  ///< pulses of the root stimulus train
     Index steps_done = 0;
     Index diverged_at_step = -1;          ///< allow_unstable: first non-finite step, else -1
     bool interrupted = false;
