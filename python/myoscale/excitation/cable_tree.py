@@ -14,10 +14,13 @@ per call and wraps the results.
   length L gets max(1, round(L/dx)) equal intervals; junctions are shared.
 * :func:`solve_tree` -- FTCS on the branches, Neumann ghosts at free ends, the
   junction current balance (eq 8.3, nodal area A = ``junction_area``), root
-  stimulus Is for t < Ts, per-node arrival times (first downward crossing of
+  stimulus Is for t < Ts (or a train: Is for Ts after each of
+  ``stimulus_onsets``, §11 step 1), per-node arrival times (first downward crossing of
   0, t_{n+1} of the crossing step) and NMJ events at the endings with the
   re-arm rule of §2.1. A time step above the cable or junction bound raises
   StabilityError naming the bound.
+* :func:`area_matched` -- the tree with radii such that the children's areas
+  sum to the parent's at every branching (conduction through dense trees).
 * :func:`grow_tree` -- §2.2 exactly, deterministic for a seed:
   ``numpy.random.default_rng(seed)`` seeds a C++ port of numpy's PCG64 stream
   (bit for bit; tests compare it with numpy and with a plain-NumPy
@@ -47,6 +50,7 @@ __all__ = [
     "y_tree",
     "resample",
     "served_points",
+    "area_matched",
     "stability_bound",
     "solve_tree",
     "TreeResult",
@@ -132,6 +136,31 @@ def served_points(tree: NeuralTree) -> List[np.ndarray]:
     return np.split(tree.served, ip[1:-1]) if ip.size > 1 else []
 
 
+def area_matched(tree: NeuralTree) -> NeuralTree:
+    """The same tree with area-matched radii: every child segment of a node with N_c children gets
+    the area A_c = A_in / N_c of the segment into that node (A_in = 1 at the root), so at every
+    branch point the children's areas sum to the parent's, and the junction equation (capacitance
+    junction_area x A_in) is a plain cable point. An extension of §1.4/§2.2 (which use A_b = 1): a
+    tree grown densely to serve a muscle blocks conduction at its junctions with unit areas (the
+    wave must excite twice the cross-section at every branching, a few tenths of a cm apart)."""
+    if not isinstance(tree, NeuralTree):
+        raise InputError(f"tree must be a NeuralTree (make_tree / grow_tree), got {type(tree).__name__}")
+    parent = np.asarray(tree.parent)
+    n, root = parent.size, int(tree.root)
+    nc = np.bincount(parent[parent >= 0], minlength=n)
+    a_in = np.ones(n)
+    done = np.zeros(n, dtype=bool)
+    done[root] = True
+    p = np.where(parent >= 0, parent, root)
+    while not done.all():  # one pass per tree level (vectorized over the nodes of the level)
+        sel = ~done & done[p]
+        a_in[sel] = a_in[p[sel]] / nc[p[sel]]
+        done |= sel
+    child = np.flatnonzero(parent >= 0)
+    return make_tree(tree.points, np.column_stack([parent[child], child]), root, radius=np.sqrt(a_in[child]),
+                     served=served_points(tree))
+
+
 def _grid(grid) -> TreeGrid:
     if not isinstance(grid, TreeGrid):
         raise InputError(f"grid must be a TreeGrid (resample(tree, dx)), got {type(grid).__name__}")
@@ -156,7 +185,7 @@ class TreeResult:
     (NaN: never). ``nmj_ending``/``nmj_time``: NMJ events (index into
     ``grid.endings``, time), in time order. ``probe_t``/``probe_v``: V at the
     probe grid nodes every ``record_every`` steps. ``v_final``/``w_final``: the
-    last complete state.
+    last complete state. ``n_stimuli``: pulses of the root stimulus train.
     """
 
     grid: TreeGrid
@@ -174,10 +203,19 @@ class TreeResult:
     stimulus_steps: int
     interrupted: bool = False
     diverged_at_step: Optional[int] = None
+    n_stimuli: int = 1
 
     def events_at(self, ending: int) -> np.ndarray:
         """NMJ event times of one ending (index into ``grid.endings``)."""
         return self.nmj_time[self.nmj_ending == ending]
+
+    def ending_events(self) -> List[np.ndarray]:
+        """The NMJ detector output per ending: one array of event times (ascending) per ending,
+        ``grid.endings`` order (what :func:`myoscale.coupling.nmj_events_to_zones` takes)."""
+        n_end = len(self.grid.endings)
+        order = np.argsort(self.nmj_ending, kind="stable")  # events are in time order: stable keeps it per ending
+        counts = np.bincount(self.nmj_ending, minlength=n_end) if self.nmj_ending.size else np.zeros(n_end, int)
+        return np.split(self.nmj_time[order], np.cumsum(counts)[:-1]) if n_end else []
 
 
 def solve_tree(
@@ -189,6 +227,7 @@ def solve_tree(
     junction_area: float = 0.1,
     stimulus_current: float = -100.0,
     stimulus_duration: float = 0.5,
+    stimulus_onsets=None,
     v_initial: float = 1.2,
     w_initial: float = -0.625,
     arrival_level: float = 0.0,
@@ -205,7 +244,10 @@ def solve_tree(
     """FitzHugh-Nagumo on a neural tree by FTCS (SPEC §1.4; defaults are TREE-1's).
 
     Root stimulus ``stimulus_current`` (negative excites) added to the root's
-    nodal equation for the steps n < round(stimulus_duration/dt). ``probe_nodes``:
+    nodal equation for the steps n < round(stimulus_duration/dt); with
+    ``stimulus_onsets`` (strictly increasing times in [0, t_end)) for the steps
+    round(t_k/dt) <= n < round(t_k/dt) + round(stimulus_duration/dt) after each
+    onset t_k (a train; None = one pulse at 0). ``probe_nodes``:
     grid nodes whose V(t) is recorded (e.g. ``grid.endings``). Above the
     tightest cable/junction bound (:func:`stability_bound`) StabilityError
     unless ``allow_unstable`` (then a run that turns non-finite stops and
@@ -223,11 +265,13 @@ def solve_tree(
         raise InputError(f"probe_nodes must be a 1D array of grid node indices in 0..{len(g) - 1}, "
                          f"got {probes.tolist()!r:.200}")
     probes = probes.astype(np.int64)
+    onsets = [] if stimulus_onsets is None else v.array("stimulus_onsets", stimulus_onsets, ndim=1).tolist()
+    v.memory(f"root stimulus train ({len(onsets)} onsets)", 16.0 * len(onsets))
     opts = _core.TreeOptions(
         dt=v.positive("dt", dt), t_end=v.nonnegative("t_end", t_end),
         junction_area=v.positive("junction_area", junction_area),
         stimulus_current=v.finite("stimulus_current", stimulus_current),
-        stimulus_duration=v.nonnegative("stimulus_duration", stimulus_duration),
+        stimulus_duration=v.nonnegative("stimulus_duration", stimulus_duration), stimulus_onsets=onsets,
         v_initial=v.finite("v_initial", v_initial), w_initial=v.finite("w_initial", w_initial),
         arrival_level=v.finite("arrival_level", arrival_level), interpolate=v.flag("interpolate", interpolate),
         nmj_threshold=v.finite("nmj_threshold", nmj_threshold), nmj_rearm=v.finite("nmj_rearm", nmj_rearm),
@@ -243,7 +287,7 @@ def solve_tree(
         probe_nodes=probes, probe_t=r["probe_t"], probe_v=r["probe_v"], v_final=r["v_final"],
         w_final=r["w_final"], n_steps=int(r["n_steps"]), steps_done=int(r["steps_done"]),
         stimulus_steps=int(r["stimulus_steps"]), interrupted=bool(r["interrupted"]),
-        diverged_at_step=None if div < 0 else div)
+        diverged_at_step=None if div < 0 else div, n_stimuli=int(r["n_stimuli"]))
     if res.interrupted:
         raise interrupted(f"FHN tree run interrupted at t = {res.steps_done * opts.dt:g} (step {res.steps_done} of "
                           f"{res.n_steps}); .result holds the last complete state", result=res)
