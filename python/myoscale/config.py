@@ -553,6 +553,41 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
         Key("vtk_every", "int", "output times between VTK frames", default=10, minimum=1),
         Key("figures", "bool", "PNG figures (rate coding, probes, arrival map)", default=True),
     )),
+    # -- the nerve stage of the pipeline (issue 19 round 4; myoscale.coupling.nerve_events, SPEC.md §11 steps 1-2)
+    Section("nerve", "the neural tree (§11 steps 1-2): none = the standalone slab stimulus; grown = a §2.2 tree "
+            "serving every muscle node, its root stimulated at t_S1 = 10 t_i (S1 units, FTCS §1.4), each "
+            "ending's NMJ events (§2.1) stimulating the zone of radius stimulation.radius around its point on "
+            "the plane y = stimulation.junction_y", selector="kind", keys=(
+        Key("kind", "choice", "none (slab stimulus) or grown (a §2.2 tree)", default="none", choices=("none", "grown")),
+        Key("seed", "int", "seed of the growth (numpy default_rng)", default=0, minimum=0, only=("grown",)),
+        Key("root", "quantity", "root position r0 (default: the middle of the top face z = z_max at y = "
+            "junction_y)", unit=_LEN, length=3, default=None, only=("grown",)),
+        Key("direction", "quantity", "initial direction (default [0, 0, -1]: into the muscle from the top)",
+            length=3, default=None, only=("grown",)),
+        Key("segment_length", "quantity", "segment length l (§2.2: 10 dx)", unit=_LEN, default=1.0, above=0.0,
+            only=("grown",)),
+        Key("theta_max", "quantity", "branching-angle limit, degrees (§2.2)", default=60.0, above=0.0,
+            maximum=180.0, only=("grown",)),
+        Key("n_end", "int", "maximum muscle nodes served per ending (§2.2)", default=1, minimum=1,
+            only=("grown",)),
+        Key("areas", "choice", "branch areas: matched (children's areas sum to the parent's at every branching; "
+            "cable_tree.area_matched) or unit (§1.4's A_b = 1: a dense tree blocks at its junctions)",
+            default="matched", choices=("matched", "unit"), only=("grown",)),
+        Key("dx", "quantity", "tree resampling spacing (§1.4: 0.1)", unit=_LEN, default=0.1, above=0.0,
+            only=("grown",)),
+        Key("dt", "quantity", "FTCS step in S1 units (default min(dt_max, 0.9 x the tree's bound); above the "
+            "bound it is refused)", default=None, above=0.0, only=("grown",)),
+        Key("dt_max", "quantity", "cap of the automatic step, S1 units (§1.4: 0.004)", default=0.004, above=0.0,
+            only=("grown",)),
+        Key("junction_area", "quantity", "A of the junction equation 8.3 (§1.4: 0.1)", default=0.1, above=0.0,
+            only=("grown",)),
+        Key("stimulus_current", "quantity", "Is at the root, S1 units (§11: -100)", default=-100.0,
+            only=("grown",)),
+        Key("stimulus_duration", "quantity", "Ts at the root, S1 units (§11: 0.5)", default=0.5, above=0.0,
+            only=("grown",)),
+        Key("threshold", "quantity", "NMJ V_th (§2.1)", default=0.0, only=("grown",)),
+        Key("rearm_level", "quantity", "NMJ V_re (§2.1)", default=0.5, only=("grown",)),
+    )),
     # ---- end of study kind "pipeline" ----
     # -- the image-based continuum studies (issue 18; myoscale.studies.image_studies, SPEC.md §9.1-9.2)
     Section("tendon", "IMG-1: the voxel tendon cylinder stretched axially (SPEC.md §9.2)", keys=(

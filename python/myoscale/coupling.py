@@ -4,9 +4,13 @@ where time scales, units and the data passed from one stage to the next are deci
 Stages and what they exchange (plain arrays and time series; each stage can run alone from the
 saved output of the previous one):
 
-1. nerve (optional; S1 model units) -> NMJ events: ending ``e`` fires at t_S1 (§2.1 detector);
-   :func:`nmj_events_to_zones` maps them to muscle stimulation events (t_ms = t_S1/10, the S1 -> S3
-   unit map of §11; lengths: 1 model unit = 1 cm) on the zone linked to the ending.
+1. nerve (optional; S1 model units) -> NMJ events: :func:`nerve_events` stimulates the root of a
+   resampled tree with the train t_S1 = 10 t_i (§11 step 1: Is = -100 for Ts = 0.5, FTCS, dt 0.004
+   or 0.9 x the tree's bound if that is smaller) and returns each ending's §2.1 events (t_S1);
+   :func:`junction_zones` maps each ending onto the junction plane (§1.5: ``y = junction_y``, the
+   ending's x and z snapped to the nearest node column of the muscle; endings sharing a column share
+   its zone, a ball of radius r_s); :func:`nmj_events_to_zones` turns the events into muscle
+   stimulation events (t_ms = t_S1/10, the S1 -> S3 unit map of §11; lengths: 1 model unit = 1 cm).
    Standalone (§11 step 3, the PIPE-1 default): :func:`stimulus_times` t_i = k T_int, t_i < stop.
 2. muscle excitation (S3: ms, cm) -> per-node pulse times: :func:`excite` runs the 3D FHN
    (RK-Galerkin, lumped mass, forward Euler, §1.5) and applies the §2.1 crossing detector
@@ -46,6 +50,9 @@ __all__ = [
     "OUTPUT_INTERVAL_MS",
     "stimulus_times",
     "s1_to_ms",
+    "ms_to_s1",
+    "nerve_events",
+    "junction_zones",
     "nmj_events_to_zones",
     "output_times",
     "ExcitationResult",
@@ -81,6 +88,68 @@ def stimulus_times(interval: float, stop: float = 40.0, first: float = 0.0) -> n
 def s1_to_ms(t_s1) -> np.ndarray:
     """Nerve (S1 model units) -> muscle clock (ms): t_ms = t_S1 / 10 (§11 unit map)."""
     return v.array("t_s1", t_s1) / S1_TIME_PER_MS
+
+
+def ms_to_s1(t_ms) -> np.ndarray:
+    """Muscle clock (ms) -> nerve (S1 model units): t_S1 = 10 t_ms (§11 unit map)."""
+    return v.array("t_ms", t_ms) * S1_TIME_PER_MS
+
+
+def nerve_events(grid, stimulus_times_ms, t_end: float, *, params="S1", dt: Optional[float] = None,
+                 dt_max: float = 0.004, junction_area: float = 0.1, stimulus_current: float = -100.0,
+                 stimulus_duration: float = 0.5, threshold: float = 0.0, rearm_level: float = 0.5,
+                 refractory: float = 0.0, progress: Optional[Callable[[int, int], Optional[bool]]] = None):
+    """The nerve stage of §11 (steps 1-2): FHN on the tree ``grid`` (a resampled
+    :class:`myoscale.excitation.cable_tree.TreeGrid`, S1 units) with the root stimulated at
+    t_S1 = 10 t_i for every muscle-clock time t_i of ``stimulus_times_ms`` (ms), run to 10 t_end
+    (t_end in ms), and the §2.1 detector at every ending (``threshold``/``rearm_level``/``refractory``
+    in S1 units). dt (S1) None: min(dt_max, 0.9 x the tree's FTCS bound) -- a grown tree has short
+    branches whose bound can be below §1.4's 0.004; a given dt above the bound is a StabilityError.
+    Returns the :class:`~myoscale.excitation.cable_tree.TreeResult`; its ``ending_events()`` are
+    what :func:`nmj_events_to_zones` takes. Memory: ~80 B per grid node (the tree run).
+    """
+    from .excitation import cable_tree as ct
+
+    g = ct._grid(grid)
+    t = v.array("stimulus_times_ms", stimulus_times_ms, ndim=1)
+    t_s1_end = v.positive("t_end", t_end) * S1_TIME_PER_MS
+    if dt is None:
+        bound = ct.stability_bound(g, params, junction_area=junction_area)["dt"]
+        dt = min(v.positive("dt_max", dt_max), 0.9 * bound)
+    return ct.solve_tree(g, params, dt=dt, t_end=t_s1_end, junction_area=junction_area,
+                         stimulus_current=stimulus_current, stimulus_duration=stimulus_duration,
+                         stimulus_onsets=t * S1_TIME_PER_MS, nmj_threshold=threshold, nmj_rearm=rearm_level,
+                         nmj_refractory=refractory, progress=progress)
+
+
+def junction_zones(ending_positions, nodes, junction_y: float, radius: float = 0.5) -> tuple:
+    """The stimulation point of each nerve ending (§1.5, §11 step 2): the ending (cm) projected onto
+    the plane y = ``junction_y``, its x and z snapped to the nearest node column of ``nodes`` (N, 3)
+    in the node layer nearest that plane, so endings sharing a column share one zone (a ball of
+    ``radius`` r_s around (x_node, junction_y, z_node)) and the zones are at most the columns.
+
+    Returns (zone_centers (Z, 3), ending_zone (E,) int). InputError naming the ending if its
+    projection is more than r_s from every node column (the junction lies outside the muscle).
+    """
+    from scipy.spatial import cKDTree
+
+    E = v.array("ending_positions", ending_positions, shape=(None, 3))
+    X = v.array("nodes", nodes, shape=(None, 3), min_size=3)
+    jy = v.finite("junction_y", junction_y)
+    r = v.positive("radius", radius)
+    ylayer = X[np.argmin(np.abs(X[:, 1] - jy)), 1]
+    layer = X[X[:, 1] == ylayer][:, [0, 2]]
+    dist, col = cKDTree(layer).query(E[:, [0, 2]]) if E.shape[0] else (np.zeros(0), np.zeros(0, np.int64))
+    far = np.flatnonzero(dist > r)
+    if far.size:
+        k = int(far[0])
+        raise InputError(f"nerve ending {k} at {np.round(E[k], 6).tolist()} cm maps to (x, z) = "
+                         f"{np.round(E[k, [0, 2]], 6).tolist()} on the junction plane y = {jy:g} cm, "
+                         f"{dist[k]:.4g} cm from the nearest node column of the muscle (> r_s = {r:g} cm): "
+                         f"its junction is outside the muscle ({far.size} such endings)")
+    used, ending_zone = np.unique(col, return_inverse=True)
+    centers = np.column_stack([layer[used, 0], np.full(used.size, jy), layer[used, 1]])
+    return centers, ending_zone.astype(np.int64).ravel()
 
 
 def nmj_events_to_zones(ending_events, ending_zone) -> tuple:
@@ -206,7 +275,7 @@ def excite(model, zones, *, t_end: float, event_times, event_zones, params="S3",
     n = model.n_nodes
     T_out = n_steps // k_out + 1
     v.memory(f"excitation records of {n} nodes ({T_out} output times, a block of {_BLOCK} steps)",
-             8.0 * n * (T_out + _BLOCK + 4))
+             8.0 * n * (T_out + _BLOCK + 4 + len(zs)))
     loads = model.zone_loads(zs).tocsr()
     inc_zone = [dt_inc for dt_inc in (step * v.finite("stimulus_current", stimulus_current)
                                       * loads.getrow(z).toarray().ravel() / model.lumped_mass
@@ -313,15 +382,33 @@ def excite(model, zones, *, t_end: float, event_times, event_zones, params="S3",
     indptr[1:] = np.cumsum(np.bincount(ev_node, minlength=n))
     pulses = ArrivalLists(indptr, ev_time[order])
     probe_v = np.vstack(probe_hist) if pm is not None else np.zeros((n_steps + 1, 0))
-    fired = np.zeros(et.size, dtype=bool)
-    for e, (t, z) in enumerate(zip(et, ez)):  # events, not nodes: a handful
-        members = _zone_members(model, zs[int(z)])
-        nxt = et[e + 1] if e + 1 < et.size else np.inf
-        sel = np.isin(ev_node, members) & (ev_time >= t) & (ev_time < nxt)
-        fired[e] = bool(sel.any())
+    fired = _fired(model, zs, et, ez, ev_node, ev_time, Ks * step)
     return ExcitationResult(pulses=pulses, output_times=k_out * step * np.arange(T_out), v_outputs=v_out,
                             probe_times=step * np.arange(probe_v.shape[0]), probe_v=probe_v, dt=step,
                             dt_bound=st.dt_bound, n_steps=n_steps, fired=fired)
+
+
+def _fired(model, zs, et, ez, ev_node, ev_time, duration) -> np.ndarray:
+    """Per stimulation event: did a node of its zone pulse between the event's stimulation and the
+    zone's next one? Events of one zone within one stimulus duration of the first of a run overlap
+    (the zone is on once: the NMJ events of the endings sharing a zone after one root stimulus) and
+    form one stimulation [t_first, the next event at or after t_first + duration). One pass per zone
+    used (zones are at most the node columns of the junction plane), not per event."""
+    fired = np.zeros(et.size, dtype=bool)
+    for z in np.unique(ez):
+        sel = np.flatnonzero(ez == z)  # this zone's events, in time order
+        members = np.isin(ev_node, _zone_members(model, zs[int(z)]))
+        pulses = np.sort(ev_time[members])
+        t = et[sel]
+        first = np.empty_like(t)
+        run = -np.inf
+        for i, ti in enumerate(t.tolist()):  # events of one zone (stimuli x endings sharing it), not nodes
+            if i == 0 or ti >= run + duration and ti > run:
+                run = ti
+            first[i] = run
+        t1 = np.append(t, np.inf)[np.searchsorted(t, first + duration, side="left" if duration > 0 else "right")]
+        fired[sel] = np.searchsorted(pulses, t1, side="left") > np.searchsorted(pulses, first, side="left")
+    return fired
 
 
 def as_fhn(params):

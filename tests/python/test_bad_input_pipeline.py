@@ -4,6 +4,7 @@ import pytest
 
 from myoscale import InputError, MemoryBudgetError, StabilityError, coupling, set_memory_budget
 from myoscale.chemistry import ArrivalLists
+from myoscale.excitation import cable_tree as ct
 from myoscale.excitation import monodomain as md
 from myoscale.plots import pipeline as plots
 
@@ -33,6 +34,9 @@ def _budget(call):
 
 
 _AL = ArrivalLists(np.array([0, 1]), np.array([1.0]))
+_YG = ct.resample(ct.y_tree(), 0.1)
+_NODES = np.stack(np.meshgrid(*[np.arange(n) * h for n, h in zip((3, 5, 3), (0.3, 0.5, 0.3))], indexing="ij"),
+                  -1).reshape(-1, 3)
 _T = np.arange(3.0)
 
 CASES = [
@@ -40,6 +44,28 @@ CASES = [
     Case("myoscale.coupling.stimulus_times", lambda: coupling.stimulus_times(5.0, stop=np.nan), InputError, "stop"),
     Case("myoscale.coupling.stimulus_times", lambda: coupling.stimulus_times("5"), InputError, "interval", "string"),
     Case("myoscale.coupling.s1_to_ms", lambda: coupling.s1_to_ms([np.inf]), InputError, "t_s1"),
+    Case("myoscale.coupling.ms_to_s1", lambda: coupling.ms_to_s1([np.nan]), InputError, "t_ms"),
+    Case("myoscale.coupling.ms_to_s1", lambda: coupling.ms_to_s1("1"), InputError, "t_ms", "string"),
+    Case("myoscale.coupling.nerve_events", lambda: coupling.nerve_events("grid", [0.0], 1.0), InputError, "grid"),
+    Case("myoscale.coupling.nerve_events", lambda: coupling.nerve_events(_YG, [0.0], -1.0), InputError, "t_end"),
+    Case("myoscale.coupling.nerve_events", lambda: coupling.nerve_events(_YG, [1.0, 0.5], 2.0), InputError,
+         "stimulus_onsets must be strictly increasing", "unsorted stimuli"),
+    Case("myoscale.coupling.nerve_events", lambda: coupling.nerve_events(_YG, [2.0], 2.0), InputError,
+         "not before t_end", "stimulus at t_end"),
+    Case("myoscale.coupling.nerve_events", lambda: coupling.nerve_events(_YG, [0.0], 1.0, dt=0.0055), StabilityError,
+         "cable bound", "dt above the tree's bound"),
+    Case("myoscale.coupling.nerve_events", lambda: coupling.nerve_events(_YG, [[0.0]], 1.0), InputError,
+         "stimulus_times_ms", "2-D times"),
+    Case("myoscale.coupling.junction_zones", lambda: coupling.junction_zones([[5.0, 1.0, 0.3]], _NODES, 1.0),
+         InputError, "nerve ending 0 .* outside the muscle", "ending beside the muscle"),
+    Case("myoscale.coupling.junction_zones", lambda: coupling.junction_zones([[0.3, 1.0]], _NODES, 1.0),
+         InputError, "ending_positions", "2 columns"),
+    Case("myoscale.coupling.junction_zones", lambda: coupling.junction_zones([[0.3, 1.0, 0.3]], _NODES, np.nan),
+         InputError, "junction_y"),
+    Case("myoscale.coupling.junction_zones", lambda: coupling.junction_zones([[0.3, 1.0, 0.3]], _NODES, 1.0, 0.0),
+         InputError, "radius"),
+    Case("myoscale.coupling.junction_zones", lambda: coupling.junction_zones([[0.3, 1.0, 0.3]], "nodes", 1.0),
+         InputError, "nodes", "string nodes"),
     Case("myoscale.coupling.nmj_events_to_zones", lambda: coupling.nmj_events_to_zones("ab", [0]), InputError,
          "ending_events"),
     Case("myoscale.coupling.nmj_events_to_zones", lambda: coupling.nmj_events_to_zones([[1.0]], [0, 1]), InputError,

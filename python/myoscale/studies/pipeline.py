@@ -4,9 +4,16 @@ mechanics -> force -- for every stimulation interval T_int of the config (rate c
 
 Stages (hand-over decided in :mod:`myoscale.coupling`), per interval ``T<interval>``:
 
+0. nerve (``[nerve] kind = "grown"``; §11 steps 1-2): a §2.2 tree grown (once, from ``nerve.seed``)
+   to serve every muscle node, resampled at nerve.dx; its root stimulated at t_S1 = 10 t_i (S1
+   units; FTCS at min(nerve.dt_max, 0.9 x the tree's bound)); each ending's NMJ events (§2.1)
+   become stimulation events at t_S1/10 ms of its junction zone: a ball of r_s around the
+   ending's point on the plane y = junction_y (x, z snapped to the nearest node column, see
+   ``coupling.junction_zones``). ``kind = "none"`` (default): the standalone slab below.
 1. excitation: 3D FHN (S3, lumped mass, forward Euler, dt = min(0.003, 0.9 dt_c)) on the box,
-   the slab |y - junction_y| <= r_s stimulated at t_i = k T_int (t_i < stop) with Is for Ts;
-   the §2.1 detector at every node gives its pulse times.
+   the slab |y - junction_y| <= r_s stimulated at t_i = k T_int (t_i < stop) with Is for Ts
+   (or the junction zones at the nerve's events); the §2.1 detector at every node gives its
+   pulse times.
 2. calcium: §3 at every node with its pulse times (s_c = 1e-3, dt_c = 0.003 ms), alpha at the
    output times t_k = k * output_interval (0.3 ms).
 3. mechanics: ``MechanicsModel.sequence`` at the output times with alpha per node (the Blemker
@@ -18,7 +25,8 @@ Results folder (the runner adds the resolved ``config.toml`` first and ``manifes
 PIPE-1's ordering, pulse counts at the probes, which stimuli fired), ``probes.csv`` (V, [Ca],
 alpha at the probes), ``timing.json`` (seconds per stage and interval), the stage outputs
 ``excitation_T5.npz`` (pulse lists ``indptr``/``times`` in ms, V at the output times, V at the
-probes every step), ``calcium_T5.npz`` ([Ca], alpha at the output times) and
+probes every step), with a tree ``nerve_T5.npz`` (per-ending NMJ events in S1 units as CSR
+``ending_indptr``/``ending_times_s1``, the zones and the muscle events) and ``nerve.json``, ``calcium_T5.npz`` ([Ca], alpha at the output times) and
 ``mechanics_T5.npz`` (F, reactions, Newton iterations, states at the VTK frames) -- each stage can
 be rerun alone from the previous one's file (e.g. ``coupling.activation_at_outputs(
 ArrivalLists(f["indptr"], f["times"]), t_end)``), VTK series ``pipeline_T5.pvd`` (V, [Ca], alpha,
@@ -32,7 +40,8 @@ continues an interrupted run from them; the result is bit-identical to an uninte
 (the excitation state is saved exactly; every mechanics output time refactorizes the tangent
 with the default ``sequence_refactor_every = 1``). A run without --resume starts afresh.
 
-Memory (N nodes, T output times): the monodomain ~18 kB per node, the mechanics ~60 kB per node,
+Memory (N nodes, T output times; a tree of M grid nodes and E endings, Z <= the node columns
+zones): the tree run ~80 B per grid node, the zone loads 8 B N Z; the monodomain ~18 kB per node, the mechanics ~60 kB per node,
 the histories (V, [Ca], alpha) 24 B N T per interval, the stored VTK states 24 B N per frame.
 """
 from __future__ import annotations
@@ -51,7 +60,7 @@ from ..runner import study
 
 __all__: list = []  # reached through the runner (myoscale run / myoscale.runner.run_config)
 
-_SECTIONS = ("model", "materials", "solver", "excitation", "stimulation", "calcium", "mechanics", "probes",
+_SECTIONS = ("model", "materials", "solver", "nerve", "excitation", "stimulation", "calcium", "mechanics", "probes",
              "recording")
 _BOX_PLANES = {"x_min": (0, 0), "x_max": (0, 1), "y_min": (1, 0), "y_max": (1, 1), "z_min": (2, 0),
                "z_max": (2, 1), "bottom": (2, 0), "top": (2, 1)}
@@ -133,6 +142,15 @@ def _check(values: dict, problems: List[str]) -> None:
     if mech["force_plane"] not in mech["fixed"]:
         problems.append(f"mechanics.force_plane = {mech['force_plane']!r} is not one of mechanics.fixed "
                         f"{mech['fixed']} (its reaction is F)")
+    nerve = values.get("nerve") or {}
+    if nerve.get("kind") == "grown":
+        if nerve.get("direction") is not None and not np.linalg.norm(nerve["direction"]) > 0:
+            problems.append(f"nerve.direction = {nerve['direction']} must be a non-zero vector")
+        if nerve.get("dt") is not None and nerve["dt"] > nerve["dt_max"]:
+            problems.append(f"nerve.dt = {nerve['dt']:g} is above nerve.dt_max = {nerve['dt_max']:g} (S1 units)")
+        if nerve["rearm_level"] <= nerve["threshold"]:
+            problems.append(f"nerve.rearm_level = {nerve['rearm_level']:g} must be above nerve.threshold = "
+                            f"{nerve['threshold']:g} (§2.1)")
     tol = 1e-9 * float(np.max(hi) + 1)
     for i, pr in enumerate(values["probes"]):
         x = np.asarray(pr["point"])
@@ -187,13 +205,30 @@ def run(config, folder, report, resume: bool = False) -> dict:
     probe_names = [p.get("name") or f"p{i}" for i, p in enumerate(values["probes"])]
     probe_nodes = np.array([int(np.argmin(np.linalg.norm(built.nodeset.nodes - x, axis=1))) for x in probe_pts],
                            dtype=np.int64)
-    zone = md.slab(1, st["junction_y"] - st["radius"], st["junction_y"] + st["radius"])
+    nerve = values.get("nerve") or {"kind": "none"}
+    if nerve["kind"] == "grown":
+        tree = _grow_nerve(nerve, built.nodeset.nodes, st, mono, report)
+        zones = tree["zones"]
+    else:
+        tree = None
+        zones = [md.slab(1, st["junction_y"] - st["radius"], st["junction_y"] + st["radius"])]
     runs: Dict[str, dict] = {}
     timing: Dict[str, Dict[str, float]] = {}
     for T_int in st["intervals"]:
         tag = _tag(T_int)
         sec = timing.setdefault(tag, {})
         ev = coupling.stimulus_times(T_int, st["stop"])
+        nv = None
+        if tree is None:
+            event_times, event_zones = ev, np.zeros(ev.size, dtype=np.int64)
+        else:  # 0. nerve: the root train -> NMJ events per ending -> muscle stimulation events per zone
+            t0 = time.perf_counter()
+            nv = _nerve_stage(tree, nerve, ev, st, ckdir, tag)
+            event_times, event_zones = nv["event_times"], nv["event_zones"]
+            sec["nerve"] = time.perf_counter() - t0
+            report(f"pipeline {tag}: nerve {ev.size} root stimuli -> {event_times.size} NMJ events at "
+                   f"{int(np.count_nonzero(np.diff(nv['ending_indptr'])))} of {tree['endings']} endings "
+                   f"({sec['nerve']:.1f} s)")
         # 1. excitation
         t0 = time.perf_counter()
         path = os.path.join(ckdir, f"excitation_{tag}.npz")
@@ -205,7 +240,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
                 _stop("excitation", _tag, done)
             try:
                 res = coupling.excite(
-                    mono, [zone], t_end=st["t_end"], event_times=ev, event_zones=np.zeros(ev.size, dtype=np.int64),
+                    mono, zones, t_end=st["t_end"], event_times=event_times, event_zones=event_zones,
                     params=exc["fhn_set"], dt=exc.get("dt"), dt_max=exc["dt_max"],
                     stimulus_current=exc["stimulus_current"], stimulus_duration=exc["stimulus_duration"],
                     threshold=exc["threshold"], rearm_level=exc["rearm_level"], output_interval=oi,
@@ -217,7 +252,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
             coupling._save_npz(path, dict(indptr=res.pulses.indptr, times=res.pulses.times,
                                           output_times=res.output_times, v_outputs=res.v_outputs,
                                           probe_times=res.probe_times, probe_v=res.probe_v, dt=res.dt,
-                                          dt_bound=res.dt_bound, event_times=ev, fired=res.fired))
+                                          dt_bound=res.dt_bound, event_times=event_times, fired=res.fired))
             _remove(os.path.join(ckdir, f"excitation_{tag}.partial.npz"))
             _stop("excitation_done", tag, 0)
         sec["excitation"] = time.perf_counter() - t0
@@ -225,7 +260,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
             e = {k: np.array(f[k]) for k in f.files}
         pulses = coupling.ArrivalLists(e["indptr"], e["times"])
         counts = np.diff(e["indptr"])
-        report(f"pipeline {tag}: {ev.size} stimuli ({int(e['fired'].sum())} fired), pulses per node "
+        report(f"pipeline {tag}: {e['event_times'].size} stimuli ({int(e['fired'].sum())} fired), pulses per node "
                f"{int(counts.min())}..{int(counts.max())} ({sec['excitation']:.1f} s)")
         # 2. calcium and activation
         t0 = time.perf_counter()
@@ -250,10 +285,19 @@ def run(config, folder, report, resume: bool = False) -> dict:
         report(f"pipeline {tag}: F max {m['force'].max():.4g} N, mean over [0, {st['stop']:g}] ms "
                f"{_mean_force(times, m['force'], st['stop']):.4g} N ({sec['mechanics']:.1f} s mechanics)")
         runs[tag] = {"interval": T_int, "excitation": e, "calcium": c, "mechanics": m}
+        if nv is not None:
+            runs[tag]["nerve"] = nv
     # 4. outputs
     t0 = time.perf_counter()
     summary = _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab,
                              _per_node, timing)
+    if tree is not None:
+        summary["nerve"] = {
+            "kind": "grown", "seed": nerve["seed"], "tree_nodes": tree["tree_nodes"], "grid_nodes": tree["grid_nodes"],
+            "endings": tree["endings"], "zones": len(zones), "dt_S1": tree["dt"], "dt_bound_S1": tree["dt_bound"],
+            "nmj_events": {t: int(r["nerve"]["ending_times_s1"].size) for t, r in runs.items()},
+            "endings_fired": {t: int(np.count_nonzero(np.diff(r["nerve"]["ending_indptr"]))) for t, r in runs.items()}}
+        folder.write_json("nerve.json", summary["nerve"])
     timing["outputs"] = {"seconds": time.perf_counter() - t0}
     timing["total"] = {"seconds": time.perf_counter() - t_start}
     folder.write_json("timing.json", {"units": "s (wall clock of this run; a resumed run counts only its own "
@@ -262,6 +306,70 @@ def run(config, folder, report, resume: bool = False) -> dict:
     report(f"pipeline: PIPE-1 (max F and mean F strictly decreasing in T_int): "
            f"{summary['pipe1_strictly_decreasing']}; {timing['total']['seconds']:.1f} s")
     return summary
+
+
+def _grow_nerve(nerve: dict, nodes: np.ndarray, st: dict, mono, report) -> dict:
+    """The §2.2 tree serving every muscle node, resampled at nerve.dx, its endings' junction zones
+    (coupling.junction_zones) and the tree step -- all before any long stage (bad junctions, a step
+    above the tree's bound and zones without nodes are refused here)."""
+    from ..errors import StabilityError
+    from ..excitation import cable_tree as ct
+    from ..excitation import monodomain as md
+
+    lo, hi = nodes.min(axis=0), nodes.max(axis=0)
+    root = nerve.get("root") or [0.5 * (lo[0] + hi[0]), st["junction_y"], hi[2]]
+    direction = nerve.get("direction") or [0.0, 0.0, -1.0]
+    t = ct.grow_tree(nodes, seed=nerve["seed"], root=root, direction=direction,
+                     segment_length=nerve["segment_length"], theta_max=nerve["theta_max"], n_end=nerve["n_end"])
+    if nerve["areas"] == "matched":
+        t = ct.area_matched(t)
+    grid = ct.resample(t, nerve["dx"])
+    centers, ending_zone = coupling.junction_zones(t.points[t.endings], nodes, st["junction_y"], st["radius"])
+    zones = md.points(centers, st["radius"])
+    counts = mono.zone_node_counts(zones)
+    if np.any(counts == 0):
+        k = int(np.flatnonzero(counts == 0)[0])
+        raise InputError(f"the junction zone around {np.round(centers[k], 6).tolist()} cm (radius stimulation.radius "
+                         f"= {st['radius']:g} cm) holds no muscle node: increase stimulation.radius")
+    bound = ct.stability_bound(grid, "S1", junction_area=nerve["junction_area"])["dt"]
+    if nerve.get("dt") is not None and nerve["dt"] > bound:
+        raise StabilityError(f"nerve.dt = {nerve['dt']:g} (S1 units) is above the grown tree's FTCS bound "
+                             f"{bound:.6g} (cable and junction bounds of §1.4); leave nerve.dt out to use "
+                             f"min(nerve.dt_max, 0.9 x bound)")
+    dt = nerve.get("dt") or min(nerve["dt_max"], 0.9 * bound)
+    report(f"pipeline: nerve tree (seed {nerve['seed']}) {len(t)} nodes, {len(t.endings)} endings -> {len(zones)} "
+           f"junction zones, {len(grid)} grid nodes at dx = {nerve['dx']:g} cm, dt = {dt:.4g} (bound {bound:.4g})")
+    return {"grid": grid, "zones": zones, "centers": centers, "ending_zone": ending_zone, "dt": float(dt),
+            "dt_bound": float(bound), "tree_nodes": len(t), "grid_nodes": len(grid), "endings": len(t.endings),
+            "ending_positions": t.points[t.endings]}
+
+
+def _nerve_stage(tree: dict, nerve: dict, ev: np.ndarray, st: dict, ckdir: str, tag: str) -> dict:
+    """The tree run for one interval (checkpointed as a whole: it is seconds), -> nerve_<tag>.npz."""
+    path = os.path.join(ckdir, f"nerve_{tag}.npz")
+    if not os.path.isfile(path):
+        g = tree["grid"]
+        bar = _bar(f"{tag} nerve", _validate.step_count(st["t_end"] * coupling.S1_TIME_PER_MS, tree["dt"], "t_end"))
+
+        def progress(done, total):
+            bar.update(done - bar.n)
+        try:
+            r = coupling.nerve_events(g, ev, st["t_end"], dt=tree["dt"], junction_area=nerve["junction_area"],
+                                      stimulus_current=nerve["stimulus_current"],
+                                      stimulus_duration=nerve["stimulus_duration"], threshold=nerve["threshold"],
+                                      rearm_level=nerve["rearm_level"], progress=progress)
+        finally:
+            bar.close()
+        per = r.ending_events()
+        et, ez = coupling.nmj_events_to_zones(per, tree["ending_zone"])
+        indptr = np.concatenate([[0], np.cumsum([a.size for a in per])]).astype(np.int64)
+        coupling._save_npz(path, dict(
+            root_times_ms=ev, ending_indptr=indptr, ending_times_s1=np.concatenate(per) if per else np.zeros(0),
+            ending_positions=tree["ending_positions"], ending_zone=tree["ending_zone"], zone_centers=tree["centers"],
+            event_times=et, event_zones=ez, dt_s1=tree["dt"], arrival_s1=r.arrival))
+        _stop("nerve_done", tag, 0)
+    with np.load(path) as f:
+        return {k: np.array(f[k]) for k in f.files}
 
 
 def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag, path) -> None:
@@ -354,7 +462,9 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
                 head += [f"V_{name}_{t}", f"Ca_{name}_{t}", f"alpha_{name}_{t}"]
         folder.write_csv("probes.csv", head, np.column_stack(cols))
     for t in tags:
-        for stage in ("excitation", "calcium", "mechanics"):
+        for stage in ("nerve", "excitation", "calcium", "mechanics"):
+            if stage not in runs[t]:
+                continue
             arrays = runs[t][stage]
             folder.write_with(f"{stage}_{t}.npz", coupling._npz_writer(arrays))
     if rec["vtk"]:
