@@ -9,6 +9,9 @@ load steps) at a few of the same output times; ratio = reference seconds per out
 sequence seconds per output time (> 1: the sequence is faster), and the reactions agree to the
 Newton tolerance.
 
+pipeline_nerve_estimate: the nerve stage (a grown tree serving the muscle) at the 3D-1 size, measured
+on 2000 tree steps and extrapolated (see nerve_estimate).
+
 pipeline_full_estimate: the full §11 standalone case (the 3D-1 box, 21 x 29 x 17 = 10353 nodes;
 --quick 4 x 9 x 4) measured on a fraction -- the excitation for 1 ms (333 steps) and a few
 output-time solves of the sequence -- and extrapolated to the whole run (3 x 20000 steps,
@@ -148,4 +151,53 @@ def full_estimate(quick: bool) -> dict:
     }
 
 
-BENCHMARKS = {"pipeline_demo": demo, "pipeline_full_estimate": full_estimate}
+def nerve_estimate(quick: bool) -> dict:
+    """The nerve stage ([nerve] kind = "grown") at the 3D-1 size (--quick 4 x 9 x 4): the §2.2 tree
+    serving every node (seed 0, root at the top face's middle at y = 12, l = 1 cm), area-matched,
+    resampled at dx = 0.1; 2000 tree steps timed (area-matched and, in the same run, unit areas: the
+    step cost must not depend on the areas) and extrapolated to the run: 3 intervals x 600 S1 units
+    (60 ms) at 0.9 x the tree's bound -- an estimate, stated as such."""
+    from myoscale import _core
+    from myoscale.excitation import cable_tree as ct
+    from myoscale.excitation import fitzhugh_nagumo as fhn
+
+    shape = (4, 9, 4) if quick else (21, 29, 17)
+    spacing = np.array([0.3, 0.5, 0.3])
+    nodes = np.stack(np.meshgrid(*[np.arange(n) * h for n, h in zip(shape, spacing)], indexing="ij"),
+                     -1).reshape(-1, 3)
+    top = (np.asarray(shape) - 1) * spacing
+    jy = min(12.0, top[1] - 1.0)
+    t0 = time.perf_counter()
+    tree = ct.grow_tree(nodes, seed=0, root=(top[0] / 2, jy, top[2]), direction=(0, 0, -1), segment_length=1.0)
+    t_grow = time.perf_counter() - t0
+    matched = ct.area_matched(tree)
+    g = ct.resample(matched, 0.1)
+    t_setup = time.perf_counter() - t0
+    p = fhn.parameter_set("S1")
+    dt = 0.9 * ct.stability_bound(g, p)["dt"]
+    steps = 200 if quick else 2000
+    per_step = {}
+    for name, t in (("matched", g), ("unit", ct.resample(tree, 0.1))):
+        v, w = np.full(len(t), 1.2), np.full(len(t), -0.625)
+        t1, c1 = time.perf_counter(), time.process_time()
+        n = _core.tree_fhn_advance(p, t, dt, 0.1, v, w, steps)
+        per_step[name] = ((time.perf_counter() - t1) / n, (time.process_time() - c1) / n)
+    full_steps = 3 * 600.0 / dt
+    est = per_step["matched"][0] * full_steps
+    return {
+        "params": {"shape": shape, "muscle_nodes": int(nodes.shape[0]), "timed_steps": steps, "dt_S1": dt,
+                   "full_steps": full_steps},
+        "figures": {"tree_nodes": len(tree), "endings": int(len(tree.endings)), "grid_nodes": len(g),
+                    "growth_s": t_grow, "setup_s": t_setup, "s_per_step_wall": per_step["matched"][0],
+                    "s_per_step_cpu": per_step["matched"][1], "estimated_nerve_stage_s": est,
+                    "estimated_nerve_stage_cpu_s": per_step["matched"][1] * full_steps,
+                    "load_average_1min_at_end": os.getloadavg()[0]},
+        "ratios": {"estimated_nerve_stage_over_15_min_goal": est / 900.0,
+                   "matched_over_unit_areas_s_per_step": per_step["matched"][0] / per_step["unit"][0]},
+        "notes": (f"{len(g)} tree grid nodes, dt = {dt:.3g} (0.9 x the bound of the shortest branch): "
+                  f"{per_step['matched'][0] * 1e3:.3f} ms per step, the nerve stage of 3 intervals ESTIMATED at "
+                  f"{est / 60:.1f} min ({full_steps:.3g} steps)."),
+    }
+
+
+BENCHMARKS = {"pipeline_demo": demo, "pipeline_full_estimate": full_estimate, "pipeline_nerve_estimate": nerve_estimate}
