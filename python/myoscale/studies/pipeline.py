@@ -165,7 +165,7 @@ def _check(values: dict, problems: List[str]) -> None:
 def run(config, folder, report, resume: bool = False) -> dict:
     from ..excitation import monodomain as md
     from ..mechanics import MechanicsModel, NewtonOptions, fixed
-    from .voxel_mechanics import _box, _material, _per_node
+    from .voxel_mechanics import _box, _material
 
     t_start = time.perf_counter()
     values = config.values
@@ -289,8 +289,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
             runs[tag]["nerve"] = nv
     # 4. outputs
     t0 = time.perf_counter()
-    summary = _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab,
-                             _per_node, timing)
+    summary = _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab, timing)
     if tree is not None:
         summary["nerve"] = {
             "kind": "grown", "seed": nerve["seed"], "tree_nodes": tree["tree_nodes"], "grid_nodes": tree["grid_nodes"],
@@ -424,7 +423,7 @@ def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag,
     _remove(seq_ck)
 
 
-def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab, per_node,
+def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab,
                    timing) -> dict:
     tags = list(runs)
     intervals = [runs[t]["interval"] for t in tags]
@@ -468,7 +467,7 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
             arrays = runs[t][stage]
             folder.write_with(f"{stage}_{t}.npz", coupling._npz_writer(arrays))
     if rec["vtk"]:
-        _write_vtk(folder, runs, times, built, mech, frames, per_node)
+        _write_vtk(folder, runs, times, built, mech, frames)
     if rec["figures"]:
         from ..plots import pipeline as plots
 
@@ -484,7 +483,7 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
     return summary
 
 
-def _write_vtk(folder, runs, times, built, mech, frames, per_node) -> None:
+def _write_vtk(folder, runs, times, built, mech, frames) -> None:
     from ..vtk import PvdSeries, write_voxels
 
     nodes = built.nodeset.nodes
@@ -500,8 +499,8 @@ def _write_vtk(folder, runs, times, built, mech, frames, per_node) -> None:
                 if k not in where:
                     continue
                 u = m["states"][where[k]]
-                sigma = per_node(mech.cauchy_stress(u, 1.0, activation=c["alpha"][k]), mech.cell_node,
-                                 mech.cells.volumes, len(nodes))
+                # the smoothed stress with the wall tractions of the sequence's problem (issue 16)
+                sigma = mech.nodal_stress(u, 1.0, activation=c["alpha"][k])
                 name = series.next_name()
                 write_voxels(folder, geometry, {"V": e["v_outputs"][k], "calcium": c["calcium"][k],
                                                 "alpha": c["alpha"][k], "displacement": psi @ u,
