@@ -261,7 +261,7 @@ double monodomain_memory_bytes(const meshfree::ReproducingKernel& rk, Index n_ce
     const double per_cell = n_loc * (4.0 + 4.0) + 8.0 * 3 + q * 8.0 * (2.0 + dim);
     const double batch = kBatchCells * (q * n_loc * 8.0 * (2.0 + dim) + n_loc * n_loc * 8.0 * 2.0);
     return n_cells * per_cell + n * row * (12.0 + (o.mass == MassKind::Consistent ? 8.0 : 0.0)) +
-           n * (at_point * 12.0 + 8.0 * (4.0 + dim)) + batch +
+           n * (at_point * 12.0 + 8.0 * (4.0 + dim)) + batch + 4.0 * n * block_count(n, o.threads, 256) +
            psi_block_bytes(std::min<double>(n_cells, kReservedBlocks), q, n_loc);
 }
 
@@ -413,15 +413,21 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
         std::vector<std::vector<std::int64_t>> rows_cnt(T);
         parallel_blocks(N, T, [&](int t, Index r0, Index r1) {
             std::vector<std::int32_t> buf;
+            std::vector<std::int32_t> seen(N, -1);  // seen[J] == I: J is already in row I (no sort of duplicates)
             for (Index I = r0; I < r1; ++I) {
                 if ((I - r0) % 256 == 0 && interrupt_requested()) return;
                 buf.clear();
                 for (auto k = s.node_slot_ptr[I]; k < s.node_slot_ptr[I + 1]; ++k) {
                     const Index c = slot_cell(node_slots[k]);
-                    buf.insert(buf.end(), s.cell_nodes.begin() + s.cell_node_ptr[c], s.cell_nodes.begin() + s.cell_node_ptr[c + 1]);
+                    for (auto j = s.cell_node_ptr[c]; j < s.cell_node_ptr[c + 1]; ++j) {
+                        const std::int32_t J = s.cell_nodes[j];
+                        if (seen[J] != static_cast<std::int32_t>(I)) {
+                            seen[J] = static_cast<std::int32_t>(I);
+                            buf.push_back(J);
+                        }
+                    }
                 }
                 std::sort(buf.begin(), buf.end());
-                buf.erase(std::unique(buf.begin(), buf.end()), buf.end());
                 rows_idx[t].insert(rows_idx[t].end(), buf.begin(), buf.end());
                 rows_cnt[t].push_back(static_cast<std::int64_t>(buf.size()));
             }
@@ -455,11 +461,15 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
         std::vector<double> ke(eptr[nb]), me(s.consistent ? eptr[nb] : 0);
         const int TB = block_count(nb, threads, 8);
         parallel_blocks(nb, TB, [&](int, Index b0, Index b1) {
+            std::vector<std::int32_t> nz;  // per Gauss point the local columns it sees (sorted)
+            std::vector<Index> nz_ptr;
             for (Index b = b0; b < b1; ++b) {
                 const Index c = c0 + b;
                 const std::int32_t* loc = s.cell_nodes.data() + s.cell_node_ptr[c];
                 const Index nl = s.cell_node_ptr[c + 1] - s.cell_node_ptr[c];
                 RowMatrixXd A = RowMatrixXd::Zero(q * dim, nl);
+                nz_ptr.assign(1, 0);
+                nz.clear();
                 for (int k = 0; k < q; ++k) {
                     const Index r = b * q + k;
                     const Index qi = c * q + k;
@@ -469,6 +479,7 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
                     double e[3] = {0.0, 0.0, 0.0};
                     for (auto j = gr.indptr[r]; j < gr.indptr[r + 1]; ++j) {
                         const Index a = std::lower_bound(loc, loc + nl, static_cast<std::int32_t>(gr.indices[j])) - loc;
+                        nz.push_back(static_cast<std::int32_t>(a));
                         for (int i = 0; i < dim; ++i) G(i, a) = gr.values[j * width + 1 + i];
                         if (dim > 1 && !at_quad)
                             for (int i = 0; i < dim; ++i) e[i] += gr.values[j * width] * fibres[gr.indices[j] * dim + i];
@@ -492,19 +503,41 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
                     // D = L L^T (Cholesky of a small SPD matrix), A rows = sqrt(w) L^T G
                     const Eigen::MatrixXd L = small_cholesky(Dm, dim);
                     A.middleRows(k * dim, dim) = std::sqrt(w) * (L.transpose() * G);
+                    std::sort(nz.begin() + nz_ptr.back(), nz.end());
+                    nz_ptr.push_back(static_cast<Index>(nz.size()));
                 }
-                Eigen::Map<RowMatrixXd> Ke(ke.data() + eptr[b], nl, nl);
-                // lazyProduct: coefficient-wise, not Eigen's GEMM kernel, which opens its own OpenMP
-                // team per call (nested in this block: spin-waiting threads took 95 % of the assembly)
-                Ke.noalias() = A.transpose().lazyProduct(A);
-                if (s.consistent) {
-                    RowMatrixXd B = RowMatrixXd::Zero(q, nl);  // the cell's (shared) block
+                // Ke = A^T A summed over the rows of A in order, as the plain product does, but only
+                // over the columns a Gauss point sees (the other entries of its rows are exact
+                // zeros: adding their products changes no bit) and for the upper triangle (the
+                // lower is the same products: a b = b a), so K is bit for bit the product's
+                double* Ke = ke.data() + eptr[b];
+                std::fill(Ke, Ke + nl * nl, 0.0);
+                for (int k = 0; k < q; ++k) {
+                    const std::int32_t* cols = nz.data() + nz_ptr[k];
+                    const Index m = nz_ptr[k + 1] - nz_ptr[k];
+                    for (int i = 0; i < dim; ++i) {
+                        const double* row = A.data() + (k * dim + i) * nl;
+                        for (Index u = 0; u < m; ++u) {
+                            const double au = row[cols[u]];
+                            double* kr = Ke + cols[u] * nl;
+                            for (Index t = u; t < m; ++t) kr[cols[t]] += au * row[cols[t]];
+                        }
+                    }
+                }
+                for (Index a = 0; a < nl; ++a)
+                    for (Index bb = 0; bb < a; ++bb) Ke[a * nl + bb] = Ke[bb * nl + a];
+                if (s.consistent) {  // Me_ab = sum_k B_ka (w_k B_kb), over the block's nonzeros (in k order)
                     const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(s.cell_block[c]) * (q + 1);
+                    const double* wq = s.quad_weights.data() + c * q;
+                    double* Me = me.data() + eptr[b];
+                    std::fill(Me, Me + nl * nl, 0.0);
                     for (int k = 0; k < q; ++k)
-                        for (auto e = bp[k]; e < bp[k + 1]; ++e) B(k, s.block_local[e]) = s.block_values[e];
-                    Eigen::Map<const Eigen::VectorXd> wq(s.quad_weights.data() + c * q, q);
-                    Eigen::Map<RowMatrixXd> Me(me.data() + eptr[b], nl, nl);
-                    Me.noalias() = B.transpose().lazyProduct(wq.asDiagonal() * B);
+                        for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                            const double ba = s.block_values[e];
+                            double* mr = Me + s.block_local[e] * nl;
+                            for (auto f = bp[k]; f < bp[k + 1]; ++f)
+                                mr[s.block_local[f]] += ba * (wq[k] * s.block_values[f]);
+                        }
                 }
             }
         });
