@@ -6,7 +6,7 @@ the same arrival times.
 Step (per node-step, what both codes do): V^h at the 27 Gauss points of every cell (Ψ_q d),
 f(V^h, W) and forward-Euler W there, F = Ψ_q^T (w f), d' = d + dt (F - c1 K d) / M_L.
 C++ keeps Ψ_q as blocks shared by the cells whose blocks agree (27 on a box grid; only the
-nonzero entries, 512 per cell), works through the cells of a block eight at a time, gathers F
+nonzero entries, 512 per cell), works through the cells of a block 16 at a time (AVX2 when the CPU has it), gathers F
 per node and fuses the gather, K d and the update in one pass over the nodes; SciPy holds Ψ_q
 and Ψ_q^T as CSR matrices (int32 indices) and K (the same CSR, 125 entries per row) and does
 the elementwise parts with NumPy.
@@ -22,6 +22,7 @@ grid (it was 19 KB with dense per-cell blocks and K's 343-entry cell-list patter
 """
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -42,6 +43,7 @@ def best_cpu_time(fn, repeat: int = 3) -> float:
 
 SPACING = (0.3, 0.5, 0.3)
 DT = 0.003
+IMEX_DTS = (0.004, 0.005, 0.006, 0.008, 0.01, 0.0125, 0.015)  # IMEX steps tried, increasing
 
 
 class ScipyStep:
@@ -94,6 +96,9 @@ def _rates(shape, steps_cpp, steps_np, with_numpy=True):
            "bytes_per_node_step": m._sys.step_bytes() / m.n_nodes}
     t_cpp = best_cpu_time(lambda: _core.monodomain_euler_steps(m._sys, params, DT, steps_cpp, d, w, 1))
     out["cpp_node_steps_per_s"] = m.n_nodes * steps_cpp / t_cpp
+    # both cores (wall time: the threads' CPU times add up); meaningful only on an idle machine
+    t_par = best_time(lambda: _core.monodomain_euler_steps(m._sys, params, DT, steps_cpp, d, w, 2))
+    out["cpp_2_threads_node_steps_per_s_wall"] = m.n_nodes * steps_cpp / t_par
     if with_numpy:
         ref = ScipyStep(m, params)
         # same algorithm: 10 steps, max difference (round-off)
@@ -121,7 +126,10 @@ def monodomain(quick: bool) -> dict:
         ratios[f"{label}_cpp_over_scipy"] = f["cpp_node_steps_per_s"] / f["scipy_node_steps_per_s"]
         ratios[f"{label}_cpp_over_bandwidth_bound"] = f["cpp_node_steps_per_s"] / bound
         del m
-    # IMEX vs forward Euler: time to the same arrival times on a column along the fibres
+    # IMEX vs forward Euler: time to the same arrival times on a column along the fibres. IMEX is
+    # stable up to 2/max|f'| (0.067 ms with S3), but its arrival times drift from forward Euler's
+    # as dt grows: it runs at the largest of IMEX_DTS whose arrivals stay within 1 % (a search
+    # over the candidates, not timed); forward Euler at its own step (min(0.003, 0.9 dt_c)).
     col = mono.Monodomain.box((3, 29, 3) if quick else (7, 29, 7), SPACING,
                               origin=(2.7 if quick else 2.1, 0.0, 2.1 if quick else 1.5), fibres=(0.0, 1.0, 0.0),
                               threads=1)
@@ -129,23 +137,36 @@ def monodomain(quick: bool) -> dict:
     t0 = time.process_time()
     r_fe = col.run("S3", t_end=3.0, zones=zone)
     t_fe = time.process_time() - t0
-    t0 = time.process_time()
-    r_im = col.run("S3", t_end=3.0, zones=zone, scheme="imex", dt=0.004)
-    t_im = time.process_time() - t0
     ok = np.isfinite(r_fe.arrival) & (col.nodes[:, 1] <= 10.0)
-    figures["imex"] = {"nodes": col.n_nodes, "euler_s": t_fe, "imex_s": t_im, "imex_dt": 0.004, "euler_dt": r_fe.dt,
-                       "max_rel_arrival_error": float(np.max(np.abs(r_im.arrival[ok] - r_fe.arrival[ok]) /
-                                                             r_fe.arrival[ok])),
+
+    def arrival_error(r):
+        return float(np.max(np.abs(r.arrival[ok] - r_fe.arrival[ok]) / r_fe.arrival[ok]))
+
+    search = {}
+    dt_imex = DT  # forward Euler's step if even the first candidate is off by more than 1 %
+    for dt in IMEX_DTS:
+        search[f"{dt:g}"] = err = arrival_error(col.run("S3", t_end=3.0, zones=zone, scheme="imex", dt=dt))
+        if err <= 0.01:
+            dt_imex = dt
+        else:
+            break
+    t0 = time.process_time()
+    r_im = col.run("S3", t_end=3.0, zones=zone, scheme="imex", dt=dt_imex)
+    t_im = time.process_time() - t0
+    figures["imex"] = {"nodes": col.n_nodes, "euler_s": t_fe, "imex_s": t_im, "imex_dt": dt_imex, "euler_dt": r_fe.dt,
+                       "imex_dt_bound": r_im.stability.dt_bound, "max_rel_arrival_error": arrival_error(r_im),
+                       "max_rel_arrival_error_by_dt": search,
                        "cg_iterations_per_step": r_im.cg_iterations / max(1, r_im.steps_done)}
     ratios["imex_speedup_over_euler"] = t_fe / t_im
     figures["stream_triad_GBps"] = bw["triad_gbs"]
+    figures["load_average_1min_at_end"] = os.getloadavg()[0]
     return {
         "figures": figures,
         "ratios": ratios,
         "notes": ("RK-Galerkin FHN, S3, fibres e_y, D_loc = diag(1, 0.1, 0.1), spacing (0.3, 0.5, 0.3) cm, "
                   "lumped forward Euler dt = 0.003 ms, single thread both, CPU time (best of 3); C++ shared sparse Psi "
-                  "blocks (8 cells at a time) + fused gather/K/update vs scipy.sparse CSR products (Psi_q, Psi_q^T, "
-                  "K); bound = STREAM triad / bytes per node-step (step_bytes). IMEX at dt = 0.004 (CG, Jacobi) vs forward Euler at 0.003 on a column."),
+                  "blocks (16 cells at a time, AVX2 clone) + fused gather/K/update vs scipy.sparse CSR products (Psi_q, Psi_q^T, "
+                  "K); bound = STREAM triad / bytes per node-step (step_bytes). IMEX at the largest step of IMEX_DTS within 1 % of forward Euler's arrivals (CG, Jacobi, extrapolated warm start) vs forward Euler at 0.003 on a column, CPU time. cpp_2_threads: wall time on both cores."),
     }
 
 

@@ -233,14 +233,15 @@ StabilityInfo monodomain_stability(const MonodomainSystem& s, const FhnParameter
 double monodomain_run_memory_bytes(const MonodomainSystem& s, const MonodomainOptions& o, Index n_probes, double dt) {
     const double steps = std::min(o.t_end / dt, 9e15);
     const double n = static_cast<double>(s.n_nodes);
-    return 8.0 * (12.0 * n + 2.0 * s.n_quadrature + static_cast<double>(s.cell_nodes.size())) +
+    return 8.0 * (13.0 * n + 2.0 * s.n_quadrature + static_cast<double>(s.cell_nodes.size())) +
            8.0 * (steps + 1.0) * n_probes + 8.0 * n * static_cast<double>(o.snapshot_times.size()) +
            48.0 * n;  // detector state and a few events per node
 }
 
 namespace {
 
-constexpr int kLanes = 8;  // cells of one shared block processed together (the inner loops run over them)
+constexpr int kLanes = 16;  // cells of one shared block processed together (the inner loops run over them: 16 lanes
+                             // are four AVX2 accumulation chains per Gauss point instead of two)
 
 /// Buffers of the explicit step, sized once per run (no allocation per step).
 struct StepWork {
@@ -261,78 +262,94 @@ StepWork step_work(const MonodomainSystem& s, int threads) {
     return wk;
 }
 
+// The step kernels (reaction_range, lumped_range) are compiled twice on x86-64 Linux with GCC:
+// for AVX2 (4 doubles per vector: the kLanes cells of a group in four vectors; chosen at load
+// time when the CPU has it) and for the baseline (SSE2). AVX2 without FMA, so both clones round
+// identically (no contraction): the results do not depend on the clone.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && \
+    !defined(MYOSCALE_NO_TARGET_CLONES)
+#define MYOSCALE_MONODOMAIN_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define MYOSCALE_MONODOMAIN_CLONES
+#endif
+
+/// The explicit part over the block-ordered cells [i0, i1) (buf: one thread's lanes).
+MYOSCALE_MONODOMAIN_CLONES
+void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
+                    double* gbuf, double* buf, Index lane_stride, Index i0, Index i1) {
+    const int q = s.points_per_cell;
+    const Index nl_max = (lane_stride / kLanes - 2 * q) / 2;
+    double* dl = buf;                      // nl x kLanes
+    double* gl = dl + nl_max * kLanes;     // nl x kLanes
+    double* vq = gl + nl_max * kLanes;     // q x kLanes
+    double* rq = vq + q * kLanes;          // q x kLanes
+    Index i = i0;
+    while (i < i1) {
+        const std::int32_t b = s.cell_block[s.block_cells[i]];
+        int L = 1;
+        while (L < kLanes && i + L < i1 && s.cell_block[s.block_cells[i + L]] == b) ++L;
+        const Index c_first = s.block_cells[i];
+        const Index nl = s.cell_node_ptr[c_first + 1] - s.cell_node_ptr[c_first];
+        for (int j = 0; j < kLanes; ++j) {
+            const Index c = s.block_cells[i + std::min(j, L - 1)];  // padded lanes repeat the last cell
+            const std::int32_t* nodes = s.cell_nodes.data() + s.cell_node_ptr[c];
+            for (Index a = 0; a < nl; ++a) dl[a * kLanes + j] = d[nodes[a]];
+        }
+        const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q + 1);
+        const double* bw = s.block_weights.data() + static_cast<std::size_t>(b) * q;
+        const std::int32_t* loc = s.block_local.data();
+        const double* val = s.block_values.data();
+        for (int k = 0; k < q; ++k) {  // v = B d_loc (the lanes are independent: SIMD over them)
+            double acc[kLanes] = {};
+            for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                const double bv = val[e];
+                const double* __restrict x = dl + loc[e] * kLanes;
+#pragma omp simd
+                for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
+            }
+            for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
+        }
+        for (int j = 0; j < L; ++j) {
+            double* wc = w + static_cast<Index>(s.block_cells[i + j]) * q;
+            for (int k = 0; k < q; ++k) {
+                const double v = vq[k * kLanes + j], wq = wc[k];
+                rq[k * kLanes + j] = bw[k] * fhn_reaction(p, v, wq);
+                wc[k] = wq + dt * fhn_recovery(p, v, wq);
+            }
+        }
+        for (int j = L; j < kLanes; ++j)
+            for (int k = 0; k < q; ++k) rq[k * kLanes + j] = 0.0;
+        std::fill(gl, gl + nl * kLanes, 0.0);
+        for (int k = 0; k < q; ++k) {  // G = B^T r
+            double r[kLanes];
+            for (int j = 0; j < kLanes; ++j) r[j] = rq[k * kLanes + j];
+            for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                const double bv = val[e];
+                double* __restrict g = gl + loc[e] * kLanes;
+#pragma omp simd
+                for (int j = 0; j < kLanes; ++j) g[j] += bv * r[j];
+            }
+        }
+        for (int j = 0; j < L; ++j) {
+            const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[s.block_cells[i + j]];
+            for (Index a = 0; a < nl; ++a) gbuf[pos[a]] = gl[a * kLanes + j];
+        }
+        i += L;
+    }
+}
+
 /// The explicit part, per cell: v_q = B d_loc, r_q = w_q f(v_q, W_q), W_q += dt g(v_q, W_q),
 /// G_c = B^T r (into wk.gbuf). Cells of one block go kLanes at a time (a short last group is
 /// padded: every cell runs the same arithmetic, so the result does not depend on the grouping
 /// or the threads).
 void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
                    StepWork& wk) {
-    const int q = s.points_per_cell;
-    const Index C = s.n_cells;
-    const int T = wk.threads;
     auto body = [&](int t, Index i0, Index i1) {
-        double* buf = wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * t;
-        const Index nl_max = (wk.lane_stride / kLanes - 2 * q) / 2;
-        double* dl = buf;                      // nl x kLanes
-        double* gl = dl + nl_max * kLanes;     // nl x kLanes
-        double* vq = gl + nl_max * kLanes;     // q x kLanes
-        double* rq = vq + q * kLanes;          // q x kLanes
-        Index i = i0;
-        while (i < i1) {
-            const std::int32_t b = s.cell_block[s.block_cells[i]];
-            int L = 1;
-            while (L < kLanes && i + L < i1 && s.cell_block[s.block_cells[i + L]] == b) ++L;
-            const Index c_first = s.block_cells[i];
-            const Index nl = s.cell_node_ptr[c_first + 1] - s.cell_node_ptr[c_first];
-            for (int j = 0; j < kLanes; ++j) {
-                const Index c = s.block_cells[i + std::min(j, L - 1)];  // padded lanes repeat the last cell
-                const std::int32_t* nodes = s.cell_nodes.data() + s.cell_node_ptr[c];
-                for (Index a = 0; a < nl; ++a) dl[a * kLanes + j] = d[nodes[a]];
-            }
-            const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q + 1);
-            const double* bw = s.block_weights.data() + static_cast<std::size_t>(b) * q;
-            const std::int32_t* loc = s.block_local.data();
-            const double* val = s.block_values.data();
-            for (int k = 0; k < q; ++k) {  // v = B d_loc (the lanes are independent: SIMD over them)
-                double acc[kLanes] = {};
-                for (auto e = bp[k]; e < bp[k + 1]; ++e) {
-                    const double bv = val[e];
-                    const double* __restrict x = dl + loc[e] * kLanes;
-#pragma omp simd
-                    for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
-                }
-                for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
-            }
-            for (int j = 0; j < L; ++j) {
-                double* wc = w + static_cast<Index>(s.block_cells[i + j]) * q;
-                for (int k = 0; k < q; ++k) {
-                    const double v = vq[k * kLanes + j], wq = wc[k];
-                    rq[k * kLanes + j] = bw[k] * fhn_reaction(p, v, wq);
-                    wc[k] = wq + dt * fhn_recovery(p, v, wq);
-                }
-            }
-            for (int j = L; j < kLanes; ++j)
-                for (int k = 0; k < q; ++k) rq[k * kLanes + j] = 0.0;
-            std::fill(gl, gl + nl * kLanes, 0.0);
-            for (int k = 0; k < q; ++k) {  // G = B^T r
-                double r[kLanes];
-                for (int j = 0; j < kLanes; ++j) r[j] = rq[k * kLanes + j];
-                for (auto e = bp[k]; e < bp[k + 1]; ++e) {
-                    const double bv = val[e];
-                    double* __restrict g = gl + loc[e] * kLanes;
-#pragma omp simd
-                    for (int j = 0; j < kLanes; ++j) g[j] += bv * r[j];
-                }
-            }
-            for (int j = 0; j < L; ++j) {
-                const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[s.block_cells[i + j]];
-                for (Index a = 0; a < nl; ++a) wk.gbuf[pos[a]] = gl[a * kLanes + j];
-            }
-            i += L;
-        }
+        reaction_range(s, p, dt, d, w, wk.gbuf.data(), wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * t,
+                       wk.lane_stride, i0, i1);
     };
-    if (T == 1) body(0, 0, C);
-    else parallel_blocks(C, T, body);
+    if (wk.threads == 1) body(0, 0, s.n_cells);
+    else parallel_blocks(s.n_cells, wk.threads, body);
 }
 
 /// Σ_k x[idx[k]] (times a[k]) for k in [k0, k1) with four partial sums (entry k into sum k mod 4,
@@ -366,20 +383,24 @@ void gather(const MonodomainSystem& s, const StepWork& wk, double* F, int thread
     });
 }
 
-/// The lumped forward-Euler update fused with the gather of F and the product K d:
+/// The lumped forward-Euler update fused with the gather of F and the product K d, rows [r0, r1):
 /// d'_I = d_I + dt (F_I + stim_I - c1 (K d)_I) / M_L,I (stim may be null).
+MYOSCALE_MONODOMAIN_CLONES
+void lumped_range(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
+                  const double* gbuf, double* dn, Index r0, Index r1) {
+    const Csr32& K = s.stiffness;
+    for (Index I = r0; I < r1; ++I) {
+        double F = gather_node(s, gbuf, I);
+        if (stim) F += stim[I];
+        const double kd = sum4<true>(K.values.data(), K.indices.data(), d, K.indptr[I], K.indptr[I + 1]);
+        dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
+    }
+}
+
 void lumped_update(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
                    const StepWork& wk, double* dn, int threads) {
-    const Csr32& K = s.stiffness;
-    const double* gbuf = wk.gbuf.data();
-    blocks(s.n_nodes, threads, kRowBlock, [&](int, Index r0, Index r1) {
-        for (Index I = r0; I < r1; ++I) {
-            double F = gather_node(s, gbuf, I);
-            if (stim) F += stim[I];
-            const double kd = sum4<true>(K.values.data(), K.indices.data(), d, K.indptr[I], K.indptr[I + 1]);
-            dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
-        }
-    });
+    blocks(s.n_nodes, threads, kRowBlock,
+           [&](int, Index r0, Index r1) { lumped_range(s, p, dt, d, stim, wk.gbuf.data(), dn, r0, r1); });
 }
 
 }  // namespace
@@ -437,6 +458,7 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
     const auto rest = rest_state(p);
     VectorXd d = VectorXd::Constant(n, rest.v), dn(n), F(n), stim = VectorXd::Zero(n), vn(n), rhs(n), delta = VectorXd::Zero(n);
     VectorXd w = VectorXd::Constant(s.n_quadrature, rest.w);
+    VectorXd d_prev = o.scheme == MonodomainScheme::Imex ? d : VectorXd();  // IMEX: d^{n-1} (the warm start)
     StepWork wk = step_work(s, o.threads);
     const bool imex = o.scheme == MonodomainScheme::Imex;
     const bool cons = s.consistent;
@@ -508,7 +530,11 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
         } else if (imex) {  // IMEX: (M + dt c1 K) d' = M d + dt F
             operator_apply(s, cons, 1.0, 0.0, d.data(), rhs.data(), o.threads);
             rhs += dt * F;
-            dn = d;
+            // warm start: d^n + (d^n - d^{n-1}), the linear extrapolation (a smooth wave: the first
+            // residual is O(dt^2) instead of O(dt); CG stops at the same relative residual)
+            if (step > 0) dn = 2.0 * d - d_prev;
+            else dn = d;
+            d_prev = d;
             res.cg_iterations += cg_solve(s, cons, 1.0, beta_imex, diag, rhs, dn, o.cg_tol, o.cg_max_iterations, o.threads,
                                           "IMEX step");
         }

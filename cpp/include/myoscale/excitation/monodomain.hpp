@@ -49,7 +49,8 @@
 //   forward Euler (eq 8.9):  M (d^{n+1} - d^n)/dt + c1 K d^n = F^n,
 //     lumped mass (default, M_L = row sums = ∫Ψ_I) or consistent (one CG solve per step);
 //   IMEX [extension]: (M + dt c1 K) d^{n+1} = M d^n + dt F^n (diffusion implicit,
-//     reaction explicit; CG, Jacobi preconditioner, warm start), step limited by the reaction;
+//     reaction explicit; CG, Jacobi preconditioner, warm start from the extrapolation
+//     2 d^n - d^{n-1}), step limited by the reaction;
 //   W^{n+1} = W^n + dt g(V^h_n, W^n) at every quadrature point (both schemes).
 // Stability (§1.5): forward Euler needs dt <= dt_c = 2/(λ_max(M^-1 c1 K) + max|f'|),
 // max|f'| = max|c2 - c3 V^2| over V in [-2, 1.2] (= 3 c2 for S1-S3); IMEX
