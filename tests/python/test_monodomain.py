@@ -170,6 +170,8 @@ def test_imex_reproduces_forward_euler_arrivals_within_1_percent(along):
     assert ok.sum() > 50
     np.testing.assert_allclose(ri.arrival[ok], r.arrival[ok], rtol=0.01)
     assert ri.cg_iterations > 0 and ri.n_steps == 1000 and r.n_steps == 1333
+    # warm start from the extrapolation 2 d^n - d^{n-1}: 5.23 CG iterations per step (6.73 from d^n)
+    assert ri.cg_iterations / ri.n_steps < 6.0
 
 
 def test_vtk_output_round_trips_through_meshio(tmp_path):
