@@ -85,12 +85,12 @@ def _state(m, params):
 
 def _rates(shape, steps_cpp, steps_np, with_numpy=True):
     params = fhn.parameter_set("S3")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     m = _model(shape)
-    t_build = time.perf_counter() - t0
+    t_build, c_build = time.perf_counter() - t0, time.process_time() - c0
     d, w = _state(m, params)
     K = m.stiffness()
-    out = {"nodes": m.n_nodes, "assembly_s": t_build, "memory_bytes": m.memory_bytes,
+    out = {"nodes": m.n_nodes, "assembly_s": t_build, "assembly_cpu_s": c_build, "memory_bytes": m.memory_bytes,
            "memory_bytes_per_node": m.memory_bytes / m.n_nodes, "psi_blocks": int(m._sys.n_blocks),
            "stiffness_entries_per_row": K.nnz / m.n_nodes,
            "bytes_per_node_step": m._sys.step_bytes() / m.n_nodes}
