@@ -15,6 +15,7 @@ import pytest
 
 from myoscale import cli
 from myoscale.config import load_config
+from myoscale.errors import InputError
 from myoscale.imaging import phantoms
 from myoscale.mechanics import NewtonOptions, make_material
 from myoscale.model import VoxelModel
@@ -160,6 +161,24 @@ def img3():
     return st.aponeurosis_stiffness(_phantom_model((8, 8, 6)), mats, alpha=0.95, options=NewtonOptions(load_steps=2))
 
 
+def test_IMG_3_phantom_aponeurosis_is_in_series_with_the_fibres():
+    """The sheet continues the distal tendon into the belly and ends there (calf_phantom's
+    sheet_end): no aponeurosis voxel in the proximal fixed slice or the slice below it (the RK
+    support reaches 2 voxels), muscle proximal of it. Anchored on the fixed top slice (sheet_end = 1,
+    the phantom before) it was in parallel with the fibres and IMG-3's force grew without
+    saturating: 154.2, 171.0, 212.2, 271.7 N at 8 x 8 x 6 (ratio 1.45)."""
+    for shape in ((8, 8, 6), (12, 10, 8), (40, 32, 48)):
+        lab = phantoms.calf_phantom(shape=shape)[0].data
+        z_sheet = np.argwhere(lab == 2)[:, 2]
+        z_tendon = np.argwhere(lab == 3)[:, 2]
+        assert z_sheet.max() <= shape[2] - 3 and z_sheet.min() <= z_tendon.max() + 1
+        assert (lab[:, :, z_sheet.max() + 1:] == 1).sum() > (lab[:, :, z_sheet.max() + 1:] == 4).sum()
+    old = phantoms.calf_phantom(shape=(8, 8, 6), sheet_end=1.0)[0].data
+    assert (old[:, :, -1] == 2).any()  # the old sheet reached the fixed top slice
+    with pytest.raises(InputError, match="sheet_end"):
+        phantoms.calf_phantom(sheet_end=1.5)
+
+
 def test_IMG_3_median_fibre_stretch_increases_with_aponeurosis_stiffness(img3):
     assert img3.scales.tolist() == [0.1, 1.0, 10.0, 100.0]
     med = img3.final_median_stretch
@@ -171,11 +190,13 @@ def test_IMG_3_force_at_full_activation_increases_with_aponeurosis_stiffness(img
     assert img3.increasing, img3.final_force
 
 
-@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced on the calf phantom: at 8 x 8 x 6 voxels "
-                   "F(0.1, 1, 10, 100) = 154.2, 171.0, 212.2, 271.7 N, |F(100) - F(10)| / |F(10) - F(1)| = 1.45 "
-                   "(issue margin 0.25); at 6 x 6 x 4 and 12 x 10 x 8 voxels the force even falls with s "
-                   "(161.7, 163.8, 162.2, 142.7 N; -, 154.4, 140.9, 119.6 N) while the median fibre stretch "
-                   "rises in every case")
+@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced at the sizes measured: with the sheet in "
+                   "series (calf_phantom sheet_end = 0.6) F(0.1, 1, 10, 100) = 176.3, 204.3, 249.1, 261.6 N at "
+                   "8 x 8 x 6 voxels (ratio |F(100) - F(10)| / |F(10) - F(1)| = 0.28, margin 0.25) and 174.1, "
+                   "191.7, 217.5, 228.4 N at 8 x 8 x 10 (0.42); the sheet anchored on the fixed top slice gave "
+                   "1.45. The one-point SCNI cell stresses of these <= 544-node models oscillate layer to layer "
+                   "in z, and volumetric patches move the forces by 15-35 %: the force is not converged in "
+                   "the discretization at sizes a test can afford")
 def test_IMG_3_force_saturates_between_s_10_and_100(img3):
     assert img3.saturation <= 0.25, (img3.final_force, img3.saturation)
 
@@ -191,7 +212,12 @@ def test_aponeurosis_stiffness_study_folder_is_complete(tmp_path):
               + [f"final_s{s:g}.vtu" for s in (0.1, 1, 10, 100)])
     doc = json.loads((out / "stiffness.json").read_text())
     assert set(doc["checks"]) == {"force_increasing", "saturation_ratio", "saturating", "median_stretch_increasing"}
-    assert doc["checks"]["median_stretch_increasing"] is True
+    # the checks are those of the written table (the trend itself: test_IMG_3_* at 8 x 8 x 6; these 4 slices of
+    # 6 cm leave the sheet one voxel layer and do not resolve it)
+    final = np.loadtxt(out / "stiffness.csv", delimiter=",", skiprows=1)
+    assert final[:, 0].tolist() == [0.1, 1, 10, 100] and final[:, 1] == pytest.approx(doc["final_force_N"], rel=1e-9)
+    assert doc["checks"]["force_increasing"] is bool(np.all(np.diff(final[:, 1]) > 0))
+    assert doc["checks"]["median_stretch_increasing"] is bool(np.all(np.diff(final[:, 2]) > 0))
     assert np.loadtxt(out / "curves.csv", delimiter=",", skiprows=1).shape[0] == 4 * 2
     # the fat of every case is 0.1 x the unscaled aponeurosis set, whatever materials.fat says
     assert doc["fat_factor"] == 0.1

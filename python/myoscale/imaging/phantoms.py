@@ -2,7 +2,9 @@
 
 * :func:`calf_phantom`: a label volume with a muscle belly (an elliptic cross-
   section narrowing towards a distal tendon), an oblique aponeurosis sheet
-  through the belly, a subcutaneous fat layer, two bone holes (tibia- and
+  through the belly continuing the tendon into its distal part (it ends inside
+  the belly: in series with the fibres proximal of it, not anchored at the
+  proximal end), a subcutaneous fat layer, two bone holes (tibia- and
   fibula-like), background around, and a bipennate fibre field (fibres at the
   pennation angle to the long axis z, leaning towards the aponeurosis from both
   sides). Small shape variations come from ``numpy.random.default_rng(seed)``:
@@ -32,15 +34,21 @@ PHANTOM_LABELS = {0: "background", 1: "muscle", 2: "aponeurosis", 3: "tendon", 4
 WALLS = {"thin": 0.015, "medium": 0.03, "thick": 0.05}
 
 
-def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, pennation_deg=15.0
-                 ) -> Tuple[ImageVolume, np.ndarray, TissueTable]:
+def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, pennation_deg=15.0,
+                 sheet_end=0.6) -> Tuple[ImageVolume, np.ndarray, TissueTable]:
     """(labels ImageVolume, fibres (nx, ny, nz, 3), TissueTable) of a calf-like phantom.
 
     ``shape`` (nx, ny, nz) voxels of ``spacing`` (cm) (default 10 x 8 x 24 cm); z
     is the long axis (z = 0 distal: the tendon is the lowest fifth). Fibres: unit at
     muscle voxels (voxel frame), zero elsewhere: ``cos(a) e_z + sin(a) n``, with
     ``n`` the aponeurosis normal pointing towards it and ``a`` = ``pennation_deg``
-    (+-2 degrees from the seed). Memory: 33 bytes per voxel.
+    (+-2 degrees from the seed). The aponeurosis sheet runs from the tendon (z = 0.2 of the
+    length) to ``sheet_end`` x the length (default 0.6: mid-belly), like a distal aponeurosis:
+    the tendon's extension into the belly, with the fibres proximal of it in series with it.
+    A sheet reaching the proximal end (``sheet_end`` = 1, the phantom before issue 18's IMG-3
+    work) is anchored on both fixed slices of the isometric study (SPEC.md §9.1), in parallel
+    with the fibres: stiffening it (IMG-3) then raised the force without saturating (8 x 8 x 6
+    voxels: 154, 171, 212, 272 N for s = 0.1, 1, 10, 100). Memory: 33 bytes per voxel.
     """
     shp = np.asarray(shape)
     if shp.shape != (3,) or shp.dtype.kind not in "iu" or np.any(shp < 4):
@@ -50,6 +58,7 @@ def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, penna
         raise InputError(f"spacing must be > 0 cm, got {sp.tolist()}")
     seed = _validate.positive_int("seed", seed, minimum=0)
     pen = _validate.in_range("pennation_deg", pennation_deg, 0.0, 60.0)
+    sheet_end = _validate.in_range("sheet_end", sheet_end, 0.25, 1.0)
     n_vox = float(np.prod(shp.astype(np.float64)))
     _validate.memory("calf phantom", n_vox * 33.0)
     rng = np.random.default_rng(seed)
@@ -81,7 +90,7 @@ def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, penna
     c0 = 0.05 * (2 * u[5] - 1)
     dist = Y * normal[1] + (Z - 0.5) * normal[2] * 2.0 - c0
     h = max(1.5 / ny, 0.04)
-    sheet = (np.abs(dist) < h) & (labels == 1) & (Z >= z_tendon)
+    sheet = (np.abs(dist) < h) & (labels == 1) & (Z >= z_tendon) & (Z < sheet_end)
     labels[sheet] = 2
     # bones: two holes (tibia-like anterior-medial, fibula-like lateral), full length
     b1 = ((X + 0.35 + 0.05 * u[6]) ** 2 + (Y - 0.45) ** 2) <= 0.17 ** 2
