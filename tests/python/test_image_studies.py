@@ -193,10 +193,13 @@ def test_IMG_3_force_at_full_activation_increases_with_aponeurosis_stiffness(img
 @pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced at the sizes measured: with the sheet in "
                    "series (calf_phantom sheet_end = 0.6) F(0.1, 1, 10, 100) = 176.3, 204.3, 249.1, 261.6 N at "
                    "8 x 8 x 6 voxels (ratio |F(100) - F(10)| / |F(10) - F(1)| = 0.28, margin 0.25) and 174.1, "
-                   "191.7, 217.5, 228.4 N at 8 x 8 x 10 (0.42); the sheet anchored on the fixed top slice gave "
-                   "1.45. The one-point SCNI cell stresses of these <= 544-node models oscillate layer to layer "
-                   "in z, and volumetric patches move the forces by 15-35 %: the force is not converged in "
-                   "the discretization at sizes a test can afford")
+                   "191.7, 217.5, 228.4 N at 8 x 8 x 10 (0.42), 187.7, 192.1, 193.0, 193.8 N at 12 x 10 x 8 (0.95 of "
+                   "a 3 % total rise: the two distal slices are 94 % fat around a 2-voxel tendon, so the force "
+                   "reaches the fixed bottom slice mostly through fat, in parallel with the aponeurosis-tendon "
+                   "path); the sheet anchored on the fixed top slice gave 1.45. The one-point SCNI cell stresses "
+                   "of these <= 544-node models oscillate layer to layer in z, and volumetric patches move the "
+                   "forces by 15-35 %: the force is not converged in the discretization at sizes a test can "
+                   "afford")
 def test_IMG_3_force_saturates_between_s_10_and_100(img3):
     assert img3.saturation <= 0.25, (img3.final_force, img3.saturation)
 
