@@ -348,7 +348,6 @@ def isometric_contraction(model, materials: Mapping, alpha: float = 0.95, activa
     ``activated`` tissues ramps from 0 to ``alpha`` over options.load_steps (default 8).
     Refused before any solve: a model without muscle nodes, alpha not in (0, 1], rollers
     without bone contact. Raises SolverError if Newton fails."""
-    from ..mechanics import prescribed
     from ..model import VoxelModel
 
     t0 = time.perf_counter()
@@ -463,7 +462,7 @@ def resolution_convergence(labels, spacing, tissues: Mapping, materials: Mapping
 # ------------------------------------------------------------------------- the study kinds
 # (myoscale run CONFIG.toml; registered with myoscale.runner, configured by myoscale.config.SECTIONS)
 from ..runner import study  # noqa: E402  (the registry imports this module lazily)
-from .voxel_mechanics import _check_fibres, _material, _per_node, _suggest, newton_options, volume_inputs  # noqa: E402
+from .voxel_mechanics import _check_fibres, _material, _suggest, newton_options, volume_inputs  # noqa: E402
 
 _SECTIONS = ("model", "tissues", "materials", "activation", "isometric", "solver")
 
@@ -574,7 +573,7 @@ def _final_vtk(folder, res: IsometricResult, name: str) -> None:
 
     vm, sol = res.model, res.solve
     psi = res.mechanics.rk.shape_functions(vm.nodes, gradients=False).psi
-    sigma = _per_node(sol.cauchy_stress(), res.mechanics.cell_node, res.mechanics.cells.volumes, vm.n_nodes)
+    sigma = sol.nodal_stress()  # smoothed, with the wall tractions (issue 16)
     write_voxels(folder, (vm.nodes, np.asarray(vm.spacing)),
                  {"displacement": psi @ sol.u, "cauchy_stress": sigma, "fibre_stretch": res.fibre_stretch(),
                   "activation": res.activation[-1] * (res.mechanics.activation > 0), **_static_fields(res)}, name=name)
@@ -754,7 +753,7 @@ def run_tendon_stretch(config, folder, report) -> dict:
     folder.write_json("tendon.json", doc)
     vm, sol = res.model, res.solve
     psi = sol.model.rk.shape_functions(vm.nodes, gradients=False).psi
-    sigma = _per_node(sol.cauchy_stress(), sol.model.cell_node, sol.model.cells.volumes, vm.n_nodes)
+    sigma = sol.nodal_stress()  # smoothed, with the wall tractions (issue 16)
     write_voxels(folder, (vm.nodes, np.asarray(vm.spacing)), {"displacement": psi @ sol.u, "cauchy_stress": sigma,
                                                                "labels": vm.labels}, name="final.vtu")
     folder.write_figure("tendon.png", plots.tendon_figure(res.displacement, res.force, res.homogeneous,

@@ -356,14 +356,3 @@ def newton_options(solver: dict, progress=None):
                          tol_R=solver["tol_R"], tol_u=solver["tol_u"], max_cutbacks=solver["max_cutbacks"],
                          penalty=solver.get("penalty"), linear_solver=solver["linear_solver"],
                          line_search=solver["line_search"], threads=solver["threads"] or None, progress=progress)
-
-
-def _per_node(per_cell: np.ndarray, cell_node: np.ndarray, volumes: np.ndarray, n: int) -> np.ndarray:
-    """Volume-weighted mean over each node's cells of a per-cell field (n_cells, ...)."""
-    if per_cell.shape[0] == n and np.array_equal(cell_node, np.arange(n)):
-        return per_cell
-    flat = per_cell.reshape(per_cell.shape[0], -1) * volumes[:, None]
-    acc = np.zeros((n, flat.shape[1]))
-    np.add.at(acc, cell_node, flat)
-    acc /= np.bincount(cell_node, weights=volumes, minlength=n)[:, None]
-    return acc.reshape((n,) + per_cell.shape[1:])
