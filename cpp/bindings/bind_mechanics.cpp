@@ -99,6 +99,8 @@ py::dict checkpoint_out(const SequenceCheckpoint& c) {
     d["factor_load"] = c.factor_load;
     d["factor_alpha"] = c.factor_alpha.empty() ? py::object(py::none()) : py::object(to_numpy(c.factor_alpha));
     d["factor_stale"] = c.factor_stale;
+    d["previous_u"] = c.previous_u.size() ? py::object(to_numpy(c.previous_u)) : py::object(py::none());
+    d["previous_time"] = c.previous_time;
     return d;
 }
 
@@ -119,6 +121,11 @@ SequenceCheckpoint checkpoint_in(const py::dict& d) {
         c.factor_load = d["factor_load"].cast<double>();
         c.factor_alpha = optional_vec(d["factor_alpha"]);
         c.factor_stale = d["factor_stale"].cast<bool>();
+    }
+    if (d.contains("previous_u") && !d["previous_u"].is_none()) {  // optional: older checkpoints have none
+        const auto pu = d["previous_u"].cast<ArrayD>();
+        c.previous_u = Eigen::Map<const VectorXd>(pu.data(), pu.size());
+        c.previous_time = d["previous_time"].cast<double>();
     }
     return c;
 }

@@ -244,3 +244,54 @@ def test_a_factor_past_the_memory_budget_is_refused_from_the_symbolic_analysis()
         assert r.converged and r.linear_backend.startswith("krylov")
     finally:
         myoscale.set_memory_budget(None)
+
+
+def test_newton_option_defaults_are_the_cpp_structs():
+    # declared once, in C++ (mechanics/newton.hpp): the Python dataclass reads the bound struct
+    import dataclasses
+    from myoscale import _core
+    cpp = _core.NewtonOptions().as_dict()
+    shared = [f for f in dataclasses.fields(NewtonOptions) if f.name in cpp]
+    assert len(shared) >= 15
+    for f in shared:
+        if f.name == "threads":  # Python None = C++ 0 (all threads)
+            assert f.default is None and cpp["threads"] == 0
+        elif f.name != "solver_options":
+            assert f.default == cpp[f.name], f.name
+
+
+def rising_sequence(chunked):
+    """The isometric block, activation rising 5 % per output time; chunked: one output time per
+    call, resumed from a checkpoint without the previous state (so no extrapolated predictor)."""
+    m = block(activation=None)
+    levels = 0.2 * 1.05 ** np.arange(6)
+    acts = np.stack([np.full(m.n_nodes, a) for a in levels])
+    times = 0.3 * np.arange(1, levels.size + 1)
+    opts = NewtonOptions(load_steps=2, method="newton_krylov")
+    if not chunked:
+        return m.sequence(isometric_conditions(), times, acts, options=opts, store="all")
+    ck, states, iters, hist = None, [], [], []
+    for k in range(levels.size):
+        r = m.sequence(isometric_conditions(), times, acts, options=opts, store="all", checkpoint=ck,
+                       progress=lambda done, total, _k=k: done < _k + 1)
+        states.append(r.states)
+        iters.append(r.iterations)
+        hist.append(r.history)
+        ck = r.checkpoint
+        ck.previous_u = None
+    return np.concatenate(states), np.concatenate(iters), np.concatenate(hist)
+
+
+def test_the_sequence_predictor_extrapolates_the_last_two_states():
+    full = rising_sequence(False)
+    assert full.completed, full.message
+    states, iters, hist = rising_sequence(True)
+    scale = np.abs(states).max()
+    assert np.abs(full.states - states).max() <= 1e-6 * scale  # both converged to the tolerance
+    assert np.array_equal(full.states[:2], states[:2])  # no predictor before two output states exist
+    # the extrapolated predictor's residual (iteration 0) is far below the last state's
+    r0 = lambda h: h[h[:, 2] == 0, 3]  # HISTORY_COLUMNS: iteration, residual
+    assert np.all(r0(full.history)[2:] < 0.2 * r0(hist)[2:])
+    assert full.iterations[2:].sum() < iters[2:].sum()
+    assert full.checkpoint.previous_u is not None
+    assert np.array_equal(full.checkpoint.previous_u, full.states[-2])

@@ -46,6 +46,7 @@ struct Problem {
     std::vector<double> alpha;
     bool activation_drives;
     ProjectedFactor* pf = nullptr;  ///< methods newton_krylov / modified: the K+ factor
+    double predictor_residual = 0.0;  ///< LoadPath::predictor_residual (first attempt of the path only)
     LoadPoint at() const { return {load, alpha.empty() ? nullptr : &alpha}; }
     /// K+ is assembled only when a factorization is due (no factor yet, or the policy marked
     /// it stale): its per-cell eigen-decompositions cost as much as the rest of the assembly.
@@ -53,15 +54,19 @@ struct Problem {
 };
 
 bool has_projection(const SystemState& s) { return s.projected && s.K_spd.rows() > 0; }
+bool has_tangent(const SystemState& s) { return s.K.rows() > 0; }
 
 /// Assemble at u (with K+ when due, or when force_projection); false (with reason) when a cell inverts.
+/// tangent = false: the residual only (line-search trials: K is assembled once the trial is accepted
+/// and has not converged, has_tangent(); a residual costs about 1/30 of a tangent assembly).
 bool assemble_at(const Problem& P, const NewtonOptions& o, const VectorXd& u, double, SystemState& s,
-                 NewtonResult& res, std::string& reason, bool force_projection = false) {
+                 NewtonResult& res, std::string& reason, bool force_projection = false, bool tangent = true) {
     const auto t0 = Clock::now();
-    s.projected = force_projection || P.projection_due();
+    s.projected = tangent && (force_projection || P.projection_due());
     if (!s.projected) s.K_spd = SparseMatrixCSC();  // never a K+ left over from another state
+    if (!tangent) s.K = SparseMatrixCSC();          // never a K left over from another state
     try {
-        P.problem.assemble(u, P.at(), true, s, o.threads);
+        P.problem.assemble(u, P.at(), tangent, s, o.threads);
         res.projected_cells_max = std::max(res.projected_cells_max, s.projected_cells);
     } catch (const InvertedConfigurationError& e) {
         res.assembly_seconds += seconds_since(t0);
@@ -93,7 +98,7 @@ bool line_search(const Problem& P, const NewtonOptions& o, double load, const Ve
     for (int k = 0; k <= o.line_search_max; ++k, trial_eta *= 0.5) {
         std::string why;
         double ratio = std::numeric_limits<double>::quiet_NaN();
-        if (assemble_at(P, o, u + trial_eta * du, load, trial, res, why)) {
+        if (assemble_at(P, o, u + trial_eta * du, load, trial, res, why, false, false)) {
             const double g = trial.R.dot(du);
             ratio = (g0 != 0.0) ? g / g0 : 0.0;
             if (!std::isfinite(g) || !trial.R.allFinite()) ratio = std::numeric_limits<double>::quiet_NaN();
@@ -229,7 +234,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
         // (the unbalanced active force) joins the reference; otherwise a free contraction
         // would be "converged" at u^n (F_ref = 0) or never converge (F_ref ~ round-off).
         // The external force includes the follower pressure at the current iterate.
-        if (it == 0) r0 = rn;
+        if (it == 0) r0 = std::max(rn, P.predictor_residual);
         double f_ref = std::max(s.f_ext.lpNorm<Eigen::Infinity>(), s.f_pen.lpNorm<Eigen::Infinity>());
         if (P.activation_drives) f_ref = std::max(f_ref, r0);
         NewtonRecord rec{step, load, it, rn, f_ref, 0.0, 0.0};
@@ -273,6 +278,11 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
         if (it >= max_it) {
             res.history.push_back(rec);
             a.reason = "not converged in " + std::to_string(max_it) + " iterations";
+            return a;
+        }
+        // the accepted line-search trial has its residual only: the tangent (and K+ when due) now
+        if (!has_tangent(s) && !assemble_at(P, o, a.u, load, s, res, a.reason)) {
+            res.history.push_back(rec);
             return a;
         }
         VectorXd du;
@@ -416,6 +426,8 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
         throw InputError("load path: alpha0 without alpha1");
     if (!std::isfinite(path.load0) || !std::isfinite(path.load1))
         throw InputError("load path: load factors must be finite");
+    if (!(path.predictor_residual >= 0.0) || !std::isfinite(path.predictor_residual))
+        throw InputError("load path: predictor_residual must be finite and >= 0");
     if (u0.size() != 0 && u0.size() != n)
         throw InputError("the initial state must have 3 n_nodes = " + std::to_string(n) + " entries, got " +
                          std::to_string(u0.size()));
@@ -450,7 +462,9 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
             int cuts = 0, iterations = 0;
             while (res.load < target - 1e-14) {
                 const double t = std::min(target, res.load + dt);
-                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf};
+                // the path's predictor residual belongs to its full step from u0 (not to cut-backs)
+                const double pr = (res.load == 0.0 && t == target) ? path.predictor_residual : 0.0;
+                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf, pr};
                 Attempt a = newton_step(P, solver, pf, o, step, t, res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "myoscale/core/errors.hpp"
@@ -48,6 +49,20 @@ void remake_factor(const MechanicsProblem& problem, const SequenceCheckpoint& c,
     factor.made_alpha = c.factor_alpha;
     factor.stale = c.factor_stale;
 }
+/// |R|_inf at u at the end of the path (λ1, α1), the residual only; infinity when u inverts a cell
+/// or overflows (then it is no predictor).
+double end_residual(const MechanicsProblem& problem, const LoadPath& path, const VectorXd& u, int threads) {
+    const std::vector<double> alpha = path.alpha_at(1.0);
+    SystemState s;
+    try {
+        problem.assemble(u, LoadPoint{path.load_at(1.0), alpha.empty() ? nullptr : &alpha}, false, s, threads);
+    } catch (const InvertedConfigurationError&) {
+        return std::numeric_limits<double>::infinity();
+    } catch (const NumericalError&) {
+        return std::numeric_limits<double>::infinity();
+    }
+    return s.R.lpNorm<Eigen::Infinity>();
+}
 }  // namespace
 
 SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationFn& activation,
@@ -72,6 +87,12 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
                              format_number(o.times[resume->next - 1]) + " ms: pass the same output times");
         if (resume->u.size() != n || !resume->u.allFinite())
             throw InputError("the checkpoint's state has the wrong size or non-finite values");
+        if (resume->previous_u.size() &&
+            (resume->previous_u.size() != n || !resume->previous_u.allFinite() ||
+             !std::isfinite(resume->previous_time) || resume->next < 2 ||
+             !(resume->previous_time < resume->time)))
+            throw InputError("the checkpoint's previous state has the wrong size, non-finite values or a time "
+                             "not before the checkpoint's");
         state = *resume;
         if (!state.activation.empty()) problem.cell_activation(state.activation, "the checkpoint's activation");
     } else {
@@ -130,7 +151,29 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             break;
         }
         if (factor && k % no.sequence_refactor_every == 0) factor->stale = true;
-        NewtonResult r = solve_newton(problem, path, no, state.u, solver.get(), factor.get());
+        // the predictor (sequence.hpp): extrapolate from the last two output states when it helps
+        VectorXd u0 = state.u;
+        bool extrapolated = false;
+        if (state.previous_u.size() == n && k >= 2) {
+            const double w = (o.times[k] - state.time) / (state.time - state.previous_time);
+            VectorXd u_pred = state.u + w * (state.u - state.previous_u);
+            const double r_last = end_residual(problem, path, state.u, no.threads);
+            if (u_pred.allFinite() && end_residual(problem, path, u_pred, no.threads) < r_last) {
+                u0 = std::move(u_pred);
+                path.predictor_residual = r_last;
+                extrapolated = true;
+            }
+        }
+        NewtonResult r = solve_newton(problem, path, no, u0, solver.get(), factor.get());
+        if (extrapolated && !r.converged && !r.interrupted) {  // once more from the last converged state
+            path.predictor_residual = 0.0;
+            NewtonResult again = solve_newton(problem, path, no, state.u, solver.get(), factor.get());
+            again.history.insert(again.history.begin(), r.history.begin(), r.history.end());
+            again.cutbacks += r.cutbacks;
+            again.refactorizations += r.refactorizations;
+            again.krylov_iterations += r.krylov_iterations;
+            r = std::move(again);
+        }
         for (auto rec : r.history) {
             rec.step = static_cast<int>(k) + 1;
             res.history.push_back(rec);
@@ -148,6 +191,9 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             res.message = msg.str();
             break;
         }
+        state.previous_u = std::move(state.u);
+        state.previous_time = state.time;
+        if (k == 0) state.previous_u = VectorXd();  // the initial state is no output state
         state.u = r.u;
         state.load = 1.0;
         state.activation = a_new;

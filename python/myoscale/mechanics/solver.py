@@ -146,6 +146,10 @@ class Spring:
     components: Union[str, Sequence[int]] = "xyz"
 
 
+#: The C++ NewtonOptions with its defaults: the single source of the dataclass defaults below.
+_CORE_NEWTON = _core.NewtonOptions()
+
+
 @dataclass(frozen=True)
 class NewtonOptions:
     """SPEC.md §8 defaults: tol_R 1e-8, tol_u 1e-10, 25 iterations, 5 step halvings.
@@ -197,25 +201,26 @@ class NewtonOptions:
     the Cholesky factor (CHOLMOD's estimate: SolveResult.timings / linear_solvers.info).
     """
 
-    load_steps: int = 16
-    max_iterations: int = 25
-    tol_R: float = 1e-8
-    tol_u: float = 1e-10
-    max_cutbacks: int = 5
+    # defaults: the C++ struct's (myoscale/mechanics/newton.hpp), declared once there
+    load_steps: int = _CORE_NEWTON.load_steps
+    max_iterations: int = _CORE_NEWTON.max_iterations
+    tol_R: float = _CORE_NEWTON.tol_R
+    tol_u: float = _CORE_NEWTON.tol_u
+    max_cutbacks: int = _CORE_NEWTON.max_cutbacks
     penalty: Optional[float] = None
-    linear_solver: str = "auto"
+    linear_solver: str = _CORE_NEWTON.linear_solver
     threads: Optional[int] = None
-    store_states: bool = True
+    store_states: bool = _CORE_NEWTON.store_states
     progress: Optional[Callable[[int, int], bool]] = None
-    line_search: str = "safeguard"
-    line_search_max: int = 6
+    line_search: str = _CORE_NEWTON.line_search
+    line_search_max: int = _CORE_NEWTON.line_search_max
     solver_options: Optional[SolverOptions] = None
-    method: str = "auto"
-    method_auto_nodes: int = 1000
-    refactor_krylov_iterations: int = 30
-    refactor_contraction: float = 0.5
-    max_iterations_modified: int = 200
-    sequence_refactor_every: int = 1
+    method: str = _CORE_NEWTON.method
+    method_auto_nodes: int = _CORE_NEWTON.method_auto_nodes
+    refactor_krylov_iterations: int = _CORE_NEWTON.refactor_krylov_iterations
+    refactor_contraction: float = _CORE_NEWTON.refactor_contraction
+    max_iterations_modified: int = _CORE_NEWTON.max_iterations_modified
+    sequence_refactor_every: int = _CORE_NEWTON.sequence_refactor_every
 
     def __post_init__(self):
         for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max", "refactor_krylov_iterations",
@@ -379,7 +384,9 @@ class SequenceCheckpoint:
     NewtonOptions.method newton_krylov / modified also the state the projected tangent's factor
     was made at (factor_u (N, 3), factor_load, factor_alpha per cell or None; factor_u None: no
     factor) and its stale flag, so that a resumed run re-makes that factor and equals the
-    uninterrupted run bit for bit at any output index."""
+    uninterrupted run bit for bit at any output index; and the output state before u with its time
+    (previous_u (N, 3) or None, previous_time), from which the sequence extrapolates its Newton
+    predictor (myoscale/mechanics/sequence.hpp). Memory: 24 N bytes per state held (up to three)."""
 
     fingerprint: int
     next: int
@@ -391,6 +398,8 @@ class SequenceCheckpoint:
     factor_load: float = 1.0
     factor_alpha: Optional[np.ndarray] = None
     factor_stale: bool = False
+    previous_u: Optional[np.ndarray] = None
+    previous_time: float = 0.0
 
     def save(self, path) -> str:
         """Write the checkpoint to an .npz file atomically (a temporary name, then a rename)."""
@@ -407,7 +416,9 @@ class SequenceCheckpoint:
                          activation=none if self.activation is None else self.activation,
                          factor_u=none if self.factor_u is None else self.factor_u, factor_load=self.factor_load,
                          factor_alpha=none if self.factor_alpha is None else self.factor_alpha,
-                         factor_stale=bool(self.factor_stale))
+                         factor_stale=bool(self.factor_stale),
+                         previous_u=none if self.previous_u is None else self.previous_u,
+                         previous_time=self.previous_time)
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, path)
@@ -429,6 +440,8 @@ class SequenceCheckpoint:
                     extra = dict(factor_u=np.array(d["factor_u"]), factor_load=float(d["factor_load"]),
                                  factor_alpha=None if fa.size == 0 else np.array(fa),
                                  factor_stale=bool(d["factor_stale"]))
+                if "previous_u" in d.files and d["previous_u"].size:  # older checkpoints have no predictor state
+                    extra.update(previous_u=np.array(d["previous_u"]), previous_time=float(d["previous_time"]))
                 return cls(fingerprint=int(str(d["fingerprint"])), next=int(d["next"]), time=float(d["time"]),
                            load=float(d["load"]), u=np.array(d["u"]), activation=None if a.size == 0 else np.array(a),
                            **extra)
@@ -450,6 +463,11 @@ class SequenceCheckpoint:
             d.update(factor_u=np.ascontiguousarray(fu.ravel()), factor_load=float(self.factor_load),
                      factor_alpha=None if self.factor_alpha is None else
                      np.ascontiguousarray(self.factor_alpha, dtype=float), factor_stale=bool(self.factor_stale))
+        if self.previous_u is not None:
+            pu = np.asarray(self.previous_u, dtype=float)
+            if pu.shape != (n_nodes, 3):
+                raise InputError(f"checkpoint: previous_u must have shape ({n_nodes}, 3), got {pu.shape}")
+            d.update(previous_u=np.ascontiguousarray(pu.ravel()), previous_time=float(self.previous_time))
         return d
 
 
@@ -493,7 +511,10 @@ class SequenceResult:
                                 factor_u=None if c["factor_u"] is None else np.asarray(c["factor_u"]).reshape(n, 3),
                                 factor_load=float(c["factor_load"]),
                                 factor_alpha=None if c["factor_alpha"] is None else np.asarray(c["factor_alpha"]),
-                                factor_stale=bool(c["factor_stale"]))
+                                factor_stale=bool(c["factor_stale"]),
+                                previous_u=None if c["previous_u"] is None else
+                                np.asarray(c["previous_u"]).reshape(n, 3),
+                                previous_time=float(c["previous_time"]))
         return cls(completed=bool(d["completed"]), message=d["message"], first=int(d["first"]), times=d["times"],
                    reactions={nm: reac[:, j, :] for j, nm in enumerate(names)},
                    state_index=np.asarray(d["state_index"], dtype=int),

@@ -58,8 +58,10 @@
 // * "off": plain Newton (an inverted full step fails the attempt).
 // If no η passes, the admissible trial with the smallest |g(η)/g(0)| is taken
 // and the growth/iteration limits decide (then the step is cut back as
-// without line search). The full step is assembled with its tangent, so an
-// accepted η = 1 costs nothing extra.
+// without line search). Trials assemble the residual only (about 1/30 of the
+// cost of a tangent assembly at 2,744 nodes); the tangent is assembled at the
+// accepted point only when Newton goes on from it, so the iteration that
+// converges assembles no tangent (issue 15; the iterates are unchanged).
 //
 // Methods (NewtonOptions::method; issue 15, an extension):
 // * "auto" (default): "newton_krylov" when linear_solver is "auto", the tangent symmetric and the
@@ -150,6 +152,9 @@ void validate(const NewtonOptions& options);
 struct LoadPath {
     double load0 = 0.0, load1 = 1.0;
     std::vector<double> alpha0, alpha1;
+    /// A lower bound of the predictor residual in F_ref when the activation drives (a sequence
+    /// starting from an extrapolated state passes |R| at the last converged state; sequence.hpp).
+    double predictor_residual = 0.0;
     /// The plain solve: λ 0 -> 1, α 0 -> the problem's activation.
     static LoadPath ramp(const MechanicsProblem& problem);
     double load_at(double s) const { return load0 + s * (load1 - load0); }

@@ -23,6 +23,17 @@
 // at (u, λ, α per cell) and its stale flag: a resumed run re-makes the same factor there (not
 // counted in refactorizations), so it equals the uninterrupted run bit for bit at any index.
 //
+// Predictor (issue 15; an extension): from the third output time on (two converged output states
+// u_{k-2}, u_{k-1} at t_{k-2}, t_{k-1}), Newton starts from the linear extrapolation
+//   u_pred = u_{k-1} + w (u_{k-1} - u_{k-2}),   w = (t_k - t_{k-1}) / (t_{k-1} - t_{k-2}),
+// when its residual at the new activation is smaller than that of u_{k-1} (both residual-only
+// assemblies, ~1/30 of a tangent assembly each); F_ref keeps the residual at u_{k-1} (the
+// unbalanced active force of the step), so the convergence test is the one without a predictor.
+// With the activation changing smoothly the predictor residual is ~20x smaller (5 % per output:
+// one Newton iteration per output time instead of two). If Newton fails from u_pred, the output
+// time is solved again from u_{k-1}. The checkpoint carries u_{k-2} and t_{k-2} (previous_u,
+// previous_time) so a resumed run extrapolates as the uninterrupted one.
+//
 // A Newton failure, a progress callback returning false, or Ctrl-C stops the sequence;
 // the result then holds every completed output time and the checkpoint of the last.
 #pragma once
@@ -46,6 +57,9 @@ struct SequenceCheckpoint {
     double factor_load = 1.0;
     std::vector<double> factor_alpha;  ///< α per cell (empty: zero)
     bool factor_stale = false;
+    // the predictor (see above): the output state before u and its time; previous_u empty: none
+    VectorXd previous_u;
+    double previous_time = 0.0;
 };
 
 /// α per node (n_nodes) at output index k, time t; must be finite and in [0, 1].
