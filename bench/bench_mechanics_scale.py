@@ -27,8 +27,12 @@ mechanics_scale_large (its own process, so its peak memory is its own):
   tangent, analysed as a scalar matrix; nonzeros x 9 and flops x 27 for the 3 dof per node,
   calibrated against the real 3-dof analysis at the measured sizes (the ratio is reported).
 * pyamg smoothed aggregation (rigid-body modes as near-null space) on the projected tangent at
-  the converged ramp state as GMRES's preconditioner on the exact tangent, vs the CHOLMOD factor
-  (setup s, iterations, solve s to 1e-8), when pyamg (the bench extra) is installed.
+  u = 0 with full activation (the ramp's first matrix) of the 21^3 block (--quick 8^3: the largest
+  whose setup fits in a few minutes here) as CG's preconditioner on K+ and GMRES's on the exact
+  tangent, vs the CHOLMOD factor (setup s, iterations, solve s to 1e-8), when pyamg (the bench
+  extra) is installed.
+The symbolic analyses run first, so the 294,584-node estimate is out before the big ramp starts;
+progress lines go to stderr.
 
 Ratios (> 1: the new path faster): direct / newton_krylov seconds per size and part, and the
 max-norm relative difference of u and of the top reaction between the two (same answer).
@@ -257,14 +261,14 @@ def _rigid_modes(model) -> np.ndarray:
     return B
 
 
-def _pyamg(model, r) -> dict:
+def _pyamg(model, u) -> dict:
     try:
         import pyamg
     except ImportError:
         return {"pyamg": "not installed (pip install 'myoscale[bench]')"}
-    _, K, _ = model.assemble(r.u, 1.0)
-    Kp, _ = model.projected_tangent(r.u, 1.0)
-    b = -model.assemble(np.zeros_like(r.u), 1.0, tangent=False)[0]  # the ramp's first right-hand side
+    _, K, _ = model.assemble(u, 1.0)
+    Kp, _ = model.projected_tangent(u, 1.0)
+    b = -model.assemble(np.zeros_like(u), 1.0, tangent=False)[0]  # the ramp's first right-hand side
     b = b if np.abs(b).max() > 0 else np.ones(K.shape[0])
     out = {}
     t0 = time.perf_counter()
@@ -299,17 +303,25 @@ def _pyamg(model, r) -> dict:
     return out
 
 
+def _say(msg: str) -> None:
+    """Progress on stderr (the JSON goes to stdout): the long run shows where it is."""
+    import sys
+    print(f"[mechanics_scale_large {time.strftime('%H:%M:%S')} load {os.getloadavg()[0]:.1f}] {msg}",
+          file=sys.stderr, flush=True)
+
+
 def scale_large(quick: bool) -> dict:
     big = (12, 12, 6) if quick else (54, 54, 25)
     measured = (6, 8, 10) if quick else (15, 21, 31)
+    amg_side = 8 if quick else 21  # pyamg: the largest size whose setup fits in a few minutes here
     fine = (24, 24, 10) if quick else FINE_CALF
     figures, ratios = {"load_average_1min_at_start": os.getloadavg()[0]}, {}
-    model, conds, r, t, measured_figures = _measured_ramp(big, "auto", "mechanics_scale_large")
+    model = _model(big)
+    conds = _isometric(big)
     N = model.n_nodes
-    figures.update(measured_figures)
-    figures.update({f"N{N}_{k}": v for k, v in _pyamg(model, r).items()})
 
-    # growth in N: symbolic analysis at every size, factor + solve up to the measured sizes
+    # growth in N first (symbolic analysis at every size, factor + solve up to the measured sizes):
+    # the 294,584-node estimate does not wait for the big ramp
     ns, rows = [], []
     calib = []
     for shape in [_shape(n) for n in measured] + [big]:
@@ -328,20 +340,17 @@ def scale_large(quick: bool) -> dict:
             t0 = time.perf_counter()
             s.solve(np.ones(Kp.shape[0]))
             a["solve_s"] = time.perf_counter() - t0
+            del s
         else:
-            a["factorize_s"] = figures[f"N{N}_s_per_refactorization"]
-            a["solve_s"] = float("nan")
-        if shape == big:
             offsets = _stencil(G, shape)
+            a["factorize_s"] = a["solve_s"] = float("nan")  # from the ramp below
         ns.append(m.n_nodes)
         rows.append(a)
         key = f"N{m.n_nodes}"
         figures.update({f"{key}_{k}": v for k, v in a.items()})
+        _say(f"{key}: factor nnz {a['factor_nnz']:.3g}, {a['factor_bytes'] / 1e9:.2f} GB, {a['flops']:.3g} flops, "
+             f"factorize {a['factorize_s']:.1f} s")
         del Kp, G
-    for what in ("factor_nnz", "factor_bytes", "flops", "factorize_s", "solve_s"):
-        ys = [a[what] for a in rows]
-        figures[f"{what}_exponent_in_N"] = _exponent([n for n, y in zip(ns, ys) if np.isfinite(y)],
-                                                     [y for y in ys if np.isfinite(y)])
     nnz_ratio = float(np.mean([c[0] for c in calib]))
     flop_ratio = float(np.mean([c[1] for c in calib]))
     ratios["dof_block_over_node_graph_factor_nnz"] = nnz_ratio
@@ -354,15 +363,40 @@ def scale_large(quick: bool) -> dict:
                     f"N{Nf}_estimated_flops": g["flops"] * flop_ratio,
                     f"N{Nf}_estimated_factorize_s": g["flops"] * flop_ratio / rate,
                     f"N{Nf}_node_graph_analyze_s": g["analyze_s"]})
+    _say(f"N{Nf} estimate: factor {g['factor_nnz'] * nnz_ratio * 8.0 / 1e9:.1f} GB, factorize "
+         f"{g['flops'] * flop_ratio / rate:.0f} s at the measured flop rate")
+
+    # the big ramp with default options
+    _say(f"N{N} ramp starts")
+    r, t = _timed_solve(model, conds, "auto")
+    if not r.converged:
+        raise RuntimeError(f"mechanics_scale_large: the ramp failed at N = {N}: {r.message}")
+    figures.update({**_run_figures(f"N{N}", r, t), f"N{N}_peak_rss_mb": _rss_mb()})
+    rows[-1]["factorize_s"] = figures[f"N{N}_s_per_refactorization"]
+    figures[f"N{N}_factorize_s"] = rows[-1]["factorize_s"]
+    _say(f"N{N} ramp: {t:.0f} s, {int(r.step_iterations.sum())} Newton iterations, {r.refactorizations} "
+         f"factorizations, peak RSS {_rss_mb():.0f} MB")
+    for what in ("factor_nnz", "factor_bytes", "flops", "factorize_s", "solve_s"):
+        ys = [a[what] for a in rows]
+        figures[f"{what}_exponent_in_N"] = _exponent([n for n, y in zip(ns, ys) if np.isfinite(y)],
+                                                     [y for y in ys if np.isfinite(y)])
+    del r
+
+    # pyamg smoothed aggregation on K+ (at u = 0, full activation: the ramp's first matrix)
+    m = _model(amg_side)
+    m.problem(_isometric(amg_side))
+    figures.update({f"N{m.n_nodes}_{k}": v for k, v in _pyamg(m, np.zeros((m.n_nodes, 3))).items()})
+    _say(f"pyamg at N{m.n_nodes} done")
     figures["load_average_1min_at_end"] = os.getloadavg()[0]
     return {
         "params": {"block": list(big), "measured": list(measured), "fine_calf_block": list(fine), "law": LAW,
-                   "spacing_cm": SPACING, "load_steps": 10},
+                   "spacing_cm": SPACING, "load_steps": 10, "pyamg_side": amg_side},
         "figures": figures,
         "ratios": ratios,
         "notes": (f"N{Nf}: estimated from the scalar node graph's symbolic analysis (x the 3-dof calibration "
                   "ratios measured at the smaller sizes; the factorize time at the flop rate of the "
-                  f"N{ns[-2]} factorization). pyamg: smoothed aggregation on K+ at the converged state."),
+                  f"N{ns[-2]} factorization). pyamg: smoothed aggregation on K+ at u = 0 (full activation) "
+                  f"of the {amg_side}^3 block."),
     }
 
 

@@ -11,9 +11,13 @@ both z faces fixed; voxel spacing 0.1 cm; full run 22^3 = 10,648 nodes, the 3D-1
   before: build the model with that activation and solve from u = 0, the activation ramped
   over load steps (4, the examples' setting).
 
-Figures: seconds and Newton iterations per output time of both; ratios (> 1: the sequence
-faster): reference seconds / sequence seconds per output time, and iterations likewise.
-The per-solve cost itself (factorizations) is the next issue's (factor reuse).
+Figures: seconds (wall and CPU) and Newton iterations per output time of both, GMRES iterations
+and refactorizations per output time of the sequence; ratios (> 1: the sequence faster):
+reference seconds / sequence seconds per output time, and iterations likewise. With default
+options the 3D-1 size runs newton_krylov (NewtonOptions.method "auto"), keeps the projected
+tangent's factor across output times (sequence_refactor_every = 0: the Krylov-count policy
+alone) and starts each Newton solve from the extrapolation of the last two output states
+(mechanics/sequence.hpp): one Newton iteration per output time from the third on.
 """
 from __future__ import annotations
 
@@ -42,7 +46,7 @@ def _conditions(n_side: int):
 
 
 def sequence(quick: bool) -> dict:
-    n_side, n_out, n_ref = (6, 6, 2) if quick else (22, 4, 1)
+    n_side, n_out, n_ref = (6, 6, 2) if quick else (22, 8, 1)
     opts = NewtonOptions(load_steps=4, store_states=False)
     t0 = time.perf_counter()
     model = _model(n_side, np.full(n_side ** 3, ALPHA0))
@@ -55,10 +59,10 @@ def sequence(quick: bool) -> dict:
     alphas = ALPHA0 * GROWTH ** np.arange(1, n_out + 1)
     fields = np.repeat(alphas[:, None], N, axis=1)
     times = 0.3 * np.arange(1, n_out + 1)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     seq = model.sequence(conds, times, fields, options=opts, initial=start.u, initial_activation=np.full(N, ALPHA0),
                          store="none")
-    t_seq = time.perf_counter() - t0
+    t_seq, c_seq = time.perf_counter() - t0, time.process_time() - c0
     if not seq.completed:
         raise RuntimeError(f"mechanics_sequence: the sequence stopped: {seq.message}")
     ref_s, ref_it, diffs = [], [], []
@@ -75,7 +79,11 @@ def sequence(quick: bool) -> dict:
         "unknowns": 3 * N,
         "model_build_s": t_build,
         "sequence_s_per_output": seq_s,
+        "sequence_cpu_s_per_output": float(c_seq / n_out),
         "sequence_s_per_output_each": seq.seconds.tolist(),
+        "sequence_s_per_output_after_the_first": float(np.mean(seq.seconds[1:])) if n_out > 1 else float("nan"),
+        "sequence_krylov_iterations_per_output": seq.krylov_iterations.tolist(),
+        "sequence_refactorizations_per_output": seq.refactorizations.tolist(),
         "sequence_iterations_per_output": seq.iterations.tolist(),
         "sequence_cutbacks": int(seq.cutbacks.sum()),
         "reference_s_per_output": float(np.mean(ref_s)),

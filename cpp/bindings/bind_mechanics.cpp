@@ -258,7 +258,9 @@ void bind_mechanics(py::module_& m) {
         .field("max_iterations_modified", &NewtonOptions::max_iterations_modified,
                "modified: linear solves per step")
         .field("sequence_refactor_every", &NewtonOptions::sequence_refactor_every,
-               "sequences: refactor the projected tangent at output indices k % this == 0");
+               "sequences: refactor the projected tangent at output indices k % this == 0 (0: never forced)")
+        .field("forcing", &NewtonOptions::forcing,
+               "inexact Newton: a Krylov solve stops at forcing x tol_R F_ref / |R| (relative)");
 
     m.def(
         "point_loads",

@@ -191,10 +191,12 @@ def test_resumed_newton_krylov_sequence_equals_the_uninterrupted_one_bit_for_bit
 
 
 def test_a_sequence_reusing_its_factor_resumes_bit_for_bit_at_any_index(tmp_path):
-    # no forced refactorization: the factor made at output 0 serves the later ones (the policy may
-    # refresh it); the checkpoint carries the state it was made at
+    # no forced refactorization (sequence_refactor_every = 0, the default): the factor made at output 0
+    # serves the later ones (the policy may refresh it); the checkpoint carries the state it was made
+    # at, and the last two output states for the predictor
     levels = np.array([0.1, 0.15, 0.2, 0.25, 0.3])
-    m, times, acts, opts, full = isometric_sequence(levels, 1000)
+    m, times, acts, opts, full = isometric_sequence(levels, NewtonOptions().sequence_refactor_every)
+    assert opts.sequence_refactor_every == 0
     conds = isometric_conditions()
     assert full.refactorizations[0] >= 1 and full.refactorizations[1:].sum() < levels.size - 1  # reused
     assert full.checkpoint.factor_u is not None

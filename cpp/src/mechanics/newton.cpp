@@ -16,14 +16,15 @@ namespace myoscale::mechanics {
 
 namespace {
 
-/// Inexact Newton: a Krylov step need only bring the linearised residual a decade below
-/// the convergence threshold tol_R F_ref, capped at 1e-2 (linear convergence at worst)
-/// and floored at 1e-8: tighter targets stall at round-off on penalised tangents
-/// (NL-3: CG/IC stalls near 1.2e-9 relative after 2,000 iterations, 43 iterations reach 1e-7).
+/// Inexact Newton: a Krylov step need only bring the linearised residual the factor
+/// o.forcing (0.1: a decade) below the convergence threshold tol_R F_ref, capped at 1e-2
+/// (linear convergence at worst) and floored at 1e-8: tighter targets stall at round-off on
+/// penalised tangents (NL-3: CG/IC stalls near 1.2e-9 relative after 2,000 iterations, 43
+/// iterations reach 1e-7).
 double forcing_term(const NewtonOptions& o, double f_ref, double rn) {
     const double lo = std::max(o.solver_options.tol, 1e-8);
     const double hi = std::max(lo, 1e-2);
-    return std::clamp(0.1 * o.tol_R * f_ref / rn, lo, hi);
+    return std::clamp(o.forcing * o.tol_R * f_ref / rn, lo, hi);
 }
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
@@ -362,7 +363,8 @@ void validate(const NewtonOptions& o) {
     if (!(o.refactor_contraction > 0.0 && o.refactor_contraction < 1.0))
         throw InputError("refactor_contraction must be in (0, 1)");
     if (o.max_iterations_modified < 1) throw InputError("max_iterations_modified must be >= 1");
-    if (o.sequence_refactor_every < 1) throw InputError("sequence_refactor_every must be >= 1");
+    if (o.sequence_refactor_every < 0) throw InputError("sequence_refactor_every must be >= 0");
+    if (!(o.forcing > 0.0 && o.forcing <= 1.0)) throw InputError("forcing must be in (0, 1]");
     if (!(o.line_search_slope > 0.0) || !std::isfinite(o.line_search_slope))
         throw InputError("line_search_slope must be finite and > 0");
 }

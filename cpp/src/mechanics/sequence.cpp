@@ -49,6 +49,11 @@ void remake_factor(const MechanicsProblem& problem, const SequenceCheckpoint& c,
     factor.made_alpha = c.factor_alpha;
     factor.stale = c.factor_stale;
 }
+/// A refactorization forced at output index k (sequence_refactor_every > 0; 0: the policy only).
+bool refactor_due(const NewtonOptions& no, Index k) {
+    return no.sequence_refactor_every > 0 && k % no.sequence_refactor_every == 0;
+}
+
 /// |R|_inf at u at the end of the path (λ1, α1), the residual only; infinity when u inverts a cell
 /// or overflows (then it is no predictor).
 double end_residual(const MechanicsProblem& problem, const LoadPath& path, const VectorXd& u, int threads) {
@@ -120,7 +125,8 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
     auto solver = make_newton_solver(problem, no);
     std::unique_ptr<ProjectedFactor> factor;  // kept across output times (newton.hpp, issue 15)
     if (resolved_method(problem, no) != "direct") factor = std::make_unique<ProjectedFactor>(no.solver_options);
-    if (factor && resume && resume->factor_u.size() && state.next < T && state.next % no.sequence_refactor_every != 0)
+    if (factor && resume && resume->factor_u.size() && state.next < T &&
+        !refactor_due(no, state.next))
         remake_factor(problem, *resume, no, *factor);
     using Clock = std::chrono::steady_clock;
     for (Index k = state.next; k < T; ++k) {
@@ -150,7 +156,7 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             res.message = e.what();
             break;
         }
-        if (factor && k % no.sequence_refactor_every == 0) factor->stale = true;
+        if (factor && refactor_due(no, k)) factor->stale = true;
         // the predictor (sequence.hpp): extrapolate from the last two output states when it helps
         VectorXd u0 = state.u;
         bool extrapolated = false;

@@ -195,8 +195,10 @@ class NewtonOptions:
     positive definite makes the step use the exact tangent. A failed run returns the last
     converged state with the reason (and the fallbacks tried) in its message.
     A sequence keeps the factor across output times (refreshed by the same policy) and also
-    refactors at output indices k % sequence_refactor_every == 0; its checkpoints carry the state
-    the factor was made at, so a resumed sequence is bit-identical at any index.
+    refactors at output indices k % sequence_refactor_every == 0 (0: never forced); its checkpoints
+    carry the state the factor was made at, so a resumed sequence is bit-identical at any index.
+    forcing: inexact Newton's Krylov tolerance, forcing x tol_R F_ref / |R| relative (clamped to
+    [max(solver_options.tol, 1e-8), 1e-2]). Defaults: the C++ struct's (newton.hpp).
     Memory (both): the exact and the projected tangent (2 x 9 x 8 B per coupled node pair) plus
     the Cholesky factor (CHOLMOD's estimate: SolveResult.timings / linear_solvers.info).
     """
@@ -221,6 +223,7 @@ class NewtonOptions:
     refactor_contraction: float = _CORE_NEWTON.refactor_contraction
     max_iterations_modified: int = _CORE_NEWTON.max_iterations_modified
     sequence_refactor_every: int = _CORE_NEWTON.sequence_refactor_every
+    forcing: float = _CORE_NEWTON.forcing
 
     def __post_init__(self):
         for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max", "refactor_krylov_iterations",
@@ -246,7 +249,10 @@ class NewtonOptions:
         v.positive_int("refactor_krylov_iterations", self.refactor_krylov_iterations)
         v.positive_int("max_iterations_modified", self.max_iterations_modified)
         v.positive_int("method_auto_nodes", self.method_auto_nodes)
-        v.positive_int("sequence_refactor_every", self.sequence_refactor_every)
+        v.positive_int("sequence_refactor_every", self.sequence_refactor_every, minimum=0)
+        v.finite("forcing", self.forcing)
+        if not 0.0 < self.forcing <= 1.0:
+            raise InputError(f"forcing must be in (0, 1], got {self.forcing!r}")
         v.finite("refactor_contraction", self.refactor_contraction)
         if not 0.0 < self.refactor_contraction < 1.0:
             raise InputError(f"refactor_contraction must be in (0, 1), got {self.refactor_contraction!r}")
@@ -268,7 +274,8 @@ class NewtonOptions:
                                 sequence_refactor_every=int(self.sequence_refactor_every),
                                 refactor_krylov_iterations=int(self.refactor_krylov_iterations),
                                 refactor_contraction=float(self.refactor_contraction),
-                                max_iterations_modified=int(self.max_iterations_modified))
+                                max_iterations_modified=int(self.max_iterations_modified),
+                                forcing=float(self.forcing))
         if self.solver_options is not None:
             o.solver_options = self.solver_options
         return o

@@ -83,9 +83,10 @@
 // once and retry), or, for "modified", a residual contraction |R_k| / |R_{k-1}| above
 // refactor_contraction. A solve (solve_newton call) starts with a fresh factor unless the caller
 // passes one: a quasi-static sequence (sequence.hpp) keeps its factor across output times (the
-// policy above refreshes it) and forces a refactorization at every output index k with
-// k % sequence_refactor_every == 0; its checkpoints carry the state the factor was made at, so a
-// resumed run re-makes the same factor and equals the uninterrupted one bit for bit.
+// policy above refreshes it) and, when sequence_refactor_every > 0, forces a refactorization at
+// every output index k with k % sequence_refactor_every == 0 (default 0: never forced); its
+// checkpoints carry the state the factor was made at, so a resumed run re-makes the same factor
+// and equals the uninterrupted one bit for bit.
 // Every refactorization is counted (NewtonResult::refactorizations). K+ is assembled only when a
 // factorization is due (no factor yet, or the policy marked it stale before the assembly; when the
 // policy decides after it, the state is re-assembled with K+): the per-cell eigen-decompositions
@@ -140,7 +141,16 @@ struct NewtonOptions {
     int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
     double refactor_contraction = 0.5;     ///< "modified": refactor when |R_k| > this x |R_{k-1}|
     int max_iterations_modified = 200;     ///< "modified": linear solves per step (linear convergence)
-    int sequence_refactor_every = 1;       ///< sequences: refactor K+ at output indices k % this == 0
+    /// sequences: refactor K+ at output indices k % this == 0; 0 (default): never forced, the Krylov-count
+    /// policy alone refreshes it (bench mechanics_sequence: forcing it every output costs ~7x per output;
+    /// a factor kept from the first output served alpha 0.1 -> 0.70 over 40 outputs with 2 -> 6 GMRES
+    /// iterations per solve at 2,744 nodes, never reaching refactor_krylov_iterations)
+    int sequence_refactor_every = 0;
+    /// inexact Newton: a Krylov solve stops at forcing x tol_R F_ref / |R| (relative). 0.03: the last
+    /// iterate lands ~30x below the residual test, so u matches the exact-tangent direct solve to
+    /// 8.3e-7 on the stretched 125-node block (2.5e-6 at 0.1) for 21 % more GMRES iterations there
+    /// and 8 % more in the 2,744-node sequence (bench mechanics_scale / mechanics_sequence)
+    double forcing = 0.03;
 };
 
 struct ProjectedFactor;  // newton_krylov.hpp

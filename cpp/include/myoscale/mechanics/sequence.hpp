@@ -19,7 +19,7 @@
 //
 // Methods with a factor of the projected tangent (newton.hpp, issue 15) keep it across output
 // times, refresh it when Newton's policy says it is stale, and refactor at output indices
-// k % newton.sequence_refactor_every == 0. The checkpoint carries the state that factor was made
+// k % newton.sequence_refactor_every == 0 when that is > 0 (default 0: the policy alone). The checkpoint carries the state that factor was made
 // at (u, λ, α per cell) and its stale flag: a resumed run re-makes the same factor there (not
 // counted in refactorizations), so it equals the uninterrupted run bit for bit at any index.
 //
