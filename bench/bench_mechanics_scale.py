@@ -36,6 +36,26 @@ progress lines go to stderr.
 
 Ratios (> 1: the new path faster): direct / newton_krylov seconds per size and part, and the
 max-norm relative difference of u and of the top reaction between the two (same answer).
+
+Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so wall times are
+~5-8x the idle ones; the symbolic figures do not depend on load):
+* symbolic analysis of K+ (CHOLMOD supernodal LL^T) and one numeric factorization:
+  N = 3,375 / 9,261 / 29,791 / 72,900: factor nonzeros 9.51e6 / 4.34e7 / 2.43e8 / 8.21e8,
+  factor 0.10 / 0.44 / 2.40 / 7.82 GB, 1.11e10 / 9.35e10 / 1.07e12 / 5.47e12 flops; factorize
+  8.8 / 38.5 / 225.3 s (load 14.5-15.5; 1.3 -> 4.7 GFlop/s, bigger supernodes). Growth exponents in
+  N: factor nonzeros 1.45, factor bytes 1.42, flops 2.03, factorize time 1.49 (3 loaded sizes).
+  K+ assembly at 72,900 nodes: 67 s wall / 12 s CPU (load 15.9), 7.46e7 nonzeros, 4.5 GB peak RSS
+  with the model before factoring.
+* N = 294,300 (109 x 108 x 25, the fine calf's 294,584 nodes): estimated factor 91.8 GB
+  (does not fit this 24 GB machine) and 3.3e14 flops: 69,500 s at the loaded 29,791-node rate,
+  ~2.5 h at the ~36 GFlop/s an idle machine reached at 72,900 nodes (round 3: 150 s) -- the
+  reference for a distributed or multigrid-preconditioned solver.
+* the 72,900-node ramp did not finish in the time left at this load (killed after its K+
+  assembly); round 3 measured CHOLMOD's factorization of that size in ~150 s at 9.4 GB on the idle
+  machine.
+* --quick: stretched N125 newton_krylov u within 8.3e-7 of the direct solve (NewtonOptions.forcing
+  0.03; 2.5e-6 with the former fixed 0.1), reactions 3e-10; pyamg at 512 nodes: 130 CG iterations
+  on K+ (4.1 s) vs the CHOLMOD factor (0.02 s), 483 GMRES iterations on the exact tangent.
 """
 from __future__ import annotations
 

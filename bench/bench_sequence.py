@@ -18,6 +18,15 @@ options the 3D-1 size runs newton_krylov (NewtonOptions.method "auto"), keeps th
 tangent's factor across output times (sequence_refactor_every = 0: the Krylov-count policy
 alone) and starts each Newton solve from the extrapolation of the last two output states
 (mechanics/sequence.hpp): one Newton iteration per output time from the third on.
+
+Measured 2026-12-17 (issue 15, round 4; 22^3 = 10,648 nodes, 8 output times, default options,
+shared 2-core machine at load 16-17): 2.02 s CPU per output time over all 8 (the first one holds
+the K+ assembly and factorization: 85 s wall of the 197 s), 15.8 s wall per output after the first
+at that load; Newton iterations [2, 2, 1, 1, 1, 1, 1, 1], GMRES iterations [3, 5, 2, 3, 3, 3, 3, 3],
+one refactorization (output 0); rebuilt model + ramp from u = 0: 225.9 s (9.2x the sequence's
+per-output time in the same run); reactions equal to 6.5e-11. The same machine an hour earlier,
+main 76b9904 with sequence_refactor_every = 1000 (its best setting; default 1 refactors every
+output): 5.43 s CPU per output time over 6, two Newton iterations at every output time.
 """
 from __future__ import annotations
 
