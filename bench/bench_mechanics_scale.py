@@ -50,9 +50,10 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   (does not fit this 24 GB machine) and 3.3e14 flops: 69,500 s at the loaded 29,791-node rate,
   ~2.5 h at the ~36 GFlop/s an idle machine reached at 72,900 nodes (round 3: 150 s) -- the
   reference for a distributed or multigrid-preconditioned solver.
-* the 72,900-node ramp did not finish in the time left at this load (killed after its K+
-  assembly); round 3 measured CHOLMOD's factorization of that size in ~150 s at 9.4 GB on the idle
-  machine.
+* the 72,900-node ramp did not fit the time left at this load (stopped after its K+ assembly); a
+  standalone numeric factorization of that K+ (with the scipy copy of K+ the Python side holds)
+  passed the 12 GB cap after 8 min of factoring and was stopped (12.16 GB RSS). Round 3 measured
+  CHOLMOD's factorization of that size in ~150 s at 9.4 GB peak on the idle machine.
 * --quick: stretched N125 newton_krylov u within 8.3e-7 of the direct solve (NewtonOptions.forcing
   0.03; 2.5e-6 with the former fixed 0.1), reactions 3e-10; pyamg at 512 nodes: 130 CG iterations
   on K+ (4.1 s) vs the CHOLMOD factor (0.02 s), 483 GMRES iterations on the exact tangent.

@@ -163,11 +163,18 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         if (state.previous_u.size() == n && k >= 2) {
             const double w = (o.times[k] - state.time) / (state.time - state.previous_time);
             VectorXd u_pred = state.u + w * (state.u - state.previous_u);
-            const double r_last = end_residual(problem, path, state.u, no.threads);
-            if (u_pred.allFinite() && end_residual(problem, path, u_pred, no.threads) < r_last) {
-                u0 = std::move(u_pred);
-                path.predictor_residual = r_last;
-                extrapolated = true;
+            try {
+                const double r_last = end_residual(problem, path, state.u, no.threads);
+                if (u_pred.allFinite() && end_residual(problem, path, u_pred, no.threads) < r_last) {
+                    u0 = std::move(u_pred);
+                    path.predictor_residual = r_last;
+                    extrapolated = true;
+                }
+            } catch (const Interrupted&) {  // Ctrl-C in the residual assemblies: stop at output k - 1
+                res.interrupted = true;
+                clear_interrupt();
+                res.message = "interrupted before output time " + std::to_string(k);
+                break;
             }
         }
         NewtonResult r = solve_newton(problem, path, no, u0, solver.get(), factor.get());
