@@ -37,8 +37,10 @@ Checkpoints (``<folder>/checkpoints/``): every finished stage, the excitation ev
 ``excitation.checkpoint_every`` steps and the mechanics every ``mechanics.checkpoint_every``
 output times. ``myoscale run CONFIG --out DIR --resume`` (or ``myoscale run --resume DIR``)
 continues an interrupted run from them; the result is bit-identical to an uninterrupted run
-(the excitation state is saved exactly; every mechanics output time refactorizes the tangent
-with the default ``sequence_refactor_every = 1``). A run without --resume starts afresh.
+(the excitation state is saved exactly; the mechanics runs in chunks of
+``mechanics.checkpoint_every`` output times, each started from a checkpoint that re-makes the
+factor at its stored state, in the resumed and the uninterrupted run alike). A run without
+--resume starts afresh.
 
 Memory (N nodes, T output times; a tree of M grid nodes and E endings, Z <= the node columns
 zones): the tree run ~80 B per grid node, the zone loads 8 B N Z; the monodomain ~18 kB per node, the mechanics ~60 kB per node,
@@ -389,7 +391,7 @@ def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag,
         ck = SequenceCheckpoint.read(seq_ck)
         if ck.next != acc["iterations"].size:  # a torn pair (killed between the two saves): start again
             ck, acc = None, {k: a[:0] for k, a in acc.items()}
-    every = cfg["checkpoint_every"] * max(1, options.sequence_refactor_every)
+    every = cfg["checkpoint_every"]
     bar = _bar(f"{tag} mechanics", T)
     bar.update(acc["iterations"].size)
     try:
