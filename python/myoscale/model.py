@@ -18,6 +18,8 @@ round-off).
 """
 from __future__ import annotations
 
+import itertools
+import warnings
 from typing import Dict, Mapping, Optional
 
 import numpy as np
@@ -55,10 +57,21 @@ class VoxelModel:
     with d = 1.5 only that layer covers it and the linear moment matrix is singular;
     one-voxel walls stay singular and are refused naming the face point); n_gauss:
     Gauss points per face direction (default 2); threads: None for all cores.
+    pad: where a node tissue's voxels touch the image's box, their SCNI cells are clipped at
+    the voxel centres (half cells, SPEC.md §7.3: the image's own box is taken as the tissue's
+    surface). pad=True adds one background voxel on every side of the box that node voxels
+    touch (full voxel cells there; the nodes keep their coordinates, to round-off: the origin moves by
+    one voxel on padded low sides); a string of axes ("xy", "z", ...) pads only the touched
+    sides along those axes (e.g. "xy" for a specimen clamped at its end slices, whose fixed
+    faces stay at the node layers); False keeps the box. None (default) keeps the box as
+    earlier versions did (results unchanged) and warns (UserWarning naming the tissues,
+    the sides and their voxel counts) when node voxels touch it.
 
     Attributes: ``nodes`` (N, 3) cm, ``labels`` (N,), ``tissue`` (N,) names,
     ``fibres`` (N, 3) (zeros where none), ``voxel_index`` (N, 3), ``nodeset``
-    (NodeSet with the mask), ``cells`` (IntegrationCells on the mask),
+    (NodeSet with the mask), ``cells`` (IntegrationCells on the mask), ``padding``
+    ((lo, hi) voxels added per axis: ``voxel_index``, ``shape`` and ``origin`` refer to
+    the padded volume; ``voxel_index - padding[:, 0]`` indexes the given labels),
     ``boundary_sets`` (name -> node indices: ``"top"`` / ``"bottom"`` (the highest /
     lowest z slice holding nodes), ``"bone"`` (nodes with a bone voxel among their
     6 face neighbours), ``"surface"`` (nodes with a boundary face) and
@@ -79,13 +92,14 @@ class VoxelModel:
 
     def __init__(self, labels, spacing, tissues: Mapping[int, str], fibres=None, *, origin=(0.0, 0.0, 0.0),
                  rk_parameters: Optional[RKParameters] = None, threads: Optional[int] = None,
-                 dilation: float = 2.0, n_gauss: int = 2):
+                 dilation: float = 2.0, n_gauss: int = 2, pad=None):
         lab = _label_volume(labels)
         node_tissue, bone = _tissue_map(tissues)
         spacing = _three("spacing", spacing)
         for s in spacing:
             v.positive("spacing", s)
         origin = v.array("origin", origin, shape=(3,))
+        pad_axes = _pad_axes(pad)
         self.threads = threads
         v.threads("threads", threads)
         if rk_parameters is not None and not isinstance(rk_parameters, RKParameters):
@@ -100,6 +114,20 @@ class VoxelModel:
             raise InputError(f"tissues: no voxel has a node label (node labels {sorted(node_tissue)}, labels in "
                              f"the volume {present}): the tissue selection is empty")
         v.memory(f"voxel model of {n} nodes on {lab.size} voxels", BYTES_PER_NODE * n + BYTES_PER_VOXEL * lab.size)
+        self.padding = np.zeros((3, 2), dtype=np.int64)
+        touching = _touching_sides(mask)
+        if pad is None and touching:
+            _warn_touching(lab, node_tissue, touching)
+        for axis, hi in touching:
+            if axis in pad_axes:
+                self.padding[axis, int(hi)] = 1
+        self.fibres = _node_fibres(fibres, lab.shape, mask)  # node order is unchanged by padding
+        if self.padding.any():
+            # one voxel of a label that is neither a node tissue nor bone beyond each padded side
+            fill = next(k for k in itertools.count() if k not in node_tissue and k not in bone)
+            lab = np.pad(lab.astype(np.int64), self.padding, constant_values=fill)
+            mask = np.pad(mask, self.padding, constant_values=False)
+            origin = origin - self.padding[:, 0] * spacing
         self.shape = lab.shape
         self.spacing = tuple(float(s) for s in spacing)
         self.origin = tuple(float(o) for o in origin)
@@ -109,7 +137,6 @@ class VoxelModel:
         self.labels = np.ascontiguousarray(lab[mask], dtype=np.int64)
         names = np.array([node_tissue[k] for k in node_labels.tolist()], dtype=object)
         self.tissue = names[np.searchsorted(node_labels, self.labels)]
-        self.fibres = _node_fibres(fibres, lab.shape, mask)
         self.cells: IntegrationCells = voxel_cells(self.nodeset, n_gauss)
         self._bone = np.isin(lab, np.array(sorted(bone), dtype=np.int64)) if bone else None
         self.boundary_sets, self._set_faces = self._find_boundary_sets(lab, mask)
@@ -272,6 +299,41 @@ class VoxelModel:
     def __repr__(self) -> str:
         return (f"VoxelModel({self.n_nodes} nodes on {self.shape} voxels of {self.spacing} cm, tissues "
                 f"{sorted(set(self.tissue.tolist()))})")
+
+
+_SIDES = ("-x", "+x", "-y", "+y", "-z", "+z")
+
+
+def _pad_axes(pad) -> frozenset:
+    """The axes (0, 1, 2) along which touched sides are padded."""
+    if pad is None:
+        return frozenset()
+    if isinstance(pad, (bool, np.bool_)):
+        return frozenset((0, 1, 2)) if pad else frozenset()
+    if isinstance(pad, str) and pad and set(pad) <= set("xyz") and len(set(pad)) == len(pad):
+        return frozenset("xyz".index(c) for c in pad)
+    raise InputError(f"pad must be None, True, False or a string of axes such as 'xy', got {pad!r}")
+
+
+def _touching_sides(mask: np.ndarray):
+    """[(axis, high side?)] of the image box's sides that node voxels touch."""
+    return [(a, hi) for a in range(3) for hi in (False, True) if mask.take(-1 if hi else 0, axis=a).any()]
+
+
+def _warn_touching(lab: np.ndarray, node_tissue: Mapping[int, str], touching) -> None:
+    """UserWarning naming each node tissue that touches the box, with its sides and voxel counts."""
+    parts = []
+    for t in sorted(set(node_tissue.values())):
+        labels_t = np.array([k for k, name in node_tissue.items() if name == t])
+        sides = [f"{_SIDES[2 * a + hi]} ({int(np.isin(lab.take(-1 if hi else 0, axis=a), labels_t).sum())} voxels)"
+                 for a, hi in touching if np.isin(lab.take(-1 if hi else 0, axis=a), labels_t).any()]
+        if sides:
+            parts.append(f"tissue {t!r} on sides {', '.join(sides)}")
+    warnings.warn("VoxelModel: node voxels touch the image's box: " + "; ".join(parts) + ". Their SCNI cells are "
+                  "clipped there at the voxel centres (half cells, SPEC.md §7.3: the image's box is taken as the "
+                  "tissue's surface). Pass pad=True (or pad='xy', ... for some axes) to add one background voxel "
+                  "on those sides (node coordinates unchanged), or pad=False if the box is the surface.",
+                  UserWarning, stacklevel=3)
 
 
 def _label_volume(labels) -> np.ndarray:

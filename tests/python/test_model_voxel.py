@@ -258,3 +258,72 @@ def test_ctrl_c_stops_the_pattern_cached_gradients():
     vm = VoxelModel(np.ones((24, 24, 24), dtype=np.int8), 0.1, {1: "muscle"}, dilation=5.5, n_gauss=5, threads=1)
     vm.gradients
     """, start_delay=3.0)
+
+
+# -- node tissues on the image's box: the warning and pad= (issue #13) ----------------------
+def _block_touching_minus_x_and_z():
+    """Labels 1 (muscle) and 2 (tendon) in a 6 x 5 x 4 image: muscle on the -x side (4 x 2 voxels)
+    and the whole z range (both z sides), tendon on +z only within x 2..3; background elsewhere."""
+    lab = np.zeros((6, 5, 4), dtype=np.int16)
+    lab[0:4, 1:3, :] = 1
+    lab[2:4, 1:3, 3] = 2
+    return lab
+
+
+def test_a_node_tissue_on_the_image_box_warns_naming_tissue_sides_and_voxels():
+    lab = _block_touching_minus_x_and_z()
+    with pytest.warns(UserWarning) as rec:
+        VoxelModel(lab, SPACING, {1: "muscle", 2: "tendon"})
+    msg = str(rec[0].message)
+    assert "tissue 'muscle' on sides -x (8 voxels), -z (8 voxels), +z (4 voxels)" in msg, msg
+    assert "tissue 'tendon' on sides +z (4 voxels)" in msg, msg
+    assert "pad=True" in msg
+    inner = np.pad(lab[:4], ((1, 2), (0, 0), (0, 0)))[:, :, 1:3]  # away from every side but z
+    inner = np.pad(inner, ((0, 0), (0, 0), (1, 1)))
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        VoxelModel(inner, SPACING, {1: "muscle", 2: "tendon"})  # touches nothing: no warning
+        VoxelModel(lab, SPACING, {1: "muscle", 2: "tendon"}, pad=False)  # the box chosen: no warning
+
+
+def test_pad_gives_full_voxel_cells_with_the_nodes_unchanged():
+    lab = _block_touching_minus_x_and_z()
+    tissues = {1: "muscle", 2: "tendon"}
+    clipped = VoxelModel(lab, SPACING, tissues, origin=(1.0, -2.0, 0.5), pad=False)
+    padded = VoxelModel(lab, SPACING, tissues, origin=(1.0, -2.0, 0.5), pad=True)
+    # origin - s + (i + 1) s: the same coordinates up to the last bit
+    np.testing.assert_allclose(padded.nodes, clipped.nodes, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(padded.labels, clipped.labels)
+    assert padded.padding.tolist() == [[1, 0], [0, 0], [1, 1]]
+    assert padded.shape == (7, 5, 6) and padded.origin == pytest.approx((0.7, -2.0, 0.25), abs=1e-15)
+    np.testing.assert_array_equal(padded.voxel_index - padded.padding[:, 0], np.argwhere(lab > 0))
+    voxel = float(np.prod(SPACING))
+    n = int((lab > 0).sum())
+    assert padded.cells.volumes == pytest.approx(np.full(n, voxel), rel=1e-14)
+    # clipped: half cells on the -x layer and on both z end layers: (1/2 + 3) x 2 x (1/2 + 2 + 1/2) voxels
+    assert clipped.cells.volumes.sum() == pytest.approx(voxel * 3.5 * 2 * 3.0, rel=1e-14)
+    # SCNI-1 on the padded model's full voxel cells (the mask's own volume)
+    err = scni1_errors(padded.rk, padded.cells, n * voxel)
+    assert max(err.values()) < TOL, err
+    # the boundary sets are found on the padded image: same nodes
+    for name in ("top", "bottom", "surface", "surface:muscle", "surface:tendon"):
+        np.testing.assert_array_equal(padded.boundary_sets[name], clipped.boundary_sets[name])
+
+
+def test_pad_xy_equals_the_tendon_cylinder_padded_by_hand():
+    """IMG-1's cylinder pads the disk by hand in x and y (its end slices stay clamped at the
+    node layers): pad="xy" on the unpadded disk gives the same model."""
+    from myoscale.studies.image_studies import tendon_cylinder
+
+    sp = (0.1, 0.1, 0.2)
+    by_hand = tendon_cylinder(0.3, 0.6, sp).astype(np.int8)
+    bare = by_hand[1:-1, 1:-1, :]
+    a = VoxelModel(by_hand, sp, {1: "tendon"}, origin=(-0.1, -0.1, 0.0), pad=False)
+    b = VoxelModel(bare, sp, {1: "tendon"}, pad="xy")
+    assert b.padding.tolist() == [[1, 1], [1, 1], [0, 0]]
+    assert b.origin == pytest.approx(a.origin, abs=1e-15)
+    np.testing.assert_allclose(b.nodes, a.nodes, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(b.cells.volumes, a.cells.volumes, rtol=1e-14)
+    for ga, gb in zip(a.gradients.grad, b.gradients.grad):
+        assert abs(ga - gb).max() <= 1e-12 * abs(ga).max()
