@@ -151,7 +151,7 @@ def _figures(n_nodes, clocks, sf, cells, scni_pairs, scni_evaluated, rss0, rss_c
         "all_pairs_per_s_per_core": (sf.psi.nnz + scni_pairs) / total,
         "peak_rss_mb_after_cpp": rss_cpp, "rss_mb_before": rss0,
         "rss_bytes_per_node": (rss_cpp - rss0) * 1024**2 / n_nodes,
-        "output_bytes_per_node": (sf.psi.nnz * (8 + 8 * (1 + cells.dim))) / n_nodes,
+        "output_bytes_per_node": (sf.psi.nnz * (4 + 8 * (1 + cells.dim))) / n_nodes,
     })
     return f
 
@@ -159,7 +159,7 @@ def _figures(n_nodes, clocks, sf, cells, scni_pairs, scni_evaluated, rss0, rss_c
 NOTES = ("goal 1e7 pairs/s/core; pairs = (evaluation point, covering node); rates use CPU time of the "
          "single-threaded C++ (wall times also listed; the machine is shared); SCNI rate per face-point pair "
          "(each face point once) and per evaluated pair (faces between cells of different 2048-cell Morton "
-         "blocks twice); CSR with int64 indices: Psi + grad 40 B per pair in 3D; peak_rss_mb_after_cpp is "
+         "blocks twice); the C++ writes the final CSR (int32 indices shared by Psi and grad, one array per component: 36 B per pair in 3D; SciPy's matrices then get their own index copies); peak_rss_mb_after_cpp is "
          "the core's peak, the harness's peak_rss_mb also includes the benchmark's own pair counting (Psi at "
          "every face point at once) and the NumPy reference")
 

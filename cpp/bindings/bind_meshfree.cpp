@@ -40,6 +40,15 @@ py::tuple csr_to_python(CsrRows&& c) {
     return py::make_tuple(indptr, indices, values);
 }
 
+/// (indptr, indices, [plane, ...]): the final-form CSR, handed over without copying.
+py::tuple planes_to_python(CsrPlanes&& c) {
+    const auto nnz = static_cast<py::ssize_t>(c.nnz()), rows = static_cast<py::ssize_t>(c.indptr.size());
+    py::list planes;
+    for (auto& p : c.planes) planes.append(move_to_numpy(std::move(p), {nnz}));
+    return py::make_tuple(move_to_numpy(std::move(c.indptr), {rows}), move_to_numpy(std::move(c.indices), {nnz}),
+                          planes);
+}
+
 CellFaces faces_from_python(int dim, ArrayD points, ArrayD normals, ArrayD weights, ArrayI owner, ArrayI neighbour,
                             ArrayD volumes) {
     const Index q = require_2d(points, "face points", dim);
@@ -164,15 +173,15 @@ void bind_meshfree(py::module_& m) {
             "evaluate",
             [](const ReproducingKernel& rk, ArrayD points, bool gradients, int threads) {
                 const Index n = require_2d(points, "points", rk.dim());
-                CsrRows c;
+                CsrPlanes c;
                 {
                     py::gil_scoped_release nogil;
-                    c = rk.evaluate(points.data(), n, gradients, threads);
+                    c = rk.evaluate_planes(points.data(), n, gradients, threads);
                 }
-                return csr_to_python(std::move(c));
+                return planes_to_python(std::move(c));
             },
             py::arg("points"), py::arg("gradients"), py::arg("threads") = 1,
-            "CSR (indptr, indices, values[nnz, 1 or 1 + dim]) of Psi (and grad Psi) at the points.")
+            "CSR (indptr int64, indices int32, [Psi] or [Psi, dPsi/dx_1, ...] arrays of nnz values) at the points.")
         .def(
             "smoothed_gradients",
             [](const ReproducingKernel& rk, ArrayD points, ArrayD normals, ArrayD weights, ArrayI owner,

@@ -82,15 +82,16 @@ NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_re
     for (Index b = 0; b < nbins; ++b) g.start[b + 1] += g.start[b];
     g.ids.resize(n);
     std::vector<std::int64_t> fill(g.start.begin(), g.start.end() - 1);
-    g.data.resize(static_cast<std::size_t>(n) * 2 * dim);
+    // Radial reaches are equal in every direction: one is kept (a query streams 1/3 less in 3D).
+    const int n_reach = radial ? 1 : dim;
+    g.stride = dim + n_reach;
+    g.data.resize(static_cast<std::size_t>(n) * g.stride);
     for (Index m = 0; m < n; ++m) {
         const std::int64_t k = fill[bin[m]]++;
         const Index I = members[m];
         g.ids[k] = static_cast<std::int32_t>(I);
-        for (int i = 0; i < dim; ++i) {
-            g.data[k * 2 * dim + i] = nodes[I * dim + i];
-            g.data[k * 2 * dim + dim + i] = node_reach[I * dim + i];
-        }
+        for (int i = 0; i < dim; ++i) g.data[k * g.stride + i] = nodes[I * dim + i];
+        for (int i = 0; i < n_reach; ++i) g.data[k * g.stride + dim + i] = node_reach[I * dim + i];
     }
     return g;
 }

@@ -65,52 +65,71 @@ ReproducingKernel::ReproducingKernel(const double* nodes, const double* support,
     }
 }
 
-CsrRows ReproducingKernel::evaluate(const double* points, Index n_points, bool gradients, int threads) const {
+CsrPlanes ReproducingKernel::evaluate_planes(const double* points, Index n_points, bool gradients,
+                                             int threads) const {
     for (Index q = 0; q < n_points * dim_; ++q)
         if (!std::isfinite(points[q]))
             throw InputError(describe_point("point", q / dim_, points + (q / dim_) * dim_, dim_) +
                              " has a non-finite coordinate");
     const int width = gradients ? 1 + dim_ : 1;
-    // Points are evaluated in Z-curve order (rows put back in place at the end): points in
-    // input order may jump around the domain, and each query then misses the cache on the
-    // bins and node data the previous one loaded (on 10^5 scattered nodes in random order
-    // the neighbour search was ~3/4 of the time, nearly all of it waiting for memory).
-    // Each point's row does not depend on the order, so the result is the same bit for bit.
+    // Points are evaluated in Z-curve order (each row written straight to its place in input
+    // order): points in input order may jump around the domain, and each query then misses
+    // the cache on the bins and node data the previous one loaded (on 10^5 scattered nodes in
+    // random order the neighbour search was ~3/4 of the time, nearly all of it waiting for
+    // memory). Each point's row does not depend on the order, so the result is the same.
     const std::vector<Index> order = NodeGrid::morton_order(points, n_points, dim_);
     auto run = [&](const std::vector<Index>* perm) {
-        CsrRows out;
+        CsrPlanes out;
         detail::dispatch(*this, [&](auto tag) {
             using E = typename decltype(tag)::type;
             constexpr int D = decltype(E::dim_tag())::value;
             auto make = [&] {
-                return [ev = E(*this), gradients, points, perm](Index r, RowSink& sink) mutable {
+                return [ev = E(*this), gradients, points, perm](Index r, PlaneSink& sink) mutable {
                     const Index q = perm ? (*perm)[r] : r;
                     const double* x = points + q * D;
-                    double v[1 + D];
-                    if (gradients) {
+                    if (gradients)
                         ev.template eval<true>(x, q, "point");
-                        for (std::size_t j = 0; j < ev.ids().size(); ++j) {
-                            v[0] = ev.psi()[j];
-                            for (int k = 0; k < D; ++k) v[1 + k] = ev.dpsi()[j * D + k];
-                            sink.push(ev.ids()[j], v);
-                        }
-                    } else {
+                    else
                         ev.template eval<false>(x, q, "point");
-                        for (std::size_t j = 0; j < ev.ids().size(); ++j) sink.push(ev.ids()[j], &ev.psi()[j]);
-                    }
+                    const std::size_t n = ev.ids().size(), at = sink.grow(n);
+                    for (std::size_t j = 0; j < n; ++j) sink.indices[at + j] = static_cast<std::int32_t>(ev.ids()[j]);
+                    std::copy_n(ev.psi().begin(), n, sink.planes[0].begin() + at);
+                    if (gradients)
+                        for (int k = 0; k < D; ++k) {
+                            double* g = sink.planes[1 + k].data() + at;
+                            for (std::size_t j = 0; j < n; ++j) g[j] = ev.dpsi()[j * D + k];
+                        }
                 };
             };
-            out = build_csr_rows(n_points, n_, width, threads, make, "shape-function evaluation");
+            out = build_csr_planes(n_points, n_, width, threads, perm, make, "shape-function evaluation");
         });
         return out;
     };
     try {
-        return unpermute_rows(run(&order), order);
+        return run(&order);
     } catch (const InputError&) {
         // Report the first bad point in input order, as an evaluation in that order does.
         run(nullptr);
         throw;
     }
+}
+
+CsrRows ReproducingKernel::evaluate(const double* points, Index n_points, bool gradients, int threads) const {
+    CsrPlanes p = evaluate_planes(points, n_points, gradients, threads);
+    CsrRows out;
+    out.n_rows = p.n_rows;
+    out.n_cols = p.n_cols;
+    out.width = static_cast<int>(p.planes.size());
+    out.indptr = std::move(p.indptr);
+    out.indices.assign(p.indices.begin(), p.indices.end());
+    std::vector<std::int32_t>().swap(p.indices);
+    const std::size_t nnz = out.indices.size(), w = p.planes.size();
+    out.values.resize(nnz * w);
+    for (std::size_t c = 0; c < w; ++c) {
+        for (std::size_t e = 0; e < nnz; ++e) out.values[e * w + c] = p.planes[c][e];
+        std::vector<double>().swap(p.planes[c]);
+    }
+    return out;
 }
 
 }  // namespace myoscale::meshfree

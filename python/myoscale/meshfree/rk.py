@@ -247,19 +247,19 @@ class RKApproximation:
         threads: None for all cores, else >= 1. Ctrl-C stops the evaluation (myoscale.Interrupted).
         Memory: the result holds 12 width bytes per (point, covering node) pair (an int32 index and
         a float64 value in each of the width = 1, or 1 + dim with gradients, matrices; about 48
-        pairs per point for 3D scattered nodes at d = 2); while it is built, at most two copies
-        at 8 (1 + width) bytes per pair exist at a time (the points run in Z-curve order and
-        their rows are then put back in input order)."""
+        pairs per point for 3D scattered nodes at d = 2); while it is built, two copies at
+        4 + 8 width bytes per pair exist at a time (the points run in Z-curve order into
+        per-thread buffers, and each row is then copied once to its place in input order)."""
         p = _points("points", points, self.dim)
         if not isinstance(gradients, (bool, np.bool_)):
             raise InputError(f"gradients must be a bool, got {type(gradients).__name__} {gradients!r}")
         nthreads = _validate.threads("threads", threads)
         width = 1 + self.dim if gradients else 1
-        # two of: C++ row buffers, the merged CSR, the rows back in input order, the SciPy copies
+        # C++ row buffers + the final arrays + the SciPy index copies, with room to spare
         _validate.memory(f"shape functions at {p.shape[0]} points",
                          3.0 * p.shape[0] * self.neighbour_estimate() * 8.0 * (1 + width))
-        indptr, indices, values = self._core.evaluate(p, bool(gradients), nthreads)
-        mats = _csr_components(indptr, indices, values, (p.shape[0], self.n_nodes))
+        indptr, indices, planes = self._core.evaluate(p, bool(gradients), nthreads)
+        mats = _csr_planes(indptr, indices, planes, (p.shape[0], self.n_nodes))
         return ShapeFunctions(mats[0], mats[1:])
 
 
@@ -299,12 +299,14 @@ def _csr_components(indptr, indices, values, shape) -> List[sp.csr_matrix]:
 def _csr_planes(indptr, indices, planes, shape) -> List[sp.csr_matrix]:
     """One csr_matrix per component array (the pattern paths' component-major values).
 
-    The C++ indices are int64; SciPy narrows them to int32 when they fit, scanning and
-    converting them once per matrix. Narrowing once here and copying the narrow arrays
-    gives the same matrices (each with its own index arrays, as before) in a third of the time."""
+    SciPy narrows int64 indices to int32 when they fit, scanning and converting them once
+    per matrix. Narrowing once here (nothing to do for the int32 indices the shape-function
+    evaluation writes) and copying the narrow arrays gives the same matrices (each with its
+    own index arrays, as before: in-place methods such as eliminate_zeros must not change
+    the other components) in a third of the time."""
     i32 = np.iinfo(np.int32).max
     if indptr[-1] <= i32 and max(shape) <= i32:
-        indptr, indices = indptr.astype(np.int32), indices.astype(np.int32)
+        indptr, indices = indptr.astype(np.int32, copy=False), indices.astype(np.int32, copy=False)
     return [sp.csr_matrix((p, indices if c == 0 else indices.copy(), indptr if c == 0 else indptr.copy()),
                           shape=shape) for c, p in enumerate(planes)]
 

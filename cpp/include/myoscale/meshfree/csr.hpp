@@ -53,6 +53,20 @@ inline void reserve_for(RowSink& sink, Index rows) {
     }
 }
 
+/// Rows r0..r1-1 of one block into sink (RowSink or PlaneSink: indices, counts): poll for an
+/// interrupt every 64 rows (return at the request), reserve() after the first 64 rows.
+template <class Sink, class Worker, class Reserve>
+void fill_rows(Sink& sink, Index r0, Index r1, Worker&& worker, Reserve&& reserve) {
+    sink.counts.reserve(r1 - r0);
+    for (Index r = r0; r < r1; ++r) {
+        if ((r - r0) % 64 == 0 && interrupt_requested()) return;
+        if (r - r0 == 64) reserve();
+        const std::size_t before = sink.indices.size();
+        worker(r, sink);
+        sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
+    }
+}
+
 /// Build a CSR matrix row by row. make_worker() is called once per thread and
 /// returns a callable worker(row, sink) that appends the row's entries (sorted
 /// by column) to sink. Threads take contiguous row blocks, so the result is
@@ -68,15 +82,7 @@ CsrRows build_csr_rows(Index n_rows, Index n_cols, int width, int threads, MakeW
     parallel_blocks(n_rows, T, [&](int t, Index r0, Index r1) {
         RowSink& sink = sinks[t];
         sink.width = width;
-        sink.counts.reserve(r1 - r0);
-        auto worker = make_worker();
-        for (Index r = r0; r < r1; ++r) {
-            if ((r - r0) % 64 == 0 && interrupt_requested()) return;
-            if (r - r0 == 64) reserve_for(sink, r1 - r0);
-            const std::size_t before = sink.indices.size();
-            worker(r, sink);
-            sink.counts.push_back(static_cast<std::int64_t>(sink.indices.size() - before));
-        }
+        fill_rows(sink, r0, r1, make_worker(), [&] { reserve_for(sink, r1 - r0); });
     });
     check_interrupt(what);
     CsrRows out;
@@ -124,6 +130,83 @@ inline CsrRows unpermute_rows(CsrRows p, const std::vector<Index>& order) {
         std::copy(p.indices.begin() + a, p.indices.begin() + b, out.indices.begin() + to);
         std::copy(p.values.begin() + a * w, p.values.begin() + b * w, out.values.begin() + to * w);
     }
+    return out;
+}
+
+/// CSR in its final form for SciPy: int32 column indices (NodeGrid caps node counts at
+/// 2^31 - 1), int64 row pointers (n_rows + 1; the Python layer narrows them when nnz fits),
+/// and `width` component arrays (planes) of nnz values sharing one index/indptr, e.g. Psi
+/// and dPsi/dx_1 .. dPsi/dx_dim.
+struct CsrPlanes {
+    Index n_rows = 0;
+    Index n_cols = 0;
+    std::vector<std::int64_t> indptr;
+    std::vector<std::int32_t> indices;
+    std::vector<std::vector<double>> planes;
+    Index nnz() const { return static_cast<Index>(indices.size()); }
+};
+
+/// Append-only component-major buffer one thread fills with its rows.
+struct PlaneSink {
+    std::vector<std::int32_t> indices;
+    std::vector<std::vector<double>> planes;
+    std::vector<std::int64_t> counts;  ///< entries per row, in the order computed
+    /// Grow every array by n entries; returns the position of the first new one.
+    std::size_t grow(std::size_t n) {
+        const std::size_t at = indices.size();
+        indices.resize(at + n);
+        for (auto& p : planes) p.resize(at + n);
+        return at;
+    }
+};
+
+/// Build a CSR matrix in final form row by row (see build_csr_rows: per-thread workers,
+/// contiguous row blocks, lowest row's exception rethrown, interrupts polled every 64
+/// rows). Computed row r becomes row order[r] of the result (order == nullptr: row r),
+/// so rows may be computed in a spatial order; each entry is copied once, from the
+/// thread's buffer into its final place (arrays sized exactly, no merging pass).
+template <class MakeWorker>
+CsrPlanes build_csr_planes(Index n_rows, Index n_cols, int width, int threads, const std::vector<Index>* order,
+                           MakeWorker&& make_worker, const char* what) {
+    const int T = block_count(n_rows, threads, 64);
+    std::vector<PlaneSink> sinks(T);
+    parallel_blocks(n_rows, T, [&](int t, Index r0, Index r1) {
+        PlaneSink& sink = sinks[t];
+        sink.planes.resize(width);
+        fill_rows(sink, r0, r1, make_worker(), [&] {  // the block at the first rows' mean length + 1/16
+            const auto want = static_cast<std::size_t>(static_cast<double>(sink.indices.size()) / 64.0 *
+                                                       static_cast<double>(r1 - r0) * (17.0 / 16.0));
+            sink.indices.reserve(want);
+            for (auto& p : sink.planes) p.reserve(want);
+        });
+    });
+    check_interrupt(what);
+    CsrPlanes out;
+    out.n_rows = n_rows;
+    out.n_cols = n_cols;
+    out.indptr.assign(n_rows + 1, 0);
+    auto dest = [&](Index r) { return order ? (*order)[r] : r; };
+    {
+        Index r = 0;
+        for (const auto& s : sinks)
+            for (auto c : s.counts) out.indptr[dest(r++) + 1] = c;
+    }
+    for (Index L = 0; L < n_rows; ++L) out.indptr[L + 1] += out.indptr[L];
+    const auto nnz = static_cast<std::size_t>(out.indptr[n_rows]);
+    out.indices.resize(nnz);
+    out.planes.resize(width);
+    for (auto& p : out.planes) p.resize(nnz);
+    parallel_blocks(n_rows, T, [&](int t, Index r0, Index) {
+        PlaneSink& s = sinks[t];
+        std::int64_t from = 0;
+        for (std::size_t i = 0; i < s.counts.size(); ++i) {
+            const std::int64_t c = s.counts[i], to = out.indptr[dest(r0 + static_cast<Index>(i))];
+            std::copy_n(s.indices.begin() + from, c, out.indices.begin() + to);
+            for (int w = 0; w < width; ++w) std::copy_n(s.planes[w].begin() + from, c, out.planes[w].begin() + to);
+            from += c;
+        }
+        s = PlaneSink();
+    });
     return out;
 }
 

@@ -35,7 +35,7 @@ public:
     NodeGrid(const double* nodes, Index n, int dim, const double* reach, bool radial = false);
 
     /// Call f(node, x_node, reach_node) (pointers to dim coordinates and dim
-    /// reaches) for every node whose bin lies within its class's reach of x (a
+    /// reaches; for radial grids one reach, the ball's radius) for every node whose bin lies within its class's reach of x (a
     /// superset of the nodes whose support covers x; the caller filters).
     template <class F>
     void for_each_candidate(const double* x, F&& f) const {
@@ -55,7 +55,8 @@ private:
         std::array<Index, 3> nb{{1, 1, 1}};
         std::vector<std::int64_t> start;
         std::vector<std::int32_t> ids;
-        std::vector<double> data;  ///< per entry of ids: dim coordinates, then dim reaches
+        std::vector<double> data;  ///< per entry of ids: dim coordinates, then dim reaches (radial: one)
+        int stride = 0;            ///< doubles per entry of data: 2 dim, or dim + 1 for radial reaches
 
         bool radial = false;  ///< spherical reach: bins beyond the sphere are skipped
 
@@ -75,7 +76,7 @@ private:
                 const Index b = (i0 * nb[1] + i1) * nb[2];
                 const std::int64_t k1 = start[b + j_hi + 1];
                 for (std::int64_t k = start[b + j_lo]; k < k1; ++k) {
-                    const double* d = &data[static_cast<std::size_t>(k) * 2 * dim];
+                    const double* d = &data[static_cast<std::size_t>(k) * stride];
                     f(static_cast<Index>(ids[k]), d, d + dim);
                 }
             };

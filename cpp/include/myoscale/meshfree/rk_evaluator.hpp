@@ -7,6 +7,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
+#include <cstdint>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -36,17 +37,22 @@ public:
     template <bool Grad, bool Sorted = true>
     void eval(const double* x, Index point_id, const char* what) {
         gather<Grad>(x);
-        if constexpr (Sorted) sort_neighbours();
         if (nbr_.empty())
             throw InputError(describe_point(what, point_id, x, Dim) +
                              " lies outside every nodal support: enlarge the supports (dilation d) "
                              "or move the point into the nodes' region");
+        // Sorted: summed in increasing node order (the order of the CSR row) through order_,
+        // without moving the 64-byte records; otherwise in the order they were found.
+        if constexpr (Sorted) sort_order();
+        const std::size_t n = nbr_.size();
+        auto at = [&](std::size_t j) -> const Neighbour& { return nbr_[Sorted ? order_[j] : j]; };
         Mat M = Mat::Zero();
         Mat Mk[Dim];
         if constexpr (Grad)
             for (int k = 0; k < Dim; ++k) Mk[k].setZero();
         constexpr bool linear = NB == Dim + 1;
-        for (const auto& q : nbr_) {
+        for (std::size_t j = 0; j < n; ++j) {
+            const Neighbour& q = at(j);
             const Vec H = basis(q.xi);
             M.noalias() += (q.phi * H) * H.transpose();
             if constexpr (Grad) {
@@ -86,12 +92,11 @@ public:
                 bk[k] = llt.solve(rhs);
                 bk[k] += llt.solve(rhs - M * bk[k]);
             }
-        const std::size_t n = nbr_.size();
         ids_.resize(n);
         psi_.resize(n);
         if constexpr (Grad) dpsi_.resize(n * Dim);
         for (std::size_t j = 0; j < n; ++j) {
-            const auto& q = nbr_[j];
+            const Neighbour& q = at(j);
             const Vec H = basis(q.xi);
             const double bH = b.dot(H);
             ids_[j] = q.id;
@@ -143,21 +148,19 @@ private:
         });
     }
 
-    // Bins are visited in a fixed order and hold their nodes in increasing
-    // order, so with one support class the list is nearly sorted and
-    // insertion sort is about linear.
-    void sort_neighbours() {
-        if (rk_.grid().n_levels() > 1) {  // one nearly sorted run per support class
-            std::sort(nbr_.begin(), nbr_.end(), [](const Neighbour& u, const Neighbour& v) { return u.id < v.id; });
-            return;
-        }
-        for (std::size_t i = 1; i < nbr_.size(); ++i) {
-            if (nbr_[i - 1].id < nbr_[i].id) continue;
-            Neighbour t = nbr_[i];
-            std::size_t j = i;
-            while (j > 0 && nbr_[j - 1].id > t.id) { nbr_[j] = nbr_[j - 1]; --j; }
-            nbr_[j] = t;
-        }
+    // Positions of the neighbours in increasing node order (CSR rows). The neighbours
+    // themselves stay in the order they were found (sorting keys of 8 bytes instead of
+    // moving 64-byte records): id << 32 | position, ids < 2^31 (NodeGrid refuses more).
+    void sort_order() {
+        const std::size_t n = nbr_.size();
+        keys_.resize(n);
+        for (std::size_t j = 0; j < n; ++j)
+            keys_[j] = (static_cast<std::uint64_t>(nbr_[j].id) << 32) | static_cast<std::uint64_t>(j);
+        bool sorted = true;
+        for (std::size_t j = 1; j < n && sorted; ++j) sorted = keys_[j - 1] < keys_[j];
+        if (!sorted) std::sort(keys_.begin(), keys_.end());
+        order_.resize(n);
+        for (std::size_t j = 0; j < n; ++j) order_[j] = static_cast<std::uint32_t>(keys_[j] & 0xffffffffu);
     }
 
     static Vec basis(const double* xi) {
@@ -200,6 +203,8 @@ private:
     const ReproducingKernel& rk_;
     double inv_h_[Dim];
     std::vector<Neighbour> nbr_;
+    std::vector<std::uint64_t> keys_;
+    std::vector<std::uint32_t> order_;
     std::vector<Index> ids_;
     std::vector<double> psi_, dpsi_;
 };

@@ -54,7 +54,12 @@ public:
 
     /// Psi (width 1) or Psi and grad Psi (width 1 + dim: Psi, dPsi/dx_1, ...)
     /// at each of the n_points points (row-major n_points x dim).
+    /// Rows in the order of the points, entries interleaved (values[e * width + c]).
     CsrRows evaluate(const double* points, Index n_points, bool gradients, int threads = 1) const;
+
+    /// The same matrix in final form for SciPy (int32 indices, one value array per
+    /// component): what the Python layer takes without conversion.
+    CsrPlanes evaluate_planes(const double* points, Index n_points, bool gradients, int threads = 1) const;
 
     int dim() const { return dim_; }
     Index n_nodes() const { return n_; }
