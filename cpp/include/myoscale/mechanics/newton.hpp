@@ -137,7 +137,12 @@ struct NewtonOptions {
     int line_search_max = 6;        ///< halvings of η: η >= 2^-line_search_max
     double line_search_slope = 0.8; ///< ψ: accept η when g(η)/g(0) >= -ψ
     std::string method = "auto";    ///< "auto", "direct", "newton_krylov" or "modified" (see above)
-    int method_auto_nodes = 1000;   ///< "auto": newton_krylov from this many nodes (bench mechanics_scale: direct/newton_krylov 0.93 at 512, 1.30 at 1000, 2.46 at 3375 nodes)
+    /// "auto": newton_krylov from this many nodes. Homogeneous active block (bench mechanics_scale):
+    /// direct/newton_krylov time 0.93 at 512, 1.30 at 1000, 2.46 at 3375 nodes; but the 1332-node calf
+    /// phantom (tendon, aponeurosis, fat, muscle: a high stiffness contrast) takes 0.30 (direct 77 s CPU,
+    /// newton_krylov 303 s: ~260 GMRES iterations per Newton step on the stale projected factor), so
+    /// the switch stays where one factorization per iteration clearly dominates.
+    int method_auto_nodes = 4096;
     int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
     double refactor_contraction = 0.5;     ///< "modified": refactor when |R_k| > this x |R_{k-1}|
     int max_iterations_modified = 200;     ///< "modified": linear solves per step (linear convergence)
