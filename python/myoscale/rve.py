@@ -162,12 +162,14 @@ class RVE:
                 nodeset, mats, labels=node_labels, fibres=np.tile(fd / np.linalg.norm(fd), (n, 1)),
                 activation=alpha, threads=threads)
         else:
-            # holes: voxel-centre nodes on the mask, voxel-box cells (myoscale.model.VoxelModel)
+            # holes: voxel-centre nodes on the mask, voxel-box cells (myoscale.model.VoxelModel). The
+            # cells stay clipped at the box of the outer voxel centres (pad=False): the affine condition
+            # acts on those surface nodes, so the averaged domain is the one they bound (average-F identity)
             spacing = 1.0 / np.array(lab.shape, dtype=float)
             tissues = {int(lb): "muscle" if lb == FIBRE else "connective" for lb in present}
             tissues[int(void_label)] = "background"
             fib = np.broadcast_to(fd / np.linalg.norm(fd), lab.shape + (3,))
-            self.voxels = VoxelModel(lab, spacing, tissues, fib, origin=0.5 * spacing, threads=threads,
+            self.voxels = VoxelModel(lab, spacing, tissues, fib, origin=0.5 * spacing, threads=threads, pad=False,
                                      dilation=2.0 if dilation is None else v.positive("dilation", dilation))
             node_labels = self.voxels.labels
             make = lambda mats, alpha: self.voxels.mechanics(mats, activation=alpha, threads=threads)  # noqa: E731
