@@ -325,8 +325,8 @@ def _warn_touching(lab: np.ndarray, node_tissue: Mapping[int, str], touching) ->
     parts = []
     for t in sorted(set(node_tissue.values())):
         labels_t = np.array([k for k, name in node_tissue.items() if name == t])
-        sides = [f"{_SIDES[2 * a + hi]} ({int(np.isin(lab.take(-1 if hi else 0, axis=a), labels_t).sum())} voxels)"
-                 for a, hi in touching if np.isin(lab.take(-1 if hi else 0, axis=a), labels_t).any()]
+        counts = [(a, hi, int(np.isin(lab.take(-1 if hi else 0, axis=a), labels_t).sum())) for a, hi in touching]
+        sides = [f"{_SIDES[2 * a + hi]} ({c} voxels)" for a, hi, c in counts if c]
         if sides:
             parts.append(f"tissue {t!r} on sides {', '.join(sides)}")
     warnings.warn("VoxelModel: node voxels touch the image's box: " + "; ".join(parts) + ". Their SCNI cells are "
