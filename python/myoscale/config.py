@@ -588,6 +588,23 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
         Key("threshold", "quantity", "NMJ V_th (§2.1)", default=0.0, only=("grown",)),
         Key("rearm_level", "quantity", "NMJ V_re (§2.1)", default=0.5, only=("grown",)),
     )),
+    # -- motor units in the pipeline (issue 19 round 5; myoscale.motor_units, SPEC.md §4, Fuglevand 1993)
+    Section("motor_units", "motor units (count > 0): nodes grouped into §4 units (fibre counts y_i, randomly "
+            "interleaved territories), each firing its own Fuglevand train at a constant drive; one run per "
+            "drive level instead of the stimulation intervals; a node's pulses = its unit's spikes + its "
+            "conduction latency from the junction (one stimulus, see studies.pipeline)", keys=(
+        Key("count", "int", "number of motor units n (0: no motor units, the §11 interval runs)", default=0,
+            minimum=0, maximum=10000),
+        Key("drive", "quantity", "excitation levels E (Fuglevand drive units; unit i is recruited at "
+            "E >= RTE_i = exp(ln(RR) i/n)), one run each", length=0, default=[5.0, 15.0, 30.0], minimum=0.0),
+        Key("recruitment_range", "quantity", "RR = RTE_n / RTE_1 (Fuglevand: 30)", default=30.0, above=1.0),
+        Key("fibre_ratio", "quantity", "R = y_n / y_1 of §4 (MU-1: 100)", default=100.0, minimum=1.0),
+        Key("cv", "quantity", "coefficient of variation of the inter-spike intervals (Fuglevand: 0.2; 0 = "
+            "deterministic; < 1/3)", default=0.2, minimum=0.0, maximum=0.33),
+        Key("seed", "int", "seed of the node assignment and of the spike trains", default=0, minimum=0),
+        Key("latency_window", "quantity", "length of the one-stimulus excitation run that gives each node's "
+            "latency (every node must fire in it)", unit="ms", default=10.0, above=0.0),
+    )),
     # ---- end of study kind "pipeline" ----
     # -- the image-based continuum studies (issue 18; myoscale.studies.image_studies, SPEC.md §9.1-9.2)
     Section("tendon", "IMG-1: the voxel tendon cylinder stretched axially (SPEC.md §9.2)", keys=(

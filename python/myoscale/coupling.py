@@ -60,6 +60,7 @@ __all__ = [
     "ActivationHistory",
     "activation_at_outputs",
     "reaction_force",
+    "unit_forces",
 ]
 
 #: §11 unit map: t_ms = t_S1 / S1_TIME_PER_MS (S3 is S1 sped up tenfold); lengths 1 model unit = 1 cm.
@@ -486,3 +487,41 @@ def reaction_force(reactions: np.ndarray, axis: int = 1, sign: float = 1.0) -> n
     if axis not in (0, 1, 2):
         raise InputError(f"axis must be 0, 1 or 2, got {axis!r}")
     return float(sign) * r[:, axis]
+
+
+def unit_forces(force, alpha, labels, weights, n_units: Optional[int] = None) -> np.ndarray:
+    """Each motor unit's share of the reaction force (T, U), from ONE mechanics solve per output time
+    with all units' activation:
+
+        F_u(t) = F(t) A_u(t) / A(t),   A_u(t) = sum_{I in u} w_I alpha_I(t),   A = sum_u A_u,
+
+    with F_u = 0 where A(t) = 0 (no unit active), so sum_u F_u = F wherever a unit is active.
+    Physically: a unit's share of the active fibre stress integrated over its territory (the active
+    Blemker stress is sigma_max alpha f_L(lambda) along the fibres; in parallel fibres between the
+    fixed planes, at a common stretch, the force is that integral). The passive part and the
+    stretch dependence are attributed in the same proportions; it is not the force the unit would
+    make alone (which needs a solve per unit). force (T,), alpha (T, N), labels (N,) unit per node,
+    weights (N,) nodal volumes (cm^3). Memory: 8 B T U plus the sparse unit map (N entries).
+    """
+    import scipy.sparse as sp
+
+    F = v.array("force", force, ndim=1)
+    a = v.array("alpha", alpha, shape=(F.size, None))
+    lab = np.asarray(labels)
+    if lab.ndim != 1 or lab.size != a.shape[1] or lab.dtype.kind not in "iu":
+        raise InputError(f"labels must be one integer unit index per node ({a.shape[1]}), got {lab.dtype} "
+                         f"shape {lab.shape}")
+    w = v.array("weights", weights, shape=(a.shape[1],))
+    if a.shape[1] and (lab.min() < 0 or w.min() < 0):
+        raise InputError("labels and weights must be >= 0")
+    U = int(lab.max()) + 1 if n_units is None else v.positive_int("n_units", n_units)
+    if lab.size and lab.max() >= U:
+        raise InputError(f"labels must lie in [0, {U - 1}] (n_units = {U}), got max {int(lab.max())}")
+    v.memory(f"unit forces of {U} units at {F.size} output times", 16.0 * F.size * U)
+    onehot = sp.csr_matrix((w, (np.arange(lab.size), lab)), shape=(lab.size, U))
+    A_u = np.asarray(onehot.T @ a.T).T
+    A = A_u.sum(axis=1)
+    out = np.zeros_like(A_u)
+    on = A > 0
+    out[on] = F[on, None] * A_u[on] / A[on, None]
+    return out

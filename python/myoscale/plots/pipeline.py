@@ -13,7 +13,7 @@ from .. import _validate as v
 from ..errors import InputError
 from . import new_figure
 
-__all__ = ["rate_coding_figure", "probes_figure", "arrival_figure"]
+__all__ = ["rate_coding_figure", "probes_figure", "arrival_figure", "motor_units_figure"]
 
 
 def _series(name: str, times: np.ndarray, series: Mapping) -> Dict[str, np.ndarray]:
@@ -87,4 +87,40 @@ def arrival_figure(nodes, arrival, label: str = ""):
     ax.set_ylabel("z (cm)")
     ax.set_aspect("equal")
     ax.set_title(f"first pulse time on the plane x = {mid:g} cm" + (f" ({label})" if label else ""))
+    return fig
+
+
+def motor_units_figure(times, unit_forces: Mapping, drives: Sequence[float], totals: Mapping, stop: float = 40.0):
+    """Left: each unit's force share (stacked, coupling.unit_forces) at the highest drive level, and the
+    total; right: mean force over [0, stop] of every unit against the drive (recruitment: small units
+    first) and the total. unit_forces: label -> (T, U); totals: label -> (T,), in the order of `drives`."""
+    t = v.array("times", times, ndim=1)
+    if not isinstance(unit_forces, Mapping) or not unit_forces:
+        raise InputError("unit_forces must be a non-empty mapping label -> (T, U) array")
+    fu = {str(k): v.array(f"unit_forces[{k!r}]", a, shape=(t.size, None)) for k, a in unit_forces.items()}
+    tot = _series("totals", t, totals)
+    E = v.array("drives", drives, ndim=1)
+    if E.size != len(fu) or set(tot) != set(fu):
+        raise InputError(f"drives and totals must have one entry per unit_forces series ({len(fu)})")
+    stop = v.finite("stop", stop)
+    labels = list(fu)
+    top = labels[int(np.argmax(E))]
+    fig = new_figure(figsize=(10.0, 4.0), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+    ax1.stackplot(t, fu[top].T, lw=0.3)
+    ax1.plot(t, tot[top], "k-", lw=1.0, label=f"total (drive {E.max():g})")
+    ax1.axvline(stop, color="0.6", lw=0.8, ls=":")
+    ax1.set_xlabel("t (ms)")
+    ax1.set_ylabel("force share of each unit (N, stacked)")
+    ax1.set_title("motor-unit forces (SPEC.md §4, §11)")
+    ax1.legend(loc="upper right")
+    order = np.argsort(E)
+    sel = t <= stop
+    mean = np.array([fu[labels[i]][sel].mean(axis=0) for i in order])  # (levels, U)
+    ax2.plot(E[order], mean, "-", color="0.6", lw=0.6)
+    ax2.plot(E[order], [tot[labels[i]][sel].mean() for i in order], "ko-", label="total")
+    ax2.set_xlabel("drive E")
+    ax2.set_ylabel(f"mean F over [0, {stop:g}] ms (N)")
+    ax2.set_title("recruitment and rate coding")
+    ax2.legend()
     return fig

@@ -63,7 +63,7 @@ from ..runner import study
 __all__: list = []  # reached through the runner (myoscale run / myoscale.runner.run_config)
 
 _SECTIONS = ("model", "materials", "solver", "nerve", "excitation", "stimulation", "calcium", "mechanics", "probes",
-             "recording")
+             "recording", "motor_units")
 _BOX_PLANES = {"x_min": (0, 0), "x_max": (0, 1), "y_min": (1, 0), "y_max": (1, 1), "z_min": (2, 0),
                "z_max": (2, 1), "bottom": (2, 0), "top": (2, 1)}
 BYTES_PER_NODE = 80e3  #: monodomain (~18 kB) + mechanics (~60 kB) per node, checked before the model is built
@@ -153,6 +153,25 @@ def _check(values: dict, problems: List[str]) -> None:
         if nerve["rearm_level"] <= nerve["threshold"]:
             problems.append(f"nerve.rearm_level = {nerve['rearm_level']:g} must be above nerve.threshold = "
                             f"{nerve['threshold']:g} (§2.1)")
+    mu = values.get("motor_units") or {}
+    if mu.get("count", 0) > 0:
+        if nerve.get("kind") == "grown":
+            problems.append("motor_units.count > 0 with nerve.kind = 'grown' is not built: the tree's endings do not "
+                            "belong to units yet (use nerve.kind = 'none', the slab junction)")
+        if mu["count"] > n:
+            problems.append(f"motor_units.count = {mu['count']} is more than the {n} nodes of the muscle (every unit "
+                            "needs a territory)")
+        elif n > 0:
+            from .. import motor_units as mus
+
+            per_unit = np.bincount(mus.assign_nodes_to_units(n, mus.fibre_counts(n=mu["count"], R=mu["fibre_ratio"]),
+                                                             seed=mu["seed"]), minlength=mu["count"])
+            if per_unit.min() == 0:
+                problems.append(f"motor_units: unit {int(np.argmin(per_unit)) + 1} of {mu['count']} gets none of the "
+                                f"{n} nodes (nodes in proportion to the §4 fibre counts, fibre_ratio = "
+                                f"{mu['fibre_ratio']:g}): use fewer units, a smaller fibre_ratio or more nodes")
+        if len(set(mu["drive"])) != len(mu["drive"]):
+            problems.append(f"motor_units.drive = {mu['drive']} repeats a level")
     tol = 1e-9 * float(np.max(hi) + 1)
     for i, pr in enumerate(values["probes"]):
         x = np.asarray(pr["point"])
@@ -188,8 +207,10 @@ def run(config, folder, report, resume: bool = False) -> dict:
     if abs(k_out * stab.dt - oi) > 1e-9 * oi:
         raise InputError(f"mechanics.output_interval = {oi:g} ms must be a multiple of the excitation step "
                          f"dt = {stab.dt:g} ms (= min(dt_max, 0.9 dt_c), dt_c = {stab.dt_bound:g} ms)")
+    mu = values.get("motor_units") or {"count": 0}
     report(f"pipeline: {n} nodes {tuple(model['shape'])}, excitation dt = {stab.dt:g} ms (bound {stab.dt_bound:g}), "
-           f"intervals {st['intervals']} ms")
+           + (f"intervals {st['intervals']} ms" if mu["count"] == 0 else f"{mu['count']} motor units, drive "
+              f"{mu['drive']}"))
     ckdir = os.path.join(folder.path, CHECKPOINTS)
     if not resume and os.path.isdir(ckdir):
         shutil.rmtree(ckdir)
@@ -214,35 +235,20 @@ def run(config, folder, report, resume: bool = False) -> dict:
     else:
         tree = None
         zones = [md.slab(1, st["junction_y"] - st["radius"], st["junction_y"] + st["radius"])]
-    runs: Dict[str, dict] = {}
-    timing: Dict[str, Dict[str, float]] = {}
-    for T_int in st["intervals"]:
-        tag = _tag(T_int)
-        sec = timing.setdefault(tag, {})
-        ev = coupling.stimulus_times(T_int, st["stop"])
-        nv = None
-        if tree is None:
-            event_times, event_zones = ev, np.zeros(ev.size, dtype=np.int64)
-        else:  # 0. nerve: the root train -> NMJ events per ending -> muscle stimulation events per zone
-            t0 = time.perf_counter()
-            nv = _nerve_stage(tree, nerve, ev, st, ckdir, tag)
-            event_times, event_zones = nv["event_times"], nv["event_zones"]
-            sec["nerve"] = time.perf_counter() - t0
-            report(f"pipeline {tag}: nerve {ev.size} root stimuli -> {event_times.size} NMJ events at "
-                   f"{int(np.count_nonzero(np.diff(nv['ending_indptr'])))} of {tree['endings']} endings "
-                   f"({sec['nerve']:.1f} s)")
-        # 1. excitation
+
+    def excitation_stage(tag, t_end, event_times, event_zones, sec):
+        """Stage 1: the 3D excitation with its stimulation events -> the pulse lists (checkpointed)."""
         t0 = time.perf_counter()
         path = os.path.join(ckdir, f"excitation_{tag}.npz")
         if not os.path.isfile(path):
-            bar = _bar(f"{tag} excitation", _validate.step_count(st["t_end"], stab.dt, "t_end"))
+            bar = _bar(f"{tag} excitation", _validate.step_count(t_end, stab.dt, "t_end"))
 
             def progress(done, total, _bar=bar, _tag=tag):
                 _bar.update(done - _bar.n)
                 _stop("excitation", _tag, done)
             try:
                 res = coupling.excite(
-                    mono, zones, t_end=st["t_end"], event_times=event_times, event_zones=event_zones,
+                    mono, zones, t_end=t_end, event_times=event_times, event_zones=event_zones,
                     params=exc["fhn_set"], dt=exc.get("dt"), dt_max=exc["dt_max"],
                     stimulus_current=exc["stimulus_current"], stimulus_duration=exc["stimulus_duration"],
                     threshold=exc["threshold"], rearm_level=exc["rearm_level"], output_interval=oi,
@@ -260,10 +266,38 @@ def run(config, folder, report, resume: bool = False) -> dict:
         sec["excitation"] = time.perf_counter() - t0
         with np.load(path) as f:
             e = {k: np.array(f[k]) for k in f.files}
-        pulses = coupling.ArrivalLists(e["indptr"], e["times"])
         counts = np.diff(e["indptr"])
         report(f"pipeline {tag}: {e['event_times'].size} stimuli ({int(e['fired'].sum())} fired), pulses per node "
                f"{int(counts.min())}..{int(counts.max())} ({sec['excitation']:.1f} s)")
+        return e
+
+    runs: Dict[str, dict] = {}
+    timing: Dict[str, Dict[str, float]] = {}
+    units = _unit_setup(mu, built, st, excitation_stage, timing, report) if mu["count"] > 0 else None
+    for level in (st["intervals"] if units is None else mu["drive"]):
+        tag = _tag(level) if units is None else _drive_tag(level)
+        sec = timing.setdefault(tag, {})
+        nv = None
+        if units is not None:  # 1. motor units: each node pulses with its unit's train, delayed by its latency
+            t0 = time.perf_counter()
+            e = _unit_stage(units, level, st, ckdir, tag)
+            sec["motor_units"] = time.perf_counter() - t0
+            report(f"pipeline {tag}: drive {level:g}: {int(e['recruited'])} of {mu['count']} units recruited, "
+                   f"{e['unit_times_ms'].size} spikes")
+        else:
+            ev = coupling.stimulus_times(level, st["stop"])
+            if tree is None:
+                event_times, event_zones = ev, np.zeros(ev.size, dtype=np.int64)
+            else:  # 0. nerve: the root train -> NMJ events per ending -> muscle stimulation events per zone
+                t0 = time.perf_counter()
+                nv = _nerve_stage(tree, nerve, ev, st, ckdir, tag)
+                event_times, event_zones = nv["event_times"], nv["event_zones"]
+                sec["nerve"] = time.perf_counter() - t0
+                report(f"pipeline {tag}: nerve {ev.size} root stimuli -> {event_times.size} NMJ events at "
+                       f"{int(np.count_nonzero(np.diff(nv['ending_indptr'])))} of {tree['endings']} endings "
+                       f"({sec['nerve']:.1f} s)")
+            e = excitation_stage(tag, st["t_end"], event_times, event_zones, sec)
+        pulses = coupling.ArrivalLists(e["indptr"], e["times"])
         # 2. calcium and activation
         t0 = time.perf_counter()
         path = os.path.join(ckdir, f"calcium_{tag}.npz")
@@ -286,7 +320,10 @@ def run(config, folder, report, resume: bool = False) -> dict:
         sec["mechanics"] = time.perf_counter() - t0
         report(f"pipeline {tag}: F max {m['force'].max():.4g} N, mean over [0, {st['stop']:g}] ms "
                f"{_mean_force(times, m['force'], st['stop']):.4g} N ({sec['mechanics']:.1f} s mechanics)")
-        runs[tag] = {"interval": T_int, "excitation": e, "calcium": c, "mechanics": m}
+        if units is None:
+            runs[tag] = {"interval": level, "excitation": e, "calcium": c, "mechanics": m}
+        else:
+            runs[tag] = {"drive": level, "motor_units": e, "calcium": c, "mechanics": m}
         if nv is not None:
             runs[tag]["nerve"] = nv
     # 4. outputs
@@ -304,8 +341,12 @@ def run(config, folder, report, resume: bool = False) -> dict:
     folder.write_json("timing.json", {"units": "s (wall clock of this run; a resumed run counts only its own "
                                                "work)", "stages": timing})
     shutil.rmtree(ckdir, ignore_errors=True)
-    report(f"pipeline: PIPE-1 (max F and mean F strictly decreasing in T_int): "
-           f"{summary['pipe1_strictly_decreasing']}; {timing['total']['seconds']:.1f} s")
+    if "pipe1_strictly_decreasing" in summary:
+        report(f"pipeline: PIPE-1 (max F and mean F strictly decreasing in T_int): "
+               f"{summary['pipe1_strictly_decreasing']}; {timing['total']['seconds']:.1f} s")
+    else:
+        report(f"pipeline: motor units, max F and mean F increasing with the drive: "
+               f"{summary['force_increases_with_drive']}; {timing['total']['seconds']:.1f} s")
     return summary
 
 
@@ -343,6 +384,72 @@ def _grow_nerve(nerve: dict, nodes: np.ndarray, st: dict, mono, report) -> dict:
     return {"grid": grid, "zones": zones, "centers": centers, "ending_zone": ending_zone, "dt": float(dt),
             "dt_bound": float(bound), "tree_nodes": len(t), "grid_nodes": len(grid), "endings": len(t.endings),
             "ending_positions": t.points[t.endings]}
+
+
+def _unit_setup(mu: dict, built, st: dict, excitation_stage, timing: dict, report) -> dict:
+    """Motor units (SPEC.md §4; Fuglevand 1993 recruitment, myoscale.motor_units): the §4 fibre counts of
+    mu.count units (y_n / y_1 = mu.fibre_ratio), the nodes assigned to units in proportion to them
+    (randomly interleaved territories, seed mu.seed), and every node's conduction latency: the first
+    pulse time of a one-stimulus excitation run (tag ``latency``, the junction slab at t = 0,
+    mu.latency_window long). A unit's spike at s stimulates its fibres at their junction; the wave
+    reaches node I at s + latency_I (fibres of one unit conduct like the whole slab: homogeneous
+    tissue, and the Fuglevand intervals (>= 1/35 Hz = 28 ms) are far above the FHN refractory time,
+    so trains do not interact with refractoriness)."""
+    from .. import motor_units as mus
+
+    nodes = built.nodeset.nodes
+    U = int(mu["count"])
+    counts = mus.fibre_counts(n=U, R=mu["fibre_ratio"])
+    labels = mus.assign_nodes_to_units(nodes.shape[0], counts, seed=mu["seed"])
+    params = mus.recruitment_parameters(recruitment_range=mu["recruitment_range"])
+    e = excitation_stage("latency", mu["latency_window"], np.zeros(1), np.zeros(1, dtype=np.int64),
+                         timing.setdefault("latency", {}))
+    latency = _first_pulse(e)
+    missing = np.flatnonzero(~np.isfinite(latency))
+    if missing.size:
+        raise SolverError(f"motor units: {missing.size} of {latency.size} nodes (first at "
+                          f"{np.round(nodes[missing[0]], 6).tolist()} cm) did not fire within motor_units.latency_window "
+                          f"= {mu['latency_window']:g} ms of a junction stimulus: lengthen the window")
+    # nodal volumes of the box grid (the SCNI cells of grid nodes: h per axis, h/2 at the faces)
+    h = np.asarray(built.spacing, dtype=float)
+    lo, hi = nodes.min(axis=0), nodes.max(axis=0)
+    tol = 1e-9 * float(np.max(hi - lo) + np.max(h))
+    face = (np.abs(nodes - lo) <= tol) | (np.abs(nodes - hi) <= tol)
+    weights = np.prod(np.where(face, 0.5, 1.0) * h, axis=1)
+    report(f"pipeline: {U} motor units (fibres {counts[0]:.4g}..{counts[-1]:.4g}, nodes per unit "
+           f"{int(np.bincount(labels, minlength=U).min())}..{int(np.bincount(labels, minlength=U).max())}), latency "
+           f"{np.nanmin(latency):.4g}..{np.nanmax(latency):.4g} ms")
+    return {"count": U, "fibres": counts, "labels": labels, "params": params, "latency": latency, "weights": weights,
+            "cv": float(mu["cv"]), "seed": int(mu["seed"]),
+            "thresholds": mus.recruitment_thresholds(U, params), "peak_rates": mus.peak_firing_rates(U, params)}
+
+
+def _unit_stage(units: dict, drive: float, st: dict, ckdir: str, tag: str) -> dict:
+    """One drive level: every unit's Fuglevand train at the constant drive over [0, stop) (ms = 1e3 s of
+    myoscale.motor_units' clock), each node's pulses = its unit's spikes + its latency -> motor_units_<tag>.npz."""
+    from .. import motor_units as mus
+
+    path = os.path.join(ckdir, f"motor_units_{tag}.npz")
+    if not os.path.isfile(path):
+        U, stop = units["count"], st["stop"]
+        tr = mus.spike_trains(np.array([0.0, stop * 1e-3]), np.array([drive, drive]), n_units=U,
+                              params=units["params"], cv=units["cv"], seed=units["seed"])
+        keep = tr.times * 1e3 < stop
+        unit_of = np.repeat(np.arange(U), tr.counts)[keep]
+        indptr = np.zeros(U + 1, dtype=np.int64)
+        np.cumsum(np.bincount(unit_of, minlength=U), out=indptr[1:])
+        kept = mus.SpikeTrains(indptr, tr.times[keep], tr.cv, tr.seed, tr.params)
+        arr = mus.node_arrivals(units["labels"], kept)
+        node_times = arr.times * 1e3 + np.repeat(units["latency"], np.diff(arr.indptr))
+        coupling._save_npz(path, dict(
+            drive=float(drive), unit_indptr=indptr, unit_times_ms=kept.times * 1e3, labels=units["labels"],
+            fibres=units["fibres"], thresholds=units["thresholds"], weights=units["weights"],
+            rates_hz=mus.firing_rates(float(drive), U, units["params"]),
+            recruited=int(mus.active_units(float(drive), U, units["params"])), latency_ms=units["latency"],
+            indptr=arr.indptr, times=node_times))
+        _stop("motor_units_done", tag, 0)
+    with np.load(path) as f:
+        return {k: np.array(f[k]) for k in f.files}
 
 
 def _nerve_stage(tree: dict, nerve: dict, ev: np.ndarray, st: dict, ckdir: str, tag: str) -> dict:
@@ -428,7 +535,9 @@ def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag,
 def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab,
                    timing) -> dict:
     tags = list(runs)
-    intervals = [runs[t]["interval"] for t in tags]
+    units = "motor_units" in runs[tags[0]]
+    pulse_stage = "motor_units" if units else "excitation"
+    intervals = [runs[t]["drive" if units else "interval"] for t in tags]
     forces = {t: runs[t]["mechanics"]["force"] for t in tags}
     max_f = {t: float(forces[t].max()) for t in tags}
     mean_f = {t: _mean_force(times, forces[t], st["stop"]) for t in tags}
@@ -438,15 +547,18 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
     pipe1 = bool(len(order) > 1 and np.all(np.diff(mx) < 0) and np.all(np.diff(mn) < 0))
     folder.write_csv("force.csv", ["t_ms"] + [f"F_{t}_N" for t in tags],
                      np.column_stack([times] + [forces[t] for t in tags]))
-    pulses = {name: {t: int(np.diff(runs[t]["excitation"]["indptr"])[node]) for t in tags}
+    pulses = {name: {t: int(np.diff(runs[t][pulse_stage]["indptr"])[node]) for t in tags}
               for name, node in zip(probe_names, probe_nodes)}
+    rising = bool(len(order) > 1 and np.all(np.diff(mx) > 0) and np.all(np.diff(mn) > 0))
     summary = {
-        "kind": "pipeline", "spec": "SPEC.md §11 (PIPE-1)", "units": {"time": "ms", "force": "N"},
+        "kind": "pipeline", "spec": "SPEC.md §11 with §4 motor units" if units else "SPEC.md §11 (PIPE-1)",
+        "units": {"time": "ms", "force": "N"},
         "n_nodes": int(built.nodeset.n_nodes), "excitation_dt_ms": stab.dt, "excitation_dt_bound_ms": stab.dt_bound,
-        "intervals_ms": intervals, "stop_ms": st["stop"], "t_end_ms": st["t_end"],
+        ("drive_levels" if units else "intervals_ms"): intervals, "stop_ms": st["stop"], "t_end_ms": st["t_end"],
         "max_force_N": max_f, "mean_force_N": mean_f, "mean_force_window_ms": [0.0, st["stop"]],
-        "pipe1_strictly_decreasing": pipe1,
-        "stimuli_fired": {t: runs[t]["excitation"]["fired"].astype(bool).tolist() for t in tags},
+        **({"force_increases_with_drive": rising} if units else {
+            "pipe1_strictly_decreasing": pipe1,
+            "stimuli_fired": {t: runs[t]["excitation"]["fired"].astype(bool).tolist() for t in tags}}),
         "probe_pulses": pulses,
         "probe_nodes": {name: {"node": int(i), "x": built.nodeset.nodes[i].tolist()}
                         for name, i in zip(probe_names, probe_nodes)},
@@ -454,45 +566,87 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
     }
     folder.write_json("force.json", {**summary, "times_ms": times.tolist(),
                                      "force_N": {t: forces[t].tolist() for t in tags}})
+    if units:
+        summary["motor_units"] = _write_unit_outputs(folder, runs, tags, times, st, forces, rec)
     if len(probe_nodes):
         cols, head = [times], ["t_ms"]
         for t in tags:
-            e, c = runs[t]["excitation"], runs[t]["calcium"]
+            e, c = runs[t][pulse_stage], runs[t]["calcium"]
             for name, node in zip(probe_names, probe_nodes):
-                cols += [e["v_outputs"][:, node], c["calcium"][:, node], c["alpha"][:, node]]
-                head += [f"V_{name}_{t}", f"Ca_{name}_{t}", f"alpha_{name}_{t}"]
+                cols += ([] if units else [e["v_outputs"][:, node]]) + [c["calcium"][:, node], c["alpha"][:, node]]
+                head += ([] if units else [f"V_{name}_{t}"]) + [f"Ca_{name}_{t}", f"alpha_{name}_{t}"]
         folder.write_csv("probes.csv", head, np.column_stack(cols))
     for t in tags:
-        for stage in ("nerve", "excitation", "calcium", "mechanics"):
+        for stage in ("nerve", "excitation", "motor_units", "calcium", "mechanics"):
             if stage not in runs[t]:
                 continue
             arrays = runs[t][stage]
             folder.write_with(f"{stage}_{t}.npz", coupling._npz_writer(arrays))
     if rec["vtk"]:
-        _write_vtk(folder, runs, times, built, mech, frames)
+        _write_vtk(folder, runs, times, built, mech, frames, pulse_stage)
     if rec["figures"]:
         from ..plots import pipeline as plots
 
-        folder.write_figure("rate_coding.png", plots.rate_coding_figure(times, forces, intervals, max_f, mean_f,
-                                                                         st["stop"]), dpi=110)
+        if not units:
+            folder.write_figure("rate_coding.png", plots.rate_coding_figure(times, forces, intervals, max_f, mean_f,
+                                                                             st["stop"]), dpi=110)
         if len(probe_nodes):
             folder.write_figure("probes.png", plots.probes_figure(
                 times, {t: (runs[t]["calcium"]["calcium"][:, probe_nodes[0]], runs[t]["calcium"]["alpha"][:,
                             probe_nodes[0]]) for t in tags}, probe_names[0]), dpi=110)
         first = tags[0]
         folder.write_figure("arrival.png", plots.arrival_figure(
-            built.nodeset.nodes, _first_pulse(runs[first]["excitation"]), first), dpi=110)
+            built.nodeset.nodes, _first_pulse(runs[first][pulse_stage]), first), dpi=110)
     return summary
 
 
-def _write_vtk(folder, runs, times, built, mech, frames) -> None:
+def _write_unit_outputs(folder, runs, tags, times, st, forces, rec) -> dict:
+    """motor_units.csv (each unit's force share per drive level, coupling.unit_forces), motor_units.json
+    (fibres, nodes, thresholds, rates, spikes, recruited units, max/mean share per unit) and the figure."""
+    first = runs[tags[0]]["motor_units"]
+    labels, weights = first["labels"], first["weights"]
+    U = first["fibres"].size
+    cols, head, per_run = [times], ["t_ms"], {}
+    shares = {}
+    for t in tags:
+        mu = runs[t]["motor_units"]
+        Fu = coupling.unit_forces(forces[t], runs[t]["calcium"]["alpha"], labels, weights, U)
+        shares[t] = Fu
+        cols.append(Fu)
+        head += [f"F_{t}_u{i + 1}_N" for i in range(U)]
+        per_run[t] = {
+            "drive": float(mu["drive"]), "recruited": int(mu["recruited"]),
+            "spikes": np.diff(mu["unit_indptr"]).astype(int).tolist(),
+            "rates_hz": np.asarray(mu["rates_hz"]).tolist(),
+            "max_force_N": Fu.max(axis=0).tolist(),
+            "mean_force_N": [_mean_force(times, Fu[:, i], st["stop"]) for i in range(U)],
+            "sum_minus_total_max_abs_N": float(np.max(np.abs(Fu.sum(axis=1) - forces[t])[
+                runs[t]["calcium"]["alpha"].max(axis=1) > 0], initial=0.0)),
+        }
+    folder.write_csv("motor_units.csv", head, np.column_stack(cols))
+    info = {"method": "F_u(t) = F(t) A_u(t)/A(t), A_u = sum over the unit's nodes of w_I alpha_I(t) (one solve per "
+                      "output time with all units active; coupling.unit_forces)",
+            "n_units": int(U), "fibres": first["fibres"].tolist(),
+            "nodes": np.bincount(labels, minlength=U).astype(int).tolist(),
+            "thresholds": first["thresholds"].tolist(), "runs": per_run}
+    folder.write_json("motor_units.json", info)
+    if rec["figures"]:
+        from ..plots import pipeline as plots
+
+        folder.write_figure("motor_units.png", plots.motor_units_figure(
+            times, shares, [float(runs[t]["motor_units"]["drive"]) for t in tags],
+            {t: forces[t] for t in tags}, st["stop"]), dpi=110)
+    return {"n_units": int(U), "recruited": {t: per_run[t]["recruited"] for t in tags}}
+
+
+def _write_vtk(folder, runs, times, built, mech, frames, pulse_stage: str = "excitation") -> None:
     from ..vtk import PvdSeries, write_voxels
 
     nodes = built.nodeset.nodes
     psi = mech.rk.shape_functions(nodes, gradients=False).psi
     geometry = (nodes, built.spacing)
     for t, r in runs.items():
-        e, c, m = r["excitation"], r["calcium"], r["mechanics"]
+        e, c, m = r[pulse_stage], r["calcium"], r["mechanics"]
         static = {"arrival": np.nan_to_num(_first_pulse(e), nan=-1.0),
                   "pulses": np.diff(e["indptr"]).astype(np.int64)}
         where = {int(k): j for j, k in enumerate(m["state_index"])}
@@ -504,7 +658,8 @@ def _write_vtk(folder, runs, times, built, mech, frames) -> None:
                 # the smoothed stress with the wall tractions of the sequence's problem (issue 16)
                 sigma = mech.nodal_stress(u, 1.0, activation=c["alpha"][k])
                 name = series.next_name()
-                write_voxels(folder, geometry, {"V": e["v_outputs"][k], "calcium": c["calcium"][k],
+                V = {"V": e["v_outputs"][k]} if "v_outputs" in e else {"unit": e["labels"] + 1}
+                write_voxels(folder, geometry, {**V, "calcium": c["calcium"][k],
                                                 "alpha": c["alpha"][k], "displacement": psi @ u,
                                                 "cauchy_stress": sigma, **static}, name=name)
                 series.add(float(times[k]), name)
@@ -528,6 +683,10 @@ def _mean_force(times: np.ndarray, force: np.ndarray, stop: float) -> float:
 
 def _tag(interval: float) -> str:
     return "T" + f"{interval:g}".replace(".", "p")
+
+
+def _drive_tag(drive: float) -> str:
+    return "E" + f"{drive:g}".replace(".", "p")
 
 
 def _remove(path: str) -> None:
