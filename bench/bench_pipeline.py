@@ -112,9 +112,10 @@ def full_estimate(quick: bool) -> dict:
     t0 = time.perf_counter()
     mono.stability("S3")  # lambda_max by power/Lanczos iteration: once per interval, not per step
     t_stab = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ex = coupling.excite(mono, [md.slab(1, jy - 0.5, jy + 0.5)], t_end=n_exc_ms, event_times=[0.0], event_zones=[0])
     t_exc = max(time.perf_counter() - t0 - t_stab, 0.0)  # the steps alone
+    c_exc = max(time.process_time() - c0 - t_stab, 0.0)  # CPU (all threads); the stability run counted as wall
     t0 = time.perf_counter()
     model = _model(shape, spacing, threads=None)
     t_mech_build = time.perf_counter() - t0
@@ -127,10 +128,10 @@ def full_estimate(quick: bool) -> dict:
     start = model.solve(conds, options=NewtonOptions(load_steps=4, store_states=False, threads=None))
     times = 0.3 * np.arange(1, n_solves + 1)
     alpha = np.stack([ALPHA0 + 0.02 * (k + 1) * (1.0 - 0.2 * np.abs(y - jy) / ymax) for k in range(n_solves)])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     seq = model.sequence(conds, times, alpha, options=NewtonOptions(threads=None), initial=start.u,
                          initial_activation=alpha0, store="none")
-    t_seq = time.perf_counter() - t0
+    t_seq, c_seq = time.perf_counter() - t0, time.process_time() - c0
     steps_full, solves_full = 3 * 20000, 3 * 201
     est = {"excitation_s": t_exc * steps_full / ex.n_steps, "mechanics_s": t_seq * solves_full / n_solves,
            "setup_s": t_mono + t_mech_build + 3 * t_stab}
@@ -142,6 +143,8 @@ def full_estimate(quick: bool) -> dict:
                     "monodomain_assembly_s": t_mono, "stability_s": t_stab, "mechanics_build_s": t_mech_build,
                     "newton_iterations": seq.iterations.tolist(), "linear_backend": seq.linear_backend,
                     "estimated_full_run_s": est, "estimated_full_run_total_s": total,
+                    "cpu_excitation_s_per_step": c_exc / ex.n_steps, "cpu_mechanics_s_per_solve": c_seq / n_solves,
+                    "estimated_full_run_cpu_s": c_exc * steps_full / ex.n_steps + c_seq * solves_full / n_solves,
                     "load_average_1min_at_end": os.getloadavg()[0]},
         "ratios": {"estimated_total_over_15_min_goal": total / 900.0,
                    "mechanics_share_of_estimate": est["mechanics_s"] / total},

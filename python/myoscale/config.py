@@ -522,7 +522,10 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
     )),
     Section("stimulation", "standalone stimulus (§11 step 3): the slab |y - junction_y| <= radius fires at "
             "t_i = k T_int, t_i < stop, for each interval T_int", keys=(
-        Key("junction_y", "quantity", "the junction plane y (§1.5: y = 12 cm)", unit=_LEN, default=12.0),
+        Key("junction_y", "quantity", "the junction plane's coordinate along junction_axis (§1.5: y = 12 cm)",
+            unit=_LEN, default=12.0),
+        Key("junction_axis", "choice", "the fibre axis: the junction plane is perpendicular to it (§11: y)",
+            default="y", choices=("x", "y", "z")),
         Key("radius", "quantity", "zone half-width r_s (§1.5: 0.5 cm)", unit=_LEN, default=0.5, above=0.0),
         Key("intervals", "quantity", "stimulation intervals T_int (§11 step 7)", unit="ms", length=0,
             default=[5.0, 10.0, 15.0], above=0.0),
@@ -539,6 +542,8 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
             above=0.0),
         Key("fixed", "strings", "fixed planes (box node sets: y_min, y_max, x_min, ...)", default=["y_min", "y_max"]),
         Key("force_plane", "str", "the plane whose reaction (fibre component) is F(t)", default="y_max"),
+        Key("force_axis", "choice", "the reaction component that is F(t): the fibre axis (§11: y; must be "
+            "stimulation.junction_axis and the force plane's normal)", default="y", choices=("x", "y", "z")),
         Key("checkpoint_every", "int", "output times between checkpoints", default=20, minimum=1),
     )),
     Section("probes", "points (cm) where V, [Ca] and alpha are recorded and plotted (the nearest node)",

@@ -87,10 +87,14 @@ def _check(values: dict, problems: List[str]) -> None:
     if "spacing" not in model:
         problems.append("model.spacing is required with source = 'box' (node spacing, cm; §1.5: [0.3, 0.5, 0.3])")
         return
+    st = values["stimulation"]
+    name = st["junction_axis"]
+    ax = "xyz".index(name)
     fd = np.asarray(model["fibre_direction"], dtype=float)
-    if not (fd[1] != 0 and fd[0] == 0 and fd[2] == 0):
-        problems.append(f"model.fibre_direction = {model['fibre_direction']} must be along y ([0, 1, 0]): the "
-                        "§11 set-up has the fibres along y, the junction plane y = const and F along y")
+    if not (fd[ax] != 0 and np.count_nonzero(fd) == 1):
+        problems.append(f"model.fibre_direction = {model['fibre_direction']} must be along {name} "
+                        f"({np.eye(3, dtype=int)[ax].tolist()}, stimulation.junction_axis = {name!r}): the §11 set-up "
+                        f"has the fibres along that axis, the junction plane {name} = const and F along it")
     if min(model["shape"]) < 2:
         problems.append(f"model.shape = {model['shape']} needs at least 2 nodes per axis")
     lo, hi, h = _extent(model)
@@ -109,13 +113,13 @@ def _check(values: dict, problems: List[str]) -> None:
             problems.append(f"materials.{tissue} = {values['materials'][tissue]['set']!r} has no activation term: "
                             "the pipeline's force comes from alpha (use blemker_muscle)")
     box = " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(lo, hi))
-    st = values["stimulation"]
     jy, r = st["junction_y"], st["radius"]
-    if not lo[1] <= jy <= hi[1]:
-        problems.append(f"stimulation.junction_y = {jy:g} cm is outside the muscle (y in [{lo[1]:g}, {hi[1]:g}] cm)")
-    elif not np.any(np.abs(np.arange(model["shape"][1]) * h[1] - jy) <= r):
-        problems.append(f"stimulation.radius = {r:g} cm: the slab |y - {jy:g}| <= {r:g} cm holds no node (y spacing "
-                        f"{h[1]:g} cm)")
+    if not lo[ax] <= jy <= hi[ax]:
+        problems.append(f"stimulation.junction_y = {jy:g} cm is outside the muscle ({name} in [{lo[ax]:g}, "
+                        f"{hi[ax]:g}] cm)")
+    elif not np.any(np.abs(np.arange(model["shape"][ax]) * h[ax] - jy) <= r):
+        problems.append(f"stimulation.radius = {r:g} cm: the slab |{name} - {jy:g}| <= {r:g} cm holds no node "
+                        f"({name} spacing {h[ax]:g} cm)")
     if st["stop"] > st["t_end"]:
         problems.append(f"stimulation.stop = {st['stop']:g} ms is after stimulation.t_end = {st['t_end']:g} ms")
     if len(set(st["intervals"])) != len(st["intervals"]):
@@ -144,8 +148,17 @@ def _check(values: dict, problems: List[str]) -> None:
     if mech["force_plane"] not in mech["fixed"]:
         problems.append(f"mechanics.force_plane = {mech['force_plane']!r} is not one of mechanics.fixed "
                         f"{mech['fixed']} (its reaction is F)")
+    if mech["force_axis"] != name:
+        problems.append(f"mechanics.force_axis = {mech['force_axis']!r} is not the fibre axis "
+                        f"stimulation.junction_axis = {name!r}: F is the fibre component of the reaction (§11)")
+    elif mech["force_plane"] in _BOX_PLANES and _BOX_PLANES[mech["force_plane"]][0] != ax:
+        problems.append(f"mechanics.force_plane = {mech['force_plane']!r} is not perpendicular to mechanics.force_axis "
+                        f"= {mech['force_axis']!r} (the fibres end on the force plane)")
     nerve = values.get("nerve") or {}
     if nerve.get("kind") == "grown":
+        if name != "y":
+            problems.append(f"nerve.kind = 'grown' with stimulation.junction_axis = {name!r} is not built: the "
+                            "endings are projected onto a plane y = const (coupling.junction_zones)")
         if nerve.get("direction") is not None and not np.linalg.norm(nerve["direction"]) > 0:
             problems.append(f"nerve.direction = {nerve['direction']} must be a non-zero vector")
         if nerve.get("dt") is not None and nerve["dt"] > nerve["dt_max"]:
@@ -234,7 +247,8 @@ def run(config, folder, report, resume: bool = False) -> dict:
         zones = tree["zones"]
     else:
         tree = None
-        zones = [md.slab(1, st["junction_y"] - st["radius"], st["junction_y"] + st["radius"])]
+        zones = [md.slab("xyz".index(st["junction_axis"]), st["junction_y"] - st["radius"],
+                         st["junction_y"] + st["radius"])]
 
     def excitation_stage(tag, t_end, event_times, event_zones, sec):
         """Stage 1: the 3D excitation with its stimulation events -> the pulse lists (checkpointed)."""
@@ -526,7 +540,7 @@ def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag,
     finally:
         bar.close()
     j = names.index(cfg["force_plane"])
-    force = coupling.reaction_force(acc["reactions"][:, j, :], axis=1)
+    force = coupling.reaction_force(acc["reactions"][:, j, :], axis="xyz".index(cfg["force_axis"]))
     coupling._save_npz(path, dict(times=times, force=force, reaction_names=np.array(names), **acc))
     _remove(partial)
     _remove(seq_ck)
