@@ -103,7 +103,7 @@ def demo(quick: bool) -> dict:
 def full_estimate(quick: bool) -> dict:
     shape = (4, 9, 4) if quick else (21, 29, 17)
     spacing = (0.3, 0.5, 0.3)
-    n_exc_ms, n_solves = 1.0, 3
+    n_exc_ms, n_solves = 1.0, 6
     t0 = time.perf_counter()
     mono = md.Monodomain.box(shape, spacing, fibres=[0.0, 1.0, 0.0])
     t_mono = time.perf_counter() - t0
@@ -128,10 +128,19 @@ def full_estimate(quick: bool) -> dict:
     start = model.solve(conds, options=NewtonOptions(load_steps=4, store_states=False, threads=None))
     times = 0.3 * np.arange(1, n_solves + 1)
     alpha = np.stack([ALPHA0 + 0.02 * (k + 1) * (1.0 - 0.2 * np.abs(y - jy) / ymax) for k in range(n_solves)])
+    marks = []
     t0, c0 = time.perf_counter(), time.process_time()
     seq = model.sequence(conds, times, alpha, options=NewtonOptions(threads=None), initial=start.u,
-                         initial_activation=alpha0, store="none")
+                         initial_activation=alpha0, store="none",
+                         progress=lambda done, total: marks.append((done, time.perf_counter(), time.process_time())))
     t_seq, c_seq = time.perf_counter() - t0, time.process_time() - c0
+    # per-solve seconds from the progress marks: the first solve makes the factor, the later ones reuse it
+    ends = {d: (w, c) for d, w, c in marks}
+    first_w, first_c = (ends[1][0] - t0, ends[1][1] - c0) if 1 in ends else (t_seq / n_solves, c_seq / n_solves)
+    later_w = (t_seq - first_w) / (n_solves - 1)
+    later_c = (c_seq - first_c) / (n_solves - 1)
+    # the pipeline re-makes the factor at every mechanics checkpoint (every 20 output times by default)
+    n_factor = 3 * int(np.ceil(201 / 20))
     steps_full, solves_full = 3 * 20000, 3 * 201
     est = {"excitation_s": t_exc * steps_full / ex.n_steps, "mechanics_s": t_seq * solves_full / n_solves,
            "setup_s": t_mono + t_mech_build + 3 * t_stab}
@@ -144,7 +153,13 @@ def full_estimate(quick: bool) -> dict:
                     "newton_iterations": seq.iterations.tolist(), "linear_backend": seq.linear_backend,
                     "estimated_full_run_s": est, "estimated_full_run_total_s": total,
                     "cpu_excitation_s_per_step": c_exc / ex.n_steps, "cpu_mechanics_s_per_solve": c_seq / n_solves,
-                    "estimated_full_run_cpu_s": c_exc * steps_full / ex.n_steps + c_seq * solves_full / n_solves,
+                    "first_solve_s": first_w, "later_solve_s": later_w, "cpu_first_solve_s": first_c,
+                    "cpu_later_solve_s": later_c, "factorizations_in_full_run": n_factor,
+                    "estimated_full_run_cpu_s": {
+                        "excitation_s": c_exc * steps_full / ex.n_steps,
+                        "mechanics_s": solves_full * later_c + n_factor * max(first_c - later_c, 0.0)},
+                    "estimated_full_run_cpu_total_s": c_exc * steps_full / ex.n_steps + solves_full * later_c
+                    + n_factor * max(first_c - later_c, 0.0),
                     "load_average_1min_at_end": os.getloadavg()[0]},
         "ratios": {"estimated_total_over_15_min_goal": total / 900.0,
                    "mechanics_share_of_estimate": est["mechanics_s"] / total},

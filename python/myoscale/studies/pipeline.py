@@ -20,6 +20,24 @@ Stages (hand-over decided in :mod:`myoscale.coupling`), per interval ``T<interva
    muscle, fixed planes y_min and y_max), each from the previous state; F(t) = the y reaction of
    the force plane (N).
 
+Model sources: ``[model] source = "box"`` (the §11 standalone muscle: every node is muscle, one fibre
+direction) or ``"phantom"`` / ``"image"`` (myoscale.studies.voxel_mechanics' VoxelModel with its
+[tissues], materials per tissue and the fibre field of the model): the excitation, calcium and motor
+units live on the muscle nodes only (the other tissues are passive; alpha 0 there), the mechanics on
+every node. The §11 axes are the pipeline's own keys: ``[stimulation] junction_axis`` (the fibre axis;
+the junction plane is ``<axis> = junction_y``) and ``[mechanics] force_axis`` (the reaction component
+that is F), both "y" by default; inconsistent axes are refused (box: fibre_direction along the axis, the
+force plane perpendicular to it; voxel models: the muscle fibres' mean |e_f . axis| >= 0.5, checked
+with the junction slab, the fixed sets and the probes right after the model is built, before any stage).
+
+Motor units (``[motor_units] count > 0``; SPEC.md §4, Fuglevand 1993; see :func:`_unit_setup`): one
+run per drive level instead of per interval; stage 1 is ``motor_units_E<drive>.npz`` (each unit's
+spikes, each node's pulses = its unit's spikes + its latency from a one-stimulus excitation run
+``excitation_latency``); each unit's force is its activation-weighted share of the one solve with
+all units active (:func:`myoscale.coupling.unit_forces`; on the small example the units solved
+alone sum to 0.89-0.90 of F: force does not add up linearly, so a share is no solo force), in
+``motor_units.csv`` / ``.json`` / ``.png``.
+
 Results folder (the runner adds the resolved ``config.toml`` first and ``manifest.json`` last):
 ``force.csv`` / ``force.json`` (F(t) per interval, max F over the run, mean F over [0, stop],
 PIPE-1's ordering, pulse counts at the probes, which stimuli fired), ``probes.csv`` (V, [Ca],
@@ -63,7 +81,7 @@ from ..runner import study
 __all__: list = []  # reached through the runner (myoscale run / myoscale.runner.run_config)
 
 _SECTIONS = ("model", "materials", "solver", "nerve", "excitation", "stimulation", "calcium", "mechanics", "probes",
-             "recording", "motor_units")
+             "recording", "motor_units", "tissues")
 _BOX_PLANES = {"x_min": (0, 0), "x_max": (0, 1), "y_min": (1, 0), "y_max": (1, 1), "z_min": (2, 0),
                "z_max": (2, 1), "bottom": (2, 0), "top": (2, 1)}
 BYTES_PER_NODE = 80e3  #: monodomain (~18 kB) + mechanics (~60 kB) per node, checked before the model is built
@@ -78,48 +96,45 @@ def _extent(model: dict):
 
 
 def _check(values: dict, problems: List[str]) -> None:
-    """Cross-key checks of a pipeline config (before any work)."""
+    """Cross-key checks of a pipeline config (before any work). A phantom / image model's geometry
+    (junction plane, fixed sets, fibres, probes, motor-unit territories) is checked by
+    :func:`_check_model` right after it is built, before any stage."""
     model = values["model"]
-    if model["source"] != "box":
-        problems.append(f"model.source = {model['source']!r}: the pipeline runs on a box of grid nodes "
-                        "(source = 'box', the §11 standalone muscle)")
-        return
-    if "spacing" not in model:
-        problems.append("model.spacing is required with source = 'box' (node spacing, cm; §1.5: [0.3, 0.5, 0.3])")
-        return
     st = values["stimulation"]
     name = st["junction_axis"]
     ax = "xyz".index(name)
-    fd = np.asarray(model["fibre_direction"], dtype=float)
-    if not (fd[ax] != 0 and np.count_nonzero(fd) == 1):
-        problems.append(f"model.fibre_direction = {model['fibre_direction']} must be along {name} "
-                        f"({np.eye(3, dtype=int)[ax].tolist()}, stimulation.junction_axis = {name!r}): the §11 set-up "
-                        f"has the fibres along that axis, the junction plane {name} = const and F along it")
-    if min(model["shape"]) < 2:
-        problems.append(f"model.shape = {model['shape']} needs at least 2 nodes per axis")
-    lo, hi, h = _extent(model)
-    n = int(np.prod(model["shape"]))
-    try:
-        _validate.memory(f"model.shape = {model['shape']}: a pipeline model of {n} nodes", BYTES_PER_NODE * n)
-    except InputError as exc:
-        problems.append(str(exc))
-    tissue = model["tissue"]
+    box = model["source"] == "box"
+    if box and "spacing" not in model:
+        problems.append("model.spacing is required with source = 'box' (node spacing, cm; §1.5: [0.3, 0.5, 0.3])")
+        return
+    if box:
+        fd = np.asarray(model["fibre_direction"], dtype=float)
+        if not (fd[ax] != 0 and np.count_nonzero(fd) == 1):
+            problems.append(f"model.fibre_direction = {model['fibre_direction']} must be along {name} "
+                            f"({np.eye(3, dtype=int)[ax].tolist()}, stimulation.junction_axis = {name!r}): the §11 "
+                            f"set-up has the fibres along that axis, the junction plane {name} = const and F along it")
+        if min(model["shape"]) < 2:
+            problems.append(f"model.shape = {model['shape']} needs at least 2 nodes per axis")
+        n = int(np.prod(model["shape"]))
+        try:
+            _validate.memory(f"model.shape = {model['shape']}: a pipeline model of {n} nodes", BYTES_PER_NODE * n)
+        except InputError as exc:
+            problems.append(str(exc))
+    elif model["source"] == "image" and not model.get("fibres"):
+        problems.append("model.fibres is required with source = 'image': the pipeline's excitation and active "
+                        "stress follow the muscle fibres")
+    tissue = model["tissue"] if box else "muscle"
     if tissue not in values["materials"]:
-        problems.append(f"materials.{tissue} is missing: every node of the box is {tissue} (model.tissue)")
+        problems.append(f"materials.{tissue} is missing: " + ("every node of the box is {tissue} (model.tissue)"
+                        .format(tissue=tissue) if box else "the pipeline excites and activates the muscle nodes"))
     else:
         from .voxel_mechanics import _material
 
         if not _material(values["materials"][tissue]).uses_activation:
             problems.append(f"materials.{tissue} = {values['materials'][tissue]['set']!r} has no activation term: "
                             "the pipeline's force comes from alpha (use blemker_muscle)")
-    box = " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(lo, hi))
-    jy, r = st["junction_y"], st["radius"]
-    if not lo[ax] <= jy <= hi[ax]:
-        problems.append(f"stimulation.junction_y = {jy:g} cm is outside the muscle ({name} in [{lo[ax]:g}, "
-                        f"{hi[ax]:g}] cm)")
-    elif not np.any(np.abs(np.arange(model["shape"][ax]) * h[ax] - jy) <= r):
-        problems.append(f"stimulation.radius = {r:g} cm: the slab |{name} - {jy:g}| <= {r:g} cm holds no node "
-                        f"({name} spacing {h[ax]:g} cm)")
+    if box:
+        _check_box(values, problems)
     if st["stop"] > st["t_end"]:
         problems.append(f"stimulation.stop = {st['stop']:g} ms is after stimulation.t_end = {st['t_end']:g} ms")
     if len(set(st["intervals"])) != len(st["intervals"]):
@@ -140,9 +155,6 @@ def _check(values: dict, problems: List[str]) -> None:
     if abs(k * oi - st["t_end"]) > 1e-9 * st["t_end"]:
         problems.append(f"stimulation.t_end = {st['t_end']:g} ms must be a multiple of mechanics.output_interval = "
                         f"{oi:g} ms")
-    for s in mech["fixed"]:
-        if s not in _BOX_PLANES:
-            problems.append(f"mechanics.fixed: {s!r} is not a plane of the box ({', '.join(_BOX_PLANES)})")
     if not mech["fixed"]:
         problems.append("mechanics.fixed is empty: the rigid-body modes would be free")
     if mech["force_plane"] not in mech["fixed"]:
@@ -151,14 +163,12 @@ def _check(values: dict, problems: List[str]) -> None:
     if mech["force_axis"] != name:
         problems.append(f"mechanics.force_axis = {mech['force_axis']!r} is not the fibre axis "
                         f"stimulation.junction_axis = {name!r}: F is the fibre component of the reaction (§11)")
-    elif mech["force_plane"] in _BOX_PLANES and _BOX_PLANES[mech["force_plane"]][0] != ax:
-        problems.append(f"mechanics.force_plane = {mech['force_plane']!r} is not perpendicular to mechanics.force_axis "
-                        f"= {mech['force_axis']!r} (the fibres end on the force plane)")
     nerve = values.get("nerve") or {}
     if nerve.get("kind") == "grown":
-        if name != "y":
-            problems.append(f"nerve.kind = 'grown' with stimulation.junction_axis = {name!r} is not built: the "
-                            "endings are projected onto a plane y = const (coupling.junction_zones)")
+        if name != "y" or not box:
+            problems.append(f"nerve.kind = 'grown' with stimulation.junction_axis = {name!r} and model.source = "
+                            f"{model['source']!r} is not built: the endings are projected onto a plane y = const of "
+                            "a box (coupling.junction_zones)")
         if nerve.get("direction") is not None and not np.linalg.norm(nerve["direction"]) > 0:
             problems.append(f"nerve.direction = {nerve['direction']} must be a non-zero vector")
         if nerve.get("dt") is not None and nerve["dt"] > nerve["dt_max"]:
@@ -171,25 +181,92 @@ def _check(values: dict, problems: List[str]) -> None:
         if nerve.get("kind") == "grown":
             problems.append("motor_units.count > 0 with nerve.kind = 'grown' is not built: the tree's endings do not "
                             "belong to units yet (use nerve.kind = 'none', the slab junction)")
-        if mu["count"] > n:
-            problems.append(f"motor_units.count = {mu['count']} is more than the {n} nodes of the muscle (every unit "
-                            "needs a territory)")
-        elif n > 0:
-            from .. import motor_units as mus
-
-            per_unit = np.bincount(mus.assign_nodes_to_units(n, mus.fibre_counts(n=mu["count"], R=mu["fibre_ratio"]),
-                                                             seed=mu["seed"]), minlength=mu["count"])
-            if per_unit.min() == 0:
-                problems.append(f"motor_units: unit {int(np.argmin(per_unit)) + 1} of {mu['count']} gets none of the "
-                                f"{n} nodes (nodes in proportion to the §4 fibre counts, fibre_ratio = "
-                                f"{mu['fibre_ratio']:g}): use fewer units, a smaller fibre_ratio or more nodes")
         if len(set(mu["drive"])) != len(mu["drive"]):
             problems.append(f"motor_units.drive = {mu['drive']} repeats a level")
-    tol = 1e-9 * float(np.max(hi) + 1)
-    for i, pr in enumerate(values["probes"]):
+        if box:
+            _check_units(mu, int(np.prod(model["shape"])), problems)
+
+
+def _check_box(values: dict, problems: List[str]) -> None:
+    """The box's geometry: junction plane, slab, fixed planes, force plane, probes."""
+    model, st, mech = values["model"], values["stimulation"], values["mechanics"]
+    name = st["junction_axis"]
+    ax = "xyz".index(name)
+    lo, hi, h = _extent(model)
+    jy, r = st["junction_y"], st["radius"]
+    if not lo[ax] <= jy <= hi[ax]:
+        problems.append(f"stimulation.junction_y = {jy:g} cm is outside the muscle ({name} in [{lo[ax]:g}, "
+                        f"{hi[ax]:g}] cm)")
+    elif not np.any(np.abs(np.arange(model["shape"][ax]) * h[ax] - jy) <= r):
+        problems.append(f"stimulation.radius = {r:g} cm: the slab |{name} - {jy:g}| <= {r:g} cm holds no node "
+                        f"({name} spacing {h[ax]:g} cm)")
+    for s in mech["fixed"]:
+        if s not in _BOX_PLANES:
+            problems.append(f"mechanics.fixed: {s!r} is not a plane of the box ({', '.join(_BOX_PLANES)})")
+    if mech["force_axis"] == name and mech["force_plane"] in _BOX_PLANES and _BOX_PLANES[mech["force_plane"]][0] != ax:
+        problems.append(f"mechanics.force_plane = {mech['force_plane']!r} is not perpendicular to mechanics.force_axis "
+                        f"= {mech['force_axis']!r} (the fibres end on the force plane)")
+    _check_probes(values["probes"], lo, hi, problems)
+
+
+def _check_probes(probes, lo, hi, problems: List[str]) -> None:
+    box = " x ".join(f"[{a:g}, {b:g}]" for a, b in zip(lo, hi))
+    tol = 1e-9 * float(np.max(np.abs(hi)) + 1)
+    for i, pr in enumerate(probes):
         x = np.asarray(pr["point"])
         if np.any(x < lo - tol) or np.any(x > hi + tol):
             problems.append(f"probes[{i}].point = {pr['point']} cm is outside the muscle {box} cm")
+
+
+def _check_units(mu: dict, n: int, problems: List[str]) -> None:
+    """Every motor unit needs a territory: count <= nodes and no unit without a node."""
+    from .. import motor_units as mus
+
+    if mu["count"] > n:
+        problems.append(f"motor_units.count = {mu['count']} is more than the {n} nodes of the muscle (every unit "
+                        "needs a territory)")
+        return
+    per_unit = np.bincount(mus.assign_nodes_to_units(n, mus.fibre_counts(n=mu["count"], R=mu["fibre_ratio"]),
+                                                     seed=mu["seed"]), minlength=mu["count"])
+    if per_unit.min() == 0:
+        problems.append(f"motor_units: unit {int(np.argmin(per_unit)) + 1} of {mu['count']} gets none of the "
+                        f"{n} nodes (nodes in proportion to the §4 fibre counts, fibre_ratio = "
+                        f"{mu['fibre_ratio']:g}): use fewer units, a smaller fibre_ratio or more nodes")
+
+
+def _check_model(values: dict, built, muscle: np.ndarray) -> None:
+    """A phantom / image model, right after it is built (before any stage): the muscle nodes' fibres along
+    stimulation.junction_axis (mean |e . axis| >= 0.5), the junction slab holding muscle nodes, the fixed
+    sets and the force plane among the model's sets, probes in the muscle's bounding box, motor-unit
+    territories. InputError listing every problem."""
+    st, mech = values["stimulation"], values["mechanics"]
+    name = st["junction_axis"]
+    ax = "xyz".index(name)
+    x = built.nodeset.nodes[muscle]
+    problems: List[str] = []
+    if built.fibres is None:
+        problems.append("the model has no fibre field (model.fibres)")
+    else:
+        align = float(np.mean(np.abs(built.fibres[muscle][:, ax])))
+        if align < 0.5:
+            problems.append(f"the muscle fibres are not along stimulation.junction_axis = {name!r}: mean |e_f . e_{name}| "
+                            f"= {align:.3g} < 0.5 (choose the axis the fibres follow)")
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    jy, r = st["junction_y"], st["radius"]
+    if not np.any(np.abs(x[:, ax] - jy) <= r):
+        problems.append(f"stimulation.junction_y = {jy:g} cm: the slab |{name} - {jy:g}| <= {r:g} cm holds no muscle "
+                        f"node (muscle {name} in [{lo[ax]:g}, {hi[ax]:g}] cm)")
+    for s in mech["fixed"]:
+        if s not in built.sets:
+            problems.append(f"mechanics.fixed: {s!r} is not a node set of this model ({', '.join(built.sets)})")
+    _check_probes(values["probes"], lo, hi, problems)
+    mu = values.get("motor_units") or {}
+    if mu.get("count", 0) > 0:
+        _check_units(mu, int(muscle.size), problems)
+    if problems:
+        from ..config import ConfigError
+
+        raise ConfigError(problems, source="pipeline model")
 
 
 # --------------------------------------------------------------------------------------- run
@@ -206,14 +283,27 @@ def run(config, folder, report, resume: bool = False) -> dict:
     model, exc, st, ca = values["model"], values["excitation"], values["stimulation"], values["calcium"]
     mech_cfg, rec, solver = values["mechanics"], values["recording"], values["solver"]
     threads = solver["threads"] or None
-    built = _box(model)
-    n = built.nodeset.n_nodes
-    _validate.memory(f"a pipeline model of {n} nodes", BYTES_PER_NODE * n)
-    fd = np.asarray(model["fibre_direction"], dtype=float)
-    fd = fd / np.linalg.norm(fd)
     d11, d22, d33 = exc["conductivity"]
-    mono = md.Monodomain.box(tuple(model["shape"]), built.spacing, fibres=fd, dilation=model["dilation"],
-                             conductivity={"d11": d11, "d22": d22, "d33": d33}, threads=threads)
+    conductivity = {"d11": d11, "d22": d22, "d33": d33}
+    if model["source"] == "box":
+        built, muscle = _box(model), None
+        n = built.nodeset.n_nodes
+        _validate.memory(f"a pipeline model of {n} nodes", BYTES_PER_NODE * n)
+        fd = np.asarray(model["fibre_direction"], dtype=float)
+        fd = fd / np.linalg.norm(fd)
+        mono = md.Monodomain.box(tuple(model["shape"]), built.spacing, fibres=fd, dilation=model["dilation"],
+                                 conductivity=conductivity, threads=threads)
+    else:  # a phantom / image: the excitation, calcium and motor units live on the muscle nodes only
+        from .voxel_mechanics import _voxel
+
+        built = _voxel(values, report)
+        n = built.nodeset.n_nodes
+        _validate.memory(f"a pipeline model of {n} nodes", BYTES_PER_NODE * n)
+        muscle = np.flatnonzero(built.tissue == "muscle")
+        _check_model(values, built, muscle)
+        mono = md.Monodomain.voxels(built.nodeset.nodes[muscle], built.spacing, fibres=built.fibres[muscle],
+                                    dilation=model["dilation"], conductivity=conductivity, threads=threads)
+    enodes = mono.nodes  # the excitation's nodes (the muscle nodes; all nodes of a box)
     stab = mono.stability(exc["fhn_set"], dt=exc.get("dt"), dt_max=exc["dt_max"])  # StabilityError before work
     oi = mech_cfg["output_interval"]
     k_out = _validate.step_count(oi, stab.dt, "mechanics.output_interval")
@@ -228,8 +318,9 @@ def run(config, folder, report, resume: bool = False) -> dict:
     if not resume and os.path.isdir(ckdir):
         shutil.rmtree(ckdir)
     os.makedirs(ckdir, exist_ok=True)
-    material = _material(values["materials"][model["tissue"]])
-    mech = MechanicsModel(built.nodeset, {1: material}, labels=built.labels, fibres=built.fibres, threads=threads)
+    mats = {label: _material(values["materials"][tissue]) for label, tissue in built.tissue_of_label.items()}
+    mech = MechanicsModel(built.nodeset, mats, labels=built.labels, fibres=built.fibres, cells=built.cells,
+                          threads=threads)
     conditions = [fixed(built.sets[s], s) for s in mech_cfg["fixed"]]
     times = coupling.output_times(st["t_end"], oi)
     T = times.size
@@ -239,8 +330,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
                             linear_solver=solver["linear_solver"], line_search=solver["line_search"], threads=threads)
     probe_pts = np.array([p["point"] for p in values["probes"]], dtype=float).reshape(-1, 3)
     probe_names = [p.get("name") or f"p{i}" for i, p in enumerate(values["probes"])]
-    probe_nodes = np.array([int(np.argmin(np.linalg.norm(built.nodeset.nodes - x, axis=1))) for x in probe_pts],
-                           dtype=np.int64)
+    probe_nodes = np.array([int(np.argmin(np.linalg.norm(enodes - x, axis=1))) for x in probe_pts], dtype=np.int64)
     nerve = values.get("nerve") or {"kind": "none"}
     if nerve["kind"] == "grown":
         tree = _grow_nerve(nerve, built.nodeset.nodes, st, mono, report)
@@ -287,7 +377,8 @@ def run(config, folder, report, resume: bool = False) -> dict:
 
     runs: Dict[str, dict] = {}
     timing: Dict[str, Dict[str, float]] = {}
-    units = _unit_setup(mu, built, st, excitation_stage, timing, report) if mu["count"] > 0 else None
+    units = _unit_setup(mu, enodes, _nodal_volumes(built, muscle), excitation_stage, timing,
+                        report) if mu["count"] > 0 else None
     for level in (st["intervals"] if units is None else mu["drive"]):
         tag = _tag(level) if units is None else _drive_tag(level)
         sec = timing.setdefault(tag, {})
@@ -327,7 +418,8 @@ def run(config, folder, report, resume: bool = False) -> dict:
         t0 = time.perf_counter()
         path = os.path.join(ckdir, f"mechanics_{tag}.npz")
         if not os.path.isfile(path):
-            _mechanics(mech, conditions, times, c["alpha"], options, frames, mech_cfg, ckdir, tag, path)
+            _mechanics(mech, conditions, times, _all_nodes(c["alpha"], muscle, n), options, frames, mech_cfg, ckdir,
+                       tag, path)
             _stop("mechanics_done", tag, 0)
         with np.load(path) as f:
             m = {k: np.array(f[k]) for k in f.files}
@@ -342,7 +434,8 @@ def run(config, folder, report, resume: bool = False) -> dict:
             runs[tag]["nerve"] = nv
     # 4. outputs
     t0 = time.perf_counter()
-    summary = _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab, timing)
+    summary = _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab, timing,
+                             enodes, muscle)
     if tree is not None:
         summary["nerve"] = {
             "kind": "grown", "seed": nerve["seed"], "tree_nodes": tree["tree_nodes"], "grid_nodes": tree["grid_nodes"],
@@ -400,7 +493,7 @@ def _grow_nerve(nerve: dict, nodes: np.ndarray, st: dict, mono, report) -> dict:
             "ending_positions": t.points[t.endings]}
 
 
-def _unit_setup(mu: dict, built, st: dict, excitation_stage, timing: dict, report) -> dict:
+def _unit_setup(mu: dict, nodes: np.ndarray, weights: np.ndarray, excitation_stage, timing: dict, report) -> dict:
     """Motor units (SPEC.md §4; Fuglevand 1993 recruitment, myoscale.motor_units): the §4 fibre counts of
     mu.count units (y_n / y_1 = mu.fibre_ratio), the nodes assigned to units in proportion to them
     (randomly interleaved territories, seed mu.seed), and every node's conduction latency: the first
@@ -411,7 +504,6 @@ def _unit_setup(mu: dict, built, st: dict, excitation_stage, timing: dict, repor
     so trains do not interact with refractoriness)."""
     from .. import motor_units as mus
 
-    nodes = built.nodeset.nodes
     U = int(mu["count"])
     counts = mus.fibre_counts(n=U, R=mu["fibre_ratio"])
     labels = mus.assign_nodes_to_units(nodes.shape[0], counts, seed=mu["seed"])
@@ -424,18 +516,34 @@ def _unit_setup(mu: dict, built, st: dict, excitation_stage, timing: dict, repor
         raise SolverError(f"motor units: {missing.size} of {latency.size} nodes (first at "
                           f"{np.round(nodes[missing[0]], 6).tolist()} cm) did not fire within motor_units.latency_window "
                           f"= {mu['latency_window']:g} ms of a junction stimulus: lengthen the window")
-    # nodal volumes of the box grid (the SCNI cells of grid nodes: h per axis, h/2 at the faces)
-    h = np.asarray(built.spacing, dtype=float)
-    lo, hi = nodes.min(axis=0), nodes.max(axis=0)
-    tol = 1e-9 * float(np.max(hi - lo) + np.max(h))
-    face = (np.abs(nodes - lo) <= tol) | (np.abs(nodes - hi) <= tol)
-    weights = np.prod(np.where(face, 0.5, 1.0) * h, axis=1)
     report(f"pipeline: {U} motor units (fibres {counts[0]:.4g}..{counts[-1]:.4g}, nodes per unit "
            f"{int(np.bincount(labels, minlength=U).min())}..{int(np.bincount(labels, minlength=U).max())}), latency "
            f"{np.nanmin(latency):.4g}..{np.nanmax(latency):.4g} ms")
     return {"count": U, "fibres": counts, "labels": labels, "params": params, "latency": latency, "weights": weights,
             "cv": float(mu["cv"]), "seed": int(mu["seed"]),
             "thresholds": mus.recruitment_thresholds(U, params), "peak_rates": mus.peak_firing_rates(U, params)}
+
+
+def _nodal_volumes(built, muscle) -> np.ndarray:
+    """Volume per excitation node (cm^3): a box grid's SCNI cells (h per axis, h/2 at the faces); a voxel
+    model's muscle voxels (prod h)."""
+    h = np.asarray(built.spacing, dtype=float)
+    if muscle is not None:
+        return np.full(muscle.size, float(np.prod(h)))
+    nodes = built.nodeset.nodes
+    lo, hi = nodes.min(axis=0), nodes.max(axis=0)
+    tol = 1e-9 * float(np.max(hi - lo) + np.max(h))
+    face = (np.abs(nodes - lo) <= tol) | (np.abs(nodes - hi) <= tol)
+    return np.prod(np.where(face, 0.5, 1.0) * h, axis=1)
+
+
+def _all_nodes(values: np.ndarray, muscle, n: int, fill: float = 0.0) -> np.ndarray:
+    """Per-excitation-node columns (T, M) -> all n nodes (T, n), `fill` off the muscle; a box: unchanged."""
+    if muscle is None:
+        return values
+    out = np.full(values.shape[:-1] + (n,), fill)
+    out[..., muscle] = values
+    return out
 
 
 def _unit_stage(units: dict, drive: float, st: dict, ckdir: str, tag: str) -> dict:
@@ -547,7 +655,7 @@ def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag,
 
 
 def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mech, frames, rec, stab,
-                   timing) -> dict:
+                   timing, enodes, muscle) -> dict:
     tags = list(runs)
     units = "motor_units" in runs[tags[0]]
     pulse_stage = "motor_units" if units else "excitation"
@@ -567,14 +675,15 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
     summary = {
         "kind": "pipeline", "spec": "SPEC.md §11 with §4 motor units" if units else "SPEC.md §11 (PIPE-1)",
         "units": {"time": "ms", "force": "N"},
-        "n_nodes": int(built.nodeset.n_nodes), "excitation_dt_ms": stab.dt, "excitation_dt_bound_ms": stab.dt_bound,
+        "n_nodes": int(built.nodeset.n_nodes), **({} if muscle is None else {"muscle_nodes": int(muscle.size)}),
+        "excitation_dt_ms": stab.dt, "excitation_dt_bound_ms": stab.dt_bound,
         ("drive_levels" if units else "intervals_ms"): intervals, "stop_ms": st["stop"], "t_end_ms": st["t_end"],
         "max_force_N": max_f, "mean_force_N": mean_f, "mean_force_window_ms": [0.0, st["stop"]],
         **({"force_increases_with_drive": rising} if units else {
             "pipe1_strictly_decreasing": pipe1,
             "stimuli_fired": {t: runs[t]["excitation"]["fired"].astype(bool).tolist() for t in tags}}),
         "probe_pulses": pulses,
-        "probe_nodes": {name: {"node": int(i), "x": built.nodeset.nodes[i].tolist()}
+        "probe_nodes": {name: {"node": int(i), "x": enodes[i].tolist()}
                         for name, i in zip(probe_names, probe_nodes)},
         "newton_iterations": {t: int(runs[t]["mechanics"]["iterations"].sum()) for t in tags},
     }
@@ -597,7 +706,7 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
             arrays = runs[t][stage]
             folder.write_with(f"{stage}_{t}.npz", coupling._npz_writer(arrays))
     if rec["vtk"]:
-        _write_vtk(folder, runs, times, built, mech, frames, pulse_stage)
+        _write_vtk(folder, runs, times, built, mech, frames, pulse_stage, muscle)
     if rec["figures"]:
         from ..plots import pipeline as plots
 
@@ -610,7 +719,7 @@ def _write_outputs(folder, runs, times, st, probe_names, probe_nodes, built, mec
                             probe_nodes[0]]) for t in tags}, probe_names[0]), dpi=110)
         first = tags[0]
         folder.write_figure("arrival.png", plots.arrival_figure(
-            built.nodeset.nodes, _first_pulse(runs[first][pulse_stage]), first), dpi=110)
+            enodes, _first_pulse(runs[first][pulse_stage]), first), dpi=110)
     return summary
 
 
@@ -653,7 +762,7 @@ def _write_unit_outputs(folder, runs, tags, times, st, forces, rec) -> dict:
     return {"n_units": int(U), "recruited": {t: per_run[t]["recruited"] for t in tags}}
 
 
-def _write_vtk(folder, runs, times, built, mech, frames, pulse_stage: str = "excitation") -> None:
+def _write_vtk(folder, runs, times, built, mech, frames, pulse_stage: str = "excitation", muscle=None) -> None:
     from ..vtk import PvdSeries, write_voxels
 
     nodes = built.nodeset.nodes
@@ -661,20 +770,27 @@ def _write_vtk(folder, runs, times, built, mech, frames, pulse_stage: str = "exc
     geometry = (nodes, built.spacing)
     for t, r in runs.items():
         e, c, m = r[pulse_stage], r["calcium"], r["mechanics"]
-        static = {"arrival": np.nan_to_num(_first_pulse(e), nan=-1.0),
-                  "pulses": np.diff(e["indptr"]).astype(np.int64)}
+        n = nodes.shape[0]
+        # per excitation node -> all nodes (a voxel model: off the muscle V, [Ca] and alpha 0, arrival -1; the
+        # field "muscle" marks the excitable nodes)
+        static = {"arrival": _all_nodes(np.nan_to_num(_first_pulse(e), nan=-1.0), muscle, n, -1.0),
+                  "pulses": _all_nodes(np.diff(e["indptr"]).astype(np.int64), muscle, n, 0).astype(np.int64)}
+        if muscle is not None:
+            static["muscle"] = _all_nodes(np.ones(muscle.size, dtype=np.int64), muscle, n, 0).astype(np.int64)
         where = {int(k): j for j, k in enumerate(m["state_index"])}
         with PvdSeries(folder, f"pipeline_{t}") as series:
             for k in frames:
                 if k not in where:
                     continue
                 u = m["states"][where[k]]
+                alpha = _all_nodes(c["alpha"][k], muscle, n)
                 # the smoothed stress with the wall tractions of the sequence's problem (issue 16)
-                sigma = mech.nodal_stress(u, 1.0, activation=c["alpha"][k])
+                sigma = mech.nodal_stress(u, 1.0, activation=alpha)
                 name = series.next_name()
-                V = {"V": e["v_outputs"][k]} if "v_outputs" in e else {"unit": e["labels"] + 1}
-                write_voxels(folder, geometry, {**V, "calcium": c["calcium"][k],
-                                                "alpha": c["alpha"][k], "displacement": psi @ u,
+                V = ({"V": _all_nodes(e["v_outputs"][k], muscle, n)} if "v_outputs" in e else
+                     {"unit": _all_nodes(e["labels"] + 1, muscle, n, 0).astype(np.int64)})
+                write_voxels(folder, geometry, {**V, "calcium": _all_nodes(c["calcium"][k], muscle, n),
+                                                "alpha": alpha, "displacement": psi @ u,
                                                 "cauchy_stress": sigma, **static}, name=name)
                 series.add(float(times[k]), name)
 
