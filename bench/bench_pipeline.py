@@ -15,7 +15,9 @@ on 2000 tree steps and extrapolated (see nerve_estimate).
 pipeline_full_estimate: the full §11 standalone case (the 3D-1 box, 21 x 29 x 17 = 10353 nodes;
 --quick 4 x 9 x 4) measured on a fraction -- the excitation for 1 ms (333 steps) and a few
 output-time solves of the sequence -- and extrapolated to the whole run (3 x 20000 steps,
-3 x 201 solves): an estimate, stated as such; the goal is <= 15 min.
+3 x 201 solves): an estimate, stated as such; the goal is <= 15 min. Wall AND CPU seconds (process
+time, all threads); the mechanics CPU estimate separates the first solve (it makes the factor) from the
+later ones (they reuse it) and counts one factorization per mechanics checkpoint (every 20 output times).
 """
 from __future__ import annotations
 
