@@ -12,6 +12,9 @@ Newton tolerance.
 pipeline_nerve_estimate: the nerve stage (a grown tree serving the muscle) at the 3D-1 size, measured
 on 2000 tree steps and extrapolated (see nerve_estimate).
 
+pipeline_motor_units: the motor-unit pipeline example and, in the same run, every unit solved alone at
+two output times (how the activation-weighted share of coupling.unit_forces relates to solo forces).
+
 pipeline_full_estimate: the full §11 standalone case (the 3D-1 box, 21 x 29 x 17 = 10353 nodes;
 --quick 4 x 9 x 4) measured on a fraction -- the excitation for 1 ms (333 steps) and a few
 output-time solves of the sequence -- and extrapolated to the whole run (3 x 20000 steps,
@@ -220,4 +223,79 @@ def nerve_estimate(quick: bool) -> dict:
     }
 
 
-BENCHMARKS = {"pipeline_demo": demo, "pipeline_full_estimate": full_estimate, "pipeline_nerve_estimate": nerve_estimate}
+def motor_units(quick: bool) -> dict:
+    """examples/pipeline_motor_units_small.toml end to end (--quick: drives 5 and 35, to 6 ms), and IN THE
+    SAME RUN the reference its per-unit force replaces: each unit solved ALONE (only its nodes' alpha)
+    at two output times of the highest drive, from u = 0 in 4 load steps. Ratios: the units alone
+    summed over the total F (force is not additive: < 1 means the whole is more than its parts), each
+    unit's alone/share, and the seconds of the U solo solves over the one sequence solve per output."""
+    import tomllib
+
+    from myoscale.mechanics import fixed as fixed_bc
+    from myoscale.studies.voxel_mechanics import _box, _material
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "examples",
+                        "pipeline_motor_units_small.toml")
+    with open(path, "rb") as fh:
+        doc = tomllib.load(fh)
+    doc["recording"] = {"vtk": False, "figures": False}
+    if quick:
+        doc["motor_units"]["drive"] = [5.0, 35.0]
+        doc["stimulation"].update(stop=6.0, t_end=6.0)
+    cfg = parse_config(doc, base_dir=os.path.dirname(path), source="bench")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "out")
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = run_config(cfg, out, report=None)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        with open(os.path.join(out, "timing.json")) as fh:
+            stages = json.load(fh)["stages"]
+        tag = max(res["summary"]["max_force_N"], key=lambda t: float(t[1:].replace("p", ".")))
+        with np.load(os.path.join(out, f"calcium_{tag}.npz")) as f:
+            alpha = np.array(f["alpha"])
+        with np.load(os.path.join(out, f"mechanics_{tag}.npz")) as f:
+            force = np.array(f["force"])
+        with np.load(os.path.join(out, f"motor_units_{tag}.npz")) as f:
+            labels, weights = np.array(f["labels"]), np.array(f["weights"])
+    v = cfg.values
+    U = int(v["motor_units"]["count"])
+    share = coupling.unit_forces(force, alpha, labels, weights, U)
+    built = _box(v["model"])
+    mech = MechanicsModel(built.nodeset, {1: _material(v["materials"]["muscle"])}, labels=built.labels,
+                          fibres=built.fibres, threads=1)
+    conds = [fixed_bc(built.sets[s], s) for s in v["mechanics"]["fixed"]]
+    T = force.size
+    picks = sorted({T // 2, T - 1})
+    sums, ratios, solo_s = [], [], []
+    for k in picks:
+        alone = np.zeros(U)
+        for u in range(U):
+            a = np.where(labels == u, alpha[k], 0.0)
+            t1 = time.perf_counter()
+            r = mech.sequence(conds, np.array([0.0, 1.0]), np.vstack([np.zeros_like(a), a]), store="none",
+                              options=NewtonOptions(load_steps=4, threads=1))
+            solo_s.append(time.perf_counter() - t1)
+            alone[u] = r.reactions[v["mechanics"]["force_plane"]][-1, 1]
+        sums.append(float(alone.sum() / force[k]))
+        on = share[k] > 0
+        ratios += (alone[on] / share[k][on]).tolist()
+    seq_s = stages[tag]["mechanics"] / T
+    return {
+        "params": {"config": "examples/pipeline_motor_units_small.toml" + (" (quick: drives 5, 35; 6 ms)" if quick
+                                                                          else ""),
+                   "units": U, "drives": v["motor_units"]["drive"], "output_times": T, "reference_output_times": picks},
+        "figures": {"end_to_end_s": wall, "end_to_end_cpu_s": cpu, "max_force_N": res["summary"]["max_force_N"],
+                    "sequence_s_per_output": seq_s, "solo_solve_s": float(np.mean(solo_s)),
+                    "alone_sum_over_total": sums, "alone_over_share_range": [min(ratios), max(ratios)],
+                    "load_average_1min_at_end": os.getloadavg()[0]},
+        "ratios": {"alone_sum_over_total_min": min(sums),
+                   "solo_solves_over_sequence_s_per_output": U * float(np.mean(solo_s)) / seq_s},
+        "notes": (f"{U} units: the units solved alone sum to {min(sums):.3f}-{max(sums):.3f} of F at the highest "
+                  f"drive; a unit alone / its share {min(ratios):.2f}-{max(ratios):.2f}. The share "
+                  f"(coupling.unit_forces) costs nothing beyond the one solve; solving every unit alone would cost "
+                  f"{U * np.mean(solo_s) / seq_s:.1f}x the sequence's seconds per output time."),
+    }
+
+
+BENCHMARKS = {"pipeline_demo": demo, "pipeline_full_estimate": full_estimate, "pipeline_nerve_estimate": nerve_estimate,
+              "pipeline_motor_units": motor_units}

@@ -12,11 +12,9 @@ from myoscale import coupling
 from myoscale.config import ConfigError, parse_config
 from myoscale.runner import run_config
 
+from test_pipeline import _npz, _quiet  # the PIPE-1 tests' helpers
+
 SMALL = Path(__file__).resolve().parents[2] / "examples" / "pipeline_small.toml"
-
-
-def _quiet(message):
-    pass
 
 
 def _short():
@@ -33,11 +31,6 @@ def _turned(doc):
     rot["mechanics"].update(fixed=["z_min", "z_max"], force_plane="z_max", force_axis="z")
     rot["probes"] = [{"point": [0.3, 0.3, 1.0], "name": "probe"}]
     return rot
-
-
-def _npz(path):
-    with np.load(path) as f:
-        return {k: np.array(f[k]) for k in f.files}
 
 
 def test_a_box_with_fibres_along_z_gives_the_y_box_results(tmp_path):

@@ -18,13 +18,11 @@ from myoscale.output import MANIFEST, verify_folder
 from myoscale.runner import run_config
 from myoscale.studies import pipeline
 
+from test_pipeline import _npz, _quiet, _stop_at  # the PIPE-1 tests' helpers
+
 MU = Path(__file__).resolve().parents[2] / "examples" / "pipeline_motor_units_small.toml"
 TAGS = ("E5", "E15", "E35")
 STAGES = ("motor_units", "calcium", "mechanics")
-
-
-def _quiet(message):
-    pass
 
 
 @pytest.fixture(scope="module")
@@ -32,11 +30,6 @@ def mu_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("pipe_mu") / "mu"
     res = run_config(str(MU), str(out), report=_quiet)
     return out, res["summary"]
-
-
-def _npz(path):
-    with np.load(path) as f:
-        return {k: np.array(f[k]) for k in f.files}
 
 
 def _csv(path):
@@ -141,13 +134,6 @@ def test_unit_forces_is_the_activation_weighted_share():
     # A_u: t1 (0.5, 0.5) -> (1, 1); t2 (0.2, 0.8) -> (0.6, 2.4)
     np.testing.assert_allclose(Fu, [[0.0, 0.0], [1.0, 1.0], [0.6, 2.4]], rtol=1e-15)
     assert coupling.unit_forces(F, alpha, np.array([0, 0, 0]), np.ones(3), n_units=3)[:, 1:].max() == 0.0
-
-
-def _stop_at(stage, tag, done=None):
-    def hook(s, t, d):
-        if s == stage and t == tag and (done is None or d >= done):
-            raise myoscale.Interrupted(f"test stop at {s} {t} {d}")
-    return hook
 
 
 def test_motor_units_resumed_run_is_bit_identical(mu_run, tmp_path, monkeypatch):

@@ -2,7 +2,6 @@
 examples/pipeline_phantom_small.toml, 8 x 8 x 6 voxels): the excitation, calcium and activation on the
 muscle nodes only, the fibres from the phantom, the junction plane z = const (junction_axis = "z"),
 F = the z reaction of the top slice; rate coding holds; the model's geometry is checked before any stage."""
-import json
 import tomllib
 import warnings
 from pathlib import Path
@@ -15,22 +14,15 @@ from myoscale.config import ConfigError, parse_config
 from myoscale.output import verify_folder
 from myoscale.runner import run_config
 
+from test_pipeline import _npz, _quiet  # the PIPE-1 tests' helpers
+
 PHANTOM = Path(__file__).resolve().parents[2] / "examples" / "pipeline_phantom_small.toml"
-
-
-def _quiet(message):
-    pass
 
 
 def _run(doc, out):
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="VoxelModel: node voxels touch")  # the phantom's box (issue 13)
         return run_config(parse_config(doc, base_dir=str(PHANTOM.parent)), str(out), report=_quiet)
-
-
-def _npz(path):
-    with np.load(path) as f:
-        return {k: np.array(f[k]) for k in f.files}
 
 
 def test_pipeline_on_the_calf_phantom_keeps_rate_coding(tmp_path):

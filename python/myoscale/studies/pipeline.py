@@ -249,8 +249,8 @@ def _check_model(values: dict, built, muscle: np.ndarray) -> None:
     else:
         align = float(np.mean(np.abs(built.fibres[muscle][:, ax])))
         if align < 0.5:
-            problems.append(f"the muscle fibres are not along stimulation.junction_axis = {name!r}: mean |e_f . e_{name}| "
-                            f"= {align:.3g} < 0.5 (choose the axis the fibres follow)")
+            problems.append(f"the muscle fibres are not along stimulation.junction_axis = {name!r}: mean "
+                            f"|e_f . e_{name}| = {align:.3g} < 0.5 (choose the axis the fibres follow)")
     lo, hi = x.min(axis=0), x.max(axis=0)
     jy, r = st["junction_y"], st["radius"]
     if not np.any(np.abs(x[:, ax] - jy) <= r):
@@ -514,8 +514,9 @@ def _unit_setup(mu: dict, nodes: np.ndarray, weights: np.ndarray, excitation_sta
     missing = np.flatnonzero(~np.isfinite(latency))
     if missing.size:
         raise SolverError(f"motor units: {missing.size} of {latency.size} nodes (first at "
-                          f"{np.round(nodes[missing[0]], 6).tolist()} cm) did not fire within motor_units.latency_window "
-                          f"= {mu['latency_window']:g} ms of a junction stimulus: lengthen the window")
+                          f"{np.round(nodes[missing[0]], 6).tolist()} cm) did not fire within "
+                          f"motor_units.latency_window = {mu['latency_window']:g} ms of a junction stimulus: "
+                          "lengthen the window")
     report(f"pipeline: {U} motor units (fibres {counts[0]:.4g}..{counts[-1]:.4g}, nodes per unit "
            f"{int(np.bincount(labels, minlength=U).min())}..{int(np.bincount(labels, minlength=U).max())}), latency "
            f"{np.nanmin(latency):.4g}..{np.nanmax(latency):.4g} ms")
