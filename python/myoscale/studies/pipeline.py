@@ -62,7 +62,9 @@ factor at its stored state, in the resumed and the uninterrupted run alike). A r
 
 Memory (N nodes, T output times; a tree of M grid nodes and E endings, Z <= the node columns
 zones): the tree run ~80 B per grid node, the zone loads 8 B N Z; the monodomain ~18 kB per node, the mechanics ~60 kB per node,
-the histories (V, [Ca], alpha) 24 B N T per interval, the stored VTK states 24 B N per frame.
+the histories (V, [Ca], alpha) 24 B N T per interval, the stored VTK states 24 B N per frame; with U motor
+units: labels and latencies 16 B N, the pulses 8 B per node pulse, the unit forces 8 B T U per drive level
+(motor_units.csv); a voxel model adds its SCNI cells (~ the node count) and the muscle index (8 B per muscle node).
 """
 from __future__ import annotations
 
