@@ -500,7 +500,9 @@ def unit_forces(force, alpha, labels, weights, n_units: Optional[int] = None) ->
     Blemker stress is sigma_max alpha f_L(lambda) along the fibres; in parallel fibres between the
     fixed planes, at a common stretch, the force is that integral). The passive part and the
     stretch dependence are attributed in the same proportions; it is not the force the unit would
-    make alone (which needs a solve per unit). force (T,), alpha (T, N), labels (N,) unit per node,
+    make alone (which needs a solve per unit; on examples/pipeline_motor_units_small.toml a unit alone
+    makes 0.71-1.05 of its share and the units alone sum to 0.88-0.90 of F, ``python -m bench
+    pipeline_motor_units``). force (T,), alpha (T, N), labels (N,) unit per node,
     weights (N,) nodal volumes (cm^3). Memory: 8 B T U plus the sparse unit map (N entries).
     """
     import scipy.sparse as sp

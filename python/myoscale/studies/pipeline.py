@@ -35,7 +35,8 @@ run per drive level instead of per interval; stage 1 is ``motor_units_E<drive>.n
 spikes, each node's pulses = its unit's spikes + its latency from a one-stimulus excitation run
 ``excitation_latency``); each unit's force is its activation-weighted share of the one solve with
 all units active (:func:`myoscale.coupling.unit_forces`; on the small example the units solved
-alone sum to 0.89-0.90 of F: force does not add up linearly, so a share is no solo force), in
+alone sum to 0.88-0.90 of F: force does not add up linearly, so a share is no solo force;
+``python -m bench pipeline_motor_units``), in
 ``motor_units.csv`` / ``.json`` / ``.png``.
 
 Results folder (the runner adds the resolved ``config.toml`` first and ``manifest.json`` last):
