@@ -40,6 +40,12 @@ def test_pipeline_on_the_calf_phantom_keeps_rate_coding(tmp_path):
         assert np.all(np.diff(e["indptr"]) == pulses)  # every muscle node fires after every stimulus
         c = _npz(out / f"calcium_{tag}.npz")
         assert c["alpha"].shape[1] == 102 and c["alpha"].max() > 0.5
+    # the probe is the nearest MUSCLE node; probes.csv holds its V, [Ca], alpha
+    assert s["probe_nodes"]["belly"]["x"] == [1.0, 0.75, 2.0]
+    assert s["probe_pulses"]["belly"] == {"T5": 2, "T10": 1}
+    head = (out / "probes.csv").read_text().splitlines()[0].split(",")
+    assert head[:4] == ["t_ms", "V_belly_T5", "Ca_belly_T5", "alpha_belly_T5"]
+    assert (out / "probes.png").is_file() and (out / "pipeline_T5.pvd").is_file()
     # the force is the top slice's z reaction: positive (the muscle pulls on its support)
     m = _npz(out / "mechanics_T5.npz")
     j = list(m["reaction_names"]).index("top")
