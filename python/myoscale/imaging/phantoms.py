@@ -35,7 +35,7 @@ WALLS = {"thin": 0.015, "medium": 0.03, "thick": 0.05}
 
 
 def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, pennation_deg=15.0,
-                 sheet_end=0.6) -> Tuple[ImageVolume, np.ndarray, TissueTable]:
+                 sheet_end=0.6, distal="fat") -> Tuple[ImageVolume, np.ndarray, TissueTable]:
     """(labels ImageVolume, fibres (nx, ny, nz, 3), TissueTable) of a calf-like phantom.
 
     ``shape`` (nx, ny, nz) voxels of ``spacing`` (cm) (default 10 x 8 x 24 cm); z
@@ -48,7 +48,11 @@ def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, penna
     A sheet reaching the proximal end (``sheet_end`` = 1, the phantom before issue 18's IMG-3
     work) is anchored on both fixed slices of the isometric study (SPEC.md §9.1), in parallel
     with the fibres: stiffening it (IMG-3) then raised the force without saturating (8 x 8 x 6
-    voxels: 154, 171, 212, 272 N for s = 0.1, 1, 10, 100). Memory: 33 bytes per voxel.
+    voxels: 154, 171, 212, 272 N for s = 0.1, 1, 10, 100). ``distal``: the distal part (z < 0.25
+    of the length) inside the belly's outline: ``"fat"`` (default, the phantom before: fat around
+    the narrow tendon) or ``"tendon"`` (every non-bone voxel there is tendon, fat only under the
+    skin: the distal force path runs aponeurosis -> tendon, not through fat in parallel; the voxels
+    above and the random draws are unchanged). Memory: 33 bytes per voxel.
     """
     shp = np.asarray(shape)
     if shp.shape != (3,) or shp.dtype.kind not in "iu" or np.any(shp < 4):
@@ -59,6 +63,7 @@ def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, penna
     seed = _validate.positive_int("seed", seed, minimum=0)
     pen = _validate.in_range("pennation_deg", pennation_deg, 0.0, 60.0)
     sheet_end = _validate.in_range("sheet_end", sheet_end, 0.25, 1.0)
+    distal = _validate.choice("distal", distal, ("fat", "tendon"))
     n_vox = float(np.prod(shp.astype(np.float64)))
     _validate.memory("calf phantom", n_vox * 33.0)
     rng = np.random.default_rng(seed)
@@ -84,6 +89,8 @@ def calf_phantom(shape=(40, 32, 48), spacing=(0.25, 0.25, 0.5), seed=0, *, penna
     labels[belly & ~in_belly] = 4
     tendon = (X ** 2 + (Y + 0.1) ** 2 <= r_tendon ** 2) & (Z < z_tendon + 0.05)
     labels[tendon & (r_outer <= 1.0)] = 3
+    if distal == "tendon":  # the tendon fills the belly's outline below the muscle (fat only under the skin)
+        labels[belly & (Z < z_tendon + 0.05)] = 3
     # aponeurosis: the sheet |n . (x - p)| < h through the belly, tilted about x
     tilt = np.deg2rad(8.0 + 4.0 * u[4])
     normal = np.array([0.0, np.cos(tilt), -np.sin(tilt)])
