@@ -611,6 +611,10 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
             choices=tuple(t for t in TISSUES if t not in NON_NODE_TISSUES + ("muscle", "fat"))),
         Key("fat_factor", "quantity", "fat = fat_factor x the unscaled parameters of the scaled tissue",
             default=0.1, above=0.0),
+        # H18b (issue 18, IMG-3): the phantom's distal part (calf_phantom's distal option)
+        Key("phantom_distal", "choice", "model.source = 'phantom': fat around the narrow tendon below the belly "
+            "('fat', the phantom's default) or tendon filling the belly's outline there ('tendon': the force "
+            "path aponeurosis -> tendon in series)", default="fat", choices=("fat", "tendon")),
     )),
     Section("convergence", "IMG-2: in-plane resolution convergence (SPEC.md §9.2)", keys=(
         Key("refine", "int", "every voxel split refine x refine in plane for the fine model", default=2,

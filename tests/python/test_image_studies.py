@@ -129,6 +129,10 @@ def test_no_muscle_no_bone_contact_or_a_bad_stiffness_scale_is_refused_before_an
          "stiffness.scales[0] = -1 must be > 0"),
         (_example("aponeurosis_stiffness", {"scales = [0.1, 1, 10, 100]": "scales = [1, 0.1, 10, 100]"}),
          "must increase"),
+        (_example("aponeurosis_stiffness", {'source = "phantom"': 'source = "box"'}),
+         "stiffness.phantom_distal = 'tendon' needs model.source = 'phantom'"),
+        (_example("aponeurosis_stiffness", {'phantom_distal = "tendon"': 'phantom_distal = "bone"'}),
+         "phantom_distal"),
     ]
     for k, (text, message) in enumerate(cases):
         code, out = _run(tmp_path, text, f"bad{k}")
@@ -179,6 +183,26 @@ def test_IMG_3_phantom_aponeurosis_is_in_series_with_the_fibres():
         phantoms.calf_phantom(sheet_end=1.5)
 
 
+def test_calf_phantom_distal_tendon_option_replaces_the_distal_fat_only():
+    """calf_phantom(distal="tendon"): the distal part (z < 0.25 of the length) inside the belly's
+    outline is tendon (fat only under the skin, bone kept); the slices above, the fibres there and
+    the default phantom (distal="fat") are unchanged bit for bit."""
+    shape = (12, 10, 8)
+    base, fib0, _ = phantoms.calf_phantom(shape=shape)
+    fat, fib1, _ = phantoms.calf_phantom(shape=shape, distal="fat")
+    assert np.array_equal(base.data, fat.data) and np.array_equal(fib0, fib1)
+    ten, fib2, _ = phantoms.calf_phantom(shape=shape, distal="tendon")
+    lo = (np.arange(shape[2]) + 0.5) / shape[2] < 0.25
+    assert np.array_equal(ten.data[:, :, ~lo], base.data[:, :, ~lo]) and np.array_equal(fib2[:, :, ~lo], fib0[:, :, ~lo])
+    a, b = base.data[:, :, lo], ten.data[:, :, lo]
+    assert np.array_equal(a == 5, b == 5) and np.array_equal(a == 0, b == 0)
+    assert set(np.unique(b).tolist()) == {0, 3, 4, 5} and (b == 3).sum() > 5 * (b == 4).sum()
+    assert (a == 4).sum() > 5 * (a == 3).sum()  # the default: fat around a narrow tendon
+    assert np.all(fib2[:, :, lo] == 0.0)  # no muscle voxel left there
+    with pytest.raises(InputError, match="distal"):
+        phantoms.calf_phantom(distal="bone")
+
+
 def test_IMG_3_median_fibre_stretch_increases_with_aponeurosis_stiffness(img3):
     assert img3.scales.tolist() == [0.1, 1.0, 10.0, 100.0]
     med = img3.final_median_stretch
@@ -190,17 +214,18 @@ def test_IMG_3_force_at_full_activation_increases_with_aponeurosis_stiffness(img
     assert img3.increasing, img3.final_force
 
 
-@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced at the sizes measured: with the sheet in "
-                   "series (calf_phantom sheet_end = 0.6) F(0.1, 1, 10, 100) = 176.3, 204.3, 249.1, 261.6 N at "
-                   "8 x 8 x 6 voxels (ratio |F(100) - F(10)| / |F(10) - F(1)| = 0.28, margin 0.25) and 174.1, "
-                   "191.7, 217.5, 228.4 N at 8 x 8 x 10 (0.42), 187.7, 192.1, 193.0, 193.8 N at 12 x 10 x 8 (0.95 of "
-                   "a 3 % total rise: the two distal slices are 94 % fat around a 2-voxel tendon, so the force "
-                   "reaches the fixed bottom slice mostly through fat, in parallel with the aponeurosis-tendon "
-                   "path); the sheet anchored on the fixed top slice gave 1.45. The one-point SCNI cell stresses "
-                   "of these <= 544-node models oscillate layer to layer in z, and volumetric patches move the "
-                   "forces by 15-35 %: the force is not converged in the discretization at sizes a test can "
-                   "afford")
+@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced robustly: the ratio |F(100) - F(10)| / "
+                   "|F(10) - F(1)| (margin 0.25) depends on the discretization without converging. Default phantom "
+                   "(sheet in series, fat around a 2-voxel distal tendon): 8 x 8 x 6 voxels F(0.1, 1, 10, 100) = "
+                   "176.3, 204.3, 249.1, 261.6 N, ratio 0.28 (pad='xy' 0.305; a penalty fixed across s 0.28; "
+                   "volumetric patches 0.37-0.43), 8 x 8 x 10 0.42, 12 x 10 x 8 187.7 -> 193.8 N (+3 %, 0.95: the force "
+                   "reaches the fixed bottom slice mostly through the distal fat). With the distal tendon path "
+                   "(calf_phantom distal='tendon'): 12 x 10 x 8 (544 nodes) 246.95, 255.23, 261.35, 261.89 N, ratio "
+                   "0.087, but 12 x 10 x 6 0.418, 12 x 10 x 10 (680 nodes) 225.98, 242.06, 263.45, 272.50 N, 0.423, "
+                   "8 x 8 x 6 0.345, 8 x 8 x 8 0.367, 10 x 8 x 8 0.473: saturation at one z resolution only, so "
+                   "not claimed (one-point SCNI of <= 680-node models; the force is not converged in z)")
 def test_IMG_3_force_saturates_between_s_10_and_100(img3):
+    """|F(100) - F(10)| <= 0.25 |F(10) - F(1)| (issue 18's reading of SPEC.md §9.2's F(10) ~ F(100))."""
     assert img3.saturation <= 0.25, (img3.final_force, img3.saturation)
 
 
@@ -224,6 +249,13 @@ def test_aponeurosis_stiffness_study_folder_is_complete(tmp_path):
     assert np.loadtxt(out / "curves.csv", delimiter=",", skiprows=1).shape[0] == 4 * 2
     # the fat of every case is 0.1 x the unscaled aponeurosis set, whatever materials.fat says
     assert doc["fat_factor"] == 0.1
+    # the example's phantom_distal = "tendon" reaches the model: the tendon nodes are those of that phantom
+    assert doc["phantom_distal"] == "tendon"
+    lab = phantoms.calf_phantom(shape=(6, 6, 4), spacing=(10 / 6, 8 / 6, 6), distal="tendon")[0].data
+    default = phantoms.calf_phantom(shape=(6, 6, 4), spacing=(10 / 6, 8 / 6, 6))[0].data
+    vtu = meshio.read(out / "final_s1.vtu")
+    written = next(iter(vtu.cell_data["labels"])) if "labels" in vtu.cell_data else vtu.point_data["labels"]
+    assert (np.asarray(written) == 3).sum() == (lab == 3).sum() > (default == 3).sum()
 
 
 def test_scaled_material_scales_the_four_ct_parameters_only():

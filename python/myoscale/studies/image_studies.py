@@ -509,6 +509,9 @@ def _model_problems(values: dict, problems) -> None:
 def _check_stiffness(values: dict, problems) -> None:
     _model_problems(values, problems)
     st, materials = values["stiffness"], values["materials"]
+    if st["phantom_distal"] != "fat" and values["model"]["source"] != "phantom":
+        problems.append(f"stiffness.phantom_distal = {st['phantom_distal']!r} needs model.source = 'phantom' (it "
+                        "is an option of the synthetic phantom)")
     sc = st["scales"]
     if any(b <= a for a, b in zip(sc, sc[1:])):
         problems.append(f"stiffness.scales = {sc} must increase")
@@ -520,11 +523,17 @@ def _check_stiffness(values: dict, problems) -> None:
                             f"{', '.join(SCALED_PARAMETERS)} of a reduced-polynomial set (e.g. 'ct_medium')")
 
 
-def _build(values: dict, report, refine: int = 1):
-    """(VoxelModel, {label: material}) of a resolved config; InputError before any solve."""
+def _build(values: dict, report, refine: int = 1, distal: str = "fat"):
+    """(VoxelModel, {label: material}) of a resolved config; InputError before any solve.
+    distal: calf_phantom's option for a phantom model (IMG-3's stiffness.phantom_distal)."""
     from ..model import VoxelModel
 
     labels, spacing, fibres, tissues, node_tissues = volume_inputs(values)
+    if distal != "fat" and values["model"]["source"] == "phantom":
+        from ..imaging import phantoms
+
+        vol, fibres, _ = phantoms.calf_phantom(labels.shape, tuple(spacing), values["model"]["seed"], distal=distal)
+        labels = vol.data
     if "muscle" not in node_tissues.values() or not np.isin(
             labels, [lb for lb, t in node_tissues.items() if t == "muscle"]).any():
         raise InputError(f"[tissues]: no voxel of the label volume is muscle (labels {sorted(node_tissues)} -> "
@@ -650,7 +659,7 @@ def run_aponeurosis_stiffness(config, folder, report) -> dict:
     t0 = time.perf_counter()
     values = config.values
     st = values["stiffness"]
-    vm, mats = _build(values, report)
+    vm, mats = _build(values, report, distal=st["phantom_distal"])
     act = values["activation"]
 
     def progress(done, total):
@@ -674,7 +683,8 @@ def run_aponeurosis_stiffness(config, folder, report) -> dict:
     checks = {"force_increasing": res.increasing, "saturation_ratio": res.saturation,
               "saturating": bool(res.saturation <= 0.25), "median_stretch_increasing": res.median_increasing}
     folder.write_json("stiffness.json", {"scales": res.scales.tolist(), "tissue": st["tissue"],
-                                         "fat_factor": st["fat_factor"], "final_force_N": res.final_force.tolist(),
+                                         "fat_factor": st["fat_factor"], "phantom_distal": st["phantom_distal"],
+                                         "final_force_N": res.final_force.tolist(),
                                          "checks": checks,
                                          "cases": {k: _curve_json(c) for k, c in curves.items()}})
     folder.write_figure("force_activation.png", plots.force_activation_figure(
