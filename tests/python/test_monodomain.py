@@ -224,6 +224,20 @@ def test_threads_are_capped_and_give_identical_results():
     np.testing.assert_array_equal(r1.v_final, rb.v_final)
 
 
+def test_tiled_step_with_deferred_nodes_gives_identical_results_on_two_threads():
+    """15 x 17 x 15 nodes = 3,136 cells = 4 tiles of the lumped step (1024 cells each): two threads
+    take two tiles each and update the nodes whose cells reach into the other thread's tiles after
+    both are done: the same numbers as one thread (one thread where the machine has one core)."""
+    m = mono.Monodomain.box((15, 17, 15), S_3D, fibres=(0.0, 1.0, 0.0), threads=1)
+    z = mono.slab(1, -1.0, 1.0)
+    r1, r2 = (m.run("S3", t_end=0.3, zones=z, threads=t) for t in (1, 2))
+    assert r1.steps_done == 100
+    for name in ("d_final", "v_final", "w_final", "crossings"):
+        np.testing.assert_array_equal(getattr(r1, name), getattr(r2, name))
+    np.testing.assert_array_equal(r1.arrival, r2.arrival)
+    assert np.isfinite(r1.arrival).sum() > 100  # nodes have fired: arrivals are compared
+
+
 def test_memory_budget_refuses_a_huge_model():
     myoscale.set_memory_budget(1e6)
     try:

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <unordered_map>
 
@@ -126,6 +127,10 @@ Csr32 to_csr32(const meshfree::CsrRows& c) {
 double MonodomainSystem::memory_bytes() const {
     return 12.0 * block_values.size() + 8.0 * (block_entry_ptr.size() + block_weights.size()) +
            4.0 * (cell_nodes.size() + slot_position.size() + cell_block.size() + block_cells.size()) +
+           4.0 * (tile_cells.size() + tile_nodes.size() + node_first_tile.size()) +
+           8.0 * (tile_cell_ptr.size() + tile_node_ptr.size()) +
+           4.0 * (stiffness_row_pattern.size() + stiffness_pattern_offsets.size()) +
+           8.0 * stiffness_pattern_ptr.size() +
            8.0 * (cell_node_ptr.size() + quad_weights.size() + quad_points.size() + node_slot_ptr.size()) +
            12.0 * stiffness.nnz() + 8.0 * stiffness.indptr.size() + 8.0 * mass_values.size() +
            8.0 * lumped_mass.size() + 12.0 * psi_nodes.nnz() + 8.0 * nodes.size();
@@ -133,14 +138,18 @@ double MonodomainSystem::memory_bytes() const {
 
 double MonodomainSystem::step_bytes() const {
     // no write-allocate (as STREAM). Per cell: its node list (gathering d), block index and
-    // position in block_cells, W read + written, the per-cell results and their positions
-    // (written node-major); per node: its run of results summed into F, K's values + column indices + row pointer, d
-    // and M_L read, d' written and copied back (read + write). The shared blocks are read once
-    // per step (they stay in cache: a few hundred KB on a grid; counted once).
+    // position in its tile, W read + written, the per-cell results and their node-major
+    // positions; per node: its run of results summed into F, K's values + column indices (with
+    // shared patterns: values + one pattern index) + row pointer, d and M_L read, d' written and
+    // copied back (read + write), its entry of the tile's node list. The shared blocks and
+    // patterns are read once per step (they stay in cache: a few hundred KB on a grid; counted once).
     const double slots = static_cast<double>(cell_nodes.size());
     // slots: node index 4 + d 8 + position 4 + result written 8 + read 8
-    return 32.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + 12.0 * stiffness.nnz() + 8.0 * (n_nodes + 1) * 2 + 8.0 * n_nodes * 5 + 12.0 * block_values.size() +
-           8.0 * block_weights.size();
+    const double k_bytes = stiffness_row_pattern.empty()
+                               ? 12.0 * stiffness.nnz()
+                               : 8.0 * stiffness.nnz() + 4.0 * n_nodes + 4.0 * stiffness_pattern_offsets.size();
+    return 32.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + k_bytes + 8.0 * (n_nodes + 1) * 2 +
+           8.0 * n_nodes * 5 + 4.0 * n_nodes + 12.0 * block_values.size() + 8.0 * block_weights.size();
 }
 
 namespace {
@@ -258,12 +267,93 @@ double monodomain_memory_bytes(const meshfree::ReproducingKernel& rk, Index n_ce
     const double n_loc = at_point * std::pow(2.0, dim);
     const double q = std::pow(static_cast<double>(o.gauss), dim);
     const double row = n_loc * std::pow(1.75, dim);
-    const double per_cell = n_loc * (4.0 + 4.0) + 8.0 * 3 + q * 8.0 * (2.0 + dim);
+    const double per_cell = n_loc * (4.0 + 4.0) + 8.0 * 3 + 4.0 + q * 8.0 * (2.0 + dim);
     const double batch = kBatchCells * (q * n_loc * 8.0 * (2.0 + dim) + n_loc * n_loc * 8.0 * 2.0);
     return n_cells * per_cell + n * row * (12.0 + (o.mass == MassKind::Consistent ? 8.0 : 0.0)) +
-           n * (at_point * 12.0 + 8.0 * (4.0 + dim)) + batch + 4.0 * n * block_count(n, o.threads, 256) +
+           n * (at_point * 12.0 + 8.0 * (4.0 + dim) + 12.0) + batch + 4.0 * n * block_count(n, o.threads, 256) +
            psi_block_bytes(std::min<double>(n_cells, kReservedBlocks), q, n_loc);
 }
+
+namespace {
+
+/// Items 0..n-1 with int32 keys (key(i, out) fills out): one id per distinct key, the keys once.
+/// Gives up (clears ids) beyond max_patterns distinct keys.
+template <class KeyFn>
+void share_patterns(Index n, Index max_patterns, KeyFn key, std::vector<std::int32_t>& ids,
+                    std::vector<std::int64_t>& ptr, std::vector<std::int32_t>& offsets) {
+    std::map<std::vector<std::int32_t>, std::int32_t> seen;
+    std::vector<std::int32_t> k;
+    ids.resize(n);
+    ptr.assign(1, 0);
+    offsets.clear();
+    for (Index i = 0; i < n; ++i) {
+        k.clear();
+        key(i, k);
+        auto it = seen.find(k);
+        if (it == seen.end()) {
+            if (static_cast<Index>(seen.size()) >= max_patterns) {
+                std::vector<std::int32_t>().swap(ids);
+                ptr.clear();
+                std::vector<std::int32_t>().swap(offsets);
+                return;
+            }
+            it = seen.emplace(k, static_cast<std::int32_t>(seen.size())).first;
+            offsets.insert(offsets.end(), k.begin(), k.end());
+            ptr.push_back(static_cast<std::int64_t>(offsets.size()));
+        }
+        ids[i] = it->second;
+    }
+}
+
+/// The column patterns of K's rows (MonodomainSystem::stiffness_row_pattern): shared when at most
+/// max(64, N/16) distinct ones exist. (The cells' node lists and result positions were tried the
+/// same way: the positions differ from cell to cell near every boundary plane, so a 3D grid has
+/// more patterns than the limit.)
+void build_index_patterns(MonodomainSystem& s) {
+    const Csr32& K = s.stiffness;
+    share_patterns(s.n_nodes, std::max<Index>(64, s.n_nodes / 16),
+                   [&](Index I, std::vector<std::int32_t>& k) {
+                       for (auto e = K.indptr[I]; e < K.indptr[I + 1]; ++e)
+                           k.push_back(K.indices[e] - static_cast<std::int32_t>(I));
+                   },
+                   s.stiffness_row_pattern, s.stiffness_pattern_ptr, s.stiffness_pattern_offsets);
+}
+
+/// Tiles of the lumped step: consecutive cell ranges (block-grouped inside, by a stable counting
+/// sort), and per tile the nodes whose last cell (in cell order) lies in it.
+void build_step_tiles(MonodomainSystem& s) {
+    const Index C = s.n_cells, N = s.n_nodes;
+    const Index T = std::max<Index>(1, (C + kStepTileCells - 1) / kStepTileCells);
+    const Index U = s.n_blocks();
+    s.tile_cell_ptr.assign(T + 1, 0);
+    s.tile_cells.resize(C);
+    std::vector<std::int64_t> start(U + 1);
+    for (Index t = 0; t < T; ++t) {
+        const Index c0 = t * kStepTileCells, c1 = std::min(C, c0 + kStepTileCells);
+        std::fill(start.begin(), start.end(), 0);
+        for (Index c = c0; c < c1; ++c) ++start[s.cell_block[c] + 1];
+        for (Index b = 0; b < U; ++b) start[b + 1] += start[b];
+        for (Index c = c0; c < c1; ++c) s.tile_cells[c0 + start[s.cell_block[c]]++] = static_cast<std::int32_t>(c);
+        s.tile_cell_ptr[t + 1] = c1;
+    }
+    std::vector<std::int32_t> last(N, -1);
+    s.node_first_tile.assign(N, -1);
+    for (Index c = 0; c < C; ++c)
+        for (auto j = s.cell_node_ptr[c]; j < s.cell_node_ptr[c + 1]; ++j) {
+            const auto I = s.cell_nodes[j];
+            const auto t = static_cast<std::int32_t>(c / kStepTileCells);
+            if (s.node_first_tile[I] < 0) s.node_first_tile[I] = t;
+            last[I] = t;
+        }
+    s.tile_node_ptr.assign(T + 1, 0);
+    for (Index I = 0; I < N; ++I) ++s.tile_node_ptr[std::max(0, last[I]) + 1];  // (every node has mass: a cell)
+    for (Index t = 0; t < T; ++t) s.tile_node_ptr[t + 1] += s.tile_node_ptr[t];
+    s.tile_nodes.resize(N);
+    std::vector<std::int64_t> fill(s.tile_node_ptr.begin(), s.tile_node_ptr.end() - 1);
+    for (Index I = 0; I < N; ++I) s.tile_nodes[fill[std::max(0, last[I])]++] = static_cast<std::int32_t>(I);
+}
+
+}  // namespace
 
 MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, const double* cell_lo,
                                      const double* cell_hi, Index n_cells, const double* fibres,
@@ -588,6 +678,8 @@ MonodomainSystem assemble_monodomain(const meshfree::ReproducingKernel& rk, cons
     }
     // Ψ at the nodes: V^h(x_I)
     s.psi_nodes = to_csr32(rk.evaluate(s.nodes.data(), N, false, threads));
+    build_step_tiles(s);
+    build_index_patterns(s);
     return s;
 }
 

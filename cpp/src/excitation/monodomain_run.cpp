@@ -248,7 +248,9 @@ struct StepWork {
     std::vector<double> gbuf;   ///< per-cell results G_c = B^T r_c, node-major (slot_position)
     std::vector<double> lanes;  ///< per thread: d_loc, G (n_loc_max x kLanes), v, r (q x kLanes)
     Index lane_stride = 0;
-    int threads = 1;
+    int threads = 1;       ///< of reaction_pass
+    int tile_threads = 1;  ///< of lumped_step
+    std::vector<std::vector<std::int32_t>> deferred;  ///< lumped_step, per thread: nodes updated after the region
 };
 
 StepWork step_work(const MonodomainSystem& s, int threads) {
@@ -256,9 +258,18 @@ StepWork step_work(const MonodomainSystem& s, int threads) {
     Index nl_max = 0;
     for (Index c = 0; c < s.n_cells; ++c) nl_max = std::max<Index>(nl_max, s.cell_node_ptr[c + 1] - s.cell_node_ptr[c]);
     wk.threads = block_count(s.n_cells, threads, 256);
+    const Index T = static_cast<Index>(s.tile_cell_ptr.size()) - 1;
+    wk.tile_threads = block_count(T, threads, 2);
+    if (wk.tile_threads > 1) {  // the nodes each thread's range completes but does not cover alone
+        wk.deferred.assign(wk.tile_threads, {});
+        parallel_blocks(T, wk.tile_threads, [&](int th, Index t0, Index t1) {
+            for (auto k = s.tile_node_ptr[t0]; k < s.tile_node_ptr[t1]; ++k)
+                if (s.node_first_tile[s.tile_nodes[k]] < t0) wk.deferred[th].push_back(s.tile_nodes[k]);
+        });
+    }
     wk.lane_stride = kLanes * (2 * nl_max + 2 * s.points_per_cell);
     wk.gbuf.assign(s.cell_nodes.size(), 0.0);
-    wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * wk.threads, 0.0);
+    wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * std::max(wk.threads, wk.tile_threads), 0.0);
     return wk;
 }
 
@@ -273,10 +284,10 @@ StepWork step_work(const MonodomainSystem& s, int threads) {
 #define MYOSCALE_MONODOMAIN_CLONES
 #endif
 
-/// The explicit part over the block-ordered cells [i0, i1) (buf: one thread's lanes).
+/// The explicit part over the cells order[i0..i1) (grouped by block; buf: one thread's lanes).
 MYOSCALE_MONODOMAIN_CLONES
 void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
-                    double* gbuf, double* buf, Index lane_stride, Index i0, Index i1) {
+                    double* gbuf, double* buf, Index lane_stride, const std::int32_t* order, Index i0, Index i1) {
     const int q = s.points_per_cell;
     const Index nl_max = (lane_stride / kLanes - 2 * q) / 2;
     double* dl = buf;                      // nl x kLanes
@@ -285,15 +296,21 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
     double* rq = vq + q * kLanes;          // q x kLanes
     Index i = i0;
     while (i < i1) {
-        const std::int32_t b = s.cell_block[s.block_cells[i]];
+        const std::int32_t b = s.cell_block[order[i]];
         int L = 1;
-        while (L < kLanes && i + L < i1 && s.cell_block[s.block_cells[i + L]] == b) ++L;
-        const Index c_first = s.block_cells[i];
+        while (L < kLanes && i + L < i1 && s.cell_block[order[i + L]] == b) ++L;
+        const Index c_first = order[i];
         const Index nl = s.cell_node_ptr[c_first + 1] - s.cell_node_ptr[c_first];
         for (int j = 0; j < kLanes; ++j) {
-            const Index c = s.block_cells[i + std::min(j, L - 1)];  // padded lanes repeat the last cell
+            const Index c = order[i + std::min(j, L - 1)];  // padded lanes repeat the last cell
             const std::int32_t* nodes = s.cell_nodes.data() + s.cell_node_ptr[c];
             for (Index a = 0; a < nl; ++a) dl[a * kLanes + j] = d[nodes[a]];
+        }
+        // the node-major result positions are scattered (node I's run spans ~4 planes of cells):
+        // fetch their lines now, so the writes at the end of the group do not wait for them
+        for (int j = 0; j < L; ++j) {
+            const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
+            for (Index a = 0; a < nl; ++a) __builtin_prefetch(gbuf + pos[a], 1, 3);
         }
         const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q + 1);
         const double* bw = s.block_weights.data() + static_cast<std::size_t>(b) * q;
@@ -310,7 +327,7 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
             for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
         }
         for (int j = 0; j < L; ++j) {
-            double* wc = w + static_cast<Index>(s.block_cells[i + j]) * q;
+            double* wc = w + static_cast<Index>(order[i + j]) * q;
             for (int k = 0; k < q; ++k) {
                 const double v = vq[k * kLanes + j], wq = wc[k];
                 rq[k * kLanes + j] = bw[k] * fhn_reaction(p, v, wq);
@@ -331,7 +348,7 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
             }
         }
         for (int j = 0; j < L; ++j) {
-            const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[s.block_cells[i + j]];
+            const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
             for (Index a = 0; a < nl; ++a) gbuf[pos[a]] = gl[a * kLanes + j];
         }
         i += L;
@@ -346,7 +363,7 @@ void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt,
                    StepWork& wk) {
     auto body = [&](int t, Index i0, Index i1) {
         reaction_range(s, p, dt, d, w, wk.gbuf.data(), wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * t,
-                       wk.lane_stride, i0, i1);
+                       wk.lane_stride, s.block_cells.data(), i0, i1);
     };
     if (wk.threads == 1) body(0, 0, s.n_cells);
     else parallel_blocks(s.n_cells, wk.threads, body);
@@ -383,24 +400,65 @@ void gather(const MonodomainSystem& s, const StepWork& wk, double* F, int thread
     });
 }
 
-/// The lumped forward-Euler update fused with the gather of F and the product K d, rows [r0, r1):
+/// The lumped forward-Euler update of node I fused with the gather of F and the product K d:
 /// d'_I = d_I + dt (F_I + stim_I - c1 (K d)_I) / M_L,I (stim may be null).
-MYOSCALE_MONODOMAIN_CLONES
-void lumped_range(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
-                  const double* gbuf, double* dn, Index r0, Index r1) {
+inline void lumped_node(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
+                        const double* gbuf, double* dn, Index I) {
     const Csr32& K = s.stiffness;
-    for (Index I = r0; I < r1; ++I) {
-        double F = gather_node(s, gbuf, I);
-        if (stim) F += stim[I];
-        const double kd = sum4<true>(K.values.data(), K.indices.data(), d, K.indptr[I], K.indptr[I + 1]);
-        dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
-    }
+    double F = gather_node(s, gbuf, I);
+    if (stim) F += stim[I];
+    const auto k0 = K.indptr[I], k1 = K.indptr[I + 1];
+    const double kd = s.stiffness_row_pattern.empty()
+                          ? sum4<true>(K.values.data(), K.indices.data(), d, k0, k1)
+                          : sum4<true>(K.values.data() + k0,  // the same columns as I + pattern offsets
+                                       s.stiffness_pattern_offsets.data() +
+                                           s.stiffness_pattern_ptr[s.stiffness_row_pattern[I]],
+                                       d + I, 0, k1 - k0);
+    dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
 }
 
-void lumped_update(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
-                   const StepWork& wk, double* dn, int threads) {
-    blocks(s.n_nodes, threads, kRowBlock,
-           [&](int, Index r0, Index r1) { lumped_range(s, p, dt, d, stim, wk.gbuf.data(), dn, r0, r1); });
+/// The same update for the nodes nodes[0..n) (a tile's completed nodes).
+MYOSCALE_MONODOMAIN_CLONES
+void lumped_list(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
+                 const double* gbuf, double* dn, const std::int32_t* nodes, Index n) {
+    for (Index k = 0; k < n; ++k) lumped_node(s, p, dt, d, stim, gbuf, dn, nodes[k]);
+}
+
+/// One lumped forward-Euler step in tiles (MonodomainSystem::tile_cells): per tile the reaction
+/// pass over its cells, then the update of the nodes it completes, while the tile's per-cell
+/// results are in cache. The same per-cell and per-node arithmetic as reaction_pass +
+/// lumped_update (bit-identical; only the order of independent loops changes). Threads take
+/// contiguous tile ranges; a node whose cells reach into an earlier thread's range is updated
+/// after all threads are done (wk.deferred).
+void lumped_step(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
+                 const double* stim, StepWork& wk, double* dn) {
+    auto body = [&](int th, Index t0, Index t1) {
+        double* buf = wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * th;
+        for (Index t = t0; t < t1; ++t) {
+            const auto c0 = s.tile_cell_ptr[t], c1 = s.tile_cell_ptr[t + 1];
+            reaction_range(s, p, dt, d, w, wk.gbuf.data(), buf, wk.lane_stride, s.tile_cells.data() + c0, 0, c1 - c0);
+            const auto n0 = s.tile_node_ptr[t], n1 = s.tile_node_ptr[t + 1];
+            if (wk.tile_threads == 1) {
+                lumped_list(s, p, dt, d, stim, wk.gbuf.data(), dn, s.tile_nodes.data() + n0, n1 - n0);
+            } else {
+                for (auto k = n0; k < n1; ++k) {
+                    const auto I = s.tile_nodes[k];
+                    if (s.node_first_tile[I] >= t0) lumped_list(s, p, dt, d, stim, wk.gbuf.data(), dn, &I, 1);
+                }
+            }
+        }
+    };
+    const Index T = static_cast<Index>(s.tile_cell_ptr.size()) - 1;
+    if (wk.tile_threads == 1) {
+        body(0, 0, T);
+        return;
+    }
+    parallel_blocks(T, wk.tile_threads, body);
+    parallel_blocks(static_cast<Index>(wk.deferred.size()), wk.tile_threads, [&](int, Index j0, Index j1) {
+        for (Index j = j0; j < j1; ++j)
+            lumped_list(s, p, dt, d, stim, wk.gbuf.data(), dn, wk.deferred[j].data(),
+                        static_cast<Index>(wk.deferred[j].size()));
+    });
 }
 
 }  // namespace
@@ -414,8 +472,7 @@ void monodomain_euler_steps(const MonodomainSystem& s, const FhnParameters& p, d
     StepWork wk = step_work(s, threads);
     for (Index step = 0; step < n_steps; ++step) {
         check_interrupt("monodomain steps");
-        reaction_pass(s, p, dt, d.data(), w.data(), wk);
-        lumped_update(s, p, dt, d.data(), nullptr, wk, dn, threads);
+        lumped_step(s, p, dt, d.data(), w.data(), nullptr, wk, dn);
         std::copy(dn, dn + n, d.data());
     }
 }
@@ -514,10 +571,10 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
                         stim[loads.indices[k]] += o.stimulus_current * loads.values[k];
             zone_prev = zone_on;
         }
-        reaction_pass(s, p, dt, d.data(), w.data(), wk);
-        if (!imex && !cons) {  // lumped mass: gather, K d and update in one pass
-            lumped_update(s, p, dt, d.data(), stim.data(), wk, dn.data(), o.threads);
+        if (!imex && !cons) {  // lumped mass: reaction, gather, K d and update in tiles
+            lumped_step(s, p, dt, d.data(), w.data(), stim.data(), wk, dn.data());
         } else {
+            reaction_pass(s, p, dt, d.data(), w.data(), wk);
             gather(s, wk, F.data(), o.threads);
             F += stim;
         }

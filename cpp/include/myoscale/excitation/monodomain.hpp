@@ -35,7 +35,8 @@
 // with 32-bit column indices (12 B, 20 B with M, per entry) without the
 // couplings that are exactly zero (r = 125 on a 3D grid: nodes two spacings
 // apart; the cell lists pair nodes three apart, whose supports only touch);
-// W (8 B per quadrature point); Ψ at the nodes (CSR, for V^h(x_I)). About
+// W (8 B per quadrature point); Ψ at the nodes (CSR, for V^h(x_I)); the lumped step's tiles
+// (4 B per cell, 8 B per node) and K's shared row patterns (4 B per node). About
 // 3 KB per node on a 3D grid with the lumped mass (measured: 2.8 KB on the 3D-1
 // box, 3.1 KB on a 47^3 grid; it was 18 KB with dense per-cell blocks), 1 KB
 // more with the consistent mass (assembly peaks higher: the cell-list pattern,
@@ -47,7 +48,9 @@
 //
 // Time stepping (d^n, W^n -> d^{n+1}, W^{n+1}; t_n = n dt; §0 step counts):
 //   forward Euler (eq 8.9):  M (d^{n+1} - d^n)/dt + c1 K d^n = F^n,
-//     lumped mass (default, M_L = row sums = ∫Ψ_I) or consistent (one CG solve per step);
+//     lumped mass (default, M_L = row sums = ∫Ψ_I; the step runs in tiles of kStepTileCells
+//     cells: a tile's reaction pass, then the update of the nodes it completes, while its
+//     per-cell results are in cache) or consistent (one CG solve per step);
 //   IMEX [extension]: (M + dt c1 K) d^{n+1} = M d^n + dt F^n (diffusion implicit,
 //     reaction explicit; CG, Jacobi preconditioner, warm start from the extrapolation
 //     2 d^n - d^{n-1}), step limited by the reaction;
@@ -125,6 +128,11 @@ struct Csr32 {
     Index nnz() const { return static_cast<Index>(indices.size()); }
 };
 
+/// Cells per tile of the lumped step (see MonodomainSystem::tile_cells): the tile's per-cell
+/// results (C/T x n_loc x 8 B, 0.5 MB on a 3D grid) and the nodes' runs stay in the L2/L3 cache
+/// between the reaction pass and the update.
+constexpr Index kStepTileCells = 1024;
+
 /// Two cells share a Ψ block when their entries agree within this (absolute; and their Gauss
 /// weights within it relatively); entries below kPsiBlockDrop are left out of the blocks.
 constexpr double kPsiBlockTolerance = 1e-12;
@@ -151,6 +159,20 @@ struct MonodomainSystem {
     // the sum of a contiguous run (the deterministic gather of F, in cell order)
     std::vector<std::int64_t> node_slot_ptr;   ///< N + 1: node I's results at [ptr[I], ptr[I+1])
     std::vector<std::int32_t> slot_position;   ///< cell_nodes layout -> position of that result
+    // the lumped step in tiles (cache-local, same arithmetic): tile t = the cells [t kStepTileCells,
+    // (t+1) kStepTileCells) grouped by block, then the nodes whose last cell is in tile t (their
+    // results are complete: gathered, K d and updated while the tile's results are still in cache)
+    std::vector<std::int32_t> tile_cells;      ///< C: the cells of each tile grouped by block (cell order within)
+    std::vector<std::int64_t> tile_cell_ptr;   ///< T + 1
+    std::vector<std::int32_t> tile_nodes;      ///< N: the nodes completed by each tile (node order within)
+    std::vector<std::int64_t> tile_node_ptr;   ///< T + 1
+    std::vector<std::int32_t> node_first_tile; ///< N: the tile of each node's first cell
+    // shared column patterns of K's rows (a box grid: one per class of distance to the boundary;
+    // empty when the node set has too many distinct ones): the lumped step reads row I's columns
+    // as I + the offsets of its pattern (the same columns, in the same order)
+    std::vector<std::int32_t> stiffness_row_pattern;   ///< N: pattern of K's row I (columns - I)
+    std::vector<std::int64_t> stiffness_pattern_ptr;   ///< P + 1
+    std::vector<std::int32_t> stiffness_pattern_offsets;
     Csr32 stiffness;                           ///< K without c1 (symmetric)
     std::vector<double> mass_values;           ///< consistent M on the stiffness pattern (empty if lumped)
     VectorXd lumped_mass;                      ///< row sums of M = ∫ Ψ_I
