@@ -11,12 +11,29 @@ per node and fuses the gather, K d and the update in one pass over the nodes; Sc
 and Ψ_q^T as CSR matrices (int32 indices) and K (the same CSR, 125 entries per row) and does
 the elementwise parts with NumPy.
 
+The lumped step runs in tiles of 1024 consecutive cells: a tile's reaction pass, then the
+update of the nodes whose last cell is in it (their per-cell results are still in cache); K's
+rows read their columns as I + the offsets of a shared row pattern (one per class of distance to
+the boundary on a grid). Same arithmetic in the same order: arrivals, V, W bit-identical.
+
 Bytes per node-step (the bound's count, ``MonodomainSystem.step_bytes() / N``): per cell its
 node list (4 B x 64, gathering d: 8 B x 64), block index and position, W read and written
 (16 B x 27), the per-cell results and their node-major positions (12 B x 64); per node its
-contiguous run of results summed (8 B x 64), K's values and column indices (12 B x 125) and row pointer, d, M_L, d' (and d'
-copied back); the shared blocks once (they stay in cache). About 3.4 KB per node-step on a 3D
-grid (it was 19 KB with dense per-cell blocks and K's 343-entry cell-list pattern). Sizes:
+contiguous run of results summed (8 B x 64), K's values (8 B x 125; the column indices come from
+the shared row patterns, 4 B per row) and row pointer, d, M_L, d' (and d' copied back), its entry
+in the tile's node list; the shared blocks once (they stay in cache). 2,952 B per node-step on
+the 3D-1 box (3,361 B before the row patterns), 3,335 B on 47^3 (19 KB with dense per-cell
+blocks and K's 343-entry cell-list pattern). The per-cell results (16 B x 64 of it) are
+written and read within one tile, mostly in cache: the DRAM traffic is below this count.
+
+Measured (2026-12-17 23:00 UTC, load 10-15 on the 2 cores, CPU time, 1 thread both, best of 3):
+3D-1 1.96e6 node-steps/s vs SciPy 0.73e6 = 2.68x; 10^5 nodes 1.53e6 vs 0.60e6 = 2.55x; the
+kernel alone (200 steps, 3D-1, runs back to back) 2.07e6 against main's 1.77e6 (1.17x). STREAM
+triad in that run 2.48 GB/s (wall clock under that load; 8.96 GB/s the round before), so the
+bound ratios (2.3, 2.1) and the 2-thread wall figures (0.17e6/0.23e6) are not meaningful there.
+perf (3D-1): the reaction pass ~78 % of the step, its hottest part the scattered writes of the
+per-cell results into the node-major buffer (each cell writes 64 nodes' runs, ~4 cell planes
+apart); the goals (>= 5x SciPy, 2-thread scaling measured idle) are not reached. Sizes:
 --quick a 13 x 17 x 11 grid; full the 3D-1 box (21 x 29 x 17 = 10,353 nodes) and a 47^3 =
 103,823-node box (memory in ``memory_bytes``).
 """
@@ -107,6 +124,10 @@ def _rates(shape, steps_cpp, steps_np, with_numpy=True):
         out["max_abs_diff_cpp_vs_scipy"] = float(max(np.abs(dc - dn).max(), np.abs(wc - wn).max()))
         t_np = best_cpu_time(lambda: ref.step(d.copy(), w.copy(), steps_np))
         out["scipy_node_steps_per_s"] = m.n_nodes * steps_np / t_np
+        t_np_wall = best_time(lambda: ref.step(d.copy(), w.copy(), steps_np))
+        out["scipy_node_steps_per_s_wall"] = m.n_nodes * steps_np / t_np_wall
+        out["scipy_index_dtypes"] = sorted({str(a.dtype) for M in (ref.psi, ref.psiT, ref.K)
+                                            for a in (M.indices, M.indptr)})
     return m, out
 
 
@@ -125,6 +146,10 @@ def monodomain(quick: bool) -> dict:
         figures[label] = f
         ratios[f"{label}_cpp_over_scipy"] = f["cpp_node_steps_per_s"] / f["scipy_node_steps_per_s"]
         ratios[f"{label}_cpp_over_bandwidth_bound"] = f["cpp_node_steps_per_s"] / bound
+        # both cores for C++ (wall), one thread for SciPy (its sparse products are serial; wall)
+        ratios[f"{label}_cpp_2_threads_over_scipy_wall"] = (f["cpp_2_threads_node_steps_per_s_wall"] /
+                                                           f["scipy_node_steps_per_s_wall"])
+        ratios[f"{label}_cpp_2_threads_over_bandwidth_bound"] = f["cpp_2_threads_node_steps_per_s_wall"] / bound
         del m
     # IMEX vs forward Euler: time to the same arrival times on a column along the fibres. IMEX is
     # stable up to 2/max|f'| (0.067 ms with S3), but its arrival times drift from forward Euler's
@@ -160,6 +185,7 @@ def monodomain(quick: bool) -> dict:
     ratios["imex_speedup_over_euler"] = t_fe / t_im
     figures["stream_triad_GBps"] = bw["triad_gbs"]
     figures["load_average_1min_at_end"] = os.getloadavg()[0]
+    figures["threads"] = {"cpp": 1, "cpp_2_threads": 2, "scipy": 1}
     return {
         "figures": figures,
         "ratios": ratios,
