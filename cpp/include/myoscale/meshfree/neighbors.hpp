@@ -39,6 +39,17 @@ public:
     /// superset of the nodes whose support covers x; the caller filters).
     template <class F>
     void for_each_candidate(const double* x, F&& f) const {
+        auto each = [&](const std::int32_t* ids, const double* data, std::int64_t count, int stride) {
+            for (std::int64_t k = 0; k < count; ++k) f(static_cast<Index>(ids[k]), data + k * stride, data + k * stride + dim_);
+        };
+        for (const Level& g : levels_) g.visit(dim_, x, each);
+    }
+
+    /// The same candidates, in the same order, as contiguous runs: f(ids, data, count, stride)
+    /// with entry k's node ids[k], coordinates data + k stride and reach data + k stride + dim
+    /// (a caller can filter a run without a call per candidate).
+    template <class F>
+    void for_each_run(const double* x, F&& f) const {
         for (const Level& g : levels_) g.visit(dim_, x, f);
     }
 
@@ -74,11 +85,8 @@ private:
             // them is one contiguous stretch of entries (same order as bin by bin).
             auto run = [&](Index i0, Index i1, Index j_lo, Index j_hi) {
                 const Index b = (i0 * nb[1] + i1) * nb[2];
-                const std::int64_t k1 = start[b + j_hi + 1];
-                for (std::int64_t k = start[b + j_lo]; k < k1; ++k) {
-                    const double* d = &data[static_cast<std::size_t>(k) * stride];
-                    f(static_cast<Index>(ids[k]), d, d + dim);
-                }
+                const std::int64_t k0 = start[b + j_lo], k1 = start[b + j_hi + 1];
+                if (k1 > k0) f(ids.data() + k0, data.data() + static_cast<std::size_t>(k0) * stride, k1 - k0, stride);
             };
             if (!radial || dim == 1) {
                 for (Index i0 = lo[0]; i0 <= hi[0]; ++i0)

@@ -76,8 +76,11 @@ public:
             }
         }
         Eigen::LLT<Mat> llt(M);
-        const double rc = llt.info() == Eigen::Success ? llt.rcond() : 0.0;
-        if (!(rc >= rk_.parameters().rcond_min)) throw_singular(x, point_id, what, rc);
+        const bool factored = llt.info() == Eigen::Success;
+        if (!(factored && certainly_conditioned(llt, M))) {
+            const double rc = factored ? llt.rcond() : 0.0;
+            if (!(rc >= rk_.parameters().rcond_min)) throw_singular(x, point_id, what, rc);
+        }
         Vec e0 = Vec::Zero();
         e0[0] = 1.0;
         // One step of iterative refinement per solve: the reproduction error
@@ -126,25 +129,49 @@ private:
         nbr_.clear();
         const bool box = rk_.parameters().support == SupportShape::Box;
         const KernelKind kind = rk_.parameters().kernel;
-        // xI, a: the node's coordinates and reach, stored in bin order by the grid (the reach
-        // is the support: a_Ii for box supports, a_I in every direction for radial ones)
-        rk_.grid().for_each_candidate(x, [&](Index I, const double* xI, const double* a) {
-            double dx[Dim];
-            for (int i = 0; i < Dim; ++i) dx[i] = x[i] - xI[i];
+        // Each contiguous run of candidates (node coordinates and reach, stored in bin order by
+        // the grid; the reach is the support: a_Ii for box supports, a_I in every direction for
+        // radial ones) is filtered first without branches: the position of every candidate is
+        // written and the count advanced only for the covering ones (about 1 candidate in 3-4
+        // is kept, so a branch per candidate was mispredicted often); only those are then
+        // evaluated, in the order found (the same neighbours in the same order as a test per
+        // candidate, so the same sums bit for bit).
+        rk_.grid().for_each_run(x, [&](const std::int32_t* ids, const double* data, std::int64_t count, int stride) {
+            if (hit_.size() < static_cast<std::size_t>(count)) hit_.resize(static_cast<std::size_t>(count));
+            std::uint32_t* hit = hit_.data();
+            std::int64_t m = 0;
             if (box) {
-                for (int i = 0; i < Dim; ++i)
-                    if (!(std::abs(dx[i]) < a[i])) return;
+                for (std::int64_t k = 0; k < count; ++k) {
+                    const double* d = data + k * stride;
+                    bool in = true;
+                    for (int i = 0; i < Dim; ++i) in &= std::abs(x[i] - d[i]) < d[Dim + i];
+                    hit[m] = static_cast<std::uint32_t>(k);
+                    m += in;
+                }
             } else {
-                double r2 = 0.0;
-                for (int i = 0; i < Dim; ++i) r2 += dx[i] * dx[i];
-                if (!(r2 < a[0] * a[0])) return;
+                for (std::int64_t k = 0; k < count; ++k) {
+                    const double* d = data + k * stride;
+                    double r2 = 0.0;
+                    for (int i = 0; i < Dim; ++i) {
+                        const double dx = x[i] - d[i];
+                        r2 += dx * dx;
+                    }
+                    hit[m] = static_cast<std::uint32_t>(k);
+                    m += r2 < d[Dim] * d[Dim];
+                }
             }
-            Neighbour q;
-            q.id = I;
-            for (int i = 0; i < Dim; ++i) q.xi[i] = dx[i] * inv_h_[i];
-            double* g = Grad ? q.dphi : nullptr;
-            q.phi = box ? box_kernel<Dim>(kind, dx, a, g) : radial_kernel<Dim>(kind, dx, a[0], g);
-            if (q.phi > 0.0) nbr_.push_back(q);
+            for (std::int64_t j = 0; j < m; ++j) {
+                const double* xI = data + static_cast<std::int64_t>(hit[j]) * stride;
+                const double* a = xI + Dim;
+                double dx[Dim];
+                for (int i = 0; i < Dim; ++i) dx[i] = x[i] - xI[i];
+                Neighbour q;
+                q.id = ids[hit[j]];
+                for (int i = 0; i < Dim; ++i) q.xi[i] = dx[i] * inv_h_[i];
+                double* g = Grad ? q.dphi : nullptr;
+                q.phi = box ? box_kernel<Dim>(kind, dx, a, g) : radial_kernel<Dim>(kind, dx, a[0], g);
+                if (q.phi > 0.0) nbr_.push_back(q);
+            }
         });
     }
 
@@ -161,6 +188,19 @@ private:
         if (!sorted) std::sort(keys_.begin(), keys_.end());
         order_.resize(n);
         for (std::size_t j = 0; j < n; ++j) order_[j] = static_cast<std::uint32_t>(keys_[j] & 0xffffffffu);
+    }
+
+    /// The reciprocal condition number of M certainly passes rcond_min: 1 / (|M|_1 |L^-1|_inf
+    /// |L^-1|_1) is a lower bound of the true one (M^-1 = L^-T L^-1), and Eigen's estimate
+    /// (llt.rcond(), whose |M^-1|_1 estimate is a lower bound) is at least the true value, so
+    /// a pass here is a pass there (with 1 % to spare for round-off). Only the points that fail
+    /// it pay for the estimate, which then decides (and is quoted) as before.
+    bool certainly_conditioned(const Eigen::LLT<Mat>& llt, const Mat& M) const {
+        const Mat Linv = llt.matrixL().solve(Mat::Identity());
+        const double m1 = M.cwiseAbs().colwise().sum().maxCoeff();
+        const double l1 = Linv.cwiseAbs().colwise().sum().maxCoeff();
+        const double linf = Linv.cwiseAbs().rowwise().sum().maxCoeff();
+        return 1.0 / (m1 * l1 * linf) >= 1.01 * rk_.parameters().rcond_min;  // NaN or Inf: false
     }
 
     static Vec basis(const double* xi) {
@@ -203,6 +243,7 @@ private:
     const ReproducingKernel& rk_;
     double inv_h_[Dim];
     std::vector<Neighbour> nbr_;
+    std::vector<std::uint32_t> hit_;  ///< gather: positions of the covering candidates of a run
     std::vector<std::uint64_t> keys_;
     std::vector<std::uint32_t> order_;
     std::vector<Index> ids_;
