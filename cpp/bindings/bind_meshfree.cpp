@@ -24,10 +24,10 @@ KernelKind parse_kernel(const std::string& s) {
 }
 
 /// Hand a vector's buffer to NumPy without copying (the array owns it).
-template <class T>
-py::array_t<T> move_to_numpy(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
-    auto* owner = new std::vector<T>(std::move(v));
-    py::capsule free_when_done(owner, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+template <class T, class A>
+py::array_t<T> move_to_numpy(std::vector<T, A>&& v, std::vector<py::ssize_t> shape) {
+    auto* owner = new std::vector<T, A>(std::move(v));
+    py::capsule free_when_done(owner, [](void* p) { delete static_cast<std::vector<T, A>*>(p); });
     return py::array_t<T>(shape, owner->data(), free_when_done);
 }
 
@@ -107,11 +107,8 @@ VoxelMask voxel_mask_from_python(const ArrayU8& mask, const std::vector<double>&
 
 /// (indptr, indices, [values of each component], n_patterns), all without copies.
 py::tuple pattern_rows_to_python(PatternRows&& r) {
-    const auto nnz = static_cast<py::ssize_t>(r.rows.nnz()), rows = static_cast<py::ssize_t>(r.rows.indptr.size());
-    py::list planes;
-    for (auto& p : r.planes) planes.append(move_to_numpy(std::move(p), {nnz}));
-    return py::make_tuple(move_to_numpy(std::move(r.rows.indptr), {rows}),
-                          move_to_numpy(std::move(r.rows.indices), {nnz}), planes, r.n_patterns);
+    const py::tuple csr = planes_to_python(std::move(r.csr));
+    return py::make_tuple(csr[0], csr[1], csr[2], r.n_patterns);
 }
 
 }  // namespace

@@ -50,10 +50,15 @@ ReproducingKernel make_rk(const std::vector<double>& x, const VoxelMask& m, doub
 
 /// The component-major values of a PatternRows interleaved into a CsrRows.
 CsrRows interleaved(const PatternRows& p) {
-    CsrRows c = p.rows;
+    CsrRows c;
+    c.n_rows = p.csr.n_rows;
+    c.n_cols = p.csr.n_cols;
+    c.width = static_cast<int>(p.csr.planes.size());
+    c.indptr.assign(p.csr.indptr.begin(), p.csr.indptr.end());
+    c.indices.assign(p.csr.indices.begin(), p.csr.indices.end());
     c.values.resize(c.indices.size() * c.width);
     for (std::size_t e = 0; e < c.indices.size(); ++e)
-        for (int w = 0; w < c.width; ++w) c.values[e * c.width + w] = p.planes[w][e];
+        for (int w = 0; w < c.width; ++w) c.values[e * c.width + w] = p.csr.planes[w][e];
     return c;
 }
 

@@ -77,6 +77,23 @@ def test_pattern_cached_shape_functions_equal_the_per_node_ones_to_1e_13(basis):
     assert max(abs(a - b).max() for a, b in zip(sf.grad, ref.grad)) <= 1e-13 * scale
 
 
+def test_pattern_paths_hand_final_form_int32_indices_to_python():
+    """The pattern paths' CSR crosses the binding like the shape-function evaluation's
+    (CsrPlanes): int32 column indices, int64 row pointers, one float64 array per component."""
+    m = l_mask_with_cavity()
+    nodes = mf.voxel_nodes(m, SPACING, dilation=2.0)
+    rk = mf.RKApproximation(nodes, mf.RKParameters())
+    vox = nodes.voxels
+    args = (vox.mask.view(np.uint8), list(vox.spacing), list(vox.origin))
+    for name, call, width in (("shape functions", rk._core.voxel_node_shape_functions(*args, 1), 4),
+                              ("gradients", rk._core.voxel_smoothed_gradients(*args, 2, 1), 3)):
+        indptr, indices, planes, count = call
+        assert indices.dtype == np.int32 and indptr.dtype == np.int64, name
+        assert len(planes) == width and all(p.dtype == np.float64 and p.shape == indices.shape for p in planes), name
+        assert indptr[-1] == indices.size and 0 < count <= nodes.n_nodes, name
+        assert indices.min() >= 0 and indices.max() < nodes.n_nodes, name
+
+
 def test_a_long_block_has_few_patterns():
     vm = VoxelModel(np.ones((40, 6, 6), dtype=np.int16), 0.1, {1: "muscle"})
     # window +-2 voxels (d = 2): per direction the two edge layers, the next ones and the interior

@@ -120,14 +120,14 @@ CsrRows ReproducingKernel::evaluate(const double* points, Index n_points, bool g
     out.n_rows = p.n_rows;
     out.n_cols = p.n_cols;
     out.width = static_cast<int>(p.planes.size());
-    out.indptr = std::move(p.indptr);
+    out.indptr.assign(p.indptr.begin(), p.indptr.end());
     out.indices.assign(p.indices.begin(), p.indices.end());
-    std::vector<std::int32_t>().swap(p.indices);
+    Buffer<std::int32_t>().swap(p.indices);
     const std::size_t nnz = out.indices.size(), w = p.planes.size();
     out.values.resize(nnz * w);
     for (std::size_t c = 0; c < w; ++c) {
         for (std::size_t e = 0; e < nnz; ++e) out.values[e * w + c] = p.planes[c][e];
-        std::vector<double>().swap(p.planes[c]);
+        Buffer<double>().swap(p.planes[c]);
     }
     return out;
 }

@@ -257,18 +257,18 @@ struct Patterns {
     void expand(const CsrRows& rows, Index n_cols, int threads, const char* what, PatternRows& out) const {
         const Index n = static_cast<Index>(voxel_of.size());
         const int W = rows.width;
-        CsrRows& o = out.rows;
+        CsrPlanes& o = out.csr;
         o.n_rows = n;
         o.n_cols = n_cols;
-        o.width = W;
         o.indptr.assign(n + 1, 0);
         for (Index L = 0; L < n; ++L)
             o.indptr[L + 1] = o.indptr[L] + (rows.indptr[pattern_of[L] + 1] - rows.indptr[pattern_of[L]]);
         const auto nnz = static_cast<std::size_t>(o.indptr[n]);
         require_memory(std::string(what) + ": " + std::to_string(nnz) + " entries",
-                       static_cast<double>(nnz) * 8.0 * (1 + W));
+                       static_cast<double>(nnz) * (4.0 + 8.0 * W));
         o.indices.resize(nnz);
-        out.planes.assign(W, std::vector<double>(nnz));
+        o.planes.resize(W);
+        for (auto& plane : o.planes) plane.resize(nnz);
         std::atomic<bool> missing{false};
         parallel_blocks(n, block_count(n, threads, 4096), [&](int, Index r0, Index r1) {
             for (Index L = r0; L < r1; ++L) {
@@ -278,8 +278,8 @@ struct Patterns {
                 for (auto e = rows.indptr[p]; e < rows.indptr[p + 1]; ++e, ++to) {
                     const std::int64_t J = node[v + rows.indices[e]];
                     if (J < 0) missing = true;  // cannot happen: equal keys, equal occupied offsets
-                    o.indices[to] = J;
-                    for (int c = 0; c < W; ++c) out.planes[c][to] = rows.values[static_cast<std::size_t>(e) * W + c];
+                    o.indices[to] = static_cast<std::int32_t>(J);  // < 2^31: NodeGrid caps the node count
+                    for (int c = 0; c < W; ++c) o.planes[c][to] = rows.values[static_cast<std::size_t>(e) * W + c];
                 }
             }
         });
@@ -381,7 +381,7 @@ PatternRows voxel_smoothed_gradients(const ReproducingKernel& rk, const VoxelMas
     // (interior faces included), accumulated as (1/V) w Psi n with n outward.
     return pattern_rows(rk, G, D, threads, "SCNI smoothed gradients (patterns)", [&](auto evaluator) {
         return [&, ev = std::move(evaluator), slot = std::vector<std::int32_t>(G.n, -1), touched = std::vector<Index>(),
-                acc = std::vector<double>()](Index p, RowSink& sink) mutable {
+                sorted = std::vector<Index>(), acc = std::vector<double>()](Index p, RowSink& sink) mutable {
             const Index L = P.reps[p];
             const Coord c = geo.coords(P.voxel_of[L]);
             touched.clear();
@@ -407,7 +407,7 @@ PatternRows voxel_smoothed_gradients(const ReproducingKernel& rk, const VoxelMas
                 geo.face(c, k, false, add);
                 geo.face(c, k, true, add);
             }
-            std::vector<Index> sorted(touched);
+            sorted.assign(touched.begin(), touched.end());
             std::sort(sorted.begin(), sorted.end());
             for (Index I : sorted) sink.push(P.voxel_of[I] - P.voxel_of[L], &acc[static_cast<std::size_t>(slot[I]) * D]);
             for (Index I : touched) slot[I] = -1;

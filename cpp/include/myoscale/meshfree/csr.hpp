@@ -6,9 +6,16 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <exception>
 #include <limits>
+#include <new>
+#include <utility>
 #include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -133,6 +140,54 @@ inline CsrRows unpermute_rows(CsrRows p, const std::vector<Index>& order) {
     return out;
 }
 
+/// Allocator of the large result buffers: resize() leaves new entries uninitialised (each
+/// is written once afterwards; zero-filling first was a second pass over ~36 B per pair),
+/// and a buffer of >= 4 MiB is aligned to 2 MiB and offered transparent huge pages
+/// (Linux madvise; one page fault per 2 MiB instead of per 4 KiB where the kernel agrees,
+/// else ordinary pages). Memory comes from malloc/aligned_alloc and goes back with free.
+template <class T>
+struct BufferAllocator {
+    using value_type = T;
+    static constexpr std::size_t kHugePage = std::size_t{2} << 20;
+    BufferAllocator() = default;
+    template <class U>
+    BufferAllocator(const BufferAllocator<U>&) noexcept {}
+    T* allocate(std::size_t n) {
+        if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_alloc();
+        const std::size_t bytes = n * sizeof(T);
+        void* p = nullptr;
+        if (bytes >= 2 * kHugePage) {
+            const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+            p = std::aligned_alloc(kHugePage, rounded);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+            static const bool no_huge = std::getenv("MYOSCALE_NO_HUGEPAGES") != nullptr;  // TEMPORARY A/B
+            if (p && !no_huge) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: failure changes nothing
+#endif
+        } else {
+            p = std::malloc(bytes > 0 ? bytes : 1);
+        }
+        if (!p) throw std::bad_alloc();
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, std::size_t) noexcept { std::free(p); }
+    template <class U>
+    void construct(U* p) noexcept {
+        ::new (static_cast<void*>(p)) U;  // default-initialised: no zero-fill
+    }
+    template <class U, class... A>
+    void construct(U* p, A&&... a) {
+        ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+    }
+    template <class U>
+    bool operator==(const BufferAllocator<U>&) const noexcept { return true; }
+    template <class U>
+    bool operator!=(const BufferAllocator<U>&) const noexcept { return false; }
+};
+
+/// A result buffer (see BufferAllocator): a std::vector without zero-fill on resize.
+template <class T>
+using Buffer = std::vector<T, BufferAllocator<T>>;
+
 /// CSR in its final form for SciPy: int32 column indices (NodeGrid caps node counts at
 /// 2^31 - 1), int64 row pointers (n_rows + 1; the Python layer narrows them when nnz fits),
 /// and `width` component arrays (planes) of nnz values sharing one index/indptr, e.g. Psi
@@ -140,16 +195,16 @@ inline CsrRows unpermute_rows(CsrRows p, const std::vector<Index>& order) {
 struct CsrPlanes {
     Index n_rows = 0;
     Index n_cols = 0;
-    std::vector<std::int64_t> indptr;
-    std::vector<std::int32_t> indices;
-    std::vector<std::vector<double>> planes;
+    Buffer<std::int64_t> indptr;
+    Buffer<std::int32_t> indices;
+    std::vector<Buffer<double>> planes;
     Index nnz() const { return static_cast<Index>(indices.size()); }
 };
 
 /// Append-only component-major buffer one thread fills with its rows.
 struct PlaneSink {
-    std::vector<std::int32_t> indices;
-    std::vector<std::vector<double>> planes;
+    Buffer<std::int32_t> indices;
+    std::vector<Buffer<double>> planes;
     std::vector<std::int64_t> counts;  ///< entries per row, in the order computed
     /// Grow every array by n entries; returns the position of the first new one.
     std::size_t grow(std::size_t n) {

@@ -61,12 +61,11 @@ std::vector<std::int64_t> voxel_node_numbers(const VoxelMask& m);
 /// Gauss points per face.
 CellFaces masked_box_cell_faces(const VoxelMask& m, int n_gauss);
 
-/// A pattern-cached CSR result and the number of distinct patterns. The values
-/// are stored component-major (one array of nnz values per component, so each
-/// becomes a scipy.sparse matrix without a copy); rows.values stays empty.
+/// A pattern-cached CSR result in final form (CsrPlanes: int32 indices, one array of nnz
+/// values per component, so each becomes a scipy.sparse matrix without a copy or an index
+/// conversion) and the number of distinct patterns.
 struct PatternRows {
-    CsrRows rows;                             ///< n_rows, n_cols, width, indptr, indices
-    std::vector<std::vector<double>> planes;  ///< width arrays of nnz values
+    CsrPlanes csr;
     Index n_patterns = 0;
 };
 
