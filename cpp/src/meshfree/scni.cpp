@@ -124,7 +124,7 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
             struct Worker {
                 E ev;
                 std::vector<std::int32_t> slot;   // node -> accumulator slot of the current cell
-                std::vector<Index> touched;
+                std::vector<Index> touched, sorted;  // sorted: touched in node order (kept: no allocation per row)
                 std::vector<double> acc;
                 std::vector<std::int32_t> local;  // face point -> cache entry of the current block
                 std::vector<Index> cached;
@@ -188,13 +188,13 @@ CsrRows smoothed_gradients(const ReproducingKernel& rk, const CellFaces& f, int 
                             for (int i = 0; i < D; ++i) a[i] += c * nq[i];
                         }
                     }
-                    std::vector<Index> order(touched);
-                    std::sort(order.begin(), order.end());
-                    for (Index I : order) sink.push(I, &acc[static_cast<std::size_t>(slot[I]) * D]);
+                    sorted.assign(touched.begin(), touched.end());
+                    std::sort(sorted.begin(), sorted.end());
+                    for (Index I : sorted) sink.push(I, &acc[static_cast<std::size_t>(slot[I]) * D]);
                     for (Index I : touched) slot[I] = -1;
                 }
             };
-            Worker w{E(rk), std::vector<std::int32_t>(rk.n_nodes(), -1), {}, {},
+            Worker w{E(rk), std::vector<std::int32_t>(rk.n_nodes(), -1), {}, {}, {},
                      std::vector<std::int32_t>(f.weights.size(), -1), {}, {}, {}, {}, -1, &f, &start, &entry, &order};
             return w;
         };
