@@ -10,6 +10,19 @@ NumPy/SciPy implementation of the same algorithm (cKDTree neighbours, batched
 moment matrices, numpy.linalg.solve) on a smaller node set, as a ratio of
 node-neighbour pairs per second (> 1: C++ faster). Single thread (threads=1),
 so pairs/s is per core.
+
+Measured 2026-12-17 ~23:10 UTC, 2 shared cores, load 11-13, branch h13h-work
+(branch-free candidate filter, rcond estimate only where a cheap bound fails,
+uninitialised result buffers in huge pages) against main d8a578d in the same
+session, meshfree_scattered (10^5 nodes, 4.75e6 pairs, Psi + grad, one cold call):
+shape functions 1.243 s CPU / 5.05 s wall = 3.82e6 pairs/s/core (main 1.370 s
+CPU / 4.81 s wall = 3.47e6: 1.10x); SCNI 7.82e6 vs 7.01e6 face-point pairs/s/core
+(1.12x). Warm repeated calls (same nodes, best of 2-3, load 7-17): with
+gradients 0.85-1.10 s CPU = 4.3e6-5.6e6 pairs/s (main 1.18-1.21 s = 3.9e6-4.0e6),
+values only 0.63-0.68 s = 7.0e6-7.6e6 (main 0.82-0.86 s = 5.5e6-5.8e6);
+MYOSCALE_NO_HUGEPAGES=1 (4 KiB pages) 1.14 s / 0.75 s in the same minute as
+0.975 s / 0.65 s with huge pages. The 5e6 goal with gradients is reached warm
+on a good minute only, not on the cold call: not met.
 """
 from __future__ import annotations
 

@@ -15,6 +15,15 @@ Goal: ready model in <= 10 s wall and <= 2 GB peak RSS. The per-node path
 runs afterwards on the same model; the ratio is per-node / pattern time for the
 shape functions + SCNI, and the results are compared (max |difference| relative
 to the largest entry, must be <= 1e-13).
+
+Measured 2026-12-17 23:06 UTC (branch h13h-work: branch-free candidate filter,
+uninitialised result buffers, int32 pattern indices), 2 shared cores, load 12
+(`python -m bench voxel_model`): 207,800 nodes (204,434 muscle), 1,297 node
+patterns, 18,629 SCNI patterns; ready in 8.19 s wall / 3.75 s CPU (model 0.97 s,
+shape functions 1.54 s, SCNI 5.65 s wall), peak RSS 1,564 MB when ready (the
+process peak, 3.74 GB, comes from the per-node reference afterwards); per-node
+path 40.0 s wall / 17.5 s CPU = 5.6x wall, 5.4x CPU; differences 2.3e-14 (shape
+functions) and 2.8e-14 (SCNI). Goal (<= 10 s, <= 2 GB) met under that load.
 """
 from __future__ import annotations
 
