@@ -160,7 +160,7 @@ struct BufferAllocator {
             const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
             p = std::aligned_alloc(kHugePage, rounded);
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
-            static const bool no_huge = std::getenv("MYOSCALE_NO_HUGEPAGES") != nullptr;  // TEMPORARY A/B
+            static const bool no_huge = std::getenv("MYOSCALE_NO_HUGEPAGES") != nullptr;  // diagnostic switch (read once): A/B the advice
             if (p && !no_huge) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: failure changes nothing
 #endif
         } else {
