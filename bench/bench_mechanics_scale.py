@@ -103,11 +103,21 @@ def _stretched(n):
             prescribed(lambda x: np.isclose(x[:, 2], top), (0.0, 0.0, 0.5 * top), "z", "top")]
 
 
-def _timed_solve(model, conds, method: str):
+def _contrast_model(n) -> MechanicsModel:
+    """The active block with its bottom quarter of node layers tendon (Table 3-2, not activated):
+    the stiffness contrast of the calf phantom (tendon/aponeurosis/fat/muscle) on a block."""
+    nodes = grid_nodes(_shape(n), SPACING, dilation=1.5)
+    N = nodes.n_nodes
+    labels = (nodes.nodes[:, 2] < SPACING * (0.25 * (_shape(n)[2] - 1) + 0.5)).astype(np.int64)
+    return MechanicsModel(nodes, {0: LAW, 1: "tendon"}, labels=labels, fibres=np.tile([0.0, 0.0, 1.0], (N, 1)),
+                          activation=np.where(labels == 0, 1.0, 0.0))
+
+
+def _timed_solve(model, conds, method: str, **options):
     """(result, wall s); the process CPU time (all threads) goes into result.cpu_s: on a shared,
     oversubscribed machine it is the fairer measure of the work."""
     t0, c0 = time.perf_counter(), time.process_time()
-    r = model.solve(conds, options=NewtonOptions(load_steps=10, method=method, store_states=False))
+    r = model.solve(conds, options=NewtonOptions(load_steps=10, method=method, store_states=False, **options))
     r.cpu_s = time.process_time() - c0
     return r, time.perf_counter() - t0
 
@@ -129,7 +139,8 @@ def _run_figures(key: str, r, t: float) -> dict:
     it = int(r.step_iterations.sum())
     return {f"{key}_ramp_s": t, f"{key}_ramp_cpu_s": r.cpu_s, f"{key}_newton_iterations": it, f"{key}_cutbacks": r.cutbacks,
             f"{key}_refactorizations": r.refactorizations, f"{key}_krylov_iterations": r.krylov_iterations,
-            f"{key}_fallback_steps": r.fallback_steps, f"{key}_method": r.method,
+            f"{key}_fallback_steps": r.fallback_steps, f"{key}_direct_fallbacks": r.direct_fallbacks,
+            f"{key}_method": r.method,
             f"{key}_factorize_s": r.timings["factorize_seconds"], f"{key}_assembly_s": r.timings["assembly_seconds"],
             f"{key}_solve_s": r.timings["solve_seconds"], f"{key}_s_per_newton_iteration": t / max(it, 1),
             f"{key}_s_per_refactorization": r.timings["factorize_seconds"] / max(r.refactorizations, 1)}
@@ -149,6 +160,7 @@ def _measured_ramp(n_side, method: str, bench: str):
 def scale(quick: bool) -> dict:
     sides, direct_max = ((6, 8), 8) if quick else ((10, 12, 15, 21, 31), 21)
     stretched_side = 5 if quick else 11
+    contrast_side = 6 if quick else 11
     seq_side, n_out = (6, 4) if quick else (22, 6)
     figures, ratios, notes = {"load_average_1min_at_start": os.getloadavg()[0]}, {}, []
     ns, ts = [], []
@@ -189,6 +201,23 @@ def scale(quick: bool) -> dict:
     ratios[f"stretched_N{N}_direct_over_newton_krylov_s"] = t_ex / t_nk
     if nk.converged and ex.converged:
         ratios[f"stretched_N{N}_newton_krylov_u_relative_difference"] = _difference(nk, ex)["u"]
+
+    # the Krylov -> direct rule (newton.hpp) where the fresh factor preconditions poorly: newton_krylov
+    # with the rule (default), without it (direct_krylov_iterations = the GMRES limit) and direct
+    model = _contrast_model(contrast_side)
+    N = model.n_nodes
+    conds = _isometric(contrast_side)
+    off = SolverOptions().max_iterations
+    runs = {"rule": _timed_solve(model, conds, "newton_krylov"),
+            "no_rule": _timed_solve(model, conds, "newton_krylov", direct_krylov_iterations=off),
+            "direct": _timed_solve(model, conds, "direct")}
+    for tag, (r, t) in runs.items():
+        if not r.converged:
+            raise RuntimeError(f"mechanics_scale: contrast {tag} failed at N = {N}: {r.message}")
+        figures.update({f"contrast_N{N}_{k}": v for k, v in _run_figures(tag, r, t).items()})
+    for tag in ("no_rule", "direct"):
+        ratios[f"contrast_N{N}_{tag}_over_rule_cpu_s"] = runs[tag][0].cpu_s / runs["rule"][0].cpu_s
+    ratios[f"contrast_N{N}_rule_u_relative_difference"] = _difference(runs["rule"][0], runs["direct"][0])["u"]
 
     model = _model(seq_side, 0.1)
     N = model.n_nodes

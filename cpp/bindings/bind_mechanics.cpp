@@ -99,6 +99,7 @@ py::dict checkpoint_out(const SequenceCheckpoint& c) {
     d["factor_load"] = c.factor_load;
     d["factor_alpha"] = c.factor_alpha.empty() ? py::object(py::none()) : py::object(to_numpy(c.factor_alpha));
     d["factor_stale"] = c.factor_stale;
+    d["factor_direct"] = c.factor_direct;
     d["previous_u"] = c.previous_u.size() ? py::object(to_numpy(c.previous_u)) : py::object(py::none());
     d["previous_time"] = c.previous_time;
     return d;
@@ -121,6 +122,7 @@ SequenceCheckpoint checkpoint_in(const py::dict& d) {
         c.factor_load = d["factor_load"].cast<double>();
         c.factor_alpha = optional_vec(d["factor_alpha"]);
         c.factor_stale = d["factor_stale"].cast<bool>();
+        if (d.contains("factor_direct")) c.factor_direct = d["factor_direct"].cast<bool>();  // older: none
     }
     if (d.contains("previous_u") && !d["previous_u"].is_none()) {  // optional: older checkpoints have none
         const auto pu = d["previous_u"].cast<ArrayD>();
@@ -188,6 +190,7 @@ py::dict newton_out(const NewtonResult& r, Index n) {
     d["krylov_iterations"] = r.krylov_iterations;
     d["projected_cells_max"] = r.projected_cells_max;
     d["fallback_steps"] = r.fallback_steps;
+    d["direct_fallbacks"] = r.direct_fallbacks;
     return d;
 }
 
@@ -208,6 +211,7 @@ py::dict sequence_out(const SequenceResult& r, Index n) {
     d["seconds"] = to_numpy(r.seconds);
     d["refactorizations"] = to_numpy(std::vector<std::int64_t>(r.refactorizations.begin(), r.refactorizations.end()));
     d["krylov_iterations"] = to_numpy(std::vector<std::int64_t>(r.krylov_iterations.begin(), r.krylov_iterations.end()));
+    d["direct_fallbacks"] = to_numpy(std::vector<std::int64_t>(r.direct_fallbacks.begin(), r.direct_fallbacks.end()));
     d["history"] = history_out(r.history);
     d["linear_backend"] = r.linear_backend;
     d["checkpoint"] = checkpoint_out(r.checkpoint);
@@ -253,6 +257,9 @@ void bind_mechanics(py::module_& m) {
                "factor) or modified (that factor as the Newton matrix)")
         .field("refactor_krylov_iterations", &NewtonOptions::refactor_krylov_iterations,
                "refactor the projected tangent after a GMRES solve needing more iterations")
+        .field("direct_krylov_iterations", &NewtonOptions::direct_krylov_iterations,
+               "Krylov -> direct rule: GMRES stops after this many iterations (a reused factor is refreshed; with a "
+               "fresh one the step and the later ones, until the next refactorization, are exact-tangent direct solves)")
         .field("refactor_contraction", &NewtonOptions::refactor_contraction,
                "modified: refactor when |R| contracts by less than this factor per iteration")
         .field("max_iterations_modified", &NewtonOptions::max_iterations_modified,

@@ -297,3 +297,103 @@ def test_the_sequence_predictor_extrapolates_the_last_two_states():
     assert full.iterations[2:].sum() < iters[2:].sum()
     assert full.checkpoint.previous_u is not None
     assert np.array_equal(full.checkpoint.previous_u, full.states[-2])
+
+
+# ------------------------------------------------ the Krylov -> direct rule (newton.hpp)
+SLOW = 3  # direct_krylov_iterations of the tests below: fewer than the reused factor needs on this block
+
+
+def contrast_block():
+    """The 5^3 block with its two bottom node layers tendon (Table 3-2) under the active muscle: a
+    stiffness contrast like the calf phantom's (tendon/aponeurosis/fat/muscle), at CI size."""
+    nodes = grid_nodes((N_SIDE,) * 3, S, dilation=1.5)
+    n = nodes.n_nodes
+    labels = (nodes.nodes[:, 2] < 1.5 * S).astype(np.int64)
+    return MechanicsModel(nodes, {0: "blemker_muscle", 1: "tendon"}, labels=labels,
+                          fibres=np.tile([0.0, 0.0, 1.0], (n, 1)), activation=np.where(labels == 0, 1.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def contrast():
+    model = contrast_block()
+    exact = model.solve(isometric_conditions(), options=NewtonOptions(load_steps=4, method="direct", **TIGHT))
+    assert exact.converged, exact.message
+    return model, exact
+
+
+def test_slow_krylov_switches_to_the_exact_tangent(contrast):
+    model, exact = contrast
+    off = model.solve(isometric_conditions(), options=NewtonOptions(load_steps=4, method="newton_krylov", **TIGHT))
+    assert off.converged, off.message
+    # the default limit is not reached here; the reused factor needs more than SLOW iterations
+    assert off.direct_fallbacks == 0 and off.fallback_steps == 0
+    assert off.krylov_iterations > SLOW * off.step_iterations.sum()
+    r = model.solve(isometric_conditions(), options=NewtonOptions(load_steps=4, method="newton_krylov",
+                                                                   direct_krylov_iterations=SLOW, **TIGHT))
+    assert r.converged, r.message
+    # the first GMRES solve past SLOW iterations stops there (the reused factor), the factor is
+    # refreshed, GMRES with the fresh one stops at SLOW too: that step and every later one of the
+    # solve is an exact-tangent direct step (no more refactorizations, no more GMRES iterations)
+    krylov_steps = int(r.step_iterations.sum()) - r.direct_fallbacks
+    assert r.direct_fallbacks == r.fallback_steps >= 4 and 1 <= krylov_steps <= 2
+    assert r.refactorizations == 2 and r.krylov_iterations <= SLOW * (krylov_steps + 2)  # + the stopped two
+    # with the default limit the rule does not fire here: the same run as with the rule off
+    same = model.solve(isometric_conditions(), options=NewtonOptions(
+        load_steps=4, method="newton_krylov", direct_krylov_iterations=SolverOptions().max_iterations, **TIGHT))
+    assert np.array_equal(same.u, off.u) and same.krylov_iterations == off.krylov_iterations
+    assert close(r, exact)
+    assert np.abs(r.reactions["top"][-1] - exact.reactions["top"][-1]).max() <= \
+        1e-8 * np.abs(exact.reactions["top"][-1]).max()
+
+
+def test_the_rule_is_off_from_the_gmres_iteration_limit_and_refuses_bad_thresholds(contrast):
+    model, _ = contrast
+    capped = SolverOptions(max_iterations=SLOW)  # the GMRES limit itself: the descent fallback applies
+    r = model.solve(isometric_conditions(), options=NewtonOptions(load_steps=4, method="newton_krylov",
+                                                                   direct_krylov_iterations=SLOW,
+                                                                   solver_options=capped))
+    assert r.direct_fallbacks == 0
+    for bad in (0, -1, 1.5, "10", True):
+        with pytest.raises(InputError, match="direct_krylov_iterations"):
+            NewtonOptions(direct_krylov_iterations=bad)
+
+
+def contrast_sequence(refactor_every, **kw):
+    m = contrast_block()
+    m.set_activation(None)
+    muscle = m.labels == 0
+    levels = np.array([0.2, 0.3, 0.4, 0.5, 0.55])
+    acts = np.stack([np.where(muscle, a, 0.0) for a in levels])
+    times = 0.3 * np.arange(1, levels.size + 1)
+    opts = NewtonOptions(load_steps=2, method="newton_krylov", sequence_refactor_every=refactor_every,
+                         direct_krylov_iterations=SLOW)
+    return m, times, acts, opts, m.sequence(isometric_conditions(), times, acts, options=opts, store="all", **kw)
+
+
+@pytest.mark.parametrize("refactor_every, stops", [(2, (2, 3)), (0, (1, 3))])
+def test_a_sequence_under_the_rule_resumes_bit_for_bit(tmp_path, refactor_every, stops):
+    # refactor_every 2: the forced refactorization at outputs 2 and 4 tries a fresh factor again
+    # (resume at 2: both runs refactor there; at 3 and with 0: the checkpoint carries factor_direct)
+    m, times, acts, opts, full = contrast_sequence(refactor_every)
+    assert full.completed, full.message
+    assert full.direct_fallbacks.shape == (times.size,)
+    # the rule fires at output 0 and holds at output 1: no GMRES, no refactorization there
+    assert full.direct_fallbacks[0] >= 1 and full.direct_fallbacks[1] >= 1
+    assert full.krylov_iterations[1] == 0 and full.refactorizations[1] == 0
+    if refactor_every:  # the forced refactorization at output 2 tries Krylov steps again (they serve there)
+        assert full.refactorizations[2] >= 1 and full.krylov_iterations[2] > 0 and full.direct_fallbacks[2] == 0
+    else:  # never refactored: exact-tangent steps to the end
+        assert np.all(full.direct_fallbacks >= 1) and not full.refactorizations[1:].any()
+        assert not full.krylov_iterations[1:].any() and full.checkpoint.factor_direct
+    for stop_at in stops:
+        stop = m.sequence(isometric_conditions(), times, acts, options=opts, store="all",
+                          progress=lambda done, total: done < stop_at)
+        ck = SequenceCheckpoint.read(stop.checkpoint.save(tmp_path / f"ck{stop_at}.npz"))
+        assert ck.factor_direct == (refactor_every == 0 or stop_at == 2)  # the rule's state, carried
+        rest = contrast_block().sequence(isometric_conditions(), times, acts, options=opts, checkpoint=ck,
+                                         store="all")
+        assert rest.completed and rest.first == stop_at
+        assert np.array_equal(rest.states, full.states[stop_at:])
+        assert np.array_equal(rest.reactions["top"], full.reactions["top"][stop_at:])
+        for name in ("direct_fallbacks", "krylov_iterations", "refactorizations", "iterations"):
+            assert np.array_equal(getattr(rest, name), getattr(full, name)[stop_at:]), name

@@ -204,3 +204,37 @@ def test_sequence_interrupt_returns_the_completed_output_times():
     line = next(ln for ln in out.splitlines() if ln.startswith("DONE"))
     _, done, nxt = line.split()
     assert int(done) == int(nxt) > 0
+
+
+def test_an_interrupt_in_the_predictor_residual_checks_returns_the_completed_output_times():
+    """Ctrl-C inside the predictor's residual checks (sequence.hpp; from the third output time on):
+    the interrupt flag is raised (as the SIGINT hook does) by the activation of output 2, so the
+    first poll after it is the predictor's; outputs 0 and 1 are returned, flagged, and the
+    checkpoint resumes to the uninterrupted run bit for bit (nothing half-written)."""
+    from myoscale import _core
+    m = muscle()
+    n = m.n_nodes
+
+    armed = [True]
+
+    def act(t):
+        if t == TIMES[2] and armed[0]:  # once
+            armed[0] = False
+            _core._request_interrupt()
+        return field(LEVELS[int(np.argmin(np.abs(TIMES - t)))], n)
+
+    full = m.sequence(conditions(), TIMES, np.stack([field(a, n) for a in LEVELS]), tractions=tractions(),
+                      options=OPTS, store="all")
+    assert full.completed
+    try:
+        with pytest.raises(myoscale.Interrupted, match="predictor's residual checks before output time 2") as e:
+            m.sequence(conditions(), TIMES, act, tractions=tractions(), options=OPTS, store="all")
+    finally:
+        _core._clear_interrupt()
+    part = e.value.result
+    assert part.times.tolist() == TIMES[:2].tolist() and part.checkpoint.next == 2
+    assert np.array_equal(part.states, full.states[:2]) and np.array_equal(part.u, full.states[1])
+    assert np.array_equal(part.checkpoint.previous_u, full.states[0])
+    rest = m.sequence(conditions(), TIMES, act, tractions=tractions(), options=OPTS, store="all",
+                      checkpoint=part.checkpoint)
+    assert rest.completed and np.array_equal(rest.states, full.states[2:])

@@ -48,6 +48,7 @@ struct Problem {
     bool activation_drives;
     ProjectedFactor* pf = nullptr;  ///< methods newton_krylov / modified: the K+ factor
     double predictor_residual = 0.0;  ///< LoadPath::predictor_residual (first attempt of the path only)
+    const SystemState* start = nullptr;  ///< LoadPath::start (first attempt of the path only)
     LoadPoint at() const { return {load, alpha.empty() ? nullptr : &alpha}; }
     /// K+ is assembled only when a factorization is due (no factor yet, or the policy marked
     /// it stale): its per-cell eigen-decompositions cost as much as the rest of the assembly.
@@ -155,7 +156,8 @@ struct ProjectionFailed : SolverError {
 /// The step of methods newton_krylov / modified (newton.hpp): du from the K+ factor pf, kept
 /// or refreshed by the policy of newton.hpp; fresh = the factor was made at this state.
 /// kind: Krylov or Modified on entry; Descent on return when GMRES failed with a fresh
-/// factor (the fallback step -K+^-1 R; why says what failed). ensure() gives s its K+ when
+/// factor (the fallback step -K+^-1 R; why says what failed); Direct (no du) when the Krylov ->
+/// direct rule fired (a fresh factor, direct_krylov_iterations reached; pf.direct set). ensure() gives s its K+ when
 /// the assembly skipped it. Throws ProjectionFailed when K+ is not positive definite.
 VectorXd projected_step(const NewtonOptions& o, SystemState& s, double tol, ProjectedFactor& pf,
                         NewtonResult& res, Step& kind, bool& fresh, std::string& why,
@@ -183,18 +185,29 @@ VectorXd projected_step(const NewtonOptions& o, SystemState& s, double tol, Proj
     }
     const auto M = [&](const VectorXd& v) { return pf.solve(v); };
     const Index restart = o.solver_options.gmres_restart, max_it = o.solver_options.max_iterations;
+    // the Krylov -> direct rule (newton.hpp): a GMRES solve gets direct_krylov_iterations at most
+    const Index cap = o.direct_krylov_iterations < max_it ? o.direct_krylov_iterations : max_it;
     VectorXd du;
-    GmresResult g = gmres_right(s.K, M, -s.R, du, tol, restart, max_it);
+    GmresResult g = gmres_right(s.K, M, -s.R, du, tol, restart, cap);
     res.krylov_iterations += g.iterations;
     if (!g.converged && !fresh) {  // a stale factor: refresh it and try once more
         res.solve_seconds += seconds_since(t0);
         refactor();
         const auto t1 = Clock::now();
-        g = gmres_right(s.K, M, -s.R, du, tol, restart, max_it);
+        g = gmres_right(s.K, M, -s.R, du, tol, restart, cap);
         res.krylov_iterations += g.iterations;
         res.solve_seconds += seconds_since(t1);
     } else {
         res.solve_seconds += seconds_since(t0);
+    }
+    if (!g.converged && cap < max_it) {  // a fresh factor as costly as a factorization: the exact tangent
+        std::ostringstream msg;
+        msg << "GMRES with a fresh factor of the projected tangent had relative residual " << g.residual
+            << " after " << g.iterations << " iterations (direct_krylov_iterations)";
+        why = msg.str();
+        kind = Step::Direct;
+        pf.direct = true;
+        return VectorXd();
     }
     if (!g.converged) {  // fallback: the descent direction of the energy (K+ SPD: R.du < 0)
         std::ostringstream msg;
@@ -216,12 +229,21 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
     Attempt a;
     a.u = u0;
     SystemState s;
-    if (!assemble_at(P, o, a.u, load, s, res, a.reason)) return a;
+    if (P.start) {  // the caller's residual at u0 (LoadPath::start): the tangent follows if Newton goes on
+        s.R = P.start->R;
+        s.f_ext = P.start->f_ext;
+        s.f_pen = P.start->f_pen;
+    } else if (!assemble_at(P, o, a.u, load, s, res, a.reason)) {
+        return a;
+    }
     double prev = 0.0, last_du = 0.0, prev_du = 0.0, r0 = 0.0;
     int growth = 0;
     bool inexact = false;  // the last step came from an iterative (inexact) solve
     // the method's step, switched by the fallbacks of newton.hpp for the rest of this attempt
-    Step mode = !pf ? Step::Direct : o.method == "modified" ? Step::Modified : Step::Krylov;
+    // (a factor on which the Krylov -> direct rule fired serves no more steps until it is refactored)
+    Step mode = !pf || (pf->direct && pf->valid && !pf->stale) ? Step::Direct
+                : o.method == "modified"                    ? Step::Modified
+                                                            : Step::Krylov;
     bool fresh = false;   // the last step's K+ factor was made at the state it started from
     const auto note = [&](const std::string& what, const std::string& detail) {  // each kind once, first detail
         if (a.fallback.find(what) == std::string::npos)
@@ -304,8 +326,13 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
                         pf->made_alpha = P.alpha;
                     }
                     if (kind == Step::Descent) note("descent direction -K+^-1 R where GMRES failed", why);
-                    inexact = true;
-                    res.linear_backend = pf->solver->info().backend;
+                    if (kind == Step::Direct) {  // the Krylov -> direct rule: the exact tangent from now on
+                        mode = Step::Direct;
+                        note("exact tangent (direct solve) where GMRES with a fresh factor was slow", why);
+                    } else {
+                        inexact = true;
+                        res.linear_backend = pf->solver->info().backend;
+                    }
                 } catch (const ProjectionFailed& e) {
                     // no SPD Newton matrix at this state: the exact tangent, solved directly, for the
                     // rest of the attempt (the next attempt tries K+ again)
@@ -327,7 +354,10 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             a.reason = std::string("linear solve failed: ") + e.what();
             return a;
         }
-        if (pf && kind != (o.method == "modified" ? Step::Modified : Step::Krylov)) ++res.fallback_steps;
+        if (pf && kind != (o.method == "modified" ? Step::Modified : Step::Krylov)) {
+            ++res.fallback_steps;
+            if (kind == Step::Direct && pf->direct) ++res.direct_fallbacks;
+        }
         prev_du = last_du;
         last_du = du.lpNorm<Eigen::Infinity>();
         rec.increment = last_du;
@@ -360,6 +390,7 @@ void validate(const NewtonOptions& o) {
         throw InputError("method must be 'auto', 'direct', 'newton_krylov' or 'modified'; got '" + o.method + "'");
     if (o.method_auto_nodes < 1) throw InputError("method_auto_nodes must be >= 1");
     if (o.refactor_krylov_iterations < 1) throw InputError("refactor_krylov_iterations must be >= 1");
+    if (o.direct_krylov_iterations < 1) throw InputError("direct_krylov_iterations must be >= 1");
     if (!(o.refactor_contraction > 0.0 && o.refactor_contraction < 1.0))
         throw InputError("refactor_contraction must be in (0, 1)");
     if (o.max_iterations_modified < 1) throw InputError("max_iterations_modified must be >= 1");
@@ -434,6 +465,8 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
         throw InputError("the initial state must have 3 n_nodes = " + std::to_string(n) + " entries, got " +
                          std::to_string(u0.size()));
     if (!u0.allFinite()) throw InputError("the initial state contains non-finite values");
+    if (path.start && (path.start->R.size() != n || path.start->f_ext.size() != n || path.start->f_pen.size() != n))
+        throw InputError("load path: the start state must have 3 n_nodes = " + std::to_string(n) + " entries");
     problem.check_rigid_body_modes();  // before any factorization
     std::unique_ptr<LinearSolver> own;
     if (!shared_solver) own = make_newton_solver(problem, o);
@@ -465,8 +498,11 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
             while (res.load < target - 1e-14) {
                 const double t = std::min(target, res.load + dt);
                 // the path's predictor residual belongs to its full step from u0 (not to cut-backs)
-                const double pr = (res.load == 0.0 && t == target) ? path.predictor_residual : 0.0;
-                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf, pr};
+                // (and its start state, LoadPath::start, to the full step of a one-step path)
+                const bool full = res.load == 0.0 && t == target;
+                const double pr = full ? path.predictor_residual : 0.0;
+                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf, pr,
+                                full && o.load_steps == 1 ? path.start : nullptr};
                 Attempt a = newton_step(P, solver, pf, o, step, t, res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {

@@ -86,6 +86,7 @@ void ProjectedFactor::refactor(const SparseMatrixCSC& K_spd) {
     ++refactorizations;
     valid = true;
     stale = false;
+    direct = false;
 }
 
 }  // namespace myoscale::mechanics

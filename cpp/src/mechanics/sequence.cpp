@@ -48,17 +48,20 @@ void remake_factor(const MechanicsProblem& problem, const SequenceCheckpoint& c,
     factor.made_load = c.factor_load;
     factor.made_alpha = c.factor_alpha;
     factor.stale = c.factor_stale;
+    factor.direct = c.factor_direct;
 }
 /// A refactorization forced at output index k (sequence_refactor_every > 0; 0: the policy only).
 bool refactor_due(const NewtonOptions& no, Index k) {
     return no.sequence_refactor_every > 0 && k % no.sequence_refactor_every == 0;
 }
 
-/// |R|_inf at u at the end of the path (λ1, α1), the residual only; infinity when u inverts a cell
-/// or overflows (then it is no predictor).
-double end_residual(const MechanicsProblem& problem, const LoadPath& path, const VectorXd& u, int threads) {
+/// |R|_inf at u at the end of the path (λ1, α1), the residual only (s: that state, Newton's start
+/// state when u is where it starts: LoadPath::start); infinity when u inverts a cell or overflows
+/// (then it is no predictor). Polls for Ctrl-C first (the residual assembly does not).
+double end_residual(const MechanicsProblem& problem, const LoadPath& path, const VectorXd& u, int threads,
+                    SystemState& s) {
+    check_interrupt("the sequence predictor's residual check");
     const std::vector<double> alpha = path.alpha_at(1.0);
-    SystemState s;
     try {
         problem.assemble(u, LoadPoint{path.load_at(1.0), alpha.empty() ? nullptr : &alpha}, false, s, threads);
     } catch (const InvertedConfigurationError&) {
@@ -160,31 +163,38 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         // the predictor (sequence.hpp): extrapolate from the last two output states when it helps
         VectorXd u0 = state.u;
         bool extrapolated = false;
+        SystemState at_last, at_pred;  // residual-only states: Newton starts from the chosen one
+        bool last_ok = false;
         if (state.previous_u.size() == n && k >= 2) {
             const double w = (o.times[k] - state.time) / (state.time - state.previous_time);
             VectorXd u_pred = state.u + w * (state.u - state.previous_u);
             try {
-                const double r_last = end_residual(problem, path, state.u, no.threads);
-                if (u_pred.allFinite() && end_residual(problem, path, u_pred, no.threads) < r_last) {
+                const double r_last = end_residual(problem, path, state.u, no.threads, at_last);
+                last_ok = std::isfinite(r_last);
+                if (last_ok) path.start = &at_last;
+                if (u_pred.allFinite() && end_residual(problem, path, u_pred, no.threads, at_pred) < r_last) {
                     u0 = std::move(u_pred);
                     path.predictor_residual = r_last;
+                    path.start = &at_pred;
                     extrapolated = true;
                 }
-            } catch (const Interrupted&) {  // Ctrl-C in the residual assemblies: stop at output k - 1
+            } catch (const Interrupted&) {  // Ctrl-C in the residual checks: stop at output k - 1
                 res.interrupted = true;
                 clear_interrupt();
-                res.message = "interrupted before output time " + std::to_string(k);
+                res.message = "interrupted in the predictor's residual checks before output time " + std::to_string(k);
                 break;
             }
         }
         NewtonResult r = solve_newton(problem, path, no, u0, solver.get(), factor.get());
         if (extrapolated && !r.converged && !r.interrupted) {  // once more from the last converged state
             path.predictor_residual = 0.0;
+            path.start = last_ok ? &at_last : nullptr;
             NewtonResult again = solve_newton(problem, path, no, state.u, solver.get(), factor.get());
             again.history.insert(again.history.begin(), r.history.begin(), r.history.end());
             again.cutbacks += r.cutbacks;
             again.refactorizations += r.refactorizations;
             again.krylov_iterations += r.krylov_iterations;
+            again.direct_fallbacks += r.direct_fallbacks;
             r = std::move(again);
         }
         for (auto rec : r.history) {
@@ -217,9 +227,11 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             state.factor_load = factor->made_load;
             state.factor_alpha = factor->made_alpha;
             state.factor_stale = factor->stale;
+            state.factor_direct = factor->direct;
         } else {
             state.factor_u = VectorXd();
             state.factor_alpha.clear();
+            state.factor_direct = false;
         }
         res.times.push_back(o.times[k]);
         res.reactions.insert(res.reactions.end(), r.reactions.begin(), r.reactions.end());
@@ -231,6 +243,7 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         res.cutbacks.push_back(r.cutbacks);
         res.refactorizations.push_back(r.refactorizations);
         res.krylov_iterations.push_back(r.krylov_iterations);
+        res.direct_fallbacks.push_back(r.direct_fallbacks);
         res.seconds.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
         if (o.progress && !o.progress(static_cast<long>(k + 1), static_cast<long>(T))) {
             res.message = "stopped by the progress callback after output time " + std::to_string(k);

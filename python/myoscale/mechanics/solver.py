@@ -193,7 +193,15 @@ class NewtonOptions:
     reduce the residual (where the exact tangent has negative curvature, e.g. the descending limb,
     no SPD Newton matrix converges: the equilibrium is a saddle of the energy); "newton_krylov"
     takes the descent direction -K+^-1 R when GMRES fails with a fresh factor; a K+ that is not
-    positive definite makes the step use the exact tangent. A failed run returns the last
+    positive definite makes the step use the exact tangent. Krylov -> direct rule: a GMRES solve
+    stops after direct_krylov_iterations iterations (about the cost of a factorization already); a
+    reused factor is then refreshed and GMRES tried again, and where a FRESH factor needs that many
+    (a poor preconditioner, e.g. with a high stiffness contrast: tendon, aponeurosis, fat and muscle)
+    that step and the later ones, until the factor is next refactored (in a sequence: a forced
+    refactorization, sequence_refactor_every), are exact-tangent direct solves (full Newton);
+    SolveResult.direct_fallbacks counts them (they are also fallback_steps). The rule counts
+    iterations, not seconds, so results do not depend on the machine's load; it is off when
+    direct_krylov_iterations >= solver_options.max_iterations. A failed run returns the last
     converged state with the reason (and the fallbacks tried) in its message.
     A sequence keeps the factor across output times (refreshed by the same policy) and also
     refactors at output indices k % sequence_refactor_every == 0 (0: never forced); its checkpoints
@@ -221,6 +229,7 @@ class NewtonOptions:
     method: str = _CORE_NEWTON.method
     method_auto_nodes: int = _CORE_NEWTON.method_auto_nodes
     refactor_krylov_iterations: int = _CORE_NEWTON.refactor_krylov_iterations
+    direct_krylov_iterations: int = _CORE_NEWTON.direct_krylov_iterations
     refactor_contraction: float = _CORE_NEWTON.refactor_contraction
     max_iterations_modified: int = _CORE_NEWTON.max_iterations_modified
     sequence_refactor_every: int = _CORE_NEWTON.sequence_refactor_every
@@ -228,7 +237,8 @@ class NewtonOptions:
 
     def __post_init__(self):
         for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max", "refactor_krylov_iterations",
-                     "max_iterations_modified", "method_auto_nodes", "sequence_refactor_every"):
+                     "max_iterations_modified", "method_auto_nodes", "sequence_refactor_every",
+                     "direct_krylov_iterations"):
             count = v.positive_int(name, getattr(self, name), minimum=0)
             if count > 2 ** 31 - 1:
                 raise InputError(f"{name} must be below 2^31, got {count}")
@@ -248,6 +258,7 @@ class NewtonOptions:
         v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
         v.choice("method", self.method, NEWTON_METHODS)
         v.positive_int("refactor_krylov_iterations", self.refactor_krylov_iterations)
+        v.positive_int("direct_krylov_iterations", self.direct_krylov_iterations)
         v.positive_int("max_iterations_modified", self.max_iterations_modified)
         v.positive_int("method_auto_nodes", self.method_auto_nodes)
         v.positive_int("sequence_refactor_every", self.sequence_refactor_every, minimum=0)
@@ -274,6 +285,7 @@ class NewtonOptions:
                                 method_auto_nodes=int(self.method_auto_nodes),
                                 sequence_refactor_every=int(self.sequence_refactor_every),
                                 refactor_krylov_iterations=int(self.refactor_krylov_iterations),
+                                direct_krylov_iterations=int(self.direct_krylov_iterations),
                                 refactor_contraction=float(self.refactor_contraction),
                                 max_iterations_modified=int(self.max_iterations_modified),
                                 forcing=float(self.forcing))
@@ -305,7 +317,8 @@ class SolveResult:
     iterations (methods newton_krylov / modified; 0 for direct); fallback_steps: Newton steps a
     fallback took instead of the method (modified -> Krylov steps where a fresh factor does not
     reduce the residual; newton_krylov -> the descent direction -K+^-1 R when GMRES fails; either ->
-    the exact tangent when K+ is not positive definite; NewtonOptions.method).
+    the exact tangent when K+ is not positive definite; NewtonOptions.method); direct_fallbacks: of
+    those, the exact-tangent steps of the Krylov -> direct rule (NewtonOptions.direct_krylov_iterations).
     """
 
     converged: bool
@@ -327,6 +340,7 @@ class SolveResult:
     refactorizations: int = 0
     krylov_iterations: int = 0
     fallback_steps: int = 0
+    direct_fallbacks: int = 0
     walls: object = field(default=None, repr=False)  #: the wall tractions of its problem (nodal_stress)
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
@@ -394,7 +408,7 @@ class SequenceCheckpoint:
     the load factor, the converged state u (N, 3) and its activation (N,) or None; for
     NewtonOptions.method newton_krylov / modified also the state the projected tangent's factor
     was made at (factor_u (N, 3), factor_load, factor_alpha per cell or None; factor_u None: no
-    factor) and its stale flag, so that a resumed run re-makes that factor and equals the
+    factor), its stale flag and factor_direct (the Krylov -> direct rule fired on it: NewtonOptions), so that a resumed run re-makes that factor and equals the
     uninterrupted run bit for bit at any output index; and the output state before u with its time
     (previous_u (N, 3) or None, previous_time), from which the sequence extrapolates its Newton
     predictor (myoscale/mechanics/sequence.hpp). Memory: 24 N bytes per state held (up to three)."""
@@ -409,6 +423,7 @@ class SequenceCheckpoint:
     factor_load: float = 1.0
     factor_alpha: Optional[np.ndarray] = None
     factor_stale: bool = False
+    factor_direct: bool = False
     previous_u: Optional[np.ndarray] = None
     previous_time: float = 0.0
 
@@ -427,7 +442,7 @@ class SequenceCheckpoint:
                          activation=none if self.activation is None else self.activation,
                          factor_u=none if self.factor_u is None else self.factor_u, factor_load=self.factor_load,
                          factor_alpha=none if self.factor_alpha is None else self.factor_alpha,
-                         factor_stale=bool(self.factor_stale),
+                         factor_stale=bool(self.factor_stale), factor_direct=bool(self.factor_direct),
                          previous_u=none if self.previous_u is None else self.previous_u,
                          previous_time=self.previous_time)
                 fh.flush()
@@ -450,7 +465,8 @@ class SequenceCheckpoint:
                     fa = d["factor_alpha"]
                     extra = dict(factor_u=np.array(d["factor_u"]), factor_load=float(d["factor_load"]),
                                  factor_alpha=None if fa.size == 0 else np.array(fa),
-                                 factor_stale=bool(d["factor_stale"]))
+                                 factor_stale=bool(d["factor_stale"]),
+                                 factor_direct="factor_direct" in d.files and bool(d["factor_direct"]))
                 if "previous_u" in d.files and d["previous_u"].size:  # older checkpoints have no predictor state
                     extra.update(previous_u=np.array(d["previous_u"]), previous_time=float(d["previous_time"]))
                 return cls(fingerprint=int(str(d["fingerprint"])), next=int(d["next"]), time=float(d["time"]),
@@ -473,7 +489,8 @@ class SequenceCheckpoint:
                 raise InputError(f"checkpoint: factor_u must have shape ({n_nodes}, 3), got {fu.shape}")
             d.update(factor_u=np.ascontiguousarray(fu.ravel()), factor_load=float(self.factor_load),
                      factor_alpha=None if self.factor_alpha is None else
-                     np.ascontiguousarray(self.factor_alpha, dtype=float), factor_stale=bool(self.factor_stale))
+                     np.ascontiguousarray(self.factor_alpha, dtype=float), factor_stale=bool(self.factor_stale),
+                     factor_direct=bool(self.factor_direct))
         if self.previous_u is not None:
             pu = np.asarray(self.previous_u, dtype=float)
             if pu.shape != (n_nodes, 3):
@@ -489,7 +506,8 @@ class SequenceResult:
     stored output indices ``state_index``, Newton iterations, step halvings and wall seconds per
     output time, the full Newton history (HISTORY_COLUMNS; step = output index + 1), the last
     converged state u (N, 3) and the checkpoint to resume from; refactorizations and
-    krylov_iterations per output time (NewtonOptions.method newton_krylov / modified; the factor
+    krylov_iterations and direct_fallbacks (exact-tangent steps of the Krylov -> direct rule)
+    per output time (NewtonOptions.method newton_krylov / modified; the factor
     is kept across output times, and the checkpoint carries the state it was made at, so a
     resumed run is bit-identical at any index)."""
 
@@ -509,6 +527,7 @@ class SequenceResult:
     checkpoint: SequenceCheckpoint
     refactorizations: Optional[np.ndarray] = None
     krylov_iterations: Optional[np.ndarray] = None
+    direct_fallbacks: Optional[np.ndarray] = None
 
     @classmethod
     def _from_core(cls, d: dict, n: int, times: np.ndarray) -> "SequenceResult":
@@ -522,7 +541,7 @@ class SequenceResult:
                                 factor_u=None if c["factor_u"] is None else np.asarray(c["factor_u"]).reshape(n, 3),
                                 factor_load=float(c["factor_load"]),
                                 factor_alpha=None if c["factor_alpha"] is None else np.asarray(c["factor_alpha"]),
-                                factor_stale=bool(c["factor_stale"]),
+                                factor_stale=bool(c["factor_stale"]), factor_direct=bool(c["factor_direct"]),
                                 previous_u=None if c["previous_u"] is None else
                                 np.asarray(c["previous_u"]).reshape(n, 3),
                                 previous_time=float(c["previous_time"]))
@@ -533,7 +552,8 @@ class SequenceResult:
                    cutbacks=np.asarray(d["cutbacks"], dtype=int), seconds=np.asarray(d["seconds"]),
                    history=d["history"], linear_backend=d["linear_backend"], u=ck.u.copy(), checkpoint=ck,
                    refactorizations=np.asarray(d["refactorizations"], dtype=int),
-                   krylov_iterations=np.asarray(d["krylov_iterations"], dtype=int))
+                   krylov_iterations=np.asarray(d["krylov_iterations"], dtype=int),
+                   direct_fallbacks=np.asarray(d["direct_fallbacks"], dtype=int))
 
 
 def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
@@ -970,7 +990,7 @@ class MechanicsModel:
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
             model=self, problem=prob, activation=activation, method=d["method"],
             refactorizations=int(d["refactorizations"]), krylov_iterations=int(d["krylov_iterations"]),
-            fallback_steps=int(d["fallback_steps"]), walls=walls)
+            fallback_steps=int(d["fallback_steps"]), direct_fallbacks=int(d["direct_fallbacks"]), walls=walls)
         if d["interrupted"]:
             raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
                               result=result)

@@ -87,6 +87,26 @@
 // every output index k with k % sequence_refactor_every == 0 (default 0: never forced); its
 // checkpoints carry the state the factor was made at, so a resumed run re-makes the same factor
 // and equals the uninterrupted one bit for bit.
+// Krylov -> direct rule (issue 15): every GMRES solve stops after direct_krylov_iterations (60)
+// iterations if it has not converged by then (before: solver_options.max_iterations, 2000). With a
+// reused factor that is a stale factor: it is refreshed at once and GMRES tried again (as for a
+// GMRES failure before). With a FRESH factor (made at the state it solves at) that Newton step is
+// solved with the exact tangent by linear_solver (a "direct" step: full Newton), and so are the
+// later steps of the solve and, in a sequence, of the later output times, until the factor is next
+// refactored (a forced sequence refactorization, sequence_refactor_every; then Krylov steps are
+// tried again). 60 iterations (two triangular solves with the factor each, plus restarted
+// GMRES(50)'s Gram-Schmidt work) cost about one factorization at the 10^3-10^4-node sizes, so a
+// fresh factor that needs more preconditions K poorly there, and one more refactorization would
+// cost as much as the exact step. Measured before the rule: the 1,332-node calf phantom (tendon,
+// aponeurosis, fat and muscle: a high stiffness contrast) took 6,499 GMRES iterations over 25 Newton
+// steps with 6 refactorizations (303 s CPU against 77 s direct); a 5^3 block with two tendon layers
+// under the active muscle (tests) needs 276 over 17 solves with a fresh factor converging in 1-3.
+// On the homogeneous blocks no solve comes near the limit (2-20 iterations), so their runs are
+// unchanged bit for bit. The rule counts iterations, not seconds: a timed rule would make results
+// depend on the machine's load (and a resumed sequence differ from the uninterrupted one). Each step
+// it solves is counted in NewtonResult::direct_fallbacks (and in fallback_steps); the sequence
+// checkpoint carries the rule's state (factor_direct), so a resume stays bit-identical. With
+// direct_krylov_iterations >= solver_options.max_iterations the rule is off (the policy before it).
 // Every refactorization is counted (NewtonResult::refactorizations). K+ is assembled only when a
 // factorization is due (no factor yet, or the policy marked it stale before the assembly; when the
 // policy decides after it, the state is re-assembled with K+): the per-cell eigen-decompositions
@@ -144,6 +164,9 @@ struct NewtonOptions {
     /// the switch stays where one factorization per iteration clearly dominates.
     int method_auto_nodes = 4096;
     int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
+    /// the Krylov -> direct rule (above): a GMRES solve still unconverged after this many iterations makes
+    /// the step (and the later ones, until the next refactorization) a direct one
+    int direct_krylov_iterations = 60;
     double refactor_contraction = 0.5;     ///< "modified": refactor when |R_k| > this x |R_{k-1}|
     int max_iterations_modified = 200;     ///< "modified": linear solves per step (linear convergence)
     /// sequences: refactor K+ at output indices k % this == 0; 0 (default): never forced, the Krylov-count
@@ -170,6 +193,11 @@ struct LoadPath {
     /// A lower bound of the predictor residual in F_ref when the activation drives (a sequence
     /// starting from an extrapolated state passes |R| at the last converged state; sequence.hpp).
     double predictor_residual = 0.0;
+    /// The residual-only state (SystemState without K) at u0 at the end of the path, when the caller
+    /// has it (a sequence's predictor checks): the path's first full-step attempt starts from it
+    /// instead of assembling at u0 again (it assembles the tangent only if it does not converge there;
+    /// iterates unchanged). Null: assemble. Not owned; must outlive the solve.
+    const SystemState* start = nullptr;
     /// The plain solve: λ 0 -> 1, α 0 -> the problem's activation.
     static LoadPath ramp(const MechanicsProblem& problem);
     double load_at(double s) const { return load0 + s * (load1 - load0); }
@@ -209,6 +237,7 @@ struct NewtonResult {
     Index krylov_iterations = 0;          ///< GMRES iterations, all solves ("newton_krylov")
     Index projected_cells_max = 0;        ///< most cells whose material tangent was clamped, one K+ assembly
     Index fallback_steps = 0;             ///< Newton steps taken by a fallback (newton.hpp), not the method
+    Index direct_fallbacks = 0;           ///< of those: exact-tangent steps of the Krylov -> direct rule
 };
 
 /// The method "auto" resolves to for this problem ("direct", "newton_krylov" or "modified").

@@ -37,6 +37,7 @@ struct ProjectedFactor {
     std::unique_ptr<LinearSolver> solver;
     bool valid = false;   ///< a factor exists
     bool stale = false;   ///< the policy asks for a new one at the next iteration
+    bool direct = false;  ///< the Krylov -> direct rule fired on this factor (newton.hpp): exact-tangent steps
     // the state the factor was made at (set by Newton; sequence checkpoints carry it)
     VectorXd made_u;
     double made_load = 1.0;

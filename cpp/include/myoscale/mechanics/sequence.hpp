@@ -20,7 +20,9 @@
 // Methods with a factor of the projected tangent (newton.hpp, issue 15) keep it across output
 // times, refresh it when Newton's policy says it is stale, and refactor at output indices
 // k % newton.sequence_refactor_every == 0 when that is > 0 (default 0: the policy alone). The checkpoint carries the state that factor was made
-// at (u, λ, α per cell) and its stale flag: a resumed run re-makes the same factor there (not
+// at (u, λ, α per cell), its stale flag and whether the Krylov -> direct rule (newton.hpp) fired on
+// it (factor_direct: the later output times take exact-tangent steps until the next forced
+// refactorization): a resumed run re-makes the same factor there (not
 // counted in refactorizations), so it equals the uninterrupted run bit for bit at any index.
 //
 // Predictor (issue 15; an extension): from the third output time on (two converged output states
@@ -32,7 +34,12 @@
 // With the activation changing smoothly the predictor residual is ~20x smaller (5 % per output:
 // one Newton iteration per output time instead of two). If Newton fails from u_pred, the output
 // time is solved again from u_{k-1}. The checkpoint carries u_{k-2} and t_{k-2} (previous_u,
-// previous_time) so a resumed run extrapolates as the uninterrupted one.
+// previous_time) so a resumed run extrapolates as the uninterrupted one. Newton takes the residual
+// of its start point from these checks (LoadPath::start: no residual assembled twice; where it
+// converges at the start point, e.g. an unchanged activation, no assembly at all; iterates
+// unchanged). The checks poll for Ctrl-C: an interrupt there stops at output time k - 1 (flagged,
+// the message names the predictor's residual checks).
+
 //
 // A Newton failure, a progress callback returning false, or Ctrl-C stops the sequence;
 // the result then holds every completed output time and the checkpoint of the last.
@@ -57,6 +64,7 @@ struct SequenceCheckpoint {
     double factor_load = 1.0;
     std::vector<double> factor_alpha;  ///< α per cell (empty: zero)
     bool factor_stale = false;
+    bool factor_direct = false;        ///< the Krylov -> direct rule fired on that factor (newton.hpp)
     // the predictor (see above): the output state before u and its time; previous_u empty: none
     VectorXd previous_u;
     double previous_time = 0.0;
@@ -89,6 +97,7 @@ struct SequenceResult {
     std::vector<double> seconds;        ///< wall time per output time
     std::vector<Index> refactorizations;   ///< K+ factorizations per output time (issue 15 methods)
     std::vector<Index> krylov_iterations;  ///< GMRES iterations per output time
+    std::vector<Index> direct_fallbacks;   ///< exact-tangent steps of the Krylov -> direct rule per output time
     std::vector<NewtonRecord> history;  ///< every Newton iteration (step = output index + 1)
     std::string linear_backend;
     SequenceCheckpoint checkpoint;      ///< resume point: the last completed output time
