@@ -14,6 +14,9 @@ mechanics_scale (one process):
 * stretched: the descending-limb block (stretched 50 % along the fibres: the exact tangent is
   indefinite at the solution), 11^3 nodes (--quick 5^3): direct vs newton_krylov ("modified"
   cannot converge there: no SPD Newton matrix does, newton.hpp).
+* contrast: the Krylov -> direct rule (NewtonOptions.direct_krylov_iterations, newton.hpp): the
+  block with its bottom quarter of node layers tendon under the active muscle, 11^3 (--quick 6^3),
+  newton_krylov with the rule (default), without it and direct; CPU-time ratios and u vs direct.
 * sequence: the isometric block at 22^3 = 10,648 nodes (the 3D-1 size; --quick 6^3), activation
   rising 5 % per output time from 0.1: seconds per output-time solve, direct vs "auto".
 
@@ -54,6 +57,25 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   standalone numeric factorization of that K+ (with the scipy copy of K+ the Python side holds)
   passed the 12 GB cap after 8 min of factoring and was stopped (12.16 GB RSS). Round 3 measured
   CHOLMOD's factorization of that size in ~150 s at 9.4 GB peak on the idle machine.
+* round 5 (the Krylov -> direct rule; load 8-14 on the shared 2 cores, CPU seconds of the process):
+  the 1,332-node calf phantom (examples/isometric_calf.toml, 4 load steps) newton_krylov 77.7 s CPU
+  / 409 s wall, 127 GMRES iterations, 2 factorizations, every one of its 38 Newton steps direct
+  (direct_fallbacks); "direct" 66.9 s CPU / 318 s wall; force 192.5481833038134 N both (round 4,
+  without the rule: 303 s against 77 s). Homogeneous isometric ramps with the rule on and off: 512
+  nodes 137 GMRES iterations both, u bit-identical; 3,375 nodes 148 both, u bit-identical (9.1 / 8.4 s
+  CPU: the same work, the difference is the load). --quick
+  contrast N216: the rule does not fire (448 GMRES iterations, no solve reaches 60), rule / no rule
+  CPU 1.13 / 1.23 s, direct 1.38 s; stretched N125 u within 6.1e-7 of direct (a reused factor's
+  solve passes 60 iterations and is refreshed earlier).
+* pyamg smoothed aggregation (round 5, the projected tangent at u = 0, full activation; CG to 1e-8;
+  load 12-14): 3,375 nodes (K+ 2.96e6 nonzeros): setup 6.7 s wall / 1.2 s CPU, 2 levels, operator
+  complexity 1.009, 186 CG iterations, 51.7 s wall / 17.5 s CPU; CHOLMOD factorize 8.4 s wall / 1.0 s
+  CPU, solve 0.21 s / 0.02 s. 9,261 nodes (8.73e6 nonzeros): setup 29.5 s wall / 4.4 s CPU, 2 levels,
+  operator complexity 1.028, 195 CG iterations, 92.4 s wall / 40.3 s CPU; CHOLMOD factorize 19.3 s
+  wall / 5.1 s CPU, solve 0.50 s / 0.07 s. The hierarchy has 2 levels only (operator complexity ~1.01-1.03: a tiny coarse
+  level), so a V-cycle is little more than smoothing and the CG count grows with N; 186 CG
+  iterations cost 17 x (3,375 nodes) and 8 x (9,261) the CHOLMOD factorization's CPU: no replacement for
+  the factor at these sizes (default pyamg options; tuning the aggregation is left).
 * --quick: stretched N125 newton_krylov u within 8.3e-7 of the direct solve (NewtonOptions.forcing
   0.03; 2.5e-6 with the former fixed 0.1), reactions 3e-10; pyamg at 512 nodes: 130 CG iterations
   on K+ (4.1 s) vs the CHOLMOD factor (0.02 s), 483 GMRES iterations on the exact tangent.

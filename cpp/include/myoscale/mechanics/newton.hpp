@@ -101,8 +101,12 @@
 // aponeurosis, fat and muscle: a high stiffness contrast) took 6,499 GMRES iterations over 25 Newton
 // steps with 6 refactorizations (303 s CPU against 77 s direct); a 5^3 block with two tendon layers
 // under the active muscle (tests) needs 276 over 17 solves with a fresh factor converging in 1-3.
-// On the homogeneous blocks no solve comes near the limit (2-20 iterations), so their runs are
-// unchanged bit for bit. The rule counts iterations, not seconds: a timed rule would make results
+// Measured with the rule (load 8-14, same period): the phantom's newton_krylov run 77.7 s CPU, 127
+// GMRES iterations, every Newton step direct (direct_fallbacks 38), against 66.9 s for "direct",
+// the same force 192.548 N; on the homogeneous isometric blocks (512, 3,375 nodes) no solve comes near
+// the limit, so their runs are unchanged bit for bit; on the stretched descending-limb block (125
+// nodes) a reused factor's solve passes it and is refreshed earlier: u within 6.1e-7 of the direct
+// solve (8.3e-7 before). The rule counts iterations, not seconds: a timed rule would make results
 // depend on the machine's load (and a resumed sequence differ from the uninterrupted one). Each step
 // it solves is counted in NewtonResult::direct_fallbacks (and in fallback_steps); the sequence
 // checkpoint carries the rule's state (factor_direct), so a resume stays bit-identical. With
@@ -161,7 +165,10 @@ struct NewtonOptions {
     /// direct/newton_krylov time 0.93 at 512, 1.30 at 1000, 2.46 at 3375 nodes; but the 1332-node calf
     /// phantom (tendon, aponeurosis, fat, muscle: a high stiffness contrast) takes 0.30 (direct 77 s CPU,
     /// newton_krylov 303 s: ~260 GMRES iterations per Newton step on the stale projected factor), so
-    /// the switch stays where one factorization per iteration clearly dominates.
+    /// the switch stays where one factorization per iteration clearly dominates. With the Krylov -> direct
+    /// rule (above; round 5, load ~11-14, CPU s): the phantom 77.7 newton_krylov vs 66.9 direct (0.86), a
+    /// homogeneous 1,000-node ramp 2.46 vs 4.66 (1.89): 1000 would now pay off; not changed here (it moves
+    /// every 1,000-4,095-node model and test off the exact-tangent path: the lead's call at merge).
     int method_auto_nodes = 4096;
     int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
     /// the Krylov -> direct rule (above): a GMRES solve still unconverged after this many iterations makes
