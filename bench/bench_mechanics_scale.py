@@ -14,6 +14,9 @@ mechanics_scale (one process):
 * stretched: the descending-limb block (stretched 50 % along the fibres: the exact tangent is
   indefinite at the solution), 11^3 nodes (--quick 5^3): direct vs newton_krylov ("modified"
   cannot converge there: no SPD Newton matrix does, newton.hpp).
+* contrast: the Krylov -> direct rule (NewtonOptions.direct_krylov_iterations, newton.hpp): the
+  block with its bottom quarter of node layers tendon under the active muscle, 11^3 (--quick 6^3),
+  newton_krylov with the rule (default), without it and direct; CPU-time ratios and u vs direct.
 * sequence: the isometric block at 22^3 = 10,648 nodes (the 3D-1 size; --quick 6^3), activation
   rising 5 % per output time from 0.1: seconds per output-time solve, direct vs "auto".
 
@@ -54,6 +57,25 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   standalone numeric factorization of that K+ (with the scipy copy of K+ the Python side holds)
   passed the 12 GB cap after 8 min of factoring and was stopped (12.16 GB RSS). Round 3 measured
   CHOLMOD's factorization of that size in ~150 s at 9.4 GB peak on the idle machine.
+* round 5 (the Krylov -> direct rule; load 8-14 on the shared 2 cores, CPU seconds of the process):
+  the 1,332-node calf phantom (examples/isometric_calf.toml, 4 load steps) newton_krylov 77.7 s CPU
+  / 409 s wall, 127 GMRES iterations, 2 factorizations, every one of its 38 Newton steps direct
+  (direct_fallbacks); "direct" 66.9 s CPU / 318 s wall; force 192.5481833038134 N both (round 4,
+  without the rule: 303 s against 77 s). Homogeneous isometric ramps with the rule on and off: 512
+  nodes 137 GMRES iterations both, u bit-identical; 3,375 nodes 148 both, u bit-identical (9.1 / 8.4 s
+  CPU: the same work, the difference is the load). --quick
+  contrast N216: the rule does not fire (448 GMRES iterations, no solve reaches 60), rule / no rule
+  CPU 1.13 / 1.23 s, direct 1.38 s; stretched N125 u within 6.1e-7 of direct (a reused factor's
+  solve passes 60 iterations and is refreshed earlier).
+* pyamg smoothed aggregation (round 5, the projected tangent at u = 0, full activation; CG to 1e-8;
+  load 12-14): 3,375 nodes (K+ 2.96e6 nonzeros): setup 6.7 s wall / 1.2 s CPU, 2 levels, operator
+  complexity 1.009, 186 CG iterations, 51.7 s wall / 17.5 s CPU; CHOLMOD factorize 8.4 s wall / 1.0 s
+  CPU, solve 0.21 s / 0.02 s. 9,261 nodes (8.73e6 nonzeros): setup 29.5 s wall / 4.4 s CPU, 2 levels,
+  operator complexity 1.028, 195 CG iterations, 92.4 s wall / 40.3 s CPU; CHOLMOD factorize 19.3 s
+  wall / 5.1 s CPU, solve 0.50 s / 0.07 s. The hierarchy has 2 levels only (operator complexity ~1.01-1.03: a tiny coarse
+  level), so a V-cycle is little more than smoothing and the CG count grows with N; 186 CG
+  iterations cost 17 x (3,375 nodes) and 8 x (9,261) the CHOLMOD factorization's CPU: no replacement for
+  the factor at these sizes (default pyamg options; tuning the aggregation is left).
 * --quick: stretched N125 newton_krylov u within 8.3e-7 of the direct solve (NewtonOptions.forcing
   0.03; 2.5e-6 with the former fixed 0.1), reactions 3e-10; pyamg at 512 nodes: 130 CG iterations
   on K+ (4.1 s) vs the CHOLMOD factor (0.02 s), 483 GMRES iterations on the exact tangent.
@@ -103,11 +125,21 @@ def _stretched(n):
             prescribed(lambda x: np.isclose(x[:, 2], top), (0.0, 0.0, 0.5 * top), "z", "top")]
 
 
-def _timed_solve(model, conds, method: str):
+def _contrast_model(n) -> MechanicsModel:
+    """The active block with its bottom quarter of node layers tendon (Table 3-2, not activated):
+    the stiffness contrast of the calf phantom (tendon/aponeurosis/fat/muscle) on a block."""
+    nodes = grid_nodes(_shape(n), SPACING, dilation=1.5)
+    N = nodes.n_nodes
+    labels = (nodes.nodes[:, 2] < SPACING * (0.25 * (_shape(n)[2] - 1) + 0.5)).astype(np.int64)
+    return MechanicsModel(nodes, {0: LAW, 1: "tendon"}, labels=labels, fibres=np.tile([0.0, 0.0, 1.0], (N, 1)),
+                          activation=np.where(labels == 0, 1.0, 0.0))
+
+
+def _timed_solve(model, conds, method: str, **options):
     """(result, wall s); the process CPU time (all threads) goes into result.cpu_s: on a shared,
     oversubscribed machine it is the fairer measure of the work."""
     t0, c0 = time.perf_counter(), time.process_time()
-    r = model.solve(conds, options=NewtonOptions(load_steps=10, method=method, store_states=False))
+    r = model.solve(conds, options=NewtonOptions(load_steps=10, method=method, store_states=False, **options))
     r.cpu_s = time.process_time() - c0
     return r, time.perf_counter() - t0
 
@@ -129,7 +161,8 @@ def _run_figures(key: str, r, t: float) -> dict:
     it = int(r.step_iterations.sum())
     return {f"{key}_ramp_s": t, f"{key}_ramp_cpu_s": r.cpu_s, f"{key}_newton_iterations": it, f"{key}_cutbacks": r.cutbacks,
             f"{key}_refactorizations": r.refactorizations, f"{key}_krylov_iterations": r.krylov_iterations,
-            f"{key}_fallback_steps": r.fallback_steps, f"{key}_method": r.method,
+            f"{key}_fallback_steps": r.fallback_steps, f"{key}_direct_fallbacks": r.direct_fallbacks,
+            f"{key}_method": r.method,
             f"{key}_factorize_s": r.timings["factorize_seconds"], f"{key}_assembly_s": r.timings["assembly_seconds"],
             f"{key}_solve_s": r.timings["solve_seconds"], f"{key}_s_per_newton_iteration": t / max(it, 1),
             f"{key}_s_per_refactorization": r.timings["factorize_seconds"] / max(r.refactorizations, 1)}
@@ -149,6 +182,7 @@ def _measured_ramp(n_side, method: str, bench: str):
 def scale(quick: bool) -> dict:
     sides, direct_max = ((6, 8), 8) if quick else ((10, 12, 15, 21, 31), 21)
     stretched_side = 5 if quick else 11
+    contrast_side = 6 if quick else 11
     seq_side, n_out = (6, 4) if quick else (22, 6)
     figures, ratios, notes = {"load_average_1min_at_start": os.getloadavg()[0]}, {}, []
     ns, ts = [], []
@@ -189,6 +223,23 @@ def scale(quick: bool) -> dict:
     ratios[f"stretched_N{N}_direct_over_newton_krylov_s"] = t_ex / t_nk
     if nk.converged and ex.converged:
         ratios[f"stretched_N{N}_newton_krylov_u_relative_difference"] = _difference(nk, ex)["u"]
+
+    # the Krylov -> direct rule (newton.hpp) where the fresh factor preconditions poorly: newton_krylov
+    # with the rule (default), without it (direct_krylov_iterations = the GMRES limit) and direct
+    model = _contrast_model(contrast_side)
+    N = model.n_nodes
+    conds = _isometric(contrast_side)
+    off = SolverOptions().max_iterations
+    runs = {"rule": _timed_solve(model, conds, "newton_krylov"),
+            "no_rule": _timed_solve(model, conds, "newton_krylov", direct_krylov_iterations=off),
+            "direct": _timed_solve(model, conds, "direct")}
+    for tag, (r, t) in runs.items():
+        if not r.converged:
+            raise RuntimeError(f"mechanics_scale: contrast {tag} failed at N = {N}: {r.message}")
+        figures.update({f"contrast_N{N}_{k}": v for k, v in _run_figures(tag, r, t).items()})
+    for tag in ("no_rule", "direct"):
+        ratios[f"contrast_N{N}_{tag}_over_rule_cpu_s"] = runs[tag][0].cpu_s / runs["rule"][0].cpu_s
+    ratios[f"contrast_N{N}_rule_u_relative_difference"] = _difference(runs["rule"][0], runs["direct"][0])["u"]
 
     model = _model(seq_side, 0.1)
     N = model.n_nodes

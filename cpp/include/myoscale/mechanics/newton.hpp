@@ -87,6 +87,30 @@
 // every output index k with k % sequence_refactor_every == 0 (default 0: never forced); its
 // checkpoints carry the state the factor was made at, so a resumed run re-makes the same factor
 // and equals the uninterrupted one bit for bit.
+// Krylov -> direct rule (issue 15): every GMRES solve stops after direct_krylov_iterations (60)
+// iterations if it has not converged by then (before: solver_options.max_iterations, 2000). With a
+// reused factor that is a stale factor: it is refreshed at once and GMRES tried again (as for a
+// GMRES failure before). With a FRESH factor (made at the state it solves at) that Newton step is
+// solved with the exact tangent by linear_solver (a "direct" step: full Newton), and so are the
+// later steps of the solve and, in a sequence, of the later output times, until the factor is next
+// refactored (a forced sequence refactorization, sequence_refactor_every; then Krylov steps are
+// tried again). 60 iterations (two triangular solves with the factor each, plus restarted
+// GMRES(50)'s Gram-Schmidt work) cost about one factorization at the 10^3-10^4-node sizes, so a
+// fresh factor that needs more preconditions K poorly there, and one more refactorization would
+// cost as much as the exact step. Measured before the rule: the 1,332-node calf phantom (tendon,
+// aponeurosis, fat and muscle: a high stiffness contrast) took 6,499 GMRES iterations over 25 Newton
+// steps with 6 refactorizations (303 s CPU against 77 s direct); a 5^3 block with two tendon layers
+// under the active muscle (tests) needs 276 over 17 solves with a fresh factor converging in 1-3.
+// Measured with the rule (load 8-14, same period): the phantom's newton_krylov run 77.7 s CPU, 127
+// GMRES iterations, every Newton step direct (direct_fallbacks 38), against 66.9 s for "direct",
+// the same force 192.548 N; on the homogeneous isometric blocks (512, 3,375 nodes) no solve comes near
+// the limit, so their runs are unchanged bit for bit; on the stretched descending-limb block (125
+// nodes) a reused factor's solve passes it and is refreshed earlier: u within 6.1e-7 of the direct
+// solve (8.3e-7 before). The rule counts iterations, not seconds: a timed rule would make results
+// depend on the machine's load (and a resumed sequence differ from the uninterrupted one). Each step
+// it solves is counted in NewtonResult::direct_fallbacks (and in fallback_steps); the sequence
+// checkpoint carries the rule's state (factor_direct), so a resume stays bit-identical. With
+// direct_krylov_iterations >= solver_options.max_iterations the rule is off (the policy before it).
 // Every refactorization is counted (NewtonResult::refactorizations). K+ is assembled only when a
 // factorization is due (no factor yet, or the policy marked it stale before the assembly; when the
 // policy decides after it, the state is re-assembled with K+): the per-cell eigen-decompositions
@@ -141,9 +165,15 @@ struct NewtonOptions {
     /// direct/newton_krylov time 0.93 at 512, 1.30 at 1000, 2.46 at 3375 nodes; but the 1332-node calf
     /// phantom (tendon, aponeurosis, fat, muscle: a high stiffness contrast) takes 0.30 (direct 77 s CPU,
     /// newton_krylov 303 s: ~260 GMRES iterations per Newton step on the stale projected factor), so
-    /// the switch stays where one factorization per iteration clearly dominates.
+    /// the switch stays where one factorization per iteration clearly dominates. With the Krylov -> direct
+    /// rule (above; round 5, load ~11-14, CPU s): the phantom 77.7 newton_krylov vs 66.9 direct (0.86), a
+    /// homogeneous 1,000-node ramp 2.46 vs 4.66 (1.89): 1000 would now pay off; not changed here (it moves
+    /// every 1,000-4,095-node model and test off the exact-tangent path: the lead's call at merge).
     int method_auto_nodes = 4096;
     int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
+    /// the Krylov -> direct rule (above): a GMRES solve still unconverged after this many iterations makes
+    /// the step (and the later ones, until the next refactorization) a direct one
+    int direct_krylov_iterations = 60;
     double refactor_contraction = 0.5;     ///< "modified": refactor when |R_k| > this x |R_{k-1}|
     int max_iterations_modified = 200;     ///< "modified": linear solves per step (linear convergence)
     /// sequences: refactor K+ at output indices k % this == 0; 0 (default): never forced, the Krylov-count
@@ -170,6 +200,11 @@ struct LoadPath {
     /// A lower bound of the predictor residual in F_ref when the activation drives (a sequence
     /// starting from an extrapolated state passes |R| at the last converged state; sequence.hpp).
     double predictor_residual = 0.0;
+    /// The residual-only state (SystemState without K) at u0 at the end of the path, when the caller
+    /// has it (a sequence's predictor checks): the path's first full-step attempt starts from it
+    /// instead of assembling at u0 again (it assembles the tangent only if it does not converge there;
+    /// iterates unchanged). Null: assemble. Not owned; must outlive the solve.
+    const SystemState* start = nullptr;
     /// The plain solve: λ 0 -> 1, α 0 -> the problem's activation.
     static LoadPath ramp(const MechanicsProblem& problem);
     double load_at(double s) const { return load0 + s * (load1 - load0); }
@@ -209,6 +244,7 @@ struct NewtonResult {
     Index krylov_iterations = 0;          ///< GMRES iterations, all solves ("newton_krylov")
     Index projected_cells_max = 0;        ///< most cells whose material tangent was clamped, one K+ assembly
     Index fallback_steps = 0;             ///< Newton steps taken by a fallback (newton.hpp), not the method
+    Index direct_fallbacks = 0;           ///< of those: exact-tangent steps of the Krylov -> direct rule
 };
 
 /// The method "auto" resolves to for this problem ("direct", "newton_krylov" or "modified").
