@@ -49,14 +49,27 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   N: factor nonzeros 1.45, factor bytes 1.42, flops 2.03, factorize time 1.49 (3 loaded sizes).
   K+ assembly at 72,900 nodes: 67 s wall / 12 s CPU (load 15.9), 7.46e7 nonzeros, 4.5 GB peak RSS
   with the model before factoring.
+* stretched 11^3 block (1,331 nodes, 10 load steps; round 5, merged main with the Krylov -> direct
+  rule, load ~2): "auto" (direct below method_auto_nodes = 4096) 228 Newton iterations, 10 cut-backs
+  (504 s wall / 178 s CPU at load 15: the exact tangent is indefinite there, UMFPACK); newton_krylov
+  (method_auto_nodes = 1000) 210 iterations, 10 cut-backs, 211 of them direct steps by the rule
+  (83 s wall / 163 s CPU); newton_krylov with the rule off (direct_krylov_iterations = 10^5) did not
+  finish in 24 CPU-min and was stopped. The issue's stretched-block goal (no cut-backs, 10x faster)
+  is NOT met at 11^3 by any path: the rule should not switch to the exact tangent where that is
+  indefinite (Cholesky fails), and GMRES needs a better preconditioner there.
 * N = 294,300 (109 x 108 x 25, the fine calf's 294,584 nodes): estimated factor 91.8 GB
   (does not fit this 24 GB machine) and 3.3e14 flops: 69,500 s at the loaded 29,791-node rate,
   ~2.5 h at the ~36 GFlop/s an idle machine reached at 72,900 nodes (round 3: 150 s) -- the
   reference for a distributed or multigrid-preconditioned solver.
-* the 72,900-node ramp did not fit the time left at this load (stopped after its K+ assembly); a
-  standalone numeric factorization of that K+ (with the scipy copy of K+ the Python side holds)
-  passed the 12 GB cap after 8 min of factoring and was stopped (12.16 GB RSS). Round 3 measured
-  CHOLMOD's factorization of that size in ~150 s at 9.4 GB peak on the idle machine.
+* the 72,900-node ramp (round 5, merged main d8a578d, default options, 10 load steps; the lead's
+  run of this file's functions, the machine shared with five builds/test runs, load 11-17):
+  converged, method "auto" -> newton_krylov, 30 Newton iterations (3 per load step), 0 cut-backs,
+  ONE factorization of K+ (163 s wall), 181 GMRES iterations, assembly 214 s wall, solve (triangular
+  solves + GMRES) 706 s wall; 1095 s wall, 488 s CPU of the process (all threads), peak RSS
+  11.4 GB (ru_maxrss 11.69 GB from /usr/bin/time): the 12 GB goal holds; the 10-minute goal holds in
+  CPU time (8.1 min), the idle wall time was not measured (it lies between ~4 and ~8 min if the
+  CPU time carries over). Round 4 (load ~16): a standalone factorization with a SciPy copy of K+
+  beside it passed 12 GB and was stopped; round 3: one factorization ~150 s at 9.4 GB, idle.
 * round 5 (the Krylov -> direct rule; load 8-14 on the shared 2 cores, CPU seconds of the process):
   the 1,332-node calf phantom (examples/isometric_calf.toml, 4 load steps) newton_krylov 77.7 s CPU
   / 409 s wall, 127 GMRES iterations, 2 factorizations, every one of its 38 Newton steps direct

@@ -27,6 +27,13 @@ one refactorization (output 0); rebuilt model + ramp from u = 0: 225.9 s (9.2x t
 per-output time in the same run); reactions equal to 6.5e-11. The same machine an hour earlier,
 main 76b9904 with sequence_refactor_every = 1000 (its best setting; default 1 refactors every
 output): 5.43 s CPU per output time over 6, two Newton iterations at every output time.
+
+Measured 2026-12-17 (round 5, main d8a578d, the same block and options over 24 output times, alpha
+0.1 x 1.05^k; a script calling this file's helpers; shared machine, load 16-17): 34.9 s CPU over the
+24 = 1.45 s CPU per output time including the first (its K+ factorization: 26 s wall of 95 s), ~1.10 s
+CPU per output after the first (CPU split by the wall shares); 3.96 s wall per output at that load;
+Newton iterations 2, 2, then 1 at every output; GMRES 2-5 per output; one refactorization (output 0).
+The <= 1.5 s goal (issue 15) holds in CPU time; the idle wall time was not measured.
 """
 from __future__ import annotations
 
