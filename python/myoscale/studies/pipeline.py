@@ -118,11 +118,9 @@ def _check(values: dict, problems: List[str]) -> None:
                             f"set-up has the fibres along that axis, the junction plane {name} = const and F along it")
         if min(model["shape"]) < 2:
             problems.append(f"model.shape = {model['shape']} needs at least 2 nodes per axis")
-        n = int(np.prod(model["shape"]))
-        try:
-            _validate.memory(f"model.shape = {model['shape']}: a pipeline model of {n} nodes", BYTES_PER_NODE * n)
-        except InputError as exc:
-            problems.append(str(exc))
+        from .voxel_mechanics import box_memory_problems
+
+        problems.extend(box_memory_problems(model, "pipeline", BYTES_PER_NODE))
     elif model["source"] == "image" and not model.get("fibres"):
         problems.append("model.fibres is required with source = 'image': the pipeline's excitation and active "
                         "stress follow the muscle fibres")

@@ -53,11 +53,7 @@ def _check(values: dict, problems: List[str]) -> None:
             problems.append("model.spacing is required with source = 'box' (node spacing, cm)")
         if not np.any(np.asarray(model["fibre_direction"])):
             problems.append(f"model.fibre_direction = {model['fibre_direction']} must not be zero")
-        n = int(np.prod(model["shape"]))
-        try:
-            _validate.memory(f"model.shape = {model['shape']}: a mechanics model of {n} nodes", BYTES_PER_NODE * n)
-        except InputError as exc:
-            problems.append(str(exc))
+        problems.extend(box_memory_problems(model, "mechanics", BYTES_PER_NODE))
         node_tissues = {model["tissue"]}
     else:
         if not (_has_module("myoscale.imaging") and _has_module("myoscale.model")):
@@ -112,6 +108,16 @@ def _check(values: dict, problems: List[str]) -> None:
         if name in names:
             problems.append(f"{label}: two conditions are named {name!r} (give name = ...)")
         names.add(name)
+
+
+def box_memory_problems(model: dict, what: str, bytes_per_node: float) -> List[str]:
+    """The memory-budget check of a box model of model["shape"] (before it is built): [] or the message."""
+    n = int(np.prod(model["shape"]))
+    try:
+        _validate.memory(f"model.shape = {model['shape']}: a {what} model of {n} nodes", bytes_per_node * n)
+    except InputError as exc:
+        return [str(exc)]
+    return []
 
 
 def _material(entry: dict):
