@@ -66,9 +66,11 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   converged, method "auto" -> newton_krylov, 30 Newton iterations (3 per load step), 0 cut-backs,
   ONE factorization of K+ (163 s wall), 181 GMRES iterations, assembly 214 s wall, solve (triangular
   solves + GMRES) 706 s wall; 1095 s wall, 488 s CPU of the process (all threads), peak RSS
-  11.4 GB (ru_maxrss 11.69 GB from /usr/bin/time): the 12 GB goal holds; the 10-minute goal holds in
-  CPU time (8.1 min), the idle wall time was not measured (it lies between ~4 and ~8 min if the
-  CPU time carries over). Round 4 (load ~16): a standalone factorization with a SciPy copy of K+
+  11.4 GB (ru_maxrss 11.69 GB from /usr/bin/time). The same script again on the idle machine
+  (load 1.6-1.9, after the helpers stopped): 276 s wall (4.6 min), 490 s CPU, the same 30 Newton
+  iterations / 1 factorization (82 s) / 181 GMRES iterations, assembly 50 s, solve 136 s, 9.2 s per
+  Newton iteration, peak RSS 11.4 GB: both goals (<= 10 min, <= 12 GB) hold.
+  Round 4 (load ~16): a standalone factorization with a SciPy copy of K+
   beside it passed 12 GB and was stopped; round 3: one factorization ~150 s at 9.4 GB, idle.
 * round 5 (the Krylov -> direct rule; load 8-14 on the shared 2 cores, CPU seconds of the process):
   the 1,332-node calf phantom (examples/isometric_calf.toml, 4 load steps) newton_krylov 77.7 s CPU
