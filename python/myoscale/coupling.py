@@ -224,6 +224,12 @@ def _save_npz(path: str, arrays: Dict[str, np.ndarray]) -> None:
     write_atomic(path, _npz_writer(arrays))
 
 
+
+def _load_npz(path: str) -> Dict[str, np.ndarray]:
+    """Every array of an .npz file, read into memory (the file is closed on return)."""
+    with np.load(path) as f:
+        return {k: np.array(f[k]) for k in f.files}
+
 def excite(model, zones, *, t_end: float, event_times, event_zones, params="S3", dt: Optional[float] = None,
            dt_max: float = 0.003, stimulus_current: float = -20.0, stimulus_duration: float = 1.0,
            threshold: float = 0.0, rearm_level: float = 0.5, output_interval: float = OUTPUT_INTERVAL_MS,

@@ -369,8 +369,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
             _remove(os.path.join(ckdir, f"excitation_{tag}.partial.npz"))
             _stop("excitation_done", tag, 0)
         sec["excitation"] = time.perf_counter() - t0
-        with np.load(path) as f:
-            e = {k: np.array(f[k]) for k in f.files}
+        e = coupling._load_npz(path)
         counts = np.diff(e["indptr"])
         report(f"pipeline {tag}: {e['event_times'].size} stimuli ({int(e['fired'].sum())} fired), pulses per node "
                f"{int(counts.min())}..{int(counts.max())} ({sec['excitation']:.1f} s)")
@@ -412,8 +411,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
                                                  time_scale=ca["time_scale"], params=ca["set"], threads=threads)
             coupling._save_npz(path, dict(times=act.times, calcium=act.calcium, alpha=act.alpha))
             _stop("calcium_done", tag, 0)
-        with np.load(path) as f:
-            c = {k: np.array(f[k]) for k in f.files}
+        c = coupling._load_npz(path)
         sec["calcium"] = time.perf_counter() - t0
         # 3. mechanics
         t0 = time.perf_counter()
@@ -422,8 +420,7 @@ def run(config, folder, report, resume: bool = False) -> dict:
             _mechanics(mech, conditions, times, _all_nodes(c["alpha"], muscle, n), options, frames, mech_cfg, ckdir,
                        tag, path)
             _stop("mechanics_done", tag, 0)
-        with np.load(path) as f:
-            m = {k: np.array(f[k]) for k in f.files}
+        m = coupling._load_npz(path)
         sec["mechanics"] = time.perf_counter() - t0
         report(f"pipeline {tag}: F max {m['force'].max():.4g} N, mean over [0, {st['stop']:g}] ms "
                f"{_mean_force(times, m['force'], st['stop']):.4g} N ({sec['mechanics']:.1f} s mechanics)")
@@ -572,8 +569,7 @@ def _unit_stage(units: dict, drive: float, st: dict, ckdir: str, tag: str) -> di
             recruited=int(mus.active_units(float(drive), U, units["params"])), latency_ms=units["latency"],
             indptr=arr.indptr, times=node_times))
         _stop("motor_units_done", tag, 0)
-    with np.load(path) as f:
-        return {k: np.array(f[k]) for k in f.files}
+    return coupling._load_npz(path)
 
 
 def _nerve_stage(tree: dict, nerve: dict, ev: np.ndarray, st: dict, ckdir: str, tag: str) -> dict:
@@ -600,8 +596,7 @@ def _nerve_stage(tree: dict, nerve: dict, ev: np.ndarray, st: dict, ckdir: str, 
             ending_positions=tree["ending_positions"], ending_zone=tree["ending_zone"], zone_centers=tree["centers"],
             event_times=et, event_zones=ez, dt_s1=tree["dt"], arrival_s1=r.arrival))
         _stop("nerve_done", tag, 0)
-    with np.load(path) as f:
-        return {k: np.array(f[k]) for k in f.files}
+    return coupling._load_npz(path)
 
 
 def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag, path) -> None:
@@ -617,8 +612,7 @@ def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag,
            "states": np.zeros((0, mech.n_nodes, 3))}
     ck = None
     if os.path.isfile(partial) and os.path.isfile(seq_ck):
-        with np.load(partial) as f:
-            acc = {k: np.array(f[k]) for k in f.files}
+        acc = coupling._load_npz(partial)
         ck = SequenceCheckpoint.read(seq_ck)
         if ck.next != acc["iterations"].size:  # a torn pair (killed between the two saves): start again
             ck, acc = None, {k: a[:0] for k, a in acc.items()}
