@@ -49,11 +49,18 @@ struct RowSink {
     }
 };
 
-/// After the first 64 rows of a block of `rows`: room for the whole block at their mean
-/// row length + 1/16 (one allocation instead of repeated doubling and copying).
+/// Room for a block of `rows` after its first 64 rows: twice their mean row length. Rows run
+/// in a spatial (Z-curve) order, so the first ones sit at a corner of the domain, where fewer
+/// nodes cover a point (10^5 scattered nodes: 0.76 of the mean), and an under-estimate costs
+/// a doubling copy into fresh pages (on the first call in a process each fresh page is also
+/// a fault the kernel zeroes: that copy was ~1/4 of the call). Reserving only takes address
+/// space: pages never written are never backed, so over-reserving costs nothing.
+inline std::size_t reserve_estimate(std::size_t first_64_entries, Index rows) {
+    return static_cast<std::size_t>(static_cast<double>(first_64_entries) / 64.0 * static_cast<double>(rows) * 2.0);
+}
+
 inline void reserve_for(RowSink& sink, Index rows) {
-    const double per_row = static_cast<double>(sink.indices.size()) / 64.0;
-    const auto want = static_cast<std::size_t>(per_row * static_cast<double>(rows) * (17.0 / 16.0));
+    const auto want = reserve_estimate(sink.indices.size(), rows);
     if (want > sink.indices.capacity()) {
         sink.indices.reserve(want);
         sink.values.reserve(want * static_cast<std::size_t>(sink.width));
@@ -228,9 +235,8 @@ CsrPlanes build_csr_planes(Index n_rows, Index n_cols, int width, int threads, c
     parallel_blocks(n_rows, T, [&](int t, Index r0, Index r1) {
         PlaneSink& sink = sinks[t];
         sink.planes.resize(width);
-        fill_rows(sink, r0, r1, make_worker(), [&] {  // the block at the first rows' mean length + 1/16
-            const auto want = static_cast<std::size_t>(static_cast<double>(sink.indices.size()) / 64.0 *
-                                                       static_cast<double>(r1 - r0) * (17.0 / 16.0));
+        fill_rows(sink, r0, r1, make_worker(), [&] {
+            const auto want = reserve_estimate(sink.indices.size(), r1 - r0);
             sink.indices.reserve(want);
             for (auto& p : sink.planes) p.reserve(want);
         });
