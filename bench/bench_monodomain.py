@@ -6,34 +6,38 @@ the same arrival times.
 Step (per node-step, what both codes do): V^h at the 27 Gauss points of every cell (Ψ_q d),
 f(V^h, W) and forward-Euler W there, F = Ψ_q^T (w f), d' = d + dt (F - c1 K d) / M_L.
 C++ keeps Ψ_q as blocks shared by the cells whose blocks agree (27 on a box grid; only the
-nonzero entries, 512 per cell), works through the cells of a block 16 at a time (AVX2 when the CPU has it), gathers F
-per node and fuses the gather, K d and the update in one pass over the nodes; SciPy holds Ψ_q
-and Ψ_q^T as CSR matrices (int32 indices) and K (the same CSR, 125 entries per row) and does
-the elementwise parts with NumPy.
+nonzero entries, 512 per cell), works through the cells of a block 16 at a time (AVX2 when the CPU
+has it: V = B d_loc by rows, the FHN update at the points and G = B^T r by columns, all SIMD over
+the 16 cells), adds each cell's results into F in place and fuses K d and the update in one pass
+over the nodes; SciPy holds Ψ_q and Ψ_q^T as CSR matrices (int32 indices) and K (the same CSR, 125
+entries per row) and does the elementwise parts with NumPy.
 
 The lumped step runs in tiles of 1024 consecutive cells: a tile's reaction pass, then the
-update of the nodes whose last cell is in it (their per-cell results are still in cache); K's
-rows read their columns as I + the offsets of a shared row pattern (one per class of distance to
-the boundary on a grid). Same arithmetic in the same order: arrivals, V, W bit-identical.
+update of the nodes whose last cell is in it (F and d are still in cache); K's rows read their
+columns as I + the offsets of a shared row pattern (one per class of distance to the boundary on
+a grid). Neighbouring cells of a grid row whose node lists are shifted by one read d and add into
+F through contiguous runs. F's sums run in a fixed order (tile, cell group, local node, cell) that
+does not depend on the threads (a node shared by two threads' ranges takes the later thread's
+terms from side entries, added after the region in that order): 1 and 2 threads bit-identical.
+Against main 4171ea8 (per-cell results written node-major, then summed per node with four
+partial sums) only F's summation order changed: arrivals move by round-off (max 2.2e-16 ms on
+lumped 1/2 threads, oblique, voxel-mask, ball + event cases); IMEX and consistent bit-identical.
+Sum factorization does not apply: the linear-basis RK block of an interior cell is not a tensor
+product (best Kronecker approximation 5e-4 relative; the exact block is a sum of four Kronecker
+terms, more FLOPs than the 512 sparse entries).
 
-Bytes per node-step (the bound's count, ``MonodomainSystem.step_bytes() / N``): per cell its
-node list (4 B x 64, gathering d: 8 B x 64), block index and position, W read and written
-(16 B x 27), the per-cell results and their node-major positions (12 B x 64); per node its
-contiguous run of results summed (8 B x 64), K's values (8 B x 125; the column indices come from
+Bytes per node-step (the bound's count, ``MonodomainSystem.step_bytes() / N``, every access the
+step makes, cache-resident ones included): per cell its node list (4 B x 64, gathering d: 8 B x
+64), block index and position, W read and written (16 B x 27), its results added into F (read +
+write, 16 B x 64); per node F read and reset, K's values (8 B x 125; the column indices come from
 the shared row patterns, 4 B per row) and row pointer, d, M_L, d' (and d' copied back), its entry
-in the tile's node list; the shared blocks once (they stay in cache). 2,952 B per node-step on
-the 3D-1 box (3,361 B before the row patterns), 3,335 B on 47^3 (19 KB with dense per-cell
-blocks and K's 343-entry cell-list pattern). The per-cell results (16 B x 64 of it) are
-written and read within one tile, mostly in cache: the DRAM traffic is below this count.
+in the tile's node list; the shared blocks once (they stay in cache). The d gathers and F adds
+(24 B of the 28 B per cell node) hit L1/L2: the DRAM traffic is well below this count (K's values
+and W are most of it).
 
-Measured (2026-12-17 23:00 UTC, load 10-15 on the 2 cores, CPU time, 1 thread both, best of 3):
-3D-1 1.96e6 node-steps/s vs SciPy 0.73e6 = 2.68x; 10^5 nodes 1.53e6 vs 0.60e6 = 2.55x; the
-kernel alone (200 steps, 3D-1, runs back to back) 2.07e6 against main's 1.77e6 (1.17x). STREAM
-triad in that run 2.48 GB/s (wall clock under that load; 8.96 GB/s the round before), so the
-bound ratios (2.3, 2.1) and the 2-thread wall figures (0.17e6/0.23e6) are not meaningful there.
-perf (3D-1): the reaction pass ~78 % of the step, its hottest part the scattered writes of the
-per-cell results into the node-major buffer (each cell writes 64 nodes' runs, ~4 cell planes
-apart); the goals (>= 5x SciPy, 2-thread scaling measured idle) are not reached. Sizes:
+Measured (2026-12-18 ~02:00 UTC, load ~13 on the 2 cores, CPU time, 1 thread, best of 3, the
+kernel alone, this branch against main 4171ea8 back to back): 3D-1 3.0-3.1e6 node-steps/s against
+2.1-2.25e6 (1.40-1.47x); 47^3 3.0e6 against 1.6e6 (1.87x). Sizes:
 --quick a 13 x 17 x 11 grid; full the 3D-1 box (21 x 29 x 17 = 10,353 nodes) and a 47^3 =
 103,823-node box (memory in ``memory_bytes``).
 """
@@ -191,7 +195,7 @@ def monodomain(quick: bool) -> dict:
         "ratios": ratios,
         "notes": ("RK-Galerkin FHN, S3, fibres e_y, D_loc = diag(1, 0.1, 0.1), spacing (0.3, 0.5, 0.3) cm, "
                   "lumped forward Euler dt = 0.003 ms, single thread both, CPU time (best of 3); C++ shared sparse Psi "
-                  "blocks (16 cells at a time, AVX2 clone) + fused gather/K/update vs scipy.sparse CSR products (Psi_q, Psi_q^T, "
+                  "blocks (16 cells at a time, AVX2 clone) + F added in place, fused K/update vs scipy.sparse CSR products (Psi_q, Psi_q^T, "
                   "K); bound = STREAM triad / bytes per node-step (step_bytes). IMEX at the largest step of IMEX_DTS within 1 % of forward Euler's arrivals (CG, Jacobi, extrapolated warm start) vs forward Euler at 0.003 on a column, CPU time. cpp_2_threads: wall time on both cores."),
     }
 

@@ -137,19 +137,20 @@ double MonodomainSystem::memory_bytes() const {
 }
 
 double MonodomainSystem::step_bytes() const {
-    // no write-allocate (as STREAM). Per cell: its node list (gathering d), block index and
-    // position in its tile, W read + written, the per-cell results and their node-major
-    // positions; per node: its run of results summed into F, K's values + column indices (with
-    // shared patterns: values + one pattern index) + row pointer, d and M_L read, d' written and
-    // copied back (read + write), its entry of the tile's node list. The shared blocks and
-    // patterns are read once per step (they stay in cache: a few hundred KB on a grid; counted once).
+    // every access the lumped step makes, cache-resident ones included (no write-allocate, as
+    // STREAM). Per cell: its node list (gathering d), block index and position in its tile, W
+    // read + written, its results added into F in place (read + write); per node: F read and
+    // reset, K's values + column indices (with shared patterns: values + one pattern index) +
+    // row pointer, d and M_L read, d' written and copied back (read + write), its entry of the
+    // tile's node list. The shared blocks and patterns are read once per step (they stay in
+    // cache: a few hundred KB on a grid; counted once).
     const double slots = static_cast<double>(cell_nodes.size());
-    // slots: node index 4 + d 8 + position 4 + result written 8 + read 8
+    // slots: node index 4 + d 8 + F read 8 + F written 8
     const double k_bytes = stiffness_row_pattern.empty()
                                ? 12.0 * stiffness.nnz()
                                : 8.0 * stiffness.nnz() + 4.0 * n_nodes + 4.0 * stiffness_pattern_offsets.size();
-    return 32.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + k_bytes + 8.0 * (n_nodes + 1) * 2 +
-           8.0 * n_nodes * 5 + 4.0 * n_nodes + 12.0 * block_values.size() + 8.0 * block_weights.size();
+    return 28.0 * slots + 8.0 * n_cells * 2 + 16.0 * n_quadrature + k_bytes + 8.0 * (n_nodes + 1) * 2 +
+           8.0 * n_nodes * 5 + 16.0 * n_nodes + 4.0 * n_nodes + 12.0 * block_values.size() + 8.0 * block_weights.size();
 }
 
 namespace {

@@ -233,7 +233,10 @@ StabilityInfo monodomain_stability(const MonodomainSystem& s, const FhnParameter
 double monodomain_run_memory_bytes(const MonodomainSystem& s, const MonodomainOptions& o, Index n_probes, double dt) {
     const double steps = std::min(o.t_end / dt, 9e15);
     const double n = static_cast<double>(s.n_nodes);
-    return 8.0 * (13.0 * n + 2.0 * s.n_quadrature + static_cast<double>(s.cell_nodes.size())) +
+    // the step's buffers: per slot the per-cell results (IMEX / consistent) or, on several threads, the
+    // targets (4 B) and side entries (8 B, at most one per slot); per cell the shifted-list flags
+    return 8.0 * (15.0 * n + 2.0 * s.n_quadrature) + 12.0 * static_cast<double>(s.cell_nodes.size()) +
+           2.0 * static_cast<double>(s.n_cells) +
            8.0 * (steps + 1.0) * n_probes + 8.0 * n * static_cast<double>(o.snapshot_times.size()) +
            48.0 * n;  // detector state and a few events per node
 }
@@ -243,33 +246,145 @@ namespace {
 constexpr int kLanes = 16;  // cells of one shared block processed together (the inner loops run over them: 16 lanes
                              // are four AVX2 accumulation chains per Gauss point instead of two)
 
+/// The shared Ψ blocks by column (local node): the entries of block b's column a at
+/// [ptr[b (stride) + a], + 1), in increasing point order, so G_a = Σ_k B_ka r_k is summed in the
+/// same order as by rows (bit-identical) but in registers, one store per node.
+struct BlockColumns {
+    Index stride = 0;  ///< n_loc_max + 1
+    std::vector<std::int64_t> ptr;
+    std::vector<std::int32_t> point;
+    std::vector<double> value;
+};
+
+BlockColumns block_columns(const MonodomainSystem& s, Index nl_max) {
+    BlockColumns bc;
+    const Index U = s.n_blocks(), q = s.points_per_cell;
+    bc.stride = nl_max + 1;
+    bc.ptr.assign(static_cast<std::size_t>(U * bc.stride), 0);
+    bc.point.resize(s.block_local.size());
+    bc.value.resize(s.block_local.size());
+    std::int64_t pos = 0;
+    std::vector<std::int64_t> count(nl_max + 1);
+    for (Index b = 0; b < U; ++b) {
+        const std::int64_t* bp = s.block_entry_ptr.data() + b * (q + 1);
+        std::fill(count.begin(), count.end(), 0);
+        for (auto e = bp[0]; e < bp[q]; ++e) ++count[s.block_local[e] + 1];
+        std::int64_t* cp = bc.ptr.data() + b * bc.stride;
+        cp[0] = pos;
+        for (Index a = 0; a < nl_max; ++a) cp[a + 1] = cp[a] + count[a + 1];
+        std::vector<std::int64_t> fill(cp, cp + nl_max);
+        for (Index k = 0; k < q; ++k)
+            for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                const auto f = fill[s.block_local[e]]++;
+                bc.point[f] = static_cast<std::int32_t>(k);
+                bc.value[f] = s.block_values[e];
+            }
+        pos = cp[nl_max];
+    }
+    return bc;
+}
+
+/// The cells order[i], order[i+1], ... (before i1) processed together: at most kLanes sharing a block.
+inline int group_length(const MonodomainSystem& s, const std::int32_t* order, Index i, Index i1) {
+    const std::int32_t b = s.cell_block[order[i]];
+    int L = 1;
+    while (L < kLanes && i + L < i1 && s.cell_block[order[i + L]] == b) ++L;
+    return L;
+}
+
+/// Per cell c > 0: 1 if its list idx[ptr[c]..ptr[c+1]) is the list of cell c - 1 plus one entry
+/// by entry (neighbouring cells of a grid row): a group of such cells reads d, and adds its
+/// results, through contiguous runs (one vector per local node instead of one index per lane).
+std::vector<char> shifted_lists(const MonodomainSystem& s, const std::int32_t* idx) {
+    std::vector<char> f(s.n_cells, 0);
+    for (Index c = 1; c < s.n_cells; ++c) {
+        const auto p0 = s.cell_node_ptr[c - 1], p1 = s.cell_node_ptr[c], n = s.cell_node_ptr[c + 1] - p1;
+        if (n != p1 - p0) continue;
+        bool ok = true;
+        for (Index a = 0; a < n && ok; ++a) ok = idx[p1 + a] == idx[p0 + a] + 1;
+        f[c] = ok;
+    }
+    return f;
+}
+
 /// Buffers of the explicit step, sized once per run (no allocation per step).
 struct StepWork {
-    std::vector<double> gbuf;   ///< per-cell results G_c = B^T r_c, node-major (slot_position)
+    std::vector<char> node_shift, target_shift;  ///< shifted_lists of cell_nodes and of the targets
+    BlockColumns columns;
+    std::vector<double> gbuf;   ///< reaction_pass: per-cell results G_c = B^T r_c, node-major (slot_position)
     std::vector<double> lanes;  ///< per thread: d_loc, G (n_loc_max x kLanes), v, r (q x kLanes)
     Index lane_stride = 0;
     int threads = 1;       ///< of reaction_pass
     int tile_threads = 1;  ///< of lumped_step
-    std::vector<std::vector<std::int32_t>> deferred;  ///< lumped_step, per thread: nodes updated after the region
+    // lumped_step: F accumulated in place, acc[target[slot]] += G_c (processing order: tile by
+    // tile, per group of cells (group_length) local node by local node, the group's cells in
+    // order); target = cell_nodes on one thread. On several threads a
+    // node whose first cell lies in an earlier thread's range (deferred) receives the later
+    // threads' results in side entries acc[N + k] (one per slot), added after the region in the
+    // same order: the sums, and so the results, do not depend on the number of threads.
+    std::vector<double> acc;                          ///< N (+ side entries)
+    std::vector<std::int32_t> target;                 ///< per slot (cell_nodes layout); empty: cell_nodes
+    std::vector<std::vector<std::int32_t>> deferred;  ///< per thread: nodes updated after the region
+    std::vector<std::int64_t> side_ptr;               ///< N + 1 (deferred nodes only nonempty): side entries of I
 };
 
-StepWork step_work(const MonodomainSystem& s, int threads) {
+StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
     StepWork wk;
     Index nl_max = 0;
     for (Index c = 0; c < s.n_cells; ++c) nl_max = std::max<Index>(nl_max, s.cell_node_ptr[c + 1] - s.cell_node_ptr[c]);
     wk.threads = block_count(s.n_cells, threads, 256);
     const Index T = static_cast<Index>(s.tile_cell_ptr.size()) - 1;
     wk.tile_threads = block_count(T, threads, 2);
-    if (wk.tile_threads > 1) {  // the nodes each thread's range completes but does not cover alone
+    wk.columns = block_columns(s, nl_max);
+    wk.lane_stride = kLanes * (2 * nl_max + 3 * s.points_per_cell);
+    wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * std::max(wk.threads, wk.tile_threads), 0.0);
+    wk.node_shift = shifted_lists(s, s.cell_nodes.data());
+    if (!lumped) {
+        wk.gbuf.assign(s.cell_nodes.size(), 0.0);
+        return wk;
+    }
+    const Index N = s.n_nodes;
+    std::int64_t side = 0;
+    if (wk.tile_threads > 1) {
+        // the thread ranges of parallel_blocks, and per deferred node its side entries in order
+        std::vector<Index> range_lo(T);
+        parallel_blocks(T, wk.tile_threads, [&](int, Index t0, Index t1) {
+            for (Index t = t0; t < t1; ++t) range_lo[t] = t0;
+        });
+        wk.target.assign(s.cell_nodes.begin(), s.cell_nodes.end());
+        wk.side_ptr.assign(N + 1, 0);
+        for (Index t = 0; t < T; ++t)  // count
+            for (auto i = s.tile_cell_ptr[t]; i < s.tile_cell_ptr[t + 1]; ++i) {
+                const Index c = s.tile_cells[i];
+                for (auto k = s.cell_node_ptr[c]; k < s.cell_node_ptr[c + 1]; ++k)
+                    if (s.node_first_tile[s.cell_nodes[k]] < range_lo[t]) ++wk.side_ptr[s.cell_nodes[k] + 1];
+            }
+        for (Index I = 0; I < N; ++I) wk.side_ptr[I + 1] += wk.side_ptr[I];
+        side = wk.side_ptr[N];
+        std::vector<std::int64_t> fill(wk.side_ptr.begin(), wk.side_ptr.end() - 1);
+        for (Index t = 0; t < T; ++t) {  // in processing order: thread ranges are ascending tiles
+            const std::int32_t* order = s.tile_cells.data() + s.tile_cell_ptr[t];
+            const Index n = s.tile_cell_ptr[t + 1] - s.tile_cell_ptr[t];
+            for (Index i = 0; i < n;) {
+                const int L = group_length(s, order, i, n);
+                const Index nl = s.cell_node_ptr[order[i] + 1] - s.cell_node_ptr[order[i]];
+                for (Index a = 0; a < nl; ++a)
+                    for (int j = 0; j < L; ++j) {
+                        const auto k = s.cell_node_ptr[order[i + j]] + a;
+                        const auto I = s.cell_nodes[k];
+                        if (s.node_first_tile[I] < range_lo[t]) wk.target[k] = static_cast<std::int32_t>(N + fill[I]++);
+                    }
+                i += L;
+            }
+        }
         wk.deferred.assign(wk.tile_threads, {});
         parallel_blocks(T, wk.tile_threads, [&](int th, Index t0, Index t1) {
             for (auto k = s.tile_node_ptr[t0]; k < s.tile_node_ptr[t1]; ++k)
                 if (s.node_first_tile[s.tile_nodes[k]] < t0) wk.deferred[th].push_back(s.tile_nodes[k]);
         });
     }
-    wk.lane_stride = kLanes * (2 * nl_max + 2 * s.points_per_cell);
-    wk.gbuf.assign(s.cell_nodes.size(), 0.0);
-    wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * std::max(wk.threads, wk.tile_threads), 0.0);
+    wk.acc.assign(static_cast<std::size_t>(N + side), 0.0);
+    wk.target_shift = wk.target.empty() ? wk.node_shift : shifted_lists(s, wk.target.data());
     return wk;
 }
 
@@ -285,33 +400,57 @@ StepWork step_work(const MonodomainSystem& s, int threads) {
 #endif
 
 /// The explicit part over the cells order[i0..i1) (grouped by block; buf: one thread's lanes).
+/// The per-cell results go to gbuf's node-major positions (slot_position) or, with target,
+/// are added in place: acc[target[slot]] += G_c (per group local node by local node, the
+/// group's cells in order; target_shift: shifted_lists of target).
 MYOSCALE_MONODOMAIN_CLONES
 void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
-                    double* gbuf, double* buf, Index lane_stride, const std::int32_t* order, Index i0, Index i1) {
+                    const StepWork& wk, double* gbuf, const std::int32_t* target, const char* target_shift,
+                    double* buf, const std::int32_t* order, Index i0, Index i1) {
+    const BlockColumns& bc = wk.columns;
+    const Index lane_stride = wk.lane_stride;
     const int q = s.points_per_cell;
-    const Index nl_max = (lane_stride / kLanes - 2 * q) / 2;
+    const Index nl_max = (lane_stride / kLanes - 3 * q) / 2;
     double* dl = buf;                      // nl x kLanes
     double* gl = dl + nl_max * kLanes;     // nl x kLanes
     double* vq = gl + nl_max * kLanes;     // q x kLanes
     double* rq = vq + q * kLanes;          // q x kLanes
+    double* wl = rq + q * kLanes;          // q x kLanes
+    const FhnParameters pl = p;            // a local copy: no aliasing with the buffers (SIMD)
     Index i = i0;
     while (i < i1) {
+        const int L = group_length(s, order, i, i1);
         const std::int32_t b = s.cell_block[order[i]];
-        int L = 1;
-        while (L < kLanes && i + L < i1 && s.cell_block[order[i + L]] == b) ++L;
-        const Index c_first = order[i];
-        const Index nl = s.cell_node_ptr[c_first + 1] - s.cell_node_ptr[c_first];
-        for (int j = 0; j < kLanes; ++j) {
-            const Index c = order[i + std::min(j, L - 1)];  // padded lanes repeat the last cell
-            const std::int32_t* nodes = s.cell_nodes.data() + s.cell_node_ptr[c];
-            for (Index a = 0; a < nl; ++a) dl[a * kLanes + j] = d[nodes[a]];
+        const Index nl = s.cell_node_ptr[order[i] + 1] - s.cell_node_ptr[order[i]];
+        // runs of lanes [run[r], run[r+1]): consecutive cells whose lists are shifted by one
+        // (shifted_lists), so lane j of a run reads d[n[a] + j - run[r]] with n the run's first list
+        int d_run[kLanes + 1], t_run[kLanes + 1], nd = 0, nt = 0;
+        for (int j = 0; j < L; ++j) {
+            const Index c = order[i + j];
+            const bool next = j > 0 && c == order[i + j - 1] + 1;
+            if (!(next && wk.node_shift[c])) d_run[nd++] = j;
+            if (target && !(next && target_shift[c])) t_run[nt++] = j;
         }
+        d_run[nd] = L;
+        t_run[nt] = L;
+        for (int r = 0; r < nd; ++r) {
+            const int j0 = d_run[r], j1 = d_run[r + 1];
+            const std::int32_t* n0 = s.cell_nodes.data() + s.cell_node_ptr[order[i + j0]];
+            for (Index a = 0; a < nl; ++a) {
+                const double* src = d + n0[a] - j0;
+                double* dst = dl + a * kLanes;
+                for (int j = j0; j < j1; ++j) dst[j] = src[j];
+            }
+        }
+        for (Index a = 0; a < nl; ++a)  // padded lanes repeat the last cell
+            for (int j = L; j < kLanes; ++j) dl[a * kLanes + j] = dl[a * kLanes + L - 1];
         // the node-major result positions are scattered (node I's run spans ~4 planes of cells):
         // fetch their lines now, so the writes at the end of the group do not wait for them
-        for (int j = 0; j < L; ++j) {
-            const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
-            for (Index a = 0; a < nl; ++a) __builtin_prefetch(gbuf + pos[a], 1, 3);
-        }
+        if (!target)
+            for (int j = 0; j < L; ++j) {
+                const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
+                for (Index a = 0; a < nl; ++a) __builtin_prefetch(gbuf + pos[a], 1, 3);
+            }
         const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q + 1);
         const double* bw = s.block_weights.data() + static_cast<std::size_t>(b) * q;
         const std::int32_t* loc = s.block_local.data();
@@ -326,30 +465,55 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
             }
             for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
         }
+        // the reaction at the points, SIMD over the lanes (W gathered into them; padded lanes
+        // repeat the last cell and get r = 0)
+        for (int j = 0; j < kLanes; ++j) {
+            const double* wc = w + static_cast<Index>(order[i + std::min(j, L - 1)]) * q;
+            for (int k = 0; k < q; ++k) wl[k * kLanes + j] = wc[k];
+        }
+        for (int k = 0; k < q; ++k) {
+            const double bwk = bw[k];
+            const double* __restrict vk = vq + k * kLanes;
+            double* __restrict rk = rq + k * kLanes;
+            double* __restrict wk = wl + k * kLanes;
+#pragma omp simd
+            for (int j = 0; j < kLanes; ++j) {
+                const double v = vk[j], wq = wk[j];
+                rk[j] = bwk * fhn_reaction(pl, v, wq);
+                wk[j] = wq + dt * fhn_recovery(pl, v, wq);
+            }
+            for (int j = L; j < kLanes; ++j) rk[j] = 0.0;
+        }
         for (int j = 0; j < L; ++j) {
             double* wc = w + static_cast<Index>(order[i + j]) * q;
-            for (int k = 0; k < q; ++k) {
-                const double v = vq[k * kLanes + j], wq = wc[k];
-                rq[k * kLanes + j] = bw[k] * fhn_reaction(p, v, wq);
-                wc[k] = wq + dt * fhn_recovery(p, v, wq);
-            }
+            for (int k = 0; k < q; ++k) wc[k] = wl[k * kLanes + j];
         }
-        for (int j = L; j < kLanes; ++j)
-            for (int k = 0; k < q; ++k) rq[k * kLanes + j] = 0.0;
-        std::fill(gl, gl + nl * kLanes, 0.0);
-        for (int k = 0; k < q; ++k) {  // G = B^T r
-            double r[kLanes];
-            for (int j = 0; j < kLanes; ++j) r[j] = rq[k * kLanes + j];
-            for (auto e = bp[k]; e < bp[k + 1]; ++e) {
-                const double bv = val[e];
-                double* __restrict g = gl + loc[e] * kLanes;
+        const std::int64_t* cp = bc.ptr.data() + static_cast<std::size_t>(b) * bc.stride;
+        for (Index a = 0; a < nl; ++a) {  // G = B^T r, by columns (the same order of terms as by rows)
+            double acc[kLanes] = {};
+            for (auto e = cp[a]; e < cp[a + 1]; ++e) {
+                const double bv = bc.value[e];
+                const double* __restrict x = rq + bc.point[e] * kLanes;
 #pragma omp simd
-                for (int j = 0; j < kLanes; ++j) g[j] += bv * r[j];
+                for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
             }
+            for (int j = 0; j < kLanes; ++j) gl[a * kLanes + j] = acc[j];
         }
-        for (int j = 0; j < L; ++j) {
-            const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
-            for (Index a = 0; a < nl; ++a) gbuf[pos[a]] = gl[a * kLanes + j];
+        if (target) {  // per local node, the runs of lanes in order (lane j of a run: gbuf[t[a] + j - j0])
+            const std::int32_t* tg[kLanes];
+            for (int r = 0; r < nt; ++r) tg[r] = target + s.cell_node_ptr[order[i + t_run[r]]];
+            for (Index a = 0; a < nl; ++a)
+                for (int r = 0; r < nt; ++r) {
+                    const int j0 = t_run[r], j1 = t_run[r + 1];
+                    double* dst = gbuf + tg[r][a] - j0;
+                    const double* g = gl + a * kLanes;
+                    for (int j = j0; j < j1; ++j) dst[j] += g[j];
+                }
+        } else {
+            for (int j = 0; j < L; ++j) {
+                const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
+                for (Index a = 0; a < nl; ++a) gbuf[pos[a]] = gl[a * kLanes + j];
+            }
         }
         i += L;
     }
@@ -362,8 +526,8 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
 void reaction_pass(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
                    StepWork& wk) {
     auto body = [&](int t, Index i0, Index i1) {
-        reaction_range(s, p, dt, d, w, wk.gbuf.data(), wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * t,
-                       wk.lane_stride, s.block_cells.data(), i0, i1);
+        reaction_range(s, p, dt, d, w, wk, wk.gbuf.data(), nullptr, nullptr,
+                       wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * t, s.block_cells.data(), i0, i1);
     };
     if (wk.threads == 1) body(0, 0, s.n_cells);
     else parallel_blocks(s.n_cells, wk.threads, body);
@@ -400,12 +564,11 @@ void gather(const MonodomainSystem& s, const StepWork& wk, double* F, int thread
     });
 }
 
-/// The lumped forward-Euler update of node I fused with the gather of F and the product K d:
-/// d'_I = d_I + dt (F_I + stim_I - c1 (K d)_I) / M_L,I (stim may be null).
+/// The lumped forward-Euler update of node I fused with the product K d, F its complete sum of
+/// per-cell results: d'_I = d_I + dt (F + stim_I - c1 (K d)_I) / M_L,I (stim may be null).
 inline void lumped_node(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
-                        const double* gbuf, double* dn, Index I) {
+                        double F, double* dn, Index I) {
     const Csr32& K = s.stiffness;
-    double F = gather_node(s, gbuf, I);
     if (stim) F += stim[I];
     const auto k0 = K.indptr[I], k1 = K.indptr[I + 1];
     const double kd = s.stiffness_row_pattern.empty()
@@ -417,33 +580,48 @@ inline void lumped_node(const MonodomainSystem& s, const FhnParameters& p, doubl
     dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
 }
 
-/// The same update for the nodes nodes[0..n) (a tile's completed nodes).
+/// The update of the nodes nodes[0..n) (a tile's completed nodes) from their sums acc[I] (then
+/// reset to 0 for the next step); deferred: their side entries are added first, in order.
 MYOSCALE_MONODOMAIN_CLONES
 void lumped_list(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
-                 const double* gbuf, double* dn, const std::int32_t* nodes, Index n) {
-    for (Index k = 0; k < n; ++k) lumped_node(s, p, dt, d, stim, gbuf, dn, nodes[k]);
+                 double* acc, const std::int64_t* side_ptr, double* dn, const std::int32_t* nodes, Index n) {
+    const Index N = s.n_nodes;
+    for (Index k = 0; k < n; ++k) {
+        const Index I = nodes[k];
+        double F = acc[I];
+        acc[I] = 0.0;
+        if (side_ptr)
+            for (auto e = side_ptr[I]; e < side_ptr[I + 1]; ++e) {
+                F += acc[N + e];
+                acc[N + e] = 0.0;
+            }
+        lumped_node(s, p, dt, d, stim, F, dn, I);
+    }
 }
 
 /// One lumped forward-Euler step in tiles (MonodomainSystem::tile_cells): per tile the reaction
-/// pass over its cells, then the update of the nodes it completes, while the tile's per-cell
-/// results are in cache. The same per-cell and per-node arithmetic as reaction_pass +
-/// lumped_update (bit-identical; only the order of independent loops changes). Threads take
-/// contiguous tile ranges; a node whose cells reach into an earlier thread's range is updated
-/// after all threads are done (wk.deferred).
+/// pass over its cells, adding the per-cell results into F in place (StepWork::acc), then the
+/// update of the nodes the tile completes, while F and d are in cache. Threads take contiguous
+/// tile ranges; a node whose cells reach into an earlier thread's range is updated after all
+/// threads are done (wk.deferred), with the later threads' results from its side entries: the
+/// same sums in the same order on any number of threads.
 void lumped_step(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
                  const double* stim, StepWork& wk, double* dn) {
+    const std::int32_t* target = wk.target.empty() ? s.cell_nodes.data() : wk.target.data();
+    double* acc = wk.acc.data();
     auto body = [&](int th, Index t0, Index t1) {
         double* buf = wk.lanes.data() + static_cast<std::size_t>(wk.lane_stride) * th;
         for (Index t = t0; t < t1; ++t) {
             const auto c0 = s.tile_cell_ptr[t], c1 = s.tile_cell_ptr[t + 1];
-            reaction_range(s, p, dt, d, w, wk.gbuf.data(), buf, wk.lane_stride, s.tile_cells.data() + c0, 0, c1 - c0);
+            reaction_range(s, p, dt, d, w, wk, acc, target, wk.target_shift.data(), buf, s.tile_cells.data() + c0, 0,
+                           c1 - c0);
             const auto n0 = s.tile_node_ptr[t], n1 = s.tile_node_ptr[t + 1];
             if (wk.tile_threads == 1) {
-                lumped_list(s, p, dt, d, stim, wk.gbuf.data(), dn, s.tile_nodes.data() + n0, n1 - n0);
+                lumped_list(s, p, dt, d, stim, acc, nullptr, dn, s.tile_nodes.data() + n0, n1 - n0);
             } else {
                 for (auto k = n0; k < n1; ++k) {
                     const auto I = s.tile_nodes[k];
-                    if (s.node_first_tile[I] >= t0) lumped_list(s, p, dt, d, stim, wk.gbuf.data(), dn, &I, 1);
+                    if (s.node_first_tile[I] >= t0) lumped_list(s, p, dt, d, stim, acc, nullptr, dn, &I, 1);
                 }
             }
         }
@@ -456,7 +634,7 @@ void lumped_step(const MonodomainSystem& s, const FhnParameters& p, double dt, c
     parallel_blocks(T, wk.tile_threads, body);
     parallel_blocks(static_cast<Index>(wk.deferred.size()), wk.tile_threads, [&](int, Index j0, Index j1) {
         for (Index j = j0; j < j1; ++j)
-            lumped_list(s, p, dt, d, stim, wk.gbuf.data(), dn, wk.deferred[j].data(),
+            lumped_list(s, p, dt, d, stim, acc, wk.side_ptr.data(), dn, wk.deferred[j].data(),
                         static_cast<Index>(wk.deferred[j].size()));
     });
 }
@@ -469,7 +647,7 @@ void monodomain_euler_steps(const MonodomainSystem& s, const FhnParameters& p, d
     if (d.size() != n || w.size() != s.n_quadrature) throw InputError("d / w have the wrong size");
     scratch.resize(n);
     double* dn = scratch.data();
-    StepWork wk = step_work(s, threads);
+    StepWork wk = step_work(s, threads, true);
     for (Index step = 0; step < n_steps; ++step) {
         check_interrupt("monodomain steps");
         lumped_step(s, p, dt, d.data(), w.data(), nullptr, wk, dn);
@@ -516,7 +694,7 @@ MonodomainResult run_monodomain(const MonodomainSystem& s, const FhnParameters& 
     VectorXd d = VectorXd::Constant(n, rest.v), dn(n), F(n), stim = VectorXd::Zero(n), vn(n), rhs(n), delta = VectorXd::Zero(n);
     VectorXd w = VectorXd::Constant(s.n_quadrature, rest.w);
     VectorXd d_prev = o.scheme == MonodomainScheme::Imex ? d : VectorXd();  // IMEX: d^{n-1} (the warm start)
-    StepWork wk = step_work(s, o.threads);
+    StepWork wk = step_work(s, o.threads, !(o.scheme == MonodomainScheme::Imex || s.consistent));
     const bool imex = o.scheme == MonodomainScheme::Imex;
     const bool cons = s.consistent;
     const double beta_imex = dt * p.c1;

@@ -31,7 +31,8 @@
 // keeps only its nonzero entries (512 of 27 x 64 on a 3D grid: a Gauss point
 // sees 2 or 3 nodes per direction), as rows per quadrature point. Per cell: its
 // node list (4 B x n_loc), block index and the node-major positions of its
-// results (4 B x n_loc, for the deterministic gather of F). K (and M if consistent) as CSR
+// results (4 B x n_loc, for the deterministic gather of F in the IMEX and consistent steps;
+// the lumped step adds the results into F in place). K (and M if consistent) as CSR
 // with 32-bit column indices (12 B, 20 B with M, per entry) without the
 // couplings that are exactly zero (r = 125 on a 3D grid: nodes two spacings
 // apart; the cell lists pair nodes three apart, whose supports only touch);
@@ -49,8 +50,9 @@
 // Time stepping (d^n, W^n -> d^{n+1}, W^{n+1}; t_n = n dt; §0 step counts):
 //   forward Euler (eq 8.9):  M (d^{n+1} - d^n)/dt + c1 K d^n = F^n,
 //     lumped mass (default, M_L = row sums = ∫Ψ_I; the step runs in tiles of kStepTileCells
-//     cells: a tile's reaction pass, then the update of the nodes it completes, while its
-//     per-cell results are in cache) or consistent (one CG solve per step);
+//     cells: a tile's reaction pass, adding each cell's results into F in place (a fixed
+//     order that does not depend on the threads), then the update of the nodes it completes,
+//     while F and d are in cache) or consistent (one CG solve per step);
 //   IMEX [extension]: (M + dt c1 K) d^{n+1} = M d^n + dt F^n (diffusion implicit,
 //     reaction explicit; CG, Jacobi preconditioner, warm start from the extrapolation
 //     2 d^n - d^{n-1}), step limited by the reaction;
