@@ -15,13 +15,17 @@ entries per row) and does the elementwise parts with NumPy.
 The lumped step runs in tiles of 1024 consecutive cells: a tile's reaction pass, then the
 update of the nodes whose last cell is in it (F and d are still in cache); K's rows read their
 columns as I + the offsets of a shared row pattern (one per class of distance to the boundary on
-a grid). Neighbouring cells of a grid row whose node lists are shifted by one read d and add into
+a grid); rows with a shared pattern whose values agree with the pattern's first row within 1e-12
+relative (every interior row with uniform fibres) read that row's values, in cache, and four
+consecutive such nodes are updated together (SIMD over the nodes, each lane one row's sum in
+sum4's order). Neighbouring cells of a grid row whose node lists are shifted by one read d and add into
 F through contiguous runs. F's sums run in a fixed order (tile, cell group, local node, cell) that
 does not depend on the threads (a node shared by two threads' ranges takes the later thread's
 terms from side entries, added after the region in that order): 1 and 2 threads bit-identical.
 Against main 4171ea8 (per-cell results written node-major, then summed per node with four
-partial sums) only F's summation order changed: arrivals move by round-off (max 2.2e-16 ms on
-lumped 1/2 threads, oblique, voxel-mask, ball + event cases); IMEX and consistent bit-identical.
+partial sums) only F's summation order and the shared K rows' values (1e-15 relative) changed:
+arrivals move by round-off (max 2.2e-16 ms on lumped 1/2 threads, oblique, voxel-mask, ball +
+event cases); IMEX and consistent bit-identical.
 Sum factorization does not apply: the linear-basis RK block of an interior cell is not a tensor
 product (best Kronecker approximation 5e-4 relative; the exact block is a sum of four Kronecker
 terms, more FLOPs than the 512 sparse entries).

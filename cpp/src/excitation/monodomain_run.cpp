@@ -234,8 +234,9 @@ double monodomain_run_memory_bytes(const MonodomainSystem& s, const MonodomainOp
     const double steps = std::min(o.t_end / dt, 9e15);
     const double n = static_cast<double>(s.n_nodes);
     // the step's buffers: per slot the per-cell results (IMEX / consistent) or, on several threads, the
-    // targets (4 B) and side entries (8 B, at most one per slot); per cell the shifted-list flags
-    return 8.0 * (15.0 * n + 2.0 * s.n_quadrature) + 12.0 * static_cast<double>(s.cell_nodes.size()) +
+    // targets (4 B) and side entries (8 B, at most one per slot); per cell the shifted-list flags;
+    // per node F, the side pointers and the values row of K
+    return 8.0 * (16.0 * n + 2.0 * s.n_quadrature) + 12.0 * static_cast<double>(s.cell_nodes.size()) +
            2.0 * static_cast<double>(s.n_cells) +
            8.0 * (steps + 1.0) * n_probes + 8.0 * n * static_cast<double>(o.snapshot_times.size()) +
            48.0 * n;  // detector state and a few events per node
@@ -326,7 +327,41 @@ struct StepWork {
     std::vector<std::int32_t> target;                 ///< per slot (cell_nodes layout); empty: cell_nodes
     std::vector<std::vector<std::int32_t>> deferred;  ///< per thread: nodes updated after the region
     std::vector<std::int64_t> side_ptr;               ///< N + 1 (deferred nodes only nonempty): side entries of I
+    // K's rows with a shared pattern whose values agree with the pattern's first row within
+    // kStiffnessRowTolerance (a box grid with uniform fibres: every interior row) read that row's
+    // values (the same for all of them, in cache), so four consecutive such nodes are updated
+    // together, SIMD over the nodes (each lane the arithmetic of one row: bit-identical to it)
+    std::vector<std::int64_t> k_values;  ///< N: start of the values row I reads (K.indptr[I] or its pattern's first row)
 };
+
+/// Two rows of K with one pattern share values when they agree within this, relative to the
+/// largest entry of the first (round-off of the coordinates: ~1e-15).
+constexpr double kStiffnessRowTolerance = 1e-12;
+
+/// StepWork::k_values: per node the values row its update reads.
+std::vector<std::int64_t> stiffness_value_rows(const MonodomainSystem& s) {
+    const Csr32& K = s.stiffness;
+    std::vector<std::int64_t> v(K.indptr.begin(), K.indptr.end() - 1);
+    if (s.stiffness_row_pattern.empty()) return v;
+    std::vector<Index> first(s.stiffness_pattern_ptr.size() - 1, -1);
+    for (Index I = 0; I < s.n_nodes; ++I) {
+        Index& r = first[s.stiffness_row_pattern[I]];
+        if (r < 0) {
+            r = I;
+            continue;
+        }
+        const double* a = K.values.data() + K.indptr[r];
+        const double* b = K.values.data() + K.indptr[I];
+        const auto n = K.indptr[r + 1] - K.indptr[r];
+        double amax = 0.0, dmax = 0.0;
+        for (std::int64_t k = 0; k < n; ++k) {
+            amax = std::max(amax, std::abs(a[k]));
+            dmax = std::max(dmax, std::abs(a[k] - b[k]));
+        }
+        if (dmax <= kStiffnessRowTolerance * amax) v[I] = K.indptr[r];
+    }
+    return v;
+}
 
 StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
     StepWork wk;
@@ -339,6 +374,7 @@ StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
     wk.lane_stride = kLanes * (2 * nl_max + 3 * s.points_per_cell);
     wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * std::max(wk.threads, wk.tile_threads), 0.0);
     wk.node_shift = shifted_lists(s, s.cell_nodes.data());
+    wk.k_values = stiffness_value_rows(s);
     if (!lumped) {
         wk.gbuf.assign(s.cell_nodes.size(), 0.0);
         return wk;
@@ -567,27 +603,87 @@ void gather(const MonodomainSystem& s, const StepWork& wk, double* F, int thread
 /// The lumped forward-Euler update of node I fused with the product K d, F its complete sum of
 /// per-cell results: d'_I = d_I + dt (F + stim_I - c1 (K d)_I) / M_L,I (stim may be null).
 inline void lumped_node(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
-                        double F, double* dn, Index I) {
+                        const std::int64_t* k_values, double F, double* dn, Index I) {
     const Csr32& K = s.stiffness;
     if (stim) F += stim[I];
     const auto k0 = K.indptr[I], k1 = K.indptr[I + 1];
     const double kd = s.stiffness_row_pattern.empty()
                           ? sum4<true>(K.values.data(), K.indices.data(), d, k0, k1)
-                          : sum4<true>(K.values.data() + k0,  // the same columns as I + pattern offsets
+                          : sum4<true>(K.values.data() + k_values[I],  // the same columns as I + pattern offsets
                                        s.stiffness_pattern_offsets.data() +
                                            s.stiffness_pattern_ptr[s.stiffness_row_pattern[I]],
                                        d + I, 0, k1 - k0);
     dn[I] = d[I] + dt * (F - p.c1 * kd) / s.lumped_mass[I];
 }
 
+/// lumped_node for the four nodes I..I+3, which read the same values row with the same pattern:
+/// lane l does node I + l's arithmetic (sum4's four chains, then the update), so the result is
+/// bit-identical to four lumped_node calls.
+inline void lumped_node4(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
+                         const std::int64_t* k_values, const double* F, double* dn, Index I) {
+    const Csr32& K = s.stiffness;
+    const double* val = K.values.data() + k_values[I];
+    const std::int32_t* off = s.stiffness_pattern_offsets.data() + s.stiffness_pattern_ptr[s.stiffness_row_pattern[I]];
+    const std::int64_t n = K.indptr[I + 1] - K.indptr[I];
+    const double* x = d + I;
+    double s0[4] = {}, s1[4] = {}, s2[4] = {}, s3[4] = {};
+    std::int64_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        const double v0 = val[k], v1 = val[k + 1], v2 = val[k + 2], v3 = val[k + 3];
+        const double *x0 = x + off[k], *x1 = x + off[k + 1], *x2 = x + off[k + 2], *x3 = x + off[k + 3];
+#pragma omp simd
+        for (int l = 0; l < 4; ++l) {
+            s0[l] += v0 * x0[l];
+            s1[l] += v1 * x1[l];
+            s2[l] += v2 * x2[l];
+            s3[l] += v3 * x3[l];
+        }
+    }
+    if (k < n) {
+        const double v = val[k], *xk = x + off[k];
+        for (int l = 0; l < 4; ++l) s0[l] += v * xk[l];
+        ++k;
+    }
+    if (k < n) {
+        const double v = val[k], *xk = x + off[k];
+        for (int l = 0; l < 4; ++l) s1[l] += v * xk[l];
+        ++k;
+    }
+    if (k < n) {
+        const double v = val[k], *xk = x + off[k];
+        for (int l = 0; l < 4; ++l) s2[l] += v * xk[l];
+    }
+    for (int l = 0; l < 4; ++l) {
+        const double kd = (s0[l] + s1[l]) + (s2[l] + s3[l]);
+        const double f = stim ? F[l] + stim[I + l] : F[l];
+        dn[I + l] = d[I + l] + dt * (f - p.c1 * kd) / s.lumped_mass[I + l];
+    }
+}
+
 /// The update of the nodes nodes[0..n) (a tile's completed nodes) from their sums acc[I] (then
 /// reset to 0 for the next step); deferred: their side entries are added first, in order.
 MYOSCALE_MONODOMAIN_CLONES
 void lumped_list(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
-                 double* acc, const std::int64_t* side_ptr, double* dn, const std::int32_t* nodes, Index n) {
+                 const std::int64_t* k_values, double* acc, const std::int64_t* side_ptr, double* dn,
+                 const std::int32_t* nodes, Index n) {
     const Index N = s.n_nodes;
-    for (Index k = 0; k < n; ++k) {
+    const bool shared = !s.stiffness_row_pattern.empty();
+    for (Index k = 0; k < n;) {
         const Index I = nodes[k];
+        if (shared && !side_ptr && k + 4 <= n && nodes[k + 3] == I + 3 &&
+            s.stiffness_row_pattern[I + 3] == s.stiffness_row_pattern[I] && k_values[I + 3] == k_values[I] &&
+            s.stiffness_row_pattern[I + 1] == s.stiffness_row_pattern[I] && k_values[I + 1] == k_values[I] &&
+            s.stiffness_row_pattern[I + 2] == s.stiffness_row_pattern[I] && k_values[I + 2] == k_values[I]) {
+            // nodes[k..k+3] = I..I+3 (the list is increasing)
+            double F[4];
+            for (int l = 0; l < 4; ++l) {
+                F[l] = acc[I + l];
+                acc[I + l] = 0.0;
+            }
+            lumped_node4(s, p, dt, d, stim, k_values, F, dn, I);
+            k += 4;
+            continue;
+        }
         double F = acc[I];
         acc[I] = 0.0;
         if (side_ptr)
@@ -595,7 +691,8 @@ void lumped_list(const MonodomainSystem& s, const FhnParameters& p, double dt, c
                 F += acc[N + e];
                 acc[N + e] = 0.0;
             }
-        lumped_node(s, p, dt, d, stim, F, dn, I);
+        lumped_node(s, p, dt, d, stim, k_values, F, dn, I);
+        ++k;
     }
 }
 
@@ -617,11 +714,11 @@ void lumped_step(const MonodomainSystem& s, const FhnParameters& p, double dt, c
                            c1 - c0);
             const auto n0 = s.tile_node_ptr[t], n1 = s.tile_node_ptr[t + 1];
             if (wk.tile_threads == 1) {
-                lumped_list(s, p, dt, d, stim, acc, nullptr, dn, s.tile_nodes.data() + n0, n1 - n0);
+                lumped_list(s, p, dt, d, stim, wk.k_values.data(), acc, nullptr, dn, s.tile_nodes.data() + n0, n1 - n0);
             } else {
                 for (auto k = n0; k < n1; ++k) {
                     const auto I = s.tile_nodes[k];
-                    if (s.node_first_tile[I] >= t0) lumped_list(s, p, dt, d, stim, acc, nullptr, dn, &I, 1);
+                    if (s.node_first_tile[I] >= t0) lumped_list(s, p, dt, d, stim, wk.k_values.data(), acc, nullptr, dn, &I, 1);
                 }
             }
         }
@@ -634,7 +731,7 @@ void lumped_step(const MonodomainSystem& s, const FhnParameters& p, double dt, c
     parallel_blocks(T, wk.tile_threads, body);
     parallel_blocks(static_cast<Index>(wk.deferred.size()), wk.tile_threads, [&](int, Index j0, Index j1) {
         for (Index j = j0; j < j1; ++j)
-            lumped_list(s, p, dt, d, stim, acc, wk.side_ptr.data(), dn, wk.deferred[j].data(),
+            lumped_list(s, p, dt, d, stim, wk.k_values.data(), acc, wk.side_ptr.data(), dn, wk.deferred[j].data(),
                         static_cast<Index>(wk.deferred[j].size()));
     });
 }

@@ -52,7 +52,9 @@
 //     lumped mass (default, M_L = row sums = ∫Ψ_I; the step runs in tiles of kStepTileCells
 //     cells: a tile's reaction pass, adding each cell's results into F in place (a fixed
 //     order that does not depend on the threads), then the update of the nodes it completes,
-//     while F and d are in cache) or consistent (one CG solve per step);
+//     while F and d are in cache; rows of K with a shared pattern whose values agree with the
+//     pattern's first row within 1e-12 relative read that row's values, four consecutive
+//     nodes at a time) or consistent (one CG solve per step);
 //   IMEX [extension]: (M + dt c1 K) d^{n+1} = M d^n + dt F^n (diffusion implicit,
 //     reaction explicit; CG, Jacobi preconditioner, warm start from the extrapolation
 //     2 d^n - d^{n-1}), step limited by the reaction;
