@@ -39,9 +39,13 @@ in the tile's node list; the shared blocks once (they stay in cache). The d gath
 (24 B of the 28 B per cell node) hit L1/L2: the DRAM traffic is well below this count (K's values
 and W are most of it).
 
-Measured (2026-12-18 ~02:00 UTC, load ~13 on the 2 cores, CPU time, 1 thread, best of 3, the
-kernel alone, this branch against main 4171ea8 back to back): 3D-1 3.0-3.1e6 node-steps/s against
-2.1-2.25e6 (1.40-1.47x); 47^3 3.0e6 against 1.6e6 (1.87x). Sizes:
+Measured (2026-12-18 02:20 UTC, load 9-16 on the 2 cores, CPU time, 1 thread, the kernel alone,
+this branch against main 4171ea8 back to back, best of 5 / 3): 3D-1 3.64e6 node-steps/s against
+1.90e6 (1.92x); 47^3 3.18e6 against 1.61e6 (1.97x). ``python -m bench monodomain`` in that load
+(SciPy in the same run): 3D-1 4.0x SciPy (2.99e6 vs 0.74e6, load 18) and 3.1x (2.12e6 vs 0.69e6,
+load 16, beside a test run: the 0.1 s timings at 3D-1 are noisy), 47^3 5.2x and 6.4x; the STREAM
+figure (6.6 and 1.9 GB/s under that load) makes the bound ratios meaningless there; the idle run
+is the lead's. IMEX: 0.45-0.55x of forward Euler (dt 0.004, 0.82 % arrival error). Sizes:
 --quick a 13 x 17 x 11 grid; full the 3D-1 box (21 x 29 x 17 = 10,353 nodes) and a 47^3 =
 103,823-node box (memory in ``memory_bytes``).
 """
