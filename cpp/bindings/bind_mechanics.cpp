@@ -209,6 +209,9 @@ py::dict sequence_out(const SequenceResult& r, Index n) {
     d["iterations"] = to_numpy(r.iterations);
     d["cutbacks"] = to_numpy(r.cutbacks);
     d["seconds"] = to_numpy(r.seconds);
+    d["assembly_seconds"] = to_numpy(r.assembly_seconds);
+    d["factorize_seconds"] = to_numpy(r.factorize_seconds);
+    d["solve_seconds"] = to_numpy(r.solve_seconds);
     d["refactorizations"] = to_numpy(std::vector<std::int64_t>(r.refactorizations.begin(), r.refactorizations.end()));
     d["krylov_iterations"] = to_numpy(std::vector<std::int64_t>(r.krylov_iterations.begin(), r.krylov_iterations.end()));
     d["direct_fallbacks"] = to_numpy(std::vector<std::int64_t>(r.direct_fallbacks.begin(), r.direct_fallbacks.end()));
@@ -414,8 +417,21 @@ void bind_mechanics(py::module_& m) {
             [](const MechanicsProblem& p, const std::vector<double>& times, const py::object& activation,
                const NewtonOptions& options, const py::object& store, const py::object& initial,
                const py::object& initial_activation, double initial_load, const py::object& checkpoint,
-               const py::object& progress) {
+               const py::object& progress, Index checkpoint_every, const py::object& on_checkpoint,
+               int blas_threads) {
                 SequenceOptions so;
+                so.blas_threads = blas_threads;
+                so.checkpoint_every = checkpoint_every;
+                if (!on_checkpoint.is_none()) {
+                    if (!PyCallable_Check(on_checkpoint.ptr()))
+                        throw InputError("on_checkpoint must be callable (result so far) -> bool or None");
+                    const Index n = 3 * p.n_nodes();
+                    so.on_checkpoint = [on_checkpoint, n](const SequenceResult& r) {
+                        py::gil_scoped_acquire gil;
+                        const py::object keep = on_checkpoint(sequence_out(r, n));
+                        return keep.is_none() || PyObject_IsTrue(keep.ptr()) == 1;
+                    };
+                }
                 so.times = times;
                 so.newton = options;
                 so.initial_load = initial_load;
@@ -439,7 +455,9 @@ void bind_mechanics(py::module_& m) {
             py::arg("times"), py::arg("activation"), py::arg("options"), py::arg("store") = py::none(),
             py::arg("initial") = py::none(), py::arg("initial_activation") = py::none(),
             py::arg("initial_load") = 1.0, py::arg("checkpoint") = py::none(), py::arg("progress") = py::none(),
-            "Quasi-static sequence (mechanics/sequence.hpp); resumes from a checkpoint dict.");
+            py::arg("checkpoint_every") = 0, py::arg("on_checkpoint") = py::none(), py::arg("blas_threads") = 0,
+            "Quasi-static sequence (mechanics/sequence.hpp); resumes from a checkpoint dict; in-run checkpoints "
+            "on_checkpoint(result dict so far) every checkpoint_every output times.");
 }
 
 }  // namespace myoscale::bindings

@@ -123,6 +123,46 @@ def test_resumed_sequence_equals_the_uninterrupted_one_bit_for_bit(sequence_run,
     assert np.array_equal(rest.u, seq.u)
 
 
+def test_in_run_checkpoints_resume_bit_for_bit_and_keep_the_factor(sequence_run, tmp_path):
+    # issue 19 round 6: on_checkpoint every 2 output times (global indices 2, 4); the run goes on with
+    # its factor of the projected tangent, so it equals the run without checkpoints, and a run resumed
+    # from any of them equals both (the resumed run re-makes the factor at the checkpoint's state)
+    m, start, acts, seq = sequence_run
+    opts = NewtonOptions(load_steps=2, method="newton_krylov")
+    kw = dict(tractions=tractions(), options=opts, initial=start.u, store="all")
+    plain = m.sequence(conditions(), TIMES, acts, **kw)
+    seen = []
+    full = m.sequence(conditions(), TIMES, acts, checkpoint_every=2, on_checkpoint=lambda r: seen.append(r), **kw)
+    assert plain.completed and full.completed
+    assert [r.checkpoint.next for r in seen] == [2, 4] and [r.times.size for r in seen] == [2, 4]
+    assert full.refactorizations.sum() == plain.refactorizations.sum() >= 1
+    assert np.array_equal(full.states, plain.states) and np.array_equal(full.krylov_iterations, plain.krylov_iterations)
+    for r in seen:
+        k = r.checkpoint.next
+        assert r.checkpoint.factor_u is not None and np.array_equal(r.states, full.states[:k])
+        stop = m.sequence(conditions(), TIMES, acts, progress=lambda done, total, _k=k: done < _k, **kw)
+        assert np.array_equal(stop.checkpoint.u, r.checkpoint.u)
+        assert np.array_equal(stop.checkpoint.factor_u, r.checkpoint.factor_u)
+        ck = SequenceCheckpoint.read(r.checkpoint.save(tmp_path / f"ck{k}.npz"))
+        again = []
+        rest = muscle().sequence(conditions(), TIMES, acts, tractions=tractions(), options=opts, checkpoint=ck,
+                                 store="all", checkpoint_every=2,
+                                 on_checkpoint=lambda x: again.append(x.checkpoint.next))
+        assert rest.completed and rest.first == k and again == [n for n in (4,) if n > k]
+        assert np.array_equal(rest.states, full.states[k:])
+        assert np.array_equal(rest.reactions["base"], full.reactions["base"][k:])
+        assert np.array_equal(rest.krylov_iterations, full.krylov_iterations[k:])
+    # returning False stops there, with that checkpoint
+    first = m.sequence(conditions(), TIMES, acts, checkpoint_every=3, on_checkpoint=lambda r: False, **kw)
+    assert not first.completed and first.checkpoint.next == 3 and "checkpoint callback" in first.message
+    with pytest.raises(InputError, match="checkpoint_every >= 1"):
+        m.sequence(conditions(), TIMES, acts, on_checkpoint=lambda r: None, **kw)
+    with pytest.raises(InputError, match="on_checkpoint must be a callable"):
+        m.sequence(conditions(), TIMES, acts, checkpoint_every=2, on_checkpoint=3, **kw)
+    with pytest.raises(InputError, match="checkpoint_every must be >= 0"):
+        m.sequence(conditions(), TIMES, acts, checkpoint_every=-1, **kw)
+
+
 def test_sequence_activation_may_be_a_callable_of_time(sequence_run):
     m, start, acts, seq = sequence_run
     lookup = dict(zip(TIMES.tolist(), LEVELS.tolist()))

@@ -9,12 +9,34 @@
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/core/memory.hpp"
+#include "myoscale/core/parallel.hpp"
 #include "myoscale/core/validate.hpp"
 #include "myoscale/mechanics/newton_krylov.hpp"
+
+// OpenBLAS's thread control, when the extension links OpenBLAS (weak: null with another BLAS)
+extern "C" {
+void openblas_set_num_threads(int) __attribute__((weak));
+int openblas_get_num_threads(void) __attribute__((weak));
+}
 
 namespace myoscale::mechanics {
 
 namespace {
+/// SequenceOptions::blas_threads for the scope of a sequence (restored on every exit path).
+struct BlasThreads {
+    int before = 0;
+    explicit BlasThreads(int want) {
+        if (want <= 0 || !openblas_set_num_threads || !openblas_get_num_threads) return;
+        before = openblas_get_num_threads();
+        openblas_set_num_threads(resolve_threads(want));
+    }
+    ~BlasThreads() {
+        if (before > 0) openblas_set_num_threads(before);
+    }
+    BlasThreads(const BlasThreads&) = delete;
+    BlasThreads& operator=(const BlasThreads&) = delete;
+};
+
 void validate_times(const SequenceOptions& o) {
     if (o.times.empty()) throw InputError("output times: at least one is needed");
     for (std::size_t k = 0; k < o.times.size(); ++k) {
@@ -28,6 +50,9 @@ void validate_times(const SequenceOptions& o) {
     if (!o.store.empty() && o.store.size() != o.times.size())
         throw InputError("store must have one flag per output time (" + std::to_string(o.times.size()) + ")");
     if (!std::isfinite(o.initial_load)) throw InputError("initial_load must be finite");
+    if (o.blas_threads < 0) throw InputError("blas_threads must be >= 0, got " + std::to_string(o.blas_threads));
+    if (o.checkpoint_every < 0)
+        throw InputError("checkpoint_every must be >= 0, got " + std::to_string(o.checkpoint_every));
 }
 
 /// The K+ factor of the uninterrupted run, made again at the checkpoint's factor state.
@@ -125,6 +150,7 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
     no.store_states = false;
     no.progress = nullptr;
     problem.check_rigid_body_modes();
+    const BlasThreads blas(o.blas_threads);
     auto solver = make_newton_solver(problem, no);
     std::unique_ptr<ProjectedFactor> factor;  // kept across output times (newton.hpp, issue 15)
     if (resolved_method(problem, no) != "direct") factor = std::make_unique<ProjectedFactor>(no.solver_options);
@@ -163,6 +189,7 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         // the predictor (sequence.hpp): extrapolate from the last two output states when it helps
         VectorXd u0 = state.u;
         bool extrapolated = false;
+        const auto t_pred = Clock::now();
         SystemState at_last, at_pred;  // residual-only states: Newton starts from the chosen one
         bool last_ok = false;
         if (state.previous_u.size() == n && k >= 2) {
@@ -185,6 +212,7 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
                 break;
             }
         }
+        const double predictor_seconds = std::chrono::duration<double>(Clock::now() - t_pred).count();
         NewtonResult r = solve_newton(problem, path, no, u0, solver.get(), factor.get());
         if (extrapolated && !r.converged && !r.interrupted) {  // once more from the last converged state
             path.predictor_residual = 0.0;
@@ -195,6 +223,9 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             again.refactorizations += r.refactorizations;
             again.krylov_iterations += r.krylov_iterations;
             again.direct_fallbacks += r.direct_fallbacks;
+            again.assembly_seconds += r.assembly_seconds;
+            again.factorize_seconds += r.factorize_seconds;
+            again.solve_seconds += r.solve_seconds;
             r = std::move(again);
         }
         for (auto rec : r.history) {
@@ -245,6 +276,16 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         res.krylov_iterations.push_back(r.krylov_iterations);
         res.direct_fallbacks.push_back(r.direct_fallbacks);
         res.seconds.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+        res.assembly_seconds.push_back(r.assembly_seconds + predictor_seconds);
+        res.factorize_seconds.push_back(r.factorize_seconds);
+        res.solve_seconds.push_back(r.solve_seconds);
+        if (o.on_checkpoint && o.checkpoint_every > 0 && (k + 1) % o.checkpoint_every == 0 && k + 1 < T) {
+            res.checkpoint = state;  // the resume point; the run goes on with its factor (sequence.hpp)
+            if (!o.on_checkpoint(res)) {
+                res.message = "stopped by the checkpoint callback after output time " + std::to_string(k);
+                break;
+            }
+        }
         if (o.progress && !o.progress(static_cast<long>(k + 1), static_cast<long>(T))) {
             res.message = "stopped by the progress callback after output time " + std::to_string(k);
             break;

@@ -528,6 +528,11 @@ class SequenceResult:
     refactorizations: Optional[np.ndarray] = None
     krylov_iterations: Optional[np.ndarray] = None
     direct_fallbacks: Optional[np.ndarray] = None
+    #: wall seconds per output time of the assembly (with the predictor's residual checks), the
+    #: factorizations and the linear solves (the rest of ``seconds`` is bookkeeping)
+    assembly_seconds: Optional[np.ndarray] = None
+    factorize_seconds: Optional[np.ndarray] = None
+    solve_seconds: Optional[np.ndarray] = None
 
     @classmethod
     def _from_core(cls, d: dict, n: int, times: np.ndarray) -> "SequenceResult":
@@ -553,7 +558,9 @@ class SequenceResult:
                    history=d["history"], linear_backend=d["linear_backend"], u=ck.u.copy(), checkpoint=ck,
                    refactorizations=np.asarray(d["refactorizations"], dtype=int),
                    krylov_iterations=np.asarray(d["krylov_iterations"], dtype=int),
-                   direct_fallbacks=np.asarray(d["direct_fallbacks"], dtype=int))
+                   direct_fallbacks=np.asarray(d["direct_fallbacks"], dtype=int),
+                   assembly_seconds=np.asarray(d["assembly_seconds"]),
+                   factorize_seconds=np.asarray(d["factorize_seconds"]), solve_seconds=np.asarray(d["solve_seconds"]))
 
 
 def _vector_field(name: str, value, x: np.ndarray) -> np.ndarray:
@@ -1001,7 +1008,9 @@ class MechanicsModel:
                  springs: Sequence["Spring"] = (), options: NewtonOptions = NewtonOptions(), initial=None,
                  initial_activation=None, initial_load: float = 1.0, store="last",
                  checkpoint: Optional["SequenceCheckpoint"] = None,
-                 progress: Optional[Callable[[int, int], bool]] = None) -> "SequenceResult":
+                 progress: Optional[Callable[[int, int], bool]] = None, checkpoint_every: int = 0,
+                 on_checkpoint: Optional[Callable[["SequenceResult"], bool]] = None,
+                 blas_threads: Optional[int] = None) -> "SequenceResult":
         """Quasi-static sequence (myoscale/mechanics/sequence.hpp; SPEC.md §11 step 6).
 
         times: output times (ms), strictly increasing. activation: an array (T, N) of per-node
@@ -1016,6 +1025,12 @@ class MechanicsModel:
         ``SequenceCheckpoint.read(path)``) to resume from: the resumed run solves the output
         times after it and equals the uninterrupted one bit for bit. progress(done, total) after
         every output time; returning False stops (the result then holds what was completed).
+        on_checkpoint(result so far) after every output index k with (k + 1) % checkpoint_every == 0
+        (k from the first output time; not after the last): its ``checkpoint`` resumes the run there
+        bit for bit, and the run goes on without re-making its factor (save it and continue; returning
+        False stops). blas_threads: OpenBLAS threads during the sequence (restored after it; None: the
+        library's own setting; see SequenceOptions::blas_threads in sequence.hpp for when 1 pays off;
+        process-wide while it runs).
 
         Ctrl-C raises myoscale.Interrupted whose ``.result`` is the SequenceResult so far; a bad
         activation field raises InputError with ``.result`` likewise. Memory: the model, the
@@ -1051,11 +1066,23 @@ class MechanicsModel:
             ck = checkpoint._core_dict(self.n_nodes)
         if progress is not None and not callable(progress):
             raise InputError(f"progress must be a callable (done, total) -> bool or None, got {progress!r}")
+        every = v.positive_int("checkpoint_every", checkpoint_every, minimum=0)
+        hook = None
+        if on_checkpoint is not None:
+            if not callable(on_checkpoint):
+                raise InputError(f"on_checkpoint must be a callable (result so far) -> bool or None, got "
+                                 f"{on_checkpoint!r}")
+            if every < 1:
+                raise InputError("on_checkpoint needs checkpoint_every >= 1 (output times between checkpoints)")
+
+            def hook(d):
+                return on_checkpoint(SequenceResult._from_core(d, self.n_nodes, t))
         with self._lock:
             prob, sets, names = self.problem(conditions, tractions, nodal_forces, body_force, options.penalty,
                                              pressures, springs)
             d = prob.sequence(t.tolist(), activation, options._core(self.spacing), store_mask.astype(np.uint8), u0,
-                              a0, v.finite("initial_load", initial_load), ck, progress)
+                              a0, v.finite("initial_load", initial_load), ck, progress, every, hook,
+                              v.threads("blas_threads", blas_threads))
         result = SequenceResult._from_core(d, self.n_nodes, t)
         if d["interrupted"]:
             raise interrupted(f"sequence {d['message']}; .result holds the completed output times", result=result)

@@ -41,6 +41,14 @@
 // the message names the predictor's residual checks).
 
 //
+// In-run checkpoints (SequenceOptions::checkpoint_every > 0 with on_checkpoint): after every output
+// index k with (k + 1) % checkpoint_every == 0 (and k + 1 < T) the callback gets the result so far with
+// its checkpoint; the run goes on with its factor (no refactorization at a checkpoint: a resumed run
+// re-makes the factor at the checkpoint's factor state, above, so it still equals this run bit for bit).
+// The indices are global (k counts from the first output time, not from the resume point), so a resumed
+// run checkpoints where the uninterrupted one does. Before this (issue 19 round 6) the pipeline ran its
+// checkpoint chunks as separate resumed calls: 10 extra factorizations per 201 outputs at 10^4 nodes.
+//
 // A Newton failure, a progress callback returning false, or Ctrl-C stops the sequence;
 // the result then holds every completed output time and the checkpoint of the last.
 #pragma once
@@ -73,12 +81,24 @@ struct SequenceCheckpoint {
 /// α per node (n_nodes) at output index k, time t; must be finite and in [0, 1].
 using ActivationFn = std::function<std::vector<double>(Index k, double t)>;
 
+struct SequenceResult;
+
 struct SequenceOptions {
     std::vector<double> times;          ///< output times (ms), strictly increasing
     std::vector<std::uint8_t> store;    ///< per output time: keep its state (empty: none)
     double initial_load = 1.0;          ///< λ of the initial state (a fresh start)
     NewtonOptions newton;               ///< load_steps, store_states and progress are not used
     ProgressFn progress;                ///< (output times done, total) after each; false stops
+    /// OpenBLAS threads during the sequence (restored after it; capped like every thread count): the
+    /// CHOLMOD factor's triangular solves in every GMRES iteration are small BLAS calls whose pool
+    /// threads spin (sched_yield) between them and compete with the assembly's OpenMP threads. 0
+    /// (default): the library's own setting. Measured on the 3D-1 box (10,353 nodes, the pipeline's
+    /// T5 activation, first 8 output times, 1 OpenMP thread, machine load ~13): BLAS 1 thread 34.0 s
+    /// CPU / 203 s wall against 49.7 s / 427 s with OpenBLAS's default 2 (forces within 2.9e-13).
+    int blas_threads = 0;
+    Index checkpoint_every = 0;         ///< in-run checkpoints (see above); 0: none
+    /// the result so far (its checkpoint: the resume point) at each in-run checkpoint; false stops
+    std::function<bool(const SequenceResult&)> on_checkpoint;
 };
 
 struct SequenceResult {
@@ -95,6 +115,9 @@ struct SequenceResult {
     std::vector<int> iterations;        ///< Newton iterations per output time
     std::vector<int> cutbacks;          ///< step halvings per output time
     std::vector<double> seconds;        ///< wall time per output time
+    /// of those: assembly (residual, tangent, K+; with the predictor's residual checks), factorization
+    /// (K+ and the direct solver's) and linear solves (GMRES with its preconditioner, triangular solves)
+    std::vector<double> assembly_seconds, factorize_seconds, solve_seconds;
     std::vector<Index> refactorizations;   ///< K+ factorizations per output time (issue 15 methods)
     std::vector<Index> krylov_iterations;  ///< GMRES iterations per output time
     std::vector<Index> direct_fallbacks;   ///< exact-tangent steps of the Krylov -> direct rule per output time
