@@ -544,7 +544,12 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
         Key("force_plane", "str", "the plane whose reaction (fibre component) is F(t)", default="y_max"),
         Key("force_axis", "choice", "the reaction component that is F(t): the fibre axis (§11: y; must be "
             "stimulation.junction_axis and the force plane's normal)", default="y", choices=("x", "y", "z")),
-        Key("checkpoint_every", "int", "output times between checkpoints", default=20, minimum=1),
+        Key("checkpoint_every", "int", "output times between mechanics checkpoints (saved during the one sequence "
+            "of an interval, which keeps its factor; a resumed run solves at most this many again)", default=20,
+            minimum=1),
+        Key("blas_threads", "int", "OpenBLAS threads during the mechanics (0: the library's own, all cores; 1: "
+            "the factor's triangular solves in GMRES stay on the calling thread, see MechanicsModel.sequence)",
+            default=0, minimum=0),
     )),
     Section("probes", "points (cm) where V, [Ca] and alpha are recorded and plotted (the nearest node)",
             kind="array", keys=(

@@ -56,9 +56,11 @@ Checkpoints (``<folder>/checkpoints/``): every finished stage, the excitation ev
 ``excitation.checkpoint_every`` steps and the mechanics every ``mechanics.checkpoint_every``
 output times. ``myoscale run CONFIG --out DIR --resume`` (or ``myoscale run --resume DIR``)
 continues an interrupted run from them; the result is bit-identical to an uninterrupted run
-(the excitation state is saved exactly; the mechanics runs in chunks of
-``mechanics.checkpoint_every`` output times, each started from a checkpoint that re-makes the
-factor at its stored state, in the resumed and the uninterrupted run alike). A run without
+(the excitation state is saved exactly; the mechanics is one sequence that saves its checkpoint
+every ``mechanics.checkpoint_every`` output times and goes on with its factor; a resumed run
+re-makes that factor at the state it was made at, so the resumed and the uninterrupted run make
+the same steps). Resume granularity: the last excitation checkpoint, or the last mechanics
+checkpoint of the interval (at most checkpoint_every output times are solved again). A run without
 --resume starts afresh.
 
 Memory (N nodes, T output times; a tree of M grid nodes and E endings, Z <= the node columns
@@ -600,49 +602,57 @@ def _nerve_stage(tree: dict, nerve: dict, ev: np.ndarray, st: dict, ckdir: str, 
 
 
 def _mechanics(mech, conditions, times, alpha, options, frames, cfg, ckdir, tag, path) -> None:
-    """The quasi-static sequence in chunks of cfg["checkpoint_every"] output times, checkpointed."""
+    """The quasi-static sequence in one call, checkpointed every cfg["checkpoint_every"] output times
+    (in-run checkpoints: the run keeps its factor; a resumed run re-makes it at the checkpoint's factor
+    state, so the two are bit-identical)."""
     from ..mechanics import SequenceCheckpoint
 
     T = times.size
     partial = os.path.join(ckdir, f"mechanics_{tag}.partial.npz")
     seq_ck = os.path.join(ckdir, f"mechanics_{tag}.sequence.npz")
     names = list(cfg["fixed"])
-    acc = {"reactions": np.zeros((0, len(names), 3)), "iterations": np.zeros(0, dtype=np.int64),
-           "cutbacks": np.zeros(0, dtype=np.int64), "state_index": np.zeros(0, dtype=np.int64),
-           "states": np.zeros((0, mech.n_nodes, 3))}
+    done = {"reactions": np.zeros((0, len(names), 3)), "iterations": np.zeros(0, dtype=np.int64),
+            "cutbacks": np.zeros(0, dtype=np.int64), "state_index": np.zeros(0, dtype=np.int64),
+            "states": np.zeros((0, mech.n_nodes, 3))}
     ck = None
     if os.path.isfile(partial) and os.path.isfile(seq_ck):
-        acc = coupling._load_npz(partial)
+        done = coupling._load_npz(partial)
         ck = SequenceCheckpoint.read(seq_ck)
-        if ck.next != acc["iterations"].size:  # a torn pair (killed between the two saves): start again
-            ck, acc = None, {k: a[:0] for k, a in acc.items()}
-    every = cfg["checkpoint_every"]
-    bar = _bar(f"{tag} mechanics", T)
-    bar.update(acc["iterations"].size)
-    try:
-        while acc["iterations"].size < T:
-            stop_at = min(acc["iterations"].size + every, T)
+        if ck.next != done["iterations"].size:  # a torn pair (killed between the two saves): start again
+            ck, done = None, {k: a[:0] for k, a in done.items()}
 
-            def progress(done, total, _stop_at=stop_at):
-                bar.update(done - bar.n)
-                return done < _stop_at
-            r = mech.sequence(conditions, times, alpha, options=options, store=frames or "none", checkpoint=ck,
-                              progress=progress)
-            if r.checkpoint.next != stop_at:
-                raise SolverError(f"pipeline {tag}: the mechanics failed at output time {r.checkpoint.next} "
-                                  f"(t = {times[min(r.checkpoint.next, T - 1)]:g} ms): {r.message}")
-            acc["reactions"] = np.concatenate([acc["reactions"], np.stack([r.reactions[nm] for nm in names], axis=1)])
-            acc["iterations"] = np.concatenate([acc["iterations"], r.iterations.astype(np.int64)])
-            acc["cutbacks"] = np.concatenate([acc["cutbacks"], r.cutbacks.astype(np.int64)])
-            acc["state_index"] = np.concatenate([acc["state_index"], r.state_index.astype(np.int64)])
-            acc["states"] = np.concatenate([acc["states"], r.states])
-            ck = r.checkpoint
-            if stop_at < T:
-                coupling._save_npz(partial, acc)
-                ck.save(seq_ck)
-                _stop("mechanics", tag, stop_at)
+    def merged(r) -> dict:  # the earlier runs' output times + this run's so far
+        new = {"reactions": np.stack([r.reactions[nm] for nm in names], axis=1), "iterations": r.iterations,
+               "cutbacks": r.cutbacks, "state_index": r.state_index, "states": r.states}
+        return {k: np.concatenate([done[k], np.asarray(new[k], dtype=done[k].dtype)]) for k in done}
+    failed = []
+
+    def on_checkpoint(r) -> bool:  # save the pair (partial first: a torn pair is detected above)
+        try:
+            coupling._save_npz(partial, merged(r))
+            r.checkpoint.save(seq_ck)
+            _stop("mechanics", tag, r.checkpoint.next)
+        except BaseException as e:  # noqa: B036 -- re-raised below, once the sequence has stopped
+            failed.append(e)
+            return False
+        return True
+    bar = _bar(f"{tag} mechanics", T)
+    bar.update(done["iterations"].size)
+
+    def progress(d, total):
+        bar.update(d - bar.n)
+    try:
+        r = mech.sequence(conditions, times, alpha, options=options, store=frames or "none", checkpoint=ck,
+                          progress=progress, checkpoint_every=cfg["checkpoint_every"], on_checkpoint=on_checkpoint,
+                          blas_threads=cfg["blas_threads"] or None)
     finally:
         bar.close()
+    if failed:
+        raise failed[0]
+    if not r.completed:
+        raise SolverError(f"pipeline {tag}: the mechanics failed at output time {r.checkpoint.next} "
+                          f"(t = {times[min(r.checkpoint.next, T - 1)]:g} ms): {r.message}")
+    acc = merged(r)
     j = names.index(cfg["force_plane"])
     force = coupling.reaction_force(acc["reactions"][:, j, :], axis="xyz".index(cfg["force_axis"]))
     coupling._save_npz(path, dict(times=times, force=force, reaction_names=np.array(names), **acc))
