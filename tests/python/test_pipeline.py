@@ -130,12 +130,22 @@ def _stop_at(stage, tag, done=None):
 def test_PIPE_1_resumed_run_is_bit_identical_to_the_uninterrupted_one(small, tmp_path, monkeypatch):
     ref, _ = small
     out = tmp_path / "resumed"
+    # where each mechanics sequence starts: one call per interval (in-run checkpoints, issue 19 round 6),
+    # plus the resumed one; the first mechanics checkpoint is after output 20 (mechanics.checkpoint_every)
+    from myoscale.mechanics import MechanicsModel
+    starts, sequence = [], MechanicsModel.sequence
+
+    def counted(self, *a, checkpoint=None, **k):
+        starts.append(0 if checkpoint is None else checkpoint.next)
+        return sequence(self, *a, checkpoint=checkpoint, **k)
+    monkeypatch.setattr(MechanicsModel, "sequence", counted)
     # stopped in the excitation, then in the mechanics, then after the T5 interval: resumed each time
     for hook in (_stop_at("excitation", "T5", 8192), _stop_at("mechanics", "T5"), _stop_at("mechanics_done", "T5")):
         monkeypatch.setattr(pipeline, "_stop_hook", hook)
         with pytest.raises(myoscale.Interrupted):
             run_config(str(SMALL), str(out), resume=True, report=_quiet)
         assert not (out / MANIFEST).exists() and (out / "config.toml").exists()
+    assert starts == [0, 20]
     ck = out / pipeline.CHECKPOINTS
     for stage in STAGES:
         a, b = _npz(ck / f"{stage}_T5.npz"), _npz(ref / f"{stage}_T5.npz")
