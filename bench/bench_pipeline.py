@@ -16,30 +16,32 @@ pipeline_motor_units: the motor-unit pipeline example and, in the same run, ever
 two output times (how the activation-weighted share of coupling.unit_forces relates to solo forces).
 
 pipeline_full_estimate: the full §11 standalone case (the 3D-1 box, 21 x 29 x 17 = 10353 nodes;
---quick 4 x 9 x 4) measured on a fraction -- the excitation for 1 ms (333 steps) and a few
-output-time solves of the sequence -- and extrapolated to the whole run (3 x 20000 steps,
-3 x 201 solves): an estimate, stated as such; the goal is <= 15 min. Wall AND CPU seconds (process
-time, all threads); the mechanics CPU estimate separates the first solve (it makes the factor) from the
-later ones (they reuse it) and counts one factorization per mechanics checkpoint (every 20 output times).
+--quick 4 x 9 x 4) measured on a fraction -- the excitation for 2 ms (one wave across the box) and
+the first 40 output-time solves (--quick 8) of the sequence on the pipeline's real T5 activation
+(each node's pulses = its measured arrival + t_i, through coupling.activation_at_outputs: the rise
+of the twitch, 2-4 Newton iterations per output) -- and extrapolated to the whole run (3 x 20000
+steps, 3 x 201 solves with the Newton iterations of the measured full run, FULL_RUN_ITERATIONS):
+an estimate, stated as such; the goal is <= 15 min. Wall AND CPU seconds (process time, all
+threads). Before round 6 it timed a gentle 5 % ramp from alpha = 0.4 and underestimated the
+pipeline's mechanics ~2x.
 """
 from __future__ import annotations
 
 import json
 import os
+import pathlib
 import tempfile
 import time
 
 import numpy as np
 
-from myoscale import coupling
+from myoscale import _validate, coupling
 from myoscale.config import parse_config
 from myoscale.demo import DEMO_CONFIG
 from myoscale.excitation import monodomain as md
 from myoscale.mechanics import MechanicsModel, NewtonOptions, fixed, make_material
 from myoscale.meshfree.rk import grid_nodes
 from myoscale.runner import run_config
-
-ALPHA0 = 0.4  # the state the full-size estimate's timed solves start from
 
 QUICK = (DEMO_CONFIG.replace("intervals = [5.0, 10.0, 15.0]", "intervals = [10.0]\nstop = 3.0\nt_end = 3.0")
          .replace("shape = [4, 15, 4]", "shape = [3, 5, 3]").replace("junction_y = 6.0", "junction_y = 1.0")
@@ -105,10 +107,17 @@ def demo(quick: bool) -> dict:
     }
 
 
+#: Newton iterations per interval of the measured full run (examples/pipeline.toml, idle machine,
+#: 2026-12-18: T5 / T10 / T15 over 201 output times each); the extrapolation's iteration counts
+FULL_RUN_ITERATIONS = (307, 318, 322)
+EXAMPLE = pathlib.Path(__file__).resolve().parents[1] / "examples" / "pipeline.toml"
+
+
 def full_estimate(quick: bool) -> dict:
     shape = (4, 9, 4) if quick else (21, 29, 17)
     spacing = (0.3, 0.5, 0.3)
-    n_exc_ms, n_solves = 1.0, 6
+    n_exc_ms = 2.0  # one wave across the box (the full box: the last node fires at 1.42 ms)
+    n_solves = 8 if quick else 40  # the first output times of T5: the rise of the twitch (2-4 iterations each)
     t0 = time.perf_counter()
     mono = md.Monodomain.box(shape, spacing, fibres=[0.0, 1.0, 0.0])
     t_mono = time.perf_counter() - t0
@@ -121,56 +130,66 @@ def full_estimate(quick: bool) -> dict:
     ex = coupling.excite(mono, [md.slab(1, jy - 0.5, jy + 0.5)], t_end=n_exc_ms, event_times=[0.0], event_zones=[0])
     t_exc = max(time.perf_counter() - t0 - t_stab, 0.0)  # the steps alone
     c_exc = max(time.process_time() - c0 - t_stab, 0.0)  # CPU (all threads); the stability run counted as wall
+    # the pipeline's activation for T5: every node's pulses = its first arrival + t_i (the full run: each
+    # later pulse follows the first by t_i within 4 us), through the pipeline's own calcium stage
+    first = ex.pulses.times[ex.pulses.indptr[:-1]]
+    ev = coupling.stimulus_times(5.0, 40.0)
+    n = first.size
+    pulses = coupling.ArrivalLists(np.arange(n + 1, dtype=np.int64) * ev.size, (first[:, None] + ev[None, :]).ravel())
+    act = coupling.activation_at_outputs(pulses, 60.0, output_interval=0.3)
     t0 = time.perf_counter()
     model = _model(shape, spacing, threads=None)
     t_mech_build = time.perf_counter() - t0
-    n = model.n_nodes
-    y = model.nodeset.nodes[:, 1]
-    # output times in the rising phase of a run: alpha ~ 0.4, +0.02 per 0.3 ms, a gentle gradient along
-    # the fibres (the pipeline's alpha rises by ~0.02 per output time there; the wave crosses in ~2 ms)
-    alpha0 = np.full(n, ALPHA0)
     conds = _conditions(model)
-    start = model.solve(conds, options=NewtonOptions(load_steps=4, store_states=False, threads=None))
-    times = 0.3 * np.arange(1, n_solves + 1)
-    alpha = np.stack([ALPHA0 + 0.02 * (k + 1) * (1.0 - 0.2 * np.abs(y - jy) / ymax) for k in range(n_solves)])
-    marks = []
+    mech = parse_config(EXAMPLE.read_text(), source="bench")["mechanics"]  # the pipeline's mechanics defaults
+    opts = NewtonOptions(threads=None)
     t0, c0 = time.perf_counter(), time.process_time()
-    seq = model.sequence(conds, times, alpha, options=NewtonOptions(threads=None), initial=start.u,
-                         initial_activation=alpha0, store="none",
-                         progress=lambda done, total: marks.append((done, time.perf_counter(), time.process_time())))
+    seq = model.sequence(conds, act.times[:n_solves], act.alpha[:n_solves], options=opts, store="none",
+                         blas_threads=mech["blas_threads"] or None)
     t_seq, c_seq = time.perf_counter() - t0, time.process_time() - c0
-    # per-solve seconds from the progress marks: the first solve makes the factor, the later ones reuse it
-    ends = {d: (w, c) for d, w, c in marks}
-    first_w, first_c = (ends[1][0] - t0, ends[1][1] - c0) if 1 in ends else (t_seq / n_solves, c_seq / n_solves)
-    later_w = (t_seq - first_w) / (n_solves - 1)
-    later_c = (c_seq - first_c) / (n_solves - 1)
-    # the pipeline re-makes the factor at every mechanics checkpoint (every 20 output times by default)
-    n_factor = 3 * int(np.ceil(201 / 20))
-    steps_full, solves_full = 3 * 20000, 3 * 201
-    est = {"excitation_s": t_exc * steps_full / ex.n_steps, "mechanics_s": t_seq * solves_full / n_solves,
+    # per output time: seconds = a + b x Newton iterations, outside the factorizations (fitted on the window)
+    # (method newton_krylov, >= 4096 nodes: K+ factorizations apart; direct: one per iteration, in b)
+    it = seq.iterations.astype(float)
+    n_fact = int(seq.refactorizations.sum())
+    rest = seq.seconds - seq.factorize_seconds if n_fact else seq.seconds
+    a, b = np.linalg.lstsq(np.column_stack([np.ones_like(it), it]), rest, rcond=None)[0]
+    t_fact = float(seq.factorize_seconds.sum()) / n_fact if n_fact else 0.0
+    cpu_over_wall = c_seq / t_seq
+    # the full run: 3 intervals of 201 output times with FULL_RUN_ITERATIONS, one K+ factorization per
+    # interval at its start and the policy's refreshes at the window's rate
+    fact_full = 3 * (1 + (n_fact - 1) * 201 / n_solves) if n_fact else 0.0
+    mech_full = 3 * 201 * a + b * sum(FULL_RUN_ITERATIONS) + fact_full * t_fact
+    steps_full, solves_full = 3 * _validate.step_count(60.0, ex.dt, "t_end"), 3 * 201
+    est = {"excitation_s": t_exc * steps_full / ex.n_steps, "mechanics_s": mech_full,
            "setup_s": t_mono + t_mech_build + 3 * t_stab}
     total = sum(est.values())
     return {
         "params": {"shape": shape, "nodes": int(np.prod(shape)), "measured_excitation_ms": n_exc_ms,
-                   "measured_solves": n_solves, "full_steps": steps_full, "full_solves": solves_full},
+                   "measured_solves": n_solves, "full_steps": steps_full, "full_solves": solves_full,
+                   "full_run_iterations": FULL_RUN_ITERATIONS,
+                   "formula": "mechanics = 3 x 201 a + b x (full-run Newton iterations) + factorizations x their "
+                              "mean seconds; a, b fitted to the window's per-output seconds without factorizations"},
         "figures": {"excitation_s_per_step": t_exc / ex.n_steps, "mechanics_s_per_solve": t_seq / n_solves,
+                    "cpu_mechanics_s_per_solve": c_seq / n_solves, "cpu_over_wall_mechanics": cpu_over_wall,
+                    "cpu_excitation_s_per_step": c_exc / ex.n_steps,
                     "monodomain_assembly_s": t_mono, "stability_s": t_stab, "mechanics_build_s": t_mech_build,
-                    "newton_iterations": seq.iterations.tolist(), "linear_backend": seq.linear_backend,
+                    "newton_iterations": seq.iterations.tolist(), "refactorizations": n_fact,
+                    "krylov_iterations": int(seq.krylov_iterations.sum()), "linear_backend": seq.linear_backend,
+                    "window_assembly_s": float(seq.assembly_seconds.sum()),
+                    "window_factorize_s": float(seq.factorize_seconds.sum()),
+                    "window_solve_s": float(seq.solve_seconds.sum()), "window_s": t_seq,
+                    "fit_s_per_output": float(a), "fit_s_per_iteration": float(b), "factorization_s": t_fact,
                     "estimated_full_run_s": est, "estimated_full_run_total_s": total,
-                    "cpu_excitation_s_per_step": c_exc / ex.n_steps, "cpu_mechanics_s_per_solve": c_seq / n_solves,
-                    "first_solve_s": first_w, "later_solve_s": later_w, "cpu_first_solve_s": first_c,
-                    "cpu_later_solve_s": later_c, "factorizations_in_full_run": n_factor,
-                    "estimated_full_run_cpu_s": {
-                        "excitation_s": c_exc * steps_full / ex.n_steps,
-                        "mechanics_s": solves_full * later_c + n_factor * max(first_c - later_c, 0.0)},
-                    "estimated_full_run_cpu_total_s": c_exc * steps_full / ex.n_steps + solves_full * later_c
-                    + n_factor * max(first_c - later_c, 0.0),
+                    "estimated_full_run_cpu_s": {"excitation_s": c_exc * steps_full / ex.n_steps,
+                                                 "mechanics_s": mech_full * cpu_over_wall},
                     "load_average_1min_at_end": os.getloadavg()[0]},
         "ratios": {"estimated_total_over_15_min_goal": total / 900.0,
                    "mechanics_share_of_estimate": est["mechanics_s"] / total},
-        "notes": (f"{n} nodes: excitation {t_exc / ex.n_steps * 1e3:.2f} ms per step, mechanics "
-                  f"{t_seq / n_solves:.2f} s per output-time solve; the full §11 run (60000 steps, 603 solves) is "
-                  f"ESTIMATED at {total / 60:.1f} min from this measured fraction (goal 15 min)."),
+        "notes": (f"{n} nodes: excitation {t_exc / ex.n_steps * 1e3:.2f} ms per step; mechanics on the pipeline's T5 "
+                  f"activation, the first {n_solves} output times: {t_seq / n_solves:.2f} s per solve ({a:.2f} s + "
+                  f"{b:.2f} s per Newton iteration, {n_fact} factorizations of {t_fact:.1f} s); the full §11 run "
+                  f"(60000 steps, 603 solves with the measured run's iterations) is ESTIMATED at {total / 60:.1f} min "
+                  f"(goal 15 min)."),
     }
 
 
