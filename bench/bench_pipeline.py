@@ -147,6 +147,15 @@ def full_estimate(quick: bool) -> dict:
     seq = model.sequence(conds, act.times[:n_solves], act.alpha[:n_solves], options=opts, store="none",
                          blas_threads=mech["blas_threads"] or None)
     t_seq, c_seq = time.perf_counter() - t0, time.process_time() - c0
+    # the same first output times with the other OpenBLAS pool size (1 thread, or the library's own when
+    # the pipeline sets 1), in the same run: SequenceOptions::blas_threads
+    n_cmp = min(4 if quick else 12, n_solves)
+    other = None if mech["blas_threads"] == 1 else 1
+    c1 = time.process_time()
+    cmp_seq = model.sequence(conds, act.times[:n_cmp], act.alpha[:n_cmp], options=opts, store="none",
+                             blas_threads=other)
+    c_cmp = time.process_time() - c1
+    same = bool(np.array_equal(cmp_seq.iterations, seq.iterations[:n_cmp]))
     # per output time: seconds = a + b x Newton iterations, outside the factorizations (fitted on the window)
     # (method newton_krylov, >= 4096 nodes: K+ factorizations apart; direct: one per iteration, in b)
     it = seq.iterations.astype(float)
@@ -178,13 +187,20 @@ def full_estimate(quick: bool) -> dict:
                     "window_assembly_s": float(seq.assembly_seconds.sum()),
                     "window_factorize_s": float(seq.factorize_seconds.sum()),
                     "window_solve_s": float(seq.solve_seconds.sum()), "window_s": t_seq,
+                    "blas_threads": mech["blas_threads"], "compared_blas_threads": other or 0,
+                    "compared_outputs": n_cmp, "compared_s": float(cmp_seq.seconds.sum()), "compared_cpu_s": c_cmp,
+                    "compared_same_iterations": same,
+                    "compared_max_relative_force_difference": float(np.max(np.abs(
+                        cmp_seq.reactions["y_max"][:, 1] - seq.reactions["y_max"][:n_cmp, 1]) / np.maximum(
+                        np.abs(seq.reactions["y_max"][:n_cmp, 1]), 1e-300))),
                     "fit_s_per_output": float(a), "fit_s_per_iteration": float(b), "factorization_s": t_fact,
                     "estimated_full_run_s": est, "estimated_full_run_total_s": total,
                     "estimated_full_run_cpu_s": {"excitation_s": c_exc * steps_full / ex.n_steps,
                                                  "mechanics_s": mech_full * cpu_over_wall},
                     "load_average_1min_at_end": os.getloadavg()[0]},
         "ratios": {"estimated_total_over_15_min_goal": total / 900.0,
-                   "mechanics_share_of_estimate": est["mechanics_s"] / total},
+                   "mechanics_share_of_estimate": est["mechanics_s"] / total,
+                   "compared_blas_over_pipeline_blas_s": float(cmp_seq.seconds.sum() / seq.seconds[:n_cmp].sum())},
         "notes": (f"{n} nodes: excitation {t_exc / ex.n_steps * 1e3:.2f} ms per step; mechanics on the pipeline's T5 "
                   f"activation, the first {n_solves} output times: {t_seq / n_solves:.2f} s per solve ({a:.2f} s + "
                   f"{b:.2f} s per Newton iteration, {n_fact} factorizations of {t_fact:.1f} s); the full §11 run "
