@@ -63,6 +63,14 @@ the same steps). Resume granularity: the last excitation checkpoint, or the last
 checkpoint of the interval (at most checkpoint_every output times are solved again). A run without
 --resume starts afresh.
 
+Speed (the full §11 box, 10,353 nodes, the method newton_krylov): the mechanics' time goes to the
+GMRES solves (~62-68 % on the first 12 outputs of T5: ~11 GMRES iterations per Newton iteration, each
+two triangular solves with the projected tangent's factor), then the assembly (~21-24 %) and the
+factorizations (~8-12 %); ``[mechanics] blas_threads = 1`` keeps OpenBLAS's pool from spinning
+against the OpenMP threads (on a loaded machine: 0.69x the CPU, 0.49x the wall; the default keeps the
+library's own setting, bit-identical to earlier runs; ``python -m bench pipeline_full_estimate``
+compares the two in one run).
+
 Memory (N nodes, T output times; a tree of M grid nodes and E endings, Z <= the node columns
 zones): the tree run ~80 B per grid node, the zone loads 8 B N Z; the monodomain ~18 kB per node, the mechanics ~60 kB per node,
 the histories (V, [Ca], alpha) 24 B N T per interval, the stored VTK states 24 B N per frame; with U motor
