@@ -59,7 +59,9 @@ continues an interrupted run from them; the result is bit-identical to an uninte
 (the excitation state is saved exactly; the mechanics is one sequence that saves its checkpoint
 every ``mechanics.checkpoint_every`` output times and goes on with its factor; a resumed run
 re-makes that factor at the state it was made at, so the resumed and the uninterrupted run make
-the same steps). Resume granularity: the last excitation checkpoint, or the last mechanics
+the same steps; measured on the full box, T5's first 12 outputs, 1 thread: the old chunks of 4
+re-made the factor twice, 78.9 s CPU against 56.1 s in one sequence, with F, u, Newton and GMRES
+iterations equal bit for bit). Resume granularity: the last excitation checkpoint, or the last mechanics
 checkpoint of the interval (at most checkpoint_every output times are solved again). A run without
 --resume starts afresh.
 
