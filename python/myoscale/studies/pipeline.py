@@ -69,7 +69,8 @@ Speed (the full §11 box, 10,353 nodes, the method newton_krylov): the mechanics
 GMRES solves (~62-68 % on the first 12 outputs of T5: ~11 GMRES iterations per Newton iteration, each
 two triangular solves with the projected tangent's factor), then the assembly (~21-24 %) and the
 factorizations (~8-12 %); ``[mechanics] blas_threads = 1`` keeps OpenBLAS's pool from spinning
-against the OpenMP threads (on a loaded machine: 0.69x the CPU, 0.49x the wall; the default keeps the
+against the OpenMP threads (first 8-12 outputs, 2 threads: at load 15-18 0.69x the CPU and 0.49x the
+wall, at load 9 0.80x and 0.83x, forces within 2.9e-13, the same iterations; the default keeps the
 library's own setting, bit-identical to earlier runs; ``python -m bench pipeline_full_estimate``
 compares the two in one run).
 
