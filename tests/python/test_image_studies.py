@@ -277,6 +277,10 @@ def test_IMG_2_in_plane_refinement_changes_the_force_curve_by_less_than_5_percen
     s = json.loads((out / "summary.json").read_text())
     assert s["n_nodes"] == {"coarse": 88, "fine": 352}
     assert s["max_change"] < 0.05
+    # how Newton solved each model (what the example's run time and memory depend on)
+    doc = json.loads((out / "convergence.json").read_text())
+    assert doc["fine"]["newton"]["method"] == doc["coarse"]["newton"]["method"] == "direct"  # < 4096 nodes
+    assert doc["fine"]["newton"]["direct_fallbacks"] == 0 and doc["fine"]["newton"]["cutbacks"] >= 0
 
 
 def test_refine_in_plane_keeps_the_geometry():

@@ -603,7 +603,15 @@ def _curve_json(res: IsometricResult) -> dict:
             "fibre_stretch": {k: res.stretch[k].tolist() for k in STRETCH_STATISTICS},
             "reactions_N": {k: r.tolist() for k, r in res.reactions.items()},
             "newton_iterations": res.solve.step_iterations.tolist(), "n_nodes": int(res.n_nodes),
-            "seconds": res.seconds}
+            "newton": _newton_counts(res.solve), "seconds": res.seconds}
+
+
+def _newton_counts(sol) -> dict:
+    """How Newton solved (the method "auto" picked, factorizations, GMRES iterations, the
+    Krylov -> direct rule's exact-tangent steps): what the run time of a study depends on."""
+    return {"method": sol.method, "linear_backend": sol.linear_backend, "cutbacks": int(sol.cutbacks),
+            "refactorizations": int(sol.refactorizations), "krylov_iterations": int(sol.krylov_iterations),
+            "fallback_steps": int(sol.fallback_steps), "direct_fallbacks": int(sol.direct_fallbacks)}
 
 
 def _final_stats(res: IsometricResult) -> dict:
