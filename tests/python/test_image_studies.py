@@ -214,24 +214,32 @@ def test_IMG_3_force_at_full_activation_increases_with_aponeurosis_stiffness(img
     assert img3.increasing, img3.final_force
 
 
-@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced robustly: the ratio |F(100) - F(10)| / "
-                   "|F(10) - F(1)| (margin 0.25) depends on the discretization without converging. Default phantom "
-                   "(sheet in series, fat around a 2-voxel distal tendon): 8 x 8 x 6 voxels F(0.1, 1, 10, 100) = "
-                   "176.3, 204.3, 249.1, 261.6 N, ratio 0.28 (pad='xy' 0.305; a penalty fixed across s 0.28; "
-                   "volumetric patches 0.37-0.43), 8 x 8 x 10 0.42, 12 x 10 x 8 187.7 -> 193.8 N (+3 %, 0.95: the force "
-                   "reaches the fixed bottom slice mostly through the distal fat). With the distal tendon path "
-                   "(calf_phantom distal='tendon'): 12 x 10 x 8 (544 nodes) 246.95, 255.23, 261.35, 261.89 N, ratio "
-                   "0.087, but 12 x 10 x 6 0.418, 12 x 10 x 10 (680 nodes) 225.98, 242.06, 263.45, 272.50 N, 0.423, "
-                   "8 x 8 x 6 0.345, 8 x 8 x 8 0.367, 10 x 8 x 8 0.473: saturation at one z resolution only, so "
-                   "not claimed (one-point SCNI of <= 680-node models; the force is not converged in z)")
+@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced: the ratio |F(100) - F(10)| / |F(10) - F(1)| "
+                   "(margin 0.25) stays above 0.25 as z is refined. Default phantom (sheet in series, fat around a "
+                   "2-voxel distal tendon), here: 8 x 8 x 6 F(0.1, 1, 10, 100) = 176.3, 204.3, 249.1, 261.6 N, ratio 0.28 "
+                   "(pad='xy' 0.305; a penalty fixed across s 0.28; volumetric patches 0.37-0.43), 8 x 8 x 10 0.42. With "
+                   "the distal tendon path (calf_phantom distal='tendon'), 12 x 10 x nz, 2 load steps: nz = 6 (408 nodes) "
+                   "209.17, 219.35, 230.08, 234.57 N, 0.418; nz = 8 (544) 246.95, 255.23, 261.35, 261.89 N, 0.087; nz = 10 "
+                   "(680) 225.98, 242.06, 263.45, 272.50 N, 0.423; nz = 12 (816) 236.93, 250.32, 270.24, 278.39 N, 0.409; "
+                   "nz = 16 (1088) 241.67, 253.02, 265.34, 269.44 N, 0.333. What carries the force (the bottom slice's reaction split by the tissue of its nodes): the tendon "
+                   "88-92 %, the distal fat the rest, and the rise with s goes through the tendon (nz = 12: 210.7 -> 249.3 N; "
+                   "fat 26.3 -> 29.1 N): the series path aponeurosis -> tendon, not the fat or the penalty. The sheet's mean "
+                   "z displacement still falls from s = 10 to 100 at nz = 10, 12 (0.113 -> 0.097, 0.145 -> 0.130 cm), not at "
+                   "nz = 8 (0.096 -> 0.099): the 1.2 cm CT sheet is still compliant next to the active muscle at s = 10 "
+                   "(16: 0.135 -> 0.126). "
+                   "nz = 8 is the outlier; at nz = 6 the sheet's top slice lies within the 2-voxel RK support of the fixed "
+                   "top slice (anchored at both ends, in parallel with the fibres). Ruled out: the neck of the narrowest "
+                   "taper in the slice above the tendon when 0.25 nz is a half-integer (labels sampled at 5 points per "
+                   "voxel along z: nz = 10 0.376, nz = 6 not monotone); a sheet 2x thicker (nz = 10: 182.7, 219.6, 275.7, "
+                   "302.9 N, 0.486)")
 def test_IMG_3_force_saturates_between_s_10_and_100(img3):
     """|F(100) - F(10)| <= 0.25 |F(10) - F(1)| (issue 18's reading of SPEC.md §9.2's F(10) ~ F(100))."""
     assert img3.saturation <= 0.25, (img3.final_force, img3.saturation)
 
 
 def test_aponeurosis_stiffness_study_folder_is_complete(tmp_path):
-    text = _example("aponeurosis_stiffness", {'shape = [12, 10, 8]': 'shape = [6, 6, 4]',
-                                              'spacing = ["8.3333333 mm", "8 mm", "3 cm"]':
+    text = _example("aponeurosis_stiffness", {'shape = [12, 10, 12]': 'shape = [6, 6, 4]',
+                                              'spacing = ["8.3333333 mm", "8 mm", "2 cm"]':
                                               'spacing = ["1.6666667 cm", "1.3333333 cm", "6 cm"]',
                                               'load_steps = 4': 'load_steps = 2'})
     code, out = _run(tmp_path, text)
