@@ -215,13 +215,15 @@ def test_IMG_3_force_at_full_activation_increases_with_aponeurosis_stiffness(img
 
 
 @pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced: the ratio |F(100) - F(10)| / |F(10) - F(1)| "
-                   "(margin 0.25) stays above 0.25 as z is refined. Default phantom (sheet in series, fat around a "
+                   "(margin 0.25) stays above 0.25 as z is refined (nz = 6 to 24 slices, all but nz = 8). Default phantom (sheet in series, fat around a "
                    "2-voxel distal tendon), here: 8 x 8 x 6 F(0.1, 1, 10, 100) = 176.3, 204.3, 249.1, 261.6 N, ratio 0.28 "
                    "(pad='xy' 0.305; a penalty fixed across s 0.28; volumetric patches 0.37-0.43), 8 x 8 x 10 0.42. With "
                    "the distal tendon path (calf_phantom distal='tendon'), 12 x 10 x nz, 2 load steps: nz = 6 (408 nodes) "
                    "209.17, 219.35, 230.08, 234.57 N, 0.418; nz = 8 (544) 246.95, 255.23, 261.35, 261.89 N, 0.087; nz = 10 "
                    "(680) 225.98, 242.06, 263.45, 272.50 N, 0.423; nz = 12 (816) 236.93, 250.32, 270.24, 278.39 N, 0.409; "
-                   "nz = 16 (1088) 241.67, 253.02, 265.34, 269.44 N, 0.333. What carries the force (the bottom slice's reaction split by the tissue of its nodes): the tendon "
+                   "nz = 16 (1088) 241.67, 253.02, 265.34, 269.44 N, 0.333; nz = 20 (1360) 239.33, 252.03, 271.48, 279.54 N, "
+                   "0.415; nz = 24 (1632) 246.45, 258.68, 276.62, 284.17 N, 0.420: ~0.41 from nz = 10 on, not an artefact "
+                   "that converges away. What carries the force (the bottom slice's reaction split by the tissue of its nodes): the tendon "
                    "88-92 %, the distal fat the rest, and the rise with s goes through the tendon (nz = 12: 210.7 -> 249.3 N; "
                    "fat 26.3 -> 29.1 N): the series path aponeurosis -> tendon, not the fat or the penalty. The sheet's mean "
                    "z displacement still falls from s = 10 to 100 at nz = 10, 12 (0.113 -> 0.097, 0.145 -> 0.130 cm), not at "
