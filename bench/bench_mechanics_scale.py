@@ -49,6 +49,26 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   N: factor nonzeros 1.45, factor bytes 1.42, flops 2.03, factorize time 1.49 (3 loaded sizes).
   K+ assembly at 72,900 nodes: 67 s wall / 12 s CPU (load 15.9), 7.46e7 nonzeros, 4.5 GB peak RSS
   with the model before factoring.
+* stretched block, diagnosed (round 6, H15t; 10 load steps, direct, CPU s of one process, load 9-16
+  on the shared 2 cores): the equilibria along the path are SADDLES from s = 0.7 on. Negative
+  eigenvalues of the constrained exact tangent at the converged states, s = 0.1 ... 0.6: none;
+  s = 0.7 / 0.8 / 0.9 / 1.0: 125 nodes 1 / 4 / 5 / 8 (smallest -4.0e-3 / -0.11 / -0.32 / -0.65),
+  343 nodes 1 / 10 / 15 / 20 (-4.5e-3 / -0.087 / -0.26 / -0.58), 1,331 nodes 18 / 25 / 28 / 37
+  (-0.025 / -0.089 / -0.23 / -0.55); K+ stays SPD. The count grows with the resolution, and so
+  does the largest fibre stretch at s = 1 (1.66 / 1.72 / 1.87 at 125 / 343 / 1,331 nodes, mean
+  1.50): strain softening of the active fibres past lambda_ofl = 1.4 localizes the stretch (343
+  nodes, s = 0.6 -> 1.0: bottom node layer 1.11 -> 1.15, top 1.35 -> 1.66). Newton's residual
+  histories: steps 1-6 converge in 4-9 full steps; the cut-backs are all at s >= 0.7 (1,331
+  nodes: one at step 2, then 3 / 2 / 2 / 2 at steps 7-10), where a full 0.1 step leaves the
+  basin of the saddle: |R|/F_ref stalls at 1e-3..1e-2 while |du| grows past the node spacing
+  (343 nodes: to 5-50 cm), the safeguard line search halving eta to 1/16-1/64, until 25 iterations are used up;
+  the halved step then converges in 6-8. 1,331 nodes, direct: 211 iterations, 10 cut-backs,
+  101 s CPU (one thread). No descent method converges to a saddle (newton.hpp), so the issue's
+  "no cut-backs, ~20-30 iterations" is not reachable by globalizing with K+. Tried: the slope
+  test on the direct steps whose K is indefinite (343 nodes 121/3 -> 100/1 iterations/cut-backs;
+  1,331 nodes 211/10 -> 267/8, 151 s CPU: not adopted; newton_krylov with it 308/8, 176 s);
+  line_search "slope" everywhere (343 nodes 83/1); a secant predictor (NewtonOptions.predictor
+  "secant", kept as an option: 343 nodes 109/4, 125 nodes 97/4 against 54/0: not the default).
 * stretched 11^3 block (1,331 nodes, 10 load steps; round 5, merged main with the Krylov -> direct
   rule, load ~2): "auto" (direct below method_auto_nodes = 4096) 228 Newton iterations, 10 cut-backs
   (504 s wall / 178 s CPU at load 15: the exact tangent is indefinite there, UMFPACK); newton_krylov
@@ -233,11 +253,19 @@ def scale(quick: bool) -> dict:
                         int(r.step_iterations.sum()), f"stretched_N{N}_{tag}_cutbacks": r.cutbacks,
                         f"stretched_N{N}_{tag}_converged": bool(r.converged),
                         f"stretched_N{N}_{tag}_refactorizations": r.refactorizations,
-                        f"stretched_N{N}_{tag}_fallback_steps": r.fallback_steps})
+                        f"stretched_N{N}_{tag}_fallback_steps": r.fallback_steps,
+                        f"stretched_N{N}_{tag}_direct_fallbacks": r.direct_fallbacks,
+                        f"stretched_N{N}_{tag}_load": os.getloadavg()[0]})
     (nk, t_nk), (ex, t_ex) = runs["newton_krylov"], runs["direct"]
     ratios[f"stretched_N{N}_direct_over_newton_krylov_s"] = t_ex / t_nk
+    ratios[f"stretched_N{N}_direct_over_newton_krylov_cpu_s"] = ex.cpu_s / nk.cpu_s
     if nk.converged and ex.converged:
         ratios[f"stretched_N{N}_newton_krylov_u_relative_difference"] = _difference(nk, ex)["u"]
+    if ex.converged:  # the equilibrium is a saddle (newton.hpp, "The descending limb"): K's inertia there
+        _, K, _ = model.assemble(ex.u, 1.0)
+        w = np.linalg.eigvalsh(K.toarray())
+        figures[f"stretched_N{N}_negative_eigenvalues"] = int((w < 0).sum())
+        figures[f"stretched_N{N}_smallest_eigenvalue"] = float(w[0])
 
     # the Krylov -> direct rule (newton.hpp) where the fresh factor preconditions poorly: newton_krylov
     # with the rule (default), without it (direct_krylov_iterations = the GMRES limit) and direct

@@ -267,7 +267,10 @@ void bind_mechanics(py::module_& m) {
         .field("sequence_refactor_every", &NewtonOptions::sequence_refactor_every,
                "sequences: refactor the projected tangent at output indices k % this == 0 (0: never forced)")
         .field("forcing", &NewtonOptions::forcing,
-               "inexact Newton: a Krylov solve stops at forcing x tol_R F_ref / |R| (relative)");
+               "inexact Newton: a Krylov solve stops at forcing x tol_R F_ref / |R| (relative)")
+        .field("predictor", &NewtonOptions::predictor,
+               "none (each load step starts at the last converged state) or secant (extrapolated along the last "
+               "converged increment)");
 
     m.def(
         "point_loads",

@@ -77,3 +77,29 @@ def test_line_search_options_are_validated():
         NewtonOptions(line_search="yes")
     with pytest.raises(myoscale.InputError, match="line_search must be one of"):
         NewtonOptions(line_search=True)
+
+
+def test_the_secant_predictor_starts_load_steps_nearer_the_solution():
+    # NewtonOptions.predictor (newton.hpp): the isometric active block, where the activation drives
+    nodes = grid_nodes((4, 4, 4), 0.2, dilation=1.5)
+    N = nodes.n_nodes
+    m = MechanicsModel(nodes, "blemker_muscle", fibres=np.tile([0.0, 0.0, 1.0], (N, 1)), activation=np.ones(N))
+    conds = [fixed(lambda x: np.isclose(x[:, 2], 0.0), "base"), fixed(lambda x: np.isclose(x[:, 2], 0.6), "top")]
+    tight = dict(load_steps=6, tol_R=1e-12, store_states=False)
+    none = m.solve(conds, options=NewtonOptions(**tight))
+    secant = m.solve(conds, options=NewtonOptions(predictor="secant", **tight))
+    assert none.converged and secant.converged
+    assert np.abs(secant.u - none.u).max() <= 1e-8 * np.abs(none.u).max()
+    col = HISTORY_COLUMNS.index
+    for r in (none, secant):
+        r.r0 = r.history[r.history[:, col("iteration")] == 0]
+    # step 1 has no second state to extrapolate from: the same start; later steps start nearer
+    assert secant.r0[0, col("residual")] == none.r0[0, col("residual")]
+    assert np.all(secant.r0[1:, col("residual")] < 0.5 * none.r0[1:, col("residual")])
+    # F_ref keeps the unbalanced active force at the last converged state: at the converged iterate
+    # of every step (the last record) the exit test is the same
+    last = [np.flatnonzero(r.history[:, col("step")] == k)[-1] for r in (none, secant) for k in range(1, 7)]
+    f_ref = none.history[last[:6], col("f_ref")], secant.history[last[6:], col("f_ref")]
+    assert np.allclose(f_ref[1], f_ref[0], rtol=1e-6)
+    with pytest.raises(myoscale.InputError, match="predictor"):
+        NewtonOptions(predictor="linear")

@@ -394,6 +394,8 @@ void validate(const NewtonOptions& o) {
     if (!(o.refactor_contraction > 0.0 && o.refactor_contraction < 1.0))
         throw InputError("refactor_contraction must be in (0, 1)");
     if (o.max_iterations_modified < 1) throw InputError("max_iterations_modified must be >= 1");
+    if (o.predictor != "none" && o.predictor != "secant")
+        throw InputError("predictor must be 'none' or 'secant'; got '" + o.predictor + "'");
     if (o.sequence_refactor_every < 0) throw InputError("sequence_refactor_every must be >= 0");
     if (!(o.forcing > 0.0 && o.forcing <= 1.0)) throw InputError("forcing must be in (0, 1]");
     if (!(o.line_search_slope > 0.0) || !std::isfinite(o.line_search_slope))
@@ -490,24 +492,46 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
         res.reactions.insert(res.reactions.end(), r.begin(), r.end());
     };
     int step = 1;
+    // the predictor (newton.hpp): the converged state before res.u and its path position
+    const bool secant = o.predictor == "secant";
+    VectorXd u_prev;
+    double s_prev = 0.0;
     try {
         for (; step <= o.load_steps; ++step) {
             const double target = static_cast<double>(step) / o.load_steps;
             double dt = target - res.load;
             int cuts = 0, iterations = 0;
+            bool extrapolate = secant;
             while (res.load < target - 1e-14) {
                 const double t = std::min(target, res.load + dt);
                 // the path's predictor residual belongs to its full step from u0 (not to cut-backs)
                 // (and its start state, LoadPath::start, to the full step of a one-step path)
                 const bool full = res.load == 0.0 && t == target;
-                const double pr = full ? path.predictor_residual : 0.0;
-                const Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf, pr,
-                                full && o.load_steps == 1 ? path.start : nullptr};
-                Attempt a = newton_step(P, solver, pf, o, step, t, res.u, res);
+                double pr = full ? path.predictor_residual : 0.0;
+                Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf, pr,
+                          full && o.load_steps == 1 ? path.start : nullptr};
+                const bool predicted = extrapolate && u_prev.size() == n && res.load > s_prev;
+                VectorXd start;
+                if (predicted) {
+                    start = res.u + ((t - res.load) / (res.load - s_prev)) * (res.u - u_prev);
+                    if (drives) {  // F_ref keeps the unbalanced active force at the last converged state
+                        SystemState s0;
+                        std::string why;
+                        if (assemble_at(P, o, res.u, t, s0, res, why, false, false))
+                            P.predictor_residual = std::max(pr, s0.R.lpNorm<Eigen::Infinity>());
+                    }
+                }
+                Attempt a = newton_step(P, solver, pf, o, step, t, predicted ? start : res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {
+                    u_prev = res.u;
+                    s_prev = res.load;
                     res.u = a.u;
                     res.load = (target - t < 1e-14) ? target : t;
+                    continue;
+                }
+                if (predicted && a.iterations == 0) {  // the extrapolated start does not assemble: start at res.u
+                    extrapolate = false;
                     continue;
                 }
                 if (cuts >= o.max_cutbacks) {

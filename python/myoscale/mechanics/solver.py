@@ -165,7 +165,9 @@ class NewtonOptions:
     unchanged; "slope" also requires g(eta)/g(0) >= -0.8 for the slope
     g(eta) = R(u + eta du).du (Crisfield's energy criterion; it slows nearly
     incompressible runs down, hence not the default); "off" is plain Newton.
-    See myoscale/mechanics/newton.hpp.
+    predictor: "none" (default: each load step starts at the last converged state) or "secant"
+    (extrapolated along the last converged increment; same exit test). See
+    myoscale/mechanics/newton.hpp (also for the descending limb: its equilibria are saddles).
     solver_options: a linear_solvers.SolverOptions (Krylov method and preconditioner,
     ordering, indefinite_fallback, ...); with a Krylov backend Newton sets the Krylov
     tolerance per step (inexact Newton), never tighter than max(solver_options.tol, 1e-8).
@@ -234,6 +236,7 @@ class NewtonOptions:
     max_iterations_modified: int = _CORE_NEWTON.max_iterations_modified
     sequence_refactor_every: int = _CORE_NEWTON.sequence_refactor_every
     forcing: float = _CORE_NEWTON.forcing
+    predictor: str = _CORE_NEWTON.predictor
 
     def __post_init__(self):
         for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max", "refactor_krylov_iterations",
@@ -257,6 +260,7 @@ class NewtonOptions:
             raise InputError(f"progress must be a callable (done, total) -> bool or None, got {self.progress!r}")
         v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
         v.choice("method", self.method, NEWTON_METHODS)
+        v.choice("predictor", self.predictor, NEWTON_PREDICTORS)
         v.positive_int("refactor_krylov_iterations", self.refactor_krylov_iterations)
         v.positive_int("direct_krylov_iterations", self.direct_krylov_iterations)
         v.positive_int("max_iterations_modified", self.max_iterations_modified)
@@ -288,7 +292,7 @@ class NewtonOptions:
                                 direct_krylov_iterations=int(self.direct_krylov_iterations),
                                 refactor_contraction=float(self.refactor_contraction),
                                 max_iterations_modified=int(self.max_iterations_modified),
-                                forcing=float(self.forcing))
+                                forcing=float(self.forcing), predictor=self.predictor)
         if self.solver_options is not None:
             o.solver_options = self.solver_options
         return o
@@ -296,6 +300,7 @@ class NewtonOptions:
 
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
 NEWTON_METHODS = ("auto", "direct", "newton_krylov", "modified")
+NEWTON_PREDICTORS = ("none", "secant")
 
 
 

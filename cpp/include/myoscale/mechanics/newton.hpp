@@ -132,6 +132,30 @@
 // When every fallback fails, the step is cut back as any failed attempt; the run then returns the
 // last converged state (converged = false) with the reason and the fallbacks in the message.
 //
+// Predictor (NewtonOptions::predictor; issue 15, an extension): where each attempt of a load step
+// starts. "none" (default): at the last converged state u_k (at s_k). "secant": extrapolated along
+// the last converged increment, u_k + (s - s_k)/(s_k - s_{k-1}) (u_k - u_{k-1}), once two converged
+// states exist (so the first step, and a one-step path such as a sequence's output time, start at
+// u_k unless a cut-back made a second state); an extrapolated start that does not assemble (a cell
+// inverts) is replaced by u_k. With the activation driving, F_ref keeps |R(u_k)| at the new s (the
+// unbalanced active force the step is loaded by), so the exit test is the one without predictor.
+// Not the default: on the stretched block it does not remove the cut-backs (343 nodes: 96
+// iterations and 1 cut-back against 100 and 1; 125 nodes: cut-backs where "none" has none).
+//
+// The descending limb (issue 15, measured; bench mechanics_scale's docstring has the figures): the
+// block stretched 50 % along its fibres, 10 load steps. The converged equilibria from s = 0.7 on
+// are saddles: the constrained exact tangent has 1, 4, 5, 8 negative eigenvalues at s = 0.7 ... 1.0
+// on 125 nodes and 1, 10, 15, 20 on 343 (smallest -4.5e-3 ... -0.58), the count growing with the
+// resolution (strain softening of the active fibres past lambda_ofl), while K+ stays SPD; the
+// fibre stretch concentrates in the layers past the optimum (343 nodes, s = 0.6 -> 1.0: bottom
+// layer 1.11 -> 1.15, top 1.35 -> 1.66). No descent method (modified Newton, K+ directions, a
+// trust region on the energy) converges TO a saddle; full Newton does, inside a basin that past
+// s = 0.7 is smaller than a 0.1 load step: those steps converge after cut-backs (direct: 125 nodes
+// 54 iterations, 0 cut-backs; 343 nodes 121, 3; 1,331 nodes 211, 10). Tried and not adopted: the
+// slope test of the line search on the direct steps whose K is indefinite (Cholesky fails):
+// 343 nodes 100 iterations, 1 cut-back, but 1,331 nodes 267 and 8 (more work); line_search "slope"
+// on every step: 343 nodes 83 and 1 (it slows the nearly incompressible ramps down, above).
+//
 // A term with a non-symmetric tangent (the follower pressure, pressure.hpp)
 // makes "auto" treat the matrix as general (UMFPACK); "cholmod"/"ldlt" are refused.
 #pragma once
@@ -186,6 +210,9 @@ struct NewtonOptions {
     /// 8.3e-7 on the stretched 125-node block (2.5e-6 at 0.1) for 21 % more GMRES iterations there
     /// and 8 % more in the 2,744-node sequence (bench mechanics_scale / mechanics_sequence)
     double forcing = 0.03;
+    /// the start of each load-step attempt (see "Predictor" above): "none" (the last converged state)
+    /// or "secant" (extrapolated along the last converged increment)
+    std::string predictor = "none";
 };
 
 struct ProjectedFactor;  // newton_krylov.hpp
