@@ -62,8 +62,11 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   nodes: one at step 2, then 3 / 2 / 2 / 2 at steps 7-10), where a full 0.1 step leaves the
   basin of the saddle: |R|/F_ref stalls at 1e-3..1e-2 while |du| grows past the node spacing
   (343 nodes: to 5-50 cm), the safeguard line search halving eta to 1/16-1/64, until 25 iterations are used up;
-  the halved step then converges in 6-8. 1,331 nodes, direct: 211 iterations, 10 cut-backs,
-  101 s CPU (one thread). No descent method converges to a saddle (newton.hpp), so the issue's
+  the halved step then converges in 6-8. 1,331 nodes, this branch (default paths bit-identical
+  to main), load 5.3-5.6: "auto" (direct) 228 iterations, 10 cut-backs, 262 s wall / 139 s CPU;
+  newton_krylov 210 iterations, 10 cut-backs, 211 direct steps by the rule, 254 s / 129 s CPU
+  (round 5's figures again); with one thread (OMP_NUM_THREADS=1) direct takes 211 iterations and
+  10 cut-backs (101 s CPU): round-off alone moves the count by 8 % on this path. No descent method converges to a saddle (newton.hpp), so the issue's
   "no cut-backs, ~20-30 iterations" is not reachable by globalizing with K+. Tried: the slope
   test on the direct steps whose K is indefinite (343 nodes 121/3 -> 100/1 iterations/cut-backs;
   1,331 nodes 211/10 -> 267/8, 151 s CPU: not adopted; newton_krylov with it 308/8, 176 s);
