@@ -151,9 +151,10 @@
 // layer 1.11 -> 1.15, top 1.35 -> 1.66). No descent method (modified Newton, K+ directions, a
 // trust region on the energy) converges TO a saddle; full Newton does, inside a basin that past
 // s = 0.7 is smaller than a 0.1 load step: those steps converge after cut-backs (direct: 125 nodes
-// 54 iterations, 0 cut-backs; 343 nodes 121, 3; 1,331 nodes 211, 10). Tried and not adopted: the
+// 54 iterations, 0 cut-backs; 343 nodes 121, 3; 1,331 nodes 228, 10). Tried and not adopted: the
 // slope test of the line search on the direct steps whose K is indefinite (Cholesky fails):
-// 343 nodes 100 iterations, 1 cut-back, but 1,331 nodes 267 and 8 (more work); line_search "slope"
+// 343 nodes 100 iterations, 1 cut-back, but 1,331 nodes 267 and 8 (one thread; 211 and 10 without
+// it, more work); line_search "slope"
 // on every step: 343 nodes 83 and 1 (it slows the nearly incompressible ramps down, above).
 //
 // A term with a non-symmetric tangent (the follower pressure, pressure.hpp)
