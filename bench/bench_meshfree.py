@@ -23,6 +23,20 @@ values only 0.63-0.68 s = 7.0e6-7.6e6 (main 0.82-0.86 s = 5.5e6-5.8e6);
 MYOSCALE_NO_HUGEPAGES=1 (4 KiB pages) 1.14 s / 0.75 s in the same minute as
 0.975 s / 0.65 s with huge pages. The 5e6 goal with gradients is reached warm
 on a good minute only, not on the cold call: not met.
+
+Round 6 (the lead, 2026-12-18, idle machine, load 0.6-1.5, the same 10^5 scattered call with
+gradients, 4.75e6 pairs, threads=1): the thread's row buffer is now reserved at twice the first 64
+rows' mean (their Z-curve corner rows have 0.76 of the mean, so the old 17/16 margin under-reserved
+and a doubling copy into fresh pages followed). Fresh processes: first call 1.17-1.31 s CPU (main
+4171ea8 at 01:25: 1.17 s) and repeated calls 0.79-0.88 s (5.4e6-6.0e6 pairs/s/core) in the first
+half hour; half an hour later, still idle, 1.02-1.18 s for first and repeated calls alike
+(4.0e6-4.7e6), the same code: the machine's speed (STREAM 21.1 -> 16.7 GB/s meanwhile) moves the
+figure by ~1/3. perf of a first call: clear_page_erms (the kernel zeroing fresh huge pages) 16 % of
+the process's samples in one run and 1.8 % in another (fresh pages cost what the VM's memory state
+makes them cost); numpy's first touch of 342 MB in a fresh process 0.235 s against 0.038 s
+reused. The whole bench in one process (meshfree_voxel first, so the scattered call gets reused
+pages): 0.766 s = 6.20e6 pairs/s/core at 01:17; in its own process 1.156 s / 1.240 s (4.1e6 /
+3.8e6). The 5e6 goal holds on warm calls on a fast minute only: not claimed.
 """
 from __future__ import annotations
 

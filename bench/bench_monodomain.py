@@ -48,6 +48,17 @@ figure (6.6 and 1.9 GB/s under that load) makes the bound ratios meaningless the
 is the lead's. IMEX: 0.45-0.55x of forward Euler (dt 0.004, 0.82 % arrival error). Sizes:
 --quick a 13 x 17 x 11 grid; full the 3D-1 box (21 x 29 x 17 = 10,353 nodes) and a 47^3 =
 103,823-node box (memory in ``memory_bytes``).
+
+Idle re-run by the lead after the merge (2026-12-18 ~02:50 UTC, main 2245eae, load 1.0, two runs
+back to back, CPU time, best of 3; STREAM triad 16.7 / 17.0 GB/s, below the 21.1 GB/s of the same
+machine an hour earlier): 3D-1 3.83e6 / 3.53e6 node-steps/s per core against SciPy 0.81e6 / 0.73e6
+= 4.70x / 4.86x, 2,762 B per node-step, 0.63 / 0.57 of the bandwidth bound; 10^5 2.92e6 / 2.72e6
+against 0.60e6 / 0.62e6 = 4.84x / 4.42x, 3,119 B, 0.54 / 0.50 of the bound; 2 threads (wall)
+2.94e6 / 5.41e6 at 3D-1 (the 0.1 s timing is noisy) and 3.64e6 / 3.67e6 at 10^5; IMEX 0.49x /
+0.50x of forward Euler. Before this round (main 4171ea8, same machine idle, 01:16 UTC, STREAM
+21.1 GB/s): 2.62e6 (2.86x SciPy, 0.37 of the bound) and 2.00e6 (3.09x, 0.32). The bound goal
+(within 2x, >= 0.5) holds at 1 thread at both sizes; the 5x-SciPy goal per core is not met
+(4.4-4.9x).
 """
 from __future__ import annotations
 
