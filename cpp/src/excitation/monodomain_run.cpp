@@ -744,7 +744,29 @@ void monodomain_euler_steps(const MonodomainSystem& s, const FhnParameters& p, d
     if (d.size() != n || w.size() != s.n_quadrature) throw InputError("d / w have the wrong size");
     scratch.resize(n);
     double* dn = scratch.data();
-    StepWork wk = step_work(s, threads, true);
+    // coupling.excite calls this once per step (the stimulus and the detector act between
+    // steps): building the work buffers (K's shared rows, the side entries, ...) at every call
+    // cost ~2 ms a step at 10^4 nodes, as much as the step. They depend on the system and the
+    // thread count only, so they are kept; F's accumulator is zeroed on entry (a step that
+    // threw may have left it dirty). A caller that finds them in use builds its own.
+    std::unique_lock<std::mutex> lock(s.step_cache->mutex, std::try_to_lock);
+    std::unique_ptr<StepWork> own;
+    StepWork* wkp = nullptr;
+    if (lock.owns_lock()) {
+        MonodomainStepCache& c = *s.step_cache;
+        if (!c.work || c.owner != &s || c.threads != threads) {
+            c.work.reset();
+            c.work = std::make_shared<StepWork>(step_work(s, threads, true));
+            c.owner = &s;
+            c.threads = threads;
+        }
+        wkp = static_cast<StepWork*>(c.work.get());
+        std::fill(wkp->acc.begin(), wkp->acc.end(), 0.0);
+    } else {
+        own = std::make_unique<StepWork>(step_work(s, threads, true));
+        wkp = own.get();
+    }
+    StepWork& wk = *wkp;
     for (Index step = 0; step < n_steps; ++step) {
         check_interrupt("monodomain steps");
         lumped_step(s, p, dt, d.data(), w.data(), nullptr, wk, dn);

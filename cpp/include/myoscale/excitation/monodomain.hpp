@@ -77,6 +77,8 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -142,8 +144,20 @@ constexpr Index kStepTileCells = 1024;
 constexpr double kPsiBlockTolerance = 1e-12;
 constexpr double kPsiBlockDrop = 1e-14;
 
+/// The explicit step's work buffers kept between monodomain_euler_steps calls (see there):
+/// type-erased (StepWork lives in monodomain_run.cpp), for one system address and thread count.
+struct MonodomainStepCache {
+    std::mutex mutex;
+    std::shared_ptr<void> work;
+    const void* owner = nullptr;
+    int threads = -1;
+};
+
 /// Everything the time loop reads: built once by assemble_monodomain.
 struct MonodomainSystem {
+    /// monodomain_euler_steps' buffers, built at its first call (shared by copies, which the
+    /// owner address tells apart; a concurrent caller builds its own).
+    mutable std::shared_ptr<MonodomainStepCache> step_cache = std::make_shared<MonodomainStepCache>();
     int dim = 0;
     Index n_nodes = 0, n_cells = 0, n_quadrature = 0;
     int points_per_cell = 0;
