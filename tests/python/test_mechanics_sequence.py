@@ -278,3 +278,16 @@ def test_an_interrupt_in_the_predictor_residual_checks_returns_the_completed_out
     rest = m.sequence(conditions(), TIMES, act, tractions=tractions(), options=OPTS, store="all",
                       checkpoint=part.checkpoint)
     assert rest.completed and np.array_equal(rest.states, full.states[2:])
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(checkpoint_every=-1), "checkpoint_every"),
+    (dict(on_checkpoint=lambda r: True), "checkpoint_every >= 1"),
+    (dict(checkpoint_every=2, on_checkpoint=3), "on_checkpoint must be a callable"),
+    (dict(blas_threads=-1), "blas_threads"),
+])
+def test_in_run_checkpoint_and_blas_arguments_are_refused_by_name(sequence_run, kw, words):
+    m, start, acts, seq = sequence_run
+    with pytest.raises(InputError, match=words):
+        m.sequence(conditions(), TIMES, acts, tractions=tractions(), initial=start.u,
+                   options=NewtonOptions(load_steps=2), **kw)

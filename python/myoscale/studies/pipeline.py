@@ -72,7 +72,8 @@ factorizations (~8-12 %); ``[mechanics] blas_threads = 1`` keeps OpenBLAS's pool
 against the OpenMP threads (first 8-12 outputs, 2 threads: at load 15-18 0.69x the CPU and 0.49x the
 wall, at load 9 0.80x and 0.83x, forces within 2.9e-13, the same iterations; the default keeps the
 library's own setting, bit-identical to earlier runs; ``python -m bench pipeline_full_estimate``
-compares the two in one run).
+compares the two in one run: on the idle machine blas_threads = 1 was 1.31x SLOWER, so it pays only
+when the cores are shared).
 
 Memory (N nodes, T output times; a tree of M grid nodes and E endings, Z <= the node columns
 zones): the tree run ~80 B per grid node, the zone loads 8 B N Z; the monodomain ~18 kB per node, the mechanics ~60 kB per node,
