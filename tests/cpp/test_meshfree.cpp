@@ -149,6 +149,67 @@ TEST_CASE("RK: with several bad points the first in input order is reported (poi
     CHECK_THROWS_WITH(rk.evaluate(p.data(), 300, false, 4), Catch::Contains("point 2 at"));
 }
 
+TEST_CASE("RK: each row holds exactly the nodes whose kernel is nonzero, also at the support's edge (brute force)",
+          "[meshfree][RK]") {
+    // The evaluation keeps a row's grid entries from a counting pass and evaluates them
+    // later: the kept set must be the nodes with Phi > 0, where |x - x_I| = a (grid points
+    // with integer dilation, Phi = 0) and |x - x_I| / a rounding to 1 are the edge cases.
+    std::mt19937_64 gen(11);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (const SupportShape shape : {SupportShape::Box, SupportShape::Radial}) {
+        const auto nodes = rk1_nodes();
+        std::vector<double> a(81 * 3, 2.0 * 0.5);  // d = 2: nodes two spacings away lie on the edge
+        if (shape == SupportShape::Radial)
+            for (int I = 0; I < 81; ++I) a[I * 3] = a[I * 3 + 1] = a[I * 3 + 2] = 0.75 + 0.5 * u(gen);
+        RKParameters prm;
+        prm.support = shape;
+        const ReproducingKernel rk(nodes.data(), a.data(), 81, 3, prm);
+        std::vector<double> p(nodes.begin() + 3 * 30, nodes.begin() + 3 * 50);  // interior grid points
+        for (int q = 0; q < 40; ++q) {  // points a node's support radius (or box half-width) away, mostly along x
+            const int J = 27 + static_cast<int>(u(gen) * 27);  // x = 1.5 .. 2.5 of [0, 4]
+            double d[3] = {q % 2 ? 1.0 : -1.0, 0.3 * (u(gen) - 0.5), 0.3 * (u(gen) - 0.5)}, r = 0.0;
+            for (double v : d) r += v * v;
+            for (int i = 0; i < 3; ++i)
+                p.push_back(nodes[J * 3 + i] + (shape == SupportShape::Radial ? d[i] / std::sqrt(r) * a[J * 3] * (1.0 - 1e-16 * q)
+                                                                               : (i == 0 ? d[0] * a[J * 3] : d[i])));
+        }
+        const Index P = static_cast<Index>(p.size() / 3);
+        const CsrPlanes c = rk.evaluate_planes(p.data(), P, true, 1), c3 = rk.evaluate_planes(p.data(), P, true, 3);
+        long on_edge = 0;
+        for (Index q = 0; q < P; ++q) {
+            std::vector<std::int32_t> want;
+            for (int I = 0; I < 81; ++I) {
+                double dx[3], g[3];
+                for (int i = 0; i < 3; ++i) dx[i] = p[q * 3 + i] - nodes[I * 3 + i];
+                const double phi = shape == SupportShape::Box ? box_kernel<3>(prm.kernel, dx, &a[I * 3], g)
+                                                              : radial_kernel<3>(prm.kernel, dx, a[I * 3], g);
+                if (phi > 0.0) want.push_back(I);
+                bool edge = shape == SupportShape::Box;
+                double r2 = 0.0;
+                for (int i = 0; i < 3; ++i) {
+                    edge = edge && std::abs(dx[i]) <= a[I * 3 + i];
+                    r2 += dx[i] * dx[i];
+                }
+                if (shape == SupportShape::Box) {
+                    bool any = false;
+                    for (int i = 0; i < 3; ++i) any = any || std::abs(dx[i]) == a[I * 3 + i];
+                    on_edge += edge && any;
+                } else {
+                    on_edge += std::abs(std::sqrt(r2) - a[I * 3]) < 1e-15;
+                }
+            }
+            const std::vector<std::int32_t> got(c.indices.begin() + c.indptr[q], c.indices.begin() + c.indptr[q + 1]);
+            REQUIRE(got == want);
+        }
+        INFO("nodes on a support's edge: " << on_edge);
+        CHECK(on_edge >= (shape == SupportShape::Box ? 40 : 5));  // the edge cases occur
+        // any thread count: the same arrays bit for bit
+        REQUIRE(c3.indptr == c.indptr);
+        REQUIRE(c3.indices == c.indices);
+        for (int k = 0; k < 4; ++k) REQUIRE(c3.planes[k] == c.planes[k]);
+    }
+}
+
 TEST_CASE("NodeGrid: a radial query visits every node whose ball covers the point, each once (brute force)",
           "[meshfree][RK]") {
     std::mt19937_64 gen(11);

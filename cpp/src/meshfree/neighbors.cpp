@@ -17,6 +17,10 @@ NodeGrid::NodeGrid(const double* nodes, Index n, int dim, const double* reach, b
     std::array<double, 3> amax{{0.0, 0.0, 0.0}};
     for (Index k = 0; k < n; ++k)
         for (int i = 0; i < dim; ++i) amax[i] = std::max(amax[i], reach[k * dim + i]);
+    // Radial reaches are equal in every direction: one is kept (a query streams 1/3 less in 3D).
+    stride_ = dim + (radial ? 1 : dim);
+    ids_.reserve(n);
+    data_.reserve(static_cast<std::size_t>(n) * stride_);
     constexpr int kClasses = 8;
     std::vector<std::vector<Index>> members(kClasses);
     for (Index k = 0; k < n; ++k) {
@@ -67,7 +71,10 @@ NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_re
         if (total <= 4.0 * static_cast<double>(n) + 64.0) break;
         scale *= 1.5;
     }
-    for (int i = 0; i < dim; ++i) g.origin[i] = lo[i];
+    for (int i = 0; i < dim; ++i) {
+        g.origin[i] = lo[i];
+        g.inv_h[i] = 1.0 / g.h[i];
+    }
     const Index nbins = g.nb[0] * g.nb[1] * g.nb[2];
     g.start.assign(nbins + 1, 0);
     std::vector<Index> bin(n);
@@ -79,19 +86,20 @@ NodeGrid::Level NodeGrid::build_level(const double* nodes, const double* node_re
         bin[m] = (c[0] * g.nb[1] + c[1]) * g.nb[2] + c[2];
         ++g.start[bin[m] + 1];
     }
+    // Offsets into the grid-wide arrays: this level's entries follow the previous levels'.
+    const auto first = static_cast<std::int64_t>(ids_.size());
+    g.start[0] = first;
     for (Index b = 0; b < nbins; ++b) g.start[b + 1] += g.start[b];
-    g.ids.resize(n);
+    ids_.resize(first + n);
     std::vector<std::int64_t> fill(g.start.begin(), g.start.end() - 1);
-    // Radial reaches are equal in every direction: one is kept (a query streams 1/3 less in 3D).
-    const int n_reach = radial ? 1 : dim;
-    g.stride = dim + n_reach;
-    g.data.resize(static_cast<std::size_t>(n) * g.stride);
+    const int n_reach = stride_ - dim, stride = stride_;
+    data_.resize(static_cast<std::size_t>(first + n) * stride);
     for (Index m = 0; m < n; ++m) {
         const std::int64_t k = fill[bin[m]]++;
         const Index I = members[m];
-        g.ids[k] = static_cast<std::int32_t>(I);
-        for (int i = 0; i < dim; ++i) g.data[k * g.stride + i] = nodes[I * dim + i];
-        for (int i = 0; i < n_reach; ++i) g.data[k * g.stride + dim + i] = node_reach[I * dim + i];
+        ids_[k] = static_cast<std::int32_t>(I);
+        for (int i = 0; i < dim; ++i) data_[k * stride + i] = nodes[I * dim + i];
+        for (int i = 0; i < n_reach; ++i) data_[k * stride + dim + i] = node_reach[I * dim + i];
     }
     return g;
 }

@@ -77,31 +77,40 @@ CsrPlanes ReproducingKernel::evaluate_planes(const double* points, Index n_point
     // the cache on the bins and node data the previous one loaded (on 10^5 scattered nodes in
     // random order the neighbour search was ~3/4 of the time, nearly all of it waiting for
     // memory). Each point's row does not depend on the order, so the result is the same.
+    // Two passes (build_csr_planes_counted): the search keeps each row's grid entries, the
+    // evaluation then starts from them and writes the row in its final place.
     const std::vector<Index> order = NodeGrid::morton_order(points, n_points, dim_);
     auto run = [&](const std::vector<Index>* perm) {
         CsrPlanes out;
         detail::dispatch(*this, [&](auto tag) {
             using E = typename decltype(tag)::type;
             constexpr int D = decltype(E::dim_tag())::value;
-            auto make = [&] {
-                return [ev = E(*this), gradients, points, perm](Index r, PlaneSink& sink) mutable {
-                    const Index q = perm ? (*perm)[r] : r;
+            struct Worker {
+                E ev;
+                const double* points;
+                const std::vector<Index>* perm;
+                bool gradients;
+                Index point(Index r) const { return perm ? (*perm)[r] : r; }
+                void count(Index r, Buffer<std::uint32_t>& keys) const { ev.collect(points + point(r) * D, keys); }
+                void fill(Index r, const std::uint32_t* keys, std::size_t n, std::int32_t* indices, double* const* planes) {
+                    const Index q = point(r);
                     const double* x = points + q * D;
                     if (gradients)
-                        ev.template eval<true>(x, q, "point");
+                        ev.template eval_entries<true>(x, keys, n, q, "point");
                     else
-                        ev.template eval<false>(x, q, "point");
-                    const std::size_t n = ev.ids().size(), at = sink.grow(n);
-                    for (std::size_t j = 0; j < n; ++j) sink.indices[at + j] = static_cast<std::int32_t>(ev.ids()[j]);
-                    std::copy_n(ev.psi().begin(), n, sink.planes[0].begin() + at);
+                        ev.template eval_entries<false>(x, keys, n, q, "point");
+                    for (std::size_t j = 0; j < n; ++j) indices[j] = static_cast<std::int32_t>(ev.ids()[j]);
+                    std::copy_n(ev.psi().begin(), n, planes[0]);
                     if (gradients)
                         for (int k = 0; k < D; ++k) {
-                            double* g = sink.planes[1 + k].data() + at;
+                            double* g = planes[1 + k];
                             for (std::size_t j = 0; j < n; ++j) g[j] = ev.dpsi()[j * D + k];
                         }
-                };
+                }
             };
-            out = build_csr_planes(n_points, n_, width, threads, perm, make, "shape-function evaluation");
+            out = build_csr_planes_counted(n_points, n_, width, threads, perm,
+                                           [&] { return Worker{E(*this), points, perm, gradients}; },
+                                           "shape-function evaluation");
         });
         return out;
     };

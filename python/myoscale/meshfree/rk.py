@@ -247,9 +247,10 @@ class RKApproximation:
         threads: None for all cores, else >= 1. Ctrl-C stops the evaluation (myoscale.Interrupted).
         Memory: the result holds 12 width bytes per (point, covering node) pair (an int32 index and
         a float64 value in each of the width = 1, or 1 + dim with gradients, matrices; about 48
-        pairs per point for 3D scattered nodes at d = 2); while it is built, two copies at
-        4 + 8 width bytes per pair exist at a time (the points run in Z-curve order into
-        per-thread buffers, and each row is then copied once to its place in input order)."""
+        pairs per point for 3D scattered nodes at d = 2); while it is built, the result (4 + 8
+        width bytes per pair) and 4 bytes per pair of search keys exist at a time (the points
+        run in Z-curve order: a first pass keeps each row's neighbours and counts them, the
+        second evaluates each row into its final place in input order)."""
         p = _points("points", points, self.dim)
         if not isinstance(gradients, (bool, np.bool_)):
             raise InputError(f"gradients must be a bool, got {type(gradients).__name__} {gradients!r}")

@@ -67,7 +67,7 @@ inline void reserve_for(RowSink& sink, Index rows) {
     }
 }
 
-/// Rows r0..r1-1 of one block into sink (RowSink or PlaneSink: indices, counts): poll for an
+/// Rows r0..r1-1 of one block into sink (RowSink or KeySink: indices, counts): poll for an
 /// interrupt every 64 rows (return at the request), reserve() after the first 64 rows.
 template <class Sink, class Worker, class Reserve>
 void fill_rows(Sink& sink, Index r0, Index r1, Worker&& worker, Reserve&& reserve) {
@@ -208,38 +208,38 @@ struct CsrPlanes {
     Index nnz() const { return static_cast<Index>(indices.size()); }
 };
 
-/// Append-only component-major buffer one thread fills with its rows.
-struct PlaneSink {
-    Buffer<std::int32_t> indices;
-    std::vector<Buffer<double>> planes;
+/// The per-thread keys of build_csr_planes_counted (the names fill_rows uses).
+struct KeySink {
+    Buffer<std::uint32_t> indices;     ///< every row's keys, one per entry, in the order computed
     std::vector<std::int64_t> counts;  ///< entries per row, in the order computed
-    /// Grow every array by n entries; returns the position of the first new one.
-    std::size_t grow(std::size_t n) {
-        const std::size_t at = indices.size();
-        indices.resize(at + n);
-        for (auto& p : planes) p.resize(at + n);
-        return at;
-    }
 };
 
-/// Build a CSR matrix in final form row by row (see build_csr_rows: per-thread workers,
-/// contiguous row blocks, lowest row's exception rethrown, interrupts polled every 64
-/// rows). Computed row r becomes row order[r] of the result (order == nullptr: row r),
-/// so rows may be computed in a spatial order; each entry is copied once, from the
-/// thread's buffer into its final place (arrays sized exactly, no merging pass).
+/// Build a CSR matrix in final form row by row, in two passes, for rows whose entries a
+/// cheap pass can name (threads take contiguous row blocks: the same result for any thread
+/// count; per-thread workers; interrupts polled every 64 rows): each
+/// worker (make_worker(), one per thread, kept for both passes) has count(r, keys), which
+/// appends one 32-bit key per entry of row r (e.g. the entry's position in a search
+/// structure), and fill(r, keys, n, indices, planes), which writes the row's n entries
+/// from its keys to indices[0..n) and planes[c][0..n). The counts give the final row
+/// pointers first, so each row is written once, straight to its place (computed row r
+/// is row order[r] of the result, order == nullptr: row r): 4 bytes of keys per entry
+/// are kept between the passes instead of a thread buffer of every value (4 + 8 width
+/// bytes) and its copy. The first call in a process gets every page fresh from the
+/// kernel, which zeroes it: with the thread buffer that was a third of a cold 10^5-node
+/// evaluation. An exception in any row is rethrown (the one of the lowest row's block).
 template <class MakeWorker>
-CsrPlanes build_csr_planes(Index n_rows, Index n_cols, int width, int threads, const std::vector<Index>* order,
-                           MakeWorker&& make_worker, const char* what) {
+CsrPlanes build_csr_planes_counted(Index n_rows, Index n_cols, int width, int threads,
+                                   const std::vector<Index>* order, MakeWorker&& make_worker, const char* what) {
+    using Worker = decltype(make_worker());
     const int T = block_count(n_rows, threads, 64);
-    std::vector<PlaneSink> sinks(T);
+    std::vector<KeySink> sinks(T);
+    std::vector<std::vector<Worker>> workers(T);  // one each (a vector: Worker need not be assignable)
     parallel_blocks(n_rows, T, [&](int t, Index r0, Index r1) {
-        PlaneSink& sink = sinks[t];
-        sink.planes.resize(width);
-        fill_rows(sink, r0, r1, make_worker(), [&] {
-            const auto want = reserve_estimate(sink.indices.size(), r1 - r0);
-            sink.indices.reserve(want);
-            for (auto& p : sink.planes) p.reserve(want);
-        });
+        KeySink& sink = sinks[t];
+        workers[t].push_back(make_worker());
+        Worker& w = workers[t].back();
+        fill_rows(sink, r0, r1, [&](Index r, KeySink& s) { w.count(r, s.indices); },
+                  [&] { sink.indices.reserve(reserve_estimate(sink.indices.size(), r1 - r0)); });
     });
     check_interrupt(what);
     CsrPlanes out;
@@ -258,16 +258,21 @@ CsrPlanes build_csr_planes(Index n_rows, Index n_cols, int width, int threads, c
     out.planes.resize(width);
     for (auto& p : out.planes) p.resize(nnz);
     parallel_blocks(n_rows, T, [&](int t, Index r0, Index) {
-        PlaneSink& s = sinks[t];
+        KeySink& s = sinks[t];
+        Worker& w = workers[t].back();
+        std::vector<double*> planes(width);
         std::int64_t from = 0;
         for (std::size_t i = 0; i < s.counts.size(); ++i) {
-            const std::int64_t c = s.counts[i], to = out.indptr[dest(r0 + static_cast<Index>(i))];
-            std::copy_n(s.indices.begin() + from, c, out.indices.begin() + to);
-            for (int w = 0; w < width; ++w) std::copy_n(s.planes[w].begin() + from, c, out.planes[w].begin() + to);
+            if (i % 64 == 0 && interrupt_requested()) return;
+            const Index r = r0 + static_cast<Index>(i);
+            const std::int64_t c = s.counts[i], to = out.indptr[dest(r)];
+            for (int k = 0; k < width; ++k) planes[k] = out.planes[k].data() + to;
+            w.fill(r, s.indices.data() + from, static_cast<std::size_t>(c), out.indices.data() + to, planes.data());
             from += c;
         }
-        s = PlaneSink();
+        s = KeySink();
     });
+    check_interrupt(what);
     return out;
 }
 

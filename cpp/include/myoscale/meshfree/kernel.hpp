@@ -18,13 +18,14 @@ struct KernelValue {
 };
 
 /// Cubic B-spline, SPEC.md §7.1 (eq 5.11): C2, support z < 1.
+/// Both pieces are computed and one is selected (no branch: z <= 1/2 holds for a random
+/// fraction of the neighbours, and a branch on it was mispredicted often); the same values.
 inline KernelValue cubic_bspline(double z) {
-    if (z <= 0.5) return {2.0 / 3.0 - 4.0 * z * z + 4.0 * z * z * z, -8.0 * z + 12.0 * z * z};
-    if (z <= 1.0) {
-        const double t = 1.0 - z;  // 4/3 - 4z + 4z^2 - 4/3 z^3 = 4/3 (1 - z)^3
-        return {4.0 / 3.0 * t * t * t, -4.0 * t * t};
-    }
-    return {0.0, 0.0};
+    const double t = 1.0 - z;  // 4/3 - 4z + 4z^2 - 4/3 z^3 = 4/3 (1 - z)^3
+    const double inner = 2.0 / 3.0 - 4.0 * z * z + 4.0 * z * z * z, d_inner = -8.0 * z + 12.0 * z * z;
+    const double outer = 4.0 / 3.0 * t * t * t, d_outer = -4.0 * t * t;
+    const bool in = z <= 0.5, out = z <= 1.0;
+    return {in ? inner : (out ? outer : 0.0), in ? d_inner : (out ? d_outer : 0.0)};
 }
 
 /// Quintic B-spline, SPEC.md §7.1 (eq 5.12): C4, support z < 1.

@@ -42,7 +42,7 @@ public:
         auto each = [&](const std::int32_t* ids, const double* data, std::int64_t count, int stride) {
             for (std::int64_t k = 0; k < count; ++k) f(static_cast<Index>(ids[k]), data + k * stride, data + k * stride + dim_);
         };
-        for (const Level& g : levels_) g.visit(dim_, x, each);
+        for (const Level& g : levels_) g.visit(dim_, x, ids_.data(), data_.data(), stride_, each);
     }
 
     /// The same candidates, in the same order, as contiguous runs: f(ids, data, count, stride)
@@ -50,10 +50,19 @@ public:
     /// (a caller can filter a run without a call per candidate).
     template <class F>
     void for_each_run(const double* x, F&& f) const {
-        for (const Level& g : levels_) g.visit(dim_, x, f);
+        for (const Level& g : levels_) g.visit(dim_, x, ids_.data(), data_.data(), stride_, f);
     }
 
     Index n_levels() const { return static_cast<Index>(levels_.size()); }
+
+    /// Every level's entries in one array each (node ids; stride() doubles per entry:
+    /// coordinates, then the reach): the data pointer of a run is entry_data(e) of its
+    /// first entry e, so a caller can keep the entries it found as 32-bit positions e
+    /// (shape functions: a counting pass, then the evaluation from the kept positions);
+    /// a run's first entry is its ids pointer - entry_ids().
+    int stride() const { return stride_; }
+    const std::int32_t* entry_ids() const { return ids_.data(); }
+    const double* entry_data(std::int64_t e) const { return data_.data() + e * stride_; }
 
     /// Indices 0..n-1 of the n points x (n x dim) sorted along a Z-curve (10 bits per
     /// direction over their bounding box): consecutive runs are spatially compact, so
@@ -62,21 +71,25 @@ public:
 
 private:
     struct Level {
-        std::array<double, 3> origin{}, h{{1.0, 1.0, 1.0}}, reach{};
+        std::array<double, 3> origin{}, h{{1.0, 1.0, 1.0}}, inv_h{{1.0, 1.0, 1.0}}, reach{};
         std::array<Index, 3> nb{{1, 1, 1}};
-        std::vector<std::int64_t> start;
-        std::vector<std::int32_t> ids;
-        std::vector<double> data;  ///< per entry of ids: dim coordinates, then dim reaches (radial: one)
-        int stride = 0;            ///< doubles per entry of data: 2 dim, or dim + 1 for radial reaches
+        std::vector<std::int64_t> start;  ///< bin b's entries: start[b] .. start[b + 1] - 1 of the grid's arrays
 
         bool radial = false;  ///< spherical reach: bins beyond the sphere are skipped
 
         template <class F>
-        void visit(int dim, const double* x, F& f) const {
+        void visit(int dim, const double* x, const std::int32_t* ids, const double* data, int stride, F& f) const {
+            // Bin ranges by multiplying with 1 / h, widened by 1e-9 + 1e-15 |t| bins (t: the
+            // bin coordinate): a multiplication costs a fraction of a division (two per bin
+            // column were a sixth of a query), and the margin, larger than any difference of
+            // their rounding, keeps every bin the division would visit (a margin's extra bin
+            // holds no covering node: the nodes found are the same, in the same order).
+            auto down = [](double t) { return t - (1e-9 + 1e-15 * std::abs(t)); };
+            auto up = [](double t) { return t + (1e-9 + 1e-15 * std::abs(t)); };
             Index lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
             for (int i = 0; i < dim; ++i) {
-                const double a = (x[i] - reach[i] - origin[i]) / h[i];
-                const double b = (x[i] + reach[i] - origin[i]) / h[i];
+                const double a = down((x[i] - reach[i] - origin[i]) * inv_h[i]);
+                const double b = up((x[i] + reach[i] - origin[i]) * inv_h[i]);
                 if (!(b >= 0.0) || !(a < static_cast<double>(nb[i]))) return;  // also rejects NaN
                 lo[i] = std::max<Index>(0, static_cast<Index>(std::floor(a)));
                 hi[i] = std::min<Index>(nb[i] - 1, static_cast<Index>(std::floor(b)));
@@ -86,7 +99,7 @@ private:
             auto run = [&](Index i0, Index i1, Index j_lo, Index j_hi) {
                 const Index b = (i0 * nb[1] + i1) * nb[2];
                 const std::int64_t k0 = start[b + j_lo], k1 = start[b + j_hi + 1];
-                if (k1 > k0) f(ids.data() + k0, data.data() + static_cast<std::size_t>(k0) * stride, k1 - k0, stride);
+                if (k1 > k0) f(ids + k0, data + static_cast<std::size_t>(k0) * stride, k1 - k0, stride);
             };
             if (!radial || dim == 1) {
                 for (Index i0 = lo[0]; i0 <= hi[0]; ++i0)
@@ -105,8 +118,8 @@ private:
             };
             auto span = [&](int i, double r2, Index& j_lo, Index& j_hi) {
                 const double s = std::sqrt(r2) * (1.0 + 1e-12) + 1e-9 * h[i];
-                j_lo = std::max<Index>(lo[i], static_cast<Index>(std::floor((x[i] - s - origin[i]) / h[i])));
-                j_hi = std::min<Index>(hi[i], static_cast<Index>(std::floor((x[i] + s - origin[i]) / h[i])));
+                j_lo = std::max<Index>(lo[i], static_cast<Index>(std::floor(down((x[i] - s - origin[i]) * inv_h[i]))));
+                j_hi = std::min<Index>(hi[i], static_cast<Index>(std::floor(up((x[i] + s - origin[i]) * inv_h[i]))));
             };
             Index j_lo, j_hi;
             for (Index i0 = lo[0]; i0 <= hi[0]; ++i0) {
@@ -127,11 +140,15 @@ private:
         }
     };
 
-    static Level build_level(const double* nodes, const double* node_reach, const std::vector<Index>& members,
-                             int dim, const std::array<double, 3>& reach, bool radial);
+    /// Appends the level's entries (in bin order) to ids_ and data_.
+    Level build_level(const double* nodes, const double* node_reach, const std::vector<Index>& members,
+                      int dim, const std::array<double, 3>& reach, bool radial);
 
     int dim_;
+    int stride_ = 0;  ///< doubles per entry of data_: 2 dim, or dim + 1 for radial reaches
     std::vector<Level> levels_;
+    std::vector<std::int32_t> ids_;  ///< every level's entries, level after level, each in bin order
+    std::vector<double> data_;       ///< per entry: dim coordinates, then dim reaches (radial: one)
 };
 
 }  // namespace myoscale::meshfree

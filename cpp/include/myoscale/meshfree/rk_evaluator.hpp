@@ -36,7 +36,89 @@ public:
     /// accumulating callers (SCNI) skip the sort.
     template <bool Grad, bool Sorted = true>
     void eval(const double* x, Index point_id, const char* what) {
-        gather<Grad>(x);
+        found_.clear();
+        collect(x, found_);
+        eval_entries<Grad, Sorted>(x, found_.data(), found_.size(), point_id, what);
+    }
+
+    /// Append to `out` the grid entries (NodeGrid::entry_data positions) of the nodes whose
+    /// kernel is nonzero at x, in the order eval() sums them unsorted. Shape functions count a
+    /// row with this first and evaluate it later from the kept entries (eval_entries).
+    template <class Out>
+    void collect(const double* x, Out& out) const {
+        const NodeGrid& grid = rk_.grid();
+        const bool box = rk_.parameters().support == SupportShape::Box;
+        // Each contiguous run of candidates (node coordinates and reach, stored in bin order by
+        // the grid; the reach is the support: a_Ii for box supports, a_I in every direction for
+        // radial ones) is filtered without branches: the position of every candidate is
+        // written and the count advanced only for the covering ones (about 1 candidate in 3-4
+        // is kept, so a branch per candidate was mispredicted often). A covering node's kernel
+        // is nonzero unless |x - x_I| / a rounds to 1 (phi(1) = 0 for both splines, positive
+        // below, and no product of them underflows): that exact test, the one the kernel
+        // evaluation makes, keeps the same nodes as a test of Phi > 0 after evaluating it.
+        // (Strides as constants: box entries hold 2 dim doubles, radial ones dim + 1.)
+        const std::int32_t* ids0 = grid.entry_ids();
+        grid.for_each_run(x, [&](const std::int32_t* ids, const double* data, std::int64_t count, int) {
+            const std::size_t at = out.size();
+            out.resize(at + static_cast<std::size_t>(count));
+            std::uint32_t* hit = out.data() + at;
+            const auto e0 = static_cast<std::uint32_t>(ids - ids0);
+            std::int64_t m = 0;
+            if (box) {
+                for (std::int64_t k = 0; k < count; ++k) {
+                    const double* d = data + k * (2 * Dim);
+                    bool in = true;
+                    for (int i = 0; i < Dim; ++i) in &= std::abs(x[i] - d[i]) < d[Dim + i];
+                    hit[m] = static_cast<std::uint32_t>(k);
+                    m += in;
+                }
+            } else {
+                for (std::int64_t k = 0; k < count; ++k) {
+                    const double* d = data + k * (Dim + 1);
+                    double r2 = 0.0;
+                    for (int i = 0; i < Dim; ++i) {
+                        const double dx = x[i] - d[i];
+                        r2 += dx * dx;
+                    }
+                    hit[m] = static_cast<std::uint32_t>(k);
+                    m += r2 < d[Dim] * d[Dim];
+                }
+            }
+            // (|dx| < (1 - 1e-6) a certainly gives |dx| / a < 1 after rounding: the division
+            // and square root are only made for the few nodes near their support's edge.)
+            constexpr double kSure = 1.0 - 1e-6;
+            std::int64_t kept = 0;
+            for (std::int64_t j = 0; j < m; ++j) {
+                const std::uint32_t k = hit[j];
+                bool nonzero;
+                if (box) {
+                    const double* d = data + static_cast<std::int64_t>(k) * (2 * Dim);
+                    nonzero = true;
+                    for (int i = 0; i < Dim; ++i) {
+                        const double dx = std::abs(x[i] - d[i]);
+                        nonzero &= dx < kSure * d[Dim + i] || dx / d[Dim + i] < 1.0;
+                    }
+                } else {
+                    const double* d = data + static_cast<std::int64_t>(k) * (Dim + 1);
+                    double r2 = 0.0;
+                    for (int i = 0; i < Dim; ++i) {
+                        const double dx = x[i] - d[i];
+                        r2 += dx * dx;
+                    }
+                    nonzero = r2 < kSure * (d[Dim] * d[Dim]) || std::sqrt(r2) / d[Dim] < 1.0;
+                }
+                hit[kept] = e0 + k;
+                kept += nonzero;
+            }
+            out.resize(at + static_cast<std::size_t>(kept));
+        });
+    }
+
+    /// eval() on the entries collect() found at x (n of them).
+    template <bool Grad, bool Sorted = true>
+    void eval_entries(const double* x, const std::uint32_t* entries, std::size_t n_entries, Index point_id,
+                      const char* what) {
+        load<Grad>(x, entries, n_entries);
         if (nbr_.empty())
             throw InputError(describe_point(what, point_id, x, Dim) +
                              " lies outside every nodal support: enlarge the supports (dilation d) "
@@ -51,6 +133,14 @@ public:
         if constexpr (Grad)
             for (int k = 0; k < Dim; ++k) Mk[k].setZero();
         constexpr bool linear = NB == Dim + 1;
+        if constexpr (linear) {
+            // One matrix at a time (its NB^2 sums stay in registers; the four of 3D spilled
+            // to the stack per neighbour), each entry (w H_a) H_b summed over the neighbours
+            // in the same order as the loop below: the same sums bit for bit.
+            accumulate(M, n, at, [](const Neighbour& q) { return q.phi; });
+            if constexpr (Grad)
+                for (int k = 0; k < Dim; ++k) accumulate(Mk[k], n, at, [k](const Neighbour& q) { return q.dphi[k]; });
+        } else
         for (std::size_t j = 0; j < n; ++j) {
             const Neighbour& q = at(j);
             const Vec H = basis(q.xi);
@@ -124,69 +214,55 @@ private:
         double dphi[Dim];
     };
 
+    /// The neighbour records of the entries collect() found (their kernels, in that order).
     template <bool Grad>
-    void gather(const double* x) {
-        nbr_.clear();
+    void load(const double* x, const std::uint32_t* entries, std::size_t n) {
+        const NodeGrid& grid = rk_.grid();
         const bool box = rk_.parameters().support == SupportShape::Box;
         const KernelKind kind = rk_.parameters().kernel;
-        // Each contiguous run of candidates (node coordinates and reach, stored in bin order by
-        // the grid; the reach is the support: a_Ii for box supports, a_I in every direction for
-        // radial ones) is filtered first without branches: the position of every candidate is
-        // written and the count advanced only for the covering ones (about 1 candidate in 3-4
-        // is kept, so a branch per candidate was mispredicted often); only those are then
-        // evaluated, in the order found (the same neighbours in the same order as a test per
-        // candidate, so the same sums bit for bit).
-        rk_.grid().for_each_run(x, [&](const std::int32_t* ids, const double* data, std::int64_t count, int stride) {
-            if (hit_.size() < static_cast<std::size_t>(count)) hit_.resize(static_cast<std::size_t>(count));
-            std::uint32_t* hit = hit_.data();
-            std::int64_t m = 0;
-            if (box) {
-                for (std::int64_t k = 0; k < count; ++k) {
-                    const double* d = data + k * stride;
-                    bool in = true;
-                    for (int i = 0; i < Dim; ++i) in &= std::abs(x[i] - d[i]) < d[Dim + i];
-                    hit[m] = static_cast<std::uint32_t>(k);
-                    m += in;
-                }
-            } else {
-                for (std::int64_t k = 0; k < count; ++k) {
-                    const double* d = data + k * stride;
-                    double r2 = 0.0;
-                    for (int i = 0; i < Dim; ++i) {
-                        const double dx = x[i] - d[i];
-                        r2 += dx * dx;
-                    }
-                    hit[m] = static_cast<std::uint32_t>(k);
-                    m += r2 < d[Dim] * d[Dim];
-                }
-            }
-            for (std::int64_t j = 0; j < m; ++j) {
-                const double* xI = data + static_cast<std::int64_t>(hit[j]) * stride;
-                const double* a = xI + Dim;
-                double dx[Dim];
-                for (int i = 0; i < Dim; ++i) dx[i] = x[i] - xI[i];
-                Neighbour q;
-                q.id = ids[hit[j]];
-                for (int i = 0; i < Dim; ++i) q.xi[i] = dx[i] * inv_h_[i];
-                double* g = Grad ? q.dphi : nullptr;
-                q.phi = box ? box_kernel<Dim>(kind, dx, a, g) : radial_kernel<Dim>(kind, dx, a[0], g);
-                if (q.phi > 0.0) nbr_.push_back(q);
-            }
-        });
+        const std::int32_t* ids = grid.entry_ids();
+        nbr_.resize(n);
+        for (std::size_t j = 0; j < n; ++j) {
+            const double* xI = grid.entry_data(entries[j]);
+            const double* a = xI + Dim;
+            double dx[Dim];
+            for (int i = 0; i < Dim; ++i) dx[i] = x[i] - xI[i];
+            Neighbour& q = nbr_[j];
+            q.id = ids[entries[j]];
+            for (int i = 0; i < Dim; ++i) q.xi[i] = dx[i] * inv_h_[i];
+            double* g = Grad ? q.dphi : nullptr;
+            q.phi = box ? box_kernel<Dim>(kind, dx, a, g) : radial_kernel<Dim>(kind, dx, a[0], g);
+        }
     }
 
     // Positions of the neighbours in increasing node order (CSR rows). The neighbours
     // themselves stay in the order they were found (sorting keys of 8 bytes instead of
     // moving 64-byte records): id << 32 | position, ids < 2^31 (NodeGrid refuses more).
+    // Up to 256 neighbours (3D scattered nodes at d = 2: ~48) each one's place is the number of
+    // smaller ids (ids are distinct: the same order as sorting): a loop without branches that
+    // the compiler vectorises, where std::sort on random ids mispredicted a branch per step
+    // (8 % of a 10^5-node evaluation).
     void sort_order() {
         const std::size_t n = nbr_.size();
+        order_.resize(n);
+        if (n <= 256) {
+            rank_ids_.resize(n);
+            for (std::size_t j = 0; j < n; ++j) rank_ids_[j] = static_cast<std::int32_t>(nbr_[j].id);
+            const std::int32_t* id = rank_ids_.data();
+            for (std::size_t j = 0; j < n; ++j) {
+                const std::int32_t v = id[j];
+                std::uint32_t r = 0;
+                for (std::size_t i = 0; i < n; ++i) r += id[i] < v ? 1u : 0u;
+                order_[r] = static_cast<std::uint32_t>(j);
+            }
+            return;
+        }
         keys_.resize(n);
         for (std::size_t j = 0; j < n; ++j)
             keys_[j] = (static_cast<std::uint64_t>(nbr_[j].id) << 32) | static_cast<std::uint64_t>(j);
         bool sorted = true;
         for (std::size_t j = 1; j < n && sorted; ++j) sorted = keys_[j - 1] < keys_[j];
         if (!sorted) std::sort(keys_.begin(), keys_.end());
-        order_.resize(n);
         for (std::size_t j = 0; j < n; ++j) order_[j] = static_cast<std::uint32_t>(keys_[j] & 0xffffffffu);
     }
 
@@ -201,6 +277,24 @@ private:
         const double l1 = Linv.cwiseAbs().colwise().sum().maxCoeff();
         const double linf = Linv.cwiseAbs().rowwise().sum().maxCoeff();
         return 1.0 / (m1 * l1 * linf) >= 1.01 * rk_.parameters().rcond_min;  // NaN or Inf: false
+    }
+
+    /// A += sum_j (w_j H_j) H_j^T over the n neighbours at(0..n-1) (linear basis H = (1, xi)).
+    template <class At, class Weight>
+    static void accumulate(Mat& A, std::size_t n, const At& at, const Weight& weight) {
+        double s[NB][NB] = {};
+        for (std::size_t j = 0; j < n; ++j) {
+            const Neighbour& q = at(j);
+            double H[NB], wH[NB];
+            H[0] = 1.0;
+            for (int i = 0; i < Dim; ++i) H[1 + i] = q.xi[i];
+            const double w = weight(q);
+            for (int a = 0; a < NB; ++a) wH[a] = w * H[a];
+            for (int b = 0; b < NB; ++b)
+                for (int a = 0; a < NB; ++a) s[b][a] += wH[a] * H[b];
+        }
+        for (int b = 0; b < NB; ++b)
+            for (int a = 0; a < NB; ++a) A(a, b) += s[b][a];
     }
 
     static Vec basis(const double* xi) {
@@ -243,7 +337,8 @@ private:
     const ReproducingKernel& rk_;
     double inv_h_[Dim];
     std::vector<Neighbour> nbr_;
-    std::vector<std::uint32_t> hit_;  ///< gather: positions of the covering candidates of a run
+    Buffer<std::uint32_t> found_;  ///< eval: the grid entries collect() found
+    std::vector<std::int32_t> rank_ids_;
     std::vector<std::uint64_t> keys_;
     std::vector<std::uint32_t> order_;
     std::vector<Index> ids_;
