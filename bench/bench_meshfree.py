@@ -37,6 +37,28 @@ makes them cost); numpy's first touch of 342 MB in a fresh process 0.235 s again
 reused. The whole bench in one process (meshfree_voxel first, so the scattered call gets reused
 pages): 0.766 s = 6.20e6 pairs/s/core at 01:17; in its own process 1.156 s / 1.240 s (4.1e6 /
 3.8e6). The 5e6 goal holds on warm calls on a fast minute only: not claimed.
+
+Round 7 (H13w, 2026-12-18 04:35-05:32 UTC, shared machine, load 5.7-10 on 2 cores; branch h13w-work
+against main 0f582a5, same session, CPU time, threads=1). perf of a cold call on main: the kernel
+zeroing fresh pages 33 % (the per-thread row buffer of every value, then the final arrays: 342 MB
+of fresh pages for 171 MB of result), the neighbour search 28 % (bin columns: two divisions and a
+square root each, ~50 columns of ~3 candidates per point over 4 support classes), the evaluation
+17 %, std::sort of each row's ~48 neighbours 8 %. Now: two passes (the search keeps each row's
+grid entries as 4-byte keys, the evaluation writes each row once, in its final place), neighbour
+order by rank (no branch), a branch-free cubic spline, the moment matrices one at a time in
+registers, bin ranges by multiplication. Results bit-identical to main (147 arrays: scattered
+radial and box, cubic/quintic, linear/quadratic, grid and pattern paths, SCNI on box and Voronoi
+cells, 1 and 2 threads). This benchmark, the two back to back (load 6.6-10): shape functions
+0.832 s CPU / 1.69 s wall = 5.71e6 pairs/s/core against main 1.204 s / 3.16 s = 3.94e6: 1.45x;
+SCNI 7.82e6 vs 7.51e6 face-point pairs/s/core; harness peak RSS 3.60 GB vs 5.04 GB. Cold calls in
+fresh processes, alternating with main, 7 each (load 6.0-6.7): 0.684-0.757 s CPU (median 0.730 s,
+6.5e6 pairs/s/core; wall median 1.48 s) against 0.938-1.170 s (median 1.061 s, 4.5e6; wall 2.10 s):
+1.37x best to best, 1.45x median to median. The C++ call alone (no Python wrapping), alternating,
+best of 4-5: 0.72 s vs 1.03 s (1.44x). So the 5e6 goal now holds on a loaded machine; the asked
+margin (1.5x main, ~7.5e6 on a slow idle hour) is not quite reached (1.37-1.45x); 1e7 is not.
+Left, by the last profile: the search's bin columns (~1/3: the two small support classes cost a
+full visit each for a few candidates), the kernel (a square root and two divisions per pair) and
+the moment sums (~1/3), and the Python layer's three index copies (SciPy matrices each own theirs).
 """
 from __future__ import annotations
 
