@@ -181,6 +181,9 @@ py::dict newton_out(const NewtonResult& r, Index n) {
     d["reactions"] = to_numpy(r.reactions);
     d["history"] = history_out(r.history);
     d["cutbacks"] = r.cutbacks;
+    d["steps_taken"] = r.steps_taken;
+    d["attempts"] = r.attempts;
+    d["predictor_factorizations"] = r.predictor_factorizations;
     d["linear_backend"] = r.linear_backend;
     d["assembly_seconds"] = r.assembly_seconds;
     d["factorize_seconds"] = r.factorize_seconds;
@@ -272,8 +275,13 @@ void bind_mechanics(py::module_& m) {
         .field("forcing", &NewtonOptions::forcing,
                "inexact Newton: a Krylov solve stops at forcing x tol_R F_ref / |R| (relative)")
         .field("predictor", &NewtonOptions::predictor,
-               "none (each load step starts at the last converged state) or secant (extrapolated along the last "
-               "converged increment)");
+               "none (each load step starts at the last converged state), secant (extrapolated along the last "
+               "converged increment) or tangent (the Euler step -K^-1 dR/ds ds along the path)")
+        .field("load_step_control", &NewtonOptions::load_step_control,
+               "fixed (whole load steps, halved on failure) or adaptive (sub-step size from the last step's Newton "
+               "iterations)")
+        .field("step_target_iterations", &NewtonOptions::step_target_iterations,
+               "adaptive: Newton iterations per sub-step aimed at");
 
     m.def(
         "point_loads",

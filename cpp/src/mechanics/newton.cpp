@@ -38,6 +38,10 @@ struct Attempt {
     int iterations = 0;
     std::string inverted;  ///< a line-search trial that inverted a cell (kept for the failure message)
     std::string fallback;  ///< what the fallbacks of newton.hpp replaced in this attempt (for the message)
+    // for the tangent predictor (newton.hpp) of the next load step:
+    VectorXd R;            ///< the residual at the converged state
+    SparseMatrixCSC K;     ///< keep_tangent: the last exact tangent assembled (freed before the next one)
+    bool factored = false;  ///< the linear solver factored an exact tangent in this attempt
 };
 
 /// The problem at one path position s: λ(s) and α(s) evaluated once per attempt.
@@ -226,6 +230,8 @@ VectorXd projected_step(const NewtonOptions& o, SystemState& s, double tol, Proj
 
 Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf, const NewtonOptions& o,
                     int step, double load, const VectorXd& u0, NewtonResult& res) {
+    const bool abandon_slow = o.load_step_control == "adaptive";
+    const bool keep_tangent = pf && o.predictor == "tangent";  // GMRES on it for the next step's predictor
     Attempt a;
     a.u = u0;
     SystemState s;
@@ -267,14 +273,11 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             a.reason = "numerical overflow: non-finite residual";
             return a;
         }
-        if (f_ref == 0.0) {  // nothing loads the body: converged at u^n
+        if (f_ref == 0.0 || converged(o, rn, f_ref, it, last_du, prev_du, inexact, a.u)) {
+            // f_ref == 0: nothing loads the body, converged at u^n
             res.history.push_back(rec);
             a.converged = true;
-            return a;
-        }
-        if (converged(o, rn, f_ref, it, last_du, prev_du, inexact, a.u)) {
-            res.history.push_back(rec);
-            a.converged = true;
+            a.R = std::move(s.R);
             return a;
         }
         growth = (it > 0 && rn > prev) ? growth + 1 : 0;
@@ -291,6 +294,13 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
                 pf->stale = true;
             }
         }
+        // load_step_control "adaptive" (newton.hpp): past step_target_iterations, a residual that
+        // contracts by less than 1/2 abandons the attempt now (it would stall to max_iterations)
+        if (abandon_slow && mode != Step::Modified && it > o.step_target_iterations && rn > 0.5 * prev) {
+            res.history.push_back(rec);
+            a.reason = "residual contracted by less than 1/2 past step_target_iterations (adaptive load steps)";
+            return a;
+        }
         prev = rn;
         if (growth >= o.growth_limit) {
             res.history.push_back(rec);
@@ -304,6 +314,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             return a;
         }
         // the accepted line-search trial has its residual only: the tangent (and K+ when due) now
+        if (!has_tangent(s)) a.K = SparseMatrixCSC();  // a kept tangent never doubles the peak memory
         if (!has_tangent(s) && !assemble_at(P, o, a.u, load, s, res, a.reason)) {
             res.history.push_back(rec);
             return a;
@@ -342,6 +353,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
             }
             if (kind == Step::Direct) {
                 solver.factorize(s.K);
+                a.factored = true;
                 res.factorize_seconds += solver.info().factorize_seconds;
                 if (solver.iterative()) solver.set_iterative_tolerance(forcing_term(o, f_ref, rn));
                 du = solver.solve(-s.R);
@@ -367,6 +379,7 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
                        "precision, or a singular tangent)";
             return a;
         }
+        if (keep_tangent) a.K = std::move(s.K);  // the line search reads s.R only, then replaces s
         double eta = 1.0;
         const bool ok = line_search(P, o, load, du, a.u, s, eta, res, a.reason, a.inverted, kind == Step::Descent);
         rec.step_factor = ok ? eta : 0.0;
@@ -374,6 +387,21 @@ Attempt newton_step(const Problem& P, LinearSolver& solver, ProjectedFactor* pf,
         if (!ok) return a;
         last_du *= eta;
     }
+}
+}  // namespace
+
+/// load_step_control "adaptive" (newton.hpp): the step factor from the contraction of the last converged
+/// attempt's Newton increments, theta = max_k |du_k| / |du_k-1| (its rows end the history): sqrt(theta_target /
+/// theta) in [1/2, 2] (Deuflhard's rule for the predictor's step; theta ~ 1 near a singular tangent), 2 without
+/// two increments.
+namespace {
+constexpr double kTargetContraction = 0.25;
+double contraction_factor(const std::vector<NewtonRecord>& history, int iterations) {
+    const std::size_t H = history.size(), m = static_cast<std::size_t>(iterations) + 1;
+    double theta = 0.0;
+    for (std::size_t k = H - m + 1; m >= 3 && k + 1 < H; ++k)
+        if (history[k - 1].increment > 0.0) theta = std::max(theta, history[k].increment / history[k - 1].increment);
+    return theta > 0.0 ? std::clamp(std::sqrt(kTargetContraction / theta), 0.5, 2.0) : 2.0;
 }
 }  // namespace
 
@@ -394,8 +422,11 @@ void validate(const NewtonOptions& o) {
     if (!(o.refactor_contraction > 0.0 && o.refactor_contraction < 1.0))
         throw InputError("refactor_contraction must be in (0, 1)");
     if (o.max_iterations_modified < 1) throw InputError("max_iterations_modified must be >= 1");
-    if (o.predictor != "none" && o.predictor != "secant")
-        throw InputError("predictor must be 'none' or 'secant'; got '" + o.predictor + "'");
+    if (o.predictor != "none" && o.predictor != "secant" && o.predictor != "tangent")
+        throw InputError("predictor must be 'none', 'secant' or 'tangent'; got '" + o.predictor + "'");
+    if (o.load_step_control != "fixed" && o.load_step_control != "adaptive")
+        throw InputError("load_step_control must be 'fixed' or 'adaptive'; got '" + o.load_step_control + "'");
+    if (o.step_target_iterations < 1) throw InputError("step_target_iterations must be >= 1");
     if (o.sequence_refactor_every < 0) throw InputError("sequence_refactor_every must be >= 0");
     if (!(o.forcing > 0.0 && o.forcing <= 1.0)) throw InputError("forcing must be in (0, 1]");
     if (!(o.line_search_slope > 0.0) || !std::isfinite(o.line_search_slope))
@@ -493,25 +524,92 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
     };
     int step = 1;
     // the predictor (newton.hpp): the converged state before res.u and its path position
-    const bool secant = o.predictor == "secant";
+    const bool secant = o.predictor == "secant", tangent = o.predictor == "tangent";
     VectorXd u_prev;
     double s_prev = 0.0;
+    // the tangent predictor: R(res.u; res.load) and (projected methods) the last converged attempt's last
+    // tangent; factor_ok: the linear solver holds a factor of K near res.u (no failed attempt since)
+    VectorXd R_k;
+    SparseMatrixCSC K_k;
+    bool factor_ok = false;
+    // the tangent predictor's start for the attempt at t (newton.hpp "Predictor"): false = none (start at
+    // res.u); on success start and its residual-only state st (P.start points to it)
+    const auto tangent_start = [&](Problem& P, double t, VectorXd& start, SystemState& st) {
+        std::string why;
+        SystemState s1;
+        if (!assemble_at(P, o, res.u, t, s1, res, why, false, false)) return false;
+        if (drives) P.predictor_residual = std::max(P.predictor_residual, s1.R.lpNorm<Eigen::Infinity>());
+        Problem P0{problem, path.load_at(res.load), path.alpha_at(res.load), drives, pf};
+        if (R_k.size() != n) {
+            SystemState s0;
+            if (!assemble_at(P0, o, res.u, res.load, s0, res, why, false, false)) return false;
+            R_k = std::move(s0.R);
+        }
+        const VectorXd rhs = R_k - s1.R;  // -(dR/ds)(t - s_k): loads and activation enter R linearly
+        VectorXd du;
+        const auto t0 = Clock::now();
+        try {
+            if (!pf || (pf->direct && pf->valid && !pf->stale)) {  // the exact tangent's factor
+                if (!factor_ok) {  // none near res.u: K at (res.u, s_k), factored once for this and later attempts
+                    SystemState s0;
+                    if (!assemble_at(P0, o, res.u, res.load, s0, res, why)) return false;
+                    solver.factorize(s0.K);
+                    res.factorize_seconds += solver.info().factorize_seconds;
+                    ++res.predictor_factorizations;
+                    factor_ok = true;
+                }
+                if (solver.iterative()) solver.set_iterative_tolerance(std::max(o.solver_options.tol, 1e-8));
+                du = solver.solve(rhs);
+            } else {  // GMRES on the last converged step's last tangent, preconditioned by the K+ factor
+                if (K_k.rows() != n || !pf->valid || pf->stale) return false;
+                const auto M = [&](const VectorXd& v) { return pf->solve(v); };
+                const GmresResult g = gmres_right(K_k, M, rhs, du, std::max(o.solver_options.tol, 1e-8),
+                                                  o.solver_options.gmres_restart,
+                                                  std::min<Index>(o.direct_krylov_iterations,
+                                                                  o.solver_options.max_iterations));
+                res.krylov_iterations += g.iterations;
+            }
+        } catch (const SolverError&) {
+            factor_ok = false;
+            res.solve_seconds += seconds_since(t0);
+            return false;
+        }
+        res.solve_seconds += seconds_since(t0);
+        if (!du.allFinite()) return false;
+        double eta = 1.0;  // the safeguard: halve du until the start assembles with a finite residual
+        for (int k = 0; k <= o.line_search_max; ++k, eta *= 0.5) {
+            start = res.u + eta * du;
+            if (assemble_at(P, o, start, t, st, res, why, false, false) && st.R.allFinite()) {
+                P.start = &st;
+                return true;
+            }
+        }
+        return false;
+    };
+    // load_step_control "adaptive" (newton.hpp): the next sub-step's size, carried across load steps
+    const bool adaptive = o.load_step_control == "adaptive";
+    const double h_max = 1.0 / o.load_steps, h_min = std::ldexp(h_max, -o.max_cutbacks);
+    double h_next = h_max;
     try {
         for (; step <= o.load_steps; ++step) {
             const double target = static_cast<double>(step) / o.load_steps;
-            double dt = target - res.load;
+            double dt = adaptive ? std::min(h_next, target - res.load) : target - res.load;
             int cuts = 0, iterations = 0;
-            bool extrapolate = secant;
+            bool extrapolate = secant || tangent;
             while (res.load < target - 1e-14) {
-                const double t = std::min(target, res.load + dt);
+                // adaptive: a sub-step that (nearly) reaches the target takes it exactly, so where no step is
+                // slow the loads, and the iterates, are those of "fixed" bit for bit
+                const double t = adaptive ? (res.load + dt >= target - 1e-12 ? target : res.load + dt)
+                                          : std::min(target, res.load + dt);
                 // the path's predictor residual belongs to its full step from u0 (not to cut-backs)
                 // (and its start state, LoadPath::start, to the full step of a one-step path)
                 const bool full = res.load == 0.0 && t == target;
                 double pr = full ? path.predictor_residual : 0.0;
                 Problem P{problem, path.load_at(t), path.alpha_at(t), drives, pf, pr,
                           full && o.load_steps == 1 ? path.start : nullptr};
-                const bool predicted = extrapolate && u_prev.size() == n && res.load > s_prev;
+                bool predicted = extrapolate && secant && u_prev.size() == n && res.load > s_prev;
                 VectorXd start;
+                SystemState st;  // the tangent predictor's start state (P.start)
                 if (predicted) {
                     start = res.u + ((t - res.load) / (res.load - s_prev)) * (res.u - u_prev);
                     if (drives) {  // F_ref keeps the unbalanced active force at the last converged state
@@ -520,16 +618,33 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
                         if (assemble_at(P, o, res.u, t, s0, res, why, false, false))
                             P.predictor_residual = std::max(pr, s0.R.lpNorm<Eigen::Infinity>());
                     }
+                } else if (extrapolate && tangent) {
+                    predicted = tangent_start(P, t, start, st);
                 }
+                ++res.attempts;
                 Attempt a = newton_step(P, solver, pf, o, step, t, predicted ? start : res.u, res);
                 iterations += a.iterations;
                 if (a.converged) {
+                    const double h = t - res.load;
                     u_prev = res.u;
                     s_prev = res.load;
                     res.u = a.u;
                     res.load = (target - t < 1e-14) ? target : t;
+                    ++res.steps_taken;
+                    if (tangent) {
+                        R_k = std::move(a.R);
+                        if (a.K.rows() == n) K_k = std::move(a.K);
+                        factor_ok = factor_ok || a.factored;
+                    }
+                    if (adaptive) {  // grow after fast convergence, shrink after slow (before a failure)
+                        const double f = std::min(std::clamp(static_cast<double>(o.step_target_iterations) /
+                                                                 std::max(a.iterations, 1), 0.5, 2.0),
+                                                  contraction_factor(res.history, a.iterations));
+                        h_next = dt = std::clamp((f >= 1.0 ? dt : h) * f, h_min, h_max);
+                    }
                     continue;
                 }
+                if (a.factored) factor_ok = false;  // the solver's factor is from the failed attempt's iterates
                 if (predicted && a.iterations == 0) {  // the extrapolated start does not assemble: start at res.u
                     extrapolate = false;
                     continue;
@@ -551,6 +666,7 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
                 ++cuts;
                 ++res.cutbacks;
                 dt *= 0.5;
+                h_next = dt;
             }
             record_step(iterations);
             if (o.progress && !o.progress(step, o.load_steps)) {

@@ -165,9 +165,16 @@ class NewtonOptions:
     unchanged; "slope" also requires g(eta)/g(0) >= -0.8 for the slope
     g(eta) = R(u + eta du).du (Crisfield's energy criterion; it slows nearly
     incompressible runs down, hence not the default); "off" is plain Newton.
-    predictor: "none" (default: each load step starts at the last converged state) or "secant"
-    (extrapolated along the last converged increment; same exit test). See
+    predictor: "none" (default: each load step starts at the last converged state), "secant"
+    (extrapolated along the last converged increment) or "tangent" (the Euler step along the
+    equilibrium path, u_k - K^-1 (R(u_k; s) - R(u_k; s_k)), K the factor the last step left, or GMRES
+    on its last tangent preconditioned by K+ for newton_krylov); same exit test. See
     myoscale/mechanics/newton.hpp (also for the descending limb: its equilibria are saddles).
+    load_step_control: "fixed" (default: load_steps whole steps, each halved when an attempt fails)
+    or "adaptive" (the sub-step size, at most 1/load_steps, follows the last sub-step's Newton
+    iterations: times clamp(step_target_iterations / iterations, 1/2, 2); an attempt whose residual
+    contracts by less than 1/2 past step_target_iterations is abandoned and halved). Results keep one
+    state per load step; SolveResult.steps_taken, attempts and cutbacks count the sub-steps.
     solver_options: a linear_solvers.SolverOptions (Krylov method and preconditioner,
     ordering, indefinite_fallback, ...); with a Krylov backend Newton sets the Krylov
     tolerance per step (inexact Newton), never tighter than max(solver_options.tol, 1e-8).
@@ -211,7 +218,9 @@ class NewtonOptions:
     forcing: inexact Newton's Krylov tolerance, forcing x tol_R F_ref / |R| relative (clamped to
     [max(solver_options.tol, 1e-8), 1e-2]). Defaults: the C++ struct's (newton.hpp).
     Memory (both): the exact and the projected tangent (2 x 9 x 8 B per coupled node pair) plus
-    the Cholesky factor (CHOLMOD's estimate: SolveResult.timings / linear_solvers.info).
+    the Cholesky factor (CHOLMOD's estimate: SolveResult.timings / linear_solvers.info); predictor
+    "tangent" with newton_krylov / modified keeps one more exact tangent (the last step's, 9 x 8 B per
+    coupled node pair) and two residuals (24 N bytes each).
     """
 
     # defaults: the C++ struct's (myoscale/mechanics/newton.hpp), declared once there
@@ -237,11 +246,13 @@ class NewtonOptions:
     sequence_refactor_every: int = _CORE_NEWTON.sequence_refactor_every
     forcing: float = _CORE_NEWTON.forcing
     predictor: str = _CORE_NEWTON.predictor
+    load_step_control: str = _CORE_NEWTON.load_step_control
+    step_target_iterations: int = _CORE_NEWTON.step_target_iterations
 
     def __post_init__(self):
         for name in ("load_steps", "max_iterations", "max_cutbacks", "line_search_max", "refactor_krylov_iterations",
                      "max_iterations_modified", "method_auto_nodes", "sequence_refactor_every",
-                     "direct_krylov_iterations"):
+                     "direct_krylov_iterations", "step_target_iterations"):
             count = v.positive_int(name, getattr(self, name), minimum=0)
             if count > 2 ** 31 - 1:
                 raise InputError(f"{name} must be below 2^31, got {count}")
@@ -261,6 +272,8 @@ class NewtonOptions:
         v.choice("line_search", self.line_search, LINE_SEARCH_MODES)
         v.choice("method", self.method, NEWTON_METHODS)
         v.choice("predictor", self.predictor, NEWTON_PREDICTORS)
+        v.choice("load_step_control", self.load_step_control, LOAD_STEP_CONTROLS)
+        v.positive_int("step_target_iterations", self.step_target_iterations)
         v.positive_int("refactor_krylov_iterations", self.refactor_krylov_iterations)
         v.positive_int("direct_krylov_iterations", self.direct_krylov_iterations)
         v.positive_int("max_iterations_modified", self.max_iterations_modified)
@@ -292,7 +305,9 @@ class NewtonOptions:
                                 direct_krylov_iterations=int(self.direct_krylov_iterations),
                                 refactor_contraction=float(self.refactor_contraction),
                                 max_iterations_modified=int(self.max_iterations_modified),
-                                forcing=float(self.forcing), predictor=self.predictor)
+                                forcing=float(self.forcing), predictor=self.predictor,
+                                load_step_control=self.load_step_control,
+                                step_target_iterations=int(self.step_target_iterations))
         if self.solver_options is not None:
             o.solver_options = self.solver_options
         return o
@@ -300,7 +315,8 @@ class NewtonOptions:
 
 LINE_SEARCH_MODES = ("safeguard", "slope", "off")
 NEWTON_METHODS = ("auto", "direct", "newton_krylov", "modified")
-NEWTON_PREDICTORS = ("none", "secant")
+NEWTON_PREDICTORS = ("none", "secant", "tangent")
+LOAD_STEP_CONTROLS = ("fixed", "adaptive")
 
 
 
@@ -324,6 +340,9 @@ class SolveResult:
     reduce the residual; newton_krylov -> the descent direction -K+^-1 R when GMRES fails; either ->
     the exact tangent when K+ is not positive definite; NewtonOptions.method); direct_fallbacks: of
     those, the exact-tangent steps of the Krylov -> direct rule (NewtonOptions.direct_krylov_iterations).
+    steps_taken / attempts / cutbacks: converged sub-steps, every attempt, the failed ones
+    (NewtonOptions.load_step_control); predictor_factorizations: factorizations of K the tangent
+    predictor made for itself (NewtonOptions.predictor).
     """
 
     converged: bool
@@ -346,6 +365,9 @@ class SolveResult:
     krylov_iterations: int = 0
     fallback_steps: int = 0
     direct_fallbacks: int = 0
+    steps_taken: int = 0  #: converged sub-steps (load_steps when no step was cut)
+    attempts: int = 0  #: Newton attempts, converged or not (cutbacks of them failed)
+    predictor_factorizations: int = 0  #: factorizations the tangent predictor made (no factor near u_k)
     walls: object = field(default=None, repr=False)  #: the wall tractions of its problem (nodal_stress)
 
     def deformation_gradients(self, state: int = -1) -> np.ndarray:
@@ -1002,7 +1024,9 @@ class MechanicsModel:
             timings={k: float(d[k]) for k in ("assembly_seconds", "factorize_seconds", "solve_seconds")},
             model=self, problem=prob, activation=activation, method=d["method"],
             refactorizations=int(d["refactorizations"]), krylov_iterations=int(d["krylov_iterations"]),
-            fallback_steps=int(d["fallback_steps"]), direct_fallbacks=int(d["direct_fallbacks"]), walls=walls)
+            fallback_steps=int(d["fallback_steps"]), direct_fallbacks=int(d["direct_fallbacks"]),
+            steps_taken=int(d["steps_taken"]), attempts=int(d["attempts"]),
+            predictor_factorizations=int(d["predictor_factorizations"]), walls=walls)
         if d["interrupted"]:
             raise interrupted(f"Newton solve {d['message']}; .result holds the last converged state",
                               result=result)

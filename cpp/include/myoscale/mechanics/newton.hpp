@@ -141,6 +141,35 @@
 // unbalanced active force the step is loaded by), so the exit test is the one without predictor.
 // Not the default: on the stretched block it does not remove the cut-backs (343 nodes: 96
 // iterations and 1 cut-back against 100 and 1; 125 nodes: cut-backs where "none" has none).
+// "tangent" (round 7): the Euler step along the equilibrium path, u_k + du with
+// K du = -(R(u_k; s) - R(u_k; s_k)) = -dR/ds (s - s_k) (loads and activation enter R linearly, so
+// the difference of two residual evaluations at u_k is the path derivative times the step),
+// K the exact tangent near u_k: the factor the direct solver holds from the last converged
+// step's last iteration (no new factorization; after a failed attempt, or before the first one,
+// K is assembled and factored at u_k, s_k once), or for newton_krylov / modified GMRES on the
+// last converged step's last tangent preconditioned by the K+ factor (no predictor when neither
+// exists). The predicted start is taken when it assembles (no inverted cell, finite residual);
+// otherwise the increment is halved (at most line_search_max times), then u_k. Newton then goes
+// on from it as usual; F_ref keeps |R(u_k; s)| as with "secant".
+//
+// Load-step control (NewtonOptions::load_step_control; round 7, an extension): "fixed" (default)
+// takes each of the load_steps steps whole and halves it only when an attempt fails (a cut-back).
+// "adaptive": the sub-step size carries over from step to step, is never larger than
+// 1/load_steps, and follows the last converged sub-step's Newton iterations it and the contraction
+// of its Newton increments theta = max_k |du_k| / |du_k-1|: h_next = h min(clamp(step_target_iterations
+// / it, 1/2, 2), clamp(sqrt(0.25 / theta), 1/2, 2)) (Deuflhard's rule; grow after fast convergence,
+// shrink BEFORE an attempt fails), floored at 2^-max_cutbacks / load_steps; and an attempt whose
+// residual contracts by less than 1/2 in an iteration past step_target_iterations is abandoned
+// then (it would stall until max_iterations) and halved like any failed attempt (a cut-back).
+// The output is the same as "fixed": one converged state per load step s = k / load_steps
+// (sub-steps are not stored); NewtonResult::steps_taken counts converged sub-steps, attempts
+// every attempt (converged or not), cutbacks the failed ones. Where no step is slow (the isometric
+// ramps) the sub-steps are the load steps and the results those of "fixed" bit for bit.
+// Measured on the stretched block (round 7, direct, one thread; bench mechanics_scale's docstring):
+// neither the tangent predictor nor the step control makes the descending-limb path cheap. The
+// controller removes most cut-backs by taking 3-5x more, smaller steps past s = 0.6 (the increments'
+// contraction stays near 1 there: Newton is never in its quadratic regime near those saddles), so
+// the iteration count grows; the predictor saves ~1 iteration per smooth step. Not the defaults.
 //
 // The descending limb (issue 15, measured; bench mechanics_scale's docstring has the figures): the
 // block stretched 50 % along its fibres, 10 load steps. The converged equilibria from s = 0.7 on
@@ -211,9 +240,14 @@ struct NewtonOptions {
     /// 8.3e-7 on the stretched 125-node block (2.5e-6 at 0.1) for 21 % more GMRES iterations there
     /// and 8 % more in the 2,744-node sequence (bench mechanics_scale / mechanics_sequence)
     double forcing = 0.03;
-    /// the start of each load-step attempt (see "Predictor" above): "none" (the last converged state)
-    /// or "secant" (extrapolated along the last converged increment)
+    /// the start of each load-step attempt (see "Predictor" above): "none" (the last converged state),
+    /// "secant" (extrapolated along the last converged increment) or "tangent" (the Euler step -K^-1 dR/ds ds)
     std::string predictor = "none";
+    /// "fixed" (whole load steps, halved on failure) or "adaptive" (sub-step size from the last
+    /// step's Newton iterations; see "Load-step control" above)
+    std::string load_step_control = "fixed";
+    /// "adaptive": the Newton iterations per sub-step it aims at (grow below, shrink above)
+    int step_target_iterations = 6;
 };
 
 struct ProjectedFactor;  // newton_krylov.hpp
@@ -264,7 +298,10 @@ struct NewtonResult {
     std::vector<VectorXd> states;         ///< u of each converged load step (store_states)
     std::vector<double> reactions;        ///< steps x sets x 3 (the problem's penalty sets, in order)
     std::vector<NewtonRecord> history;
-    int cutbacks = 0;
+    int cutbacks = 0;                     ///< failed attempts (each halves the sub-step)
+    int steps_taken = 0;                  ///< converged sub-steps (load_steps when nothing was cut)
+    int attempts = 0;                     ///< every attempt, converged or not (= steps_taken + cutbacks + a last failure)
+    int predictor_factorizations = 0;     ///< "tangent": factorizations of K made for the predictor alone
     std::string linear_backend;
     double assembly_seconds = 0.0, factorize_seconds = 0.0, solve_seconds = 0.0;
     std::string method;                   ///< NewtonOptions::method used
