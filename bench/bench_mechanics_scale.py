@@ -114,6 +114,40 @@ Measured 2026-12-17 (issue 15, round 4; shared 2-core machine at load 14-17, so 
   level), so a V-cycle is little more than smoothing and the CG count grows with N; 186 CG
   iterations cost 17 x (3,375 nodes) and 8 x (9,261) the CHOLMOD factorization's CPU: no replacement for
   the factor at these sizes (default pyamg options; tuning the aggregation is left).
+* round 7 (H15w; the load-step path: NewtonOptions.predictor "tangent" and load_step_control
+  "adaptive", newton.hpp; figures *_new_path_* and stretched_N*_direct_tangent/_adaptive/_new_path;
+  direct, OMP_NUM_THREADS=1, CPU s of one process, load 7-11 on the shared 2 cores). Stretched
+  block, iterations / converged sub-steps / cut-backs / CPU s:
+  125 nodes: none+fixed 54/10/0/0.65; tangent+fixed 67/11/1/0.86; none+adaptive 158/41/0/1.71;
+  tangent+adaptive 120/44/0/1.54. 343 nodes: none+fixed 113/13/3/6.3; tangent+fixed 96/14/4/6.1;
+  none+adaptive 228/57/0/11.3; tangent+adaptive 155/50/1/8.0.
+  1,331 nodes: tangent+fixed 207/34/12/128 s (per load step 3 4 5 6 6 27 54 65 15 22);
+  tangent+adaptive 211/69/1/106 s (per load step 3 5 5 6 8 11 72 52 26 23): 1 cut-back instead of
+  10 for the same 211 iterations as the default path at one thread (round 6: 101 s CPU);
+  none+adaptive 304/73/1/148 s (per load step 4 6 4 8 11 15 80 86 47 43), u within 3.0e-10 of
+  tangent+adaptive (the same equilibrium).
+  --quick (load 10-11, CPU s ratios default / new path): isometric N216 direct 1.40, newton_krylov
+  1.08; N512 direct 1.59 (21 -> 12 iterations), newton_krylov 1.16; contrast N216 newton_krylov 1.02
+  (38 -> 31 iterations), direct 1.26; stretched N125 direct 0.47, newton_krylov 0.55; sequence
+  N216 "auto" 0.56 (a one-step path has no factor near u_k: the predictor factors K once per output
+  time). So the new path is not better on every case: the defaults stay "none" / "fixed".
+  Per step: the predictor saves about one iteration on each smooth step (steps 1-6: 3 instead of 4;
+  its start's residual is ~5e-4 of |R(u_k; s)| on the isometric ramp); past s = 0.6 it does not keep
+  Newton in the saddle's basin: from the predicted start |R|/F_ref drops to ~1e-4 and then rises
+  (343 nodes, s = 0.7: 1.1e-2, 1.3e-4, 3.0e-2, 9.4e-3, 1.2 with eta 1/8: the exact tangent there is
+  nearly singular, an eigenvalue crossing zero at the bifurcation onto the saddle branch). The
+  contraction of Newton's increments |du_k| / |du_k-1| stays near 1 (0.9-4) even in the steps that
+  converge there, so the adaptive control (Deuflhard's rule, theta target 0.25) shrinks the steps to
+  0.01-0.03 and avoids most failures by taking 3-5x more of them: more iterations, not fewer. With
+  the iteration-count rule alone (no contraction term; the first version) 1,331 nodes took 177
+  iterations, 27 sub-steps, 10 cut-backs, 91.6 s CPU (per step 3 4 5 6 6 23 68 27 18 17), against
+  211 / 10 and 101 s CPU for the default path at one thread (round 6). Same answer: 125 nodes at tol_R
+  1e-12, u of tangent+fixed within 1.2e-14 and of tangent+adaptive within 4.3e-15 of the direct
+  fixed-step solve (newton_krylov + new path 1.4e-10 of newton_krylov): the same equilibrium. The
+  goal (no cut-backs, ~20-40 iterations, 10x faster at 11^3) is NOT met by the predictor or the step
+  control; defaults stay "none" / "fixed". Isometric ramps: the adaptive control takes the same
+  load steps bit for bit (no step is slow); the tangent predictor takes 2 iterations per step where
+  "none" takes 3 (4^3 block, 6 steps: 12 vs 18).
 * --quick: stretched N125 newton_krylov u within 8.3e-7 of the direct solve (NewtonOptions.forcing
   0.03; 2.5e-6 with the former fixed 0.1), reactions 3e-10; pyamg at 512 nodes: 130 CG iterations
   on K+ (4.1 s) vs the CHOLMOD factor (0.02 s), 483 GMRES iterations on the exact tangent.
@@ -195,9 +229,15 @@ def _exponent(ns, ys) -> float:
     return float(np.polyfit(np.log([n for n, _ in ok]), np.log([y for _, y in ok]), 1)[0])
 
 
+#: the round-7 load-step path (newton.hpp "Predictor", "Load-step control"), run beside each default path
+NEW_PATH = {"predictor": "tangent", "load_step_control": "adaptive"}
+
+
 def _run_figures(key: str, r, t: float) -> dict:
     it = int(r.step_iterations.sum())
     return {f"{key}_ramp_s": t, f"{key}_ramp_cpu_s": r.cpu_s, f"{key}_newton_iterations": it, f"{key}_cutbacks": r.cutbacks,
+            f"{key}_steps_taken": r.steps_taken, f"{key}_attempts": r.attempts,
+            f"{key}_predictor_factorizations": r.predictor_factorizations,
             f"{key}_refactorizations": r.refactorizations, f"{key}_krylov_iterations": r.krylov_iterations,
             f"{key}_fallback_steps": r.fallback_steps, f"{key}_direct_fallbacks": r.direct_fallbacks,
             f"{key}_method": r.method,
@@ -242,6 +282,11 @@ def scale(quick: bool) -> dict:
             d = _difference(nk, ex)
             ratios[f"{key}_u_relative_difference"] = d["u"]
             ratios[f"{key}_reaction_relative_difference"] = d["reaction"]
+            for method, base in (("direct", ex), ("newton_krylov", nk)):  # the round-7 path beside each
+                r, t = _timed_solve(model, conds, method, **NEW_PATH)
+                figures.update(_run_figures(f"{key}_{method}_new_path", r, t))
+                ratios[f"{key}_{method}_over_new_path_cpu_s"] = base.cpu_s / r.cpu_s
+                ratios[f"{key}_{method}_new_path_u_relative_difference"] = _difference(r, ex)["u"]
         notes.append(f"ramp N = {N}: {t_nk:.1f} s, {int(nk.step_iterations.sum())} Newton iterations, "
                      f"{nk.refactorizations} factorizations, {nk.krylov_iterations} GMRES iterations")
     figures["ramp_time_exponent_in_N"] = _exponent(ns, ts)
@@ -250,6 +295,11 @@ def scale(quick: bool) -> dict:
     N = model.n_nodes
     conds = _stretched(stretched_side)
     runs = {m: _timed_solve(model, conds, m) for m in ("newton_krylov", "direct")}
+    # the round-7 predictor and step control (newton.hpp), alone and together, on the exact-tangent path
+    variants = {"tangent": {"predictor": "tangent"}, "adaptive": {"load_step_control": "adaptive"},
+                "new_path": NEW_PATH}
+    runs.update({f"direct_{tag}": _timed_solve(model, conds, "direct", **kw) for tag, kw in variants.items()})
+    runs["newton_krylov_new_path"] = _timed_solve(model, conds, "newton_krylov", **NEW_PATH)
     for tag, (r, t) in runs.items():
         figures.update({f"stretched_N{N}_{tag}_s": t, f"stretched_N{N}_{tag}_cpu_s": r.cpu_s,
                         f"stretched_N{N}_{tag}_newton_iterations":
@@ -258,12 +308,21 @@ def scale(quick: bool) -> dict:
                         f"stretched_N{N}_{tag}_refactorizations": r.refactorizations,
                         f"stretched_N{N}_{tag}_fallback_steps": r.fallback_steps,
                         f"stretched_N{N}_{tag}_direct_fallbacks": r.direct_fallbacks,
+                        f"stretched_N{N}_{tag}_steps_taken": r.steps_taken,
+                        f"stretched_N{N}_{tag}_attempts": r.attempts,
+                        f"stretched_N{N}_{tag}_step_iterations": r.step_iterations.tolist(),
                         f"stretched_N{N}_{tag}_load": os.getloadavg()[0]})
     (nk, t_nk), (ex, t_ex) = runs["newton_krylov"], runs["direct"]
     ratios[f"stretched_N{N}_direct_over_newton_krylov_s"] = t_ex / t_nk
     ratios[f"stretched_N{N}_direct_over_newton_krylov_cpu_s"] = ex.cpu_s / nk.cpu_s
     if nk.converged and ex.converged:
         ratios[f"stretched_N{N}_newton_krylov_u_relative_difference"] = _difference(nk, ex)["u"]
+    for tag, (r, t) in runs.items():
+        if tag.endswith(tuple(variants)):
+            base = runs["newton_krylov" if tag.startswith("newton_krylov") else "direct"][0]
+            ratios[f"stretched_N{N}_{tag}_speedup_cpu_s"] = base.cpu_s / r.cpu_s
+            if r.converged and ex.converged:  # the same equilibrium (or another branch: say so)
+                ratios[f"stretched_N{N}_{tag}_u_relative_difference"] = _difference(r, ex)["u"]
     if ex.converged:  # the equilibrium is a saddle (newton.hpp, "The descending limb"): K's inertia there
         _, K, _ = model.assemble(ex.u, 1.0)
         w = np.linalg.eigvalsh(K.toarray())
@@ -278,13 +337,16 @@ def scale(quick: bool) -> dict:
     off = SolverOptions().max_iterations
     runs = {"rule": _timed_solve(model, conds, "newton_krylov"),
             "no_rule": _timed_solve(model, conds, "newton_krylov", direct_krylov_iterations=off),
-            "direct": _timed_solve(model, conds, "direct")}
+            "direct": _timed_solve(model, conds, "direct"),
+            "new_path": _timed_solve(model, conds, "newton_krylov", **NEW_PATH),
+            "direct_new_path": _timed_solve(model, conds, "direct", **NEW_PATH)}
     for tag, (r, t) in runs.items():
         if not r.converged:
             raise RuntimeError(f"mechanics_scale: contrast {tag} failed at N = {N}: {r.message}")
         figures.update({f"contrast_N{N}_{k}": v for k, v in _run_figures(tag, r, t).items()})
-    for tag in ("no_rule", "direct"):
+    for tag in ("no_rule", "direct", "new_path"):
         ratios[f"contrast_N{N}_{tag}_over_rule_cpu_s"] = runs[tag][0].cpu_s / runs["rule"][0].cpu_s
+    ratios[f"contrast_N{N}_direct_over_direct_new_path_cpu_s"] = runs["direct"][0].cpu_s / runs["direct_new_path"][0].cpu_s
     ratios[f"contrast_N{N}_rule_u_relative_difference"] = _difference(runs["rule"][0], runs["direct"][0])["u"]
 
     model = _model(seq_side, 0.1)
@@ -295,9 +357,10 @@ def scale(quick: bool) -> dict:
     fields = np.repeat(alphas[:, None], N, axis=1)
     times = 0.3 * np.arange(1, n_out + 1)
     per, last = {}, {}
-    for method in ("auto", "direct"):
+    for method in ("auto", "direct", "auto_new_path"):
+        kw = {"method": "auto", **NEW_PATH} if method == "auto_new_path" else {"method": method}
         t0, c0 = time.perf_counter(), time.process_time()
-        seq = model.sequence(conds, times, fields, options=NewtonOptions(load_steps=1, method=method),
+        seq = model.sequence(conds, times, fields, options=NewtonOptions(load_steps=1, **kw),
                              initial=start.u, initial_activation=np.full(N, 0.1), store="last")
         per[method] = (time.perf_counter() - t0) / n_out
         figures[f"sequence_N{N}_{method}_cpu_s_per_output"] = (time.process_time() - c0) / n_out
@@ -308,6 +371,8 @@ def scale(quick: bool) -> dict:
         figures[f"sequence_N{N}_{method}_iterations_per_output"] = float(np.mean(seq.iterations))
         figures[f"sequence_N{N}_{method}_refactorizations_per_output"] = float(np.mean(seq.refactorizations))
     ratios[f"sequence_N{N}_direct_over_auto_s_per_output"] = per["direct"] / per["auto"]
+    ratios[f"sequence_N{N}_auto_over_new_path_cpu_s_per_output"] = (figures[f"sequence_N{N}_auto_cpu_s_per_output"] /
+                                                                 figures[f"sequence_N{N}_auto_new_path_cpu_s_per_output"])
     ra, rd = last["auto"].reactions["top"][-1], last["direct"].reactions["top"][-1]
     ratios[f"sequence_N{N}_reaction_relative_difference"] = float(np.abs(ra - rd).max() / np.abs(rd).max())
     figures["load_average_1min_at_end"] = os.getloadavg()[0]
