@@ -119,6 +119,8 @@ void bind_options(py::module_& m) {
         .field("max_factor_nnz", &O::max_factor_nnz, "'auto' uses Krylov above this predicted factor size (0: no limit)")
         .field("sticky_fallback", &O::sticky_fallback, "'auto' starts at the backend that worked last")
         .field("indefinite_fallback", &O::indefinite_fallback, "'umfpack' or 'ldlt' (then UMFPACK)")
+        .field("apply_precision", &O::apply_precision,
+               "'double' or 'single': the supernodal factor in float32 for the preconditioner apply only")
         .field("ordering", &O::ordering, "'default', 'amd', 'metis' or 'nesdis'")
         .field("krylov_method", &O::krylov_method, "'cg' (SPD only), 'bicgstab' or 'gmres'")
         .field("preconditioner", &O::preconditioner, "'ilut', 'ic', 'jacobi' or 'none'")

@@ -32,6 +32,8 @@ CASES = [
     Case(L + "make_solver", lambda: ls.make_solver("krylov", max_iterations=10**30), InputError, "max_iterations",
          "huge count"),
     Case(L + "make_solver", lambda: ls.make_solver(ordering="rcm"), InputError, "ordering", "bad ordering"),
+    Case(L + "make_solver", lambda: ls.make_solver(apply_precision="half"), InputError, "apply_precision",
+         "bad apply precision"),
     Case(L + "make_solver", lambda: ls.make_solver(refinement_steps=1000), InputError, "refinement_steps",
          "too many steps"),
     Case(L + "LinearSolver", lambda: ls.LinearSolver("auto", {"tol": 1e-8}), InputError, "options", "dict options"),

@@ -197,6 +197,19 @@ public:
         return X;
     }
 
+    void apply_factor(const VectorXd& b, VectorXd& x) override {
+        if (!factorized_) throw InputError("apply_factor() before a successful factorize()");
+        if (b.size() != info_.n)
+            throw InputError("the right-hand side must have " + std::to_string(info_.n) + " rows (one per unknown), got " +
+                             std::to_string(b.size()));
+        Backend& be = backend(current_);
+        if (be.iterative()) {
+            x = solve(b);
+            return;
+        }
+        be.solve_vector(A_, b, x);
+    }
+
 private:
     // --- matrix bookkeeping -----------------------------------------------
     void take_pattern(const SparseMatrixCSC& A) {
@@ -459,6 +472,7 @@ void validate(const LinearSolverOptions& o) {
     one_of("preconditioner", o.preconditioner, {"ilut", "ic", "jacobi", "none"});
     one_of("ordering", o.ordering, {"default", "amd", "metis", "nesdis"});
     one_of("indefinite_fallback", o.indefinite_fallback, {"umfpack", "ldlt"});
+    one_of("apply_precision", o.apply_precision, {"double", "single"});
     require_nonnegative("symmetry_tol", o.symmetry_tol);
     require_nonnegative("pivot_tol", o.pivot_tol);
     require_positive("backward_error_tol", o.backward_error_tol);

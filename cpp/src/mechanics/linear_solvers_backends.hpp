@@ -50,6 +50,12 @@ public:
     virtual void factorize(const SparseMatrixCSC& A, const VectorXd& col_max) = 0;
     /// X = A^{-1} B with the current factor; A is the factorized matrix (UMFPACK refines with it).
     virtual void solve(const SparseMatrixCSC& A, const MatrixXd& B, MatrixXd& X) = 0;
+    /// One right-hand side, x = A^{-1} b (LinearSolver::apply_factor); default: solve() on a column.
+    virtual void solve_vector(const SparseMatrixCSC& A, const VectorXd& b, VectorXd& x) {
+        MatrixXd X;
+        solve(A, b, X);
+        x = X.col(0);
+    }
     virtual double factor_nnz() const = 0;
     virtual double memory_bytes() const = 0;
     virtual PivotReport pivots() const { return {}; }

@@ -3,8 +3,10 @@
 // copied: CHOLMOD reads the lower triangle (stype = -1) of the full CSC matrix.
 #include <cholmod.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "linear_solvers_backends.hpp"
 #include "myoscale/core/validate.hpp"
@@ -74,6 +76,16 @@ cholmod_dense dense_view(const MatrixXd& B) {
     return d;
 }
 
+cholmod_dense vector_view(const VectorXd& b) {
+    cholmod_dense d{};
+    d.nrow = d.nzmax = d.d = static_cast<size_t>(b.size());
+    d.ncol = 1;
+    d.x = const_cast<double*>(b.data());
+    d.xtype = CHOLMOD_REAL;
+    d.dtype = CHOLMOD_DOUBLE;
+    return d;
+}
+
 class CholmodBackend final : public Backend {
 public:
     CholmodBackend(bool llt, const LinearSolverOptions& opt)
@@ -81,6 +93,7 @@ public:
         cholmod_common* c = common_.get();
         c->supernodal = llt_ ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
         c->final_ll = llt_ ? 1 : 0;  // keep LDL^T as LDL^T (D may be negative)
+        single_ = opt_.apply_precision == "single";
         if (opt_.ordering != "default") {
             c->nmethods = 1;
             c->method[0].ordering = opt_.ordering == "amd"     ? CHOLMOD_AMD
@@ -105,6 +118,7 @@ public:
         // values and row indices) plus the column structure
         predicted_bytes_ = L->is_super ? 8.0 * static_cast<double>(L->xsize) + 4.0 * static_cast<double>(L->ssize)
                                        : 12.0 * c->lnz;
+        if (L->is_super && single_) predicted_bytes_ += 4.0 * static_cast<double>(L->xsize);  // solve_single's copy
         predicted_bytes_ += 16.0 * static_cast<double>(A.rows());
         numeric_ok_ = false;
     }
@@ -117,6 +131,7 @@ public:
         cholmod_common* c = common_.get();
         numeric_ok_ = false;
         cholmod_sparse s = lower_view(A);
+        lf_ok_ = false;
         cholmod_factorize(&s, L_.get(), c);
         if (c->status == CHOLMOD_NOT_POSDEF) {
             const Index k = static_cast<Index>(L_->minor);
@@ -150,6 +165,100 @@ public:
         for (Index j = 0; j < B.cols(); ++j)
             for (Index i = 0; i < B.rows(); ++i) X(i, j) = xp[i + j * static_cast<Index>(x->d)];
     }
+
+    /// cholmod_solve2 with the solution and workspace kept between calls (no allocation per
+    /// preconditioner application); options.apply_precision = "single": solve_single.
+    void solve_vector(const SparseMatrixCSC&, const VectorXd& b, VectorXd& x) override {
+        if (single_ && L_->is_super && L_->is_ll) {
+            solve_single(b, x);
+            return;
+        }
+        cholmod_common* c = common_.get();
+        cholmod_dense bv = vector_view(b);
+        const int ok = cholmod_solve2(CHOLMOD_A, L_.get(), &bv, nullptr, &x_, nullptr, &y_, &e_, c);
+        check_status("solve");
+        if (!ok || !x_) throw BackendFailure(Failure::Other, name() + ": solve failed");
+        x.resize(b.size());
+        std::copy_n(static_cast<const double*>(x_->x), b.size(), x.data());
+    }
+
+    /// x = P^T L^-T L^-1 P b with a float32 copy of the supernodal L (made here after each
+    /// factorization): per supernode the dense diagonal block's triangular solve in double and the
+    /// off-diagonal block's product in float (Eigen's sgemv on the float-rounded block vector; the
+    /// solution vector stays double; with double block vectors the GMRES iteration counts were
+    /// double's, but the per-column kernel was slower than CHOLMOD's double solve) (CHOLMOD's layout: columns super[s]..super[s+1]-1, rows
+    /// s[pi[s]..pi[s+1]), values x[px[s]..] column-major with leading dimension nsrow).
+    void solve_single(const VectorXd& b, VectorXd& x) {
+        using ColF = Eigen::Map<const Eigen::VectorXf>;
+        using MapF = Eigen::Map<const Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
+        const cholmod_factor* L = L_.get();
+        if (!lf_ok_) {
+            const double* Lx = static_cast<const double*>(L->x);
+            lf_.resize(L->xsize);
+            std::transform(Lx, Lx + L->xsize, lf_.begin(), [](double v) { return static_cast<float>(v); });
+            lf_ok_ = true;
+        }
+        const Index n = static_cast<Index>(L->n);
+        const int* perm = static_cast<const int*>(L->Perm);
+        const int* super = static_cast<const int*>(L->super);
+        const int* pi = static_cast<const int*>(L->pi);
+        const int* px = static_cast<const int*>(L->px);
+        const int* Ls = static_cast<const int*>(L->s);
+        y_d_.resize(n);
+        ef_.resize(static_cast<Index>(L->maxesize));
+        xf_.resize(n);  // >= the widest supernode
+        double* y = y_d_.data();
+        for (Index k = 0; k < n; ++k) y[k] = b[perm ? perm[k] : k];
+        const Index ns = static_cast<Index>(L->nsuper);
+        for (Index s = 0; s < ns; ++s) {  // L y = P b
+            const Index k1 = super[s], nscol = super[s + 1] - k1, nsrow = pi[s + 1] - pi[s], ne = nsrow - nscol;
+            const float* B = lf_.data() + px[s];
+            double* x1 = y + k1;
+            for (Index j = 0; j < nscol; ++j) {  // the diagonal block, column by column
+                const float* c = B + j * nsrow;
+                const double xj = x1[j] /= static_cast<double>(c[j]);
+                const Index m = nscol - j - 1;
+                Eigen::Map<VectorXd>(x1 + j + 1, m) -= ColF(c + j + 1, m).cast<double>() * xj;
+            }
+            if (ne > 0) {  // the off-diagonal product in float (sgemv), subtracted in double
+                auto xf = xf_.head(nscol);
+                xf = Eigen::Map<const VectorXd>(x1, nscol).cast<float>();
+                auto ef = ef_.head(ne);
+                ef.noalias() = MapF(B + nscol, ne, nscol, Eigen::OuterStride<>(nsrow)) * xf;
+                const int* rows = Ls + pi[s] + nscol;
+                for (Index i = 0; i < ne; ++i) y[rows[i]] -= static_cast<double>(ef[i]);
+            }
+        }
+        for (Index s = ns - 1; s >= 0; --s) {  // L^T z = y
+            const Index k1 = super[s], nscol = super[s + 1] - k1, nsrow = pi[s + 1] - pi[s], ne = nsrow - nscol;
+            const float* B = lf_.data() + px[s];
+            double* x1 = y + k1;
+            if (ne > 0) {
+                const int* rows = Ls + pi[s] + nscol;
+                auto ef = ef_.head(ne);
+                for (Index i = 0; i < ne; ++i) ef[i] = static_cast<float>(y[rows[i]]);
+                auto xf = xf_.head(nscol);
+                xf.noalias() = MapF(B + nscol, ne, nscol, Eigen::OuterStride<>(nsrow)).transpose() * ef;
+                Eigen::Map<VectorXd>(x1, nscol) -= xf.cast<double>();
+            }
+            for (Index j = nscol - 1; j >= 0; --j) {  // the diagonal block transposed
+                const float* c = B + j * nsrow;
+                const Index m = nscol - j - 1;
+                const double acc = ColF(c + j + 1, m).cast<double>().dot(Eigen::Map<const VectorXd>(x1 + j + 1, m));
+                x1[j] = (x1[j] - acc) / static_cast<double>(c[j]);
+            }
+        }
+        x.resize(n);
+        for (Index k = 0; k < n; ++k) x[perm ? perm[k] : k] = y[k];
+    }
+
+    ~CholmodBackend() override {
+        cholmod_common* c = common_.get();
+        for (cholmod_dense** w : {&x_, &y_, &e_})
+            if (*w) cholmod_free_dense(w, c);
+    }
+    CholmodBackend(const CholmodBackend&) = delete;
+    CholmodBackend& operator=(const CholmodBackend&) = delete;
 
     double factor_nnz() const override { return common_c()->lnz; }
     double memory_bytes() const override { return static_cast<double>(common_c()->memory_usage); }
@@ -223,6 +332,14 @@ private:
     double predicted_ = 0.0;
     bool numeric_ok_ = false;
     PivotReport pivots_;
+    bool single_ = false;              ///< options.apply_precision == "single"
+    bool lf_ok_ = false;               ///< lf_ holds the current factor
+    std::vector<float> lf_;            ///< the float32 copy of L->x (solve_single)
+    VectorXd y_d_;               ///< solve_single's solution vector (double)
+    Eigen::VectorXf ef_, xf_;    ///< its float work vectors of the off-diagonal products
+    cholmod_dense* x_ = nullptr;  ///< solve_vector's solution and workspace (cholmod_solve2)
+    cholmod_dense* y_ = nullptr;
+    cholmod_dense* e_ = nullptr;
 };
 
 }  // namespace

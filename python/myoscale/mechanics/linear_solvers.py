@@ -53,6 +53,8 @@ KINDS = ("auto", "cholmod", "ldlt", "umfpack", "krylov")
 #: sticky_fallback: "auto" starts later factorizations at the backend that worked last.
 #: indefinite_fallback: "umfpack" (default) or "ldlt" (CHOLMOD simplicial LDL^T, then UMFPACK).
 #: ordering: "default", "amd", "metis" or "nesdis" (CHOLMOD only).
+#: apply_precision: "double" or "single" (apply_factor, GMRES's preconditioner in method newton_krylov:
+#:     a float32 copy of the supernodal LL^T factor; solve() stays double).
 #: krylov_method: "cg" (SPD only), "bicgstab" or "gmres"; preconditioner: "ilut", "ic",
 #:     "jacobi" or "none"; tol; max_iterations; gmres_restart; ilut_drop_tol, ilut_fill_factor.
 SolverOptions = _core.LinearSolverOptions

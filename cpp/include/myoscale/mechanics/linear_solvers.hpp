@@ -74,6 +74,11 @@ struct LinearSolverOptions {
     /// UMFPACK: "amd" (AMD/COLAMD), "metis", otherwise UMFPACK's CHOLMOD-style choice (AMD, then
     /// METIS when the fill is high; "nesdis" is not available in UMFPACK and means that choice).
     std::string ordering = "default";
+    /// apply_factor() (the preconditioner apply of method newton_krylov) with the supernodal LL^T
+    /// factor: "double", or "single" (a float32 copy of the factor, made at the first apply after
+    /// each factorization: half the memory traffic of the bandwidth-bound triangular solves;
+    /// +4 bytes per factor entry). solve() and solve_many() stay double.
+    std::string apply_precision = "double";
     // Krylov
     std::string krylov_method = "bicgstab";    ///< "cg" (SPD only), "bicgstab", "gmres"
     std::string preconditioner = "ilut";       ///< "ilut", "ic" (incomplete Cholesky), "jacobi", "none"
@@ -124,6 +129,11 @@ public:
     /// One solution column per right-hand-side column (a distinct name, so that expressions
     /// such as solve(-R) are never ambiguous).
     virtual MatrixXd solve_many(const MatrixXd& B) = 0;
+    /// x = A^{-1} b with the current factor applied ONCE: no refinement, no backward-error or
+    /// residual bookkeeping (each costs a product with A) and no finiteness check of b. For a
+    /// preconditioner inside a Krylov method whose own residual is exact (newton_krylov.hpp);
+    /// x is resized (a reused x saves the allocation). Iterative backends: solve(b).
+    virtual void apply_factor(const VectorXd& b, VectorXd& x) { x = solve(b); }
     /// Relative-residual target of an iterative backend for the following solves, in
     /// [options.tol, 1): Newton's forcing term (inexact Newton: the step need only be as
     /// accurate as the next residual requires). Direct backends ignore it.
