@@ -12,6 +12,7 @@
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
 #include "myoscale/mechanics/linear_solvers.hpp"
+#include "myoscale/mechanics/newton_krylov.hpp"
 
 using namespace myoscale;
 using namespace myoscale::mechanics;
@@ -462,4 +463,58 @@ TEST_CASE("Krylov iterations stop on an interrupt request; the factorization sta
     CHECK_THROWS_AS(s->solve(b), Interrupted);
     clear_interrupt();
     CHECK(relres(A, s->solve(b), b) <= 1e-10);
+}
+
+TEST_CASE("linear solvers (newton_krylov): apply_factor, GMRES's preconditioner, is the factor applied once; "
+          "'single' is its float32 copy", "[linear_solvers][newton_krylov]") {
+    const SparseMatrixCSC A = spring_network(10, true);  // 3000 unknowns, supernodal
+    const VectorXd b = random_rhs(A.rows(), 5);
+    auto d = make_linear_solver("cholmod");
+    VectorXd y;
+    REQUIRE_THROWS_AS(d->apply_factor(b, y), InputError);  // before factorize()
+    d->factorize(A);
+    const VectorXd x = d->solve(b);
+    d->apply_factor(b, y);
+    CHECK((y - x).norm() <= 1e-13 * x.norm());
+    LinearSolverOptions o;
+    o.apply_precision = "single";
+    auto f = make_linear_solver("cholmod", o);
+    f->factorize(A);
+    VectorXd z;
+    f->apply_factor(b, z);
+    const double rel = (z - x).norm() / x.norm();
+    CHECK(rel <= 1e-4);   // float32 (eps 6e-8) times this matrix's conditioning
+    CHECK(rel >= 1e-10);  // and it is the float copy, not the double factor
+    CHECK((f->solve(b) - x).norm() <= 1e-13 * x.norm());  // solve() stays double
+    // GMRES right-preconditioned by the float copy reaches a double-precision tolerance
+    VectorXd u;
+    const GmresResult g = gmres_right(A, [&](const VectorXd& v, VectorXd& out) { f->apply_factor(v, out); }, b, u,
+                                      1e-12, 30, 30, 2);
+    CHECK(g.converged);
+    CHECK(g.iterations <= 4);
+    CHECK(relres(A, u, b) <= 1e-12 * 1.0001);
+    o.apply_precision = "half";
+    CHECK_THROWS_AS(make_linear_solver("cholmod", o), InputError);
+}
+
+TEST_CASE("newton_krylov BlockSpmv: A x over column blocks, the same bits for every thread count",
+          "[linear_solvers][newton_krylov]") {
+    const SparseMatrixCSC A = spring_network(14, true);  // ~0.6 M nonzeros: 2 blocks
+    const VectorXd x = random_rhs(A.rows(), 9);
+    const VectorXd ref = A * x;
+    VectorXd y1, y2, yh;
+    BlockSpmv one(A, 1), two(A, 2), huge(A, 100000);
+    CHECK(one.blocks() == 2);
+    one.apply(x, y1);
+    two.apply(x, y2);
+    huge.apply(x, yh);
+    CHECK((y1 - ref).norm() <= 1e-14 * ref.norm());
+    CHECK(y1 == y2);
+    CHECK(y1 == yh);
+    const SparseMatrixCSC small = laplacian(5);  // one block below 2^18 nonzeros: the serial sum
+    BlockSpmv s(small, 2);
+    CHECK(s.blocks() == 1);
+    const VectorXd xs = random_rhs(small.rows(), 3);
+    s.apply(xs, y1);
+    CHECK((y1 - small * xs).norm() <= 1e-15 * (small * xs).norm());
 }

@@ -1,16 +1,69 @@
 // Right-preconditioned GMRES and the projected factor; see newton_krylov.hpp.
 #include "myoscale/mechanics/newton_krylov.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
 #include "myoscale/core/errors.hpp"
 #include "myoscale/core/interrupt.hpp"
+#include "myoscale/core/parallel.hpp"
 
 namespace myoscale::mechanics {
 
-GmresResult gmres_right(const SparseMatrixCSC& A, const std::function<VectorXd(const VectorXd&)>& precond,
-                        const VectorXd& b, VectorXd& x, double tol, Index restart, Index max_iterations) {
+namespace {
+constexpr Index kBlockNonzeros = 1 << 18;  ///< nonzeros per column block of BlockSpmv (at least)
+constexpr Index kMaxBlocks = 4;
+}  // namespace
+
+BlockSpmv::BlockSpmv(const SparseMatrixCSC& A, int threads) : A_(A), threads_(threads) {
+    const Index nnz = A.nonZeros(), nc = A.cols();
+    const Index nb = std::clamp<Index>(nnz / kBlockNonzeros, 1, kMaxBlocks);
+    const int* p = A.outerIndexPtr();
+    bounds_.assign(1, 0);
+    for (Index b = 1; b < nb; ++b) {  // the first column where the nonzeros reach b/nb of them
+        const Index target = nnz * b / nb;
+        bounds_.push_back(std::max(bounds_.back(), static_cast<Index>(std::lower_bound(p, p + nc + 1, target) - p)));
+    }
+    bounds_.push_back(nc);
+    parts_.resize(static_cast<std::size_t>(nb - 1));
+}
+
+void BlockSpmv::apply(const VectorXd& x, VectorXd& y) {
+    const Index n = A_.rows();
+    const int nb = blocks();
+    y.setZero(n);
+    for (auto& v : parts_) v.setZero(n);
+    const int* p = A_.outerIndexPtr();
+    const int* ri = A_.innerIndexPtr();
+    const double* val = A_.valuePtr();
+    const auto block = [&](int b) {
+        double* out = b == 0 ? y.data() : parts_[static_cast<std::size_t>(b - 1)].data();
+        for (Index j = bounds_[static_cast<std::size_t>(b)]; j < bounds_[static_cast<std::size_t>(b) + 1]; ++j) {
+            const double xj = x[j];
+            for (int k = p[j]; k < p[j + 1]; ++k) out[ri[k]] += val[k] * xj;
+        }
+    };
+    if (nb == 1) {
+        block(0);
+        return;
+    }
+    const int team = std::min(resolve_threads(threads_), nb);
+#pragma omp parallel num_threads(team)
+    {
+#pragma omp for schedule(static)
+        for (int b = 0; b < nb; ++b) block(b);
+#pragma omp for schedule(static)
+        for (Index i = 0; i < n; ++i) {
+            double s = y[i];
+            for (const auto& v : parts_) s += v[i];
+            y[i] = s;
+        }
+    }
+}
+
+GmresResult gmres_right(const SparseMatrixCSC& A, const PreconditionFn& precond, const VectorXd& b, VectorXd& x,
+                        double tol, Index restart, Index max_iterations, int threads) {
     GmresResult res;
     const Index n = b.size();
     x = VectorXd::Zero(n);
@@ -19,11 +72,12 @@ GmresResult gmres_right(const SparseMatrixCSC& A, const std::function<VectorXd(c
         res.converged = true;
         return res;
     }
+    BlockSpmv Av(A, threads);
     const Index m = std::max<Index>(1, std::min(restart, n));
     MatrixXd V(n, m + 1);
     MatrixXd H = MatrixXd::Zero(m + 1, m);
     VectorXd cs(m), sn(m), g(m + 1);
-    VectorXd r = b;
+    VectorXd r = b, z, w, vj(n);
     while (true) {
         double beta = r.norm();
         res.residual = beta / bnorm;
@@ -39,13 +93,17 @@ GmresResult gmres_right(const SparseMatrixCSC& A, const std::function<VectorXd(c
         Index j = 0;
         for (; j < m && res.iterations < max_iterations; ++j) {
             check_interrupt("GMRES iteration");
-            VectorXd w = A * precond(V.col(j));
+            vj = V.col(j);
+            precond(vj, z);
+            Av.apply(z, w);
             ++res.iterations;
             for (Index i = 0; i <= j; ++i) {  // modified Gram-Schmidt
                 H(i, j) = w.dot(V.col(i));
                 w -= H(i, j) * V.col(i);
             }
             H(j + 1, j) = w.norm();
+            if (!std::isfinite(H(j + 1, j)))
+                throw SolverError("GMRES: the Krylov vector became non-finite (singular preconditioner?)");
             if (H(j + 1, j) > 0.0) V.col(j + 1) = w / H(j + 1, j);
             for (Index i = 0; i < j; ++i) {  // earlier rotations
                 const double t = cs[i] * H(i, j) + sn[i] * H(i + 1, j);
@@ -67,10 +125,19 @@ GmresResult gmres_right(const SparseMatrixCSC& A, const std::function<VectorXd(c
         }
         // y = H^-1 g (upper triangular j x j), x += M^-1 V y
         VectorXd y = H.topLeftCorner(j, j).triangularView<Eigen::Upper>().solve(g.head(j));
-        x += precond(V.leftCols(j) * y);
-        r = b - A * x;
+        vj.noalias() = V.leftCols(j) * y;
+        precond(vj, z);
+        x += z;
+        Av.apply(x, w);
+        r = b - w;
         if (!r.allFinite()) throw SolverError("GMRES: the residual became non-finite (singular preconditioner?)");
     }
+}
+
+GmresResult gmres_right(const SparseMatrixCSC& A, const std::function<VectorXd(const VectorXd&)>& precond,
+                        const VectorXd& b, VectorXd& x, double tol, Index restart, Index max_iterations) {
+    return gmres_right(
+        A, [&](const VectorXd& v, VectorXd& out) { out = precond(v); }, b, x, tol, restart, max_iterations, 1);
 }
 
 ProjectedFactor::ProjectedFactor(const LinearSolverOptions& options) {

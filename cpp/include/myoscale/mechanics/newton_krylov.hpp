@@ -11,6 +11,7 @@
 #pragma once
 #include <functional>
 #include <memory>
+#include <vector>
 #include "myoscale/core/types.hpp"
 #include "myoscale/mechanics/linear_solvers.hpp"
 
@@ -22,10 +23,34 @@ struct GmresResult {
     double residual = 0.0;  ///< ||b - A x||_2 / ||b||_2 (the Arnoldi estimate at the end)
 };
 
-/// Solve A x = b by right-preconditioned restarted GMRES from x = 0; precond(v) = M^-1 v.
-/// Polls for Ctrl-C every iteration (check_interrupt). x holds the last iterate.
+/// M^-1 v written into out (resized by the callee; reused between calls).
+using PreconditionFn = std::function<void(const VectorXd& v, VectorXd& out)>;
+
+/// Solve A x = b by right-preconditioned restarted GMRES from x = 0; precond(v, out): out = M^-1 v.
+/// Polls for Ctrl-C every iteration (check_interrupt). x holds the last iterate. The products
+/// with A run on `threads` (core/parallel.hpp) over column blocks fixed by A's size alone, added
+/// in block order: the same bits for every thread count (not those of a serial A * v).
+GmresResult gmres_right(const SparseMatrixCSC& A, const PreconditionFn& precond, const VectorXd& b, VectorXd& x,
+                        double tol, Index restart, Index max_iterations, int threads = 1);
+/// The same with precond(v) = M^-1 v returned.
 GmresResult gmres_right(const SparseMatrixCSC& A, const std::function<VectorXd(const VectorXd&)>& precond,
                         const VectorXd& b, VectorXd& x, double tol, Index restart, Index max_iterations);
+
+/// y = A x for CSC A over column blocks (gmres_right's product): the block count depends on
+/// A's nonzeros only, each block sums into its own buffer (one thread per block), the buffers are
+/// added in block order. Memory: (blocks - 1) vectors of A.rows() doubles.
+class BlockSpmv {
+public:
+    BlockSpmv(const SparseMatrixCSC& A, int threads);
+    void apply(const VectorXd& x, VectorXd& y);
+    int blocks() const { return static_cast<int>(bounds_.size()) - 1; }
+
+private:
+    const SparseMatrixCSC& A_;
+    int threads_;
+    std::vector<Index> bounds_;  ///< column ranges [bounds_[b], bounds_[b + 1])
+    std::vector<VectorXd> parts_;
+};
 
 /// The factor of the projected tangent and its bookkeeping.
 struct ProjectedFactor {
@@ -34,6 +59,8 @@ struct ProjectedFactor {
     /// (a rigid mode left free by the boundary conditions).
     void refactor(const SparseMatrixCSC& K_spd);
     VectorXd solve(const VectorXd& b) { return solver->solve(b); }
+    /// out = K+^-1 v, the factor applied once (LinearSolver::apply_factor): GMRES's preconditioner.
+    void apply(const VectorXd& v, VectorXd& out) { solver->apply_factor(v, out); }
     std::unique_ptr<LinearSolver> solver;
     bool valid = false;   ///< a factor exists
     bool stale = false;   ///< the policy asks for a new one at the next iteration
