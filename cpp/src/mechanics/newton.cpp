@@ -153,6 +153,11 @@ struct ProjectionFailed : SolverError {
     using SolverError::SolverError;
 };
 
+/// Threads of GMRES's products with K (BlockSpmv): 1. Two threads took 2.5x the CPU and wall of one
+/// on the loaded machine (load 7-10, 3D-1 tangent, 9.8 M nonzeros: 24 against 9.7 ms CPU a product);
+/// not measured idle.
+constexpr int kGmresThreads = 1;
+
 /// The step of methods newton_krylov / modified (newton.hpp): du from the K+ factor pf, kept
 /// or refreshed by the policy of newton.hpp; fresh = the factor was made at this state.
 /// kind: Krylov or Modified on entry; Descent on return when GMRES failed with a fresh
@@ -183,18 +188,18 @@ VectorXd projected_step(const NewtonOptions& o, SystemState& s, double tol, Proj
         res.solve_seconds += seconds_since(t0);
         return du;
     }
-    const auto M = [&](const VectorXd& v) { return pf.solve(v); };
+    const auto M = [&](const VectorXd& v, VectorXd& out) { pf.apply(v, out); };  // the factor once, unchecked
     const Index restart = o.solver_options.gmres_restart, max_it = o.solver_options.max_iterations;
     // the Krylov -> direct rule (newton.hpp): a GMRES solve gets direct_krylov_iterations at most
     const Index cap = o.direct_krylov_iterations < max_it ? o.direct_krylov_iterations : max_it;
     VectorXd du;
-    GmresResult g = gmres_right(s.K, M, -s.R, du, tol, restart, cap);
+    GmresResult g = gmres_right(s.K, M, -s.R, du, tol, restart, cap, kGmresThreads);
     res.krylov_iterations += g.iterations;
     if (!g.converged && !fresh) {  // a stale factor: refresh it and try once more
         res.solve_seconds += seconds_since(t0);
         refactor();
         const auto t1 = Clock::now();
-        g = gmres_right(s.K, M, -s.R, du, tol, restart, cap);
+        g = gmres_right(s.K, M, -s.R, du, tol, restart, cap, kGmresThreads);
         res.krylov_iterations += g.iterations;
         res.solve_seconds += seconds_since(t1);
     } else {
