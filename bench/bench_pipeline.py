@@ -23,7 +23,18 @@ of the twitch, 2-4 Newton iterations per output) -- and extrapolated to the whol
 steps, 3 x 201 solves with the Newton iterations of the measured full run, FULL_RUN_ITERATIONS):
 an estimate, stated as such; the goal is <= 15 min. Wall AND CPU seconds (process time, all
 threads). Before round 6 it timed a gentle 5 % ramp from alpha = 0.4 and underestimated the
-pipeline's mechanics ~2x.
+pipeline's mechanics ~2x. The sequence runs with the pipeline's [mechanics] defaults (blas_threads,
+apply_precision).
+
+Profile of a GMRES iteration at this size (round 7, loaded machine, load 6-11, CPU seconds; the
+3D-1 tangent has 9.78 M nonzeros, its K+ factor 48.2 M, 0.58 GB): the product with K 9.4-10.3 ms;
+the factor's application was 69-73 ms through LinearSolver::solve (its backward-error check and
+residual record are two more products with K+) and is 47-52 ms through apply_factor (the factor
+once: ~27 % less per GMRES iteration); a float32 copy of the factor (apply_precision = "single")
+43 ms, but 36 % more GMRES iterations (152 against 112 on the first 6 solves), no faster in total.
+Two threads for the product with K took 2.5x the CPU of one there (newton.cpp kGmresThreads = 1).
+First 6 solves of T5 (16 Newton, 112 GMRES iterations in both): main 27.1-27.6 s CPU, round 7
+24.9-26.3 s (same load), forces within 9e-14 relative.
 """
 from __future__ import annotations
 
@@ -40,6 +51,7 @@ from myoscale.config import parse_config
 from myoscale.demo import DEMO_CONFIG
 from myoscale.excitation import monodomain as md
 from myoscale.mechanics import MechanicsModel, NewtonOptions, fixed, make_material
+from myoscale.mechanics.linear_solvers import SolverOptions
 from myoscale.meshfree.rk import grid_nodes
 from myoscale.runner import run_config
 
@@ -142,7 +154,7 @@ def full_estimate(quick: bool) -> dict:
     t_mech_build = time.perf_counter() - t0
     conds = _conditions(model)
     mech = parse_config(EXAMPLE.read_text(), source="bench")["mechanics"]  # the pipeline's mechanics defaults
-    opts = NewtonOptions(threads=None)
+    opts = NewtonOptions(threads=None, solver_options=SolverOptions(apply_precision=mech["apply_precision"]))
     t0, c0 = time.perf_counter(), time.process_time()
     seq = model.sequence(conds, act.times[:n_solves], act.alpha[:n_solves], options=opts, store="none",
                          blas_threads=mech["blas_threads"] or None)

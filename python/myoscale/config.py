@@ -550,6 +550,10 @@ SECTIONS: Dict[str, Section] = {s.name: s for s in [
         Key("blas_threads", "int", "OpenBLAS threads during the mechanics (0: the library's own, all cores; 1: "
             "the factor's triangular solves in GMRES stay on the calling thread, see MechanicsModel.sequence)",
             default=0, minimum=0),
+        Key("apply_precision", "choice", "the reused factor of the projected tangent inside GMRES (method "
+            "newton_krylov, >= 4096 nodes): 'double' the factor itself; 'single' a float32 copy (the Newton and "
+            "GMRES residuals stay double; at the 3D-1 size 0.043 against 0.052 s CPU an apply, but 36 % more GMRES "
+            "iterations: no faster, loaded machine)", default="double", choices=("double", "single")),
     )),
     Section("probes", "points (cm) where V, [Ca] and alpha are recorded and plotted (the nearest node)",
             kind="array", keys=(

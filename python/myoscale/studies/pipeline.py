@@ -291,6 +291,7 @@ def _check_model(values: dict, built, muscle: np.ndarray) -> None:
 def run(config, folder, report, resume: bool = False) -> dict:
     from ..excitation import monodomain as md
     from ..mechanics import MechanicsModel, NewtonOptions, fixed
+    from ..mechanics.linear_solvers import SolverOptions
     from .voxel_mechanics import _box, _material
 
     t_start = time.perf_counter()
@@ -342,7 +343,8 @@ def run(config, folder, report, resume: bool = False) -> dict:
     frames = sorted(set(range(0, T, rec["vtk_every"])) | {T - 1}) if rec["vtk"] else []
     options = NewtonOptions(max_iterations=solver["max_iterations"], tol_R=solver["tol_R"], tol_u=solver["tol_u"],
                             max_cutbacks=solver["max_cutbacks"], penalty=solver.get("penalty"),
-                            linear_solver=solver["linear_solver"], line_search=solver["line_search"], threads=threads)
+                            linear_solver=solver["linear_solver"], line_search=solver["line_search"], threads=threads,
+                            solver_options=SolverOptions(apply_precision=mech_cfg["apply_precision"]))
     probe_pts = np.array([p["point"] for p in values["probes"]], dtype=float).reshape(-1, 3)
     probe_names = [p.get("name") or f"p{i}" for i, p in enumerate(values["probes"])]
     probe_nodes = np.array([int(np.argmin(np.linalg.norm(enodes - x, axis=1))) for x in probe_pts], dtype=np.int64)
