@@ -34,7 +34,9 @@ once: ~27 % less per GMRES iteration); a float32 copy of the factor (apply_preci
 43 ms, but 36 % more GMRES iterations (152 against 112 on the first 6 solves), no faster in total.
 Two threads for the product with K took 2.5x the CPU of one there (newton.cpp kGmresThreads = 1).
 First 6 solves of T5 (16 Newton, 112 GMRES iterations in both): main 27.1-27.6 s CPU, round 7
-24.9-26.3 s (same load), forces within 9e-14 relative.
+24.9-26.3 s (same load); first 12 (37 Newton, 427 GMRES, 2 factorizations in both), one after the
+other at load 4.4: main 87.6 s wall / 81.3 s CPU, round 7 84.6 s / 62.3 s (GMRES 62.1 -> 54.2 s wall);
+alone at load 2.7: 48.0 s wall / 48.1 s CPU. Forces within 9.0e-14 relative of main's.
 """
 from __future__ import annotations
 
