@@ -26,6 +26,23 @@ Against main 4171ea8 (per-cell results written node-major, then summed per node 
 partial sums) only F's summation order and the shared K rows' values (1e-15 relative) changed:
 arrivals move by round-off (max 2.2e-16 ms on lumped 1/2 threads, oblique, voxel-mask, ball +
 event cases); IMEX and consistent bit-identical.
+Round 7 (profiled with perf record on 1,500 steps of the 3D-1 kernel, 1 thread): the d gathers and
+F's scattered adds were 30 % of the reaction pass (a vector add into F read the lanes the previous
+local node had just stored, shifted by one node: store-forwarding stalls) and the four-node K update
+ran in a baseline (SSE2) copy with its sums spilled to the stack. Now a group of the lumped step is,
+where a grid row gives one, a run of 8-16 consecutive cells whose node lists are shifted by one: it
+reads d in place (lane j of local node a: d[n0[a] + j]), and per line of consecutive nodes of the
+list sums the line's results in registers (two chains per lane) and adds them into F with one vector
+per 4 nodes; lumped_node4 is inlined into the AVX2 clone and written with explicit 4-double vectors.
+Other groups (irregular node sets, the boundary cells of a grid, rows shorter than 8 cells) keep the
+gather path. F's sums per node run in another order on run groups (round-off: arrivals within 1.1e-16
+ms of main 0f582a5, states within 9e-16, over the lumped 1 / 2 threads (15 x 17 x 15), oblique,
+column, voxel-mask, ball + event cases; 3.3e-16 after 50 steps at 3D-1); 1 and 2 threads
+bit-identical; IMEX and consistent bit-identical (their path is unchanged). Kernel alone, this
+branch against main 0f582a5 back to back, alternating, CPU time, 1 thread, best of 3 per process
+(2026-12-18 05:00-05:35 UTC, load 6-10 on the 2 cores): 3D-1 229-237 ns per node-step against
+293-317 (1.24-1.28x, best against best 1.28x); 47^3 249-258 against 291-310 (best against best
+1.17x). The 10^5 ratio is short of the 1.25x aimed at.
 Sum factorization does not apply: the linear-basis RK block of an interior cell is not a tensor
 product (best Kronecker approximation 5e-4 relative; the exact block is a sum of four Kronecker
 terms, more FLOPs than the 512 sparse entries).

@@ -286,3 +286,32 @@ def test_voxel_mask_block_fires_and_its_travel_times_match_the_box_grid():
     c_v = 5.0 / (tv[far].mean() - tv[ref].mean())
     c_b = 5.0 / (tb[far].mean() - tb[ref].mean())
     assert c_v == pytest.approx(c_b, rel=0.01)
+
+
+def test_lumped_step_on_grid_rows_matches_the_sparse_matrix_step():
+    """The lumped step's run path (a grid row of >= 8 interior cells: d read in place, F summed per
+    line of nodes) against the same step with scipy.sparse products (Ψ_q, Ψ_q^T, K), 20 steps
+    from an excited slab: within round-off, on 1 and 2 threads (identical)."""
+    from myoscale import _core
+    from myoscale.meshfree import RKApproximation
+    m = mono.Monodomain.box((4, 5, 14), S_3D, fibres=(0.0, 1.0, 0.0), threads=1)  # rows of 13 cells
+    p = fhn.parameter_set("S3")
+    vr, wr = fhn.rest_state(p)
+    d0 = np.full(m.n_nodes, vr)
+    d0[m.nodes[:, 2] < 1.0] = -2.0
+    w0 = np.full(m.n_quadrature, wr)
+    psi = RKApproximation(m.nodeset).shape_functions(m.quadrature_points, gradients=False).psi.tocsr()
+    K, wq, ml, dt = m.stiffness(), m._sys.quadrature_weights, m.lumped_mass, 0.003
+    d, w = d0.copy(), w0.copy()
+    for _ in range(20):
+        vq = psi @ d
+        r = wq * (p.c2 * vq - p.c3 / 3.0 * vq ** 3 + p.c4 * w)
+        w = w + dt * (-(vq - p.a + p.b * w) / p.c5)
+        d = d + dt * (psi.T @ r - p.c1 * (K @ d)) / ml
+    d1, w1 = _core.monodomain_euler_steps(m._sys, p, dt, 20, d0, w0, 1)
+    d2, w2 = _core.monodomain_euler_steps(m._sys, p, dt, 20, d0, w0, 2)
+    assert np.abs(d - d0).max() > 0.1  # the front has moved
+    np.testing.assert_allclose(d1, d, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(w1, w, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(d1, d2)
+    np.testing.assert_array_equal(w1, w2)

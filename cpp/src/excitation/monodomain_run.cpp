@@ -246,6 +246,33 @@ namespace {
 
 constexpr int kLanes = 16;  // cells of one shared block processed together (the inner loops run over them: 16 lanes
                              // are four AVX2 accumulation chains per Gauss point instead of two)
+/// Four doubles (GCC vector extension: one AVX2 register in the AVX2 clone, two SSE2 ones in the
+/// baseline); unaligned loads and stores through V4u.
+typedef double V4 __attribute__((vector_size(32)));
+typedef double V4u __attribute__((vector_size(32), aligned(8), may_alias));
+// (-Wpsabi: a V4 is never passed to a function that is not inlined; the pragma holds to the end of the file)
+#pragma GCC diagnostic ignored "-Wpsabi"
+__attribute__((always_inline)) inline V4 load4(const double* p) { return *reinterpret_cast<const V4u*>(p); }
+__attribute__((always_inline)) inline void store4(double* p, V4 v) { *reinterpret_cast<V4u*>(p) = v; }
+/// Sums of n x 4 lanes (registers): axpy adds c x[0..4n).
+template <int n>
+struct SumLanes {
+    V4 v[n] = {};
+    __attribute__((always_inline)) void axpy(double c, const double* x) {
+        for (int i = 0; i < n; ++i) v[i] += c * load4(x + 4 * i);
+    }
+    /// (this + o) into out[0..4n)
+    __attribute__((always_inline)) void store_sum(const SumLanes& o, double* out) const {
+        for (int i = 0; i < n; ++i) store4(out + 4 * i, v[i] + o.v[i]);
+    }
+};
+
+/// The reaction r at a Gauss point is kept in kRLanes slots: kRPad zeros, the kLanes lanes, zeros:
+/// the run path reads it shifted by up to kLineMax - 1 lanes either way.
+constexpr int kLineMax = 4;  // nodes per line of the run path (longer lines are split)
+constexpr int kRPad = 4;
+constexpr int kRLanes = kRPad + kLanes + kRPad;
+constexpr int kOutLanes = kLanes + kRPad;  // a line's sums: kLanes + kLineMax - 1 <= kOutLanes
 
 /// The shared Ψ blocks by column (local node): the entries of block b's column a at
 /// [ptr[b (stride) + a], + 1), in increasing point order, so G_a = Σ_k B_ka r_k is summed in the
@@ -308,13 +335,42 @@ std::vector<char> shifted_lists(const MonodomainSystem& s, const std::int32_t* i
     return f;
 }
 
+/// A group of the lumped step: `length` cells from position i; `run`: they are consecutive cells
+/// whose lists are shifted by one (shifted_lists) and the last list plus kLanes stays below N, so
+/// lane j reads d[n0[a] + j] straight from d and F receives, per line of consecutive nodes of the
+/// list, one vector of sums (reaction_range's run path).
+struct LumpedGroup {
+    int length = 1;
+    bool run = false;
+};
+
+/// Runs of at least this many cells take the run path (shorter ones join a group of kLanes).
+constexpr int kMinRunLanes = 8;
+
+/// The lumped step's groups: a run of kMinRunLanes..kLanes cells of one block when there is one at
+/// i (the whole group one run: a grid row's cells), otherwise group_length's kLanes cells. The
+/// same on any number of threads (step_work orders the side entries by it).
+inline LumpedGroup lumped_group(const MonodomainSystem& s, const char* node_shift, const std::int32_t* order, Index i,
+                                Index i1) {
+    const int L0 = group_length(s, order, i, i1);
+    int R = 1;
+    while (R < L0 && order[i + R] == order[i + R - 1] + 1 && node_shift[order[i + R]]) ++R;
+    if (R >= kMinRunLanes) {
+        const auto c = order[i];
+        const auto last = s.cell_nodes[s.cell_node_ptr[c + 1] - 1];
+        if (static_cast<Index>(last) + kLanes <= s.n_nodes) return {R, true};
+    }
+    return {L0, false};
+}
+
 /// Buffers of the explicit step, sized once per run (no allocation per step).
 struct StepWork {
     std::vector<char> node_shift, target_shift;  ///< shifted_lists of cell_nodes and of the targets
     BlockColumns columns;
     std::vector<double> gbuf;   ///< reaction_pass: per-cell results G_c = B^T r_c, node-major (slot_position)
-    std::vector<double> lanes;  ///< per thread: d_loc, G (n_loc_max x kLanes), v, r (q x kLanes)
+    std::vector<double> lanes;  ///< per thread: d_loc, G (n_loc_max x kLanes), v, W (q x kLanes), r (q x kRLanes)
     Index lane_stride = 0;
+    Index nl_max = 0;           ///< the most nodes covering a cell
     int threads = 1;       ///< of reaction_pass
     int tile_threads = 1;  ///< of lumped_step
     // lumped_step: F accumulated in place, acc[target[slot]] += G_c (processing order: tile by
@@ -327,6 +383,7 @@ struct StepWork {
     std::vector<std::int32_t> target;                 ///< per slot (cell_nodes layout); empty: cell_nodes
     std::vector<std::vector<std::int32_t>> deferred;  ///< per thread: nodes updated after the region
     std::vector<std::int64_t> side_ptr;               ///< N + 1 (deferred nodes only nonempty): side entries of I
+    std::vector<char> cell_direct;                    ///< per cell: every target is its node (no side entry); empty: all
     // K's rows with a shared pattern whose values agree with the pattern's first row within
     // kStiffnessRowTolerance (a box grid with uniform fibres: every interior row) read that row's
     // values (the same for all of them, in cache), so four consecutive such nodes are updated
@@ -371,7 +428,8 @@ StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
     const Index T = static_cast<Index>(s.tile_cell_ptr.size()) - 1;
     wk.tile_threads = block_count(T, threads, 2);
     wk.columns = block_columns(s, nl_max);
-    wk.lane_stride = kLanes * (2 * nl_max + 3 * s.points_per_cell);
+    wk.nl_max = nl_max;
+    wk.lane_stride = kLanes * (2 * nl_max + 2 * s.points_per_cell) + kRLanes * s.points_per_cell;
     wk.lanes.assign(static_cast<std::size_t>(wk.lane_stride) * std::max(wk.threads, wk.tile_threads), 0.0);
     wk.node_shift = shifted_lists(s, s.cell_nodes.data());
     wk.k_values = stiffness_value_rows(s);
@@ -402,7 +460,7 @@ StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
             const std::int32_t* order = s.tile_cells.data() + s.tile_cell_ptr[t];
             const Index n = s.tile_cell_ptr[t + 1] - s.tile_cell_ptr[t];
             for (Index i = 0; i < n;) {
-                const int L = group_length(s, order, i, n);
+                const int L = lumped_group(s, wk.node_shift.data(), order, i, n).length;
                 const Index nl = s.cell_node_ptr[order[i] + 1] - s.cell_node_ptr[order[i]];
                 for (Index a = 0; a < nl; ++a)
                     for (int j = 0; j < L; ++j) {
@@ -418,6 +476,12 @@ StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
             for (auto k = s.tile_node_ptr[t0]; k < s.tile_node_ptr[t1]; ++k)
                 if (s.node_first_tile[s.tile_nodes[k]] < t0) wk.deferred[th].push_back(s.tile_nodes[k]);
         });
+    }
+    if (!wk.target.empty()) {
+        wk.cell_direct.assign(s.n_cells, 1);
+        for (Index c = 0; c < s.n_cells; ++c)
+            for (auto k = s.cell_node_ptr[c]; k < s.cell_node_ptr[c + 1]; ++k)
+                if (wk.target[k] != s.cell_nodes[k]) wk.cell_direct[c] = 0;
     }
     wk.acc.assign(static_cast<std::size_t>(N + side), 0.0);
     wk.target_shift = wk.target.empty() ? wk.node_shift : shifted_lists(s, wk.target.data());
@@ -438,68 +502,96 @@ StepWork step_work(const MonodomainSystem& s, int threads, bool lumped) {
 /// The explicit part over the cells order[i0..i1) (grouped by block; buf: one thread's lanes).
 /// The per-cell results go to gbuf's node-major positions (slot_position) or, with target,
 /// are added in place: acc[target[slot]] += G_c (per group local node by local node, the
-/// group's cells in order; target_shift: shifted_lists of target).
+/// group's cells in order; target_shift: shifted_lists of target). With target the cells go
+/// in lumped_group's groups; a run group (a grid row's cells, each list the previous one plus
+/// one) reads d in place (lane j of local node a: d[n0[a] + j], n0 the first cell's list) and,
+/// per line of consecutive nodes n0[a_s..a_s+m) of the list (m <= kLineMax), sums the line's
+/// results per node in registers, F[n0[a_s] + p] += Σ_t G_{a_s+t}[p - t] (t ascending, each
+/// G by its column entries in point order), one vector add per line instead of m x kLanes
+/// scattered adds (those waited for the stores of the previous local node they overlapped).
 MYOSCALE_MONODOMAIN_CLONES
 void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, double* w,
                     const StepWork& wk, double* gbuf, const std::int32_t* target, const char* target_shift,
                     double* buf, const std::int32_t* order, Index i0, Index i1) {
     const BlockColumns& bc = wk.columns;
-    const Index lane_stride = wk.lane_stride;
     const int q = s.points_per_cell;
-    const Index nl_max = (lane_stride / kLanes - 3 * q) / 2;
+    const Index nl_max = wk.nl_max;
     double* dl = buf;                      // nl x kLanes
     double* gl = dl + nl_max * kLanes;     // nl x kLanes
     double* vq = gl + nl_max * kLanes;     // q x kLanes
-    double* rq = vq + q * kLanes;          // q x kLanes
-    double* wl = rq + q * kLanes;          // q x kLanes
+    double* wl = vq + q * kLanes;          // q x kLanes
+    double* rq = wl + q * kLanes + kRPad;  // q x kRLanes (lane j of point k at k kRLanes + j; the pads stay 0)
     const FhnParameters pl = p;            // a local copy: no aliasing with the buffers (SIMD)
     Index i = i0;
     while (i < i1) {
-        const int L = group_length(s, order, i, i1);
+        LumpedGroup grp;
+        if (target) grp = lumped_group(s, wk.node_shift.data(), order, i, i1);
+        else grp.length = group_length(s, order, i, i1);
+        const int L = grp.length;
         const std::int32_t b = s.cell_block[order[i]];
         const Index nl = s.cell_node_ptr[order[i] + 1] - s.cell_node_ptr[order[i]];
-        // runs of lanes [run[r], run[r+1]): consecutive cells whose lists are shifted by one
-        // (shifted_lists), so lane j of a run reads d[n[a] + j - run[r]] with n the run's first list
-        int d_run[kLanes + 1], t_run[kLanes + 1], nd = 0, nt = 0;
-        for (int j = 0; j < L; ++j) {
-            const Index c = order[i + j];
-            const bool next = j > 0 && c == order[i + j - 1] + 1;
-            if (!(next && wk.node_shift[c])) d_run[nd++] = j;
-            if (target && !(next && target_shift[c])) t_run[nt++] = j;
-        }
-        d_run[nd] = L;
-        t_run[nt] = L;
-        for (int r = 0; r < nd; ++r) {
-            const int j0 = d_run[r], j1 = d_run[r + 1];
-            const std::int32_t* n0 = s.cell_nodes.data() + s.cell_node_ptr[order[i + j0]];
-            for (Index a = 0; a < nl; ++a) {
-                const double* src = d + n0[a] - j0;
-                double* dst = dl + a * kLanes;
-                for (int j = j0; j < j1; ++j) dst[j] = src[j];
-            }
-        }
-        for (Index a = 0; a < nl; ++a)  // padded lanes repeat the last cell
-            for (int j = L; j < kLanes; ++j) dl[a * kLanes + j] = dl[a * kLanes + L - 1];
-        // the node-major result positions are scattered (node I's run spans ~4 planes of cells):
-        // fetch their lines now, so the writes at the end of the group do not wait for them
-        if (!target)
+        const std::int32_t* n0 = s.cell_nodes.data() + s.cell_node_ptr[order[i]];
+        int t_run[kLanes + 1], nt = 0;
+        if (!grp.run) {
+            // runs of lanes [run[r], run[r+1]): consecutive cells whose lists are shifted by one
+            // (shifted_lists), so lane j of a run reads d[n[a] + j - run[r]] with n the run's first list
+            int d_run[kLanes + 1], nd = 0;
             for (int j = 0; j < L; ++j) {
-                const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
-                for (Index a = 0; a < nl; ++a) __builtin_prefetch(gbuf + pos[a], 1, 3);
+                const Index c = order[i + j];
+                const bool next = j > 0 && c == order[i + j - 1] + 1;
+                if (!(next && wk.node_shift[c])) d_run[nd++] = j;
+                if (target && !(next && target_shift[c])) t_run[nt++] = j;
             }
+            d_run[nd] = L;
+            t_run[nt] = L;
+            for (int r = 0; r < nd; ++r) {
+                const int j0 = d_run[r], j1 = d_run[r + 1];
+                const std::int32_t* nr = s.cell_nodes.data() + s.cell_node_ptr[order[i + j0]];
+                for (Index a = 0; a < nl; ++a) {
+                    const double* src = d + nr[a] - j0;
+                    double* dst = dl + a * kLanes;
+                    for (int j = j0; j < j1; ++j) dst[j] = src[j];
+                }
+            }
+            for (Index a = 0; a < nl; ++a)  // padded lanes repeat the last cell
+                for (int j = L; j < kLanes; ++j) dl[a * kLanes + j] = dl[a * kLanes + L - 1];
+            // the node-major result positions are scattered (node I's run spans ~4 planes of cells):
+            // fetch their lines now, so the writes at the end of the group do not wait for them
+            if (!target)
+                for (int j = 0; j < L; ++j) {
+                    const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
+                    for (Index a = 0; a < nl; ++a) __builtin_prefetch(gbuf + pos[a], 1, 3);
+                }
+        }
         const std::int64_t* bp = s.block_entry_ptr.data() + static_cast<std::size_t>(b) * (q + 1);
         const double* bw = s.block_weights.data() + static_cast<std::size_t>(b) * q;
         const std::int32_t* loc = s.block_local.data();
         const double* val = s.block_values.data();
-        for (int k = 0; k < q; ++k) {  // v = B d_loc (the lanes are independent: SIMD over them)
-            double acc[kLanes] = {};
-            for (auto e = bp[k]; e < bp[k + 1]; ++e) {
-                const double bv = val[e];
-                const double* __restrict x = dl + loc[e] * kLanes;
-#pragma omp simd
-                for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
+        if (grp.run) {
+            // v = B d_loc with d_loc read in place (lanes >= L read nodes past the run: finite
+            // values whose results are discarded, r = 0 there). Two sums per lane, of the even
+            // and the odd entries (eight independent chains: one chain waited 3 cycles per entry)
+            for (int k = 0; k < q; ++k) {
+                SumLanes<kLanes / 4> even, odd;
+                auto e = bp[k];
+                for (; e + 2 <= bp[k + 1]; e += 2) {
+                    even.axpy(val[e], d + n0[loc[e]]);
+                    odd.axpy(val[e + 1], d + n0[loc[e + 1]]);
+                }
+                if (e < bp[k + 1]) even.axpy(val[e], d + n0[loc[e]]);
+                even.store_sum(odd, vq + k * kLanes);
             }
-            for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
+        } else {
+            for (int k = 0; k < q; ++k) {  // v = B d_loc (the lanes are independent: SIMD over them)
+                double acc[kLanes] = {};
+                for (auto e = bp[k]; e < bp[k + 1]; ++e) {
+                    const double bv = val[e];
+                    const double* __restrict x = dl + loc[e] * kLanes;
+#pragma omp simd
+                    for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
+                }
+                for (int j = 0; j < kLanes; ++j) vq[k * kLanes + j] = acc[j];
+            }
         }
         // the reaction at the points, SIMD over the lanes (W gathered into them; padded lanes
         // repeat the last cell and get r = 0)
@@ -510,7 +602,7 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
         for (int k = 0; k < q; ++k) {
             const double bwk = bw[k];
             const double* __restrict vk = vq + k * kLanes;
-            double* __restrict rk = rq + k * kLanes;
+            double* __restrict rk = rq + k * kRLanes;
             double* __restrict wk = wl + k * kLanes;
 #pragma omp simd
             for (int j = 0; j < kLanes; ++j) {
@@ -525,30 +617,77 @@ void reaction_range(const MonodomainSystem& s, const FhnParameters& p, double dt
             for (int k = 0; k < q; ++k) wc[k] = wl[k * kLanes + j];
         }
         const std::int64_t* cp = bc.ptr.data() + static_cast<std::size_t>(b) * bc.stride;
-        for (Index a = 0; a < nl; ++a) {  // G = B^T r, by columns (the same order of terms as by rows)
-            double acc[kLanes] = {};
-            for (auto e = cp[a]; e < cp[a + 1]; ++e) {
-                const double bv = bc.value[e];
-                const double* __restrict x = rq + bc.point[e] * kLanes;
-#pragma omp simd
-                for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
+        if (grp.run) {
+            bool direct = wk.cell_direct.empty();
+            if (!direct) {
+                direct = true;
+                for (int j = 0; j < L; ++j) direct = direct && wk.cell_direct[order[i + j]];
             }
-            for (int j = 0; j < kLanes; ++j) gl[a * kLanes + j] = acc[j];
-        }
-        if (target) {  // per local node, the runs of lanes in order (lane j of a run: gbuf[t[a] + j - j0])
-            const std::int32_t* tg[kLanes];
-            for (int r = 0; r < nt; ++r) tg[r] = target + s.cell_node_ptr[order[i + t_run[r]]];
-            for (Index a = 0; a < nl; ++a)
-                for (int r = 0; r < nt; ++r) {
-                    const int j0 = t_run[r], j1 = t_run[r + 1];
-                    double* dst = gbuf + tg[r][a] - j0;
-                    const double* g = gl + a * kLanes;
-                    for (int j = j0; j < j1; ++j) dst[j] += g[j];
+            for (Index as = 0; as < nl;) {
+                int m = 1;
+                while (m < kLineMax && as + m < nl && n0[as + m] == n0[as] + m) ++m;
+                // two sums per lane (of local nodes as, as + 2 and as + 1, as + 3: independent chains)
+                SumLanes<kOutLanes / 4> even, odd;
+                auto column = [&](SumLanes<kOutLanes / 4>& sum, int t, std::int64_t e) {
+                    sum.axpy(bc.value[e], rq + bc.point[e] * kRLanes - t);
+                };
+                int t = 0;
+                for (; t + 2 <= m; t += 2) {
+                    auto e = cp[as + t], f = cp[as + t + 1];
+                    const auto e1 = cp[as + t + 1], f1 = cp[as + t + 2];
+                    for (; e < e1 && f < f1; ++e, ++f) {
+                        column(even, t, e);
+                        column(odd, t + 1, f);
+                    }
+                    for (; e < e1; ++e) column(even, t, e);
+                    for (; f < f1; ++f) column(odd, t + 1, f);
                 }
+                if (t < m)
+                    for (auto e = cp[as + t]; e < cp[as + t + 1]; ++e) column(even, t, e);
+                alignas(32) double acc[kOutLanes];
+                even.store_sum(odd, acc);
+                const int P = L + m - 1;
+                if (direct) {
+                    double* dst = gbuf + n0[as];  // the P nodes of the line (no others: another thread's)
+                    int j = 0;
+                    for (; j + 4 <= P; j += 4) store4(dst + j, load4(dst + j) + load4(acc + j));
+                    for (; j < P; ++j) dst[j] += acc[j];
+                } else {
+                    // the line's sum of node n0[as] + p goes to the target of one of its slots (local
+                    // node as + min(p, m - 1) of lane p - that): a side entry on a later thread
+                    for (int pp = 0; pp < P; ++pp) {
+                        const int t = std::min(pp, m - 1);
+                        gbuf[target[s.cell_node_ptr[order[i + pp - t]] + as + t]] += acc[pp];
+                    }
+                }
+                as += m;
+            }
         } else {
-            for (int j = 0; j < L; ++j) {
-                const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
-                for (Index a = 0; a < nl; ++a) gbuf[pos[a]] = gl[a * kLanes + j];
+            for (Index a = 0; a < nl; ++a) {  // G = B^T r, by columns (the same order of terms as by rows)
+                double acc[kLanes] = {};
+                for (auto e = cp[a]; e < cp[a + 1]; ++e) {
+                    const double bv = bc.value[e];
+                    const double* __restrict x = rq + bc.point[e] * kRLanes;
+#pragma omp simd
+                    for (int j = 0; j < kLanes; ++j) acc[j] += bv * x[j];
+                }
+                for (int j = 0; j < kLanes; ++j) gl[a * kLanes + j] = acc[j];
+            }
+            if (target) {  // per local node, the runs of lanes in order (lane j of a run: gbuf[t[a] + j - j0])
+                const std::int32_t* tg[kLanes];
+                for (int r = 0; r < nt; ++r) tg[r] = target + s.cell_node_ptr[order[i + t_run[r]]];
+                for (Index a = 0; a < nl; ++a)
+                    for (int r = 0; r < nt; ++r) {
+                        const int j0 = t_run[r], j1 = t_run[r + 1];
+                        double* dst = gbuf + tg[r][a] - j0;
+                        const double* g = gl + a * kLanes;
+                        for (int j = j0; j < j1; ++j) dst[j] += g[j];
+                    }
+            } else {
+                for (int j = 0; j < L; ++j) {
+                    const std::int32_t* pos = s.slot_position.data() + s.cell_node_ptr[order[i + j]];
+                    for (Index a = 0; a < nl; ++a) gbuf[pos[a]] = gl[a * kLanes + j];
+                }
             }
         }
         i += L;
@@ -618,46 +757,35 @@ inline void lumped_node(const MonodomainSystem& s, const FhnParameters& p, doubl
 
 /// lumped_node for the four nodes I..I+3, which read the same values row with the same pattern:
 /// lane l does node I + l's arithmetic (sum4's four chains, then the update), so the result is
-/// bit-identical to four lumped_node calls.
-inline void lumped_node4(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
+/// bit-identical to four lumped_node calls. Always inlined: a call compiled it for the baseline
+/// (SSE2, its sums spilled to the stack) instead of inside lumped_list's AVX2 clone.
+__attribute__((always_inline)) inline void lumped_node4(const MonodomainSystem& s, const FhnParameters& p, double dt, const double* d, const double* stim,
                          const std::int64_t* k_values, const double* F, double* dn, Index I) {
     const Csr32& K = s.stiffness;
     const double* val = K.values.data() + k_values[I];
     const std::int32_t* off = s.stiffness_pattern_offsets.data() + s.stiffness_pattern_ptr[s.stiffness_row_pattern[I]];
     const std::int64_t n = K.indptr[I + 1] - K.indptr[I];
     const double* x = d + I;
-    double s0[4] = {}, s1[4] = {}, s2[4] = {}, s3[4] = {};
+    V4 s0 = {}, s1 = {}, s2 = {}, s3 = {};  // explicit vectors: GCC kept arrays of four in SSE halves on the stack
     std::int64_t k = 0;
     for (; k + 4 <= n; k += 4) {
-        const double v0 = val[k], v1 = val[k + 1], v2 = val[k + 2], v3 = val[k + 3];
-        const double *x0 = x + off[k], *x1 = x + off[k + 1], *x2 = x + off[k + 2], *x3 = x + off[k + 3];
-#pragma omp simd
-        for (int l = 0; l < 4; ++l) {
-            s0[l] += v0 * x0[l];
-            s1[l] += v1 * x1[l];
-            s2[l] += v2 * x2[l];
-            s3[l] += v3 * x3[l];
-        }
+        s0 += val[k] * load4(x + off[k]);
+        s1 += val[k + 1] * load4(x + off[k + 1]);
+        s2 += val[k + 2] * load4(x + off[k + 2]);
+        s3 += val[k + 3] * load4(x + off[k + 3]);
     }
     if (k < n) {
-        const double v = val[k], *xk = x + off[k];
-        for (int l = 0; l < 4; ++l) s0[l] += v * xk[l];
+        s0 += val[k] * load4(x + off[k]);
         ++k;
     }
     if (k < n) {
-        const double v = val[k], *xk = x + off[k];
-        for (int l = 0; l < 4; ++l) s1[l] += v * xk[l];
+        s1 += val[k] * load4(x + off[k]);
         ++k;
     }
-    if (k < n) {
-        const double v = val[k], *xk = x + off[k];
-        for (int l = 0; l < 4; ++l) s2[l] += v * xk[l];
-    }
-    for (int l = 0; l < 4; ++l) {
-        const double kd = (s0[l] + s1[l]) + (s2[l] + s3[l]);
-        const double f = stim ? F[l] + stim[I + l] : F[l];
-        dn[I + l] = d[I + l] + dt * (f - p.c1 * kd) / s.lumped_mass[I + l];
-    }
+    if (k < n) s2 += val[k] * load4(x + off[k]);
+    const V4 kd = (s0 + s1) + (s2 + s3);
+    const V4 f = stim ? load4(F) + load4(stim + I) : load4(F);
+    store4(dn + I, load4(d + I) + dt * (f - p.c1 * kd) / load4(s.lumped_mass.data() + I));
 }
 
 /// The update of the nodes nodes[0..n) (a tile's completed nodes) from their sums acc[I] (then
