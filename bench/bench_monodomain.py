@@ -38,11 +38,24 @@ Other groups (irregular node sets, the boundary cells of a grid, rows shorter th
 gather path. F's sums per node run in another order on run groups (round-off: arrivals within 1.1e-16
 ms of main 0f582a5, states within 9e-16, over the lumped 1 / 2 threads (15 x 17 x 15), oblique,
 column, voxel-mask, ball + event cases; 3.3e-16 after 50 steps at 3D-1); 1 and 2 threads
-bit-identical; IMEX and consistent bit-identical (their path is unchanged). Kernel alone, this
-branch against main 0f582a5 back to back, alternating, CPU time, 1 thread, best of 3 per process
-(2026-12-18 05:00-05:35 UTC, load 6-10 on the 2 cores): 3D-1 229-237 ns per node-step against
-293-317 (1.24-1.28x, best against best 1.28x); 47^3 249-258 against 291-310 (best against best
-1.17x). The 10^5 ratio is short of the 1.25x aimed at.
+bit-identical; IMEX and consistent bit-identical (their path is unchanged). Kernel alone, this branch against main 0f582a5 back to
+back, alternating processes, CPU time, 1 thread, best of 3 per process (2026-12-18 05:00-05:45 UTC):
+3D-1 at load 2: 211-236 ns per node-step against 259-300 (pairwise 1.17-1.31x; best against best
+1.23x); at load 6-10: 229-237 against 293-317 (1.24-1.28x). 47^3 at load 2-8: 249-266 ns against
+291-310 (best against best 1.17x; one run of each was disturbed, 386 and 317). Short of the 1.25x
+aimed at, at 10^5 clearly. What is left (perf, 3D-1): the run path's V = B d and G = B^T r are load
+bound (per entry two index loads, the broadcast and four or five unaligned 32-byte vector loads,
+3/8 of them split across cache lines), W's transposes into the lanes and back ~15 % of the
+reaction pass, the boundary cells (27 % of the cells at 3D-1) keep the gather path. step_bytes()
+still counts the d gathers and per-slot F adds that run groups no longer make (L1/L2 accesses):
+the bound below is the old count. ``python -m bench monodomain`` on this branch (05:46 UTC, load
+1.3-1.9, STREAM triad 15.6 GB/s, CPU time, best of 3): 3D-1 4.88e6 node-steps/s against SciPy 0.455e6
+(10.7x; SciPy's figure was 0.73-0.96e6 in the lead's runs: compare 4.88e6 with their 3.5-4.2e6), 0.86
+of the bound; 10^5 3.59e6 against 0.560e6 (6.4x), 0.72 of the bound; 2 threads (wall) 6.0e6 and 5.4e6;
+C++ vs SciPy after 10 steps 2.4e-15 apart; IMEX 0.43x of forward Euler (0.82 % arrival error). The
+SciPy reference is the same step (Ψ_q d, the FHN update at
+the points, Ψ_q^T r, K d, the lumped update); besides it sums d once per step for a finiteness check
+(O(N), under 1 % of its step), which the C++ kernel does not (run_monodomain checks V^h per step).
 Sum factorization does not apply: the linear-basis RK block of an interior cell is not a tensor
 product (best Kronecker approximation 5e-4 relative; the exact block is a sum of four Kronecker
 terms, more FLOPs than the 512 sparse entries).
