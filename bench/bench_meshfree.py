@@ -59,6 +59,12 @@ margin (1.5x main, ~7.5e6 on a slow idle hour) is not quite reached (1.37-1.45x)
 Left, by the last profile: the search's bin columns (~1/3: the two small support classes cost a
 full visit each for a few candidates), the kernel (a square root and two divisions per pair) and
 the moment sums (~1/3), and the Python layer's three index copies (SciPy matrices each own theirs).
+Idle re-run by the lead after the merge (2026-12-18 05:52-05:55 UTC, main 9593fa3, load 0.7-1.9,
+two runs in fresh processes; STREAM 18.9 then 14.9 GB/s in the benchmark beside it): shape
+functions 0.683 / 0.674 s CPU = 6.96e6 / 7.05e6 pairs/s/core (main 0f582a5 at 04:35 UTC, idle:
+0.771 s = 6.16e6; in yesterday's slow idle half hour 4.0e6-4.7e6); SCNI 9.12e6 / 8.98e6 face-point
+pairs/s/core; C++ peak 1.55 GB, harness 3.60 GB. The 5e6 goal holds idle in both runs and at load
+6-10 (5.71e6 above).
 """
 from __future__ import annotations
 

@@ -89,6 +89,15 @@ against 0.60e6 / 0.62e6 = 4.84x / 4.42x, 3,119 B, 0.54 / 0.50 of the bound; 2 th
 21.1 GB/s): 2.62e6 (2.86x SciPy, 0.37 of the bound) and 2.00e6 (3.09x, 0.32). The bound goal
 (within 2x, >= 0.5) holds at 1 thread at both sizes; the 5x-SciPy goal per core is not met
 (4.4-4.9x).
+
+Idle re-run by the lead after round 7's merge (2026-12-18 05:51-05:55 UTC, main 9593fa3, load
+0.7-1.9, two runs back to back; STREAM triad 18.9 / 14.9 GB/s): 3D-1 4.85e6 / 4.45e6 node-steps/s
+per core against SciPy 0.86e6 / 0.74e6 = 5.61x / 6.06x, 0.71 / 0.82 of the bound; 10^5 4.16e6 /
+3.35e6 against 0.66e6 / 0.61e6 = 6.28x / 5.54x, 0.69 / 0.70 of the bound (step_bytes still counts
+the gathers the run groups no longer make); 2 threads (wall) 8.5x / 9.6x SciPy; IMEX 0.46x / 0.51x
+of forward Euler (0.82 % arrival error at dt 0.004). The same machine at 04:30 UTC with main
+0f582a5: 4.21e6 vs 0.96e6 (4.39x) and 3.47e6 vs 0.69e6 (5.05x). Both goals (>= 5x SciPy per core,
+within 2x of the bandwidth bound) hold at both sizes in both runs.
 """
 from __future__ import annotations
 
