@@ -94,7 +94,7 @@ Idle re-run by the lead after round 7's merge (2026-12-18 05:51-05:55 UTC, main 
 0.7-1.9, two runs back to back; STREAM triad 18.9 / 14.9 GB/s): 3D-1 4.85e6 / 4.45e6 node-steps/s
 per core against SciPy 0.86e6 / 0.74e6 = 5.61x / 6.06x, 0.71 / 0.82 of the bound; 10^5 4.16e6 /
 3.35e6 against 0.66e6 / 0.61e6 = 6.28x / 5.54x, 0.69 / 0.70 of the bound (step_bytes still counts
-the gathers the run groups no longer make); 2 threads (wall) 8.5x / 9.6x SciPy; IMEX 0.46x / 0.51x
+the gathers the run groups no longer make); 2 threads (wall) 7.9x / 8.5x SciPy at 3D-1 and 6.2x / 9.6x at 10^5; IMEX 0.46x / 0.51x
 of forward Euler (0.82 % arrival error at dt 0.004). The same machine at 04:30 UTC with main
 0f582a5: 4.21e6 vs 0.96e6 (4.39x) and 3.47e6 vs 0.69e6 (5.05x). Both goals (>= 5x SciPy per core,
 within 2x of the bandwidth bound) hold at both sizes in both runs.
