@@ -567,11 +567,13 @@ NewtonResult solve_newton(const MechanicsProblem& problem, const LoadPath& path,
                 du = solver.solve(rhs);
             } else {  // GMRES on the last converged step's last tangent, preconditioned by the K+ factor
                 if (K_k.rows() != n || !pf->valid || pf->stale) return false;
-                const auto M = [&](const VectorXd& v) { return pf->solve(v); };
+                // the preconditioner of projected_step: the factor applied once, unchecked
+                const auto M = [&](const VectorXd& v, VectorXd& out) { pf->apply(v, out); };
                 const GmresResult g = gmres_right(K_k, M, rhs, du, std::max(o.solver_options.tol, 1e-8),
                                                   o.solver_options.gmres_restart,
                                                   std::min<Index>(o.direct_krylov_iterations,
-                                                                  o.solver_options.max_iterations));
+                                                                  o.solver_options.max_iterations),
+                                                  kGmresThreads);
                 res.krylov_iterations += g.iterations;
             }
         } catch (const SolverError&) {
