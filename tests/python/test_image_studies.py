@@ -214,26 +214,21 @@ def test_IMG_3_force_at_full_activation_increases_with_aponeurosis_stiffness(img
     assert img3.increasing, img3.final_force
 
 
-@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced: the ratio |F(100) - F(10)| / |F(10) - F(1)| "
-                   "(margin 0.25) stays above 0.25 as z is refined (nz = 6 to 24 slices, all but nz = 8). Default phantom (sheet in series, fat around a "
-                   "2-voxel distal tendon), here: 8 x 8 x 6 F(0.1, 1, 10, 100) = 176.3, 204.3, 249.1, 261.6 N, ratio 0.28 "
-                   "(pad='xy' 0.305; a penalty fixed across s 0.28; volumetric patches 0.37-0.43), 8 x 8 x 10 0.42. With "
-                   "the distal tendon path (calf_phantom distal='tendon'), 12 x 10 x nz, 2 load steps: nz = 6 (408 nodes) "
-                   "209.17, 219.35, 230.08, 234.57 N, 0.418; nz = 8 (544) 246.95, 255.23, 261.35, 261.89 N, 0.087; nz = 10 "
-                   "(680) 225.98, 242.06, 263.45, 272.50 N, 0.423; nz = 12 (816) 236.93, 250.32, 270.24, 278.39 N, 0.409; "
-                   "nz = 16 (1088) 241.67, 253.02, 265.34, 269.44 N, 0.333; nz = 20 (1360) 239.33, 252.03, 271.48, 279.54 N, "
-                   "0.415; nz = 24 (1632) 246.45, 258.68, 276.62, 284.17 N, 0.420: ~0.41 from nz = 10 on, not an artefact "
-                   "that converges away. What carries the force (the bottom slice's reaction split by the tissue of its nodes): the tendon "
-                   "88-92 %, the distal fat the rest, and the rise with s goes through the tendon (nz = 12: 210.7 -> 249.3 N; "
-                   "fat 26.3 -> 29.1 N): the series path aponeurosis -> tendon, not the fat or the penalty. The sheet's mean "
-                   "z displacement still falls from s = 10 to 100 at nz = 10, 12 (0.113 -> 0.097, 0.145 -> 0.130 cm), not at "
-                   "nz = 8 (0.096 -> 0.099): the 1.2 cm CT sheet is still compliant next to the active muscle at s = 10 "
-                   "(16: 0.135 -> 0.126). "
-                   "nz = 8 is the outlier; at nz = 6 the sheet's top slice lies within the 2-voxel RK support of the fixed "
-                   "top slice (anchored at both ends, in parallel with the fibres). Ruled out: the neck of the narrowest "
-                   "taper in the slice above the tendon when 0.25 nz is a half-integer (labels sampled at 5 points per "
-                   "voxel along z: nz = 10 0.376, nz = 6 not monotone); a sheet 2x thicker (nz = 10: 182.7, 219.6, 275.7, "
-                   "302.9 N, 0.486)")
+@pytest.mark.xfail(strict=True, reason="IMG-3 saturation not reproduced: |F(100) - F(10)| / |F(10) - F(1)| > 0.25. "
+                   "Here (8 x 8 x 6, default phantom): 176.3, 204.3, 249.1, 261.6 N, 0.28; distal tendon 12 x 10 x nz: "
+                   "0.33-0.42 for nz = 10-24 (nz = 8: 0.087, an outlier). Not numerical (12 x 10 x 10, 2 load steps, 0.423): K unscaled "
+                   "0.423, dilation 2.5 0.391, in-plane refinement x 2 0.450 (2720 nodes). Not the Yeoh stiffening: the sheet "
+                   "is near linear from s = 1 (mean axial strain 1.6, 0.39, 0.034 % at s = 1, 10, 100; dW/dI1 / C10 = 1.08), "
+                   "C20 = C30 = 0 gives 0.404. The force does saturate, slowly: F(1000), F(10^4) = 274.07, 274.59 N, the "
+                   "deficit to the limit falls ~3-5x per decade, not 10x. Cause: the sheet is one of parallel paths (muscle, "
+                   "fat) at s = 1 and carries only 0.4 of its s = 10 load (s x strain 0.016 vs 0.039), so F(10) - F(1) is "
+                   "small; the ratio measures the aponeurosis compliance at s = 1 against the active muscle's (a series "
+                   "spring F_inf - c / (s + s0): <= 0.25 needs s0 <= 1.4). Diagnostic phantoms (not shipped): the belly's "
+                   "distal 0.1 of the length all aponeurosis (a series neck; 1, 1, 1, 2 slices) 0.279, 0.238, 0.240, 0.274 at "
+                   "8 x 8 x 6, 12 x 10 x 10, 12, 16 (not robust), 0.424 with 0.2 at 12 x 10 x 10; muscle above the tendon "
+                   "turned fat (the sheet the only link) 0.58; shorter sheets (sheet_end 0.45, 0.35) 0.47, 0.42. Earlier: "
+                   "pad='xy' 0.305, a penalty fixed across s 0.28, volumetric patches 0.37-0.43, a 2x thicker sheet 0.486. "
+                   "A modelling question (the sheet's stiffness and section against the active muscle), not a bug.")
 def test_IMG_3_force_saturates_between_s_10_and_100(img3):
     """|F(100) - F(10)| <= 0.25 |F(10) - F(1)| (issue 18's reading of SPEC.md §9.2's F(10) ~ F(100))."""
     assert img3.saturation <= 0.25, (img3.final_force, img3.saturation)
