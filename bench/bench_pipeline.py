@@ -15,6 +15,10 @@ on 2000 tree steps and extrapolated (see nerve_estimate).
 pipeline_motor_units: the motor-unit pipeline example and, in the same run, every unit solved alone at
 two output times (how the activation-weighted share of coupling.unit_forces relates to solo forces).
 
+pipeline_mechanics_interval: one interval's whole mechanics (T5, 201 output-time solves) at the 3D-1
+size with the defaults and, in the same run, with the excess-iteration refactorization rule off
+(newton.hpp, NewtonOptions.refactor_excess; see mechanics_interval).
+
 pipeline_full_estimate: the full §11 standalone case (the 3D-1 box, 21 x 29 x 17 = 10353 nodes;
 --quick 4 x 9 x 4) measured on a fraction -- the excitation for 2 ms (one wave across the box) and
 the first 40 output-time solves (--quick 8) of the sequence on the pipeline's real T5 activation
@@ -127,6 +131,61 @@ FULL_RUN_ITERATIONS = (307, 318, 322)
 EXAMPLE = pathlib.Path(__file__).resolve().parents[1] / "examples" / "pipeline.toml"
 
 
+def _t5_activation(mono, jy: float, n_exc_ms: float = 2.0):
+    """(excitation result, activation at the 0.3 ms outputs to 60 ms) of the pipeline's T5 interval:
+    every node's pulses = its first arrival (one wave from the slab at jy, n_exc_ms of excitation) +
+    t_i (in the full run each later pulse follows the first by t_i within 4 us), through the pipeline's
+    own calcium stage."""
+    ex = coupling.excite(mono, [md.slab(1, jy - 0.5, jy + 0.5)], t_end=n_exc_ms, event_times=[0.0], event_zones=[0])
+    first = ex.pulses.times[ex.pulses.indptr[:-1]]
+    ev = coupling.stimulus_times(5.0, 40.0)
+    n = first.size
+    pulses = coupling.ArrivalLists(np.arange(n + 1, dtype=np.int64) * ev.size, (first[:, None] + ev[None, :]).ravel())
+    return ex, coupling.activation_at_outputs(pulses, 60.0, output_interval=0.3)
+
+
+def mechanics_interval(quick: bool) -> dict:
+    """One whole interval's mechanics (T5: 201 output-time solves, 0-60 ms) at the 3D-1 size (--quick
+    4 x 9 x 4, 40 outputs) on the pipeline's activation (_t5_activation), with the defaults and, IN THE
+    SAME RUN, with NewtonOptions.refactor_excess = 0 (the factor refreshed by the 30-iteration
+    threshold alone, the policy before issue 19's round 8). Wall and CPU seconds, Newton and GMRES
+    iterations, factorizations, and the forces' largest relative difference."""
+    shape = (4, 9, 4) if quick else (21, 29, 17)
+    spacing = (0.3, 0.5, 0.3)
+    n_out = 40 if quick else 201
+    mono = md.Monodomain.box(shape, spacing, fibres=[0.0, 1.0, 0.0])
+    _, act = _t5_activation(mono, min(12.0, (shape[1] - 1) * spacing[1] - 1.0))
+    model = _model(shape, spacing, threads=None)
+    conds = _conditions(model)
+    runs = {}
+    # newton_krylov: what "auto" picks at the full size (>= 4096 nodes), forced for --quick's box
+    for name, opts in (("default", NewtonOptions(threads=None, method="newton_krylov")),
+                       ("excess_off", NewtonOptions(threads=None, method="newton_krylov", refactor_excess=0.0))):
+        t0, c0 = time.perf_counter(), time.process_time()
+        seq = model.sequence(conds, act.times[:n_out], act.alpha[:n_out], options=opts, store="none")
+        runs[name] = (seq, time.perf_counter() - t0, time.process_time() - c0)
+    fig = {}
+    for name, (seq, wall, cpu) in runs.items():
+        fig[name] = {"wall_s": wall, "cpu_s": cpu, "newton_iterations": int(seq.iterations.sum()),
+                     "krylov_iterations": int(seq.krylov_iterations.sum()),
+                     "refactorizations": int(seq.refactorizations.sum()),
+                     "assembly_s": float(seq.assembly_seconds.sum()), "factorize_s": float(seq.factorize_seconds.sum()),
+                     "solve_s": float(seq.solve_seconds.sum())}
+    f0, f1 = (runs[k][0].reactions["y_max"][:, 1] for k in ("default", "excess_off"))
+    d, o = fig["default"], fig["excess_off"]
+    return {
+        "params": {"shape": shape, "nodes": int(np.prod(shape)), "outputs": n_out},
+        "figures": {**fig, "max_relative_force_difference": float(np.max(np.abs(f0 - f1)) / np.max(np.abs(f1))),
+                    "load_average_1min_at_end": os.getloadavg()[0]},
+        "ratios": {"excess_off_over_default_wall": o["wall_s"] / d["wall_s"],
+                   "excess_off_over_default_cpu": o["cpu_s"] / d["cpu_s"],
+                   "excess_off_over_default_krylov": o["krylov_iterations"] / max(d["krylov_iterations"], 1)},
+        "notes": (f"T5 mechanics, {n_out} outputs: {d['wall_s']:.0f} s wall with the defaults ({d['refactorizations']} "
+                  f"factorizations, {d['krylov_iterations']} GMRES iterations) against {o['wall_s']:.0f} s with "
+                  f"refactor_excess = 0 ({o['refactorizations']}, {o['krylov_iterations']})."),
+    }
+
+
 def full_estimate(quick: bool) -> dict:
     shape = (4, 9, 4) if quick else (21, 29, 17)
     spacing = (0.3, 0.5, 0.3)
@@ -141,16 +200,10 @@ def full_estimate(quick: bool) -> dict:
     mono.stability("S3")  # lambda_max by power/Lanczos iteration: once per interval, not per step
     t_stab = time.perf_counter() - t0
     t0, c0 = time.perf_counter(), time.process_time()
-    ex = coupling.excite(mono, [md.slab(1, jy - 0.5, jy + 0.5)], t_end=n_exc_ms, event_times=[0.0], event_zones=[0])
+    ex, act = _t5_activation(mono, jy, n_exc_ms)
     t_exc = max(time.perf_counter() - t0 - t_stab, 0.0)  # the steps alone
     c_exc = max(time.process_time() - c0 - t_stab, 0.0)  # CPU (all threads); the stability run counted as wall
-    # the pipeline's activation for T5: every node's pulses = its first arrival + t_i (the full run: each
-    # later pulse follows the first by t_i within 4 us), through the pipeline's own calcium stage
-    first = ex.pulses.times[ex.pulses.indptr[:-1]]
-    ev = coupling.stimulus_times(5.0, 40.0)
-    n = first.size
-    pulses = coupling.ArrivalLists(np.arange(n + 1, dtype=np.int64) * ev.size, (first[:, None] + ev[None, :]).ravel())
-    act = coupling.activation_at_outputs(pulses, 60.0, output_interval=0.3)
+    n = ex.pulses.indptr.size - 1
     t0 = time.perf_counter()
     model = _model(shape, spacing, threads=None)
     t_mech_build = time.perf_counter() - t0
@@ -347,4 +400,4 @@ def motor_units(quick: bool) -> dict:
 
 
 BENCHMARKS = {"pipeline_demo": demo, "pipeline_full_estimate": full_estimate, "pipeline_nerve_estimate": nerve_estimate,
-              "pipeline_motor_units": motor_units}
+              "pipeline_motor_units": motor_units, "pipeline_mechanics_interval": mechanics_interval}

@@ -100,8 +100,12 @@ py::dict checkpoint_out(const SequenceCheckpoint& c) {
     d["factor_alpha"] = c.factor_alpha.empty() ? py::object(py::none()) : py::object(to_numpy(c.factor_alpha));
     d["factor_stale"] = c.factor_stale;
     d["factor_direct"] = c.factor_direct;
+    d["factor_rate"] = c.factor_rate;
+    d["factor_excess"] = c.factor_excess;
     d["previous_u"] = c.previous_u.size() ? py::object(to_numpy(c.previous_u)) : py::object(py::none());
     d["previous_time"] = c.previous_time;
+    d["previous2_u"] = c.previous2_u.size() ? py::object(to_numpy(c.previous2_u)) : py::object(py::none());
+    d["previous2_time"] = c.previous2_time;
     return d;
 }
 
@@ -123,11 +127,18 @@ SequenceCheckpoint checkpoint_in(const py::dict& d) {
         c.factor_alpha = optional_vec(d["factor_alpha"]);
         c.factor_stale = d["factor_stale"].cast<bool>();
         if (d.contains("factor_direct")) c.factor_direct = d["factor_direct"].cast<bool>();  // older: none
+        if (d.contains("factor_rate")) c.factor_rate = d["factor_rate"].cast<double>();        // older: none
+        if (d.contains("factor_excess")) c.factor_excess = d["factor_excess"].cast<double>();
     }
     if (d.contains("previous_u") && !d["previous_u"].is_none()) {  // optional: older checkpoints have none
         const auto pu = d["previous_u"].cast<ArrayD>();
         c.previous_u = Eigen::Map<const VectorXd>(pu.data(), pu.size());
         c.previous_time = d["previous_time"].cast<double>();
+    }
+    if (d.contains("previous2_u") && !d["previous2_u"].is_none()) {  // optional: older checkpoints have none
+        const auto pu = d["previous2_u"].cast<ArrayD>();
+        c.previous2_u = Eigen::Map<const VectorXd>(pu.data(), pu.size());
+        c.previous2_time = d["previous2_time"].cast<double>();
     }
     return c;
 }
@@ -263,6 +274,9 @@ void bind_mechanics(py::module_& m) {
                "factor) or modified (that factor as the Newton matrix)")
         .field("refactor_krylov_iterations", &NewtonOptions::refactor_krylov_iterations,
                "refactor the projected tangent after a GMRES solve needing more iterations")
+        .field("refactor_excess", &NewtonOptions::refactor_excess,
+               "refactor the projected tangent once its GMRES solves took this multiple of a factorization's "
+               "estimated cost (in GMRES iterations) beyond a fresh factor's convergence rate (0: off)")
         .field("direct_krylov_iterations", &NewtonOptions::direct_krylov_iterations,
                "Krylov -> direct rule: GMRES stops after this many iterations (a reused factor is refreshed; with a "
                "fresh one the step and the later ones, until the next refactorization, are exact-tangent direct solves)")

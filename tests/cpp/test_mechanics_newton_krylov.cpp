@@ -144,3 +144,26 @@ TEST_CASE("mechanics Newton: a projected tangent that is not positive definite f
         CHECK((r.u - exact.u).lpNorm<Eigen::Infinity>() <= 1e-8 * exact.u.lpNorm<Eigen::Infinity>());
     }
 }
+
+TEST_CASE("mechanics ProjectedFactor: the excess-iteration rule counts GMRES work beyond a fresh factor's rate",
+          "[mechanics][newton_krylov]") {
+    ProjectedFactor pf(LinearSolverOptions{});
+    // the first solve sets the rate: 8 decades in 2 iterations = 4 per iteration
+    CHECK_FALSE(pf.count_excess(2, 1e-8, 10.0));
+    CHECK(pf.fresh_rate == Approx(4.0));
+    CHECK(pf.excess_iterations == 0.0);
+    // 6 decades in 5 iterations: a fresh factor needs 1.5, excess 3.5; a faster solve adds nothing
+    CHECK_FALSE(pf.count_excess(5, 1e-6, 10.0));
+    CHECK(pf.excess_iterations == Approx(3.5));
+    CHECK_FALSE(pf.count_excess(1, 1e-6, 10.0));
+    CHECK(pf.excess_iterations == Approx(3.5));
+    // 4 decades in 8 iterations: excess 3.5 + 7 = 10.5 >= 10: stale
+    CHECK(pf.count_excess(8, 1e-4, 10.0));
+    // off (limit 0), no iteration, or no residual reduction: nothing counted
+    const double before = pf.excess_iterations;
+    CHECK_FALSE(pf.count_excess(50, 1e-4, 0.0));
+    CHECK_FALSE(pf.count_excess(0, 1e-4, 10.0));
+    CHECK_FALSE(pf.count_excess(3, 1.0, 10.0));
+    CHECK_FALSE(pf.count_excess(3, std::nan(""), 10.0));
+    CHECK(pf.excess_iterations == before);
+}

@@ -213,8 +213,51 @@ def test_a_sequence_reusing_its_factor_resumes_bit_for_bit_at_any_index(tmp_path
         assert np.array_equal(rest.refactorizations, full.refactorizations[stop_at:])
 
 
+def excess_sequence(excess):
+    """The isometric block through a rising activation by newton_krylov, the factor made at output 0
+    kept (no forced refactorization) and refreshed by the excess-iteration rule at `excess`."""
+    levels = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    m = block(activation=None)
+    acts = np.stack([np.full(m.n_nodes, a) for a in levels])
+    times = 0.3 * np.arange(1, levels.size + 1)
+    opts = NewtonOptions(load_steps=2, method="newton_krylov", refactor_excess=excess)
+    full = m.sequence(isometric_conditions(), times, acts, options=opts, store="all")
+    assert full.completed, full.message
+    return m, times, acts, opts, full
+
+
+def test_the_excess_rule_refreshes_a_factor_whose_gmres_work_pays_for_a_factorization():
+    _, _, _, _, off = excess_sequence(0.0)   # the 30-iteration threshold alone
+    _, _, _, _, eager = excess_sequence(1.0)
+    assert off.refactorizations.sum() == 1  # the factor of output 0 serves every later output
+    assert eager.refactorizations[1:].sum() >= 1
+    assert eager.krylov_iterations[1:].sum() < off.krylov_iterations[1:].sum()
+    scale = np.abs(off.states).max()
+    assert np.abs(eager.states - off.states).max() <= 1e-6 * scale  # both converged to the tolerance
+    assert eager.checkpoint.factor_rate > 0.0
+
+
+def test_a_sequence_with_the_excess_rule_resumes_bit_for_bit(tmp_path):
+    # the checkpoint carries the factor's rate and excess count, so the resumed run refreshes the factor
+    # where the uninterrupted one does
+    m, times, acts, opts, full = excess_sequence(1.0)
+    conds = isometric_conditions()
+    for stop_at in (2, 4):
+        stop = m.sequence(conds, times, acts, options=opts, store="all", progress=lambda done, total: done < stop_at)
+        ck = SequenceCheckpoint.read(stop.checkpoint.save(tmp_path / f"ck{stop_at}.npz"))
+        assert ck.factor_rate == stop.checkpoint.factor_rate > 0.0
+        assert ck.factor_excess == stop.checkpoint.factor_excess
+        rest = block(activation=None).sequence(conds, times, acts, options=opts, checkpoint=ck, store="all")
+        assert rest.completed and rest.first == stop_at
+        assert np.array_equal(rest.states, full.states[stop_at:])
+        assert np.array_equal(rest.krylov_iterations, full.krylov_iterations[stop_at:])
+        assert np.array_equal(rest.refactorizations, full.refactorizations[stop_at:])
+
+
 def test_projected_methods_refuse_bad_options_and_a_follower_pressure():
     for kw, name in ((dict(method="lu"), "method"), (dict(refactor_contraction=1.0), "refactor_contraction"),
+                     (dict(refactor_excess=-1.0), "refactor_excess"),
+                     (dict(refactor_excess=float("inf")), "refactor_excess"),
                      (dict(refactor_krylov_iterations=0), "refactor_krylov_iterations"),
                      (dict(max_iterations_modified=0), "max_iterations_modified"),
                      (dict(refactor_contraction=float("nan")), "refactor_contraction")):
@@ -262,9 +305,10 @@ def test_newton_option_defaults_are_the_cpp_structs():
             assert f.default == cpp[f.name], f.name
 
 
-def rising_sequence(chunked):
+def rising_sequence(chunked, drop=("previous_u", "previous2_u")):
     """The isometric block, activation rising 5 % per output time; chunked: one output time per
-    call, resumed from a checkpoint without the previous state (so no extrapolated predictor)."""
+    call, resumed from a checkpoint without the `drop` states (both: no extrapolated predictor;
+    previous2_u alone: the linear predictor only)."""
     m = block(activation=None)
     levels = 0.2 * 1.05 ** np.arange(6)
     acts = np.stack([np.full(m.n_nodes, a) for a in levels])
@@ -280,7 +324,8 @@ def rising_sequence(chunked):
         iters.append(r.iterations)
         hist.append(r.history)
         ck = r.checkpoint
-        ck.previous_u = None
+        for name in drop:
+            setattr(ck, name, None)
     return np.concatenate(states), np.concatenate(iters), np.concatenate(hist)
 
 
@@ -297,6 +342,34 @@ def test_the_sequence_predictor_extrapolates_the_last_two_states():
     assert full.iterations[2:].sum() < iters[2:].sum()
     assert full.checkpoint.previous_u is not None
     assert np.array_equal(full.checkpoint.previous_u, full.states[-2])
+    assert np.array_equal(full.checkpoint.previous2_u, full.states[-3])
+
+
+def test_the_quadratic_predictor_starts_closer_than_the_linear_one():
+    # from the fourth output time on the quadratic through the last three states is a candidate: on
+    # the smoothly rising activation its start residual is below the linear extrapolation's
+    full = rising_sequence(False)
+    _, _, linear = rising_sequence(True, drop=("previous2_u",))
+    r0 = lambda h: h[h[:, 2] == 0, 3]
+    assert np.array_equal(r0(full.history)[:3], r0(linear)[:3])  # the same starts before three states exist
+    assert np.all(r0(full.history)[3:] < 0.5 * r0(linear)[3:])
+
+
+def test_a_checkpoint_with_a_second_previous_state_but_no_previous_one_is_refused():
+    full = rising_sequence(False)
+    ck = full.checkpoint
+    ck.previous_u = None
+    m = block(activation=None)
+    levels = 0.2 * 1.05 ** np.arange(8)
+    acts = np.stack([np.full(m.n_nodes, a) for a in levels])
+    with pytest.raises(InputError, match="previous2_u"):
+        m.sequence(isometric_conditions(), 0.3 * np.arange(1, 9), acts, options=NewtonOptions(load_steps=2,
+                   method="newton_krylov"), checkpoint=ck)
+    ck = rising_sequence(False).checkpoint
+    ck.factor_excess = -1.0
+    with pytest.raises(InputError, match="factor_excess"):
+        m.sequence(isometric_conditions(), 0.3 * np.arange(1, 9), acts, options=NewtonOptions(load_steps=2,
+                   method="newton_krylov"), checkpoint=ck)
 
 
 # ------------------------------------------------ the Krylov -> direct rule (newton.hpp)

@@ -230,6 +230,8 @@ VectorXd projected_step(const NewtonOptions& o, SystemState& s, double tol, Proj
         return du;
     }
     if (g.iterations > o.refactor_krylov_iterations) pf.stale = true;
+    if (g.converged && pf.count_excess(g.iterations, g.residual, o.refactor_excess * pf.cost_iterations))
+        pf.stale = true;
     return du;
 }
 
@@ -423,6 +425,8 @@ void validate(const NewtonOptions& o) {
         throw InputError("method must be 'auto', 'direct', 'newton_krylov' or 'modified'; got '" + o.method + "'");
     if (o.method_auto_nodes < 1) throw InputError("method_auto_nodes must be >= 1");
     if (o.refactor_krylov_iterations < 1) throw InputError("refactor_krylov_iterations must be >= 1");
+    if (!(o.refactor_excess >= 0.0) || !std::isfinite(o.refactor_excess))
+        throw InputError("refactor_excess must be finite and >= 0 (0: off)");
     if (o.direct_krylov_iterations < 1) throw InputError("direct_krylov_iterations must be >= 1");
     if (!(o.refactor_contraction > 0.0 && o.refactor_contraction < 1.0))
         throw InputError("refactor_contraction must be in (0, 1)");

@@ -154,6 +154,25 @@ void ProjectedFactor::refactor(const SparseMatrixCSC& K_spd) {
     valid = true;
     stale = false;
     direct = false;
+    fresh_rate = 0.0;
+    excess_iterations = 0.0;
+    const LinearSolverInfo& i = solver->info();
+    const double bytes = 16.0 * i.factor_nnz + 12.0 * static_cast<double>(K_spd.nonZeros());  // per GMRES iteration
+    const double nnz = static_cast<double>(K_spd.nonZeros());
+    cost_iterations = (i.factor_flops > 0.0 && bytes > 0.0)
+                          ? (kFlopsPerByte * i.factor_flops + kAssemblyBytes * nnz) / bytes : 0.0;
+}
+
+bool ProjectedFactor::count_excess(Index iterations, double residual, double limit) {
+    if (!(limit > 0.0) || iterations < 1 || !(residual > 0.0) || !std::isfinite(residual)) return false;
+    const double decades = -std::log10(residual), its = static_cast<double>(iterations);
+    if (!(decades > 0.0)) return false;
+    if (fresh_rate == 0.0) {  // the first solve on this factor sets the rate a fresh factor reaches
+        fresh_rate = decades / its;
+        return false;
+    }
+    excess_iterations += std::max(0.0, its - decades / fresh_rate);
+    return excess_iterations >= limit;
 }
 
 }  // namespace myoscale::mechanics

@@ -60,6 +60,8 @@ void remake_factor(const MechanicsProblem& problem, const SequenceCheckpoint& c,
                    ProjectedFactor& factor) {
     if (c.factor_u.size() != 3 * problem.n_nodes() || !c.factor_u.allFinite() || !std::isfinite(c.factor_load))
         throw InputError("the checkpoint's factor state has the wrong size or non-finite values");
+    if (!std::isfinite(c.factor_rate) || c.factor_rate < 0.0 || !std::isfinite(c.factor_excess) || c.factor_excess < 0.0)
+        throw InputError("the checkpoint's factor_rate and factor_excess must be finite and >= 0");
     if (!c.factor_alpha.empty() && static_cast<Index>(c.factor_alpha.size()) != problem.n_cells())
         throw InputError("the checkpoint's factor activation must have one entry per cell");
     for (double a : c.factor_alpha)
@@ -74,10 +76,22 @@ void remake_factor(const MechanicsProblem& problem, const SequenceCheckpoint& c,
     factor.made_alpha = c.factor_alpha;
     factor.stale = c.factor_stale;
     factor.direct = c.factor_direct;
+    factor.fresh_rate = c.factor_rate;
+    factor.excess_iterations = c.factor_excess;
 }
 /// A refactorization forced at output index k (sequence_refactor_every > 0; 0: the policy only).
 bool refactor_due(const NewtonOptions& no, Index k) {
     return no.sequence_refactor_every > 0 && k % no.sequence_refactor_every == 0;
+}
+
+/// The Lagrange quadratic through the last three output states (u at c.time, previous_u, previous2_u),
+/// evaluated at t.
+VectorXd quadratic_extrapolation(const SequenceCheckpoint& c, double t) {
+    const double t1 = c.time, t2 = c.previous_time, t3 = c.previous2_time;
+    const double l1 = (t - t2) * (t - t3) / ((t1 - t2) * (t1 - t3));
+    const double l2 = (t - t1) * (t - t3) / ((t2 - t1) * (t2 - t3));
+    const double l3 = (t - t1) * (t - t2) / ((t3 - t1) * (t3 - t2));
+    return l1 * c.u + l2 * c.previous_u + l3 * c.previous2_u;
 }
 
 /// |R|_inf at u at the end of the path (λ1, α1), the residual only (s: that state, Newton's start
@@ -126,6 +140,12 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
              !(resume->previous_time < resume->time)))
             throw InputError("the checkpoint's previous state has the wrong size, non-finite values or a time "
                              "not before the checkpoint's");
+        if (resume->previous2_u.size() &&
+            (resume->previous_u.size() != n || resume->previous2_u.size() != n || !resume->previous2_u.allFinite() ||
+             !std::isfinite(resume->previous2_time) || resume->next < 3 ||
+             !(resume->previous2_time < resume->previous_time)))
+            throw InputError("the checkpoint's second previous state (previous2_u) needs the previous state, and "
+                             "must have its size, finite values and a time before the previous state's");
         state = *resume;
         if (!state.activation.empty()) problem.cell_activation(state.activation, "the checkpoint's activation");
     } else {
@@ -205,6 +225,18 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
                     path.start = &at_pred;
                     extrapolated = true;
                 }
+                if (state.previous2_u.size() == n && k >= 3) {  // the quadratic one (sequence.hpp)
+                    VectorXd u_q = quadratic_extrapolation(state, o.times[k]);
+                    SystemState at_q;
+                    const double best = extrapolated ? at_pred.R.lpNorm<Eigen::Infinity>() : r_last;
+                    if (u_q.allFinite() && end_residual(problem, path, u_q, no.threads, at_q) < best) {
+                        u0 = std::move(u_q);
+                        at_pred = std::move(at_q);
+                        path.predictor_residual = r_last;
+                        path.start = &at_pred;
+                        extrapolated = true;
+                    }
+                }
             } catch (const Interrupted&) {  // Ctrl-C in the residual checks: stop at output k - 1
                 res.interrupted = true;
                 clear_interrupt();
@@ -245,6 +277,8 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             res.message = msg.str();
             break;
         }
+        state.previous2_u = std::move(state.previous_u);
+        state.previous2_time = state.previous_time;
         state.previous_u = std::move(state.u);
         state.previous_time = state.time;
         if (k == 0) state.previous_u = VectorXd();  // the initial state is no output state
@@ -259,10 +293,13 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
             state.factor_alpha = factor->made_alpha;
             state.factor_stale = factor->stale;
             state.factor_direct = factor->direct;
+            state.factor_rate = factor->fresh_rate;
+            state.factor_excess = factor->excess_iterations;
         } else {
             state.factor_u = VectorXd();
             state.factor_alpha.clear();
             state.factor_direct = false;
+            state.factor_rate = state.factor_excess = 0.0;
         }
         res.times.push_back(o.times[k]);
         res.reactions.insert(res.reactions.end(), r.reactions.begin(), r.reactions.end());

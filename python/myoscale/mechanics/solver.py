@@ -195,8 +195,12 @@ class NewtonOptions:
     "modified": that factor as the Newton matrix (linear convergence; at most
     max_iterations_modified iterations per step). Both take "inexact" steps for the exit test
     (newton.hpp). The factor is kept across iterations and load steps and refreshed after a GMRES
-    solve of more than refactor_krylov_iterations iterations, a GMRES failure, or (modified) a
-    residual contraction worse than refactor_contraction; SolveResult.refactorizations counts them.
+    solve of more than refactor_krylov_iterations iterations, a GMRES failure, (newton_krylov) once
+    its GMRES solves have taken refactor_excess x a factorization's estimated cost in GMRES
+    iterations (from its flops and nonzeros: ~50 at 10^4 nodes) beyond the rate the factor reached
+    when fresh (0: off), or
+    (modified) a residual contraction worse than refactor_contraction; SolveResult.refactorizations
+    counts them.
     K+ is assembled only when a factorization is due. Fallbacks (SolveResult.fallback_steps):
     "modified" switches to Krylov steps for the rest of a load step when a fresh factor does not
     reduce the residual (where the exact tangent has negative curvature, e.g. the descending limb,
@@ -240,6 +244,7 @@ class NewtonOptions:
     method: str = _CORE_NEWTON.method
     method_auto_nodes: int = _CORE_NEWTON.method_auto_nodes
     refactor_krylov_iterations: int = _CORE_NEWTON.refactor_krylov_iterations
+    refactor_excess: float = _CORE_NEWTON.refactor_excess
     direct_krylov_iterations: int = _CORE_NEWTON.direct_krylov_iterations
     refactor_contraction: float = _CORE_NEWTON.refactor_contraction
     max_iterations_modified: int = _CORE_NEWTON.max_iterations_modified
@@ -279,6 +284,9 @@ class NewtonOptions:
         v.positive_int("max_iterations_modified", self.max_iterations_modified)
         v.positive_int("method_auto_nodes", self.method_auto_nodes)
         v.positive_int("sequence_refactor_every", self.sequence_refactor_every, minimum=0)
+        v.finite("refactor_excess", self.refactor_excess)
+        if self.refactor_excess < 0:
+            raise InputError(f"refactor_excess must be >= 0 (0: off), got {self.refactor_excess!r}")
         v.finite("forcing", self.forcing)
         if not 0.0 < self.forcing <= 1.0:
             raise InputError(f"forcing must be in (0, 1], got {self.forcing!r}")
@@ -302,6 +310,7 @@ class NewtonOptions:
                                 method_auto_nodes=int(self.method_auto_nodes),
                                 sequence_refactor_every=int(self.sequence_refactor_every),
                                 refactor_krylov_iterations=int(self.refactor_krylov_iterations),
+                                refactor_excess=float(self.refactor_excess),
                                 direct_krylov_iterations=int(self.direct_krylov_iterations),
                                 refactor_contraction=float(self.refactor_contraction),
                                 max_iterations_modified=int(self.max_iterations_modified),
@@ -435,10 +444,13 @@ class SequenceCheckpoint:
     the load factor, the converged state u (N, 3) and its activation (N,) or None; for
     NewtonOptions.method newton_krylov / modified also the state the projected tangent's factor
     was made at (factor_u (N, 3), factor_load, factor_alpha per cell or None; factor_u None: no
-    factor), its stale flag and factor_direct (the Krylov -> direct rule fired on it: NewtonOptions), so that a resumed run re-makes that factor and equals the
-    uninterrupted run bit for bit at any output index; and the output state before u with its time
-    (previous_u (N, 3) or None, previous_time), from which the sequence extrapolates its Newton
-    predictor (myoscale/mechanics/sequence.hpp). Memory: 24 N bytes per state held (up to three)."""
+    factor), its stale flag, factor_direct (the Krylov -> direct rule fired on it: NewtonOptions) and
+    factor_rate / factor_excess (the state of NewtonOptions.refactor_excess' rule), so
+    that a resumed run re-makes that factor and equals the uninterrupted run bit for bit at any
+    output index; and the two output states before u with their times (previous_u, previous2_u
+    (N, 3) or None; previous_time, previous2_time), from which the sequence extrapolates its Newton
+    predictor (linear, and quadratic: myoscale/mechanics/sequence.hpp). Memory: 24 N bytes per
+    state held (up to four)."""
 
     fingerprint: int
     next: int
@@ -451,8 +463,12 @@ class SequenceCheckpoint:
     factor_alpha: Optional[np.ndarray] = None
     factor_stale: bool = False
     factor_direct: bool = False
+    factor_rate: float = 0.0
+    factor_excess: float = 0.0
     previous_u: Optional[np.ndarray] = None
     previous_time: float = 0.0
+    previous2_u: Optional[np.ndarray] = None
+    previous2_time: float = 0.0
 
     def save(self, path) -> str:
         """Write the checkpoint to an .npz file atomically (a temporary name, then a rename)."""
@@ -470,8 +486,11 @@ class SequenceCheckpoint:
                          factor_u=none if self.factor_u is None else self.factor_u, factor_load=self.factor_load,
                          factor_alpha=none if self.factor_alpha is None else self.factor_alpha,
                          factor_stale=bool(self.factor_stale), factor_direct=bool(self.factor_direct),
+                         factor_rate=float(self.factor_rate), factor_excess=float(self.factor_excess),
                          previous_u=none if self.previous_u is None else self.previous_u,
-                         previous_time=self.previous_time)
+                         previous_time=self.previous_time,
+                         previous2_u=none if self.previous2_u is None else self.previous2_u,
+                         previous2_time=self.previous2_time)
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, path)
@@ -494,8 +513,12 @@ class SequenceCheckpoint:
                                  factor_alpha=None if fa.size == 0 else np.array(fa),
                                  factor_stale=bool(d["factor_stale"]),
                                  factor_direct="factor_direct" in d.files and bool(d["factor_direct"]))
+                    if "factor_rate" in d.files:  # older checkpoints: the excess rule starts afresh
+                        extra.update(factor_rate=float(d["factor_rate"]), factor_excess=float(d["factor_excess"]))
                 if "previous_u" in d.files and d["previous_u"].size:  # older checkpoints have no predictor state
                     extra.update(previous_u=np.array(d["previous_u"]), previous_time=float(d["previous_time"]))
+                if "previous2_u" in d.files and d["previous2_u"].size:  # older checkpoints: linear predictor only
+                    extra.update(previous2_u=np.array(d["previous2_u"]), previous2_time=float(d["previous2_time"]))
                 return cls(fingerprint=int(str(d["fingerprint"])), next=int(d["next"]), time=float(d["time"]),
                            load=float(d["load"]), u=np.array(d["u"]), activation=None if a.size == 0 else np.array(a),
                            **extra)
@@ -517,12 +540,18 @@ class SequenceCheckpoint:
             d.update(factor_u=np.ascontiguousarray(fu.ravel()), factor_load=float(self.factor_load),
                      factor_alpha=None if self.factor_alpha is None else
                      np.ascontiguousarray(self.factor_alpha, dtype=float), factor_stale=bool(self.factor_stale),
-                     factor_direct=bool(self.factor_direct))
+                     factor_direct=bool(self.factor_direct), factor_rate=float(self.factor_rate),
+                     factor_excess=float(self.factor_excess))
         if self.previous_u is not None:
             pu = np.asarray(self.previous_u, dtype=float)
             if pu.shape != (n_nodes, 3):
                 raise InputError(f"checkpoint: previous_u must have shape ({n_nodes}, 3), got {pu.shape}")
             d.update(previous_u=np.ascontiguousarray(pu.ravel()), previous_time=float(self.previous_time))
+        if self.previous2_u is not None:
+            pu = np.asarray(self.previous2_u, dtype=float)
+            if pu.shape != (n_nodes, 3):
+                raise InputError(f"checkpoint: previous2_u must have shape ({n_nodes}, 3), got {pu.shape}")
+            d.update(previous2_u=np.ascontiguousarray(pu.ravel()), previous2_time=float(self.previous2_time))
         return d
 
 
@@ -574,9 +603,13 @@ class SequenceResult:
                                 factor_load=float(c["factor_load"]),
                                 factor_alpha=None if c["factor_alpha"] is None else np.asarray(c["factor_alpha"]),
                                 factor_stale=bool(c["factor_stale"]), factor_direct=bool(c["factor_direct"]),
+                                factor_rate=float(c["factor_rate"]), factor_excess=float(c["factor_excess"]),
                                 previous_u=None if c["previous_u"] is None else
                                 np.asarray(c["previous_u"]).reshape(n, 3),
-                                previous_time=float(c["previous_time"]))
+                                previous_time=float(c["previous_time"]),
+                                previous2_u=None if c["previous2_u"] is None else
+                                np.asarray(c["previous2_u"]).reshape(n, 3),
+                                previous2_time=float(c["previous2_time"]))
         return cls(completed=bool(d["completed"]), message=d["message"], first=int(d["first"]), times=d["times"],
                    reactions={nm: reac[:, j, :] for j, nm in enumerate(names)},
                    state_index=np.asarray(d["state_index"], dtype=int),

@@ -81,12 +81,27 @@
 // refreshed when it has gone stale: a GMRES solve needing more than refactor_krylov_iterations
 // iterations (the next iteration refactors), a GMRES solve that fails to converge (refactor at
 // once and retry), or, for "modified", a residual contraction |R_k| / |R_{k-1}| above
-// refactor_contraction. A solve (solve_newton call) starts with a fresh factor unless the caller
+// refactor_contraction, or (newton_krylov) the excess-iteration rule below. A solve (solve_newton call) starts with a fresh factor unless the caller
 // passes one: a quasi-static sequence (sequence.hpp) keeps its factor across output times (the
 // policy above refreshes it) and, when sequence_refactor_every > 0, forces a refactorization at
 // every output index k with k % sequence_refactor_every == 0 (default 0: never forced); its
 // checkpoints carry the state the factor was made at, so a resumed run re-makes the same factor
 // and equals the uninterrupted one bit for bit.
+// Excess-iteration rule (issue 19; refactor_excess = x > 0): a factor's first GMRES solve sets its
+// convergence rate r (decades of residual reduction per iteration); every later solve on it adds
+// max(0, its - d / r) to the factor's excess, d = that solve's decades; once the excess reaches
+// E = x C the factor is stale (the next iteration refactors), C the factorization's cost in GMRES
+// iterations estimated from the factor's flops and nonzeros (ProjectedFactor::cost_iterations:
+// 52 at the 3D-1 size, 19 at 1,485 nodes, more for larger models). So the factor is refreshed when
+// the GMRES work it has cost beyond a fresh factor's would have paid for a new one (the rent-or-buy
+// rule: at most twice the best refresh schedule's cost). The rule counts iterations and flops, not
+// seconds (results do not depend on the load), and the sequence checkpoint carries r and the excess
+// (bit-identical resume). Measured on the pipeline's T5 mechanics
+// (bench pipeline_full_estimate's activation, all 201 output times, machine load 2-3): with the
+// 30-iteration threshold alone, 2 factorizations served the interval at 17 GMRES iterations per
+// Newton step (4,562 in all, 329 s wall); with E = 50, 12 factorizations and 1,000 GMRES iterations
+// (216 s wall), the same 307 Newton iterations, forces within 1.5e-10 relative. A fresh K+ factor at
+// the state it solves converges in 1-4 iterations there (6-11 decades).
 // Krylov -> direct rule (issue 15): every GMRES solve stops after direct_krylov_iterations (60)
 // iterations if it has not converged by then (before: solver_options.max_iterations, 2000). With a
 // reused factor that is a stale factor: it is refreshed at once and GMRES tried again (as for a
@@ -225,6 +240,9 @@ struct NewtonOptions {
     /// every 1,000-4,095-node model and test off the exact-tangent path: the lead's call at merge).
     int method_auto_nodes = 4096;
     int refactor_krylov_iterations = 30;   ///< refactor K+ after a GMRES solve needing more iterations
+    /// the excess-iteration rule (above): refactor K+ once its GMRES solves have taken this multiple
+    /// of a factorization's estimated cost (in GMRES iterations) beyond a fresh factor's rate; 0: off
+    double refactor_excess = 1.0;
     /// the Krylov -> direct rule (above): a GMRES solve still unconverged after this many iterations makes
     /// the step (and the later ones, until the next refactorization) a direct one
     int direct_krylov_iterations = 60;

@@ -71,6 +71,26 @@ struct ProjectedFactor {
     std::vector<double> made_alpha;  ///< per cell (empty: zero)
     Index refactorizations = 0;
     double factorize_seconds = 0.0;
+    // the excess-iteration policy (newton.hpp, NewtonOptions::refactor_excess_iterations): GMRES's
+    // convergence rate on this factor's first solve (decades per iteration; 0: none yet) and the
+    // iterations its later solves took beyond that rate; reset by refactor(), carried by checkpoints
+    double fresh_rate = 0.0;
+    double excess_iterations = 0.0;
+    /// A refactorization's estimated cost in GMRES iterations (set by refactor(), from the factor's
+    /// statistics; 0: unknown): (kFlopsPerByte x its flops + kAssemblyBytes x nnz(K+)) / (16 nnz(L) +
+    /// 12 nnz(K+)), the bytes a GMRES iteration moves (the factor twice, the tangent once). The
+    /// factorization is flop bound, the iteration bandwidth bound, and K+'s assembly (its per-cell
+    /// eigen-decompositions: about one tangent assembly) costs per entry of K. The two constants were
+    /// measured on the 2-core development machine at the 3D-1 size (10,353 nodes: 1.0e11 flops,
+    /// nnz(L) 48.2 M, nnz(K) 9.8 M; 2.33 s idle against 47-52 ms per GMRES iteration, and ~0.3 s per
+    /// tangent assembly): 0.41 x 113 + 5.3 = 52 iterations. It grows with the model (~70,000 nodes:
+    /// ~190), and at small sizes the assembly term dominates (the factor has little fill there).
+    double cost_iterations = 0.0;
+    static constexpr double kFlopsPerByte = 0.41;
+    static constexpr double kAssemblyBytes = 480.0;
+    /// Account one converged GMRES solve (iterations, final relative residual); true when the excess
+    /// reaches `limit` (> 0), i.e. the factor is stale.
+    bool count_excess(Index iterations, double residual, double limit);
 };
 
 }  // namespace myoscale::mechanics

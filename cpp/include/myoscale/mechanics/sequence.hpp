@@ -20,7 +20,7 @@
 // Methods with a factor of the projected tangent (newton.hpp, issue 15) keep it across output
 // times, refresh it when Newton's policy says it is stale, and refactor at output indices
 // k % newton.sequence_refactor_every == 0 when that is > 0 (default 0: the policy alone). The checkpoint carries the state that factor was made
-// at (u, λ, α per cell), its stale flag and whether the Krylov -> direct rule (newton.hpp) fired on
+// at (u, λ, α per cell), its stale flag, the excess-iteration rule's rate and count, and whether the Krylov -> direct rule (newton.hpp) fired on
 // it (factor_direct: the later output times take exact-tangent steps until the next forced
 // refactorization): a resumed run re-makes the same factor there (not
 // counted in refactorizations), so it equals the uninterrupted run bit for bit at any index.
@@ -32,9 +32,14 @@
 // assemblies, ~1/30 of a tangent assembly each); F_ref keeps the residual at u_{k-1} (the
 // unbalanced active force of the step), so the convergence test is the one without a predictor.
 // With the activation changing smoothly the predictor residual is ~20x smaller (5 % per output:
-// one Newton iteration per output time instead of two). If Newton fails from u_pred, the output
-// time is solved again from u_{k-1}. The checkpoint carries u_{k-2} and t_{k-2} (previous_u,
-// previous_time) so a resumed run extrapolates as the uninterrupted one. Newton takes the residual
+// one Newton iteration per output time instead of two). From the fourth output time on (three
+// states; issue 19) the quadratic through u_{k-3}, u_{k-2}, u_{k-1} at t_k is a third candidate (one
+// more residual-only assembly), taken when its residual is the smallest: on the pipeline's T5
+// mechanics (201 output times, 10,353 nodes) 285 Newton iterations against 307 with the linear one
+// alone (the activation's rise and decay are smooth on the 0.3 ms output grid). If Newton fails from
+// the chosen start, the output time is solved again from u_{k-1}. The checkpoint carries u_{k-2},
+// t_{k-2} (previous_u, previous_time) and u_{k-3}, t_{k-3} (previous2_u, previous2_time) so a resumed
+// run extrapolates as the uninterrupted one. Newton takes the residual
 // of its start point from these checks (LoadPath::start: no residual assembled twice; where it
 // converges at the start point, e.g. an unchanged activation, no assembly at all; iterates
 // unchanged). The checks poll for Ctrl-C: an interrupt there stops at output time k - 1 (flagged,
@@ -73,9 +78,13 @@ struct SequenceCheckpoint {
     std::vector<double> factor_alpha;  ///< α per cell (empty: zero)
     bool factor_stale = false;
     bool factor_direct = false;        ///< the Krylov -> direct rule fired on that factor (newton.hpp)
+    double factor_rate = 0.0;          ///< the excess-iteration rule's state of that factor (newton.hpp)
+    double factor_excess = 0.0;
     // the predictor (see above): the output state before u and its time; previous_u empty: none
     VectorXd previous_u;
     double previous_time = 0.0;
+    VectorXd previous2_u;              ///< the output state before previous_u (the quadratic predictor)
+    double previous2_time = 0.0;
 };
 
 /// α per node (n_nodes) at output index k, time t; must be finite and in [0, 1].
