@@ -25,7 +25,10 @@ the first 40 output-time solves (--quick 8) of the sequence on the pipeline's re
 (each node's pulses = its measured arrival + t_i, through coupling.activation_at_outputs: the rise
 of the twitch, 2-4 Newton iterations per output) -- and extrapolated to the whole run (3 x 20000
 steps, 3 x 201 solves with the Newton iterations of the measured full run, FULL_RUN_ITERATIONS):
-an estimate, stated as such; the goal is <= 15 min. Wall AND CPU seconds (process time, all
+an estimate, stated as such; the goal is <= 15 min. Since round 8 it leans high: the K+ factor is
+refreshed by cost (NewtonOptions.refactor_excess), more often in the twitch's rise than later, and the
+estimate carries the window's rate to the whole interval (idle, 08:47 UTC: 8 factorizations in the 40
+solves, 1.76 s per solve, ESTIMATED 13.9 min, against the measured full run's 9.7 min). Wall AND CPU seconds (process time, all
 threads). Before round 6 it timed a gentle 5 % ramp from alpha = 0.4 and underestimated the
 pipeline's mechanics ~2x. The sequence runs with the pipeline's [mechanics] defaults (blas_threads,
 apply_precision).
@@ -127,7 +130,7 @@ def demo(quick: bool) -> dict:
 
 #: Newton iterations per interval of the measured full run (examples/pipeline.toml, idle machine,
 #: 2026-12-18: T5 / T10 / T15 over 201 output times each); the extrapolation's iteration counts
-FULL_RUN_ITERATIONS = (307, 318, 322)
+FULL_RUN_ITERATIONS = (282, 293, 281)  # the idle full run of 2026-12-18 08:26 UTC (examples/pipeline.toml)
 EXAMPLE = pathlib.Path(__file__).resolve().parents[1] / "examples" / "pipeline.toml"
 
 
@@ -148,8 +151,13 @@ def mechanics_interval(quick: bool) -> dict:
     """One whole interval's mechanics (T5: 201 output-time solves, 0-60 ms) at the 3D-1 size (--quick
     4 x 9 x 4, 40 outputs) on the pipeline's activation (_t5_activation), with the defaults and, IN THE
     SAME RUN, with NewtonOptions.refactor_excess = 0 (the factor refreshed by the 30-iteration
-    threshold alone, the policy before issue 19's round 8). Wall and CPU seconds, Newton and GMRES
-    iterations, factorizations, and the forces' largest relative difference."""
+    threshold alone, the policy before issue 19's round 8), and the reference the sequence replaces:
+    independent solves from u = 0 at two of the output times. Wall and CPU seconds, Newton and GMRES
+    iterations, factorizations, and the forces' largest relative differences. Measured idle
+    (2026-12-18 08:40 UTC, 780ec95): the defaults 145.6 s wall / 264 s CPU (282 Newton, 957 GMRES
+    iterations, 11 factorizations) against 245.6 s / 467 s with refactor_excess = 0 (285, 4,063, 2):
+    1.69x wall; forces within 1.4e-8 relative; an independent solve from u = 0 11.2 s against
+    0.72 s per output time of the sequence (15.4x), the same force to 4.3e-12."""
     shape = (4, 9, 4) if quick else (21, 29, 17)
     spacing = (0.3, 0.5, 0.3)
     n_out = 40 if quick else 201
@@ -158,6 +166,9 @@ def mechanics_interval(quick: bool) -> dict:
     model = _model(shape, spacing, threads=None)
     conds = _conditions(model)
     runs = {}
+    # a warm-up (2 output times: thread pools, first-touch memory), so that neither timed run pays it
+    model.sequence(conds, act.times[:2], act.alpha[:2], options=NewtonOptions(threads=None, method="newton_krylov"),
+                   store="none")
     # newton_krylov: what "auto" picks at the full size (>= 4096 nodes), forced for --quick's box
     for name, opts in (("default", NewtonOptions(threads=None, method="newton_krylov")),
                        ("excess_off", NewtonOptions(threads=None, method="newton_krylov", refactor_excess=0.0))):
@@ -172,17 +183,31 @@ def mechanics_interval(quick: bool) -> dict:
                      "assembly_s": float(seq.assembly_seconds.sum()), "factorize_s": float(seq.factorize_seconds.sum()),
                      "solve_s": float(seq.solve_seconds.sum())}
     f0, f1 = (runs[k][0].reactions["y_max"][:, 1] for k in ("default", "excess_off"))
+    # the reference the sequence replaces, in the same run: independent solves from u = 0 (the model built
+    # with that output time's activation, ramped over 4 load steps) at two of the output times
+    picks = [n_out // 10, n_out // 2]
+    ref_s, ref_diff = [], []
+    for k in picks:
+        t1 = time.perf_counter()
+        ref_model = _model(shape, spacing, activation=act.alpha[k], threads=None)
+        r = ref_model.solve(_conditions(ref_model), options=NewtonOptions(load_steps=4, store_states=False, threads=None))
+        ref_s.append(time.perf_counter() - t1)
+        ref_diff.append(abs(r.reactions["y_max"][-1, 1] - f0[k]) / abs(f0[k]))
     d, o = fig["default"], fig["excess_off"]
+    fig["reference"] = {"output_indices": picks, "s_per_solve": float(np.mean(ref_s)),
+                        "max_relative_force_difference": float(max(ref_diff))}
     return {
         "params": {"shape": shape, "nodes": int(np.prod(shape)), "outputs": n_out},
         "figures": {**fig, "max_relative_force_difference": float(np.max(np.abs(f0 - f1)) / np.max(np.abs(f1))),
                     "load_average_1min_at_end": os.getloadavg()[0]},
         "ratios": {"excess_off_over_default_wall": o["wall_s"] / d["wall_s"],
                    "excess_off_over_default_cpu": o["cpu_s"] / d["cpu_s"],
-                   "excess_off_over_default_krylov": o["krylov_iterations"] / max(d["krylov_iterations"], 1)},
+                   "excess_off_over_default_krylov": o["krylov_iterations"] / max(d["krylov_iterations"], 1),
+                   "reference_over_sequence_s_per_output": float(np.mean(ref_s)) / (d["wall_s"] / n_out)},
         "notes": (f"T5 mechanics, {n_out} outputs: {d['wall_s']:.0f} s wall with the defaults ({d['refactorizations']} "
                   f"factorizations, {d['krylov_iterations']} GMRES iterations) against {o['wall_s']:.0f} s with "
-                  f"refactor_excess = 0 ({o['refactorizations']}, {o['krylov_iterations']})."),
+                  f"refactor_excess = 0 ({o['refactorizations']}, {o['krylov_iterations']}); an independent solve "
+                  f"from u = 0 takes {np.mean(ref_s):.1f} s against {d['wall_s'] / n_out:.2f} s per output time."),
     }
 
 
