@@ -92,7 +92,8 @@
 // max(0, its - d / r) to the factor's excess, d = that solve's decades; once the excess reaches
 // E = x C the factor is stale (the next iteration refactors), C the factorization's cost in GMRES
 // iterations estimated from the factor's flops and nonzeros (ProjectedFactor::cost_iterations:
-// 52 at the 3D-1 size, 19 at 1,485 nodes, more for larger models). So the factor is refreshed when
+// 52 at the 3D-1 size, 23 at 1,485 nodes, more for larger models: it never fired on the 31^3
+// isometric ramp, whose u is bit-identical with the rule off). So the factor is refreshed when
 // the GMRES work it has cost beyond a fresh factor's would have paid for a new one (the rent-or-buy
 // rule: at most twice the best refresh schedule's cost). The rule counts iterations and flops, not
 // seconds (results do not depend on the load), and the sequence checkpoint carries r and the excess
@@ -101,7 +102,10 @@
 // 30-iteration threshold alone, 2 factorizations served the interval at 17 GMRES iterations per
 // Newton step (4,562 in all, 329 s wall); with E = 50, 12 factorizations and 1,000 GMRES iterations
 // (216 s wall), the same 307 Newton iterations, forces within 1.5e-10 relative. A fresh K+ factor at
-// the state it solves converges in 1-4 iterations there (6-11 decades).
+// the state it solves converges in 1-4 iterations there (6-11 decades). Idle, with the quadratic start
+// (bench pipeline_mechanics_interval): 145.6 s against 245.6 s wall with the rule off, 957 against
+// 4,063 GMRES iterations. Plain newton_krylov ramps (10 load steps, isometric): 21^3 14.1 s against
+// 13.0 s (one more factorization, 115 against 150 GMRES iterations), 31^3 identical.
 // Krylov -> direct rule (issue 15): every GMRES solve stops after direct_krylov_iterations (60)
 // iterations if it has not converged by then (before: solver_options.max_iterations, 2000). With a
 // reused factor that is a stale factor: it is refreshed at once and GMRES tried again (as for a

@@ -71,7 +71,7 @@ struct ProjectedFactor {
     std::vector<double> made_alpha;  ///< per cell (empty: zero)
     Index refactorizations = 0;
     double factorize_seconds = 0.0;
-    // the excess-iteration policy (newton.hpp, NewtonOptions::refactor_excess_iterations): GMRES's
+    // the excess-iteration rule (newton.hpp, NewtonOptions::refactor_excess): GMRES's
     // convergence rate on this factor's first solve (decades per iteration; 0: none yet) and the
     // iterations its later solves took beyond that rate; reset by refactor(), carried by checkpoints
     double fresh_rate = 0.0;
