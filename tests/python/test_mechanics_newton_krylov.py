@@ -213,6 +213,12 @@ def test_a_sequence_reusing_its_factor_resumes_bit_for_bit_at_any_index(tmp_path
         assert np.array_equal(rest.refactorizations, full.refactorizations[stop_at:])
 
 
+# refactor_excess of the two tests below: with the default 1 the rule does not fire on this small block
+# (its factor's estimated cost, mostly K+'s assembly at this size, exceeds the ~15 excess GMRES
+# iterations the six outputs accumulate); 0.1 refreshes it twice
+EAGER = 0.1
+
+
 def excess_sequence(excess):
     """The isometric block through a rising activation by newton_krylov, the factor made at output 0
     kept (no forced refactorization) and refreshed by the excess-iteration rule at `excess`."""
@@ -228,19 +234,22 @@ def excess_sequence(excess):
 
 def test_the_excess_rule_refreshes_a_factor_whose_gmres_work_pays_for_a_factorization():
     _, _, _, _, off = excess_sequence(0.0)   # the 30-iteration threshold alone
-    _, _, _, _, eager = excess_sequence(1.0)
+    _, _, _, _, eager = excess_sequence(EAGER)
+    _, _, _, _, default = excess_sequence(NewtonOptions().refactor_excess)
     assert off.refactorizations.sum() == 1  # the factor of output 0 serves every later output
     assert eager.refactorizations[1:].sum() >= 1
     assert eager.krylov_iterations[1:].sum() < off.krylov_iterations[1:].sum()
     scale = np.abs(off.states).max()
     assert np.abs(eager.states - off.states).max() <= 1e-6 * scale  # both converged to the tolerance
     assert eager.checkpoint.factor_rate > 0.0
+    # the default multiple counts the excess (the checkpoint carries it) without reaching the cost here
+    assert default.refactorizations.sum() == 1 and default.checkpoint.factor_excess > 0.0
 
 
 def test_a_sequence_with_the_excess_rule_resumes_bit_for_bit(tmp_path):
     # the checkpoint carries the factor's rate and excess count, so the resumed run refreshes the factor
     # where the uninterrupted one does
-    m, times, acts, opts, full = excess_sequence(1.0)
+    m, times, acts, opts, full = excess_sequence(EAGER)
     conds = isometric_conditions()
     for stop_at in (2, 4):
         stop = m.sequence(conds, times, acts, options=opts, store="all", progress=lambda done, total: done < stop_at)
