@@ -130,16 +130,15 @@ SequenceCheckpoint checkpoint_in(const py::dict& d) {
         if (d.contains("factor_rate")) c.factor_rate = d["factor_rate"].cast<double>();        // older: none
         if (d.contains("factor_excess")) c.factor_excess = d["factor_excess"].cast<double>();
     }
-    if (d.contains("previous_u") && !d["previous_u"].is_none()) {  // optional: older checkpoints have none
-        const auto pu = d["previous_u"].cast<ArrayD>();
-        c.previous_u = Eigen::Map<const VectorXd>(pu.data(), pu.size());
-        c.previous_time = d["previous_time"].cast<double>();
-    }
-    if (d.contains("previous2_u") && !d["previous2_u"].is_none()) {  // optional: older checkpoints have none
-        const auto pu = d["previous2_u"].cast<ArrayD>();
-        c.previous2_u = Eigen::Map<const VectorXd>(pu.data(), pu.size());
-        c.previous2_time = d["previous2_time"].cast<double>();
-    }
+    // the predictor's earlier output states (optional: older checkpoints have none, or only the first)
+    const auto earlier = [&d](const char* u_key, const char* t_key, VectorXd& u, double& t) {
+        if (!d.contains(u_key) || d[u_key].is_none()) return;
+        const auto pu = d[u_key].cast<ArrayD>();
+        u = Eigen::Map<const VectorXd>(pu.data(), pu.size());
+        t = d[t_key].cast<double>();
+    };
+    earlier("previous_u", "previous_time", c.previous_u, c.previous_time);
+    earlier("previous2_u", "previous2_time", c.previous2_u, c.previous2_time);
     return c;
 }
 

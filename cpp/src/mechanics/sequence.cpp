@@ -214,29 +214,25 @@ SequenceResult solve_sequence(const MechanicsProblem& problem, const ActivationF
         bool last_ok = false;
         if (state.previous_u.size() == n && k >= 2) {
             const double w = (o.times[k] - state.time) / (state.time - state.previous_time);
-            VectorXd u_pred = state.u + w * (state.u - state.previous_u);
             try {
                 const double r_last = end_residual(problem, path, state.u, no.threads, at_last);
                 last_ok = std::isfinite(r_last);
                 if (last_ok) path.start = &at_last;
-                if (u_pred.allFinite() && end_residual(problem, path, u_pred, no.threads, at_pred) < r_last) {
-                    u0 = std::move(u_pred);
+                double best = r_last;
+                const auto consider = [&](VectorXd candidate) {  // Newton starts there if its residual is smallest
+                    SystemState at;
+                    if (!candidate.allFinite()) return;
+                    const double r = end_residual(problem, path, candidate, no.threads, at);
+                    if (!(r < best)) return;
+                    best = r;
+                    u0 = std::move(candidate);
+                    at_pred = std::move(at);
                     path.predictor_residual = r_last;
                     path.start = &at_pred;
                     extrapolated = true;
-                }
-                if (state.previous2_u.size() == n && k >= 3) {  // the quadratic one (sequence.hpp)
-                    VectorXd u_q = quadratic_extrapolation(state, o.times[k]);
-                    SystemState at_q;
-                    const double best = extrapolated ? at_pred.R.lpNorm<Eigen::Infinity>() : r_last;
-                    if (u_q.allFinite() && end_residual(problem, path, u_q, no.threads, at_q) < best) {
-                        u0 = std::move(u_q);
-                        at_pred = std::move(at_q);
-                        path.predictor_residual = r_last;
-                        path.start = &at_pred;
-                        extrapolated = true;
-                    }
-                }
+                };
+                consider(state.u + w * (state.u - state.previous_u));  // linear
+                if (state.previous2_u.size() == n && k >= 3) consider(quadratic_extrapolation(state, o.times[k]));
             } catch (const Interrupted&) {  // Ctrl-C in the residual checks: stop at output k - 1
                 res.interrupted = true;
                 clear_interrupt();

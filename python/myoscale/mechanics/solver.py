@@ -284,9 +284,7 @@ class NewtonOptions:
         v.positive_int("max_iterations_modified", self.max_iterations_modified)
         v.positive_int("method_auto_nodes", self.method_auto_nodes)
         v.positive_int("sequence_refactor_every", self.sequence_refactor_every, minimum=0)
-        v.finite("refactor_excess", self.refactor_excess)
-        if self.refactor_excess < 0:
-            raise InputError(f"refactor_excess must be >= 0 (0: off), got {self.refactor_excess!r}")
+        v.nonnegative("refactor_excess", self.refactor_excess)
         v.finite("forcing", self.forcing)
         if not 0.0 < self.forcing <= 1.0:
             raise InputError(f"forcing must be in (0, 1], got {self.forcing!r}")
@@ -515,10 +513,9 @@ class SequenceCheckpoint:
                                  factor_direct="factor_direct" in d.files and bool(d["factor_direct"]))
                     if "factor_rate" in d.files:  # older checkpoints: the excess rule starts afresh
                         extra.update(factor_rate=float(d["factor_rate"]), factor_excess=float(d["factor_excess"]))
-                if "previous_u" in d.files and d["previous_u"].size:  # older checkpoints have no predictor state
-                    extra.update(previous_u=np.array(d["previous_u"]), previous_time=float(d["previous_time"]))
-                if "previous2_u" in d.files and d["previous2_u"].size:  # older checkpoints: linear predictor only
-                    extra.update(previous2_u=np.array(d["previous2_u"]), previous2_time=float(d["previous2_time"]))
+                for name in ("previous", "previous2"):  # older checkpoints have none or only the first
+                    if f"{name}_u" in d.files and d[f"{name}_u"].size:
+                        extra.update({f"{name}_u": np.array(d[f"{name}_u"]), f"{name}_time": float(d[f"{name}_time"])})
                 return cls(fingerprint=int(str(d["fingerprint"])), next=int(d["next"]), time=float(d["time"]),
                            load=float(d["load"]), u=np.array(d["u"]), activation=None if a.size == 0 else np.array(a),
                            **extra)
@@ -542,16 +539,13 @@ class SequenceCheckpoint:
                      np.ascontiguousarray(self.factor_alpha, dtype=float), factor_stale=bool(self.factor_stale),
                      factor_direct=bool(self.factor_direct), factor_rate=float(self.factor_rate),
                      factor_excess=float(self.factor_excess))
-        if self.previous_u is not None:
-            pu = np.asarray(self.previous_u, dtype=float)
-            if pu.shape != (n_nodes, 3):
-                raise InputError(f"checkpoint: previous_u must have shape ({n_nodes}, 3), got {pu.shape}")
-            d.update(previous_u=np.ascontiguousarray(pu.ravel()), previous_time=float(self.previous_time))
-        if self.previous2_u is not None:
-            pu = np.asarray(self.previous2_u, dtype=float)
-            if pu.shape != (n_nodes, 3):
-                raise InputError(f"checkpoint: previous2_u must have shape ({n_nodes}, 3), got {pu.shape}")
-            d.update(previous2_u=np.ascontiguousarray(pu.ravel()), previous2_time=float(self.previous2_time))
+        for name in ("previous", "previous2"):  # the predictor's earlier output states
+            if getattr(self, f"{name}_u") is not None:
+                pu = np.asarray(getattr(self, f"{name}_u"), dtype=float)
+                if pu.shape != (n_nodes, 3):
+                    raise InputError(f"checkpoint: {name}_u must have shape ({n_nodes}, 3), got {pu.shape}")
+                d.update({f"{name}_u": np.ascontiguousarray(pu.ravel()),
+                          f"{name}_time": float(getattr(self, f"{name}_time"))})
         return d
 
 
